@@ -1,0 +1,295 @@
+"""The search-and-rescue world as a PettingZoo ``ParallelEnv``.
+
+Agents: ``drone_0`` and ``responder_0..n-1``. The environment only moves agents and reports what
+each sees; responder behaviour models and planners act from outside (``responders``,
+``planners``), so this module imports neither.
+
+Observation of every agent (one shape for all, so vector wrappers work): a dict with
+``observation``, an int64 vector ``[self, others..., target]`` of node indices (-1 = unseen), and
+``action_mask``, int8 over the actions (1 = the move has an edge). "Others" are the other agents
+in ``possible_agents`` order. The drone's target slot is the true target when in sensor range;
+a responder's is the target it believes in. Node indices map to nodes through
+``env.tables.nodes``; ``infos`` give the same facts as nodes.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium
+import networkx as nx
+import numpy as np
+from gymnasium.utils import EzPickle, seeding
+from pettingzoo import ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from airsar_marl.presets import make_scenario
+from airsar_marl.render import Renderer
+from airsar_marl.scenario import Scenario
+
+DRONE = "drone_0"
+UNSEEN = -1
+
+
+def responder_name(k: int) -> str:
+    return f"responder_{k}"
+
+
+class SearchRescueEnv(ParallelEnv, EzPickle):
+    """A drone and ``n_responders`` responders search for one target on a scenario's graph.
+
+    Args:
+        scenario: a preset name, a map file path, a networkx graph or a :class:`Scenario`.
+        n_responders: how many responders (each draws its start from the scenario's prior).
+        max_cycles: the step limit (default: the scenario's ``max_steps``).
+        sensor_range: how many hops away agents and the target are seen (0: same node only).
+        detection_prob: chance that something in range is seen, drawn each step.
+        render_mode: ``"human"`` (prints the text map), ``"ansi"``, ``"rgb_array"`` or None.
+        end_on_responder_find: also end (with reward 1) when a responder reaches the target.
+
+    Reward 1 to every agent when the drone reaches the target; the episode then terminates for
+    all. Truncation at ``max_cycles``. ``reset(options=...)`` accepts ``target``,
+    ``responder_starts`` and ``believed_targets`` (nodes) to fix the initial state.
+    """
+
+    metadata = {"name": "airsar_v0", "render_modes": ["human", "ansi", "rgb_array"],
+                "is_parallelizable": True, "render_fps": 4}
+
+    def __init__(
+        self,
+        scenario: str | os.PathLike | Scenario | nx.Graph = "small",
+        n_responders: int = 1,
+        max_cycles: int | None = None,
+        sensor_range: int = 0,
+        detection_prob: float = 1.0,
+        render_mode: str | None = None,
+        end_on_responder_find: bool = False,
+    ) -> None:
+        EzPickle.__init__(self, scenario, n_responders, max_cycles, sensor_range, detection_prob,
+                          render_mode, end_on_responder_find)
+        _check_int("n_responders", n_responders, 1)
+        _check_int("sensor_range", sensor_range, 0)
+        if max_cycles is not None:
+            _check_int("max_cycles", max_cycles, 1)
+        if isinstance(detection_prob, bool) or not isinstance(detection_prob, (int, float)) or \
+                not 0.0 <= float(detection_prob) <= 1.0:
+            raise ValueError(f"detection_prob must be a probability in [0, 1], "
+                             f"got {detection_prob!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
+                             f"None, got {render_mode!r}")
+        self.scenario = make_scenario(scenario)
+        self.tables = self.scenario.tables
+        self.n_responders = int(n_responders)
+        self.max_cycles = int(max_cycles) if max_cycles is not None else self.scenario.max_steps
+        self.sensor_range = int(sensor_range)
+        self.detection_prob = float(detection_prob)
+        self.render_mode = render_mode
+        self.end_on_responder_find = bool(end_on_responder_find)
+
+        self.possible_agents = [DRONE] + [responder_name(k) for k in range(self.n_responders)]
+        self.agents: list[str] = []
+        n_nodes, n_actions = self.tables.n_nodes, self.tables.n_actions
+        width = self.n_responders + 2
+        self._observation_spaces = {
+            agent: gymnasium.spaces.Dict({
+                "observation": gymnasium.spaces.Box(UNSEEN, n_nodes - 1, (width,), np.int64),
+                "action_mask": gymnasium.spaces.Box(0, 1, (n_actions,), np.int8),
+            }) for agent in self.possible_agents}
+        self._action_spaces = {agent: gymnasium.spaces.Discrete(n_actions)
+                               for agent in self.possible_agents}
+        self.state_space = gymnasium.spaces.Box(0, max(n_nodes - 1, 1),
+                                                (2 + 2 * self.n_responders,), np.int64)
+        self._renderer: Renderer | None = None
+        self.np_random: np.random.Generator | None = None
+        self._positions = np.zeros(1 + self.n_responders, dtype=np.int64)
+        self._target = 0
+        self._believed = np.zeros(self.n_responders, dtype=np.int64)
+        self._steps = 0
+
+    # -- spaces ------------------------------------------------------------------------------
+    def observation_space(self, agent: str) -> gymnasium.spaces.Dict:
+        return self._observation_spaces[agent]
+
+    def action_space(self, agent: str) -> gymnasium.spaces.Discrete:
+        return self._action_spaces[agent]
+
+    # -- episode -----------------------------------------------------------------------------
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None or self.np_random is None:
+            self.np_random, _ = seeding.np_random(seed)
+        rng, sc, tb = self.np_random, self.scenario, self.tables
+        n = self.n_responders
+        target_k = int(rng.choice(len(sc.targets), p=sc.target_prior))
+        starts_k = rng.choice(len(sc.responder_starts), size=n, p=sc.responder_start_prior)
+        self._target = int(tb.target_index[target_k])
+        self._positions[0] = tb.index[sc.drone_start]
+        self._positions[1:] = [tb.index[sc.responder_starts[int(k)]] for k in starts_k]
+        if sc.believed_target == "prior":
+            believed_k = rng.choice(len(sc.targets), size=n, p=sc.target_prior)
+            self._believed[:] = tb.target_index[believed_k]
+        else:
+            self._believed[:] = self._target
+        self._apply_options(options or {})
+        self._steps = 0
+        self.agents = list(self.possible_agents)
+        observations, infos = self._observe()
+        if self.render_mode == "human":
+            self.render()
+        return observations, infos
+
+    def _apply_options(self, options: Mapping[str, Any]) -> None:
+        """Fix parts of the initial state; other keys are ignored (PettingZoo convention)."""
+        sc, tb = self.scenario, self.tables
+        if "target" in options:
+            target = options["target"]
+            if target not in sc.targets:
+                raise ValueError(f"reset option target={target!r} is not a candidate target of "
+                                 f"scenario {sc.name!r}")
+            self._target = tb.index[target]
+            if sc.believed_target == "true":
+                self._believed[:] = self._target
+        for key, column, allowed in (("responder_starts", self._positions[1:], None),
+                                     ("believed_targets", self._believed, sc.targets)):
+            if key not in options:
+                continue
+            nodes = list(options[key])
+            if len(nodes) != self.n_responders:
+                raise ValueError(f"reset option {key} needs {self.n_responders} nodes, "
+                                 f"got {len(nodes)}")
+            for node in nodes:
+                if node not in tb.index or (allowed is not None and node not in allowed):
+                    what = "a candidate target" if allowed is not None else "a node of the map"
+                    raise ValueError(f"reset option {key}: {node!r} is not {what}")
+            column[:] = [tb.index[node] for node in nodes]
+
+    def step(self, actions: Mapping[str, Any]):
+        if not self.agents:
+            raise ValueError("the episode is over; call reset() before step()")
+        unknown = set(actions) - set(self.agents)
+        if unknown:
+            raise ValueError(f"actions for agents not in the episode: {sorted(unknown)} "
+                             f"(live agents: {self.agents})")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"no action for {missing}; every live agent must act each step")
+        nxt = self.tables.action_next
+        for k, agent in enumerate(self.possible_agents):
+            action = self._action_index(agent, actions[agent])
+            self._positions[k] = nxt[self._positions[k], action]
+        self._steps += 1
+        found = bool(self._positions[0] == self._target)
+        if self.end_on_responder_find:
+            found |= bool(np.any(self._positions[1:] == self._target))
+        timed_out = not found and self._steps >= self.max_cycles
+        observations, infos = self._observe()
+        rewards = {a: 1.0 if found else 0.0 for a in self.agents}
+        terminations = {a: found for a in self.agents}
+        truncations = {a: timed_out for a in self.agents}
+        if found or timed_out:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _action_index(self, agent: str, action: Any) -> int:
+        value = action
+        if isinstance(value, np.ndarray) and value.size == 1:
+            value = value.reshape(()).item() if np.issubdtype(value.dtype, np.integer) else value
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise ValueError(f"action for {agent} must be an integer in "
+                             f"[0, {self.tables.n_actions}), got {action!r}")
+        if not 0 <= int(value) < self.tables.n_actions:
+            raise ValueError(f"action {int(value)} for {agent} is outside the action space "
+                             f"Discrete({self.tables.n_actions}) (actions: "
+                             f"{', '.join(self.tables.action_names)})")
+        return int(value)
+
+    # -- sensing -----------------------------------------------------------------------------
+    def _sees(self, observer: int, seen: int) -> bool:
+        if not self.tables.within(observer, seen, self.sensor_range):
+            return False
+        return self.detection_prob >= 1.0 or bool(self.np_random.random() < self.detection_prob)
+
+    def _observe(self) -> tuple[dict, dict]:
+        nodes, mask_table = self.tables.nodes, self.tables.action_mask
+        positions = [int(p) for p in self._positions]
+        observations, infos = {}, {}
+        for k, agent in enumerate(self.possible_agents):
+            if agent not in self.agents:
+                continue
+            here = positions[k]
+            vector = [here]
+            sightings: dict[str, Any] = {}
+            for j, other in enumerate(self.possible_agents):
+                if j == k:
+                    continue
+                seen = self._sees(here, positions[j])
+                vector.append(positions[j] if seen else UNSEEN)
+                sightings[other] = nodes[positions[j]] if seen else None
+            target_seen = self._sees(here, self._target)
+            sightings["target"] = nodes[self._target] if target_seen else None
+            info: dict[str, Any] = {"position": nodes[here], "sightings": sightings,
+                                    "step": self._steps}
+            if k == 0:
+                vector.append(self._target if target_seen else UNSEEN)
+            else:
+                believed = int(self._believed[k - 1])
+                vector.append(believed)
+                info["believed_target"] = nodes[believed]
+            observations[agent] = {"observation": np.array(vector, dtype=np.int64),
+                                   "action_mask": mask_table[here].copy()}
+            infos[agent] = info
+        return observations, infos
+
+    @property
+    def steps(self) -> int:
+        """Steps taken in the current (or just finished) episode."""
+        return self._steps
+
+    def state(self) -> np.ndarray:
+        """``[drone, responders..., target, believed targets...]`` as node indices."""
+        return np.concatenate([self._positions, [self._target], self._believed]).astype(np.int64)
+
+    # -- rendering ---------------------------------------------------------------------------
+    def render(self, mode: str | None = None, heatmap: Mapping | np.ndarray | None = None):
+        """Render in ``mode`` (default ``render_mode``); ``heatmap`` (node -> weight, or an
+        array over node indices) is drawn under the agents in ``rgb_array``."""
+        mode = mode or self.render_mode
+        if mode is None:
+            gymnasium.logger.warn("render() called with no render_mode; pass render_mode= to "
+                                  "the environment")
+            return None
+        if mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render mode must be one of {self.metadata['render_modes']}, "
+                             f"got {mode!r}")
+        if self._renderer is None:
+            self._renderer = Renderer(self.scenario)
+        drone, responders = int(self._positions[0]), [int(p) for p in self._positions[1:]]
+        if mode == "rgb_array":
+            return self._renderer.rgb(drone, responders, self._target, heatmap=heatmap)
+        text = self._renderer.ansi(drone, responders, self._target, step=self._steps)
+        if mode == "human":
+            print(text)
+            return None
+        return text
+
+    def close(self) -> None:
+        self._renderer = None
+
+
+def _check_int(name: str, value: Any, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+
+def parallel_env(**kwargs: Any) -> SearchRescueEnv:
+    """The parallel environment; see :class:`SearchRescueEnv` for the arguments."""
+    return SearchRescueEnv(**kwargs)
+
+
+def env(**kwargs: Any):
+    """The AEC form of :func:`parallel_env` (PettingZoo's ``parallel_to_aec``)."""
+    return parallel_to_aec(parallel_env(**kwargs))

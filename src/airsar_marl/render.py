@@ -1,0 +1,143 @@
+"""Pictures of an episode: a text map (``ansi``) and an RGB image (``rgb_array``) with an
+optional heatmap (e.g. the drone's belief) under the agents.
+
+Grids draw cell by cell; other graphs draw their nodes at ``pos`` (or a seeded layout) with
+their edges. Positions are node indices into the scenario's tables.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from airsar_marl.graphs import layout_positions
+from airsar_marl.scenario import Scenario
+
+WALL = np.array([60, 60, 60], dtype=np.uint8)
+FREE = np.array([245, 245, 245], dtype=np.uint8)
+HEAT = np.array([220, 40, 40], dtype=np.uint8)
+CANDIDATE = np.array([240, 200, 40], dtype=np.uint8)
+TARGET = np.array([30, 170, 60], dtype=np.uint8)
+DRONE = np.array([30, 90, 220], dtype=np.uint8)
+RESPONDER = np.array([240, 120, 20], dtype=np.uint8)
+EDGE = np.array([180, 180, 180], dtype=np.uint8)
+
+
+class Renderer:
+    """Draws one scenario; the layout of a non-grid graph is computed once."""
+
+    def __init__(self, scenario: Scenario, max_pixels: int = 512) -> None:
+        self.scenario = scenario
+        self.tables = scenario.tables
+        self.max_pixels = max_pixels
+        self.candidates = self.tables.target_index
+        if scenario.is_grid:
+            self.shape = tuple(scenario.graph.graph["shape"])
+            self.cells = np.array(self.tables.nodes, dtype=np.int64).reshape(-1, 2)
+        else:
+            layout = layout_positions(scenario.graph)
+            xy = np.array([layout[n] for n in self.tables.nodes], dtype=float)
+            xy -= xy.min(axis=0)
+            span = max(float(xy.max()), 1e-9)
+            side = max(64, min(max_pixels, 24 * int(np.sqrt(self.tables.n_nodes)) + 24))
+            self.side = side
+            self.points = np.round(6 + xy / span * (side - 13)).astype(np.int64)
+
+    # -- text --------------------------------------------------------------------------------
+    def ansi(self, drone: int, responders: Sequence[int], target: int | None,
+             step: int | None = None) -> str:
+        """``#`` wall, ``.`` free, ``o`` candidate, ``T`` target, ``D`` drone, digits
+        responders (``*`` for responder 10 and up); the drone hides what it stands on."""
+        nodes = self.tables.nodes
+        header = [] if step is None else [f"step {step}"]
+        legend = [f"drone_0 at {nodes[drone]!r}"] + [
+            f"responder_{k} at {nodes[p]!r}" for k, p in enumerate(responders)]
+        if target is not None:
+            legend.append(f"target at {nodes[target]!r}")
+        if not self.scenario.is_grid:
+            cand = ", ".join(repr(nodes[i]) for i in self.candidates)
+            return "\n".join([*header, *legend, f"candidates: {cand}"]) + "\n"
+        rows, cols = self.shape
+        grid = np.full((rows, cols), "#", dtype="<U1")
+        grid[self.cells[:, 0], self.cells[:, 1]] = "."
+        marks: list[tuple[int, str]] = [(int(i), "o") for i in self.candidates]
+        if target is not None:
+            marks.append((target, "T"))
+        marks += [(p, str(k) if k < 10 else "*") for k, p in reversed(list(enumerate(responders)))]
+        marks.append((drone, "D"))
+        for i, ch in marks:
+            r, c = self.cells[i]
+            grid[r, c] = ch
+        lines = ["".join(row) for row in grid]
+        return "\n".join([*header, *lines, "; ".join(legend)]) + "\n"
+
+    # -- image -------------------------------------------------------------------------------
+    def rgb(self, drone: int, responders: Sequence[int], target: int | None,
+            heatmap: Mapping | np.ndarray | None = None) -> np.ndarray:
+        """An HxWx3 uint8 image; ``heatmap`` maps nodes (or node indices, as an array) to
+        non-negative weights, drawn in red scaled to the largest."""
+        heat = self._heat_values(heatmap)
+        colours = np.repeat(FREE[None, :], self.tables.n_nodes, axis=0).astype(float)
+        if heat is not None:
+            peak = float(heat.max())
+            if peak > 0:
+                alpha = (heat / peak)[:, None] * 0.85
+                colours = colours * (1 - alpha) + HEAT[None, :] * alpha
+        colours = colours.astype(np.uint8)
+        colours[self.candidates] = CANDIDATE
+        if target is not None:
+            colours[target] = TARGET
+        if self.scenario.is_grid:
+            return self._grid_image(colours, drone, responders)
+        return self._graph_image(colours, drone, responders)
+
+    def _heat_values(self, heatmap: Mapping | np.ndarray | None) -> np.ndarray | None:
+        if heatmap is None:
+            return None
+        if isinstance(heatmap, Mapping):
+            heat = np.zeros(self.tables.n_nodes)
+            for node, value in heatmap.items():
+                if node not in self.tables.index:
+                    raise ValueError(f"heatmap names {node!r}, which is not a node of the map")
+                heat[self.tables.index[node]] = float(value)
+        else:
+            heat = np.asarray(heatmap, dtype=float)
+            if heat.shape != (self.tables.n_nodes,):
+                raise ValueError(f"a heatmap array needs one value per node "
+                                 f"({self.tables.n_nodes}), got shape {heat.shape}")
+        if not np.all(np.isfinite(heat)) or np.any(heat < 0):
+            raise ValueError("heatmap values must be finite and non-negative")
+        return heat
+
+    def _grid_image(self, colours: np.ndarray, drone: int, responders: Sequence[int]) -> np.ndarray:
+        rows, cols = self.shape
+        cell = int(np.clip(self.max_pixels // max(rows, cols), 2, 24))
+        img = np.empty((rows, cols, 3), dtype=np.uint8)
+        img[:] = WALL
+        img[self.cells[:, 0], self.cells[:, 1]] = colours
+        img = np.repeat(np.repeat(img, cell, axis=0), cell, axis=1)
+        inset = cell // 5
+        for i, colour in [*((p, RESPONDER) for p in responders), (drone, DRONE)]:
+            r, c = self.cells[i] * cell
+            img[r + inset:r + cell - inset, c + inset:c + cell - inset] = colour
+        return img
+
+    def _graph_image(self, colours: np.ndarray, drone: int, responders: Sequence[int]) -> np.ndarray:
+        side = self.side
+        img = np.full((side, side, 3), 255, dtype=np.uint8)
+        pts = self.points
+        neighbors = self.tables.neighbors
+        for i in range(self.tables.n_nodes):
+            for j in neighbors[i]:
+                if j > i:
+                    steps = int(np.abs(pts[j] - pts[i]).max()) + 1
+                    line = np.round(np.linspace(pts[i], pts[j], steps)).astype(np.int64)
+                    img[line[:, 0], line[:, 1]] = EDGE
+        for i in range(self.tables.n_nodes):
+            r, c = pts[i]
+            img[r - 2:r + 3, c - 2:c + 3] = colours[i]
+        for i, colour in [*((p, RESPONDER) for p in responders), (drone, DRONE)]:
+            r, c = pts[i]
+            img[r - 4:r + 5, c - 4:c + 5] = colour
+        return img

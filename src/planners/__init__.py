@@ -1,0 +1,2 @@
+"""The drone's beliefs, goal recognition, POMCP and baselines (DESIGN.md section 3). They arrive
+with the beliefs and planner issues."""
