@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import networkx as nx
@@ -54,8 +54,9 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
     ``responder_starts`` and ``believed_targets`` (nodes) to fix the initial state.
     """
 
-    metadata = {"name": "airsar_v0", "render_modes": ["human", "ansi", "rgb_array"],
-                "is_parallelizable": True, "render_fps": 4}
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "airsar_v0", "render_modes": ["human", "ansi", "rgb_array"],
+        "is_parallelizable": True, "render_fps": 4}
 
     def __init__(
         self,

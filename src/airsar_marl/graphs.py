@@ -226,7 +226,7 @@ def expand_edge_lengths(graph: nx.Graph) -> nx.Graph:
                 attrs["room"] = room
             if pu is not None and pv is not None:
                 frac = k / length
-                attrs["pos"] = tuple(a + (b - a) * frac for a, b in zip(pu, pv))
+                attrs["pos"] = tuple(a + (b - a) * frac for a, b in zip(pu, pv, strict=True))
             out.add_node(node, **attrs)
             chain.append(node)
         chain.append(v)

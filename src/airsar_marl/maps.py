@@ -11,6 +11,7 @@ target. Markers become the defaults of a scenario made from the map.
 from __future__ import annotations
 
 import os
+
 import networkx as nx
 import numpy as np
 
@@ -58,7 +59,8 @@ def _header_int(line: str, key: str, source: str, lineno: int) -> int:
     try:
         value = int(parts[1])
     except ValueError:
-        raise MapError(source, lineno, f"bad header: {key} {parts[1]!r} is not an integer") from None
+        raise MapError(source, lineno,
+                       f"bad header: {key} {parts[1]!r} is not an integer") from None
     if not 1 <= value <= MAX_SIDE:
         raise MapError(source, lineno, f"bad header: {key} must be 1..{MAX_SIDE}, got {value}")
     return value

@@ -14,8 +14,13 @@ from collections.abc import Callable, Hashable, Sequence
 import networkx as nx
 import numpy as np
 
-from airsar_marl.graphs import building_grid, cross_grid, prepare_graph, random_rooms_grid, \
-    square_grid
+from airsar_marl.graphs import (
+    building_grid,
+    cross_grid,
+    prepare_graph,
+    random_rooms_grid,
+    square_grid,
+)
 from airsar_marl.maps import describe_cell, load_map
 from airsar_marl.scenario import Scenario
 from airsar_marl.tables import GraphTables, bfs_distances

@@ -40,7 +40,7 @@ class Renderer:
             xy = np.array([layout[n] for n in self.tables.nodes], dtype=float)
             xy -= xy.min(axis=0)
             span = max(float(xy.max()), 1e-9)
-            side = max(64, min(max_pixels, 24 * int(np.sqrt(self.tables.n_nodes)) + 24))
+            side = max(256, min(max_pixels, 24 * int(np.sqrt(self.tables.n_nodes)) + 24))
             self.side = side
             self.points = np.round(6 + xy / span * (side - 13)).astype(np.int64)
 
@@ -85,12 +85,13 @@ class Renderer:
                 alpha = (heat / peak)[:, None] * 0.85
                 colours = colours * (1 - alpha) + HEAT[None, :] * alpha
         colours = colours.astype(np.uint8)
-        colours[self.candidates] = CANDIDATE
+        # Candidates and the target are framed, not filled, so the heatmap stays visible there.
+        frames = [(int(i), CANDIDATE) for i in self.candidates]
         if target is not None:
-            colours[target] = TARGET
+            frames.append((target, TARGET))
         if self.scenario.is_grid:
-            return self._grid_image(colours, drone, responders)
-        return self._graph_image(colours, drone, responders)
+            return self._grid_image(colours, frames, drone, responders)
+        return self._graph_image(colours, frames, drone, responders)
 
     def _heat_values(self, heatmap: Mapping | np.ndarray | None) -> np.ndarray | None:
         if heatmap is None:
@@ -110,20 +111,28 @@ class Renderer:
             raise ValueError("heatmap values must be finite and non-negative")
         return heat
 
-    def _grid_image(self, colours: np.ndarray, drone: int, responders: Sequence[int]) -> np.ndarray:
+    def _grid_image(self, colours: np.ndarray, frames: list, drone: int,
+                    responders: Sequence[int]) -> np.ndarray:
         rows, cols = self.shape
         cell = int(np.clip(self.max_pixels // max(rows, cols), 2, 24))
         img = np.empty((rows, cols, 3), dtype=np.uint8)
         img[:] = WALL
         img[self.cells[:, 0], self.cells[:, 1]] = colours
         img = np.repeat(np.repeat(img, cell, axis=0), cell, axis=1)
+        border = max(1, cell // 8)
+        for i, colour in frames:
+            r, c = self.cells[i] * cell
+            block = img[r:r + cell, c:c + cell]
+            block[:border], block[-border:] = colour, colour
+            block[:, :border], block[:, -border:] = colour, colour
         inset = cell // 5
         for i, colour in [*((p, RESPONDER) for p in responders), (drone, DRONE)]:
             r, c = self.cells[i] * cell
             img[r + inset:r + cell - inset, c + inset:c + cell - inset] = colour
         return img
 
-    def _graph_image(self, colours: np.ndarray, drone: int, responders: Sequence[int]) -> np.ndarray:
+    def _graph_image(self, colours: np.ndarray, frames: list, drone: int,
+                     responders: Sequence[int]) -> np.ndarray:
         side = self.side
         img = np.full((side, side, 3), 255, dtype=np.uint8)
         pts = self.points
@@ -134,6 +143,9 @@ class Renderer:
                     steps = int(np.abs(pts[j] - pts[i]).max()) + 1
                     line = np.round(np.linspace(pts[i], pts[j], steps)).astype(np.int64)
                     img[line[:, 0], line[:, 1]] = EDGE
+        for i, colour in frames:
+            r, c = pts[i]
+            img[r - 3:r + 4, c - 3:c + 4] = colour
         for i in range(self.tables.n_nodes):
             r, c = pts[i]
             img[r - 2:r + 3, c - 2:c + 3] = colours[i]

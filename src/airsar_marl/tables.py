@@ -70,7 +70,7 @@ class GraphTables:
         self.next_hop = np.stack([self._next_hop(d) for d in self.target_dist]) \
             if self.targets else np.zeros((0, self.n_nodes), dtype=np.int8)
         self._rows: dict[int, np.ndarray] = {int(t): row for t, row in
-                                             zip(self.target_index, self.target_dist)}
+                                             zip(self.target_index, self.target_dist, strict=True)}
         for node in sources:
             i = self.index[node]
             if i not in self._rows:

@@ -10,7 +10,7 @@ import networkx as nx
 import numpy as np
 
 import airsar_marl
-from airsar_marl import DRONE, MapError, load_map, make_scenario, parallel_env
+from airsar_marl import DRONE, PRESETS, MapError, load_map, make_scenario, parallel_env
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -98,7 +98,7 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
         while env.agents:
             actions = {a: int(action_rng.choice(np.flatnonzero(observations[a]["action_mask"])))
                        for a in env.agents}
-            observations, rewards, terms, _, infos = env.step(actions)
+            observations, _, terms, _, infos = env.step(actions)
             success = terms[DRONE]
             sightings += not success and any(
                 v is not None for k, v in infos[DRONE]["sightings"].items() if k != "target")
@@ -117,6 +117,39 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
                    f"random responder(s): success {summary['success_rate']:.2f}, mean steps "
                    f"{summary['mean_steps']:.2f} (limit {env.max_cycles}), responder sightings "
                    f"{sightings}, {elapsed:.2f} s")
+
+
+@main.group()
+def bench() -> None:
+    """Benchmarks that print medians (speed is measured here, never in tests)."""
+
+
+@bench.command("maps")
+@click.argument("specs", nargs=-1)
+@click.option("--repeats", default=5, show_default=True, type=click.IntRange(min=1))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON list of objects.")
+def bench_maps(specs: tuple[str, ...], repeats: int, as_json: bool) -> None:
+    """Map loading, scenario and graph-table building for SPECS (presets or map files;
+    default: every preset)."""
+    from evaluation.bench import bench_map
+
+    rows = []
+    for spec in specs or tuple(PRESETS):
+        try:
+            rows.append(bench_map(spec, repeats))
+        except (ValueError, MapError) as exc:
+            raise click.ClickException(str(exc)) from None
+    if as_json:
+        click.echo(json.dumps(rows))
+        return
+    click.echo(f"{'case':<28}{'nodes':>8}{'targets':>8}{'load ms':>10}{'scenario ms':>13}"
+               f"{'tables ms':>11}{'tables MiB':>12}{'peak MiB':>10}")
+    for r in rows:
+        load = "-" if r["load_ms"] is None else f"{r['load_ms']:.1f}"
+        click.echo(f"{r['case']:<28}{r['nodes']:>8}{r['targets']:>8}{load:>10}"
+                   f"{r['scenario_ms']:>13.1f}{r['tables_ms']:>11.1f}{r['tables_mib']:>12.2f}"
+                   f"{r['peak_python_mib']:>10.1f}")
+    click.echo(f"(medians of {repeats} runs; scenario includes loading the map)")
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from airsar_marl import MapError, load_map, parse_ascii, parse_movingai
-from tests.conftest import shared_maps
+from shared_data import shared_maps
 
 MOVINGAI_CHARS = ".GS@OTW"
 PASSABLE = set(".GS")

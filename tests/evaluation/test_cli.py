@@ -1,0 +1,65 @@
+from __future__ import annotations
+
+import json
+
+from click.testing import CliRunner
+
+from evaluation.cli import main
+
+
+def run(*args: str):
+    return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+def test_help_on_every_verb():
+    for verb in ([], ["maps"], ["maps", "show"], ["env"], ["env", "demo"], ["bench"],
+                 ["bench", "maps"]):
+        result = run(*verb, "--help")
+        assert result.exit_code == 0 and "Usage" in result.output
+
+
+def test_maps_show(tmp_path):
+    path = tmp_path / "m.txt"
+    path.write_text("D..\n.#T\n")
+    result = run("maps", "show", str(path))
+    assert result.exit_code == 0
+    assert "2 rows x 3 columns, 5 passable cells" in result.output
+    assert "...\n.#." in result.output
+    assert "drone markers: [(0, 0)]" in result.output
+
+
+def test_maps_show_reports_bad_maps(tmp_path):
+    path = tmp_path / "bad.map"
+    path.write_text("type octile\nheight 2\nwidth 2\nmap\n..\n.\n")
+    result = CliRunner().invoke(main, ["maps", "show", str(path)])
+    assert result.exit_code == 1
+    assert f"{path}:6: ragged row" in result.output
+
+
+def test_maps_show_shared_map(maps_dir):
+    result = run("maps", "show", str(maps_dir / "maze" / "maze-32-32-2.map"))
+    assert result.exit_code == 0 and "666 passable cells" in result.output
+
+
+def test_env_demo_json_is_a_real_summary():
+    result = run("env", "demo", "--episodes", "40", "--seed", "3", "--json")
+    summary = json.loads(result.output)
+    assert summary["episodes"] == 40 and 0.0 <= summary["success_rate"] <= 1.0
+    assert 1 <= summary["mean_steps"] <= 16
+    again = json.loads(run("env", "demo", "--episodes", "40", "--seed", "3", "--json").output)
+    assert {k: v for k, v in again.items() if k != "seconds"} == \
+        {k: v for k, v in summary.items() if k != "seconds"}
+
+
+def test_env_demo_shows_frames_and_rejects_bad_input():
+    result = run("env", "demo", "--scenario", "building", "--responders", "2")
+    assert result.exit_code == 0 and "step 0" in result.output and "D" in result.output
+    bad = CliRunner().invoke(main, ["env", "demo", "--scenario", "nowhere"])
+    assert bad.exit_code == 1 and "unknown scenario 'nowhere'" in bad.output
+    bad = CliRunner().invoke(main, ["env", "demo", "--responders", "0"])
+    assert bad.exit_code == 1 and "n_responders" in bad.output
+
+
+def test_bench_maps_json():
+    rows = json.loads(run("bench", "maps", "small", "--repeats", "1", "--json").output)
+    assert rows[0]["case"] == "small" and rows[0]["nodes"] == 25
