@@ -9,6 +9,7 @@ import tracemalloc
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import responders
 from airsar_marl import load_map, make_scenario
 
 
@@ -63,3 +64,23 @@ def bench_map(spec: str, repeats: int = 5) -> dict[str, object]:
         "peak_python_mib": round(peak, 1),
         "repeats": repeats,
     }
+
+
+def bench_responders(spec: str, repeats: int = 5) -> list[dict[str, object]]:
+    """Compile time and table size of every responder model on one scenario (tables of a
+    fresh model each run, so nothing is cached)."""
+    sc = make_scenario(spec)
+    _ = sc.tables
+    configs = [{"model": name} for name in responders.MODELS]
+    configs.insert(2, {"model": "noisy_rational", "gamma": 0.1})
+    rows = []
+    for cfg in configs:
+        timing = Timing.of(lambda cfg=cfg: responders.from_config(cfg).compile(sc), repeats)
+        compiled = responders.from_config(cfg).compile(sc)
+        params = {k: v for k, v in cfg.items() if k != "model"}
+        label = cfg["model"] + "".join(f" {k}={v}" for k, v in params.items())
+        rows.append({"case": f"{sc.name}: {label}", "model": cfg["model"], "params": params,
+                     "modes": compiled.n_modes, "slots": compiled.n_slots,
+                     "compile_ms": round(timing.median_ms, 2),
+                     "tables_mib": round(compiled.nbytes() / 2**20, 2), "repeats": repeats})
+    return rows

@@ -152,5 +152,27 @@ def bench_maps(specs: tuple[str, ...], repeats: int, as_json: bool) -> None:
     click.echo(f"(medians of {repeats} runs; scenario includes loading the map)")
 
 
+@bench.command("responders")
+@click.option("--scenario", default="random64", show_default=True)
+@click.option("--repeats", default=5, show_default=True, type=click.IntRange(min=1))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON list of objects.")
+def bench_responders_cmd(scenario: str, repeats: int, as_json: bool) -> None:
+    """Compile time and table size of every responder model on SCENARIO."""
+    from evaluation.bench import bench_responders
+
+    try:
+        rows = bench_responders(scenario, repeats)
+    except (ValueError, MapError) as exc:
+        raise click.ClickException(str(exc)) from None
+    if as_json:
+        click.echo(json.dumps(rows))
+        return
+    click.echo(f"{'case':<42}{'modes':>7}{'slots':>7}{'compile ms':>12}{'tables MiB':>12}")
+    for r in rows:
+        click.echo(f"{r['case']:<42}{r['modes']:>7}{r['slots']:>7}{r['compile_ms']:>12.1f}"
+                   f"{r['tables_mib']:>12.2f}")
+    click.echo(f"(medians of {repeats} runs)")
+
+
 if __name__ == "__main__":
     main()

@@ -1,3 +1,50 @@
 """Responder behaviour models: each is both a policy for a responder agent and the generative
-model the drone's filters and planner simulate (DESIGN.md section 2). Models arrive with the
-issue "Pluggable responder behaviour models"."""
+model that the drone's filters and planner simulate (DESIGN.md section 2).
+
+``responders.make("goal_seeker", p_still=0.5)`` or ``responders.from_config({"model":
+"noisy_rational", "beta": 2})``; ``MODELS`` lists them. ``DroneGymEnv`` lets models act for the
+responders and gives the drone a single-agent Gymnasium environment.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+from responders.base import CompiledModel, ResponderModel
+from responders.fitting import FitResult, fit, log_likelihood, trajectory_log_likelihood
+from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
+from responders.gym_env import DroneGymEnv
+from responders.misinformed import Misinformed
+from responders.noisy_rational import NoisyRational
+from responders.policy import ResponderPolicy
+from responders.random_walk import RandomWalk
+from responders.registry import MODELS, from_config, make, parameters
+from responders.sweeper import Sweeper
+
+#: ``gymnasium.make(GYM_ID, scenario=..., responders=...)`` builds a :class:`DroneGymEnv`.
+GYM_ID = "airsar/Drone-v0"
+if GYM_ID not in gymnasium.registry:
+    gymnasium.register(id=GYM_ID, entry_point="responders.gym_env:DroneGymEnv")
+
+__all__ = [
+    "GYM_ID",
+    "MODELS",
+    "CompiledModel",
+    "DroneGymEnv",
+    "FitResult",
+    "GoalSeeker",
+    "Hesitant",
+    "Lazy",
+    "Misinformed",
+    "NoisyRational",
+    "RandomWalk",
+    "ResponderModel",
+    "ResponderPolicy",
+    "Sweeper",
+    "fit",
+    "from_config",
+    "log_likelihood",
+    "make",
+    "parameters",
+    "trajectory_log_likelihood",
+]

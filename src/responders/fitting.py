@@ -1,0 +1,141 @@
+"""Likelihood of recorded responder trajectories under a model, and maximum-likelihood fits.
+
+A trajectory is the sequence of nodes one responder occupied, one per step, together with the
+target it believed in. Hidden modes are summed out exactly with the forward algorithm over the
+compiled tables, so what is fitted is the model the drone simulates.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Hashable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from airsar_marl import Scenario
+from responders.base import ResponderModel, target_index
+from responders.registry import from_config
+
+Node = Hashable
+Trajectory = tuple[Sequence[Node], Node]
+
+#: Search bounds of continuous parameters (a probability stays off 0 and 1, where the
+#: likelihood of a noisy trajectory can vanish).
+DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
+    "p_still": (1e-4, 1 - 1e-4), "p_direct": (1e-4, 1 - 1e-4), "p_back": (1e-4, 1 - 1e-4),
+    "gamma": (1e-4, 1 - 1e-4), "beta": (1e-3, 50.0),
+}
+
+
+def trajectory_log_likelihood(model: ResponderModel, scenario: Scenario,
+                              nodes: Sequence[Node], target: Node) -> float:
+    """log P(nodes[1:] | nodes[0], target) under ``model`` (``-inf`` if impossible)."""
+    if len(nodes) == 0:
+        raise ValueError("a trajectory needs at least its start node")
+    tb = scenario.tables
+    for t, node in enumerate(nodes):
+        if node not in tb.index:
+            raise ValueError(f"trajectory step {t}: {node!r} is not a node of scenario "
+                             f"{scenario.name!r}")
+    compiled = model.compile(scenario)
+    k = target_index(scenario, target)
+    alpha = np.zeros(compiled.n_modes)
+    for m, p in model.initial_modes(scenario, nodes[0], target).items():
+        alpha[m] = p
+    total = 0.0
+    for here, there in itertools.pairwise(nodes):
+        i, j = tb.index[here], tb.index[there]
+        nxt = np.zeros_like(alpha)
+        for m in np.flatnonzero(alpha > 0):
+            hits = (compiled.next_node[k, m, i] == j) & (compiled.prob[k, m, i] > 0)
+            np.add.at(nxt, compiled.next_mode[k, m, i, hits],
+                      alpha[m] * compiled.prob[k, m, i, hits])
+        norm = float(nxt.sum())
+        if norm <= 0.0:
+            return -math.inf
+        total += math.log(norm)
+        alpha = nxt / norm
+    return total
+
+
+def log_likelihood(model: ResponderModel, scenario: Scenario,
+                   trajectories: Iterable[Trajectory]) -> float:
+    """Sum of :func:`trajectory_log_likelihood` over ``(nodes, believed target)`` pairs."""
+    return sum(trajectory_log_likelihood(model, scenario, nodes, target)
+               for nodes, target in trajectories)
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """A maximum-likelihood fit: the fitted model, its parameters, the log-likelihood and
+    standard errors from the observed information (inverse Hessian of -log L)."""
+
+    model: ResponderModel
+    params: dict[str, float]
+    log_likelihood: float
+    stderr: dict[str, float]
+    n_steps: int
+
+
+def fit(model: ResponderModel | str | Mapping[str, object], scenario: Scenario,
+        trajectories: Iterable[Trajectory], params: Sequence[str],
+        bounds: Mapping[str, tuple[float, float]] | None = None) -> FitResult:
+    """Fit the continuous ``params`` of ``model`` (others stay as given) by maximum likelihood.
+
+    ``model`` gives the starting point and the fixed parameters.
+    """
+    base = from_config(model)
+    data = [(list(nodes), target) for nodes, target in trajectories]
+    if not data:
+        raise ValueError("fit needs at least one trajectory")
+    known = base.params()
+    for name in params:
+        if name not in known or not isinstance(known[name], (int, float)):
+            raise ValueError(f"{base.name} has no continuous parameter {name!r}; its "
+                             f"parameters: {', '.join(known)}")
+    limits = [(bounds or {}).get(name, DEFAULT_BOUNDS.get(name, (-np.inf, np.inf)))
+              for name in params]
+
+    def with_values(x: np.ndarray) -> ResponderModel:
+        return dataclasses.replace(base, **{n: float(v) for n, v in zip(params, x, strict=True)})
+
+    def neg_ll(x: np.ndarray) -> float:
+        ll = log_likelihood(with_values(x), scenario, data)
+        return 1e12 if not math.isfinite(ll) else -ll
+
+    x0 = np.clip([float(known[n]) for n in params], [lo for lo, _ in limits],
+                 [hi for _, hi in limits])
+    result = minimize(neg_ll, x0, method="L-BFGS-B", bounds=limits)
+    best = result.x
+    hessian = _hessian(neg_ll, best, limits)
+    try:
+        cov = np.linalg.inv(hessian)
+        stderr = {n: float(math.sqrt(cov[i, i])) if cov[i, i] > 0 else math.inf
+                  for i, n in enumerate(params)}
+    except np.linalg.LinAlgError:
+        stderr = dict.fromkeys(params, math.inf)
+    return FitResult(with_values(best), {n: float(v) for n, v in zip(params, best, strict=True)},
+                     -float(result.fun), stderr, sum(len(nodes) - 1 for nodes, _ in data))
+
+
+def _hessian(f, x: np.ndarray, limits: Sequence[tuple[float, float]]) -> np.ndarray:
+    """Central-difference Hessian, with steps kept inside the bounds."""
+    n = len(x)
+    steps = np.array([1e-4 * max(1.0, abs(v)) for v in x])
+    for i, (lo, hi) in enumerate(limits):
+        steps[i] = max(min(steps[i], (x[i] - lo) / 2, (hi - x[i]) / 2), 1e-7)
+    h = np.zeros((n, n))
+    f0 = f(x)
+    for i in range(n):
+        for j in range(i, n):
+            ei, ej = np.eye(n)[i] * steps[i], np.eye(n)[j] * steps[j]
+            if i == j:
+                h[i, i] = (f(x + ei) - 2 * f0 + f(x - ei)) / steps[i] ** 2
+            else:
+                h[i, j] = h[j, i] = (f(x + ei + ej) - f(x + ei - ej) - f(x - ei + ej)
+                                     + f(x - ei - ej)) / (4 * steps[i] * steps[j])
+    return h

@@ -1,0 +1,88 @@
+"""The drone's view as a single-agent Gymnasium environment, responders driven by models."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium
+import networkx as nx
+import numpy as np
+
+from airsar_marl import DRONE, Scenario, SearchRescueEnv, responder_name
+from responders.base import ResponderModel
+from responders.policy import ResponderPolicy
+from responders.registry import from_config
+
+ModelSpec = str | Mapping[str, object] | ResponderModel
+
+
+class DroneGymEnv(gymnasium.Env):
+    """The search for one drone policy: every responder of the team acts by its model.
+
+    Args:
+        scenario: as for :class:`airsar_marl.SearchRescueEnv`.
+        responders: one model spec (name, config dict or model) for the whole team, or one per
+            responder; the team size is the number of specs given, or ``n_responders``.
+        n_responders: team size when ``responders`` is a single spec (default 1).
+        **env_kwargs: ``max_cycles``, ``sensor_range``, ``detection_prob``, ``render_mode``,
+            ``end_on_responder_find``, passed to the environment.
+
+    Observation and action spaces are the drone's. ``reset(seed=s)`` fixes the environment and
+    the responders' draws alike.
+    """
+
+    def __init__(self, scenario: str | os.PathLike | Scenario | nx.Graph = "small",
+                 responders: ModelSpec | Sequence[ModelSpec] = "goal_seeker",
+                 n_responders: int | None = None, **env_kwargs: Any) -> None:
+        if isinstance(responders, (str, Mapping, ResponderModel)):
+            specs = [responders] * (1 if n_responders is None else n_responders)
+        else:
+            specs = list(responders)
+            if n_responders is not None and n_responders != len(specs):
+                raise ValueError(f"n_responders={n_responders} but {len(specs)} responder "
+                                 "models were given")
+        self.models = [from_config(spec) for spec in specs]
+        self.env = SearchRescueEnv(scenario=scenario, n_responders=len(self.models),
+                                   **env_kwargs)
+        self.scenario = self.env.scenario
+        self.policies = [ResponderPolicy(m, self.scenario) for m in self.models]
+        self.observation_space = self.env.observation_space(DRONE)
+        self.action_space = self.env.action_space(DRONE)
+        self.render_mode = self.env.render_mode
+        self.metadata = {"render_modes": self.env.metadata["render_modes"],
+                         "render_fps": self.env.metadata["render_fps"]}
+        self._observations: dict = {}
+        self._responder_rng: np.random.Generator | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        env_seed, responder_seed = (int(x) for x in self.np_random.integers(2**63, size=2))
+        self._responder_rng = np.random.default_rng(responder_seed)
+        self._observations, infos = self.env.reset(seed=env_seed, options=options)
+        for k, policy in enumerate(self.policies):
+            policy.reset(self._observations[responder_name(k)], self._responder_rng)
+        return self._observations[DRONE], self._info(infos)
+
+    def step(self, action: Any):
+        if self._responder_rng is None:
+            raise RuntimeError("call reset() before step()")
+        actions = {DRONE: action}
+        for k, policy in enumerate(self.policies):
+            agent = responder_name(k)
+            actions[agent] = policy.act(self._observations[agent], self._responder_rng)
+        self._observations, rewards, terms, truncs, infos = self.env.step(actions)
+        return (self._observations[DRONE], rewards[DRONE], terms[DRONE], truncs[DRONE],
+                self._info(infos))
+
+    def _info(self, infos: dict) -> dict:
+        info = dict(infos[DRONE])
+        info["responders"] = {name: infos[name]["position"] for name in infos if name != DRONE}
+        return info
+
+    def render(self):
+        return self.env.render()
+
+    def close(self) -> None:
+        self.env.close()

@@ -1,0 +1,41 @@
+"""A responder that carries no information about the target."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from airsar_marl import Scenario
+from responders.base import Node, ResponderModel
+
+
+@dataclass(frozen=True)
+class RandomWalk(ResponderModel):
+    """Uniform over staying and every neighbour, whatever the target: a drone that reads
+    intentions into this responder can only be misled. One mode, no parameters."""
+
+    name: ClassVar[str] = "random_walk"
+
+    def n_modes(self, scenario: Scenario) -> int:
+        return 1
+
+    def initial_modes(self, scenario: Scenario, node: Node, target: Node) -> dict[int, float]:
+        return {0: 1.0}
+
+    def transition(self, scenario: Scenario, node: Node, target: Node,
+                   mode: int = 0) -> dict[tuple[Node, int], float]:
+        if mode != 0:
+            raise ValueError(f"{self.name} has one mode (0), got mode {mode!r}")
+        options = [node, *scenario.graph.neighbors(node)]
+        return {(w, 0): 1.0 / len(options) for w in options}
+
+    def _compile(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        tb = scenario.tables
+        mask = tb.action_mask.astype(float)
+        per_state = mask / mask.sum(axis=1, keepdims=True)
+        shape = (len(scenario.targets), 1, tb.n_nodes, tb.n_actions)
+        prob = np.broadcast_to(per_state, shape)
+        action = np.broadcast_to(np.arange(tb.n_actions), shape)
+        return action, np.zeros(shape, dtype=np.int32), prob

@@ -1,0 +1,56 @@
+"""Responder models by name, from keyword arguments or config dicts."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+
+from responders.base import ResponderModel
+from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
+from responders.misinformed import Misinformed
+from responders.noisy_rational import NoisyRational
+from responders.random_walk import RandomWalk
+from responders.sweeper import Sweeper
+
+MODELS: dict[str, type[ResponderModel]] = {
+    cls.name: cls for cls in (GoalSeeker, NoisyRational, RandomWalk, Misinformed, Sweeper,
+                              Lazy, Hesitant)
+}
+
+
+def parameters(name: str) -> dict[str, object]:
+    """A model's parameters and their defaults."""
+    cls = _model_class(name)
+    return {f.name: f.default for f in dataclasses.fields(cls) if f.init}
+
+
+def _model_class(name: str) -> type[ResponderModel]:
+    try:
+        return MODELS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown responder model {name!r}; known models: "
+                         f"{', '.join(MODELS)}") from None
+
+
+def make(name: str, **params: object) -> ResponderModel:
+    """``make("goal_seeker", p_still=0.5)``: a model by registry name."""
+    cls = _model_class(name)
+    allowed = parameters(name)
+    unknown = sorted(set(params) - set(allowed))
+    if unknown:
+        listed = ", ".join(allowed) or "none"
+        raise ValueError(f"responder model {name!r} has no parameter {unknown[0]!r}; "
+                         f"its parameters: {listed}")
+    return cls(**params)
+
+
+def from_config(config: Mapping[str, object] | str | ResponderModel) -> ResponderModel:
+    """A model from ``{"model": "noisy_rational", "beta": 2}``, a bare name, or a model."""
+    if isinstance(config, ResponderModel):
+        return config
+    if isinstance(config, str):
+        return make(config)
+    if not isinstance(config, Mapping) or "model" not in config:
+        raise ValueError(f"a responder config is a mapping with a 'model' key, got {config!r}")
+    params = {k: v for k, v in config.items() if k != "model"}
+    return make(str(config["model"]), **params)  # type: ignore[arg-type]
