@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import networkx as nx
@@ -33,6 +33,10 @@ class DroneGymEnv(gymnasium.Env):
     the responders' draws alike.
     """
 
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": SearchRescueEnv.metadata["render_modes"],
+        "render_fps": SearchRescueEnv.metadata["render_fps"]}
+
     def __init__(self, scenario: str | os.PathLike | Scenario | nx.Graph = "small",
                  responders: ModelSpec | Sequence[ModelSpec] = "goal_seeker",
                  n_responders: int | None = None, **env_kwargs: Any) -> None:
@@ -51,8 +55,6 @@ class DroneGymEnv(gymnasium.Env):
         self.observation_space = self.env.observation_space(DRONE)
         self.action_space = self.env.action_space(DRONE)
         self.render_mode = self.env.render_mode
-        self.metadata = {"render_modes": self.env.metadata["render_modes"],
-                         "render_fps": self.env.metadata["render_fps"]}
         self._observations: dict = {}
         self._responder_rng: np.random.Generator | None = None
 

@@ -16,16 +16,18 @@ from responders import DroneGymEnv, ResponderPolicy
 @pytest.mark.parametrize("spec", ["goal_seeker", {"model": "noisy_rational", "gamma": 0.1},
                                   "sweeper", "misinformed"])
 def test_passes_gymnasium_env_checker(spec):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        check_env(DroneGymEnv("small", spec), skip_render_check=True)
-    check_env(DroneGymEnv("small", spec, render_mode="rgb_array"))
+    check_env(DroneGymEnv("small", spec), skip_render_check=True)
+    with_spec = gymnasium.make(responders.GYM_ID, scenario="small", responders=spec,
+                               render_mode="rgb_array").unwrapped
+    check_env(with_spec)  # with a spec it also renders in every declared mode
 
 
 def test_gymnasium_make_builds_it():
     env = gymnasium.make(responders.GYM_ID, scenario="small", responders="lazy",
                          render_mode="ansi")
-    check_env(env.unwrapped)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # every render mode is declared and checked
+        check_env(env.unwrapped)
     env.reset(seed=0)
     assert "step 0" in env.render()
 
