@@ -9,8 +9,18 @@ import tracemalloc
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
+import planners
 import responders
-from airsar_marl import load_map, make_scenario
+from airsar_marl import (
+    DRONE,
+    load_map,
+    make_scenario,
+    parallel_env,
+    responder_name,
+    scenario_from_graph,
+)
 
 
 @dataclass(frozen=True)
@@ -83,4 +93,69 @@ def bench_responders(spec: str, repeats: int = 5) -> list[dict[str, object]]:
                      "modes": compiled.n_modes, "slots": compiled.n_slots,
                      "compile_ms": round(timing.median_ms, 2),
                      "tables_mib": round(compiled.nbytes() / 2**20, 2), "repeats": repeats})
+    return rows
+
+
+def random64_six_targets(seed: int = 0):
+    """``random64`` with one candidate per room (6), the setting of the beliefs benchmark."""
+    base = make_scenario("random64", seed=seed)
+    return scenario_from_graph(base.graph, drone_start=base.drone_start,
+                               responder_starts=base.responder_starts, targets="per_room",
+                               max_steps=base.max_steps, seed=seed, name="random64-6")
+
+
+def _episode_observations(scenario, model, n_responders: int, seed: int, steps: int):
+    """(action, drone observation) pairs of one episode: a random drone, responders by
+    ``model``; only the observations a belief would be updated with."""
+    env = parallel_env(scenario=scenario, n_responders=n_responders, max_cycles=steps)
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    policies = [responders.ResponderPolicy(model, scenario) for _ in range(n_responders)]
+    for r, policy in enumerate(policies):
+        policy.reset(obs[responder_name(r)], rng)
+    out = []
+    while env.agents:
+        action = int(rng.choice(np.flatnonzero(obs[DRONE]["action_mask"])))
+        actions = {DRONE: action}
+        for r, policy in enumerate(policies):
+            actions[responder_name(r)] = policy.act(obs[responder_name(r)], rng)
+        obs, *_ = env.step(actions)
+        out.append((action, obs[DRONE]["observation"].copy()))
+    return out
+
+
+def bench_beliefs(episodes: int = 3, steps: int = 100) -> list[dict[str, object]]:
+    """Median time of one belief update on random64 with 6 targets, over every step of
+    ``episodes`` episodes (a random drone; goal-seeker responders), and of the recogniser."""
+    sc = random64_six_targets()
+    model = responders.make("goal_seeker")
+    rows = []
+    cases = [("cF", 1, {}), ("cF", 2, {}), ("cF", 3, {}), ("aF", 1, {}), ("aF", 3, {}),
+             ("particles", 1, {"n_particles": 1000})]
+    traces = {n: [_episode_observations(sc, model, n, seed, steps) for seed in range(episodes)]
+              for n in (1, 2, 3)}
+    warm = planners.make_belief("cF", sc, [model])  # compile the kernels outside the timing
+    warm.update(*traces[1][0][0])
+    for name, n, params in cases:
+        times, support = [], []
+        for trace in traces[n]:
+            belief = planners.make_belief(name, sc, [model] * n, **params)
+            for action, obs in trace:
+                start = time.perf_counter()
+                belief.update(action, obs)
+                times.append((time.perf_counter() - start) * 1000)
+                if hasattr(belief, "factors"):
+                    support.append(sum(len(f.codes) for f in belief.factors))
+        rows.append({"case": f"{name} update, {n} responder(s)", "belief": name,
+                     "responders": n, "median_ms": round(statistics.median(times), 4),
+                     "p90_ms": round(float(np.percentile(times, 90)), 4),
+                     "updates": len(times),
+                     "mean_support": round(float(np.mean(support)), 1) if support else None})
+    recognizer = planners.CostGoalRecognizer(sc)
+    tb = sc.tables
+    path = [tb.index[sc.responder_starts[0]], tb.index[sc.targets[0]]]
+    timing = Timing.of(lambda: recognizer.posterior_weights(path), 200)
+    rows.append({"case": "cost-based recogniser posterior", "belief": "recogniser",
+                 "responders": 1, "median_ms": round(timing.median_ms, 4),
+                 "p90_ms": None, "updates": 200, "mean_support": None})
     return rows

@@ -174,5 +174,26 @@ def bench_responders_cmd(scenario: str, repeats: int, as_json: bool) -> None:
     click.echo(f"(medians of {repeats} runs)")
 
 
+@bench.command("beliefs")
+@click.option("--episodes", default=3, show_default=True, type=click.IntRange(min=1))
+@click.option("--steps", default=100, show_default=True, type=click.IntRange(min=1))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON list of objects.")
+def bench_beliefs_cmd(episodes: int, steps: int, as_json: bool) -> None:
+    """One belief update (cF, aF, particles) on random64 with 6 targets, and the recogniser."""
+    from evaluation.bench import bench_beliefs
+
+    rows = bench_beliefs(episodes, steps)
+    if as_json:
+        click.echo(json.dumps(rows))
+        return
+    click.echo(f"{'case':<36}{'median ms':>11}{'p90 ms':>9}{'updates':>9}{'support':>9}")
+    for r in rows:
+        p90 = "-" if r["p90_ms"] is None else f"{r['p90_ms']:.3f}"
+        support = "-" if r["mean_support"] is None else f"{r['mean_support']:.0f}"
+        click.echo(f"{r['case']:<36}{r['median_ms']:>11.3f}{p90:>9}{r['updates']:>9}"
+                   f"{support:>9}")
+    click.echo("(random64, one candidate per room; random drone, goal-seeker responders)")
+
+
 if __name__ == "__main__":
     main()

@@ -107,6 +107,11 @@ class ResponderModel(ABC):
     def initial_modes(self, scenario: Scenario, node: Node, target: Node) -> dict[int, float]:
         """The mode distribution of a responder starting at ``node`` believing ``target``."""
 
+    def modes_found_at(self, scenario: Scenario, node: Node, target: Node) -> dict[int, float]:
+        """Mode distribution of a responder come upon at ``node`` mid-episode, with no other
+        clue (filters use it to rebuild a belief). Default: as if it started there."""
+        return self.initial_modes(scenario, node, target)
+
     @abstractmethod
     def transition(self, scenario: Scenario, node: Node, target: Node,
                    mode: int = 0) -> dict[tuple[Node, int], float]:

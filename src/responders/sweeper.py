@@ -73,6 +73,15 @@ class Sweeper(ResponderModel):
         r = scenario.responder_starts.index(node)
         return {self._after(scenario, r, 0, node, target): 1.0}
 
+    def modes_found_at(self, scenario: Scenario, node: Node, target: Node) -> dict[int, float]:
+        """Off its start, any tour and any leg is as likely (done if on the target)."""
+        if node in scenario.responder_starts:
+            return self.initial_modes(scenario, node, target)
+        n_targets, n_starts = len(scenario.targets), len(scenario.responder_starts)
+        legs = [n_targets] if node == target else range(n_targets)
+        modes = [r * (n_targets + 1) + leg for r in range(n_starts) for leg in legs]
+        return {m: 1.0 / len(modes) for m in modes}
+
     def transition(self, scenario: Scenario, node: Node, target: Node,
                    mode: int = 0) -> dict[tuple[Node, int], float]:
         n_targets = len(scenario.targets)

@@ -1,0 +1,212 @@
+"""What every drone belief shares: the observation it reads, the state it samples, the sensor
+and responder models it assumes, and the questions it answers.
+
+A belief is over the target (an index into ``scenario.targets``) and, per responder, its node,
+mode and believed target; the drone's own node is known. The drone's *assumed* responder models
+drive it, whatever the environment runs.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from airsar_marl import UNSEEN, Scenario
+from responders import CompiledModel, ResponderModel, from_config
+
+Node = Hashable
+
+
+@dataclass(frozen=True)
+class DroneObservation:
+    """The drone's observation as node indices: its node, each responder's (-1: unseen) and
+    the target's (-1: unseen)."""
+
+    drone: int
+    responders: tuple[int, ...]
+    target: int
+
+    @classmethod
+    def parse(cls, observation: Any, n_responders: int, n_nodes: int) -> DroneObservation:
+        vector = observation["observation"] if isinstance(observation, dict) else observation
+        values = np.asarray(vector)
+        if values.shape != (n_responders + 2,) or not np.issubdtype(values.dtype, np.integer):
+            raise ValueError(f"expected the drone's observation: {n_responders + 2} integers "
+                             f"[drone, responders..., target], got {vector!r}")
+        ints = [int(v) for v in values]
+        if not 0 <= ints[0] < n_nodes or any(not UNSEEN <= v < n_nodes for v in ints[1:]):
+            raise ValueError(f"observation {ints} has node indices outside 0..{n_nodes - 1}")
+        return cls(ints[0], tuple(ints[1:-1]), ints[-1])
+
+
+@dataclass(frozen=True)
+class BeliefState:
+    """One sampled state: target index, and per responder node index, mode, believed target
+    index."""
+
+    target: int
+    nodes: tuple[int, ...]
+    modes: tuple[int, ...]
+    believed: tuple[int, ...]
+
+
+class FilterModel:
+    """The assumptions shared by a belief and all its copies: scenario, one compiled responder
+    model per responder, sensor range and detection probability. Holds the scratch buffers
+    and in-range masks the updates reuse."""
+
+    def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict],
+                 sensor_range: int = 0, detection_prob: float = 1.0) -> None:
+        if isinstance(models, (str, dict, ResponderModel)):
+            raise ValueError("models must be a sequence with one responder model per responder")
+        if len(models) == 0:
+            raise ValueError("models is empty: give one responder model per responder")
+        if isinstance(sensor_range, bool) or not isinstance(sensor_range, int) or \
+                sensor_range < 0:
+            raise ValueError(f"sensor_range must be an integer >= 0, got {sensor_range!r}")
+        if not 0.0 < float(detection_prob) <= 1.0:
+            raise ValueError(f"detection_prob must be in (0, 1], got {detection_prob!r}")
+        self.scenario = scenario
+        self.tables = scenario.tables
+        self.models = tuple(from_config(m) for m in models)
+        self.compiled: tuple[CompiledModel, ...] = tuple(m.compile(scenario) for m in self.models)
+        self.n_responders = len(self.models)
+        self.n_targets = len(scenario.targets)
+        self.n_nodes = self.tables.n_nodes
+        self.sensor_range = sensor_range
+        self.detection_prob = float(detection_prob)
+        self.true_belief = scenario.believed_target == "true"
+        self.scratch = [np.zeros(self.n_targets * c.n_modes * self.n_nodes) for c in self.compiled]
+        self._masks: dict[int, np.ndarray] = {}
+        self.prior = np.asarray(scenario.target_prior, dtype=np.float64)
+
+    def in_range(self, drone: int) -> np.ndarray:
+        """Boolean mask of the nodes the drone senses from node index ``drone``."""
+        mask = self._masks.get(drone)
+        if mask is None:
+            mask = np.zeros(self.n_nodes, dtype=np.bool_)
+            mask[list(self.tables.ball(drone, self.sensor_range))] = True
+            mask.flags.writeable = False
+            if len(self._masks) < 100_000:
+                self._masks[drone] = mask
+        return mask
+
+    def code(self, r: int, believed: int, mode: int, node: int) -> int:
+        return (believed * self.compiled[r].n_modes + mode) * self.n_nodes + node
+
+    def decode(self, r: int, code: int) -> tuple[int, int, int]:
+        """(believed target, mode, node) of responder ``r``'s state code."""
+        bm, node = divmod(int(code), self.n_nodes)
+        believed, mode = divmod(bm, self.compiled[r].n_modes)
+        return believed, mode, node
+
+    def target_likelihood(self, drone: int, seen_target: int) -> np.ndarray:
+        """P(the drone's target observation | target k), for every k."""
+        targets = self.tables.target_index
+        if seen_target >= 0:
+            return np.where(targets == seen_target, self.detection_prob, 0.0)
+        return np.where(self.in_range(drone)[targets], 1.0 - self.detection_prob, 1.0)
+
+    def initial_segments(self, r: int, start_weights: dict[int, float] | None = None
+                         ) -> list[dict[int, float]]:
+        """Responder ``r``'s state distribution given each target, at the start (or, with
+        ``start_weights``, found at those node indices mid-episode)."""
+        sc, tb = self.scenario, self.tables
+        modes_of = self.models[r].initial_modes if start_weights is None else \
+            self.models[r].modes_found_at
+        if start_weights is None:
+            start_weights = {tb.index[s]: p for s, p in
+                             zip(sc.responder_starts, sc.responder_start_prior, strict=True)}
+        believed_prior = sc.target_prior
+        segments = []
+        for k in range(self.n_targets):
+            seg: dict[int, float] = {}
+            beliefs = [(k, 1.0)] if self.true_belief else list(enumerate(believed_prior))
+            for b, pb in beliefs:
+                if pb <= 0:
+                    continue
+                for node, ps in start_weights.items():
+                    modes = modes_of(sc, tb.nodes[node], sc.targets[b])
+                    for mode, pm in modes.items():
+                        c = self.code(r, b, mode, node)
+                        seg[c] = seg.get(c, 0.0) + pb * ps * pm
+            segments.append(seg)
+        return segments
+
+
+def entropy(p: np.ndarray) -> float:
+    """Shannon entropy in nats of a (sub-)distribution's positive entries."""
+    q = p[p > 0]
+    return float(-(q * np.log(q)).sum()) if q.size else 0.0
+
+
+class Belief(ABC):
+    """The interface every belief (``cF``, ``aF``, ``particles``) answers."""
+
+    name: str = ""
+
+    def __init__(self, fm: FilterModel) -> None:
+        self.fm = fm
+        self.drone = fm.tables.index[fm.scenario.drone_start]
+        self.steps = 0
+
+    @property
+    def scenario(self) -> Scenario:
+        return self.fm.scenario
+
+    def _parse(self, action: int, observation: Any) -> DroneObservation:
+        obs = DroneObservation.parse(observation, self.fm.n_responders, self.fm.n_nodes)
+        if not 0 <= int(action) < self.fm.tables.n_actions:
+            raise ValueError(f"drone action {action!r} is outside "
+                             f"0..{self.fm.tables.n_actions - 1}")
+        expected = self.fm.tables.step(self.drone, int(action))
+        if obs.drone != expected:
+            raise ValueError(f"the observation puts the drone at node index {obs.drone}, but "
+                             f"action {action} from {self.drone} leads to {expected}")
+        return obs
+
+    @abstractmethod
+    def update(self, action: int, observation: Any) -> Belief:
+        """Condition on the drone's action and its observation (as the environment returns
+        it); returns ``self``."""
+
+    @abstractmethod
+    def target_weights(self) -> np.ndarray:
+        """P(target = k) for every candidate index k."""
+
+    @abstractmethod
+    def responder_weights(self, r: int) -> np.ndarray:
+        """P(responder ``r`` is at node index i) for every node index."""
+
+    @abstractmethod
+    def entropy(self, kind: str = "gH") -> float:
+        """``gH``: entropy of the target marginal; ``bH``: of the whole belief (nats)."""
+
+    @abstractmethod
+    def sample(self, rng: np.random.Generator) -> BeliefState:
+        """Draw one state."""
+
+    @abstractmethod
+    def copy(self) -> Belief:
+        """An independent copy (cheap: arrays are small and shared until replaced)."""
+
+    def target_marginal(self) -> dict[Node, float]:
+        weights = self.target_weights()
+        return {t: float(w) for t, w in zip(self.scenario.targets, weights, strict=True)}
+
+    def responder_marginal(self, r: int = 0) -> dict[Node, float]:
+        weights = self.responder_weights(r)
+        nodes = self.fm.tables.nodes
+        return {nodes[i]: float(weights[i]) for i in np.flatnonzero(weights > 0)}
+
+    def prob_responder_at(self, r: int, node: Node) -> float:
+        return float(self.responder_weights(r)[self.fm.tables.index[node]])
+
+    @staticmethod
+    def _check_kind(kind: str) -> None:
+        if kind not in ("gH", "bH"):
+            raise ValueError(f"entropy kind must be 'gH' or 'bH', got {kind!r}")

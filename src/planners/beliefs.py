@@ -1,0 +1,49 @@
+"""Beliefs by their paper names: ``make_belief("cF" | "aF" | "particles", scenario, models)``."""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Sequence
+
+from airsar_marl import Scenario
+from planners.belief import Belief, FilterModel
+from planners.exact_filter import CompleteFilter, TruncatedFilter
+from planners.particles import ParticleBelief
+from responders import ResponderModel
+
+BELIEFS: dict[str, type[Belief]] = {"cF": CompleteFilter, "aF": TruncatedFilter,
+                                    "particles": ParticleBelief}
+
+
+def belief_parameters(name: str) -> dict[str, object]:
+    """A belief's own parameters and their defaults."""
+    cls = _belief_class(name)
+    params = inspect.signature(cls.__init__).parameters
+    return {n: p.default for n, p in params.items() if n not in ("self", "fm")}
+
+
+def _belief_class(name: str) -> type[Belief]:
+    try:
+        return BELIEFS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown belief {name!r}; known: {', '.join(BELIEFS)}") from None
+
+
+def make_belief(name: str, scenario: Scenario,
+                models: Sequence[ResponderModel | str | dict], *, sensor_range: int = 0,
+                detection_prob: float = 1.0, **params: object) -> Belief:
+    """A belief over ``scenario`` assuming ``models`` (one per responder).
+
+    ``sensor_range`` and ``detection_prob`` must match the environment's. ``params`` are the
+    belief's own (see :func:`belief_parameters`): ``aF`` takes ``n_states`` (N_s, 20);
+    ``cF`` and ``aF`` take ``recognizer_beta`` (1); ``particles`` takes ``n_particles``
+    (1000) and ``seed`` or ``rng``.
+    """
+    cls = _belief_class(name)
+    allowed = belief_parameters(name)
+    unknown = sorted(set(params) - set(allowed))
+    if unknown:
+        raise ValueError(f"belief {name!r} has no parameter {unknown[0]!r}; its parameters: "
+                         f"{', '.join(allowed)}")
+    fm = FilterModel(scenario, models, sensor_range=sensor_range, detection_prob=detection_prob)
+    return cls(fm, **params)  # type: ignore[arg-type]

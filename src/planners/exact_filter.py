@@ -1,0 +1,301 @@
+"""``cF``, the complete discrete Bayes filter, and ``aF``, its truncation to the N_s most
+probable states (the paper's "State estimation and reconstruction").
+
+Given the target, responders move independently and the drone's observation says which
+responder it sees, so the exact belief factors into a weight per target and, per target, one
+distribution per responder: exact, and linear in the number of responders. Each factor is a
+sparse list of responder states, so beliefs cached in a search tree stay small.
+
+When the assumed model calls an observation impossible, the belief is rebuilt instead of
+lost: responders seen where no state put them are placed there and the targets reweighted by
+goal recognition (case II), responders not seen are re-simulated from their last sighting
+toward every target still possible (case I). ``cF`` weights by the cost-based recogniser,
+``aF`` by the paper's efficiency ratio.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from planners import kernels
+from planners.belief import Belief, BeliefState, FilterModel, entropy
+from planners.goal_recognition import CostGoalRecognizer, efficiency_ratio, mixture_weight
+
+Score = Callable[[int, int, int], float]
+
+
+class Segments:
+    """One responder's factor: for each target ``k``, states ``codes[offsets[k]:offsets[k+1]]``
+    with conditional probabilities ``probs`` (summing to 1 where the target is possible)."""
+
+    __slots__ = ("codes", "offsets", "probs")
+
+    def __init__(self, offsets: np.ndarray, codes: np.ndarray, probs: np.ndarray) -> None:
+        self.offsets, self.codes, self.probs = offsets, codes, probs
+
+    @classmethod
+    def from_dicts(cls, segments: list[dict[int, float]]) -> Segments:
+        offsets = np.zeros(len(segments) + 1, dtype=np.int64)
+        codes_parts, probs_parts = [], []
+        for k, seg in enumerate(segments):
+            keys = np.array(sorted(seg), dtype=np.int64)
+            vals = np.array([seg[c] for c in keys], dtype=np.float64)
+            total = vals.sum()
+            if total > 0:
+                keep = vals > 0
+                keys, vals = keys[keep], vals[keep] / total
+            else:
+                keys, vals = keys[:0], vals[:0]
+            codes_parts.append(keys)
+            probs_parts.append(vals)
+            offsets[k + 1] = offsets[k] + len(keys)
+        return cls(offsets, np.concatenate(codes_parts), np.concatenate(probs_parts))
+
+    def segment(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = self.offsets[k], self.offsets[k + 1]
+        return self.codes[lo:hi], self.probs[lo:hi]
+
+    def as_dicts(self) -> list[dict[int, float]]:
+        return [dict(zip(*(a.tolist() for a in self.segment(k)), strict=True))
+                for k in range(len(self.offsets) - 1)]
+
+    def nbytes(self) -> int:
+        return self.offsets.nbytes + self.codes.nbytes + self.probs.nbytes
+
+
+class CompleteFilter(Belief):
+    """``cF``: the exact belief. Parameters: ``recognizer_beta`` (rationality of the cost-based
+    recogniser that reweights targets when the model calls an observation impossible; 1)."""
+
+    name = "cF"
+
+    def __init__(self, fm: FilterModel, recognizer_beta: float = 1.0) -> None:
+        super().__init__(fm)
+        self.recognizer = CostGoalRecognizer(fm.scenario, recognizer_beta)
+        self.w = fm.prior.copy()
+        self.likelihood = np.ones(fm.n_targets)  # cumulative P(target observations | k)
+        self.factors = [Segments.from_dicts(fm.initial_segments(r))
+                        for r in range(fm.n_responders)]
+        self.drone_path: tuple[int, ...] = (self.drone,)
+        self.sightings: list[tuple[tuple[int, int], ...]] = [() for _ in range(fm.n_responders)]
+        self.snapshots: list[tuple[np.ndarray, np.ndarray] | None] = \
+            [None] * fm.n_responders  # (w, likelihood) at each responder's last sighting
+        self.rebuilds = 0
+        self._entropy: dict[str, float] = {}
+
+    # -- updating ----------------------------------------------------------------------------
+    def update(self, action: int, observation: Any) -> CompleteFilter:
+        obs = self._parse(action, observation)
+        fm = self.fm
+        in_range = fm.in_range(obs.drone)
+        active = self.w > 0
+        predicted, z = [], []
+        for r, factor in enumerate(self.factors):
+            c = fm.compiled[r]
+            off, codes, probs, zr = kernels.predict_observe(
+                factor.offsets, factor.codes, factor.probs, active, c.prob, c.next_node,
+                c.next_mode, fm.n_nodes, c.n_modes, obs.responders[r], fm.detection_prob,
+                in_range, fm.scratch[r])
+            predicted.append(Segments(off, codes, probs))
+            z.append(zr)
+        target_lik = fm.target_likelihood(obs.drone, obs.target)
+        self.likelihood = self.likelihood * target_lik
+        new_w = self.w * target_lik * np.prod(z, axis=0)
+        self.drone = obs.drone
+        self.drone_path = (*self.drone_path, obs.drone)
+        self.steps += 1
+        total = new_w.sum()
+        if total > 0 and np.isfinite(total):
+            self.w = new_w / total
+            self.factors = predicted
+        else:
+            self._rebuild(obs.responders, predicted, z)
+        for r, seen in enumerate(obs.responders):
+            if seen >= 0:
+                self.sightings[r] = (*self.sightings[r], (self.steps, seen))
+                self.snapshots[r] = (self.w.copy(), self.likelihood.copy())
+        self._entropy = {}
+        self._after_update()
+        return self
+
+    def _after_update(self) -> None:
+        """Hook for ``aF``: truncation after each update."""
+
+    def _score(self) -> Score:
+        """Case II weight of a goal for a responder last at ``previous``, seen at ``seen``."""
+        tb = self.fm.tables
+
+        def score(previous: int, seen: int, goal: int) -> float:
+            path = [previous, seen]
+            k = int(np.flatnonzero(tb.target_index == goal)[0])
+            return float(self.recognizer.likelihoods(path)[k])
+        return score
+
+    def _rebuild(self, seen: tuple[int, ...], predicted: list[Segments],
+                 z: list[np.ndarray]) -> None:
+        """The observation has zero probability under the assumed model: rebuild."""
+        fm = self.fm
+        self.rebuilds += 1
+        possible = self.likelihood > 0
+        if not possible.any():
+            possible = np.ones(fm.n_targets, dtype=bool)
+        # base weights p_g(t_o): at the most recent sighting of any responder, or the prior
+        latest = max((r for r in range(fm.n_responders) if self.snapshots[r] is not None),
+                     key=lambda r: self.sightings[r][-1][0], default=None)
+        if latest is None:
+            base = fm.prior * self.likelihood
+        else:
+            w_then, lik_then = self.snapshots[latest]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                base = w_then * np.where(lik_then > 0, self.likelihood / lik_then, 0.0)
+        base = np.where(possible, base, 0.0)
+        if base.sum() <= 0:
+            base = possible.astype(float)
+        weights = base.copy()
+        score = self._score()
+        factors = []
+        for r in range(fm.n_responders):
+            previous = self._previous_positions(r)
+            if np.all(z[r][possible] > 0):  # this responder's evidence is not the problem
+                factors.append(predicted[r])
+            elif seen[r] >= 0:  # case II: seen where no state put it
+                goal_factor = np.array([mixture_weight(score, previous, seen[r], int(g))
+                                        if possible[k] else 0.0
+                                        for k, g in enumerate(fm.tables.target_index)])
+                weights = weights * goal_factor
+                factors.append(Segments.from_dicts(fm.initial_segments(r, {seen[r]: 1.0})))
+            else:  # case I: not seen, and no state left to explain it
+                factors.append(self._resimulate(r, previous, possible))
+        if weights.sum() <= 0:
+            weights = base
+        self.w = weights / weights.sum()
+        self.factors = factors
+
+    def _previous_positions(self, r: int) -> dict[int, float]:
+        """Where responder ``r`` was last seen (or its start distribution)."""
+        if self.sightings[r]:
+            return {self.sightings[r][-1][1]: 1.0}
+        sc, tb = self.fm.scenario, self.fm.tables
+        return {tb.index[s]: p for s, p in zip(sc.responder_starts, sc.responder_start_prior,
+                                               strict=True)}
+
+    def _resimulate(self, r: int, previous: dict[int, float], possible: np.ndarray) -> Segments:
+        """Case I: the model run from the last sighting (not seen since) toward every target
+        still possible; without the not-seen evidence if even that is impossible."""
+        fm = self.fm
+        since = self.sightings[r][-1][0] if self.sightings[r] else 0
+        start = Segments.from_dicts(fm.initial_segments(r, previous))
+        c = fm.compiled[r]
+        for use_evidence in (True, False):
+            factor = start
+            z = np.ones(fm.n_targets)
+            for drone in self.drone_path[since + 1:]:
+                in_range = fm.in_range(drone) if use_evidence else np.zeros(fm.n_nodes, bool)
+                off, codes, probs, z = kernels.predict_observe(
+                    factor.offsets, factor.codes, factor.probs, possible, c.prob, c.next_node,
+                    c.next_mode, fm.n_nodes, c.n_modes, -1, fm.detection_prob, in_range,
+                    fm.scratch[r])
+                factor = Segments(off, codes, probs)
+            if np.all(z[possible] > 0):
+                return factor
+        return factor
+
+    # -- questions ---------------------------------------------------------------------------
+    def target_weights(self) -> np.ndarray:
+        return self.w.copy()
+
+    def responder_weights(self, r: int) -> np.ndarray:
+        factor = self.factors[r]
+        counts = np.diff(factor.offsets)
+        weights = np.repeat(self.w, counts) * factor.probs
+        return np.bincount(factor.codes % self.fm.n_nodes, weights=weights,
+                           minlength=self.fm.n_nodes)
+
+    def entropy(self, kind: str = "gH") -> float:
+        self._check_kind(kind)
+        if kind not in self._entropy:
+            self._entropy.update(self._entropies())
+        return self._entropy[kind]
+
+    def _entropies(self) -> dict[str, float]:
+        g = entropy(self.w)
+        conditional = 0.0
+        for factor in self.factors:
+            for k in np.flatnonzero(self.w > 0):
+                conditional += self.w[k] * entropy(factor.segment(int(k))[1])
+        return {"gH": g, "bH": g + conditional}
+
+    def sample(self, rng: np.random.Generator) -> BeliefState:
+        k = int(rng.choice(self.fm.n_targets, p=self.w))
+        nodes, modes, believed = [], [], []
+        for r, factor in enumerate(self.factors):
+            codes, probs = factor.segment(k)
+            code = int(codes[min(int(np.searchsorted(np.cumsum(probs), rng.random(),
+                                                      side="right")), len(codes) - 1)])
+            b, m, i = self.fm.decode(r, code)
+            nodes.append(i)
+            modes.append(m)
+            believed.append(b)
+        return BeliefState(k, tuple(nodes), tuple(modes), tuple(believed))
+
+    def copy(self) -> CompleteFilter:
+        clone = object.__new__(type(self))
+        clone.__dict__.update(self.__dict__)
+        clone.factors = list(self.factors)
+        clone.sightings = list(self.sightings)
+        clone.snapshots = list(self.snapshots)
+        clone._entropy = dict(self._entropy)
+        return clone
+
+    def nbytes(self) -> int:
+        return int(self.w.nbytes + self.likelihood.nbytes + sum(f.nbytes() for f in self.factors))
+
+
+class TruncatedFilter(CompleteFilter):
+    """``aF``: after each update keep only the ``n_states`` (N_s, default 20) most probable
+    (target, responder state) pairs of each responder's factor; entropy is taken before the
+    truncation. With one responder this is the paper's filter exactly."""
+
+    name = "aF"
+
+    def __init__(self, fm: FilterModel, n_states: int = 20, recognizer_beta: float = 1.0
+                 ) -> None:
+        if isinstance(n_states, bool) or not isinstance(n_states, int) or n_states < 1:
+            raise ValueError(f"n_states must be a positive integer, got {n_states!r}")
+        super().__init__(fm, recognizer_beta)
+        self.n_states = n_states
+        self._truncate()
+
+    def _score(self) -> Score:
+        scenario = self.fm.scenario
+        return lambda previous, seen, goal: efficiency_ratio(scenario, previous, seen, goal)
+
+    def _after_update(self) -> None:
+        self._entropy = self._entropies()  # before truncation, as the paper says
+        self._truncate()
+
+    def _truncate(self) -> None:
+        kept_fraction = np.ones(self.fm.n_targets)
+        factors = []
+        for factor in self.factors:
+            counts = np.diff(factor.offsets)
+            owner = np.repeat(np.arange(self.fm.n_targets), counts)
+            joint = self.w[owner] * factor.probs
+            if len(joint) <= self.n_states:
+                factors.append(factor)
+                continue
+            keep = np.sort(np.argsort(-joint, kind="stable")[:self.n_states])
+            kept_owner = owner[keep]
+            offsets = np.zeros(self.fm.n_targets + 1, dtype=np.int64)
+            offsets[1:] = np.cumsum(np.bincount(kept_owner, minlength=self.fm.n_targets))
+            mass = np.bincount(kept_owner, weights=factor.probs[keep],
+                               minlength=self.fm.n_targets)
+            kept_fraction *= mass
+            probs = factor.probs[keep] / mass[kept_owner]
+            factors.append(Segments(offsets, factor.codes[keep], probs))
+        weights = self.w * kept_fraction
+        self.w = weights / weights.sum()
+        self.factors = factors

@@ -1,0 +1,116 @@
+"""Compiled inner loops of the filters. Small on purpose: plain arrays in, plain arrays out;
+the Python classes in :mod:`planners.exact_filter` and :mod:`planners.particles` wrap them.
+
+A responder state is coded ``c = (b * M + m) * N + i``: believed target ``b``, mode ``m``,
+node ``i`` (``M`` modes, ``N`` nodes). Transition tables are a responder model's compiled
+arrays, indexed ``[b, m, i, slot]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def predict_observe(offsets, codes, probs, active, prob_t, next_node_t, next_mode_t,
+                    n_nodes, n_modes, seen_node, p_detect, in_range, scratch):
+    """One responder's factor, for every target segment: predict one step with the model,
+    then weight by the drone's observation of that responder.
+
+    ``offsets[k]:offsets[k+1]`` delimit target ``k``'s states; ``seen_node`` is where the
+    responder was seen (-1: unseen); ``in_range[j]`` says whether node ``j`` is in sensor range.
+    ``scratch`` is a zeroed buffer of size B*M*N, returned zeroed. Returns the new segments
+    (normalised) and each segment's observation likelihood ``z[k]`` (0: impossible).
+    """
+    n_targets = offsets.shape[0] - 1
+    n_slots = prob_t.shape[3]
+    touched = np.empty(codes.shape[0] * n_slots, dtype=np.int64)
+    new_offsets = np.zeros(n_targets + 1, dtype=np.int64)
+    out_codes = np.empty(codes.shape[0] * n_slots, dtype=np.int64)
+    out_probs = np.empty(codes.shape[0] * n_slots, dtype=np.float64)
+    z = np.zeros(n_targets, dtype=np.float64)
+    n_out = 0
+    for k in range(n_targets):
+        new_offsets[k] = n_out
+        if not active[k]:
+            continue
+        count = 0
+        for e in range(offsets[k], offsets[k + 1]):
+            c = codes[e]
+            p = probs[e]
+            i = c % n_nodes
+            bm = c // n_nodes
+            m = bm % n_modes
+            b = bm // n_modes
+            for s in range(n_slots):
+                q = prob_t[b, m, i, s]
+                if q == 0.0:
+                    continue
+                j = next_node_t[b, m, i, s]
+                if seen_node >= 0:
+                    if j != seen_node:
+                        continue
+                    like = p_detect
+                elif in_range[j]:
+                    like = 1.0 - p_detect
+                else:
+                    like = 1.0
+                mass = p * q * like
+                if mass == 0.0:
+                    continue
+                nc = (b * n_modes + next_mode_t[b, m, i, s]) * n_nodes + j
+                if scratch[nc] == 0.0:
+                    touched[count] = nc
+                    count += 1
+                scratch[nc] += mass
+        keys = np.sort(touched[:count])
+        total = 0.0
+        for e in range(count):
+            total += scratch[keys[e]]
+        z[k] = total
+        for e in range(count):
+            nc = keys[e]
+            if total > 0.0:
+                out_codes[n_out] = nc
+                out_probs[n_out] = scratch[nc] / total
+                n_out += 1
+            scratch[nc] = 0.0
+    new_offsets[n_targets] = n_out
+    return new_offsets, out_codes[:n_out].copy(), out_probs[:n_out].copy(), z
+
+
+@njit(cache=True)
+def sample_particles(codes, uniforms, cum_tables, prob_tables, next_node_tables,
+                     next_mode_tables, n_nodes, n_modes, seen, p_detect, in_range):
+    """Move every particle one step and weight it by the drone's responder observations.
+
+    ``codes[p, r]`` is particle ``p``'s responder ``r``; tables are stacked per responder
+    (``[r, b, m, i, slot]``); ``uniforms[p, r]`` drive the draws; ``seen[r]`` is where
+    responder ``r`` was seen (-1: unseen). Returns the new codes and the weights.
+    """
+    n_particles, n_responders = codes.shape
+    n_slots = prob_tables.shape[4]
+    new_codes = np.empty_like(codes)
+    weights = np.ones(n_particles, dtype=np.float64)
+    for p in range(n_particles):
+        for r in range(n_responders):
+            c = codes[p, r]
+            i = c % n_nodes
+            bm = c // n_nodes
+            m = bm % n_modes[r]
+            b = bm // n_modes[r]
+            u = uniforms[p, r]
+            s = 0
+            while s < n_slots - 1 and (cum_tables[r, b, m, i, s] <= u
+                                       or prob_tables[r, b, m, i, s] == 0.0):
+                s += 1
+            while prob_tables[r, b, m, i, s] == 0.0:
+                s -= 1
+            j = next_node_tables[r, b, m, i, s]
+            new_codes[p, r] = (b * n_modes[r] + next_mode_tables[r, b, m, i, s]) * n_nodes + j
+            if seen[r] >= 0:
+                weights[p] *= p_detect if j == seen[r] else 0.0
+            elif in_range[j]:
+                weights[p] *= 1.0 - p_detect
+    return new_codes, weights

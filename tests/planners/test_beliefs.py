@@ -1,0 +1,343 @@
+from __future__ import annotations
+
+import functools
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import planners
+import responders
+from airsar_marl import (
+    DRONE,
+    make_scenario,
+    parallel_env,
+    random_rooms_grid,
+    responder_name,
+    scenario_from_graph,
+)
+from planners import make_belief
+from reference_filters import brute_force_posterior, joint_from_belief
+
+
+def tiny_random_scenario():
+    graph = random_rooms_grid(12, 14, 2, seed=4, room_size=(3, 4))
+    return scenario_from_graph(graph, targets=3, seed=1, name="tiny-random")
+
+
+def play(scenario, models, steps, seed, sensor_range=0, detection_prob=1.0, drone_actions=None):
+    """Drone observations from the environment with responders acting by ``models``; the
+    drone moves by ``drone_actions`` (or at random)."""
+    env = parallel_env(scenario=scenario, n_responders=len(models), sensor_range=sensor_range,
+                       detection_prob=detection_prob, max_cycles=10_000)
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    policies = [responders.ResponderPolicy(responders.from_config(m), scenario) for m in models]
+    for r, policy in enumerate(policies):
+        policy.reset(obs[responder_name(r)], rng)
+    trace = []
+    for t in range(steps):
+        if not env.agents:
+            break
+        if drone_actions is not None:
+            action = drone_actions[t]
+        else:
+            action = int(rng.choice(np.flatnonzero(obs[DRONE]["action_mask"])))
+        actions = {DRONE: action}
+        for r, policy in enumerate(policies):
+            actions[responder_name(r)] = policy.act(obs[responder_name(r)], rng)
+        obs, _, term, _, _ = env.step(actions)
+        trace.append((action, obs[DRONE]["observation"].copy(), env.state().copy()))
+        if term[DRONE]:
+            break
+    return trace
+
+
+def assert_joint_equal(belief, reference, tol=1e-9):
+    joint = joint_from_belief(belief)
+    keys = {k for k, v in reference.items() if v > tol} | {k for k, v in joint.items() if v > tol}
+    for key in keys:
+        assert joint.get(key, 0.0) == pytest.approx(reference.get(key, 0.0), abs=tol), key
+
+
+CASES = [
+    ("small", ["goal_seeker"], 6, 0, 1.0),
+    ("small", ["misinformed"], 6, 0, 1.0),
+    ("small", ["noisy_rational"], 5, 1, 0.8),
+    ("small", ["goal_seeker", "goal_seeker"], 3, 0, 1.0),
+    ("small", ["lazy", "noisy_rational"], 3, 1, 1.0),
+    ("tiny", ["goal_seeker"], 6, 0, 1.0),
+    ("tiny", ["hesitant"], 5, 1, 0.7),
+    ("tiny", ["goal_seeker", "random_walk"], 3, 0, 1.0),
+]
+
+
+@pytest.mark.parametrize(("where", "models", "steps", "sensor_range", "p_det"), CASES)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_cf_equals_brute_force_enumeration(where, models, steps, sensor_range, p_det, seed):
+    sc = make_scenario("small") if where == "small" else tiny_random_scenario()
+    trace = play(sc, models, steps, seed, sensor_range, p_det)
+    belief = make_belief("cF", sc, models, sensor_range=sensor_range, detection_prob=p_det)
+    for action, obs, _ in trace:
+        belief.update(action, obs)
+    model_objs = [responders.from_config(m) for m in models]
+    reference = brute_force_posterior(sc, model_objs, [o for _, o, _ in trace], sensor_range,
+                                      p_det)
+    assert belief.rebuilds == 0
+    assert_joint_equal(belief, reference)
+    marginal = {}
+    for (k, _), p in reference.items():
+        marginal[k] = marginal.get(k, 0.0) + p
+    assert np.allclose(belief.target_weights(),
+                       [marginal.get(k, 0) for k in range(len(sc.targets))])
+    joint = np.array(list(reference.values()))
+    assert belief.entropy("bH") == pytest.approx(-(joint * np.log(joint)).sum())
+    m = np.array([p for p in marginal.values() if p > 0])
+    assert belief.entropy("gH") == pytest.approx(-(m * np.log(m)).sum())
+
+
+def dense_joint_filter(sc, models, trace, sensor_range=0, p_det=1.0):
+    """A joint (not factored) filter over (k, states...) using the Python definitions."""
+    tb = sc.tables
+
+    from reference_filters import _obs_likelihood
+
+    @functools.cache
+    def moves_of(r, n, k, m):
+        return [((tb.index[n2], m2), p) for (n2, m2), p in
+                models[r].transition(sc, tb.nodes[n], sc.targets[k], m).items()]
+
+    belief = {}
+    for k, target in enumerate(sc.targets):
+        per_r = []
+        for m in models:
+            options = {}
+            for s, ps in zip(sc.responder_starts, sc.responder_start_prior, strict=True):
+                for mode, pm in m.initial_modes(sc, s, target).items():
+                    options[(tb.index[s], mode)] = options.get((tb.index[s], mode), 0) + ps * pm
+            per_r.append(options)
+        import itertools
+        for combo in itertools.product(*(o.items() for o in per_r)):
+            key = (k, tuple(s for s, _ in combo))
+            belief[key] = sc.target_prior[k] * float(np.prod([p for _, p in combo]))
+    import itertools
+    for _, obs, _ in trace:
+        drone, seen, seen_target = obs[0], obs[1:-1], obs[-1]
+        nxt = {}
+        for (k, states), w in belief.items():
+            moves = [moves_of(r, n, k, m) for r, (n, m) in enumerate(states)]
+            for combo in itertools.product(*moves):
+                like = _obs_likelihood(tb, drone, tb.target_index[k], seen_target,
+                                       sensor_range, p_det)
+                for r, ((n2, _), _) in enumerate(combo):
+                    like *= _obs_likelihood(tb, drone, n2, seen[r], sensor_range, p_det)
+                p = w * like * float(np.prod([q for _, q in combo]))
+                if p > 0:
+                    key = (k, tuple(s for s, _ in combo))
+                    nxt[key] = nxt.get(key, 0.0) + p
+        total = sum(nxt.values())
+        belief = {key: v / total for key, v in nxt.items()}
+    return belief
+
+
+@pytest.mark.parametrize("models", [["goal_seeker", "goal_seeker"],
+                                    ["misinformed", {"model": "noisy_rational", "gamma": 0.2}]])
+def test_factored_form_equals_the_joint_filter(models):
+    sc = make_scenario("small")
+    trace = play(sc, models, 6, seed=5)
+    belief = make_belief("cF", sc, models)
+    for action, obs, _ in trace:
+        belief.update(action, obs)
+    reference = dense_joint_filter(sc, [responders.from_config(m) for m in models], trace)
+    assert_joint_equal(belief, reference)
+
+
+@pytest.mark.parametrize("models", [["goal_seeker"], ["misinformed", "goal_seeker"]])
+def test_af_with_many_states_equals_cf(models):
+    sc = make_scenario("building")
+    trace = play(sc, models, 25, seed=3, sensor_range=1)
+    exact = make_belief("cF", sc, models, sensor_range=1)
+    approx = make_belief("aF", sc, models, sensor_range=1, n_states=10**6)
+    for action, obs, _ in trace:
+        exact.update(action, obs)
+        approx.update(action, obs)
+        assert np.allclose(exact.target_weights(), approx.target_weights())
+        assert exact.entropy("bH") == pytest.approx(approx.entropy("bH"))
+    for r in range(len(models)):
+        assert np.allclose(exact.responder_weights(r), approx.responder_weights(r))
+
+
+def test_af_truncates_to_n_states_and_reports_entropy_before():
+    sc = make_scenario("large")
+    trace = play(sc, ["goal_seeker"], 6, seed=0)
+    exact = make_belief("cF", sc, ["goal_seeker"])
+    approx = make_belief("aF", sc, ["goal_seeker"], n_states=20)
+    for action, obs, _ in trace[:1]:
+        exact.update(action, obs)
+        approx.update(action, obs)
+    assert len(approx.factors[0].codes) <= 20
+    assert len(exact.factors[0].codes) > 20
+    # entropy before truncation: the same as the exact filter's after one step from the prior
+    # (the initial truncation kept all 64 states? no: the prior has 64 > 20 states)
+    assert approx.entropy("gH") <= exact.entropy("gH") + 1e-12
+
+
+def hand_ratio(g, previous, seen, dist):
+    return dist[previous][g] / (dist[previous][seen] + dist[seen][g])
+
+
+def test_af_reconstruction_case_ii_gives_the_paper_weights():
+    """Responder seen where no state puts it: p(x_g) ~ p_g(t_o) c(l_old, g) / (c(l_old, l*) +
+    c(l*, g)), with l_old the (uniform) start distribution since it was never seen."""
+    sc = make_scenario("small")
+    belief = make_belief("aF", sc, ["goal_seeker"], n_states=4)
+    tb = sc.tables
+    drone_at = tb.index[(3, 2)]
+    obs = np.array([drone_at, drone_at, -1])  # seen at (3, 2) after one step: impossible
+    belief.update(3, obs)  # S
+    assert belief.rebuilds == 1
+    dist = dict(nx.all_pairs_shortest_path_length(sc.graph))
+    weights = [0.25 * 0.5 * sum(hand_ratio(g, s, (3, 2), dist) for s in sc.responder_starts)
+               for g in sc.targets]
+    # by hand: 3/7, 4/7, 4/5, 1 for (0,0), (0,4), (4,0), (4,4)
+    assert np.allclose(np.array(weights) / 0.25, [3 / 7, 4 / 7, 4 / 5, 1])
+    assert np.allclose(belief.target_weights(), np.array(weights) / sum(weights))
+    assert belief.responder_marginal(0) == {(3, 2): 1.0}
+
+
+def test_af_reconstruction_case_i_regenerates_from_the_prior():
+    """All mass on one target, found empty: each unvisited target gets p_g(t_o) (here the
+    prior, the responder never seen) and the responder is re-simulated toward it."""
+    sc = make_scenario("small")
+    belief = make_belief("aF", sc, ["goal_seeker"], n_states=1)
+    assert np.allclose(belief.target_weights(), [1, 0, 0, 0])  # kept: target (0, 0)
+    tb = sc.tables
+    reference = make_belief("cF", sc, ["goal_seeker"])
+    for action, node in ((1, (1, 2)), (4, (1, 1)), (1, (0, 1)), (4, (0, 0))):
+        obs = np.array([tb.index[node], -1, -1])
+        belief.update(action, obs)
+        reference.update(action, obs)
+    assert belief.rebuilds == 1
+    assert belief.entropy("gH") == pytest.approx(math.log(3))  # 1/3 each, before truncation
+    # the re-simulated responder for target g is the exact filter's, given g
+    g = 3
+    assert reference.target_weights()[g] > 0
+    seg_exact = dict(zip(*reference.factors[0].segment(g), strict=True))
+    assert belief.target_weights()[0] == 0.0
+    resim = belief._resimulate(0, belief._previous_positions(0), np.array([0, 1, 1, 1], bool))
+    seg_rebuilt = dict(zip(*resim.segment(g), strict=True))
+    assert seg_rebuilt.keys() == seg_exact.keys()
+    for c, p in seg_exact.items():
+        assert seg_rebuilt[c] == pytest.approx(p)
+
+
+def test_cf_survives_a_model_that_calls_an_observation_impossible():
+    sc = make_scenario("building")
+    trace = play(sc, ["random_walk"], 60, seed=2, sensor_range=1)
+    belief = make_belief("cF", sc, [{"model": "goal_seeker", "p_direct": 1.0}], sensor_range=1)
+    for action, obs, _ in trace:
+        belief.update(action, obs)
+        w = belief.target_weights()
+        assert np.all(np.isfinite(w)) and w.sum() == pytest.approx(1.0) and np.all(w >= 0)
+        assert np.isfinite(belief.entropy("bH"))
+    assert belief.rebuilds > 0
+
+
+@given(st.integers(0, 10_000), st.sampled_from(["goal_seeker", "misinformed", "sweeper",
+                                                 "noisy_rational"]),
+       st.integers(1, 2), st.integers(0, 1))
+@settings(max_examples=40, deadline=None)
+def test_every_belief_stays_a_distribution_containing_the_truth(seed, model, n, sensor_range):
+    sc = make_scenario("small")
+    models = [model] * n
+    trace = play(sc, models, 14, seed, sensor_range)
+    beliefs = {name: make_belief(name, sc, models, sensor_range=sensor_range)
+               for name in ("cF", "aF", "particles")}
+    for action, obs, state in trace:
+        for name, belief in beliefs.items():
+            belief.update(action, obs)
+            w = belief.target_weights()
+            assert np.all(w >= 0) and w.sum() == pytest.approx(1.0), name
+            for r in range(n):
+                rw = belief.responder_weights(r)
+                assert np.all(rw >= 0) and rw.sum() == pytest.approx(1.0), name
+            assert belief.entropy("gH") >= 0 and belief.entropy("bH") >= belief.entropy("gH") - 1e-9
+        exact = beliefs["cF"]
+        true_target = int(np.flatnonzero(sc.tables.target_index == state[1 + n])[0])
+        assert exact.target_weights()[true_target] > 0
+        for r in range(n):
+            assert exact.responder_weights(r)[state[1 + r]] > 0
+
+
+def test_sample_follows_the_belief():
+    sc = make_scenario("small")
+    belief = make_belief("cF", sc, ["goal_seeker"])
+    trace = play(sc, ["goal_seeker"], 3, seed=1)
+    for action, obs, _ in trace:
+        belief.update(action, obs)
+    rng = np.random.default_rng(0)
+    n = 8000
+    counts = np.zeros(len(sc.targets))
+    for _ in range(n):
+        counts[belief.sample(rng).target] += 1
+    w = belief.target_weights()
+    sd = np.sqrt(n * w * (1 - w))
+    assert np.all(np.abs(counts - n * w) <= 5 * sd + 1)
+
+
+def test_copies_are_independent():
+    sc = make_scenario("small")
+    belief = make_belief("cF", sc, ["goal_seeker"])
+    trace = play(sc, ["goal_seeker"], 4, seed=3)
+    clone = belief.copy()
+    for action, obs, _ in trace:
+        belief.update(action, obs)
+    assert np.allclose(clone.target_weights(), 0.25)
+    assert clone.steps == 0 and belief.steps == len(trace)
+
+
+def test_bad_arguments():
+    sc = make_scenario("small")
+    with pytest.raises(ValueError, match="unknown belief 'xF'"):
+        make_belief("xF", sc, ["goal_seeker"])
+    with pytest.raises(ValueError, match="has no parameter 'n_states'"):
+        make_belief("cF", sc, ["goal_seeker"], n_states=3)
+    with pytest.raises(ValueError, match="one responder model per responder"):
+        make_belief("cF", sc, "goal_seeker")
+    with pytest.raises(ValueError, match="n_states must be a positive integer"):
+        make_belief("aF", sc, ["goal_seeker"], n_states=0)
+    belief = make_belief("cF", sc, ["goal_seeker"])
+    with pytest.raises(ValueError, match="expected the drone's observation"):
+        belief.update(0, np.array([12, -1]))
+    with pytest.raises(ValueError, match="leads to"):
+        belief.update(1, np.array([12, -1, -1]))
+    with pytest.raises(ValueError, match="entropy kind"):
+        belief.entropy("xH")
+
+
+def test_goal_recognizer_ranks_the_true_goal_first():
+    sc = make_scenario("building")
+    recognizer = planners.CostGoalRecognizer(sc, beta=1.0)
+    walker = responders.make("goal_seeker", p_still=0.0, p_direct=1.0)
+    rng = np.random.default_rng(11)
+    for goal in sc.targets:
+        for start in sc.responder_starts:
+            path = walker.sample_path(sc, start, goal, 80, rng)
+            arrive = path.index(goal)
+            observed = path[: max(2, int(0.75 * arrive))]
+            posterior = recognizer.posterior(observed)
+            best = max(posterior, key=posterior.get)
+            tied = [g for g, p in posterior.items() if p == pytest.approx(posterior[best])]
+            assert goal in tied and len(tied) <= 2, (goal, observed, posterior)
+
+
+def test_goal_recognizer_is_cost_difference_sigmoid():
+    sc = make_scenario("small")
+    recognizer = planners.CostGoalRecognizer(sc, beta=2.0)
+    post = recognizer.posterior([(1, 2), (0, 2)])
+    # cost differences: (0,0): 1+2-3 = 0, (0,4): 0, (4,0): 1+6-5 = 2, (4,4): 2
+    like = [1 / (1 + math.exp(2 * d)) for d in (0, 0, 2, 2)]
+    assert list(post.values()) == pytest.approx([x / sum(like) for x in like])

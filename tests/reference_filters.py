@@ -1,0 +1,87 @@
+"""Slow, obviously-correct references for the filters: enumeration of whole state histories,
+and a dense joint filter that does not use the factored form. Both use the models' plain
+Python definitions (``transition``), not the compiled tables the filters read."""
+
+from __future__ import annotations
+
+import itertools
+from functools import cache
+
+import numpy as np
+
+
+def _obs_likelihood(tb, drone, node, seen, sensor_range, p_detect):
+    """P(the drone's reading of one thing at ``node``: ``seen`` (-1 unseen) | drone)."""
+    in_range = tb.within(drone, node, sensor_range)
+    if seen >= 0:
+        return p_detect if (node == seen and in_range) else 0.0
+    return 1.0 - p_detect if in_range else 1.0
+
+
+def brute_force_posterior(scenario, models, observations, sensor_range=0, p_detect=1.0):
+    """P(target k, final responder (node, mode)s | observations) by enumerating every joint
+    history. ``observations`` are the drone's observation vectors after each step."""
+    tb = scenario.tables
+    R = len(models)
+    targets = scenario.targets
+
+    @cache
+    def step(r, node, target, mode):
+        return tuple((tb.index[w], m, p) for (w, m), p in
+                     models[r].transition(scenario, tb.nodes[node], target, mode).items()
+                     if p > 0)
+
+    post = {}
+    for k, target in enumerate(targets):
+        pk = scenario.target_prior[k]
+        starts = [(tb.index[s], p) for s, p in zip(scenario.responder_starts,
+                                                   scenario.responder_start_prior, strict=True)]
+        initial = []
+        for r in range(R):
+            options = []
+            for node, ps in starts:
+                for mode, pm in models[r].initial_modes(scenario, tb.nodes[node], target).items():
+                    options.append(((node, mode), ps * pm))
+            initial.append(options)
+        for combo in itertools.product(*initial):
+            states = tuple(s for s, _ in combo)
+            weight = pk * float(np.prod([p for _, p in combo]))
+            frontier = [(states, weight)]
+            for obs in observations:
+                drone, seen, seen_target = obs[0], obs[1:-1], obs[-1]
+                lt = _obs_likelihood(tb, drone, tb.target_index[k], seen_target,
+                                     sensor_range, p_detect)
+                nxt = []
+                for states_now, w in frontier:
+                    per_r = [step(r, n, target, m) for r, (n, m) in enumerate(states_now)]
+                    for moves in itertools.product(*per_r):
+                        like = lt
+                        for r, (node, _, _) in enumerate(moves):
+                            like *= _obs_likelihood(tb, drone, node, seen[r], sensor_range,
+                                                    p_detect)
+                        if like == 0.0:
+                            continue
+                        p = w * like * float(np.prod([q for _, _, q in moves]))
+                        nxt.append((tuple((n, m) for n, m, _ in moves), p))
+                frontier = nxt
+            for states_now, w in frontier:
+                key = (k, states_now)
+                post[key] = post.get(key, 0.0) + w
+    total = sum(post.values())
+    return {key: w / total for key, w in post.items()}
+
+
+def joint_from_belief(belief):
+    """The factored belief multiplied out: P(k, ((node, mode) per responder))."""
+    fm = belief.fm
+    out = {}
+    for k in np.flatnonzero(belief.w > 0):
+        per_r = []
+        for r, factor in enumerate(belief.factors):
+            codes, probs = factor.segment(int(k))
+            per_r.append([((fm.decode(r, c)[2], fm.decode(r, c)[1]), p)
+                          for c, p in zip(codes, probs, strict=True)])
+        for combo in itertools.product(*per_r):
+            key = (int(k), tuple(s for s, _ in combo))
+            out[key] = out.get(key, 0.0) + belief.w[k] * float(np.prod([p for _, p in combo]))
+    return out
