@@ -13,7 +13,7 @@ def run(*args: str):
 
 def test_help_on_every_verb():
     for verb in ([], ["maps"], ["maps", "show"], ["env"], ["env", "demo"], ["bench"],
-                 ["bench", "maps"]):
+                 ["bench", "maps"], ["bench", "responders"], ["bench", "beliefs"]):
         result = run(*verb, "--help")
         assert result.exit_code == 0 and "Usage" in result.output
 
@@ -58,6 +58,15 @@ def test_env_demo_shows_frames_and_rejects_bad_input():
     assert bad.exit_code == 1 and "unknown scenario 'nowhere'" in bad.output
     bad = CliRunner().invoke(main, ["env", "demo", "--responders", "0"])
     assert bad.exit_code == 1 and "n_responders" in bad.output
+
+
+def test_bench_responders_and_beliefs_json():
+    rows = json.loads(run("bench", "responders", "--scenario", "small", "--repeats", "1",
+                          "--json").output)
+    assert {r["model"] for r in rows} >= {"goal_seeker", "sweeper"}
+    rows = json.loads(run("bench", "beliefs", "--episodes", "1", "--steps", "3", "--json").output)
+    assert {r["belief"] for r in rows} == {"cF", "aF", "particles", "recogniser"}
+    assert all(r["median_ms"] > 0 for r in rows)
 
 
 def test_bench_maps_json():

@@ -234,16 +234,22 @@ def test_af_reconstruction_case_i_regenerates_from_the_prior():
         assert seg_rebuilt[c] == pytest.approx(p)
 
 
-def test_cf_survives_a_model_that_calls_an_observation_impossible():
+@pytest.mark.parametrize("name", ["cF", "aF", "particles"])
+@pytest.mark.parametrize("true_model", ["random_walk", "sweeper"])
+def test_beliefs_survive_a_model_that_calls_observations_impossible(name, true_model):
     sc = make_scenario("building")
-    trace = play(sc, ["random_walk"], 60, seed=2, sensor_range=1)
-    belief = make_belief("cF", sc, [{"model": "goal_seeker", "p_direct": 1.0}], sensor_range=1)
+    trace = play(sc, [true_model, "goal_seeker"], 60, seed=2, sensor_range=1)
+    assumed = [{"model": "goal_seeker", "p_direct": 1.0, "p_still": 0.0}] * 2
+    belief = make_belief(name, sc, assumed, sensor_range=1)
     for action, obs, _ in trace:
         belief.update(action, obs)
         w = belief.target_weights()
         assert np.all(np.isfinite(w)) and w.sum() == pytest.approx(1.0) and np.all(w >= 0)
+        for r in range(2):
+            assert belief.responder_weights(r).sum() == pytest.approx(1.0)
         assert np.isfinite(belief.entropy("bH"))
-    assert belief.rebuilds > 0
+    repaired = belief.reinvigorations if name == "particles" else belief.rebuilds
+    assert repaired > 0
 
 
 @given(st.integers(0, 10_000), st.sampled_from(["goal_seeker", "misinformed", "sweeper",
