@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import weakref
 from abc import ABC, abstractmethod
-from collections.abc import Hashable, Mapping
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field, fields
 from typing import ClassVar
 
@@ -203,6 +203,26 @@ class ResponderModel(ABC):
         return path
 
 
+class SingleModeModel(ResponderModel):
+    """A model without internal state: one mode, 0. Subclasses give :meth:`moves`."""
+
+    def n_modes(self, scenario: Scenario) -> int:
+        return 1
+
+    def initial_modes(self, scenario: Scenario, node: Node, target: Node) -> dict[int, float]:
+        return {0: 1.0}
+
+    @abstractmethod
+    def moves(self, scenario: Scenario, node: Node, target: Node) -> dict[Node, float]:
+        """P(next node | node, believed target)."""
+
+    def transition(self, scenario: Scenario, node: Node, target: Node,
+                   mode: int = 0) -> dict[tuple[Node, int], float]:
+        if mode != 0:
+            raise ValueError(f"{self.name} has one mode (0), got mode {mode!r}")
+        return {(w, 0): p for w, p in self.moves(scenario, node, target).items()}
+
+
 # -- vectorised building blocks ---------------------------------------------------------------
 def goal_seeking_moves(scenario: Scenario, goal_index: int, p_still: float, p_direct: float,
                        p_back: float = 0.0) -> np.ndarray:
@@ -233,6 +253,13 @@ def goal_seeking_moves(scenario: Scenario, goal_index: int, p_still: float, p_di
     return probs
 
 
+def goal_seeking_toward_candidates(scenario: Scenario, p_still: float, p_direct: float,
+                                   p_back: float = 0.0) -> np.ndarray:
+    """[K, N, A]: :func:`goal_seeking_moves` toward each candidate target."""
+    return np.stack([goal_seeking_moves(scenario, int(t), p_still, p_direct, p_back)
+                     for t in scenario.tables.target_index])
+
+
 def goal_seeking_python(scenario: Scenario, node: Node, goal: Node, p_still: float,
                         p_direct: float, p_back: float = 0.0) -> dict[Node, float]:
     """The same distribution as :func:`goal_seeking_moves`, over next nodes, in plain Python."""
@@ -254,6 +281,16 @@ def goal_seeking_python(scenario: Scenario, node: Node, goal: Node, p_still: flo
     add(closer, move * (1 - p_back) * p_direct)
     add(neighbours, move * (1 - p_back) * (1 - p_direct))
     add(others, move * p_back)
+    return out
+
+
+def attach_modes(moves: Mapping[Node, float], mode_after: Callable[[Node], int]
+                 ) -> dict[tuple[Node, int], float]:
+    """Turn P(next node) into P(next node, next mode) for modes set on arrival."""
+    out: dict[tuple[Node, int], float] = {}
+    for w, p in moves.items():
+        key = (w, mode_after(w))
+        out[key] = out.get(key, 0.0) + p
     return out
 
 

@@ -10,15 +10,15 @@ import numpy as np
 from airsar_marl import Scenario
 from responders.base import (
     Node,
-    ResponderModel,
+    SingleModeModel,
     check_probability,
-    goal_seeking_moves,
     goal_seeking_python,
+    goal_seeking_toward_candidates,
 )
 
 
 @dataclass(frozen=True)
-class GoalSeeker(ResponderModel):
+class GoalSeeker(SingleModeModel):
     """The paper's responder (Ognibene et al., "Transition function").
 
     Each step it stays with ``p_still`` (it is slower than the drone); otherwise it moves one
@@ -42,24 +42,14 @@ class GoalSeeker(ResponderModel):
         for param in ("p_still", "p_direct", "p_back"):
             check_probability(param, getattr(self, param), self.name)
 
-    def n_modes(self, scenario: Scenario) -> int:
-        return 1
-
-    def initial_modes(self, scenario: Scenario, node: Node, target: Node) -> dict[int, float]:
-        return {0: 1.0}
-
-    def transition(self, scenario: Scenario, node: Node, target: Node,
-                   mode: int = 0) -> dict[tuple[Node, int], float]:
-        if mode != 0:
-            raise ValueError(f"{self.name} has one mode (0), got mode {mode!r}")
-        moves = goal_seeking_python(scenario, node, target, self.p_still, self.p_direct,
-                                    self.p_back)
-        return {(w, 0): p for w, p in moves.items()}
+    def moves(self, scenario: Scenario, node: Node, target: Node) -> dict[Node, float]:
+        return goal_seeking_python(scenario, node, target, self.p_still, self.p_direct,
+                                   self.p_back)
 
     def _compile(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         tb = scenario.tables
-        prob = np.stack([goal_seeking_moves(scenario, int(t), self.p_still, self.p_direct,
-                                            self.p_back) for t in tb.target_index])[:, None]
+        prob = goal_seeking_toward_candidates(scenario, self.p_still, self.p_direct,
+                                              self.p_back)[:, None]
         action = np.broadcast_to(np.arange(tb.n_actions), prob.shape)
         return action, np.zeros(prob.shape, dtype=np.int32), prob
 

@@ -11,9 +11,10 @@ from airsar_marl import Scenario
 from responders.base import (
     Node,
     ResponderModel,
+    attach_modes,
     check_probability,
-    goal_seeking_moves,
     goal_seeking_python,
+    goal_seeking_toward_candidates,
     normalised,
     target_index,
 )
@@ -80,19 +81,13 @@ class Misinformed(ResponderModel):
         if not 0 <= mode <= n_targets:
             raise ValueError(f"{self.name} modes are 0..{n_targets}, got {mode!r}")
         goal = target if mode == n_targets else scenario.targets[mode]
-        out: dict[tuple[Node, int], float] = {}
-        for w, p in goal_seeking_python(scenario, node, goal, self.p_still,
-                                        self.p_direct).items():
-            arrived = w in (goal, target)
-            key = (w, n_targets if arrived else mode)
-            out[key] = out.get(key, 0.0) + p
-        return out
+        moves = goal_seeking_python(scenario, node, goal, self.p_still, self.p_direct)
+        return attach_modes(moves, lambda w: n_targets if w in (goal, target) else mode)
 
     def _compile(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         tb = scenario.tables
         n_targets, n_nodes, n_actions = len(scenario.targets), tb.n_nodes, tb.n_actions
-        toward = np.stack([goal_seeking_moves(scenario, int(t), self.p_still, self.p_direct)
-                           for t in tb.target_index])
+        toward = goal_seeking_toward_candidates(scenario, self.p_still, self.p_direct)
         shape = (n_targets, n_targets + 1, n_nodes, n_actions)
         prob = np.empty(shape)
         next_mode = np.empty(shape, dtype=np.int32)

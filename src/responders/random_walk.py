@@ -8,28 +8,19 @@ from typing import ClassVar
 import numpy as np
 
 from airsar_marl import Scenario
-from responders.base import Node, ResponderModel
+from responders.base import Node, SingleModeModel
 
 
 @dataclass(frozen=True)
-class RandomWalk(ResponderModel):
+class RandomWalk(SingleModeModel):
     """Uniform over staying and every neighbour, whatever the target: a drone that reads
     intentions into this responder can only be misled. One mode, no parameters."""
 
     name: ClassVar[str] = "random_walk"
 
-    def n_modes(self, scenario: Scenario) -> int:
-        return 1
-
-    def initial_modes(self, scenario: Scenario, node: Node, target: Node) -> dict[int, float]:
-        return {0: 1.0}
-
-    def transition(self, scenario: Scenario, node: Node, target: Node,
-                   mode: int = 0) -> dict[tuple[Node, int], float]:
-        if mode != 0:
-            raise ValueError(f"{self.name} has one mode (0), got mode {mode!r}")
+    def moves(self, scenario: Scenario, node: Node, target: Node) -> dict[Node, float]:
         options = [node, *scenario.graph.neighbors(node)]
-        return {(w, 0): 1.0 / len(options) for w in options}
+        return {w: 1.0 / len(options) for w in options}
 
     def _compile(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         tb = scenario.tables

@@ -11,9 +11,10 @@ from airsar_marl import Scenario
 from responders.base import (
     Node,
     ResponderModel,
+    attach_modes,
     check_probability,
-    goal_seeking_moves,
     goal_seeking_python,
+    goal_seeking_toward_candidates,
 )
 
 
@@ -92,18 +93,13 @@ class Sweeper(ResponderModel):
         if leg == n_targets or node == target:
             return {(node, r * (n_targets + 1) + n_targets): 1.0}
         goal = scenario.targets[self.tour(scenario, scenario.responder_starts[r])[leg]]
-        out: dict[tuple[Node, int], float] = {}
-        for w, p in goal_seeking_python(scenario, node, goal, self.p_still,
-                                        self.p_direct).items():
-            key = (w, self._after(scenario, r, leg, w, target))
-            out[key] = out.get(key, 0.0) + p
-        return out
+        moves = goal_seeking_python(scenario, node, goal, self.p_still, self.p_direct)
+        return attach_modes(moves, lambda w: self._after(scenario, r, leg, w, target))
 
     def _compile(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         tb = scenario.tables
         n_targets, n_nodes, n_actions = len(scenario.targets), tb.n_nodes, tb.n_actions
-        toward = np.stack([goal_seeking_moves(scenario, int(t), self.p_still, self.p_direct)
-                           for t in tb.target_index])
+        toward = goal_seeking_toward_candidates(scenario, self.p_still, self.p_direct)
         stay = np.zeros((n_nodes, n_actions))
         stay[:, 0] = 1.0
         shape = (n_targets, self.n_modes(scenario), n_nodes, n_actions)
