@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import time
 
 import click
@@ -117,6 +118,93 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
                    f"random responder(s): success {summary['success_rate']:.2f}, mean steps "
                    f"{summary['mean_steps']:.2f} (limit {env.max_cycles}), responder sightings "
                    f"{sightings}, {elapsed:.2f} s")
+
+
+@main.command("run")
+@click.option("--scenario", default="small", show_default=True,
+              help="A preset (small, large, cross, building, random64) or a map file.")
+@click.option("--policy", "policy_name", default="sweep", show_default=True,
+              type=click.Choice(["sweep", "greedy", "follow", "oracle"]),
+              help="The drone policy (the POMCP planner arrives with its issue).")
+@click.option("--responder", default="goal_seeker", show_default=True,
+              help="The responders' true model: a name or a JSON config "
+                   "('{\"model\": \"noisy_rational\", \"beta\": 2}').")
+@click.option("--assumed", default=None, help="The drone's assumed model (default: the true).")
+@click.option("--responders", "n_responders", default=1, show_default=True,
+              type=click.IntRange(min=1))
+@click.option("--episodes", default=100, show_default=True, type=click.IntRange(min=1))
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--sensor-range", default=0, show_default=True, type=click.IntRange(min=0))
+@click.option("--detection-prob", default=1.0, show_default=True,
+              type=click.FloatRange(0.0, 1.0, min_open=True))
+@click.option("--connectivity", type=click.Choice(["4", "8"]), default="4", show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON summary object.")
+def run_cmd(scenario: str, policy_name: str, responder: str, assumed: str | None,
+            n_responders: int, episodes: int, seed: int, sensor_range: int,
+            detection_prob: float, connectivity: str, as_json: bool) -> None:
+    """Evaluate one drone policy against one responder model, serially."""
+    from evaluation.episode import episode_seed, run_episode
+    from planners.policy import make_policy
+    from responders import from_config
+
+    try:
+        sc = make_scenario(scenario, connectivity=int(connectivity))
+        true_model = from_config(_model_spec(responder))
+        assumed_model = true_model if assumed is None else from_config(_model_spec(assumed))
+    except (ValueError, MapError) as exc:
+        raise click.ClickException(str(exc)) from None
+    policy = make_policy(policy_name)
+    results = []
+    with click.progressbar(range(episodes), label=f"{policy_name} on {sc.name}",
+                           file=sys.stderr,
+                           show_eta=True) as bar:
+        for i in bar:
+            results.append(run_episode(
+                sc, policy, [true_model] * n_responders,
+                assumed_models=[assumed_model] * n_responders, seed=episode_seed(seed, i),
+                sensor_range=sensor_range, detection_prob=detection_prob))
+    success = np.array([r.success for r in results], dtype=float)
+    steps = np.array([r.steps for r in results], dtype=float)
+    summary = {
+        "scenario": sc.name, "policy": policy_name, "responder": true_model.config(),
+        "assumed": assumed_model.config(), "responders": n_responders, "episodes": episodes,
+        "seed": seed, "success_rate": float(success.mean()),
+        "success_ci95": _wilson(int(success.sum()), episodes),
+        "mean_steps": float(steps.mean()),
+        "steps_sem": float(steps.std(ddof=1) / np.sqrt(episodes)) if episodes > 1 else 0.0,
+        "robs_total": int(sum(r.robs for r in results)),
+        "plan_ms_per_step": float(np.mean([r.plan_ms_per_step for r in results])),
+        "max_steps": sc.max_steps,
+    }
+    if as_json:
+        click.echo(json.dumps(summary))
+        return
+    lo, hi = summary["success_ci95"]
+    click.echo(f"{'scenario':<12}{'policy':<9}{'responder':<16}{'episodes':>9}{'success':>9}"
+               f"{'95% CI':>14}{'steps':>8}{'± sem':>7}{'RObs':>6}{'plan ms':>9}")
+    click.echo(f"{sc.name:<12}{policy_name:<9}{true_model.name:<16}{episodes:>9}"
+               f"{summary['success_rate']:>9.2f}{f'{lo:.2f}-{hi:.2f}':>14}"
+               f"{summary['mean_steps']:>8.2f}{summary['steps_sem']:>7.2f}"
+               f"{summary['robs_total']:>6}{summary['plan_ms_per_step']:>9.3f}")
+
+
+def _model_spec(text: str) -> object:
+    """A model name, or a JSON config object."""
+    text = text.strip()
+    if text.startswith("{"):
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"responder config {text!r} is not valid JSON: {exc}") from None
+    return text
+
+
+def _wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval for a success rate."""
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (round(float(centre - half), 4), round(float(centre + half), 4))
 
 
 @main.group()

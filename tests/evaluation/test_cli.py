@@ -12,7 +12,7 @@ def run(*args: str):
 
 
 def test_help_on_every_verb():
-    for verb in ([], ["maps"], ["maps", "show"], ["env"], ["env", "demo"], ["bench"],
+    for verb in ([], ["maps"], ["maps", "show"], ["env"], ["env", "demo"], ["run"], ["bench"],
                  ["bench", "maps"], ["bench", "responders"], ["bench", "beliefs"]):
         result = run(*verb, "--help")
         assert result.exit_code == 0 and "Usage" in result.output
@@ -67,6 +67,22 @@ def test_bench_responders_and_beliefs_json():
     rows = json.loads(run("bench", "beliefs", "--episodes", "1", "--steps", "3", "--json").output)
     assert {r["belief"] for r in rows} == {"cF", "aF", "particles", "recogniser"}
     assert all(r["median_ms"] > 0 for r in rows)
+
+
+def test_run_baselines_json():
+    out = json.loads(run("run", "--policy", "sweep", "--episodes", "20", "--json").stdout)
+    assert out["episodes"] == 20 and out["success_rate"] == 1.0
+    assert out["mean_steps"] in {4 * k / 20 for k in range(20, 81)}
+    assert set(out) >= {"episodes", "success_rate", "mean_steps", "robs_total",
+                        "plan_ms_per_step"}
+    again = json.loads(run("run", "--policy", "sweep", "--episodes", "20", "--json").stdout)
+    assert again["mean_steps"] == out["mean_steps"]
+    text = run("run", "--policy", "greedy", "--scenario", "building", "--responders", "2",
+               "--responder", '{"model": "noisy_rational", "beta": 1}', "--assumed", "lazy",
+               "--episodes", "3").output
+    assert "building" in text and "noisy_rational" in text
+    bad = CliRunner().invoke(main, ["run", "--responder", "flyer"])
+    assert bad.exit_code == 1 and "unknown responder model 'flyer'" in bad.output
 
 
 def test_bench_maps_json():

@@ -1,0 +1,91 @@
+"""One drone-vs-responders episode, run serially, with the metrics the paper reports."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from airsar_marl import DRONE, Scenario, SearchRescueEnv, responder_name
+from planners.policy import DronePolicy, EpisodeSetup
+from responders import ResponderModel, ResponderPolicy, from_config
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """Metrics of one episode.
+
+    Attributes:
+        success: the drone reached the target within the step limit.
+        steps: steps taken (the step limit when it failed).
+        robs: steps on which the drone saw a responder before finding the target (RObs).
+        total_reward: the drone's summed reward.
+        plan_ms_per_step: mean wall-clock time of the policy's ``act``.
+        trajectory: the environment state (node indices) after reset and after every step.
+    """
+
+    seed: int
+    success: bool
+    steps: int
+    robs: int
+    total_reward: float
+    plan_ms_per_step: float
+    trajectory: tuple[tuple[int, ...], ...]
+
+
+def episode_seed(master_seed: int, episode: int) -> int:
+    """An episode's seed, from the master seed and the episode's index only (so results do
+    not depend on the order or place episodes run in)."""
+    seq = np.random.SeedSequence(master_seed, spawn_key=(episode,))
+    return int(seq.generate_state(1, np.uint32)[0])
+
+
+def _split(seed: int) -> tuple[int, int, int]:
+    """Independent seeds for the environment, the responders and the drone policy."""
+    return tuple(int(s.generate_state(1, np.uint32)[0])
+                 for s in np.random.SeedSequence(seed).spawn(3))
+
+
+def run_episode(scenario: Scenario, policy: DronePolicy,
+                responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
+                assumed_models: Sequence[ResponderModel | str | dict] | None = None,
+                sensor_range: int = 0, detection_prob: float = 1.0,
+                max_steps: int | None = None) -> EpisodeResult:
+    """Play one episode: responders act by ``responder_models``; the drone by ``policy``,
+    which assumes ``assumed_models`` (default: the true ones)."""
+    models = [from_config(m) for m in responder_models]
+    assumed = tuple(models if assumed_models is None else
+                    [from_config(m) for m in assumed_models])
+    if len(assumed) != len(models):
+        raise ValueError(f"{len(assumed)} assumed models for {len(models)} responders")
+    env = SearchRescueEnv(scenario=scenario, n_responders=len(models), max_cycles=max_steps,
+                          sensor_range=sensor_range, detection_prob=detection_prob)
+    env_seed, responder_seed, policy_seed = _split(seed)
+    obs, _ = env.reset(seed=env_seed)
+    true_target = env.tables.nodes[int(env.state()[1 + len(models)])]
+    rng = np.random.default_rng(responder_seed)
+    teammates = [ResponderPolicy(m, scenario) for m in models]
+    for r, mate in enumerate(teammates):
+        mate.reset(obs[responder_name(r)], rng)
+    policy.reset(EpisodeSetup(scenario, assumed, sensor_range, detection_prob, policy_seed,
+                              true_target if policy.name == "oracle" else None))
+    trajectory = [tuple(int(x) for x in env.state())]
+    robs, reward, plan_time, success = 0, 0.0, 0.0, False
+    while env.agents:
+        start = time.perf_counter()
+        action = policy.act(obs[DRONE])
+        plan_time += time.perf_counter() - start
+        actions = {DRONE: action}
+        for r, mate in enumerate(teammates):
+            actions[responder_name(r)] = mate.act(obs[responder_name(r)], rng)
+        obs, rewards, terms, _, infos = env.step(actions)
+        reward += rewards[DRONE]
+        success = terms[DRONE]
+        trajectory.append(tuple(int(x) for x in env.state()))
+        if not success and any(v is not None for k, v in infos[DRONE]["sightings"].items()
+                               if k != "target"):
+            robs += 1
+    return EpisodeResult(seed, bool(success), env.steps, robs, reward,
+                         1000 * plan_time / max(env.steps, 1), tuple(trajectory))

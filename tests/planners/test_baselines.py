@@ -1,0 +1,103 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import responders
+from airsar_marl import DRONE, make_scenario, parallel_env
+from evaluation.episode import episode_seed, run_episode
+from planners.policy import EpisodeSetup, make_policy
+from responders import ResponderPolicy
+
+
+def results(policy_name, scenario="small", model="goal_seeker", episodes=60, **kwargs):
+    sc = make_scenario(scenario, **kwargs)
+    policy = make_policy(policy_name)
+    return [run_episode(sc, policy, [model], seed=episode_seed(7, i)) for i in range(episodes)]
+
+
+def test_sweep_takes_the_nearest_first_corner_tour():
+    sc = make_scenario("small")
+    policy = make_policy("sweep")
+    policy.reset(EpisodeSetup(sc, ("goal_seeker",)))
+    tour = [sc.targets[k] for k in policy.tour]
+    assert tour[0] in sc.targets and len(set(tour)) == 4
+    # every leg of a nearest-first tour from the centre on a 4-connected 5x5 grid is 4 steps
+    steps = sorted(r.steps for r in results("sweep", episodes=80))
+    assert set(steps) <= {4, 8, 12, 16}
+
+
+@pytest.mark.parametrize(("connectivity", "expected"), [(4, 10.0), (8, 8.0)])
+def test_sweep_mean_steps_match_the_exact_expectation(connectivity, expected):
+    # targets uniform: the tour finds the target after 4, 8, 12, 16 (4-conn) or 2, 6, 10, 14
+    # steps (8-conn) with equal probability: mean 10 or 8, sd sqrt(20) ~ 4.47
+    runs = results("sweep", episodes=200, connectivity=connectivity)
+    mean = np.mean([r.steps for r in runs])
+    assert abs(mean - expected) <= 4 * math.sqrt(20 / 200)
+    assert all(r.success for r in runs)
+
+
+def test_oracle_walks_straight_to_the_target():
+    runs = results("oracle", episodes=30)
+    assert all(r.success and r.steps == 4 for r in runs)
+
+
+def test_greedy_skips_what_the_belief_rules_out_and_beats_the_sweep():
+    greedy = np.mean([r.steps for r in results("greedy", episodes=200)])
+    sweep = np.mean([r.steps for r in results("sweep", episodes=200)])
+    assert greedy <= sweep
+
+
+def test_follow_heads_for_the_responders_most_probable_node():
+    sc = make_scenario("building")
+    tb = sc.tables
+    env = parallel_env(scenario=sc)
+    policy = make_policy("follow")
+    rng = np.random.default_rng(0)
+    mate = ResponderPolicy(responders.make("goal_seeker"), sc)
+    checked = 0
+    for seed in range(5):
+        obs, _ = env.reset(seed=seed)
+        mate.reset(obs["responder_0"], rng)
+        policy.reset(EpisodeSetup(sc, ("goal_seeker",)))
+        while env.agents:
+            action = policy.act(obs[DRONE])
+            here = int(obs[DRONE]["observation"][0])
+            seen = int(obs[DRONE]["observation"][1])
+            goal = seen if seen >= 0 else int(np.argmax(policy.belief.responder_weights(0)))
+            dist = tb.distances_from(goal)
+            if goal == here:
+                assert action == 0
+            else:
+                assert dist[tb.step(here, action)] == dist[here] - 1
+            checked += 1
+            obs, *_ = env.step({DRONE: action, "responder_0": mate.act(obs["responder_0"], rng)})
+    assert checked > 50
+
+
+def test_episodes_repeat_under_a_seed():
+    sc = make_scenario("building")
+    for name in ("sweep", "greedy", "follow", "oracle"):
+        a = run_episode(sc, make_policy(name), ["goal_seeker", "noisy_rational"], seed=5)
+        b = run_episode(sc, make_policy(name), ["goal_seeker", "noisy_rational"], seed=5)
+        assert a.trajectory == b.trajectory and a.steps == b.steps
+
+
+def test_assumed_model_may_differ_from_the_true_one():
+    sc = make_scenario("small")
+    run = run_episode(sc, make_policy("greedy"), ["random_walk"], seed=3,
+                      assumed_models=["goal_seeker"])
+    assert run.steps >= 1
+
+
+def test_bad_policy_inputs():
+    with pytest.raises(ValueError, match="unknown drone policy 'pomcpx'"):
+        make_policy("pomcpx")
+    with pytest.raises(ValueError, match="takes no parameters"):
+        make_policy("sweep", sims=3)
+    with pytest.raises(ValueError, match=r"needs EpisodeSetup\.true_target"):
+        make_policy("oracle").reset(EpisodeSetup(make_scenario("small"), ("goal_seeker",)))
+    with pytest.raises(RuntimeError, match="reset"):
+        make_policy("sweep").act(np.array([12, -1, -1]))
