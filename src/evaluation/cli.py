@@ -144,7 +144,7 @@ def run_cmd(scenario: str, policy_name: str, responder: str, assumed: str | None
             detection_prob: float, connectivity: str, as_json: bool) -> None:
     """Evaluate one drone policy against one responder model, serially."""
     from evaluation.episode import episode_seed, run_episode
-    from planners.policy import make_policy
+    from planners.drone_policies import make_policy
     from responders import from_config
 
     try:

@@ -11,6 +11,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -83,6 +84,30 @@ class FilterModel:
         self.scratch = [np.zeros(self.n_targets * c.n_modes * self.n_nodes) for c in self.compiled]
         self._masks: dict[int, np.ndarray] = {}
         self.prior = np.asarray(scenario.target_prior, dtype=np.float64)
+
+    @cached_property
+    def stacked(self) -> dict[str, np.ndarray]:
+        """Every responder's compiled tables padded to one shape, ``[r, b, m, i, slot]``, and
+        each responder's mode count under ``"n_modes"`` (for the compiled simulators)."""
+        modes = [c.n_modes for c in self.compiled]
+        slots = max(c.n_slots for c in self.compiled)
+        shape = (self.n_responders, self.n_targets, max(modes), self.n_nodes, slots)
+        out = {"prob": np.zeros(shape), "cum": np.ones(shape),
+               "next_node": np.zeros(shape, dtype=np.int32),
+               "next_mode": np.zeros(shape, dtype=np.int32)}
+        for r, c in enumerate(self.compiled):
+            for name in ("prob", "cum", "next_node", "next_mode"):
+                out[name][r, :, :c.n_modes, :, :c.n_slots] = getattr(c, name)
+        out["n_modes"] = np.array(modes, dtype=np.int64)
+        return out
+
+    @cached_property
+    def ball(self) -> tuple[np.ndarray, np.ndarray]:
+        """The sensor's reach as CSR arrays: ``nodes[start[i]:start[i+1]]`` are in range of i."""
+        balls = [sorted(self.tables.ball(i, self.sensor_range)) for i in range(self.n_nodes)]
+        start = np.zeros(self.n_nodes + 1, dtype=np.int64)
+        start[1:] = np.cumsum([len(b) for b in balls])
+        return start, np.array([j for b in balls for j in b], dtype=np.int64)
 
     def in_range(self, drone: int) -> np.ndarray:
         """Boolean mask of the nodes the drone senses from node index ``drone``."""
@@ -189,6 +214,17 @@ class Belief(ABC):
     @abstractmethod
     def sample(self, rng: np.random.Generator) -> BeliefState:
         """Draw one state."""
+
+    def sample_batch(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` states at once: target indices (n,) and responder state codes (n, R)."""
+        targets = np.empty(n, dtype=np.int64)
+        codes = np.empty((n, self.fm.n_responders), dtype=np.int64)
+        for e in range(n):
+            s = self.sample(rng)
+            targets[e] = s.target
+            codes[e] = [self.fm.code(r, b, m, i) for r, (b, m, i) in
+                        enumerate(zip(s.believed, s.modes, s.nodes, strict=True))]
+        return targets, codes
 
     @abstractmethod
     def copy(self) -> Belief:

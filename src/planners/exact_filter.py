@@ -241,6 +241,18 @@ class CompleteFilter(Belief):
             believed.append(b)
         return BeliefState(k, tuple(nodes), tuple(modes), tuple(believed))
 
+    def sample_batch(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+        targets = rng.choice(self.fm.n_targets, size=n, p=self.w).astype(np.int64)
+        codes = np.empty((n, self.fm.n_responders), dtype=np.int64)
+        for r, factor in enumerate(self.factors):
+            for k in np.unique(targets):
+                rows = np.flatnonzero(targets == k)
+                seg_codes, seg_probs = factor.segment(int(k))
+                cum = np.cumsum(seg_probs)
+                picks = np.searchsorted(cum, rng.random(rows.size) * cum[-1], side="right")
+                codes[rows, r] = seg_codes[np.minimum(picks, len(seg_codes) - 1)]
+        return targets, codes
+
     def copy(self) -> CompleteFilter:
         clone = object.__new__(type(self))
         clone.__dict__.update(self.__dict__)

@@ -31,18 +31,6 @@ class ParticleBelief(Belief):
         super().__init__(fm)
         self.rng = rng if rng is not None else np.random.default_rng(seed)
         self.n_particles = n_particles
-        modes = [c.n_modes for c in fm.compiled]
-        slots = max(c.n_slots for c in fm.compiled)
-        shape = (fm.n_responders, fm.n_targets, max(modes), fm.n_nodes, slots)
-        self._tables = {name: np.zeros(shape, dtype=dtype) for name, dtype in
-                        (("prob", np.float64), ("next_node", np.int32),
-                         ("next_mode", np.int32))}
-        self._tables["cum"] = np.ones(shape)
-        for r, c in enumerate(fm.compiled):
-            m, s = c.n_modes, c.n_slots
-            for name in ("prob", "cum", "next_node", "next_mode"):
-                self._tables[name][r, :, :m, :, :s] = getattr(c, name)
-        self._modes = np.array(modes, dtype=np.int64)
         self.likelihood = np.ones(fm.n_targets)
         self.targets = self.rng.choice(fm.n_targets, size=n_particles, p=fm.prior)
         self.codes = np.zeros((n_particles, fm.n_responders), dtype=np.int64)
@@ -61,11 +49,11 @@ class ParticleBelief(Belief):
         fm = self.fm
         in_range = fm.in_range(obs.drone)
         seen = np.array(obs.responders, dtype=np.int64)
-        t = self._tables
+        t = fm.stacked
         uniforms = self.rng.random(self.codes.shape)
         codes, weights = kernels.sample_particles(
             self.codes, uniforms, t["cum"], t["prob"], t["next_node"], t["next_mode"],
-            fm.n_nodes, self._modes, seen, fm.detection_prob, in_range)
+            fm.n_nodes, t["n_modes"], seen, fm.detection_prob, in_range)
         target_lik = fm.target_likelihood(obs.drone, obs.target)
         self.likelihood = self.likelihood * target_lik
         weights = weights * target_lik[self.targets]
@@ -135,6 +123,10 @@ class ParticleBelief(Belief):
         decoded = [self.fm.decode(r, c) for r, c in enumerate(self.codes[p])]
         return BeliefState(int(self.targets[p]), tuple(d[2] for d in decoded),
                            tuple(d[1] for d in decoded), tuple(d[0] for d in decoded))
+
+    def sample_batch(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+        picks = rng.integers(self.n_particles, size=n)
+        return self.targets[picks].astype(np.int64), self.codes[picks].copy()
 
     def copy(self) -> ParticleBelief:
         clone = object.__new__(type(self))

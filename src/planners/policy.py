@@ -182,15 +182,3 @@ class Oracle(DronePolicy):
 
 BASELINES: dict[str, type[DronePolicy]] = {cls.name: cls for cls in
                                            (Sweep, GreedyNearest, FollowResponder, Oracle)}
-
-
-def make_policy(name: str, **params: object) -> DronePolicy:
-    """A drone policy by name: ``sweep``, ``greedy``, ``follow``, ``oracle``."""
-    try:
-        cls = BASELINES[name]
-    except KeyError:
-        raise ValueError(f"unknown drone policy {name!r}; known: {', '.join(BASELINES)}") from None
-    if params:
-        raise ValueError(f"drone policy {name!r} takes no parameters, got {sorted(params)}")
-    return cls()
-

@@ -1,0 +1,356 @@
+"""The compiled core of POMCP: tree descent by UCB1, the generative model, rollouts, backup.
+
+Everything is integer-coded and preallocated; :mod:`planners.pomcp` wraps it. The tree holds
+history nodes ``h`` (after an observation) and action nodes ``q = h_first_q[h] + a``; the
+observation children of an action node form a sibling list (few distinct observations follow
+one action). A state is the drone's node, the target index and one code per responder
+(``(b * M + m) * N + i``, as in the filters), plus a bit mask of candidates known empty.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# rollout policies and actions (ids shared with planners.pomcp)
+R_RANDOM, R_SAMPLED, R_NEAREST, R_STOCH_NEAREST = 0, 1, 2, 3
+A_BEST, A_STOCH = 0, 1
+MASK64 = np.uint64(0xFFFFFFFFFFFFFFFF)
+
+
+@njit(cache=True)
+def next_random(state):
+    """xorshift64*: a uniform float in [0, 1); ``state`` is a one-element uint64 array."""
+    x = state[0]
+    x ^= x >> np.uint64(12)
+    x ^= (x << np.uint64(25)) & MASK64
+    x ^= x >> np.uint64(27)
+    state[0] = x
+    return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) / 9007199254740992.0
+
+
+@njit(cache=True)
+def observation_code(seen, target_seen):
+    """A 64-bit hash of what the drone saw (responder nodes or -1, target node or -1); the
+    drone's own node is implied by the action, so it is left out."""
+    h = np.uint64(0x9E3779B97F4A7C15)
+    for v in seen:
+        h = (h ^ np.uint64(v + 1)) * np.uint64(0xBF58476D1CE4E5B9)
+        h ^= h >> np.uint64(31)
+    h = (h ^ np.uint64(target_seen + 1)) * np.uint64(0x94D049BB133111EB)
+    h ^= h >> np.uint64(29)
+    return np.int64(h & np.uint64(0x7FFFFFFFFFFFFFFF))
+
+
+@njit(cache=True)
+def _in_range(ball_start, ball_nodes, drone, node):
+    for e in range(ball_start[drone], ball_start[drone + 1]):
+        if ball_nodes[e] == node:
+            return True
+    return False
+
+
+@njit(cache=True)
+def generative_step(drone, target_node, codes, action, action_next, cum_t, prob_t,
+                    next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes,
+                    p_detect, rng_state, seen_out):
+    """Move the drone and every responder one step (``codes`` in place); fill ``seen_out``
+    with what the drone sees. Returns (new drone node, target seen (-1), any responder seen)."""
+    new_drone = action_next[drone, action]
+    n_slots = prob_t.shape[4]
+    any_seen = False
+    for r in range(codes.shape[0]):
+        c = codes[r]
+        i = c % n_nodes
+        bm = c // n_nodes
+        m = bm % n_modes[r]
+        b = bm // n_modes[r]
+        u = next_random(rng_state)
+        s = 0
+        while s < n_slots - 1 and (cum_t[r, b, m, i, s] <= u or prob_t[r, b, m, i, s] == 0.0):
+            s += 1
+        while prob_t[r, b, m, i, s] == 0.0:
+            s -= 1
+        j = next_node_t[r, b, m, i, s]
+        codes[r] = (b * n_modes[r] + next_mode_t[r, b, m, i, s]) * n_nodes + j
+        seen_out[r] = -1
+        if _in_range(ball_start, ball_nodes, new_drone, j) and \
+                (p_detect >= 1.0 or next_random(rng_state) < p_detect):
+            seen_out[r] = j
+            any_seen = True
+    target_seen = -1
+    if _in_range(ball_start, ball_nodes, new_drone, target_node) and \
+            (p_detect >= 1.0 or next_random(rng_state) < p_detect):
+        target_seen = target_node
+    return new_drone, target_seen, any_seen
+
+
+@njit(cache=True)
+def _mark_visited(visited, drone, target_index, ball_start, ball_nodes, p_detect):
+    """Candidates in sensor range (and unseen: the caller checks) are known empty when the
+    sensor never misses."""
+    if p_detect < 1.0:
+        return visited
+    for g in range(target_index.shape[0]):
+        if _in_range(ball_start, ball_nodes, drone, target_index[g]):
+            visited |= np.uint64(1) << np.uint64(g)
+    return visited
+
+
+@njit(cache=True)
+def _pick_rollout_target(policy, drone, k, visited, target_dist, rng_state):
+    n_targets = target_dist.shape[0]
+    if policy == R_SAMPLED:
+        return k
+    best, best_d, total = -1, 1 << 60, 0.0
+    for g in range(n_targets):
+        if visited & (np.uint64(1) << np.uint64(g)):
+            continue
+        d = target_dist[g, drone]
+        if policy == R_NEAREST:
+            if d < best_d:
+                best, best_d = g, d
+        else:
+            total += 1.0 / max(d, 1)
+    if policy == R_NEAREST or best >= 0:
+        return best
+    if total == 0.0:
+        return -1
+    u = next_random(rng_state) * total
+    for g in range(n_targets):
+        if visited & (np.uint64(1) << np.uint64(g)):
+            continue
+        u -= 1.0 / max(target_dist[g, drone], 1)
+        if u <= 0.0:
+            return g
+    for g in range(n_targets - 1, -1, -1):  # rounding: the last unvisited one
+        if not visited & (np.uint64(1) << np.uint64(g)):
+            return g
+    return -1
+
+
+@njit(cache=True)
+def _rollout_action(act_policy, drone, goal, action_next, action_mask, target_dist, next_hop,
+                    rng_state):
+    n_actions = action_next.shape[1]
+    if goal < 0:  # random, or nothing left to head for
+        legal = 0
+        for a in range(n_actions):
+            legal += action_mask[drone, a]
+        pick = int(next_random(rng_state) * legal)
+        for a in range(n_actions):
+            if action_mask[drone, a]:
+                if pick == 0:
+                    return a
+                pick -= 1
+        return 0
+    if act_policy == A_BEST:
+        return next_hop[goal, drone]
+    total = 0.0
+    for a in range(1, n_actions):
+        if action_mask[drone, a]:
+            d = target_dist[goal, action_next[drone, a]]
+            if d == 0:
+                return a
+            total += 1.0 / d
+    u = next_random(rng_state) * total
+    last = 0
+    for a in range(1, n_actions):
+        if action_mask[drone, a]:
+            last = a
+            u -= 1.0 / target_dist[goal, action_next[drone, a]]
+            if u <= 0.0:
+                return a
+    return last
+
+
+@njit(cache=True)
+def _rollout(drone, k, codes, visited, depth, max_depth, discount, rollout_policy,
+             rollout_act, observe_bonus, action_next, action_mask, target_index, target_dist,
+             next_hop, cum_t, prob_t, next_node_t, next_mode_t, n_nodes, n_modes,
+             ball_start, ball_nodes, p_detect, rng_state, seen):
+    total, scale = 0.0, 1.0
+    goal = -1 if rollout_policy == R_RANDOM else \
+        _pick_rollout_target(rollout_policy, drone, k, visited, target_dist, rng_state)
+    target_node = target_index[k]
+    while depth < max_depth:
+        action = _rollout_action(rollout_act, drone, goal, action_next, action_mask,
+                                 target_dist, next_hop, rng_state)
+        drone, target_seen, any_seen = generative_step(
+            drone, target_node, codes, action, action_next, cum_t, prob_t, next_node_t,
+            next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, rng_state, seen)
+        reward = observe_bonus if any_seen else 0.0
+        if drone == target_node:
+            total += scale * (reward + 1.0)
+            return total
+        total += scale * reward
+        scale *= discount
+        depth += 1
+        if target_seen < 0:
+            visited = _mark_visited(visited, drone, target_index, ball_start, ball_nodes,
+                                    p_detect)
+        if rollout_policy != R_RANDOM and (goal < 0 or drone == target_index[goal]
+                                           or visited & (np.uint64(1) << np.uint64(goal))):
+            if target_seen >= 0:
+                goal = k
+            else:
+                goal = _pick_rollout_target(rollout_policy, drone, k, visited, target_dist,
+                                            rng_state)
+    return total
+
+
+@njit(cache=True)
+def search(n_sims, root, root_drone, root_visited, sample_targets, sample_codes, sample_offset,
+           h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child, counters,
+           max_depth, discount, ucb_c, rollout_policy, rollout_act, observe_bonus,
+           action_next, action_mask, target_index, target_dist, next_hop, cum_t, prob_t,
+           next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
+           rng_state):
+    """Run ``n_sims`` simulations from history node ``root``. ``counters`` = [number of history
+    nodes, number of action nodes, simulations done]; returns False when the tree is full."""
+    n_actions = action_next.shape[1]
+    n_responders = sample_codes.shape[1]
+    codes = np.empty(n_responders, dtype=np.int64)
+    seen = np.empty(n_responders, dtype=np.int64)
+    path_q = np.empty(max_depth + 1, dtype=np.int64)
+    path_h = np.empty(max_depth + 1, dtype=np.int64)
+    path_r = np.empty(max_depth + 1, dtype=np.float64)
+    max_h = h_visits.shape[0]
+    max_q = q_visits.shape[0]
+    for sim in range(n_sims):
+        if counters[0] + 1 >= max_h or counters[1] + n_actions >= max_q:
+            return False
+        e = (sample_offset + sim) % sample_targets.shape[0]
+        k = sample_targets[e]
+        for r in range(n_responders):
+            codes[r] = sample_codes[e, r]
+        drone, visited, h, depth, n_path = root_drone, root_visited, root, 0, 0
+        target_node = target_index[k]
+        tail = 0.0
+        while True:
+            if depth >= max_depth:
+                break
+            if h_first_q[h] < 0:  # a leaf: expand it, estimate by a rollout
+                h_first_q[h] = counters[1]
+                for a in range(n_actions):
+                    q = counters[1] + a
+                    q_visits[q] = 0
+                    q_value[q] = 0.0
+                    q_child[q] = -1
+                counters[1] += n_actions
+                tail = _rollout(drone, k, codes, visited, depth, max_depth, discount,
+                                rollout_policy, rollout_act, observe_bonus, action_next,
+                                action_mask, target_index, target_dist, next_hop, cum_t,
+                                prob_t, next_node_t, next_mode_t, n_nodes, n_modes,
+                                ball_start, ball_nodes, p_detect, rng_state, seen)
+                break
+            # UCB1 over legal actions; untried ones first, in random order
+            first = h_first_q[h]
+            best_a, best_score, untried = -1, -1e300, 0
+            for a in range(n_actions):
+                if action_mask[drone, a] and q_visits[first + a] == 0:
+                    untried += 1
+            if untried > 0:
+                pick = int(next_random(rng_state) * untried)
+                for a in range(n_actions):
+                    if action_mask[drone, a] and q_visits[first + a] == 0:
+                        if pick == 0:
+                            best_a = a
+                            break
+                        pick -= 1
+            else:
+                log_n = np.log(max(h_visits[h], 1))
+                for a in range(n_actions):
+                    if action_mask[drone, a]:
+                        q = first + a
+                        score = q_value[q] + ucb_c * np.sqrt(log_n / q_visits[q])
+                        if score > best_score:
+                            best_a, best_score = a, score
+            q = first + best_a
+            drone, target_seen, any_seen = generative_step(
+                drone, target_node, codes, best_a, action_next, cum_t, prob_t, next_node_t,
+                next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, rng_state,
+                seen)
+            reward = observe_bonus if any_seen else 0.0
+            found = drone == target_node
+            if found:
+                reward += 1.0
+            path_q[n_path] = q
+            path_h[n_path] = h
+            path_r[n_path] = reward
+            n_path += 1
+            depth += 1
+            if found:
+                break
+            if target_seen < 0:
+                visited = _mark_visited(visited, drone, target_index, ball_start, ball_nodes,
+                                        p_detect)
+            obs = observation_code(seen, target_seen)
+            child = q_child[q]
+            while child >= 0 and h_obs[child] != obs:
+                child = h_sibling[child]
+            if child < 0:
+                child = counters[0]
+                counters[0] += 1
+                h_visits[child] = 0
+                h_first_q[child] = -1
+                h_obs[child] = obs
+                h_sibling[child] = q_child[q]
+                q_child[q] = child
+            h = child
+        value = tail
+        for t in range(n_path - 1, -1, -1):
+            value = path_r[t] + discount * value
+            q = path_q[t]
+            q_visits[q] += 1
+            q_value[q] += (value - q_value[q]) / q_visits[q]
+            h_visits[path_h[t]] += 1
+        if n_path == 0:
+            h_visits[root] += 1
+        counters[2] += 1
+    return True
+
+
+@njit(cache=True)
+def copy_subtree(root, h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child,
+                 n_actions, out_h_visits, out_h_first_q, out_h_obs, out_h_sibling,
+                 out_q_visits, out_q_value, out_q_child, counters):
+    """Copy the subtree under history node ``root`` into the ``out_`` arrays (root at 0):
+    subtree reuse after a real step. ``counters`` receives the new node counts."""
+    stack = np.empty(h_visits.shape[0], dtype=np.int64)
+    new_of = np.full(h_visits.shape[0], -1, dtype=np.int64)
+    n_h, n_q = 1, 0
+    new_of[root] = 0
+    out_h_sibling[0] = -1
+    stack[0] = root
+    top = 1
+    while top > 0:
+        top -= 1
+        old = stack[top]
+        new = new_of[old]
+        out_h_visits[new] = h_visits[old]
+        out_h_obs[new] = h_obs[old]
+        if h_first_q[old] < 0:
+            out_h_first_q[new] = -1
+            continue
+        out_h_first_q[new] = n_q
+        base = n_q
+        n_q += n_actions
+        for a in range(n_actions):
+            oq, nq = h_first_q[old] + a, base + a
+            out_q_visits[nq] = q_visits[oq]
+            out_q_value[nq] = q_value[oq]
+            out_q_child[nq] = -1
+            child = q_child[oq]
+            while child >= 0:
+                nc = n_h
+                n_h += 1
+                new_of[child] = nc
+                out_h_sibling[nc] = out_q_child[nq]
+                out_q_child[nq] = nc
+                stack[top] = child
+                top += 1
+                child = h_sibling[child]
+    counters[0] = n_h
+    counters[1] = n_q
+    counters[2] = 0

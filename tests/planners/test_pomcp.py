@@ -1,0 +1,179 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from airsar_marl import Scenario, make_scenario, square_grid
+from evaluation.episode import episode_seed, run_episode
+from planners import search_kernel as sk
+from planners.drone_policies import make_policy
+from planners.pomcp import POMCPConfig, POMCPPlanner
+from planners.policy import EpisodeSetup
+
+GAMMA = 0.95
+
+
+def path_scenario(length=5, drone=1, responder=2):
+    """A corridor: targets at both ends, the drone and a responder inside."""
+    return Scenario(square_grid(1, length), (0, drone), ((0, responder),),
+                    ((0, 0), (0, length - 1)), 40, name=f"path{length}")
+
+
+def decide(scenario, models, observation, **config):
+    planner = POMCPPlanner(**config)
+    planner.reset(EpisodeSetup(scenario, tuple(models), seed=0))
+    action = planner.act(np.array(observation))
+    return planner, action
+
+
+def test_root_value_of_the_best_action_converges_to_the_exact_optimum():
+    sc = path_scenario()
+    tb = sc.tables
+    # W finds the target at once half the time, else walks 4 steps to the other end: 1 or g^4
+    exact_west = 0.5 + 0.5 * GAMMA**4
+    exact_east = 0.5 * GAMMA**2 + 0.5 * GAMMA**6
+    planner, action = decide(sc, ["random_walk"], [tb.index[(0, 1)], -1, -1],
+                             simulations=100_000, max_depth=8, discount=GAMMA, ucb_c=1.0)
+    assert tb.action_names[action] == "W"
+    values = planner.info["root_values"]
+    assert values[4] == pytest.approx(exact_west, abs=0.02)
+    # the others are averages of an exploring policy: below their optimum, never above
+    assert values[2] <= exact_east + 1e-9 and values[0] <= GAMMA * exact_west + 1e-9
+
+
+def test_rr_es_adds_the_responder_bonus_exactly():
+    # a still responder next to the drone, targets out of reach of a one-step search
+    sc = path_scenario(length=7, drone=3, responder=4)
+    still = {"model": "goal_seeker", "p_still": 1.0}
+    obs = [sc.tables.index[(0, 3)], -1, -1]
+    rr, _ = decide(sc, [still], obs, simulations=300, max_depth=1, exploration="rrES")
+    df, _ = decide(sc, [still], obs, simulations=300, max_depth=1, exploration="dfES")
+    assert rr.info["root_values"][2] == pytest.approx(0.1)   # E: onto the responder
+    assert rr.info["root_values"][4] == 0.0 and rr.info["root_values"][0] == 0.0
+    assert df.info["root_values"] == [0.0] * 5
+    deeper, _ = decide(sc, [still], obs, simulations=3000, max_depth=2, exploration="rrES",
+                       responder_reward=0.5)
+    # E, then the best second step stays on the responder: 0.5 + g * 0.5 at most
+    assert deeper.info["root_values"][2] <= 0.5 + GAMMA * 0.5 + 1e-9
+    assert deeper.info["root_values"][2] > 0.5
+
+
+def test_rollout_target_choice():
+    sc = make_scenario("small")
+    tb = sc.tables
+    dist = tb.target_dist
+    here = tb.index[(1, 1)]
+    state = np.array([12345], dtype=np.uint64)
+    # stRS: the sampled state's own target
+    assert sk._pick_rollout_target(sk.R_SAMPLED, here, 3, np.uint64(0), dist, state) == 3
+    # dnRS: the nearest unvisited candidate; (0, 0) is nearest, then skip it when visited
+    k00 = sc.targets.index((0, 0))
+    assert sk._pick_rollout_target(sk.R_NEAREST, here, 0, np.uint64(0), dist, state) == k00
+    nxt = sk._pick_rollout_target(sk.R_NEAREST, here, 0, np.uint64(1 << k00), dist, state)
+    assert nxt != k00 and dist[nxt, here] == min(dist[g, here] for g in range(4) if g != k00)
+    # snRS: unvisited candidates with P proportional to 1 / distance
+    counts = np.zeros(4)
+    n = 20000
+    for _ in range(n):
+        counts[sk._pick_rollout_target(sk.R_STOCH_NEAREST, here, 0, np.uint64(0), dist,
+                                       state)] += 1
+    p = 1 / dist[:, here]
+    p /= p.sum()
+    assert np.all(np.abs(counts - n * p) <= 5 * np.sqrt(n * p * (1 - p)))
+
+
+def test_rollout_actions():
+    sc = make_scenario("small")
+    tb = sc.tables
+    state = np.array([99], dtype=np.uint64)
+    here, goal = tb.index[(2, 2)], sc.targets.index((0, 0))
+    best = sk._rollout_action(sk.A_BEST, here, goal, tb.action_next, tb.action_mask,
+                              tb.target_dist, tb.next_hop, state)
+    assert tb.target_dist[goal, tb.step(here, best)] == 3
+    counts = np.zeros(tb.n_actions)
+    n = 20000
+    for _ in range(n):
+        counts[sk._rollout_action(sk.A_STOCH, here, goal, tb.action_next, tb.action_mask,
+                                  tb.target_dist, tb.next_hop, state)] += 1
+    # sRA: moves weighted by 1 / distance after the move: N, W -> 3; E, S -> 5
+    p = np.array([0, 1 / 3, 1 / 5, 1 / 5, 1 / 3])
+    p /= p.sum()
+    assert np.all(np.abs(counts - n * p) <= 5 * np.sqrt(n * p * (1 - p)) + 1)
+    beside = tb.index[(0, 1)]  # a move that reaches the goal is taken
+    assert sk._rollout_action(sk.A_STOCH, beside, goal, tb.action_next, tb.action_mask,
+                              tb.target_dist, tb.next_hop, state) == 4
+
+
+def test_subtree_reuse_keeps_the_right_child():
+    sc = make_scenario("small")
+    tb = sc.tables
+    planner = POMCPPlanner(simulations=2000)
+    planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=1))
+    action = planner.act(np.array([tb.index[(2, 2)], -1, -1]))
+    here = tb.step(tb.index[(2, 2)], action)
+    code = int(sk.observation_code(np.array([-1]), -1))
+    child = planner._trees[0].child(action, code)
+    assert child > 0
+    expected = int(planner._trees[0].h_visits[child])
+    planner.act(np.array([here, -1, -1]))
+    assert planner.info["reused_visits"] == expected > 0
+    assert planner.info["simulations"] == 2000
+
+
+def test_same_seed_same_decisions():
+    sc = make_scenario("building")
+    runs = [run_episode(sc, make_policy("pomcp", simulations=200, max_depth=30,
+                                        rollout="dnRS"), ["goal_seeker"], seed=4)
+            for _ in range(2)]
+    assert runs[0].trajectory == runs[1].trajectory
+
+
+@pytest.mark.parametrize("rollout", ["rRS", "stRS", "dnRS", "snRS"])
+@pytest.mark.parametrize("belief", ["cF", "aF", "particles"])
+def test_no_crash_when_the_responder_is_not_as_assumed(rollout, belief):
+    sc = make_scenario("building")
+    run = run_episode(sc, make_policy("pomcp", simulations=100, max_depth=30, rollout=rollout,
+                                      rollout_action="sRA", belief=belief,
+                                      exploration="rrES"),
+                      ["random_walk", "sweeper"], seed=episode_seed(2, 0),
+                      assumed_models=["goal_seeker", "goal_seeker"], sensor_range=1)
+    assert 1 <= run.steps <= sc.max_steps
+
+
+def test_time_budget_mode():
+    sc = make_scenario("small")
+    planner = POMCPPlanner(time_budget_ms=20.0)
+    planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=0))
+    planner.act(np.array([sc.tables.index[(2, 2)], -1, -1]))
+    assert planner.info["simulations"] > 32 and planner.info["ms"] >= 20.0
+
+
+def test_pomcp_beats_random_on_small():
+    sc = make_scenario("small")
+    runs = [run_episode(sc, make_policy("pomcp", simulations=300, rollout="snRS",
+                                        rollout_action="sRA"), ["goal_seeker"],
+                        seed=episode_seed(5, i)) for i in range(40)]
+    # a random drone finds the target within 16 steps about 20% of the time
+    assert np.mean([r.success for r in runs]) >= 0.8
+
+
+@pytest.mark.parametrize(("params", "fragment"), [
+    ({"simulations": 0}, "simulations=0"),
+    ({"exploration": "xxES"}, "must be one of dfES"),
+    ({"exploration": "chES"}, "not implemented yet"),
+    ({"rollout": "dpRS"}, "not implemented yet"),
+    ({"rollout": "zzRS"}, "must be one of rRS"),
+    ({"rollout_action": "xRA"}, "bRA or sRA"),
+    ({"belief": "xF"}, "must be one of cF"),
+    ({"discount": 1.5}, "discount"),
+    ({"sims": 10}, "has no parameter 'sims'"),
+])
+def test_bad_configs(params, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        POMCPPlanner(**params)
+
+
+def test_config_defaults_are_the_papers():
+    cfg = POMCPConfig()
+    assert (cfg.simulations, cfg.max_depth, cfg.responder_reward, cfg.entropy_weight) == \
+        (1000, 14, 0.1, 0.2)
