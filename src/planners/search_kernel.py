@@ -44,7 +44,8 @@ def observation_code(seen, target_seen):
 
 @njit(cache=True)
 def _in_range(ball_start, ball_nodes, drone, node):
-    for e in range(ball_start[drone], ball_start[drone + 1]):
+    # an explicit loop: numba compiles no generator inside any()
+    for e in range(ball_start[drone], ball_start[drone + 1]):  # noqa: SIM110
         if ball_nodes[e] == node:
             return True
     return False

@@ -7,8 +7,8 @@ from airsar_marl import Scenario, make_scenario, square_grid
 from evaluation.episode import episode_seed, run_episode
 from planners import search_kernel as sk
 from planners.drone_policies import make_policy
-from planners.pomcp import POMCPConfig, POMCPPlanner
 from planners.policy import EpisodeSetup
+from planners.pomcp import POMCPConfig, POMCPPlanner
 
 GAMMA = 0.95
 
