@@ -7,10 +7,11 @@ estimated by a rollout, and the discounted return is backed up. After the real s
 subtree under the real action and observation is kept. The loop runs in
 :mod:`planners.search_kernel`.
 
-Available now: exploration ``dfES`` and ``rrES``; rollouts ``rRS``, ``stRS``, ``dnRS``,
-``snRS`` with ``bRA`` or ``sRA``; every belief. The entropy strategies (``chES``, ``thES``,
-``ehES``, ``fhES``) and the belief-driven rollouts (``dpRS``, ``spRS``) need beliefs cached at
-tree nodes and are refused with a clear error until they land.
+The entropy strategies (``chES``, ``thES``, ``ehES``, ``fhES``) and the belief-driven rollouts
+(``dpRS``, ``spRS``) read beliefs cached at tree nodes (:mod:`planners.tree_beliefs`): each new
+node's belief is its parent's, updated once with the node's action and observation by the
+drone's filter (``cF``, or ``aF`` truncated to N_s states), and its entropies are stored with
+it. They need a filter belief (``cF`` or ``aF``), not ``particles``.
 """
 
 from __future__ import annotations
@@ -26,11 +27,12 @@ from planners.belief import Belief, DroneObservation
 from planners.beliefs import BELIEFS, make_belief
 from planners.policy import DronePolicy, EpisodeSetup
 
-EXPLORATION = ("dfES", "rrES", "chES", "thES", "ehES", "fhES")
+#: exploration strategy -> the entropy bonus it applies (dfES and rrES apply none)
+EXPLORATION = {"dfES": sk.BONUS_NONE, "rrES": sk.BONUS_NONE, "chES": sk.BONUS_COMPLETE,
+               "thES": sk.BONUS_TREE, "ehES": sk.BONUS_END, "fhES": sk.BONUS_FIRST}
 ROLLOUTS = {"rRS": sk.R_RANDOM, "stRS": sk.R_SAMPLED, "dnRS": sk.R_NEAREST,
-            "snRS": sk.R_STOCH_NEAREST, "dpRS": None, "spRS": None}
+            "snRS": sk.R_STOCH_NEAREST, "dpRS": sk.R_PROBABLE, "spRS": sk.R_SAMPLE_PROBABLE}
 ROLLOUT_ACTIONS = {"bRA": sk.A_BEST, "sRA": sk.A_STOCH}
-AVAILABLE_EXPLORATION = ("dfES", "rrES")
 
 
 @dataclass(frozen=True)
@@ -42,12 +44,14 @@ class POMCPConfig:
         max_depth: depth of a simulation, tree and rollout together (paper, small: 14).
         discount: discount of the simulated return (not given by the paper; 0.95).
         ucb_c: UCB1 exploration constant (rewards lie in [0, 1]; 1).
-        exploration: ``dfES`` (task reward only) or ``rrES`` (+``responder_reward`` per
-            simulated responder sighting).
+        exploration: ``dfES`` (task reward only), ``rrES`` (+``responder_reward`` per
+            simulated responder sighting), ``chES`` (-weight * H at every simulated step),
+            ``thES`` (in the tree only), ``ehES`` (at the last tree step only), ``fhES``
+            (after the first tree step only).
         responder_reward: the rrES bonus (paper: 0.1).
         entropy: ``gH`` or ``bH`` for the entropy strategies.
         entropy_weight: weight of -H in the entropy strategies (paper: 0.2).
-        rollout: ``rRS``, ``stRS``, ``dnRS``, ``snRS`` (``dpRS``, ``spRS`` to come).
+        rollout: ``rRS``, ``stRS``, ``dnRS``, ``snRS``, ``dpRS``, ``spRS``.
         rollout_action: ``bRA`` (best move) or ``sRA`` (stochastic, by 1/distance).
         belief: ``cF``, ``aF`` or ``particles``.
         belief_params: the belief's own parameters, e.g. ``{"n_states": 20}``.
@@ -70,6 +74,17 @@ class POMCPConfig:
     time_budget_ms: float | None = None
     root_samples: int = 1024
 
+    @property
+    def tree_beliefs(self) -> bool:
+        """Whether tree nodes carry beliefs (entropy strategies, dpRS and spRS)."""
+        return EXPLORATION.get(self.exploration) not in (None, sk.BONUS_NONE) or \
+            self.rollout in ("dpRS", "spRS")
+
+    @property
+    def n_states(self) -> int:
+        """The truncation N_s of tree-node beliefs (0: exact)."""
+        return int(self.belief_params.get("n_states", 20)) if self.belief == "aF" else 0
+
     def __post_init__(self) -> None:
         def fail(name: str, value: object, allowed: str) -> None:
             raise ValueError(f"POMCP {name}={value!r}: {allowed}")
@@ -86,21 +101,17 @@ class POMCPConfig:
             fail("ucb_c", self.ucb_c, "must be >= 0")
         if self.exploration not in EXPLORATION:
             fail("exploration", self.exploration, f"must be one of {', '.join(EXPLORATION)}")
-        if self.exploration not in AVAILABLE_EXPLORATION:
-            fail("exploration", self.exploration,
-                 "needs beliefs cached in tree nodes, which are not implemented yet; "
-                 f"available: {', '.join(AVAILABLE_EXPLORATION)}")
         if self.entropy not in ("gH", "bH"):
             fail("entropy", self.entropy, "must be gH or bH")
         if self.rollout not in ROLLOUTS:
             fail("rollout", self.rollout, f"must be one of {', '.join(ROLLOUTS)}")
-        if ROLLOUTS[self.rollout] is None:
-            fail("rollout", self.rollout, "needs the leaf node's belief, not implemented yet; "
-                 "available: rRS, stRS, dnRS, snRS")
         if self.rollout_action not in ROLLOUT_ACTIONS:
             fail("rollout_action", self.rollout_action, "must be bRA or sRA")
         if self.belief not in BELIEFS:
             fail("belief", self.belief, f"must be one of {', '.join(BELIEFS)}")
+        if self.tree_beliefs and self.belief == "particles":
+            fail("belief", self.belief, f"{self.exploration}/{self.rollout} read the belief at "
+                 "tree nodes, which needs a filter: cF or aF")
         if self.time_budget_ms is not None and not self.time_budget_ms > 0:
             fail("time_budget_ms", self.time_budget_ms, "must be positive")
         if self.root_samples < 1:
@@ -108,9 +119,11 @@ class POMCPConfig:
 
 
 class _Tree:
-    """Preallocated tree arrays (history nodes and action nodes)."""
+    """Preallocated tree arrays (history nodes and action nodes) and, when the search uses
+    them, the beliefs of the history nodes (a growable pool)."""
 
-    def __init__(self, max_h: int, n_actions: int) -> None:
+    def __init__(self, max_h: int, n_actions: int, n_targets: int, n_responders: int,
+                 beliefs: bool, pool_capacity: int) -> None:
         self.n_actions = n_actions
         self.h_visits = np.zeros(max_h, dtype=np.int64)
         self.h_first_q = np.full(max_h, -1, dtype=np.int64)
@@ -121,15 +134,53 @@ class _Tree:
         self.q_value = np.zeros(max_q, dtype=np.float64)
         self.q_child = np.full(max_q, -1, dtype=np.int64)
         self.counters = np.zeros(3, dtype=np.int64)
+        nodes = max_h if beliefs else 1
+        self.node_w = np.zeros((nodes, n_targets))
+        self.node_h = np.zeros((nodes, 2))
+        self.node_start = np.zeros((nodes, n_responders), dtype=np.int64)
+        self.node_koff = np.zeros((nodes, n_responders, n_targets + 1), dtype=np.int64)
+        capacity = pool_capacity if beliefs else 1
+        self.pool_codes = np.zeros(capacity, dtype=np.int64)
+        self.pool_probs = np.zeros(capacity)
+        self.pool_used = np.zeros(1, dtype=np.int64)
         self.clear()
 
     def clear(self) -> None:
         self.counters[:] = (1, 0, 0)
         self.h_visits[0], self.h_first_q[0], self.h_sibling[0] = 0, -1, -1
+        self.pool_used[0] = 0
+
+    def grow_pool(self) -> None:
+        used = int(self.pool_used[0])
+        for name in ("pool_codes", "pool_probs"):
+            old = getattr(self, name)
+            new = np.zeros(2 * old.shape[0], dtype=old.dtype)
+            new[:used] = old[:used]
+            setattr(self, name, new)
+
+    def set_root_belief(self, belief: Belief) -> None:
+        """Node 0 carries the drone's real belief (exact, whatever the tree computed)."""
+        self.pool_used[0] = 0
+        self.node_w[0] = belief.w
+        for r, factor in enumerate(belief.factors):
+            n = len(factor.codes)
+            while self.pool_used[0] + n > self.pool_codes.shape[0]:
+                self.grow_pool()
+            start = int(self.pool_used[0])
+            self.pool_codes[start:start + n] = factor.codes
+            self.pool_probs[start:start + n] = factor.probs
+            self.node_start[0, r] = start
+            self.node_koff[0, r] = factor.offsets
+            self.pool_used[0] = start + n
+        self.node_h[0] = (belief.entropy("gH"), belief.entropy("bH"))
 
     def arrays(self) -> tuple[np.ndarray, ...]:
         return (self.h_visits, self.h_first_q, self.h_obs, self.h_sibling, self.q_visits,
                 self.q_value, self.q_child)
+
+    def belief_arrays(self) -> tuple[np.ndarray, ...]:
+        return (self.node_w, self.node_h, self.node_start, self.node_koff, self.pool_codes,
+                self.pool_probs)
 
     def child(self, action: int, obs_code: int) -> int:
         """The history node after ``action`` and observation ``obs_code`` from the root."""
@@ -142,7 +193,7 @@ class _Tree:
         return int(child)
 
     def nbytes(self) -> int:
-        return int(sum(a.nbytes for a in self.arrays()))
+        return int(sum(a.nbytes for a in (*self.arrays(), *self.belief_arrays())))
 
 
 class POMCPPlanner(DronePolicy):
@@ -180,12 +231,18 @@ class POMCPPlanner(DronePolicy):
         self._rng_state = np.array([self.rng.integers(1, 2**63)], dtype=np.uint64)
         max_h = 4 * self.config.simulations + 16 if self.config.time_budget_ms is None else \
             1 << 18
-        if self._trees is None or self._trees[0].n_actions != tb.n_actions or \
-                self._trees[0].h_visits.shape[0] != max_h:
-            self._trees = (_Tree(max_h, tb.n_actions), _Tree(max_h, tb.n_actions))
-        for tree in self._trees:
-            tree.clear()
+        cfg = self.config
+        fm = self.belief.fm
+        dense = sum(len(setup.scenario.targets) * c.n_modes * tb.n_nodes for c in fm.compiled)
+        # room for one more node's belief: N_s states per responder, or every state
+        self._reserve = cfg.n_states * fm.n_responders if cfg.n_states else dense
+        pool = max(1 << 16, 8 * self._reserve)
+        self._trees = tuple(_Tree(max_h, tb.n_actions, len(setup.scenario.targets),
+                                  fm.n_responders, cfg.tree_beliefs, pool) for _ in range(2))
         self._tables = self._search_tables()
+        self._scratch = np.zeros((fm.n_responders, max(fm.scratch[r].shape[0]
+                                                       for r in range(fm.n_responders))))
+        self._in_range = np.zeros(tb.n_nodes, dtype=np.bool_)
 
     def _search_tables(self) -> dict[str, Any]:
         fm = self.belief.fm
@@ -210,7 +267,11 @@ class POMCPPlanner(DronePolicy):
         if child < 0:
             tree.clear()
             return
-        sk.copy_subtree(child, *tree.arrays(), tree.n_actions, *spare.arrays(), spare.counters)
+        while spare.pool_codes.shape[0] < tree.pool_codes.shape[0]:
+            spare.grow_pool()
+        sk.copy_subtree(child, *tree.arrays(), tree.n_actions, *spare.arrays(), spare.counters,
+                        self.config.tree_beliefs, *tree.belief_arrays(),
+                        *spare.belief_arrays(), spare.pool_used)
         self._trees = (spare, tree)
 
     def _choose(self, obs: DroneObservation) -> int:
@@ -218,6 +279,8 @@ class POMCPPlanner(DronePolicy):
         start = time.perf_counter()
         self._reuse(obs)
         tree = self._trees[0]
+        if cfg.tree_beliefs:
+            tree.set_root_belief(self.belief)
         reused = int(tree.h_visits[0])
         targets, codes = self.belief.sample_batch(self.rng, cfg.root_samples)
         weights = self.belief.target_weights()
@@ -228,15 +291,24 @@ class POMCPPlanner(DronePolicy):
         bonus = cfg.responder_reward if cfg.exploration == "rrES" else 0.0
         done = 0
         while True:
-            batch = cfg.simulations if cfg.time_budget_ms is None else 32
-            ok = sk.search(batch, 0, obs.drone, np.uint64(visited), targets, codes, done,
-                           *tree.arrays(), tree.counters, cfg.max_depth, cfg.discount,
-                           cfg.ucb_c, rollout, ROLLOUT_ACTIONS[cfg.rollout_action], bonus,
-                           rng_state=self._rng_state, **self._tables)
+            todo = cfg.simulations - done if cfg.time_budget_ms is None else 32
+            status = sk.search(
+                todo, obs.drone, np.uint64(visited), targets, codes, done, *tree.arrays(),
+                tree.counters, cfg.max_depth, cfg.discount, cfg.ucb_c, rollout,
+                ROLLOUT_ACTIONS[cfg.rollout_action], bonus, EXPLORATION[cfg.exploration],
+                0 if cfg.entropy == "gH" else 1, cfg.entropy_weight, cfg.n_states,
+                *tree.belief_arrays(), tree.pool_used, self._reserve, self._scratch,
+                self._in_range, rng_state=self._rng_state, **self._tables)
             done = int(tree.counters[2])
-            if not ok:
-                tree.clear()  # full: start afresh rather than stop planning
+            if status == 1:  # the tree is full: start afresh rather than stop planning
+                tree.clear()
+                tree.counters[2] = done
+                if cfg.tree_beliefs:
+                    tree.set_root_belief(self.belief)
                 reused = 0
+                continue
+            if status == 2:
+                tree.grow_pool()
                 continue
             if cfg.time_budget_ms is None or \
                     (time.perf_counter() - start) * 1000 >= cfg.time_budget_ms:

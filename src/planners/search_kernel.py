@@ -12,9 +12,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-# rollout policies and actions (ids shared with planners.pomcp)
-R_RANDOM, R_SAMPLED, R_NEAREST, R_STOCH_NEAREST = 0, 1, 2, 3
+from planners.tree_beliefs import belief_step, load_node, store_node
+
+# rollout policies, rollout actions and entropy bonuses (ids shared with planners.pomcp)
+R_RANDOM, R_SAMPLED, R_NEAREST, R_STOCH_NEAREST, R_PROBABLE, R_SAMPLE_PROBABLE = range(6)
 A_BEST, A_STOCH = 0, 1
+BONUS_NONE, BONUS_COMPLETE, BONUS_TREE, BONUS_END, BONUS_FIRST = range(5)
 MASK64 = np.uint64(0xFFFFFFFFFFFFFFFF)
 
 
@@ -99,35 +102,48 @@ def _mark_visited(visited, drone, target_index, ball_start, ball_nodes, p_detect
 
 
 @njit(cache=True)
-def _pick_rollout_target(policy, drone, k, visited, target_dist, rng_state):
+def _bit(g):
+    return np.uint64(1) << np.uint64(g)
+
+
+@njit(cache=True)
+def _pick_rollout_target(policy, drone, k, visited, target_dist, rng_state, leaf_w):
+    """The candidate a target-seeking rollout heads for (-1: none left)."""
     n_targets = target_dist.shape[0]
     if policy == R_SAMPLED:
         return k
-    best, best_d, total = -1, 1 << 60, 0.0
+    best, best_score, total = -1, -1e300, 0.0
     for g in range(n_targets):
-        if visited & (np.uint64(1) << np.uint64(g)):
+        if visited & _bit(g):
             continue
-        d = target_dist[g, drone]
         if policy == R_NEAREST:
-            if d < best_d:
-                best, best_d = g, d
+            score = -float(target_dist[g, drone])
+        elif policy == R_PROBABLE:
+            score = leaf_w[g]
         else:
-            total += 1.0 / max(d, 1)
-    if policy == R_NEAREST or best >= 0:
-        return best
-    if total == 0.0:
-        return -1
-    u = next_random(rng_state) * total
-    for g in range(n_targets):
-        if visited & (np.uint64(1) << np.uint64(g)):
+            total += 1.0 / max(target_dist[g, drone], 1) if policy == R_STOCH_NEAREST \
+                else leaf_w[g]
             continue
-        u -= 1.0 / max(target_dist[g, drone], 1)
+        if score > best_score:
+            best, best_score = g, score
+    if policy in (R_NEAREST, R_PROBABLE):
+        return best
+    if total <= 0.0:  # spRS with no weight left on unvisited candidates: the nearest
+        best_d = 1 << 60
+        for g in range(n_targets):
+            if not visited & _bit(g) and target_dist[g, drone] < best_d:
+                best, best_d = g, target_dist[g, drone]
+        return best
+    u = next_random(rng_state) * total
+    last = -1
+    for g in range(n_targets):
+        if visited & _bit(g):
+            continue
+        last = g
+        u -= 1.0 / max(target_dist[g, drone], 1) if policy == R_STOCH_NEAREST else leaf_w[g]
         if u <= 0.0:
             return g
-    for g in range(n_targets - 1, -1, -1):  # rounding: the last unvisited one
-        if not visited & (np.uint64(1) << np.uint64(g)):
-            return g
-    return -1
+    return last
 
 
 @njit(cache=True)
@@ -166,51 +182,25 @@ def _rollout_action(act_policy, drone, goal, action_next, action_mask, target_di
 
 
 @njit(cache=True)
-def _rollout(drone, k, codes, visited, depth, max_depth, discount, rollout_policy,
-             rollout_act, observe_bonus, action_next, action_mask, target_index, target_dist,
-             next_hop, cum_t, prob_t, next_node_t, next_mode_t, n_nodes, n_modes,
-             ball_start, ball_nodes, p_detect, rng_state, seen):
-    total, scale = 0.0, 1.0
-    goal = -1 if rollout_policy == R_RANDOM else \
-        _pick_rollout_target(rollout_policy, drone, k, visited, target_dist, rng_state)
-    target_node = target_index[k]
-    while depth < max_depth:
-        action = _rollout_action(rollout_act, drone, goal, action_next, action_mask,
-                                 target_dist, next_hop, rng_state)
-        drone, target_seen, any_seen = generative_step(
-            drone, target_node, codes, action, action_next, cum_t, prob_t, next_node_t,
-            next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, rng_state, seen)
-        reward = observe_bonus if any_seen else 0.0
-        if drone == target_node:
-            total += scale * (reward + 1.0)
-            return total
-        total += scale * reward
-        scale *= discount
-        depth += 1
-        if target_seen < 0:
-            visited = _mark_visited(visited, drone, target_index, ball_start, ball_nodes,
-                                    p_detect)
-        if rollout_policy != R_RANDOM and (goal < 0 or drone == target_index[goal]
-                                           or visited & (np.uint64(1) << np.uint64(goal))):
-            if target_seen >= 0:
-                goal = k
-            else:
-                goal = _pick_rollout_target(rollout_policy, drone, k, visited, target_dist,
-                                            rng_state)
-    return total
-
-
-@njit(cache=True)
-def search(n_sims, root, root_drone, root_visited, sample_targets, sample_codes, sample_offset,
+def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sample_offset,
            h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child, counters,
            max_depth, discount, ucb_c, rollout_policy, rollout_act, observe_bonus,
+           bonus_mode, entropy_kind, entropy_weight, n_states,
+           node_w, node_h, node_start, node_koff, pool_codes, pool_probs, pool_used,
+           pool_reserve, scratch, in_range,
            action_next, action_mask, target_index, target_dist, next_hop, cum_t, prob_t,
            next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
            rng_state):
-    """Run ``n_sims`` simulations from history node ``root``. ``counters`` = [number of history
-    nodes, number of action nodes, simulations done]; returns False when the tree is full."""
+    """Run ``n_sims`` simulations from the root (history node 0).
+
+    ``counters`` = [history nodes, action nodes, simulations done]. With ``bonus_mode`` (an
+    entropy strategy) or a belief-driven rollout, every new history node gets its belief (the
+    parent's, updated with the action and observation) in the pool. Returns 0 when done, 1
+    when the tree is full, 2 when the belief pool is full (the caller grows it and goes on).
+    """
     n_actions = action_next.shape[1]
     n_responders = sample_codes.shape[1]
+    use_beliefs = bonus_mode != BONUS_NONE or rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE)
     codes = np.empty(n_responders, dtype=np.int64)
     seen = np.empty(n_responders, dtype=np.int64)
     path_q = np.empty(max_depth + 1, dtype=np.int64)
@@ -220,17 +210,17 @@ def search(n_sims, root, root_drone, root_visited, sample_targets, sample_codes,
     max_q = q_visits.shape[0]
     for sim in range(n_sims):
         if counters[0] + 1 >= max_h or counters[1] + n_actions >= max_q:
-            return False
+            return 1
+        if use_beliefs and pool_used[0] + pool_reserve > pool_codes.shape[0]:
+            return 2
         e = (sample_offset + sim) % sample_targets.shape[0]
         k = sample_targets[e]
         for r in range(n_responders):
             codes[r] = sample_codes[e, r]
-        drone, visited, h, depth, n_path = root_drone, root_visited, root, 0, 0
+        drone, visited, h, depth, n_path = root_drone, root_visited, 0, 0, 0
         target_node = target_index[k]
         tail = 0.0
-        while True:
-            if depth >= max_depth:
-                break
+        while depth < max_depth:
             if h_first_q[h] < 0:  # a leaf: expand it, estimate by a rollout
                 h_first_q[h] = counters[1]
                 for a in range(n_actions):
@@ -239,35 +229,17 @@ def search(n_sims, root, root_drone, root_visited, sample_targets, sample_codes,
                     q_value[q] = 0.0
                     q_child[q] = -1
                 counters[1] += n_actions
-                tail = _rollout(drone, k, codes, visited, depth, max_depth, discount,
-                                rollout_policy, rollout_act, observe_bonus, action_next,
-                                action_mask, target_index, target_dist, next_hop, cum_t,
-                                prob_t, next_node_t, next_mode_t, n_nodes, n_modes,
+                tail = _rollout(h, drone, k, codes, visited, depth, max_depth, discount,
+                                rollout_policy, rollout_act, observe_bonus, bonus_mode,
+                                entropy_kind, entropy_weight, n_states, node_w, node_start,
+                                node_koff, pool_codes, pool_probs, scratch, in_range,
+                                action_next, action_mask, target_index, target_dist, next_hop,
+                                cum_t, prob_t, next_node_t, next_mode_t, n_nodes, n_modes,
                                 ball_start, ball_nodes, p_detect, rng_state, seen)
                 break
-            # UCB1 over legal actions; untried ones first, in random order
-            first = h_first_q[h]
-            best_a, best_score, untried = -1, -1e300, 0
-            for a in range(n_actions):
-                if action_mask[drone, a] and q_visits[first + a] == 0:
-                    untried += 1
-            if untried > 0:
-                pick = int(next_random(rng_state) * untried)
-                for a in range(n_actions):
-                    if action_mask[drone, a] and q_visits[first + a] == 0:
-                        if pick == 0:
-                            best_a = a
-                            break
-                        pick -= 1
-            else:
-                log_n = np.log(max(h_visits[h], 1))
-                for a in range(n_actions):
-                    if action_mask[drone, a]:
-                        q = first + a
-                        score = q_value[q] + ucb_c * np.sqrt(log_n / q_visits[q])
-                        if score > best_score:
-                            best_a, best_score = a, score
-            q = first + best_a
+            best_a = _ucb(h, drone, h_visits, h_first_q, q_visits, q_value, action_mask,
+                          n_actions, ucb_c, rng_state)
+            q = h_first_q[h] + best_a
             drone, target_seen, any_seen = generative_step(
                 drone, target_node, codes, best_a, action_next, cum_t, prob_t, next_node_t,
                 next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, rng_state,
@@ -278,10 +250,10 @@ def search(n_sims, root, root_drone, root_visited, sample_targets, sample_codes,
                 reward += 1.0
             path_q[n_path] = q
             path_h[n_path] = h
-            path_r[n_path] = reward
             n_path += 1
             depth += 1
             if found:
+                path_r[n_path - 1] = reward
                 break
             if target_seen < 0:
                 visited = _mark_visited(visited, drone, target_index, ball_start, ball_nodes,
@@ -298,6 +270,21 @@ def search(n_sims, root, root_drone, root_visited, sample_targets, sample_codes,
                 h_obs[child] = obs
                 h_sibling[child] = q_child[q]
                 q_child[q] = child
+                if use_beliefs:
+                    w, koffs, cl, pl = load_node(h, node_w, node_start, node_koff, pool_codes,
+                                                 pool_probs, n_responders)
+                    w, koffs, cl, pl, gh, bh = belief_step(
+                        w, koffs, cl, pl, drone, seen, target_seen, target_index, prob_t,
+                        next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes,
+                        p_detect, n_states, scratch, in_range)
+                    store_node(child, w, koffs, cl, pl, gh, bh, node_w, node_h, node_start,
+                               node_koff, pool_codes, pool_probs, pool_used)
+            # entropy bonuses in the tree, on the belief of the node the step leads to
+            if bonus_mode == BONUS_COMPLETE or bonus_mode == BONUS_TREE or \
+                    (bonus_mode == BONUS_FIRST and depth == 1) or \
+                    (bonus_mode == BONUS_END and (h_first_q[child] < 0 or depth >= max_depth)):
+                reward -= entropy_weight * node_h[child, entropy_kind]
+            path_r[n_path - 1] = reward
             h = child
         value = tail
         for t in range(n_path - 1, -1, -1):
@@ -307,30 +294,126 @@ def search(n_sims, root, root_drone, root_visited, sample_targets, sample_codes,
             q_value[q] += (value - q_value[q]) / q_visits[q]
             h_visits[path_h[t]] += 1
         if n_path == 0:
-            h_visits[root] += 1
+            h_visits[0] += 1
         counters[2] += 1
-    return True
+    return 0
+
+
+@njit(cache=True)
+def _ucb(h, drone, h_visits, h_first_q, q_visits, q_value, action_mask, n_actions, ucb_c,
+         rng_state):
+    """UCB1 over the legal actions; untried ones first, in random order."""
+    first = h_first_q[h]
+    untried = 0
+    for a in range(n_actions):
+        if action_mask[drone, a] and q_visits[first + a] == 0:
+            untried += 1
+    if untried > 0:
+        pick = int(next_random(rng_state) * untried)
+        for a in range(n_actions):
+            if action_mask[drone, a] and q_visits[first + a] == 0:
+                if pick == 0:
+                    return a
+                pick -= 1
+    best_a, best_score = 0, -1e300
+    log_n = np.log(max(h_visits[h], 1))
+    for a in range(n_actions):
+        if action_mask[drone, a]:
+            q = first + a
+            score = q_value[q] + ucb_c * np.sqrt(log_n / q_visits[q])
+            if score > best_score:
+                best_a, best_score = a, score
+    return best_a
+
+
+@njit(cache=True)
+def _rollout(leaf, drone, k, codes, visited, depth, max_depth, discount, rollout_policy,
+             rollout_act, observe_bonus, bonus_mode, entropy_kind, entropy_weight, n_states,
+             node_w, node_start, node_koff, pool_codes, pool_probs, scratch, in_range,
+             action_next, action_mask, target_index, target_dist, next_hop, cum_t, prob_t,
+             next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
+             rng_state, seen):
+    """Estimate a new leaf: follow the rollout policy to ``max_depth`` (chES: with the
+    belief updated, and -weight * H added, at every step)."""
+    n_responders = codes.shape[0]
+    total, scale = 0.0, 1.0
+    use_leaf = rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE) or bonus_mode == BONUS_COMPLETE
+    if use_leaf:
+        w, koffs, cl, pl = load_node(leaf, node_w, node_start, node_koff, pool_codes,
+                                     pool_probs, n_responders)
+    else:
+        w = node_w[0, :].copy()
+        koffs = [node_koff[0, 0, :].copy()]
+        cl, pl = [pool_codes[:0].copy()], [pool_probs[:0].copy()]
+    leaf_w = w.copy()
+    goal = -1 if rollout_policy == R_RANDOM else \
+        _pick_rollout_target(rollout_policy, drone, k, visited, target_dist, rng_state, leaf_w)
+    target_node = target_index[k]
+    while depth < max_depth:
+        action = _rollout_action(rollout_act, drone, goal, action_next, action_mask,
+                                 target_dist, next_hop, rng_state)
+        drone, target_seen, any_seen = generative_step(
+            drone, target_node, codes, action, action_next, cum_t, prob_t, next_node_t,
+            next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, rng_state, seen)
+        reward = observe_bonus if any_seen else 0.0
+        if drone == target_node:
+            return total + scale * (reward + 1.0)
+        if bonus_mode == BONUS_COMPLETE:
+            w, koffs, cl, pl, gh, bh = belief_step(
+                w, koffs, cl, pl, drone, seen, target_seen, target_index, prob_t, next_node_t,
+                next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
+                scratch, in_range)
+            reward -= entropy_weight * (gh if entropy_kind == 0 else bh)
+        total += scale * reward
+        scale *= discount
+        depth += 1
+        if target_seen < 0:
+            visited = _mark_visited(visited, drone, target_index, ball_start, ball_nodes,
+                                    p_detect)
+        if rollout_policy != R_RANDOM and (goal < 0 or drone == target_index[goal]
+                                           or visited & _bit(goal)):
+            goal = k if target_seen >= 0 else _pick_rollout_target(
+                rollout_policy, drone, k, visited, target_dist, rng_state, leaf_w)
+    return total
 
 
 @njit(cache=True)
 def copy_subtree(root, h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child,
                  n_actions, out_h_visits, out_h_first_q, out_h_obs, out_h_sibling,
-                 out_q_visits, out_q_value, out_q_child, counters):
-    """Copy the subtree under history node ``root`` into the ``out_`` arrays (root at 0):
-    subtree reuse after a real step. ``counters`` receives the new node counts."""
+                 out_q_visits, out_q_value, out_q_child, counters, copy_beliefs,
+                 node_w, node_h, node_start, node_koff, pool_codes, pool_probs,
+                 out_node_w, out_node_h, out_node_start, out_node_koff, out_pool_codes,
+                 out_pool_probs, out_pool_used):
+    """Copy the subtree under history node ``root`` (and, with ``copy_beliefs``, the nodes'
+    beliefs) into the ``out_`` arrays, root at 0: subtree reuse after a real step.
+    ``counters`` receives the new node counts."""
     stack = np.empty(h_visits.shape[0], dtype=np.int64)
     new_of = np.full(h_visits.shape[0], -1, dtype=np.int64)
     n_h, n_q = 1, 0
     new_of[root] = 0
     out_h_sibling[0] = -1
+    out_pool_used[0] = 0
     stack[0] = root
     top = 1
+    n_responders = node_start.shape[1]
     while top > 0:
         top -= 1
         old = stack[top]
         new = new_of[old]
         out_h_visits[new] = h_visits[old]
         out_h_obs[new] = h_obs[old]
+        if copy_beliefs:
+            out_node_w[new, :] = node_w[old, :]
+            out_node_h[new, :] = node_h[old, :]
+            for r in range(n_responders):
+                start = node_start[old, r]
+                n = node_koff[old, r, node_koff.shape[2] - 1]
+                dest = out_pool_used[0]
+                out_node_start[new, r] = dest
+                out_node_koff[new, r, :] = node_koff[old, r, :]
+                out_pool_codes[dest:dest + n] = pool_codes[start:start + n]
+                out_pool_probs[dest:dest + n] = pool_probs[start:start + n]
+                out_pool_used[0] = dest + n
         if h_first_q[old] < 0:
             out_h_first_q[new] = -1
             continue

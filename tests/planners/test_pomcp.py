@@ -64,22 +64,39 @@ def test_rollout_target_choice():
     dist = tb.target_dist
     here = tb.index[(1, 1)]
     state = np.array([12345], dtype=np.uint64)
+    flat = np.full(4, 0.25)
     # stRS: the sampled state's own target
-    assert sk._pick_rollout_target(sk.R_SAMPLED, here, 3, np.uint64(0), dist, state) == 3
+    assert sk._pick_rollout_target(sk.R_SAMPLED, here, 3, np.uint64(0), dist, state, flat) == 3
     # dnRS: the nearest unvisited candidate; (0, 0) is nearest, then skip it when visited
     k00 = sc.targets.index((0, 0))
-    assert sk._pick_rollout_target(sk.R_NEAREST, here, 0, np.uint64(0), dist, state) == k00
-    nxt = sk._pick_rollout_target(sk.R_NEAREST, here, 0, np.uint64(1 << k00), dist, state)
+    assert sk._pick_rollout_target(sk.R_NEAREST, here, 0, np.uint64(0), dist, state,
+                                   flat) == k00
+    nxt = sk._pick_rollout_target(sk.R_NEAREST, here, 0, np.uint64(1 << k00), dist, state,
+                                  flat)
     assert nxt != k00 and dist[nxt, here] == min(dist[g, here] for g in range(4) if g != k00)
     # snRS: unvisited candidates with P proportional to 1 / distance
     counts = np.zeros(4)
     n = 20000
     for _ in range(n):
         counts[sk._pick_rollout_target(sk.R_STOCH_NEAREST, here, 0, np.uint64(0), dist,
-                                       state)] += 1
+                                       state, flat)] += 1
     p = 1 / dist[:, here]
     p /= p.sum()
     assert np.all(np.abs(counts - n * p) <= 5 * np.sqrt(n * p * (1 - p)))
+    # dpRS: the most probable unvisited candidate under the leaf's belief
+    leaf = np.array([0.1, 0.5, 0.3, 0.1])
+    assert sk._pick_rollout_target(sk.R_PROBABLE, here, 0, np.uint64(0), dist, state,
+                                   leaf) == 1
+    assert sk._pick_rollout_target(sk.R_PROBABLE, here, 0, np.uint64(0b10), dist, state,
+                                   leaf) == 2
+    # spRS: one drawn with its probability, among the unvisited
+    counts = np.zeros(4)
+    for _ in range(n):
+        counts[sk._pick_rollout_target(sk.R_SAMPLE_PROBABLE, here, 0, np.uint64(0b100), dist,
+                                       state, leaf)] += 1
+    p = np.array([0.1, 0.5, 0.0, 0.1]) / 0.7
+    assert counts[2] == 0
+    assert np.all(np.abs(counts - n * p) <= 5 * np.sqrt(n * p * (1 - p)) + 1)
 
 
 def test_rollout_actions():
@@ -160,8 +177,8 @@ def test_pomcp_beats_random_on_small():
 @pytest.mark.parametrize(("params", "fragment"), [
     ({"simulations": 0}, "simulations=0"),
     ({"exploration": "xxES"}, "must be one of dfES"),
-    ({"exploration": "chES"}, "not implemented yet"),
-    ({"rollout": "dpRS"}, "not implemented yet"),
+    ({"exploration": "chES", "belief": "particles"}, "needs a filter"),
+    ({"rollout": "dpRS", "belief": "particles"}, "needs a filter"),
     ({"rollout": "zzRS"}, "must be one of rRS"),
     ({"rollout_action": "xRA"}, "bRA or sRA"),
     ({"belief": "xF"}, "must be one of cF"),
@@ -177,3 +194,72 @@ def test_config_defaults_are_the_papers():
     cfg = POMCPConfig()
     assert (cfg.simulations, cfg.max_depth, cfg.responder_reward, cfg.entropy_weight) == \
         (1000, 14, 0.1, 0.2)
+
+
+LN2 = float(np.log(2))
+STILL = {"model": "goal_seeker", "p_still": 1.0}
+
+
+def _east_value(exploration, simulations):
+    sc = path_scenario(length=5, drone=1, responder=2)
+    planner, _ = decide(sc, [STILL], [sc.tables.index[(0, 1)], -1, -1],
+                        simulations=simulations, max_depth=2, exploration=exploration,
+                        discount=GAMMA, rollout="rRS")
+    return planner.info["root_values"][2]
+
+
+@pytest.mark.parametrize(("exploration", "expected"), [
+    ("dfES", 0.0),
+    ("thES", -0.2 * LN2),                # tree steps only: the rollout step adds nothing
+    ("chES", -0.2 * LN2 * (1 + GAMMA)),  # the rollout step too
+    ("ehES", -0.2 * LN2),                # the last tree step (into the new leaf)
+    ("fhES", -0.2 * LN2),                # the first tree step
+])
+def test_entropy_bonus_on_a_first_visit(exploration, expected):
+    """After one visit of each root action (E moves to (0, 2): the target stays unknown, gH =
+    ln 2, whatever comes next), E's value is the bonus of the steps the strategy rewards."""
+    assert _east_value(exploration, 4) == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize(("exploration", "per_visit", "first_visit"), [
+    ("dfES", 0.0, 0.0),
+    ("thES", 1 + GAMMA, 1.0),     # both tree steps; the first visit's rollout step: none
+    ("chES", 1 + GAMMA, 1 + GAMMA),  # no rollout step is left below depth 2, but the first
+    ("ehES", GAMMA, 1.0),         # only the last tree step: the second, the first at first
+    ("fhES", 1.0, 1.0),           # only the first
+])
+def test_entropy_bonus_once_the_tree_is_grown(exploration, per_visit, first_visit):
+    """E's visits after the first reach depth 2 in the tree; the first one ended in a rollout
+    from depth 1. Its value is the visit-weighted mean of the two, in units of -0.2 ln 2."""
+    sc = path_scenario(length=5, drone=1, responder=2)
+    planner, _ = decide(sc, [STILL], [sc.tables.index[(0, 1)], -1, -1], simulations=6000,
+                        max_depth=2, exploration=exploration, discount=GAMMA)
+    n = planner.info["root_visits"][2]
+    expected = -0.2 * LN2 * ((n - 1) * per_visit + first_visit) / n
+    assert n > 1
+    assert planner.info["root_values"][2] == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize("belief", ["cF", "aF"])
+def test_tree_node_beliefs_equal_the_filters(belief):
+    sc = make_scenario("small")
+    tb = sc.tables
+    planner = POMCPPlanner(simulations=400, exploration="thES", entropy="bH", belief=belief,
+                           belief_params={"n_states": 6} if belief == "aF" else {})
+    planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=2))
+    root = tb.index[(2, 2)]
+    planner.act(np.array([root, -1, -1]))
+    tree = planner._trees[0]
+    checked = 0
+    for action in range(tb.n_actions):
+        drone = tb.step(root, action)
+        for seen in (-1, drone):
+            child = tree.child(action, int(sk.observation_code(np.array([seen]), -1)))
+            if child < 0:
+                continue
+            reference = planner.belief.copy().update(action, np.array([drone, seen, -1]))
+            assert np.allclose(tree.node_w[child], reference.target_weights())
+            assert tree.node_h[child, 1] == pytest.approx(reference.entropy("bH"))
+            assert tree.node_h[child, 0] == pytest.approx(reference.entropy("gH"))
+            checked += 1
+    assert checked >= 5
