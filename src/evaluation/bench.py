@@ -159,3 +159,82 @@ def bench_beliefs(episodes: int = 3, steps: int = 100) -> list[dict[str, object]
                  "responders": 1, "median_ms": round(timing.median_ms, 4),
                  "p90_ms": None, "updates": 200, "mean_support": None})
     return rows
+
+
+def _planner_decisions(scenario, config: dict, n_responders: int, episodes: int,
+                       max_decisions: int, seed: int = 0) -> tuple[list[float], list[int], int]:
+    """Wall-clock ms of every ``act`` of a POMCP drone over a few episodes (goal-seeker
+    responders), the simulations each did, and the largest tree's bytes."""
+    from evaluation.episode import episode_seed
+    from planners.policy import EpisodeSetup
+    from planners.pomcp import POMCPPlanner
+
+    model = responders.make("goal_seeker")
+    times, sims, tree_bytes = [], [], 0
+    for e in range(episodes):
+        env = parallel_env(scenario=scenario, n_responders=n_responders)
+        rng = np.random.default_rng(seed + e)
+        obs, _ = env.reset(seed=episode_seed(seed, e))
+        mates = [responders.ResponderPolicy(model, scenario) for _ in range(n_responders)]
+        for r, mate in enumerate(mates):
+            mate.reset(obs[responder_name(r)], rng)
+        planner = POMCPPlanner(**config)
+        planner.reset(EpisodeSetup(scenario, (model,) * n_responders, seed=e))
+        while env.agents and len(times) < max_decisions * (e + 1):
+            start = time.perf_counter()
+            action = planner.act(obs[DRONE])
+            times.append((time.perf_counter() - start) * 1000)
+            sims.append(planner.info["simulations"])
+            tree_bytes = max(tree_bytes, planner._trees[0].nbytes() + planner._trees[1].nbytes())
+            actions = {DRONE: action}
+            for r, mate in enumerate(mates):
+                actions[responder_name(r)] = mate.act(obs[responder_name(r)], rng)
+            obs, *_ = env.step(actions)
+    return times, sims, tree_bytes
+
+
+def bench_planner(episodes: int = 3, max_decisions: int = 30) -> list[dict[str, object]]:
+    """The planner benchmark of the POMCP issue; medians over every decision."""
+    small, building = make_scenario("small"), make_scenario("building")
+    random64 = make_scenario("random64")
+    cases = [("small 1000 sims d14 dfES/rRS/cF", small, 1,
+              dict(simulations=1000, max_depth=14, rollout="rRS", belief="cF"))]
+    for strategy in ("dfES", "rrES", "chES", "thES", "ehES", "fhES"):
+        cases.append((f"building 100 sims {strategy}/dpRS/bRA/aF", building, 1,
+                      dict(simulations=100, max_depth=60, exploration=strategy,
+                           rollout="dpRS", belief="aF")))
+    for n in (1, 3):
+        cases.append((f"random64 1000 sims d200 stRS/bRA/cF, {n} resp.", random64, n,
+                      dict(simulations=1000, max_depth=200, rollout="stRS", belief="cF")))
+    _planner_decisions(small, dict(simulations=10), 1, 1, 2)  # load the compiled kernels
+    rows = []
+    for label, sc, n, config in cases:
+        times, sims, tree_bytes = _planner_decisions(sc, config, n, episodes, max_decisions)
+        ms = statistics.median(times)
+        rows.append({"case": label, "ms_per_decision": round(ms, 3),
+                     "sims_per_s": round(statistics.median(sims) / ms * 1000, 0),
+                     "decisions": len(times), "tree_mib": round(tree_bytes / 2**20, 1)})
+    return rows
+
+
+def compile_times() -> dict[str, float]:
+    """Seconds to the first POMCP decision in a fresh process: with an empty numba cache
+    (cold) and with the cache that run leaves (warm)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    probe = ("import time, numpy as np; t = time.perf_counter();"
+             "from airsar_marl import make_scenario; from planners.pomcp import POMCPPlanner;"
+             "from planners.policy import EpisodeSetup; sc = make_scenario('small');"
+             "p = POMCPPlanner(simulations=10, exploration='chES'); "
+             "p.reset(EpisodeSetup(sc, ('goal_seeker',)));"
+             "p.act(np.array([12, -1, -1])); print(time.perf_counter() - t)")
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("cold", "warm"):
+            done = subprocess.run([sys.executable, "-c", probe], env=env, check=True,
+                                  capture_output=True, text=True)
+            out[label] = round(float(done.stdout.strip().splitlines()[-1]), 3)
+    return out

@@ -123,9 +123,26 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
 @main.command("run")
 @click.option("--scenario", default="small", show_default=True,
               help="A preset (small, large, cross, building, random64) or a map file.")
-@click.option("--policy", "policy_name", default="sweep", show_default=True,
-              type=click.Choice(["sweep", "greedy", "follow", "oracle"]),
-              help="The drone policy (the POMCP planner arrives with its issue).")
+@click.option("--policy", "policy_name", default="pomcp", show_default=True,
+              type=click.Choice(["pomcp", "sweep", "greedy", "follow", "oracle"]),
+              help="The drone policy: the POMCP planner or a baseline.")
+@click.option("--sims", default=1000, show_default=True, type=click.IntRange(min=1),
+              help="POMCP simulations per step.")
+@click.option("--depth", default=14, show_default=True, type=click.IntRange(min=1),
+              help="POMCP simulation depth.")
+@click.option("--strategy", default="dfES", show_default=True,
+              type=click.Choice(["dfES", "rrES", "chES", "thES", "ehES", "fhES"]))
+@click.option("--entropy", default="gH", show_default=True, type=click.Choice(["gH", "bH"]))
+@click.option("--rollout", default="rRS", show_default=True,
+              type=click.Choice(["rRS", "stRS", "dnRS", "snRS", "dpRS", "spRS"]))
+@click.option("--rollout-action", default="bRA", show_default=True,
+              type=click.Choice(["bRA", "sRA"]))
+@click.option("--belief", default="cF", show_default=True,
+              type=click.Choice(["cF", "aF", "particles"]))
+@click.option("--n-states", default=20, show_default=True, type=click.IntRange(min=1),
+              help="N_s of the aF belief.")
+@click.option("--time-budget-ms", default=None, type=click.FloatRange(min=0, min_open=True),
+              help="Plan for this long per step instead of --sims simulations.")
 @click.option("--responder", default="goal_seeker", show_default=True,
               help="The responders' true model: a name or a JSON config "
                    "('{\"model\": \"noisy_rational\", \"beta\": 2}').")
@@ -139,10 +156,14 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
               type=click.FloatRange(0.0, 1.0, min_open=True))
 @click.option("--connectivity", type=click.Choice(["4", "8"]), default="4", show_default=True)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON summary object.")
-def run_cmd(scenario: str, policy_name: str, responder: str, assumed: str | None,
+def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: str,
+            entropy: str, rollout: str, rollout_action: str, belief: str, n_states: int,
+            time_budget_ms: float | None, responder: str, assumed: str | None,
             n_responders: int, episodes: int, seed: int, sensor_range: int,
             detection_prob: float, connectivity: str, as_json: bool) -> None:
-    """Evaluate one drone policy against one responder model, serially."""
+    """Evaluate one drone policy against one responder model, serially.
+
+    POMCP options (--sims ... --time-budget-ms) apply to --policy pomcp only."""
     from evaluation.episode import episode_seed, run_episode
     from planners.drone_policies import make_policy
     from responders import from_config
@@ -153,7 +174,16 @@ def run_cmd(scenario: str, policy_name: str, responder: str, assumed: str | None
         assumed_model = true_model if assumed is None else from_config(_model_spec(assumed))
     except (ValueError, MapError) as exc:
         raise click.ClickException(str(exc)) from None
-    policy = make_policy(policy_name)
+    planner_config = {}
+    if policy_name == "pomcp":
+        planner_config = dict(simulations=sims, max_depth=depth, exploration=strategy,
+                              entropy=entropy, rollout=rollout, rollout_action=rollout_action,
+                              belief=belief, time_budget_ms=time_budget_ms,
+                              belief_params={"n_states": n_states} if belief == "aF" else {})
+    try:
+        policy = make_policy(policy_name, **planner_config)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
     results = []
     with click.progressbar(range(episodes), label=f"{policy_name} on {sc.name}",
                            file=sys.stderr,
@@ -166,7 +196,9 @@ def run_cmd(scenario: str, policy_name: str, responder: str, assumed: str | None
     success = np.array([r.success for r in results], dtype=float)
     steps = np.array([r.steps for r in results], dtype=float)
     summary = {
-        "scenario": sc.name, "policy": policy_name, "responder": true_model.config(),
+        "scenario": sc.name, "policy": policy_name,
+        "planner": {k: v for k, v in planner_config.items() if v is not None},
+        "responder": true_model.config(),
         "assumed": assumed_model.config(), "responders": n_responders, "episodes": episodes,
         "seed": seed, "success_rate": float(success.mean()),
         "success_ci95": _wilson(int(success.sum()), episodes),
@@ -174,18 +206,28 @@ def run_cmd(scenario: str, policy_name: str, responder: str, assumed: str | None
         "steps_sem": float(steps.std(ddof=1) / np.sqrt(episodes)) if episodes > 1 else 0.0,
         "robs_total": int(sum(r.robs for r in results)),
         "plan_ms_per_step": float(np.mean([r.plan_ms_per_step for r in results])),
+        "sims_per_s": _sims_per_s(policy_name, planner_config, results),
         "max_steps": sc.max_steps,
     }
     if as_json:
         click.echo(json.dumps(summary))
         return
     lo, hi = summary["success_ci95"]
-    click.echo(f"{'scenario':<12}{'policy':<9}{'responder':<16}{'episodes':>9}{'success':>9}"
+    label = policy_name if policy_name != "pomcp" else \
+        f"pomcp {strategy}/{rollout}/{rollout_action}/{belief} {sims} sims"
+    click.echo(f"{'scenario':<12}{'policy':<36}{'responder':<16}{'episodes':>9}{'success':>9}"
                f"{'95% CI':>14}{'steps':>8}{'± sem':>7}{'RObs':>6}{'plan ms':>9}")
-    click.echo(f"{sc.name:<12}{policy_name:<9}{true_model.name:<16}{episodes:>9}"
+    click.echo(f"{sc.name:<12}{label:<36}{true_model.name:<16}{episodes:>9}"
                f"{summary['success_rate']:>9.2f}{f'{lo:.2f}-{hi:.2f}':>14}"
                f"{summary['mean_steps']:>8.2f}{summary['steps_sem']:>7.2f}"
                f"{summary['robs_total']:>6}{summary['plan_ms_per_step']:>9.3f}")
+
+
+def _sims_per_s(policy_name: str, config: dict, results: list) -> float | None:
+    if policy_name != "pomcp" or config.get("time_budget_ms") is not None:
+        return None
+    ms = float(np.mean([r.plan_ms_per_step for r in results]))
+    return round(config["simulations"] / (ms / 1000), 1) if ms > 0 else None
 
 
 def _model_spec(text: str) -> object:
@@ -281,6 +323,35 @@ def bench_beliefs_cmd(episodes: int, steps: int, as_json: bool) -> None:
         click.echo(f"{r['case']:<36}{r['median_ms']:>11.3f}{p90:>9}{r['updates']:>9}"
                    f"{support:>9}")
     click.echo("(random64, one candidate per room; random drone, goal-seeker responders)")
+
+
+@bench.command("planner")
+@click.option("--episodes", default=3, show_default=True, type=click.IntRange(min=1))
+@click.option("--decisions", default=30, show_default=True, type=click.IntRange(min=1),
+              help="At most this many decisions per episode are timed.")
+@click.option("--no-compile", is_flag=True, help="Skip the cold/warm compile measurement.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON list of objects.")
+def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, as_json: bool) -> None:
+    """POMCP simulations/s and ms per decision (medians), and first-call compile time."""
+    from evaluation.bench import bench_planner, compile_times
+
+    rows = bench_planner(episodes, decisions)
+    if not no_compile:
+        times = compile_times()
+        rows.append({"case": "first decision, cold numba cache", "ms_per_decision":
+                     times["cold"] * 1000, "sims_per_s": None, "decisions": 1, "tree_mib": None})
+        rows.append({"case": "first decision, warm numba cache", "ms_per_decision":
+                     times["warm"] * 1000, "sims_per_s": None, "decisions": 1, "tree_mib": None})
+    if as_json:
+        click.echo(json.dumps(rows))
+        return
+    click.echo(f"{'case':<46}{'ms/decision':>12}{'sims/s':>12}{'decisions':>10}{'tree MiB':>10}")
+    for r in rows:
+        sims = "-" if r["sims_per_s"] is None else f"{r['sims_per_s']:,.0f}"
+        tree = "-" if r["tree_mib"] is None else f"{r['tree_mib']:.1f}"
+        click.echo(f"{r['case']:<46}{r['ms_per_decision']:>12.3f}{sims:>12}{r['decisions']:>10}"
+                   f"{tree:>10}")
+    click.echo("(medians over every timed decision; a decision includes the belief update)")
 
 
 if __name__ == "__main__":

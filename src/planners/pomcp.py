@@ -249,12 +249,19 @@ class POMCPPlanner(DronePolicy):
         tb = fm.tables
         ball_start, ball_nodes = fm.ball
         stacked = fm.stacked
+        n_slots = stacked["prob"].shape[4]
+        rows_per_responder = int(np.prod(stacked["prob"].shape[1:4]))
+        flat = {f"{name}2": stacked[name].reshape(-1, n_slots)
+                for name in ("cum", "prob", "next_node", "next_mode")}
         return dict(action_next=tb.action_next, action_mask=tb.action_mask,
                     target_index=tb.target_index.astype(np.int64), target_dist=tb.target_dist,
                     next_hop=tb.next_hop, cum_t=stacked["cum"], prob_t=stacked["prob"],
                     next_node_t=stacked["next_node"], next_mode_t=stacked["next_mode"],
                     n_nodes=tb.n_nodes, n_modes=stacked["n_modes"], ball_start=ball_start,
-                    ball_nodes=ball_nodes, p_detect=fm.detection_prob)
+                    ball_nodes=ball_nodes, p_detect=fm.detection_prob,
+                    row_base=np.arange(fm.n_responders, dtype=np.int64) * rows_per_responder,
+                    mode_stride=int(stacked["prob"].shape[2]), range0=fm.sensor_range == 0,
+                    **flat)
 
     def _reuse(self, obs: DroneObservation) -> None:
         """Keep the subtree under the last real action and this observation."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.tree_beliefs import belief_step, load_node, store_node
+from planners.tree_beliefs import belief_step, expand_belief, load_node
 
 # rollout policies, rollout actions and entropy bonuses (ids shared with planners.pomcp)
 R_RANDOM, R_SAMPLED, R_NEAREST, R_STOCH_NEAREST, R_PROBABLE, R_SAMPLE_PROBABLE = range(6)
@@ -21,7 +21,7 @@ BONUS_NONE, BONUS_COMPLETE, BONUS_TREE, BONUS_END, BONUS_FIRST = range(5)
 MASK64 = np.uint64(0xFFFFFFFFFFFFFFFF)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def next_random(state):
     """xorshift64*: a uniform float in [0, 1); ``state`` is a one-element uint64 array."""
     x = state[0]
@@ -45,7 +45,7 @@ def observation_code(seen, target_seen):
     return np.int64(h & np.uint64(0x7FFFFFFFFFFFFFFF))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _in_range(ball_start, ball_nodes, drone, node):
     # an explicit loop: numba compiles no generator inside any()
     for e in range(ball_start[drone], ball_start[drone + 1]):  # noqa: SIM110
@@ -54,46 +54,51 @@ def _in_range(ball_start, ball_nodes, drone, node):
     return False
 
 
-@njit(cache=True)
-def generative_step(drone, target_node, codes, action, action_next, cum_t, prob_t,
-                    next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes,
-                    p_detect, rng_state, seen_out):
-    """Move the drone and every responder one step (``codes`` in place); fill ``seen_out``
-    with what the drone sees. Returns (new drone node, target seen (-1), any responder seen)."""
+@njit(cache=True, inline="always")
+def generative_step(drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
+                    next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes,
+                    range0, p_detect, rng_state, seen_out):
+    """Move the drone and every responder one step; ``resp[r]`` = (believed target, mode,
+    node), updated in place; fill ``seen_out`` with what the drone sees. Tables are the
+    responders' stacked ones flattened to rows ``row_base[r] + (b * mode_stride + m) * N + i``.
+    Returns (new drone node, target seen (-1), any responder seen)."""
     new_drone = action_next[drone, action]
-    n_slots = prob_t.shape[4]
+    n_slots = prob2.shape[1]
     any_seen = False
-    for r in range(codes.shape[0]):
-        c = codes[r]
-        i = c % n_nodes
-        bm = c // n_nodes
-        m = bm % n_modes[r]
-        b = bm // n_modes[r]
+    for r in range(resp.shape[0]):
+        row = row_base[r] + (resp[r, 0] * mode_stride + resp[r, 1]) * n_nodes + resp[r, 2]
         u = next_random(rng_state)
         s = 0
-        while s < n_slots - 1 and (cum_t[r, b, m, i, s] <= u or prob_t[r, b, m, i, s] == 0.0):
+        while s < n_slots - 1 and (cum2[row, s] <= u or prob2[row, s] == 0.0):
             s += 1
-        while prob_t[r, b, m, i, s] == 0.0:
+        while prob2[row, s] == 0.0:
             s -= 1
-        j = next_node_t[r, b, m, i, s]
-        codes[r] = (b * n_modes[r] + next_mode_t[r, b, m, i, s]) * n_nodes + j
+        j = next_node2[row, s]
+        resp[r, 1] = next_mode2[row, s]
+        resp[r, 2] = j
         seen_out[r] = -1
-        if _in_range(ball_start, ball_nodes, new_drone, j) and \
-                (p_detect >= 1.0 or next_random(rng_state) < p_detect):
+        if (j == new_drone if range0 else _in_range(ball_start, ball_nodes, new_drone, j)) \
+                and (p_detect >= 1.0 or next_random(rng_state) < p_detect):
             seen_out[r] = j
             any_seen = True
     target_seen = -1
-    if _in_range(ball_start, ball_nodes, new_drone, target_node) and \
+    if (target_node == new_drone if range0 else
+            _in_range(ball_start, ball_nodes, new_drone, target_node)) and \
             (p_detect >= 1.0 or next_random(rng_state) < p_detect):
         target_seen = target_node
     return new_drone, target_seen, any_seen
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mark_visited(visited, drone, target_index, ball_start, ball_nodes, p_detect):
     """Candidates in sensor range (and unseen: the caller checks) are known empty when the
     sensor never misses."""
     if p_detect < 1.0:
+        return visited
+    if ball_start[drone + 1] - ball_start[drone] == 1:  # range 0: only the drone's node
+        for g in range(target_index.shape[0]):
+            if target_index[g] == drone:
+                visited |= np.uint64(1) << np.uint64(g)
         return visited
     for g in range(target_index.shape[0]):
         if _in_range(ball_start, ball_nodes, drone, target_index[g]):
@@ -101,12 +106,12 @@ def _mark_visited(visited, drone, target_index, ball_start, ball_nodes, p_detect
     return visited
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _bit(g):
     return np.uint64(1) << np.uint64(g)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pick_rollout_target(policy, drone, k, visited, target_dist, rng_state, leaf_w):
     """The candidate a target-seeking rollout heads for (-1: none left)."""
     n_targets = target_dist.shape[0]
@@ -146,7 +151,7 @@ def _pick_rollout_target(policy, drone, k, visited, target_dist, rng_state, leaf
     return last
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rollout_action(act_policy, drone, goal, action_next, action_mask, target_dist, next_hop,
                     rng_state):
     n_actions = action_next.shape[1]
@@ -190,7 +195,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            pool_reserve, scratch, in_range,
            action_next, action_mask, target_index, target_dist, next_hop, cum_t, prob_t,
            next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
-           rng_state):
+           rng_state, cum2, prob2, next_node2, next_mode2, row_base, mode_stride, range0):
     """Run ``n_sims`` simulations from the root (history node 0).
 
     ``counters`` = [history nodes, action nodes, simulations done]. With ``bonus_mode`` (an
@@ -200,8 +205,9 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     """
     n_actions = action_next.shape[1]
     n_responders = sample_codes.shape[1]
-    use_beliefs = bonus_mode != BONUS_NONE or rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE)
-    codes = np.empty(n_responders, dtype=np.int64)
+    use_leaf_w = rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE)
+    use_beliefs = bonus_mode != BONUS_NONE or use_leaf_w
+    resp = np.empty((n_responders, 3), dtype=np.int64)  # believed target, mode, node
     seen = np.empty(n_responders, dtype=np.int64)
     path_q = np.empty(max_depth + 1, dtype=np.int64)
     path_h = np.empty(max_depth + 1, dtype=np.int64)
@@ -216,12 +222,16 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
         e = (sample_offset + sim) % sample_targets.shape[0]
         k = sample_targets[e]
         for r in range(n_responders):
-            codes[r] = sample_codes[e, r]
+            c = sample_codes[e, r]
+            bm = c // n_nodes
+            resp[r, 0] = bm // n_modes[r]
+            resp[r, 1] = bm % n_modes[r]
+            resp[r, 2] = c % n_nodes
         drone, visited, h, depth, n_path = root_drone, root_visited, 0, 0, 0
         target_node = target_index[k]
         tail = 0.0
         while depth < max_depth:
-            if h_first_q[h] < 0:  # a leaf: expand it, estimate by a rollout
+            if h_first_q[h] < 0:  # a leaf: expand it, estimate it by a rollout
                 h_first_q[h] = counters[1]
                 for a in range(n_actions):
                     q = counters[1] + a
@@ -229,21 +239,49 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     q_value[q] = 0.0
                     q_child[q] = -1
                 counters[1] += n_actions
-                tail = _rollout(h, drone, k, codes, visited, depth, max_depth, discount,
-                                rollout_policy, rollout_act, observe_bonus, bonus_mode,
-                                entropy_kind, entropy_weight, n_states, node_w, node_start,
-                                node_koff, pool_codes, pool_probs, scratch, in_range,
-                                action_next, action_mask, target_index, target_dist, next_hop,
-                                cum_t, prob_t, next_node_t, next_mode_t, n_nodes, n_modes,
-                                ball_start, ball_nodes, p_detect, rng_state, seen)
+                if bonus_mode == BONUS_COMPLETE:
+                    tail = _entropy_rollout(
+                        h, drone, k, resp, visited, depth, max_depth, discount,
+                        rollout_policy, rollout_act, observe_bonus, entropy_kind,
+                        entropy_weight, n_states, node_w, node_start, node_koff, pool_codes,
+                        pool_probs, scratch, in_range, action_next, action_mask, target_index,
+                        target_dist, next_hop, prob_t, next_node_t, next_mode_t, n_nodes,
+                        n_modes, ball_start, ball_nodes, p_detect, rng_state, seen, cum2,
+                        prob2, next_node2, next_mode2, row_base, mode_stride, range0)
+                    break
+                leaf_w = node_w[h] if use_leaf_w else node_w[0]
+                scale = 1.0
+                goal = -1 if rollout_policy == R_RANDOM else _pick_rollout_target(
+                    rollout_policy, drone, k, visited, target_dist, rng_state, leaf_w)
+                while depth < max_depth:
+                    action = _rollout_action(rollout_act, drone, goal, action_next,
+                                             action_mask, target_dist, next_hop, rng_state)
+                    drone, target_seen, any_seen = generative_step(
+                        drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
+                        next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes,
+                        range0, p_detect, rng_state, seen)
+                    reward = observe_bonus if any_seen else 0.0
+                    if drone == target_node:
+                        tail += scale * (reward + 1.0)
+                        break
+                    tail += scale * reward
+                    scale *= discount
+                    depth += 1
+                    if target_seen < 0:
+                        visited = _mark_visited(visited, drone, target_index, ball_start,
+                                                ball_nodes, p_detect)
+                    if rollout_policy != R_RANDOM and (
+                            goal < 0 or drone == target_index[goal] or visited & _bit(goal)):
+                        goal = k if target_seen >= 0 else _pick_rollout_target(
+                            rollout_policy, drone, k, visited, target_dist, rng_state, leaf_w)
                 break
             best_a = _ucb(h, drone, h_visits, h_first_q, q_visits, q_value, action_mask,
                           n_actions, ucb_c, rng_state)
             q = h_first_q[h] + best_a
             drone, target_seen, any_seen = generative_step(
-                drone, target_node, codes, best_a, action_next, cum_t, prob_t, next_node_t,
-                next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, rng_state,
-                seen)
+                drone, target_node, resp, best_a, action_next, cum2, prob2, next_node2,
+                next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes, range0,
+                p_detect, rng_state, seen)
             reward = observe_bonus if any_seen else 0.0
             found = drone == target_node
             if found:
@@ -271,18 +309,16 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 h_sibling[child] = q_child[q]
                 q_child[q] = child
                 if use_beliefs:
-                    w, koffs, cl, pl = load_node(h, node_w, node_start, node_koff, pool_codes,
-                                                 pool_probs, n_responders)
-                    w, koffs, cl, pl, gh, bh = belief_step(
-                        w, koffs, cl, pl, drone, seen, target_seen, target_index, prob_t,
-                        next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes,
-                        p_detect, n_states, scratch, in_range)
-                    store_node(child, w, koffs, cl, pl, gh, bh, node_w, node_h, node_start,
-                               node_koff, pool_codes, pool_probs, pool_used)
+                    expand_belief(h, child, drone, seen, target_seen, target_index, prob_t,
+                                  next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
+                                  ball_nodes, p_detect, n_states, scratch, in_range, node_w,
+                                  node_h, node_start, node_koff, pool_codes, pool_probs,
+                                  pool_used)
             # entropy bonuses in the tree, on the belief of the node the step leads to
-            if bonus_mode == BONUS_COMPLETE or bonus_mode == BONUS_TREE or \
+            last_tree_step = h_first_q[child] < 0 or depth >= max_depth
+            if bonus_mode in (BONUS_COMPLETE, BONUS_TREE) or \
                     (bonus_mode == BONUS_FIRST and depth == 1) or \
-                    (bonus_mode == BONUS_END and (h_first_q[child] < 0 or depth >= max_depth)):
+                    (bonus_mode == BONUS_END and last_tree_step):
                 reward -= entropy_weight * node_h[child, entropy_kind]
             path_r[n_path - 1] = reward
             h = child
@@ -299,7 +335,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _ucb(h, drone, h_visits, h_first_q, q_visits, q_value, action_mask, n_actions, ucb_c,
          rng_state):
     """UCB1 over the legal actions; untried ones first, in random order."""
@@ -327,25 +363,19 @@ def _ucb(h, drone, h_visits, h_first_q, q_visits, q_value, action_mask, n_action
 
 
 @njit(cache=True)
-def _rollout(leaf, drone, k, codes, visited, depth, max_depth, discount, rollout_policy,
-             rollout_act, observe_bonus, bonus_mode, entropy_kind, entropy_weight, n_states,
-             node_w, node_start, node_koff, pool_codes, pool_probs, scratch, in_range,
-             action_next, action_mask, target_index, target_dist, next_hop, cum_t, prob_t,
-             next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
-             rng_state, seen):
-    """Estimate a new leaf: follow the rollout policy to ``max_depth`` (chES: with the
-    belief updated, and -weight * H added, at every step)."""
-    n_responders = codes.shape[0]
-    total, scale = 0.0, 1.0
-    use_leaf = rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE) or bonus_mode == BONUS_COMPLETE
-    if use_leaf:
-        w, koffs, cl, pl = load_node(leaf, node_w, node_start, node_koff, pool_codes,
-                                     pool_probs, n_responders)
-    else:
-        w = node_w[0, :].copy()
-        koffs = [node_koff[0, 0, :].copy()]
-        cl, pl = [pool_codes[:0].copy()], [pool_probs[:0].copy()]
+def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
+                     rollout_policy, rollout_act, observe_bonus, entropy_kind, entropy_weight,
+                     n_states, node_w, node_start, node_koff, pool_codes, pool_probs, scratch,
+                     in_range, action_next, action_mask, target_index, target_dist, next_hop,
+                     prob_t, next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
+                     ball_nodes, p_detect, rng_state, seen, cum2, prob2, next_node2,
+                     next_mode2, row_base, mode_stride, range0):
+    """chES's rollout: the leaf's belief goes along, updated at every step, and each step
+    pays -weight * H of the updated belief. (The plain rollout is inlined in ``search``.)"""
+    w, koffs, cl, pl = load_node(leaf, node_w, node_start, node_koff, pool_codes, pool_probs,
+                                 resp.shape[0])
     leaf_w = w.copy()
+    total, scale = 0.0, 1.0
     goal = -1 if rollout_policy == R_RANDOM else \
         _pick_rollout_target(rollout_policy, drone, k, visited, target_dist, rng_state, leaf_w)
     target_node = target_index[k]
@@ -353,17 +383,17 @@ def _rollout(leaf, drone, k, codes, visited, depth, max_depth, discount, rollout
         action = _rollout_action(rollout_act, drone, goal, action_next, action_mask,
                                  target_dist, next_hop, rng_state)
         drone, target_seen, any_seen = generative_step(
-            drone, target_node, codes, action, action_next, cum_t, prob_t, next_node_t,
-            next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, rng_state, seen)
+            drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
+            next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes, range0,
+            p_detect, rng_state, seen)
         reward = observe_bonus if any_seen else 0.0
         if drone == target_node:
             return total + scale * (reward + 1.0)
-        if bonus_mode == BONUS_COMPLETE:
-            w, koffs, cl, pl, gh, bh = belief_step(
-                w, koffs, cl, pl, drone, seen, target_seen, target_index, prob_t, next_node_t,
-                next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
-                scratch, in_range)
-            reward -= entropy_weight * (gh if entropy_kind == 0 else bh)
+        w, koffs, cl, pl, gh, bh = belief_step(
+            w, koffs, cl, pl, drone, seen, target_seen, target_index, prob_t, next_node_t,
+            next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
+            scratch, in_range)
+        reward -= entropy_weight * (gh if entropy_kind == 0 else bh)
         total += scale * reward
         scale *= discount
         depth += 1

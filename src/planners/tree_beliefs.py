@@ -167,3 +167,19 @@ def load_node(h, node_w, node_start, node_koff, pool_codes, pool_probs, n_respon
         codes_list.append(pool_codes[start:start + n].copy())
         probs_list.append(pool_probs[start:start + n].copy())
     return node_w[h, :].copy(), koffs, codes_list, probs_list
+
+
+@njit(cache=True)
+def expand_belief(parent, child, drone, seen, target_seen, target_index, prob_t, next_node_t,
+                  next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
+                  scratch, in_range, node_w, node_h, node_start, node_koff, pool_codes,
+                  pool_probs, pool_used):
+    """A new tree node's belief: its parent's, updated once with the step's observation."""
+    w, koffs, cl, pl = load_node(parent, node_w, node_start, node_koff, pool_codes, pool_probs,
+                                 node_start.shape[1])
+    w, koffs, cl, pl, gh, bh = belief_step(
+        w, koffs, cl, pl, drone, seen, target_seen, target_index, prob_t, next_node_t,
+        next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states, scratch,
+        in_range)
+    store_node(child, w, koffs, cl, pl, gh, bh, node_w, node_h, node_start, node_koff,
+               pool_codes, pool_probs, pool_used)
