@@ -54,10 +54,28 @@ class DronePolicy(ABC):
         self._last_action: int | None = None
         self.info: dict[str, Any] = {}
 
-    def reset(self, setup: EpisodeSetup) -> None:
-        self.setup = setup
+    def reset(self, setup: EpisodeSetup | Scenario, seed: int = 0, **options: Any) -> None:
+        """Start an episode: ``reset(EpisodeSetup(...))``, or ``reset(scenario, seed,
+        assumed_models=..., n_responders=1, sensor_range=0, detection_prob=1.0)`` (the
+        assumed models default to the paper's goal seeker for every responder)."""
+        if isinstance(setup, Scenario):
+            n = int(options.pop("n_responders", 1))
+            models = tuple(options.pop("assumed_models", ("goal_seeker",) * n))
+            setup = EpisodeSetup(setup, models, seed=seed, **options)
+        elif options:
+            raise ValueError(f"options {sorted(options)} go with a Scenario, not an "
+                             "EpisodeSetup")
+        self.setup = self._adjust(setup)
         self._last_action = None
-        self.belief = self._make_belief(setup)
+        self.belief = self._make_belief(self.setup)
+        self._start(self.setup)
+
+    def _start(self, setup: EpisodeSetup) -> None:  # noqa: B027 (an optional hook)
+        """Hook: per-episode preparation of a policy (its belief is already made)."""
+
+    def _adjust(self, setup: EpisodeSetup) -> EpisodeSetup:
+        """Hook: a policy may replace parts of the setup (POMCP: its own assumed models)."""
+        return setup
 
     def _make_belief(self, setup: EpisodeSetup) -> Belief | None:
         """The belief the policy keeps (default: the exact filter ``cF``)."""
@@ -102,8 +120,7 @@ class Sweep(DronePolicy):
     def _make_belief(self, setup: EpisodeSetup) -> None:
         return None
 
-    def reset(self, setup: EpisodeSetup) -> None:
-        super().reset(setup)
+    def _start(self, setup: EpisodeSetup) -> None:
         sc = setup.scenario
         tb = sc.tables
         here, left, tour = tb.index[sc.drone_start], set(range(len(sc.targets))), []

@@ -16,6 +16,7 @@ it. They need a filter belief (``cF`` or ``aF``), not ``particles``.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -57,6 +58,8 @@ class POMCPConfig:
         belief_params: the belief's own parameters, e.g. ``{"n_states": 20}``.
         time_budget_ms: if set, simulate for this long per step instead of a count.
         root_samples: states drawn from the belief per step (cycled through by simulations).
+        assumed_models: the drone's responder models (names or config dicts, one per
+            responder); None: the ones the episode's setup gives.
     """
 
     simulations: int = 1000
@@ -73,6 +76,7 @@ class POMCPConfig:
     belief_params: dict[str, Any] = field(default_factory=dict)
     time_budget_ms: float | None = None
     root_samples: int = 1024
+    assumed_models: tuple[str | dict, ...] | None = None
 
     @property
     def tree_beliefs(self) -> bool:
@@ -159,8 +163,8 @@ class _Tree:
             setattr(self, name, new)
 
     def set_root_belief(self, belief: Belief) -> None:
-        """Node 0 carries the drone's real belief (exact, whatever the tree computed)."""
-        self.pool_used[0] = 0
+        """Node 0 carries the drone's real belief (exact, whatever the tree computed); it is
+        appended to the pool, after the beliefs of a reused subtree."""
         self.node_w[0] = belief.w
         for r, factor in enumerate(belief.factors):
             n = len(factor.codes)
@@ -216,13 +220,21 @@ class POMCPPlanner(DronePolicy):
         self.config = POMCPConfig(**values)
         self._trees: tuple[_Tree, _Tree] | None = None
 
+    def _adjust(self, setup: EpisodeSetup) -> EpisodeSetup:
+        models = self.config.assumed_models
+        if models is None:
+            return setup
+        if len(models) != len(setup.assumed_models):
+            raise ValueError(f"POMCP assumes {len(models)} responder models, the episode has "
+                             f"{len(setup.assumed_models)} responders")
+        return dataclasses.replace(setup, assumed_models=tuple(models))
+
     def _make_belief(self, setup: EpisodeSetup) -> Belief:
         return make_belief(self.config.belief, setup.scenario, list(setup.assumed_models),
                            sensor_range=setup.sensor_range,
                            detection_prob=setup.detection_prob, **self.config.belief_params)
 
-    def reset(self, setup: EpisodeSetup) -> None:
-        super().reset(setup)
+    def _start(self, setup: EpisodeSetup) -> None:
         tb = setup.scenario.tables
         if len(setup.scenario.targets) > 64:
             raise ValueError(f"POMCP handles at most 64 candidate targets, scenario "

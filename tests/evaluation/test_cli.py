@@ -85,6 +85,16 @@ def test_run_baselines_json():
     assert bad.exit_code == 1 and "unknown responder model 'flyer'" in bad.output
 
 
+def test_run_pomcp_json():
+    out = json.loads(run("run", "--policy", "pomcp", "--sims", "100", "--episodes", "5",
+                         "--strategy", "ehES", "--rollout", "dpRS", "--belief", "aF",
+                         "--json").stdout)
+    assert out["episodes"] == 5 and out["planner"]["exploration"] == "ehES"
+    assert out["sims_per_s"] > 0 and 0 <= out["success_rate"] <= 1
+    bad = CliRunner().invoke(main, ["run", "--strategy", "chES", "--belief", "particles"])
+    assert bad.exit_code == 1 and "needs a filter" in bad.output
+
+
 def test_bench_maps_json():
     rows = json.loads(run("bench", "maps", "small", "--repeats", "1", "--json").output)
     assert rows[0]["case"] == "small" and rows[0]["nodes"] == 25

@@ -263,3 +263,17 @@ def test_tree_node_beliefs_equal_the_filters(belief):
             assert tree.node_h[child, 0] == pytest.approx(reference.entropy("gH"))
             checked += 1
     assert checked >= 5
+
+
+def test_reset_from_a_scenario_and_planner_assumed_models():
+    sc = make_scenario("small")
+    planner = POMCPPlanner(simulations=50, assumed_models=("random_walk",))
+    planner.reset(sc, seed=3)
+    assert planner.setup.assumed_models == ("random_walk",)
+    assert planner.belief.fm.models[0].name == "random_walk"
+    planner.act(np.array([sc.tables.index[(2, 2)], -1, -1]))
+    default = POMCPPlanner(simulations=50)
+    default.reset(sc, seed=3, n_responders=2)
+    assert [m.name for m in default.belief.fm.models] == ["goal_seeker", "goal_seeker"]
+    with pytest.raises(ValueError, match="assumes 1 responder models, the episode has 2"):
+        planner.reset(sc, seed=0, n_responders=2)
