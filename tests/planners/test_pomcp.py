@@ -240,15 +240,7 @@ def test_entropy_bonus_once_the_tree_is_grown(exploration, per_visit, first_visi
     assert planner.info["root_values"][2] == pytest.approx(expected, abs=1e-12)
 
 
-@pytest.mark.parametrize("belief", ["cF", "aF"])
-def test_tree_node_beliefs_equal_the_filters(belief):
-    sc = make_scenario("small")
-    tb = sc.tables
-    planner = POMCPPlanner(simulations=400, exploration="thES", entropy="bH", belief=belief,
-                           belief_params={"n_states": 6} if belief == "aF" else {})
-    planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=2))
-    root = tb.index[(2, 2)]
-    planner.act(np.array([root, -1, -1]))
+def _check_children(planner, tb, root):
     tree = planner._trees[0]
     checked = 0
     for action in range(tb.n_actions):
@@ -258,11 +250,30 @@ def test_tree_node_beliefs_equal_the_filters(belief):
             if child < 0:
                 continue
             reference = planner.belief.copy().update(action, np.array([drone, seen, -1]))
+            if reference.rebuilds > planner.belief.rebuilds:
+                continue  # the real filter rebuilt (aF); the tree falls back to prediction
             assert np.allclose(tree.node_w[child], reference.target_weights())
             assert tree.node_h[child, 1] == pytest.approx(reference.entropy("bH"))
             assert tree.node_h[child, 0] == pytest.approx(reference.entropy("gH"))
             checked += 1
-    assert checked >= 5
+    return checked
+
+
+@pytest.mark.parametrize("belief", ["cF", "aF"])
+def test_tree_node_beliefs_equal_the_filters(belief):
+    sc = make_scenario("small")
+    tb = sc.tables
+    planner = POMCPPlanner(simulations=400, exploration="thES", entropy="bH", belief=belief,
+                           belief_params={"n_states": 6} if belief == "aF" else {})
+    planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=2))
+    root = tb.index[(2, 2)]
+    action = planner.act(np.array([root, -1, -1]))
+    assert _check_children(planner, tb, root) >= 5
+    # after the real step, in the reused subtree too
+    here = tb.step(root, action)
+    planner.act(np.array([here, -1, -1]))
+    assert planner.info["reused_visits"] > 0
+    assert _check_children(planner, tb, here) >= 3
 
 
 def test_reset_from_a_scenario_and_planner_assumed_models():
