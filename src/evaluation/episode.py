@@ -70,7 +70,7 @@ def run_episode(scenario: Scenario, policy: DronePolicy,
     for r, mate in enumerate(teammates):
         mate.reset(obs[responder_name(r)], rng)
     policy.reset(EpisodeSetup(scenario, assumed, sensor_range, detection_prob, policy_seed,
-                              true_target if policy.name == "oracle" else None))
+                              true_target if policy.needs_true_target else None))
     trajectory = [tuple(int(x) for x in env.state())]
     robs, reward, plan_time, success = 0, 0.0, 0.0, False
     while env.agents:

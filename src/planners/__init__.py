@@ -1,25 +1,35 @@
-"""The drone's side: beliefs (``cF``, ``aF``, ``particles``), cost-based goal recognition,
-and (to come) POMCP and baselines (DESIGN.md section 3)."""
+"""The drone's side (DESIGN.md section 3): beliefs (``cF``, ``aF``, ``particles``), cost-based
+goal recognition, the POMCP planner with the paper's exploration strategies and rollout
+policies, and the baselines. ``make_policy(name, **params)`` builds a drone policy."""
 
 from __future__ import annotations
 
 from planners.belief import Belief, BeliefState, DroneObservation, FilterModel
 from planners.beliefs import BELIEFS, belief_parameters, make_belief
+from planners.drone_policies import POLICIES, make_policy
 from planners.exact_filter import CompleteFilter, TruncatedFilter
 from planners.goal_recognition import CostGoalRecognizer, efficiency_ratio
 from planners.particles import ParticleBelief
+from planners.policy import DronePolicy, EpisodeSetup
+from planners.pomcp import POMCPConfig, POMCPPlanner
 
 __all__ = [
     "BELIEFS",
+    "POLICIES",
     "Belief",
     "BeliefState",
     "CompleteFilter",
     "CostGoalRecognizer",
     "DroneObservation",
+    "DronePolicy",
+    "EpisodeSetup",
     "FilterModel",
+    "POMCPConfig",
+    "POMCPPlanner",
     "ParticleBelief",
     "TruncatedFilter",
     "belief_parameters",
     "efficiency_ratio",
     "make_belief",
+    "make_policy",
 ]

@@ -47,6 +47,8 @@ class DronePolicy(ABC):
     """Base class: ``reset(setup)``, then ``act(observation) -> action`` every step."""
 
     name: ClassVar[str] = ""
+    #: Whether the policy is told the true target (only the oracle baseline is).
+    needs_true_target: ClassVar[bool] = False
 
     def __init__(self) -> None:
         self.setup: EpisodeSetup | None = None
@@ -186,6 +188,7 @@ class Oracle(DronePolicy):
     lower bound on steps."""
 
     name = "oracle"
+    needs_true_target = True
 
     def _make_belief(self, setup: EpisodeSetup) -> None:
         if setup.true_target is None:
