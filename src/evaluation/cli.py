@@ -9,6 +9,7 @@ import time
 import click
 import networkx as nx
 import numpy as np
+import pandas as pd
 
 import airsar_marl
 from airsar_marl import DRONE, PRESETS, MapError, load_map, make_scenario, parallel_env
@@ -249,6 +250,17 @@ def _wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return (round(float(centre - half), 4), round(float(centre + half), 4))
 
 
+def _emit(rows: list[dict], as_json: bool, columns: list[str]) -> None:
+    """Benchmark rows as one JSON list, or as a table of ``columns``."""
+    if as_json:
+        click.echo(json.dumps(rows))
+        return
+    frame = pd.DataFrame(rows, columns=columns)
+    for column in columns[1:]:  # numbers with gaps (None) become floats with NaN
+        frame[column] = pd.to_numeric(frame[column])
+    click.echo(frame.to_string(index=False, na_rep="-", float_format=lambda x: f"{x:,.3f}"))
+
+
 @main.group()
 def bench() -> None:
     """Benchmarks that print medians (speed is measured here, never in tests)."""
@@ -269,17 +281,10 @@ def bench_maps(specs: tuple[str, ...], repeats: int, as_json: bool) -> None:
             rows.append(bench_map(spec, repeats))
         except (ValueError, MapError) as exc:
             raise click.ClickException(str(exc)) from None
-    if as_json:
-        click.echo(json.dumps(rows))
-        return
-    click.echo(f"{'case':<28}{'nodes':>8}{'targets':>8}{'load ms':>10}{'scenario ms':>13}"
-               f"{'tables ms':>11}{'tables MiB':>12}{'peak MiB':>10}")
-    for r in rows:
-        load = "-" if r["load_ms"] is None else f"{r['load_ms']:.1f}"
-        click.echo(f"{r['case']:<28}{r['nodes']:>8}{r['targets']:>8}{load:>10}"
-                   f"{r['scenario_ms']:>13.1f}{r['tables_ms']:>11.1f}{r['tables_mib']:>12.2f}"
-                   f"{r['peak_python_mib']:>10.1f}")
-    click.echo(f"(medians of {repeats} runs; scenario includes loading the map)")
+    _emit(rows, as_json, ["case", "nodes", "targets", "load_ms", "scenario_ms", "tables_ms",
+                          "tables_mib", "peak_python_mib"])
+    if not as_json:
+        click.echo(f"(medians of {repeats} runs; scenario includes loading the map)")
 
 
 @bench.command("responders")
@@ -294,14 +299,9 @@ def bench_responders_cmd(scenario: str, repeats: int, as_json: bool) -> None:
         rows = bench_responders(scenario, repeats)
     except (ValueError, MapError) as exc:
         raise click.ClickException(str(exc)) from None
-    if as_json:
-        click.echo(json.dumps(rows))
-        return
-    click.echo(f"{'case':<42}{'modes':>7}{'slots':>7}{'compile ms':>12}{'tables MiB':>12}")
-    for r in rows:
-        click.echo(f"{r['case']:<42}{r['modes']:>7}{r['slots']:>7}{r['compile_ms']:>12.1f}"
-                   f"{r['tables_mib']:>12.2f}")
-    click.echo(f"(medians of {repeats} runs)")
+    _emit(rows, as_json, ["case", "modes", "slots", "compile_ms", "tables_mib"])
+    if not as_json:
+        click.echo(f"(medians of {repeats} runs)")
 
 
 @bench.command("beliefs")
@@ -313,16 +313,9 @@ def bench_beliefs_cmd(episodes: int, steps: int, as_json: bool) -> None:
     from evaluation.bench import bench_beliefs
 
     rows = bench_beliefs(episodes, steps)
-    if as_json:
-        click.echo(json.dumps(rows))
-        return
-    click.echo(f"{'case':<36}{'median ms':>11}{'p90 ms':>9}{'updates':>9}{'support':>9}")
-    for r in rows:
-        p90 = "-" if r["p90_ms"] is None else f"{r['p90_ms']:.3f}"
-        support = "-" if r["mean_support"] is None else f"{r['mean_support']:.0f}"
-        click.echo(f"{r['case']:<36}{r['median_ms']:>11.3f}{p90:>9}{r['updates']:>9}"
-                   f"{support:>9}")
-    click.echo("(random64, one candidate per room; random drone, goal-seeker responders)")
+    _emit(rows, as_json, ["case", "median_ms", "p90_ms", "updates", "mean_support"])
+    if not as_json:
+        click.echo("(random64, one candidate per room; random drone, goal-seeker responders)")
 
 
 @bench.command("planner")
@@ -342,16 +335,10 @@ def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, as_json: 
                      times["cold"] * 1000, "sims_per_s": None, "decisions": 1, "tree_mib": None})
         rows.append({"case": "first decision, warm numba cache", "ms_per_decision":
                      times["warm"] * 1000, "sims_per_s": None, "decisions": 1, "tree_mib": None})
-    if as_json:
-        click.echo(json.dumps(rows))
-        return
-    click.echo(f"{'case':<46}{'ms/decision':>12}{'sims/s':>12}{'decisions':>10}{'tree MiB':>10}")
-    for r in rows:
-        sims = "-" if r["sims_per_s"] is None else f"{r['sims_per_s']:,.0f}"
-        tree = "-" if r["tree_mib"] is None else f"{r['tree_mib']:.1f}"
-        click.echo(f"{r['case']:<46}{r['ms_per_decision']:>12.3f}{sims:>12}{r['decisions']:>10}"
-                   f"{tree:>10}")
-    click.echo("(medians over every timed decision; a decision includes the belief update)")
+    _emit(rows, as_json, ["case", "ms_per_decision", "sims_per_s", "decisions", "tree_mib"])
+    if not as_json:
+        click.echo("(medians over every timed decision; a decision includes the belief "
+                   "update)")
 
 
 if __name__ == "__main__":
