@@ -122,6 +122,14 @@ class POMCPConfig:
             fail("root_samples", self.root_samples, "must be positive")
 
 
+def legal_action_table(tables) -> dict[str, np.ndarray]:
+    """Each node's legal actions packed first (``legal_actions[i, :n_legal[i]]``)."""
+    mask = tables.action_mask == 1
+    order = np.argsort(~mask, axis=1, kind="stable")
+    return {"legal_actions": order.astype(np.int64),
+            "n_legal": mask.sum(axis=1).astype(np.int64)}
+
+
 class _Tree:
     """Preallocated tree arrays (history nodes and action nodes) and, when the search uses
     them, the beliefs of the history nodes (a growable pool)."""
@@ -261,6 +269,8 @@ class POMCPPlanner(DronePolicy):
         tb = fm.tables
         ball_start, ball_nodes = fm.ball
         stacked = fm.stacked
+        candidate_of = np.full(tb.n_nodes, -1, dtype=np.int64)
+        candidate_of[tb.target_index] = np.arange(len(tb.target_index))
         n_slots = stacked["prob"].shape[4]
         rows_per_responder = int(np.prod(stacked["prob"].shape[1:4]))
         flat = {f"{name}2": stacked[name].reshape(-1, n_slots)
@@ -273,7 +283,7 @@ class POMCPPlanner(DronePolicy):
                     ball_nodes=ball_nodes, p_detect=fm.detection_prob,
                     row_base=np.arange(fm.n_responders, dtype=np.int64) * rows_per_responder,
                     mode_stride=int(stacked["prob"].shape[2]), range0=fm.sensor_range == 0,
-                    **flat)
+                    candidate_of=candidate_of, **legal_action_table(tb), **flat)
 
     def _reuse(self, obs: DroneObservation) -> None:
         """Keep the subtree under the last real action and this observation."""

@@ -90,18 +90,14 @@ def generative_step(drone, target_node, resp, action, action_next, cum2, prob2, 
 
 
 @njit(cache=True, inline="always")
-def _mark_visited(visited, drone, target_index, ball_start, ball_nodes, p_detect):
+def _mark_visited(visited, drone, candidate_of, ball_start, ball_nodes, p_detect):
     """Candidates in sensor range (and unseen: the caller checks) are known empty when the
-    sensor never misses."""
+    sensor never misses. ``candidate_of[node]`` is the candidate index there, or -1."""
     if p_detect < 1.0:
         return visited
-    if ball_start[drone + 1] - ball_start[drone] == 1:  # range 0: only the drone's node
-        for g in range(target_index.shape[0]):
-            if target_index[g] == drone:
-                visited |= np.uint64(1) << np.uint64(g)
-        return visited
-    for g in range(target_index.shape[0]):
-        if _in_range(ball_start, ball_nodes, drone, target_index[g]):
+    for e in range(ball_start[drone], ball_start[drone + 1]):
+        g = candidate_of[ball_nodes[e]]
+        if g >= 0:
             visited |= np.uint64(1) << np.uint64(g)
     return visited
 
@@ -153,19 +149,13 @@ def _pick_rollout_target(policy, drone, k, visited, target_dist, rng_state, leaf
 
 @njit(cache=True, inline="always")
 def _rollout_action(act_policy, drone, goal, action_next, action_mask, target_dist, next_hop,
-                    rng_state):
+                    rng_state, legal_actions, n_legal):
+    """rRS (no goal): a uniformly random legal action (``legal_actions[drone, :n_legal]``);
+    bRA: the precomputed best move toward the goal; sRA: a move with probability proportional
+    to 1 / (distance to the goal after it)."""
     n_actions = action_next.shape[1]
     if goal < 0:  # random, or nothing left to head for
-        legal = 0
-        for a in range(n_actions):
-            legal += action_mask[drone, a]
-        pick = int(next_random(rng_state) * legal)
-        for a in range(n_actions):
-            if action_mask[drone, a]:
-                if pick == 0:
-                    return a
-                pick -= 1
-        return 0
+        return legal_actions[drone, int(next_random(rng_state) * n_legal[drone])]
     if act_policy == A_BEST:
         return next_hop[goal, drone]
     total = 0.0
@@ -195,7 +185,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            pool_reserve, scratch, in_range,
            action_next, action_mask, target_index, target_dist, next_hop, cum_t, prob_t,
            next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
-           rng_state, cum2, prob2, next_node2, next_mode2, row_base, mode_stride, range0):
+           rng_state, cum2, prob2, next_node2, next_mode2, row_base, mode_stride, range0,
+           candidate_of, legal_actions, n_legal):
     """Run ``n_sims`` simulations from the root (history node 0).
 
     ``counters`` = [history nodes, action nodes, simulations done]. With ``bonus_mode`` (an
@@ -247,7 +238,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                         pool_probs, scratch, in_range, action_next, action_mask, target_index,
                         target_dist, next_hop, prob_t, next_node_t, next_mode_t, n_nodes,
                         n_modes, ball_start, ball_nodes, p_detect, rng_state, seen, cum2,
-                        prob2, next_node2, next_mode2, row_base, mode_stride, range0)
+                        prob2, next_node2, next_mode2, row_base, mode_stride, range0,
+                        candidate_of, legal_actions, n_legal)
                     break
                 leaf_w = node_w[h] if use_leaf_w else node_w[0]
                 scale = 1.0
@@ -255,7 +247,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     rollout_policy, drone, k, visited, target_dist, rng_state, leaf_w)
                 while depth < max_depth:
                     action = _rollout_action(rollout_act, drone, goal, action_next,
-                                             action_mask, target_dist, next_hop, rng_state)
+                                             action_mask, target_dist, next_hop, rng_state,
+                                             legal_actions, n_legal)
                     drone, target_seen, any_seen = generative_step(
                         drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
                         next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes,
@@ -268,7 +261,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     scale *= discount
                     depth += 1
                     if target_seen < 0:
-                        visited = _mark_visited(visited, drone, target_index, ball_start,
+                        visited = _mark_visited(visited, drone, candidate_of, ball_start,
                                                 ball_nodes, p_detect)
                     if rollout_policy != R_RANDOM and (
                             goal < 0 or drone == target_index[goal] or visited & _bit(goal)):
@@ -294,7 +287,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 path_r[n_path - 1] = reward
                 break
             if target_seen < 0:
-                visited = _mark_visited(visited, drone, target_index, ball_start, ball_nodes,
+                visited = _mark_visited(visited, drone, candidate_of, ball_start, ball_nodes,
                                         p_detect)
             obs = observation_code(seen, target_seen)
             child = q_child[q]
@@ -369,7 +362,8 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
                      in_range, action_next, action_mask, target_index, target_dist, next_hop,
                      prob_t, next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
                      ball_nodes, p_detect, rng_state, seen, cum2, prob2, next_node2,
-                     next_mode2, row_base, mode_stride, range0):
+                     next_mode2, row_base, mode_stride, range0, candidate_of, legal_actions,
+                     n_legal):
     """chES's rollout: the leaf's belief goes along, updated at every step, and each step
     pays -weight * H of the updated belief. (The plain rollout is inlined in ``search``.)"""
     w, koffs, cl, pl = load_node(leaf, node_w, node_start, node_koff, pool_codes, pool_probs,
@@ -381,7 +375,7 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
     target_node = target_index[k]
     while depth < max_depth:
         action = _rollout_action(rollout_act, drone, goal, action_next, action_mask,
-                                 target_dist, next_hop, rng_state)
+                                 target_dist, next_hop, rng_state, legal_actions, n_legal)
         drone, target_seen, any_seen = generative_step(
             drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
             next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes, range0,
@@ -398,7 +392,7 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
         scale *= discount
         depth += 1
         if target_seen < 0:
-            visited = _mark_visited(visited, drone, target_index, ball_start, ball_nodes,
+            visited = _mark_visited(visited, drone, candidate_of, ball_start, ball_nodes,
                                     p_detect)
         if rollout_policy != R_RANDOM and (goal < 0 or drone == target_index[goal]
                                            or visited & _bit(goal)):

@@ -8,7 +8,7 @@ from evaluation.episode import episode_seed, run_episode
 from planners import search_kernel as sk
 from planners.drone_policies import make_policy
 from planners.policy import EpisodeSetup
-from planners.pomcp import POMCPConfig, POMCPPlanner
+from planners.pomcp import POMCPConfig, POMCPPlanner, legal_action_table
 
 GAMMA = 0.95
 
@@ -103,22 +103,35 @@ def test_rollout_actions():
     sc = make_scenario("small")
     tb = sc.tables
     state = np.array([99], dtype=np.uint64)
+    legal = legal_action_table(tb)
+    corner = tb.index[(0, 0)]
+    assert sorted(legal["legal_actions"][corner, :legal["n_legal"][corner]]) == [0, 2, 3]
+    counts = np.zeros(tb.n_actions)
+    for _ in range(6000):  # rRS: uniform over the legal actions
+        counts[sk._rollout_action(sk.A_BEST, corner, -1, tb.action_next, tb.action_mask,
+                                  tb.target_dist, tb.next_hop, state, legal["legal_actions"],
+                                  legal["n_legal"])] += 1
+    assert counts[1] == counts[4] == 0
+    assert np.all(np.abs(counts[[0, 2, 3]] - 2000) <= 5 * np.sqrt(6000 * (1 / 3) * (2 / 3)))
     here, goal = tb.index[(2, 2)], sc.targets.index((0, 0))
     best = sk._rollout_action(sk.A_BEST, here, goal, tb.action_next, tb.action_mask,
-                              tb.target_dist, tb.next_hop, state)
+                              tb.target_dist, tb.next_hop, state, legal["legal_actions"],
+                              legal["n_legal"])
     assert tb.target_dist[goal, tb.step(here, best)] == 3
     counts = np.zeros(tb.n_actions)
     n = 20000
     for _ in range(n):
         counts[sk._rollout_action(sk.A_STOCH, here, goal, tb.action_next, tb.action_mask,
-                                  tb.target_dist, tb.next_hop, state)] += 1
+                                  tb.target_dist, tb.next_hop, state, legal["legal_actions"],
+                              legal["n_legal"])] += 1
     # sRA: moves weighted by 1 / distance after the move: N, W -> 3; E, S -> 5
     p = np.array([0, 1 / 3, 1 / 5, 1 / 5, 1 / 3])
     p /= p.sum()
     assert np.all(np.abs(counts - n * p) <= 5 * np.sqrt(n * p * (1 - p)) + 1)
     beside = tb.index[(0, 1)]  # a move that reaches the goal is taken
     assert sk._rollout_action(sk.A_STOCH, beside, goal, tb.action_next, tb.action_mask,
-                              tb.target_dist, tb.next_hop, state) == 4
+                              tb.target_dist, tb.next_hop, state, legal["legal_actions"],
+                              legal["n_legal"]) == 4
 
 
 def test_subtree_reuse_keeps_the_right_child():
