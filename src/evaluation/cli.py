@@ -224,6 +224,61 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
                f"{summary['robs_total']:>6}{summary['plan_ms_per_step']:>9.3f}")
 
 
+@main.command("sweep")
+@click.argument("experiment_file", type=click.Path(dir_okay=False))
+@click.option("--out", required=True, type=click.Path(dir_okay=False),
+              help="The results store (SQLite); a stopped sweep resumes from it.")
+@click.option("--backend", default="local", show_default=True,
+              type=click.Choice(["local", "serial"]))
+@click.option("--workers", default=None, type=click.IntRange(min=1),
+              help="Local processes (default: one per core).")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON rows.")
+def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
+              as_json: bool) -> None:
+    """Run every episode of EXPERIMENT_FILE (YAML or TOML) not yet in --out."""
+    from evaluation.experiment import Experiment, ExperimentError
+    from evaluation.runner import run_experiment
+    from evaluation.store import ResultsStore
+
+    try:
+        experiment = Experiment.load(experiment_file)
+        store = ResultsStore(out)
+    except (ExperimentError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    name = experiment.spec.name
+    total = len(experiment.tasks())
+    with store, click.progressbar(length=total, label=f"{name}: {total} episodes",
+                                  file=sys.stderr, show_eta=True) as bar:
+        bar.update(len(store.finished(name)))
+        counts = run_experiment(experiment, store, backend=backend, workers=workers,
+                                on_result=lambda row: bar.update(1))
+        summary = summarise(store.frame(name))
+        errors = store.count(name).get("error", 0)
+    click.echo(f"{name}: ran {counts['ok']} episode(s), {counts['error']} error(s), "
+               f"{counts['skipped']} already in {out}", err=True)
+    if errors:
+        click.echo(f"{errors} episode(s) failed twice; their tracebacks are in {out} "
+                   "(status 'error')", err=True)
+    if as_json:
+        click.echo(summary.to_json(orient="records"))
+    else:
+        click.echo(summary.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
+
+
+def summarise(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per configuration: episodes, success rate, mean steps (and its standard error), RObs,
+    planning time."""
+    keys = ["scenario", "policy", "responder", "assumed", "n_responders"]
+    if frame.empty:
+        return pd.DataFrame(columns=[*keys, "episodes", "success_rate", "mean_steps",
+                                     "steps_sem", "robs_total", "plan_ms_per_step"])
+    grouped = frame.groupby(keys, sort=True)
+    return grouped.agg(episodes=("trial", "size"), success_rate=("success", "mean"),
+                       mean_steps=("steps", "mean"), steps_sem=("steps", "sem"),
+                       robs_total=("robs", "sum"),
+                       plan_ms_per_step=("plan_ms_per_step", "mean")).reset_index()
+
+
 def _sims_per_s(policy_name: str, config: dict, results: list) -> float | None:
     if policy_name != "pomcp" or config.get("time_budget_ms") is not None:
         return None

@@ -1,0 +1,297 @@
+"""Experiment files (YAML or TOML): scenarios x true responder models x drone policies x team
+sizes x the drone's assumed models x trials, with one master seed.
+
+Everything is validated before any episode runs; an error names the file, the key, the value and
+what is allowed. An experiment expands into episode tasks, each keyed by (experiment name,
+config hash, trial) and seeded from the master seed, the configuration's world and the trial
+alone: results do not depend on the order, the backend or the number of workers, and every
+policy meets the same episodes.
+
+Example::
+
+    name: robustness-small
+    seed: 0
+    trials: 20
+    scenarios: [small, {preset: random64, seed: 3}, {map: maps/room.map, targets: 6}]
+    responders: [goal_seeker, {model: noisy_rational, beta: 2}, [goal_seeker, lazy]]
+    n_responders: [1]            # a team given as a list sets its own size
+    policies: [sweep, {name: pomcp, simulations: 1000, exploration: chES}]
+    assumed: [true]              # "true": the drone assumes the true model; or model specs
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from pydantic import ConfigDict, Field, ValidationError
+from pydantic.dataclasses import dataclass as pydantic_dataclass
+
+import responders
+from airsar_marl import PRESETS
+from planners.drone_policies import POLICIES, make_policy
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+ModelSpec = str | dict[str, Any]
+
+
+class ExperimentError(ValueError):
+    """An experiment file that cannot run, with every problem found."""
+
+    def __init__(self, source: str, problems: Sequence[str]) -> None:
+        super().__init__(source, tuple(problems))
+        self.source, self.problems = source, tuple(problems)
+
+    def __str__(self) -> str:
+        lines = "\n".join(f"  - {p}" for p in self.problems)
+        return f"{self.source}: {len(self.problems)} problem(s):\n{lines}"
+
+
+_STRICT = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+
+@pydantic_dataclass(config=_STRICT)
+class ExperimentFile:
+    """The file's shape (types and ranges); :class:`Experiment` checks the meaning.
+
+    Attributes:
+        name: the experiment's key in the results store.
+        seed: master seed (every episode's seed derives from it and the episode's key).
+        trials: episodes per configuration.
+        scenarios: presets (``small``), ``{preset: name, ...options}`` or
+            ``{map: path, ...options}`` (paths relative to the experiment file).
+        responders: true responder models; a list is a team, one model per responder.
+        policies: drone policies: a name, or ``{name: pomcp, ...POMCP parameters}``.
+        n_responders: team sizes for single-model entries.
+        assumed: the drone's assumed models: ``true`` (the true ones) or model specs.
+        max_steps: step limit (default: each scenario's).
+        sensor_range, detection_prob: the drone's sensor.
+    """
+
+    name: str = Field(min_length=1)
+    scenarios: list[str | dict[str, Any]] = Field(min_length=1)
+    responders: list[ModelSpec | list[ModelSpec]] = Field(min_length=1)
+    policies: list[str | dict[str, Any]] = Field(min_length=1)
+    seed: int = 0
+    trials: int = Field(default=10, ge=1)
+    n_responders: list[int] = Field(default_factory=lambda: [1], min_length=1)
+    assumed: list[bool | ModelSpec] = Field(default_factory=lambda: [True], min_length=1)
+    max_steps: int | None = Field(default=None, ge=1)
+    sensor_range: int = Field(default=0, ge=0)
+    detection_prob: float = Field(default=1.0, gt=0.0, le=1.0)
+
+
+@dataclass(frozen=True)
+class EpisodeTask:
+    """One episode to run: its key, seed and fully resolved configuration."""
+
+    experiment: str
+    config_hash: str
+    trial: int
+    seed: int
+    config: dict[str, Any]
+
+
+def config_hash(config: Mapping[str, Any]) -> str:
+    """A short, stable hash of a configuration (canonical JSON)."""
+    text = json.dumps(config, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def task_seed(master_seed: int, config_key: str, trial: int) -> int:
+    """The seed of one episode, from the master seed and the episode's key only."""
+    words = [int(config_key[i:i + 8], 16) for i in range(0, len(config_key), 8)]
+    seq = np.random.SeedSequence(master_seed, spawn_key=(*words, trial))
+    return int(seq.generate_state(1, np.uint32)[0])
+
+
+class Experiment:
+    """A validated experiment. Build with :meth:`load` (a file) or :meth:`from_dict`."""
+
+    def __init__(self, spec: ExperimentFile, source: str, base_dir: Path) -> None:
+        self.spec = spec
+        self.source = source
+        self.base_dir = base_dir
+        problems = self._check()
+        if problems:
+            raise ExperimentError(source, problems)
+
+    # -- loading -----------------------------------------------------------------------------
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Experiment:
+        path = Path(path)
+        source = str(path)
+        try:
+            text = path.read_text()
+        except FileNotFoundError:
+            raise ExperimentError(source, ["no such experiment file"]) from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ExperimentError(source, [f"cannot read the file: {exc}"]) from None
+        try:
+            if path.suffix.lower() == ".toml":
+                data = tomllib.loads(text)
+            elif path.suffix.lower() in (".yaml", ".yml"):
+                data = yaml.safe_load(text)
+            else:
+                raise ExperimentError(source, [f"unknown file type {path.suffix!r}: use .yaml, "
+                                               ".yml or .toml"])
+        except (yaml.YAMLError, tomllib.TOMLDecodeError) as exc:
+            raise ExperimentError(source, [f"not valid {path.suffix[1:].upper()}: {exc}"]) \
+                from None
+        return cls.from_dict(data, source=source, base_dir=path.parent)
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "<experiment>",
+                  base_dir: str | os.PathLike = ".") -> Experiment:
+        if not isinstance(data, Mapping):
+            raise ExperimentError(source, ["the file must hold a mapping of keys (name, "
+                                           "scenarios, responders, policies, ...)"])
+        try:
+            spec = ExperimentFile(**data)
+        except ValidationError as exc:
+            raise ExperimentError(source, [_describe(e) for e in exc.errors()]) from None
+        except TypeError as exc:
+            raise ExperimentError(source, [str(exc)]) from None
+        return cls(spec, source, Path(base_dir))
+
+    # -- meaning -----------------------------------------------------------------------------
+    def _check(self) -> list[str]:
+        problems: list[str] = []
+        for i, entry in enumerate(self.spec.scenarios):
+            try:
+                self.scenario_spec(entry)
+            except ValueError as exc:
+                problems.append(f"scenarios[{i}] = {entry!r}: {exc}")
+        for i, entry in enumerate(self.spec.responders):
+            team = entry if isinstance(entry, list) else [entry]
+            if not team:
+                problems.append(f"responders[{i}] = []: a team needs at least one model")
+            for j, model in enumerate(team):
+                where = f"responders[{i}]" + (f"[{j}]" if isinstance(entry, list) else "")
+                problems += _model_problem(where, model)
+        for i, entry in enumerate(self.spec.assumed):
+            if entry is True:
+                continue
+            if entry is False:
+                problems.append(f"assumed[{i}] = false: use true (the true models) or a model")
+                continue
+            problems += _model_problem(f"assumed[{i}]", entry)
+        for i, n in enumerate(self.spec.n_responders):
+            if n < 1:
+                problems.append(f"n_responders[{i}] = {n}: must be at least 1")
+        for i, entry in enumerate(self.spec.policies):
+            name, params = _policy_parts(entry)
+            if name not in POLICIES:
+                problems.append(f"policies[{i}] = {entry!r}: unknown policy {name!r}; allowed: "
+                                f"{', '.join(POLICIES)}")
+                continue
+            try:
+                make_policy(name, **params)
+            except (ValueError, TypeError) as exc:
+                problems.append(f"policies[{i}] = {entry!r}: {exc}")
+        return problems
+
+    def scenario_spec(self, entry: str | Mapping[str, Any]) -> dict[str, Any]:
+        """A scenario entry resolved to ``{"preset": ...}`` or ``{"map": absolute path}``
+        with its options; raises ValueError for unknown presets and missing map files."""
+        if isinstance(entry, str):
+            entry = {"preset": entry} if entry in PRESETS or not (
+                entry.endswith(".map") or os.sep in entry) else {"map": entry}
+        spec = dict(entry)
+        if ("preset" in spec) == ("map" in spec):
+            raise ValueError("give exactly one of 'preset' or 'map'")
+        if "preset" in spec:
+            if spec["preset"] not in PRESETS:
+                raise ValueError(f"unknown preset {spec['preset']!r}; allowed: "
+                                 f"{', '.join(PRESETS)}")
+        else:
+            path = Path(spec["map"])
+            if not path.is_absolute():
+                path = (self.base_dir / path).resolve()
+            if not path.is_file():
+                raise ValueError(f"map file {str(path)!r} does not exist")
+            spec["map"] = str(path)
+        return spec
+
+    # -- expansion ---------------------------------------------------------------------------
+    @cached_property
+    def configs(self) -> list[dict[str, Any]]:
+        """Every configuration (without the trial), in a fixed order."""
+        out = []
+        spec = self.spec
+        for scenario in spec.scenarios:
+            scenario_spec = self.scenario_spec(scenario)
+            for entry in spec.responders:
+                teams = [list(entry)] if isinstance(entry, list) else \
+                    [[entry] * n for n in spec.n_responders]
+                for team in teams:
+                    true = [responders.from_config(m).config() for m in team]
+                    for assumed in spec.assumed:
+                        drone_models = true if assumed is True else \
+                            [responders.from_config(assumed).config()] * len(team)
+                        for policy in spec.policies:
+                            name, params = _policy_parts(policy)
+                            out.append({
+                                "scenario": scenario_spec, "responders": true,
+                                "assumed": drone_models, "policy": {"name": name, **params},
+                                "max_steps": spec.max_steps,
+                                "sensor_range": spec.sensor_range,
+                                "detection_prob": spec.detection_prob,
+                            })
+        return out
+
+    def tasks(self) -> list[EpisodeTask]:
+        """Every episode of the experiment.
+
+        The seed comes from the *world* of the configuration (scenario, true responders,
+        sensor, step limit) and the trial, not from the drone's policy or assumed models: every
+        policy meets the same episodes (common random numbers), so comparisons are paired.
+        """
+        out = []
+        for config in self.configs:
+            key = config_hash(config)
+            world = config_hash({k: v for k, v in config.items()
+                                 if k not in ("policy", "assumed")})
+            for trial in range(self.spec.trials):
+                out.append(EpisodeTask(self.spec.name, key, trial,
+                                       task_seed(self.spec.seed, world, trial), config))
+        return out
+
+
+def _policy_parts(entry: str | Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
+    if isinstance(entry, str):
+        return entry, {}
+    params = dict(entry)
+    return str(params.pop("name", "")), params
+
+
+def _model_problem(where: str, model: Any) -> list[str]:
+    try:
+        responders.from_config(model)
+    except (ValueError, TypeError) as exc:
+        return [f"{where} = {model!r}: {exc}"]
+    return []
+
+
+def _describe(error: Mapping[str, Any]) -> str:
+    """One pydantic error as 'key = value: what is allowed'."""
+    loc = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in error["loc"]).lstrip(".")
+    if error["type"] == "missing":
+        return f"{loc}: required key is missing"
+    if error["type"] == "unexpected_keyword_argument":
+        return f"{loc}: unknown key (allowed: {', '.join(ExperimentFile.__dataclass_fields__)})"
+    value = error.get("input")
+    return f"{loc or '<file>'} = {value!r}: {error['msg']}"

@@ -1,0 +1,130 @@
+"""Running an experiment's episodes: serially or on local processes, each finished episode
+written to the store at once, failures recorded and retried once.
+
+Each episode's seed comes from its key, so the results are the same whatever the backend and
+the number of workers. Only the driver (this process) writes to the store.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import traceback
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+import airsar_marl
+from airsar_marl import Scenario, make_scenario
+from evaluation.episode import run_episode
+from evaluation.experiment import EpisodeTask, Experiment
+from evaluation.store import ResultsStore
+from planners.drone_policies import make_policy
+
+BACKENDS = ("serial", "local")
+_scenario_cache: dict[str, Scenario] = {}
+
+
+def _scenario(spec: dict[str, Any]) -> Scenario:
+    """Scenarios are built once per process (their graph tables are reused)."""
+    key = json.dumps(spec, sort_keys=True)
+    if key not in _scenario_cache:
+        options = {k: v for k, v in spec.items() if k not in ("preset", "map")}
+        _scenario_cache[key] = make_scenario(spec.get("preset") or spec["map"], **options)
+    return _scenario_cache[key]
+
+
+def run_task(task: EpisodeTask) -> dict[str, Any]:
+    """Play one episode; never raises: a failure becomes an error row with the traceback."""
+    row: dict[str, Any] = {"experiment": task.experiment, "config_hash": task.config_hash,
+                           "trial": task.trial, "config": task.config, "seed": task.seed,
+                           "version": airsar_marl.__version__}
+    try:
+        config = task.config
+        scenario = _scenario(config["scenario"])
+        params = {k: v for k, v in config["policy"].items() if k != "name"}
+        policy = make_policy(config["policy"]["name"], **params)
+        result = run_episode(scenario, policy, config["responders"], seed=task.seed,
+                             assumed_models=config["assumed"],
+                             sensor_range=config["sensor_range"],
+                             detection_prob=config["detection_prob"],
+                             max_steps=config["max_steps"])
+        sims = params.get("simulations", 1000) if config["policy"]["name"] == "pomcp" and \
+            params.get("time_budget_ms") is None else None
+        row.update(status="ok", success=result.success, steps=result.steps, robs=result.robs,
+                   total_reward=result.total_reward, plan_ms_per_step=result.plan_ms_per_step,
+                   sims_per_s=(sims / result.plan_ms_per_step * 1000
+                               if sims and result.plan_ms_per_step > 0 else None),
+                   trajectory=[list(s) for s in result.trajectory])
+    except Exception:
+        row.update(status="error", error=traceback.format_exc())
+    return row
+
+
+def run_experiment(experiment: Experiment, store: ResultsStore, backend: str = "local",
+                   workers: int | None = None,
+                   on_result: Callable[[dict[str, Any]], None] | None = None) -> dict[str, int]:
+    """Run every episode not yet in ``store``; returns counts of what this call ran."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    done = store.finished(experiment.spec.name)
+    todo = [t for t in experiment.tasks() if (t.config_hash, t.trial) not in done]
+    counts = {"ok": 0, "error": 0, "skipped": len(experiment.tasks()) - len(todo)}
+
+    def record(row: dict[str, Any]) -> None:
+        store.write(row)
+        counts[row["status"]] += 1
+        if on_result is not None:
+            on_result(row)
+
+    if backend == "serial" or not todo:
+        for task in todo:
+            row = run_task(task)
+            if row["status"] == "error":  # retried once
+                row = {**run_task(task), "attempts": 2}
+            record(row)
+        return counts
+    _run_local(todo, workers or multiprocessing.cpu_count(), record)
+    return counts
+
+
+def _run_local(tasks: list[EpisodeTask], workers: int,
+               record: Callable[[dict[str, Any]], None]) -> None:
+    """Run ``tasks`` on a process pool; an episode that raises, or whose worker dies, is
+    retried once and then recorded as an error."""
+    attempts = {(t.config_hash, t.trial): 0 for t in tasks}
+    pending = list(tasks)
+    context = multiprocessing.get_context("spawn")
+    while pending:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            futures: dict[Future, EpisodeTask] = {}
+            queue = list(pending)
+            pending = []
+            broken = False
+            while queue or futures:
+                while queue and len(futures) < 2 * workers and not broken:
+                    task = queue.pop(0)
+                    attempts[(task.config_hash, task.trial)] += 1
+                    futures[pool.submit(run_task, task)] = task
+                if not futures:
+                    break
+                finished, _ = wait(futures, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    task = futures.pop(future)
+                    key = (task.config_hash, task.trial)
+                    try:
+                        row = future.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        row = {"experiment": task.experiment, "config_hash": task.config_hash,
+                               "trial": task.trial, "config": task.config, "seed": task.seed,
+                               "version": airsar_marl.__version__, "status": "error",
+                               "error": "the worker process died (BrokenProcessPool)"}
+                    if row["status"] == "error" and attempts[key] < 2:
+                        (pending if broken else queue).append(task)
+                        continue
+                    record({**row, "attempts": attempts[key]})
+                if broken:
+                    pending += queue
+                    queue = []
