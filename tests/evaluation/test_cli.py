@@ -12,7 +12,8 @@ def run(*args: str):
 
 
 def test_help_on_every_verb():
-    for verb in ([], ["maps"], ["maps", "show"], ["env"], ["env", "demo"], ["run"], ["bench"],
+    for verb in ([], ["maps"], ["maps", "show"], ["env"], ["env", "demo"], ["run"], ["sweep"],
+                 ["bench"],
                  ["bench", "maps"], ["bench", "responders"], ["bench", "beliefs"]):
         result = run(*verb, "--help")
         assert result.exit_code == 0 and "Usage" in result.output
@@ -93,6 +94,26 @@ def test_run_pomcp_json():
     assert out["sims_per_s"] > 0 and 0 <= out["success_rate"] <= 1
     bad = CliRunner().invoke(main, ["run", "--strategy", "chES", "--belief", "particles"])
     assert bad.exit_code == 1 and "needs a filter" in bad.output
+
+
+def test_sweep_end_to_end(tmp_path):
+    exp = tmp_path / "e.yaml"
+    exp.write_text("name: cli\ntrials: 3\nscenarios: [small]\nresponders: [goal_seeker]\n"
+                   "policies: [sweep, oracle]\n")
+    out = tmp_path / "r.sqlite"
+    result = run("sweep", str(exp), "--out", str(out), "--backend", "serial", "--json")
+    rows = json.loads(result.stdout)
+    assert {r["policy"] for r in rows} == {"sweep", "oracle"}
+    assert all(r["episodes"] == 3 for r in rows)
+    oracle = next(r for r in rows if r["policy"] == "oracle")
+    assert oracle["success_rate"] == 1.0 and oracle["mean_steps"] == 4.0
+    again = run("sweep", str(exp), "--out", str(out), "--backend", "serial")
+    assert "ran 0 episode(s), 0 error(s), 6 already in" in again.output
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: cli\nscenarios: [smal]\nresponders: [goal_seeker]\n"
+                   "policies: [sweep]\n")
+    failed = CliRunner().invoke(main, ["sweep", str(bad), "--out", str(out)])
+    assert failed.exit_code == 1 and "unknown preset 'smal'" in failed.output
 
 
 def test_bench_maps_json():

@@ -1,0 +1,225 @@
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from evaluation import runner
+from evaluation.experiment import Experiment, ExperimentError
+from evaluation.runner import run_experiment
+from evaluation.store import ResultsStore
+
+BASE = {
+    "name": "t",
+    "seed": 3,
+    "trials": 3,
+    "scenarios": ["small"],
+    "responders": ["goal_seeker"],
+    "policies": ["sweep"],
+}
+
+
+def problems(**changes) -> list[str]:
+    data = {**BASE, **changes}
+    data = {k: v for k, v in data.items() if v is not None}
+    with pytest.raises(ExperimentError) as info:
+        Experiment.from_dict(data, source="exp.yaml")
+    assert str(info.value).startswith("exp.yaml: ")
+    return list(info.value.problems)
+
+
+@pytest.mark.parametrize(("changes", "fragment"), [
+    ({"trials": 0}, "trials = 0: Input should be greater than or equal to 1"),
+    ({"colour": "red"}, "colour: unknown key"),
+    ({"policies": None}, "policies: required key is missing"),
+    ({"scenarios": ["smal"]}, "scenarios[0] = 'smal': unknown preset 'smal'"),
+    ({"scenarios": [{"map": "nowhere.map"}]}, "does not exist"),
+    ({"scenarios": [{"preset": "small", "map": "x.map"}]}, "exactly one of 'preset' or 'map'"),
+    ({"responders": ["goal_seekr"]}, "responders[0] = 'goal_seekr': unknown responder model"),
+    ({"responders": [{"model": "noisy_rational", "beta": -1}]},
+     "beta must be a finite number >= 0"),
+    ({"responders": [["goal_seeker", "flyer"]]}, "responders[0][1] = 'flyer'"),
+    ({"policies": ["pomcpx"]}, "policies[0] = 'pomcpx': unknown policy 'pomcpx'"),
+    ({"policies": [{"name": "pomcp", "simulations": -5}]}, "POMCP simulations=-5"),
+    ({"policies": [{"name": "pomcp", "exploration": "xxES"}]}, "must be one of dfES"),
+    ({"policies": [{"name": "sweep", "simulations": 5}]}, "takes no parameters"),
+    ({"assumed": [False]}, "assumed[0] = false"),
+    ({"assumed": ["psychic"]}, "assumed[0] = 'psychic'"),
+    ({"detection_prob": 1.5}, "detection_prob = 1.5"),
+    ({"n_responders": [0]}, "n_responders[0] = 0"),
+])
+def test_documented_errors_name_key_value_and_rule(changes, fragment):
+    found = problems(**changes)
+    assert any(fragment in p for p in found), found
+
+
+def test_all_problems_are_reported_at_once():
+    found = problems(trials=0, scenarios=["smal"])
+    assert len(found) == 1  # shape errors stop before meaning is checked
+    found = problems(scenarios=["smal"], responders=["flyer"], policies=["nope"])
+    assert len(found) == 3
+
+
+def test_file_errors(tmp_path):
+    with pytest.raises(ExperimentError, match="no such experiment file"):
+        Experiment.load(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: [unclosed\n")
+    with pytest.raises(ExperimentError, match="not valid YAML"):
+        Experiment.load(bad)
+    other = tmp_path / "exp.json"
+    other.write_text("{}")
+    with pytest.raises(ExperimentError, match="unknown file type '.json'"):
+        Experiment.load(other)
+    listed = tmp_path / "list.yaml"
+    listed.write_text("- a\n- b\n")
+    with pytest.raises(ExperimentError, match="must hold a mapping"):
+        Experiment.load(listed)
+
+
+def test_yaml_and_toml_load_the_same_experiment(tmp_path):
+    (tmp_path / "e.yaml").write_text(yaml.safe_dump(BASE))
+    (tmp_path / "e.toml").write_text(
+        'name = "t"\nseed = 3\ntrials = 3\nscenarios = ["small"]\n'
+        'responders = ["goal_seeker"]\npolicies = ["sweep"]\n')
+    a, b = Experiment.load(tmp_path / "e.yaml"), Experiment.load(tmp_path / "e.toml")
+    assert [t.seed for t in a.tasks()] == [t.seed for t in b.tasks()]
+
+
+def test_map_paths_are_relative_to_the_file(tmp_path, maps_dir):
+    (tmp_path / "e.yaml").write_text(yaml.safe_dump(
+        {**BASE, "scenarios": [{"map": str(maps_dir / "room" / "room-32-32-4.map"),
+                                "targets": 4}]}))
+    exp = Experiment.load(tmp_path / "e.yaml")
+    assert exp.configs[0]["scenario"]["map"].endswith("room-32-32-4.map")
+
+
+def test_expansion_and_seeds():
+    exp = Experiment.from_dict({**BASE, "responders": ["goal_seeker", ["lazy", "hesitant"]],
+                                "n_responders": [1, 2], "policies": ["sweep", "greedy"],
+                                "assumed": [True, "random_walk"]})
+    # (1 + 1 team sizes) + 1 fixed team, x 2 assumed x 2 policies
+    assert len(exp.configs) == 3 * 2 * 2
+    tasks = exp.tasks()
+    assert len(tasks) == len(exp.configs) * 3
+    assert len({(t.config_hash, t.trial) for t in tasks}) == len(tasks)
+    # every policy and assumed model meets the same episodes (common random numbers)
+    by_world = {}
+    for t in tasks:
+        world = (str(t.config["responders"]), t.trial)
+        by_world.setdefault(world, set()).add(t.seed)
+    assert all(len(seeds) == 1 for seeds in by_world.values())
+    again = Experiment.from_dict({**BASE, "responders": ["goal_seeker", ["lazy", "hesitant"]],
+                                  "n_responders": [1, 2], "policies": ["sweep", "greedy"],
+                                  "assumed": [True, "random_walk"], "seed": 3})
+    assert [t.seed for t in again.tasks()] == [t.seed for t in tasks]
+    other = Experiment.from_dict({**BASE, "seed": 4})
+    assert other.tasks()[0].seed != exp.tasks()[0].seed
+
+
+SMALL_SWEEP = {**BASE, "trials": 4, "scenarios": ["small", "building"],
+               "responders": ["goal_seeker", {"model": "noisy_rational", "beta": 1}],
+               "policies": ["sweep", "greedy", {"name": "pomcp", "simulations": 30,
+                                                 "max_depth": 20}]}
+
+
+def test_serial_and_two_processes_give_identical_rows(tmp_path):
+    exp = Experiment.from_dict(SMALL_SWEEP)
+    frames = []
+    for backend in ("serial", "local"):
+        with ResultsStore(tmp_path / f"{backend}.sqlite") as store:
+            counts = run_experiment(exp, store, backend=backend, workers=2)
+            assert counts == {"ok": len(exp.tasks()), "error": 0, "skipped": 0}
+            frames.append(store.frame())
+    cols = ["config_hash", "trial", "seed", "success", "steps", "robs", "total_reward",
+            "trajectory"]
+    assert frames[0][cols].equals(frames[1][cols])
+
+
+def test_a_second_run_only_runs_what_is_missing(tmp_path):
+    exp = Experiment.from_dict(SMALL_SWEEP)
+    with ResultsStore(tmp_path / "r.sqlite") as store:
+        run_experiment(exp, store, backend="serial")
+        assert run_experiment(exp, store, backend="serial") == \
+            {"ok": 0, "error": 0, "skipped": len(exp.tasks())}
+
+
+def test_failures_are_recorded_retried_once_and_the_sweep_goes_on(tmp_path, monkeypatch):
+    real = runner.run_episode
+    calls = []
+
+    def flaky(scenario, policy, *args, seed, **kwargs):
+        calls.append(seed)
+        if policy.name == "greedy":
+            raise RuntimeError("greedy exploded")
+        return real(scenario, policy, *args, seed=seed, **kwargs)
+
+    monkeypatch.setattr(runner, "run_episode", flaky)
+    exp = Experiment.from_dict({**BASE, "policies": ["sweep", "greedy"]})
+    with ResultsStore(tmp_path / "r.sqlite") as store:
+        counts = run_experiment(exp, store, backend="serial")
+        assert counts == {"ok": 3, "error": 3, "skipped": 0}
+        errors = store.frame(include_errors=True).query("status == 'error'")
+        assert len(errors) == 3 and all(errors["attempts"] == 2)
+        assert all("greedy exploded" in e for e in errors["error"])
+    assert len(calls) == 3 + 2 * 3  # each greedy episode tried twice
+
+
+def test_export_csv(tmp_path):
+    exp = Experiment.from_dict(BASE)
+    with ResultsStore(tmp_path / "r.sqlite") as store:
+        run_experiment(exp, store, backend="serial")
+        store.export(tmp_path / "r.csv")
+        with pytest.raises(ValueError, match="use a .csv or .parquet"):
+            store.export(tmp_path / "r.xlsx")
+    text = (tmp_path / "r.csv").read_text().splitlines()
+    assert len(text) == 1 + 3 and "success" in text[0]
+
+
+def test_not_a_store(tmp_path):
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(b"this is not sqlite" * 100)
+    with pytest.raises(ValueError, match="not a results store"):
+        ResultsStore(junk)
+
+
+def _rows(path: Path) -> int:
+    try:
+        with sqlite3.connect(path) as db:
+            return db.execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
+
+
+def test_resume_after_kill_minus_nine_loses_nothing(tmp_path):
+    spec = {**BASE, "name": "killme", "trials": 40, "scenarios": ["small"],
+            "policies": [{"name": "pomcp", "simulations": 300}]}
+    exp_file = tmp_path / "killme.yaml"
+    exp_file.write_text(yaml.safe_dump(spec))
+    store = tmp_path / "killed.sqlite"
+    command = [sys.executable, "-m", "evaluation.cli", "sweep", str(exp_file), "--out",
+               str(store), "--backend", "serial"]
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while _rows(store) < 5 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = _rows(store)
+    assert 5 <= partial < 40, partial
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    reference = tmp_path / "whole.sqlite"
+    with ResultsStore(reference) as whole:
+        run_experiment(Experiment.load(exp_file), whole, backend="serial")
+    with ResultsStore(store) as resumed, ResultsStore(reference) as whole:
+        a, b = resumed.frame(), whole.frame()
+    assert len(a) == 40 and a["trial"].is_unique
+    cols = ["config_hash", "trial", "seed", "success", "steps", "robs", "trajectory"]
+    assert a[cols].equals(b[cols])
