@@ -76,7 +76,7 @@ def test_file_errors(tmp_path):
         Experiment.load(bad)
     other = tmp_path / "exp.json"
     other.write_text("{}")
-    with pytest.raises(ExperimentError, match="unknown file type '.json'"):
+    with pytest.raises(ExperimentError, match=r"unknown file type '\.json'"):
         Experiment.load(other)
     listed = tmp_path / "list.yaml"
     listed.write_text("- a\n- b\n")
@@ -177,7 +177,7 @@ def test_export_csv(tmp_path):
     with ResultsStore(tmp_path / "r.sqlite") as store:
         run_experiment(exp, store, backend="serial")
         store.export(tmp_path / "r.csv")
-        with pytest.raises(ValueError, match="use a .csv or .parquet"):
+        with pytest.raises(ValueError, match=r"use a \.csv or \.parquet"):
             store.export(tmp_path / "r.xlsx")
     text = (tmp_path / "r.csv").read_text().splitlines()
     assert len(text) == 1 + 3 and "success" in text[0]
