@@ -229,12 +229,14 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
 @click.option("--out", required=True, type=click.Path(dir_okay=False),
               help="The results store (SQLite); a stopped sweep resumes from it.")
 @click.option("--backend", default="local", show_default=True,
-              type=click.Choice(["local", "serial"]))
+              type=click.Choice(["local", "serial", "ray"]))
 @click.option("--workers", default=None, type=click.IntRange(min=1),
-              help="Local processes (default: one per core).")
+              help="Local processes, or CPUs of a local Ray (default: one per core).")
+@click.option("--address", default=None,
+              help="With --backend ray: the address of an existing Ray cluster.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON rows.")
 def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
-              as_json: bool) -> None:
+              address: str | None, as_json: bool) -> None:
     """Run every episode of EXPERIMENT_FILE (YAML or TOML) not yet in --out."""
     from evaluation.experiment import Experiment, ExperimentError
     from evaluation.runner import run_experiment
@@ -250,8 +252,11 @@ def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
     with store, click.progressbar(length=total, label=f"{name}: {total} episodes",
                                   file=sys.stderr, show_eta=True) as bar:
         bar.update(len(store.finished(name)))
-        counts = run_experiment(experiment, store, backend=backend, workers=workers,
-                                on_result=lambda row: bar.update(1))
+        try:
+            counts = run_experiment(experiment, store, backend=backend, workers=workers,
+                                    address=address, on_result=lambda row: bar.update(1))
+        except ValueError as exc:
+            raise click.ClickException(str(exc)) from None
         summary = summarise(store.frame(name))
         errors = store.count(name).get("error", 0)
     click.echo(f"{name}: ran {counts['ok']} episode(s), {counts['error']} error(s), "

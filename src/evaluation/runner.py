@@ -22,7 +22,7 @@ from evaluation.experiment import EpisodeTask, Experiment
 from evaluation.store import ResultsStore
 from planners.drone_policies import make_policy
 
-BACKENDS = ("serial", "local")
+BACKENDS = ("serial", "local", "ray")
 _scenario_cache: dict[str, Scenario] = {}
 
 
@@ -63,9 +63,13 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
 
 
 def run_experiment(experiment: Experiment, store: ResultsStore, backend: str = "local",
-                   workers: int | None = None,
+                   workers: int | None = None, address: str | None = None,
                    on_result: Callable[[dict[str, Any]], None] | None = None) -> dict[str, int]:
-    """Run every episode not yet in ``store``; returns counts of what this call ran."""
+    """Run every episode not yet in ``store``; returns counts of what this call ran.
+
+    ``backend``: ``serial``, ``local`` (processes, ``workers`` of them; default one per core)
+    or ``ray`` (an existing cluster at ``address``, or a local Ray with ``workers`` CPUs).
+    """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     done = store.finished(experiment.spec.name)
@@ -85,8 +89,51 @@ def run_experiment(experiment: Experiment, store: ResultsStore, backend: str = "
                 row = {**run_task(task), "attempts": 2}
             record(row)
         return counts
-    _run_local(todo, workers or multiprocessing.cpu_count(), record)
+    if backend == "ray":
+        _run_ray(todo, workers, address, record)
+    else:
+        _run_local(todo, workers or multiprocessing.cpu_count(), record)
     return counts
+
+
+def _error_row(task: EpisodeTask, message: str) -> dict[str, Any]:
+    return {"experiment": task.experiment, "config_hash": task.config_hash,
+            "trial": task.trial, "config": task.config, "seed": task.seed,
+            "version": airsar_marl.__version__, "status": "error", "error": message}
+
+
+def _run_ray(tasks: list[EpisodeTask], workers: int | None, address: str | None,
+             record: Callable[[dict[str, Any]], None]) -> None:
+    """Run ``tasks`` as Ray tasks; the driver still writes every row."""
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("the ray backend needs Ray: pip install 'airsar-marl[ray]'") from None
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address, num_cpus=None if address else workers,
+                 include_dashboard=False, log_to_driver=False, configure_logging=False)
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(run_task)
+        attempts = {(t.config_hash, t.trial): 1 for t in tasks}
+        refs = {remote.remote(t): t for t in tasks}
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for ref in ready:
+                task = refs.pop(ref)
+                key = (task.config_hash, task.trial)
+                try:
+                    row = ray.get(ref)
+                except ray.exceptions.RayError as exc:  # the worker died
+                    row = _error_row(task, f"the Ray worker failed: {exc}")
+                if row["status"] == "error" and attempts[key] < 2:
+                    attempts[key] += 1
+                    refs[remote.remote(task)] = task
+                    continue
+                record({**row, "attempts": attempts[key]})
+    finally:
+        if started:
+            ray.shutdown()
 
 
 def _run_local(tasks: list[EpisodeTask], workers: int,
@@ -117,10 +164,7 @@ def _run_local(tasks: list[EpisodeTask], workers: int,
                         row = future.result()
                     except BrokenProcessPool:
                         broken = True
-                        row = {"experiment": task.experiment, "config_hash": task.config_hash,
-                               "trial": task.trial, "config": task.config, "seed": task.seed,
-                               "version": airsar_marl.__version__, "status": "error",
-                               "error": "the worker process died (BrokenProcessPool)"}
+                        row = _error_row(task, "the worker process died (BrokenProcessPool)")
                     if row["status"] == "error" and attempts[key] < 2:
                         (pending if broken else queue).append(task)
                         continue

@@ -143,6 +143,19 @@ def test_serial_and_two_processes_give_identical_rows(tmp_path):
     assert frames[0][cols].equals(frames[1][cols])
 
 
+def test_ray_local_gives_the_same_rows_as_serial(tmp_path):
+    pytest.importorskip("ray", reason="Ray is not installed (pip install 'airsar-marl[ray]')")
+    exp = Experiment.from_dict({**SMALL_SWEEP, "trials": 2})
+    frames = []
+    for backend in ("serial", "ray"):
+        with ResultsStore(tmp_path / f"{backend}.sqlite") as store:
+            counts = run_experiment(exp, store, backend=backend, workers=2)
+            assert counts["ok"] == len(exp.tasks())
+            frames.append(store.frame())
+    cols = ["config_hash", "trial", "seed", "success", "steps", "robs", "trajectory"]
+    assert frames[0][cols].equals(frames[1][cols])
+
+
 def test_a_second_run_only_runs_what_is_missing(tmp_path):
     exp = Experiment.from_dict(SMALL_SWEEP)
     with ResultsStore(tmp_path / "r.sqlite") as store:
