@@ -156,59 +156,78 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
 @click.option("--detection-prob", default=1.0, show_default=True,
               type=click.FloatRange(0.0, 1.0, min_open=True))
 @click.option("--connectivity", type=click.Choice(["4", "8"]), default="4", show_default=True)
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(min=1),
+              help="1: serially; more: on local processes.")
+@click.option("--out", default=None, type=click.Path(dir_okay=False),
+              help="Store the episodes in this results store (resumable).")
+@click.option("--name", "out_name", default=None,
+              help="The experiment name in --out (default: run).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON summary object.")
 def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: str,
             entropy: str, rollout: str, rollout_action: str, belief: str, n_states: int,
             time_budget_ms: float | None, responder: str, assumed: str | None,
             n_responders: int, episodes: int, seed: int, sensor_range: int,
-            detection_prob: float, connectivity: str, as_json: bool) -> None:
-    """Evaluate one drone policy against one responder model, serially.
+            detection_prob: float, connectivity: str, workers: int, out: str | None,
+            out_name: str | None, as_json: bool) -> None:
+    """Evaluate one drone policy against one responder model.
 
-    POMCP options (--sims ... --time-budget-ms) apply to --policy pomcp only."""
-    from evaluation.episode import episode_seed, run_episode
-    from planners.drone_policies import make_policy
-    from responders import from_config
+    POMCP options (--sims ... --time-budget-ms) apply to --policy pomcp only. Episodes run
+    serially, or on --workers processes; with --out they are stored (and resumed) like a
+    sweep's."""
+    from evaluation.experiment import Experiment, ExperimentError
+    from evaluation.runner import run_experiment
+    from evaluation.store import ResultsStore
 
-    try:
-        sc = make_scenario(scenario, connectivity=int(connectivity))
-        true_model = from_config(_model_spec(responder))
-        assumed_model = true_model if assumed is None else from_config(_model_spec(assumed))
-    except (ValueError, MapError) as exc:
-        raise click.ClickException(str(exc)) from None
-    planner_config = {}
+    policy: dict = {"name": policy_name}
     if policy_name == "pomcp":
-        planner_config = dict(simulations=sims, max_depth=depth, exploration=strategy,
-                              entropy=entropy, rollout=rollout, rollout_action=rollout_action,
-                              belief=belief, time_budget_ms=time_budget_ms,
-                              belief_params={"n_states": n_states} if belief == "aF" else {})
+        policy.update(simulations=sims, max_depth=depth, exploration=strategy, entropy=entropy,
+                      rollout=rollout, rollout_action=rollout_action, belief=belief)
+        if time_budget_ms is not None:
+            policy["time_budget_ms"] = time_budget_ms
+        if belief == "aF":
+            policy["belief_params"] = {"n_states": n_states}
+    kind = "preset" if scenario in PRESETS else "map"
     try:
-        policy = make_policy(policy_name, **planner_config)
-    except ValueError as exc:
+        true_spec = _model_spec(responder)
+        experiment = Experiment.from_dict({
+            "name": out_name or "run", "seed": seed, "trials": episodes,
+            "scenarios": [{kind: scenario, "connectivity": int(connectivity)}],
+            "responders": [[true_spec] * n_responders],
+            "assumed": [True if assumed is None else _model_spec(assumed)],
+            "policies": [policy], "sensor_range": sensor_range,
+            "detection_prob": detection_prob}, source="airsar run", base_dir=".")
+        store = ResultsStore(out or ":memory:")
+    except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
-    results = []
-    with click.progressbar(range(episodes), label=f"{policy_name} on {sc.name}",
-                           file=sys.stderr,
-                           show_eta=True) as bar:
-        for i in bar:
-            results.append(run_episode(
-                sc, policy, [true_model] * n_responders,
-                assumed_models=[assumed_model] * n_responders, seed=episode_seed(seed, i),
-                sensor_range=sensor_range, detection_prob=detection_prob))
-    success = np.array([r.success for r in results], dtype=float)
-    steps = np.array([r.steps for r in results], dtype=float)
+    with store, click.progressbar(length=episodes, label=f"{policy_name} on {scenario}",
+                                  file=sys.stderr, show_eta=True) as bar:
+        bar.update(len(store.finished(experiment.spec.name)))
+        run_experiment(experiment, store, backend="serial" if workers == 1 else "local",
+                       workers=workers, on_result=lambda row: bar.update(1))
+        key = experiment.tasks()[0].config_hash  # --out may hold other runs too
+        every = store.frame(experiment.spec.name, include_errors=True)
+        every = every[every["config_hash"] == key]
+        frame = every[every["status"] == "ok"]
+        errors = int((every["status"] == "error").sum())
+    if frame.empty:
+        raise click.ClickException(f"every episode failed ({errors}); see the store's "
+                                   "error rows (--out) for the tracebacks")
+    config = experiment.configs[0]
+    n = len(frame)
+    steps = frame["steps"].astype(float)
     summary = {
-        "scenario": sc.name, "policy": policy_name,
-        "planner": {k: v for k, v in planner_config.items() if v is not None},
-        "responder": true_model.config(),
-        "assumed": assumed_model.config(), "responders": n_responders, "episodes": episodes,
-        "seed": seed, "success_rate": float(success.mean()),
-        "success_ci95": _wilson(int(success.sum()), episodes),
+        "scenario": frame["scenario"].iloc[0], "policy": policy_name,
+        "planner": {k: v for k, v in policy.items() if k != "name"},
+        "responder": config["responders"][0], "assumed": config["assumed"][0],
+        "responders": n_responders, "episodes": n, "errors": errors, "seed": seed,
+        "success_rate": float(frame["success"].mean()),
+        "success_ci95": _wilson(int(frame["success"].sum()), n),
         "mean_steps": float(steps.mean()),
-        "steps_sem": float(steps.std(ddof=1) / np.sqrt(episodes)) if episodes > 1 else 0.0,
-        "robs_total": int(sum(r.robs for r in results)),
-        "plan_ms_per_step": float(np.mean([r.plan_ms_per_step for r in results])),
-        "sims_per_s": _sims_per_s(policy_name, planner_config, results),
-        "max_steps": sc.max_steps,
+        "steps_sem": float(steps.std(ddof=1) / np.sqrt(n)) if n > 1 else 0.0,
+        "robs_total": int(frame["robs"].sum()),
+        "plan_ms_per_step": float(frame["plan_ms_per_step"].mean()),
+        "sims_per_s": None if frame["sims_per_s"].isna().all() else
+        float(frame["sims_per_s"].mean()),
     }
     if as_json:
         click.echo(json.dumps(summary))
@@ -216,12 +235,13 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
     lo, hi = summary["success_ci95"]
     label = policy_name if policy_name != "pomcp" else \
         f"pomcp {strategy}/{rollout}/{rollout_action}/{belief} {sims} sims"
-    click.echo(f"{'scenario':<12}{'policy':<36}{'responder':<16}{'episodes':>9}{'success':>9}"
-               f"{'95% CI':>14}{'steps':>8}{'± sem':>7}{'RObs':>6}{'plan ms':>9}")
-    click.echo(f"{sc.name:<12}{label:<36}{true_model.name:<16}{episodes:>9}"
-               f"{summary['success_rate']:>9.2f}{f'{lo:.2f}-{hi:.2f}':>14}"
-               f"{summary['mean_steps']:>8.2f}{summary['steps_sem']:>7.2f}"
-               f"{summary['robs_total']:>6}{summary['plan_ms_per_step']:>9.3f}")
+    table = pd.DataFrame([{
+        "scenario": summary["scenario"], "policy": label,
+        "responder": config["responders"][0]["model"], "episodes": n,
+        "success": summary["success_rate"], "95% CI": f"{lo:.2f}-{hi:.2f}",
+        "steps": summary["mean_steps"], "± sem": summary["steps_sem"],
+        "RObs": summary["robs_total"], "plan ms": summary["plan_ms_per_step"]}])
+    click.echo(table.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
 
 
 @main.command("sweep")
@@ -282,13 +302,6 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
                        mean_steps=("steps", "mean"), steps_sem=("steps", "sem"),
                        robs_total=("robs", "sum"),
                        plan_ms_per_step=("plan_ms_per_step", "mean")).reset_index()
-
-
-def _sims_per_s(policy_name: str, config: dict, results: list) -> float | None:
-    if policy_name != "pomcp" or config.get("time_budget_ms") is not None:
-        return None
-    ms = float(np.mean([r.plan_ms_per_step for r in results]))
-    return round(config["simulations"] / (ms / 1000), 1) if ms > 0 else None
 
 
 def _model_spec(text: str) -> object:

@@ -96,6 +96,20 @@ def test_run_pomcp_json():
     assert bad.exit_code == 1 and "needs a filter" in bad.output
 
 
+def test_run_in_parallel_and_stored(tmp_path):
+    out = tmp_path / "r.sqlite"
+    serial = json.loads(run("run", "--policy", "greedy", "--episodes", "12", "--json").stdout)
+    parallel = json.loads(run("run", "--policy", "greedy", "--episodes", "12", "--workers",
+                              "2", "--out", str(out), "--json").stdout)
+    assert parallel["mean_steps"] == serial["mean_steps"]
+    assert parallel["robs_total"] == serial["robs_total"]
+    other = json.loads(run("run", "--policy", "sweep", "--episodes", "5", "--out", str(out),
+                           "--json").stdout)
+    assert other["episodes"] == 5  # a second configuration in the same store stays apart
+    again = run("run", "--policy", "greedy", "--episodes", "12", "--out", str(out), "--json")
+    assert json.loads(again.stdout)["mean_steps"] == serial["mean_steps"]
+
+
 def test_sweep_end_to_end(tmp_path):
     exp = tmp_path / "e.yaml"
     exp.write_text("name: cli\ntrials: 3\nscenarios: [small]\nresponders: [goal_seeker]\n"
