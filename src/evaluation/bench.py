@@ -238,3 +238,28 @@ def compile_times() -> dict[str, float]:
                                   capture_output=True, text=True)
             out[label] = round(float(done.stdout.strip().splitlines()[-1]), 3)
     return out
+
+
+def bench_sweep(episodes: int = 200, simulations: int = 1000) -> list[dict[str, object]]:
+    """Episodes per second of one fixed sweep (small, POMCP dfES) serially and on 2 local
+    processes; wall-clock time includes starting the workers."""
+    from evaluation.experiment import Experiment
+    from evaluation.runner import run_experiment
+    from evaluation.store import ResultsStore
+
+    experiment = Experiment.from_dict({
+        "name": "bench-sweep", "seed": 0, "trials": episodes, "scenarios": ["small"],
+        "responders": ["goal_seeker"],
+        "policies": [{"name": "pomcp", "simulations": simulations}]})
+    rows = []
+    for label, backend, workers in (("1 worker (serial)", "serial", 1),
+                                    ("2 local workers", "local", 2)):
+        with ResultsStore(":memory:") as store:
+            start = time.perf_counter()
+            run_experiment(experiment, store, backend=backend, workers=workers)
+            seconds = time.perf_counter() - start
+        rows.append({"case": label, "episodes": episodes, "seconds": round(seconds, 3),
+                     "episodes_per_s": round(episodes / seconds, 2)})
+    rows[1]["speedup"] = round(rows[0]["seconds"] / rows[1]["seconds"], 2)
+    rows[0]["speedup"] = 1.0
+    return rows

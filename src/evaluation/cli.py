@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 
@@ -175,6 +176,7 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
     serially, or on --workers processes; with --out they are stored (and resumed) like a
     sweep's."""
     from evaluation.experiment import Experiment, ExperimentError
+    from evaluation.reports import wilson
     from evaluation.runner import run_experiment
     from evaluation.store import ResultsStore
 
@@ -221,7 +223,7 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
         "responder": config["responders"][0], "assumed": config["assumed"][0],
         "responders": n_responders, "episodes": n, "errors": errors, "seed": seed,
         "success_rate": float(frame["success"].mean()),
-        "success_ci95": _wilson(int(frame["success"].sum()), n),
+        "success_ci95": tuple(round(x, 4) for x in wilson(int(frame["success"].sum()), n)),
         "mean_steps": float(steps.mean()),
         "steps_sem": float(steps.std(ddof=1) / np.sqrt(n)) if n > 1 else 0.0,
         "robs_total": int(frame["robs"].sum()),
@@ -242,6 +244,64 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
         "steps": summary["mean_steps"], "± sem": summary["steps_sem"],
         "RObs": summary["robs_total"], "plan ms": summary["plan_ms_per_step"]}])
     click.echo(table.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
+
+
+@main.command("report")
+@click.argument("results", type=click.Path(exists=True, dir_okay=False))
+@click.option("--experiment", default=None, help="Only this experiment of the store.")
+@click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False),
+              help="Where to write the tables (Markdown, CSV) and plots (PNG); default: "
+                   "RESULTS without its suffix, plus '-report'.")
+def report_cmd(results: str, experiment: str | None, out_dir: str | None) -> None:
+    """Print and write the paper's Table 1 and Table 2 layouts, the robustness matrix and
+    plots for the episodes in RESULTS."""
+    from evaluation.reports import as_markdown, write_report
+    from evaluation.store import ResultsStore
+
+    try:
+        with ResultsStore(results) as store:
+            frame = store.frame(experiment)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+    if frame.empty:
+        raise click.ClickException(f"{results}: no finished episodes"
+                                   + (f" for experiment {experiment!r}" if experiment else ""))
+    target = out_dir or os.path.splitext(results)[0] + "-report"
+    tables = write_report(frame, target)
+    click.echo(as_markdown(tables))
+    click.echo(f"(tables and plots written to {target}/)", err=True)
+
+
+@main.command("reproduce")
+@click.argument("name", type=click.Choice(["table1", "table2", "large"]))
+@click.option("--quick", is_flag=True, help="Fewer trials, for a first look.")
+@click.option("--out", default=None, type=click.Path(dir_okay=False),
+              help="The results store (default: NAME.sqlite, or NAME-quick.sqlite).")
+@click.option("--backend", default="local", show_default=True,
+              type=click.Choice(["local", "serial", "ray"]))
+@click.option("--workers", default=None, type=click.IntRange(min=1))
+def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
+                  workers: int | None) -> None:
+    """Run one of the paper's experiments as shipped, then print its tables."""
+    from evaluation.experiment import Experiment, ExperimentError
+    from evaluation.reports import as_markdown, write_report
+    from evaluation.runner import run_experiment
+    from evaluation.store import ResultsStore
+
+    try:
+        experiment = Experiment.shipped(name, quick=quick)
+        store = ResultsStore(out or f"{experiment.spec.name}.sqlite")
+    except (ExperimentError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    total = len(experiment.tasks())
+    with store, click.progressbar(length=total, label=f"{experiment.spec.name}: {total} "
+                                  "episodes", file=sys.stderr, show_eta=True) as bar:
+        bar.update(len(store.finished(experiment.spec.name)))
+        run_experiment(experiment, store, backend=backend, workers=workers,
+                       on_result=lambda row: bar.update(1))
+        frame = store.frame(experiment.spec.name)
+    tables = write_report(frame, os.path.splitext(store.path)[0] + "-report")
+    click.echo(as_markdown(tables))
 
 
 @main.command("sweep")
@@ -313,14 +373,6 @@ def _model_spec(text: str) -> object:
         except json.JSONDecodeError as exc:
             raise ValueError(f"responder config {text!r} is not valid JSON: {exc}") from None
     return text
-
-
-def _wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score interval for a success rate."""
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (round(float(centre - half), 4), round(float(centre + half), 4))
 
 
 def _emit(rows: list[dict], as_json: bool, columns: list[str]) -> None:
@@ -412,6 +464,18 @@ def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, as_json: 
     if not as_json:
         click.echo("(medians over every timed decision; a decision includes the belief "
                    "update)")
+
+
+@bench.command("sweep")
+@click.option("--episodes", default=200, show_default=True, type=click.IntRange(min=2))
+@click.option("--sims", default=1000, show_default=True, type=click.IntRange(min=1))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON list of objects.")
+def bench_sweep_cmd(episodes: int, sims: int, as_json: bool) -> None:
+    """Episodes/s of a fixed sweep with 1 and with 2 local workers, and the speed-up."""
+    from evaluation.bench import bench_sweep
+
+    _emit(bench_sweep(episodes, sims), as_json,
+          ["case", "episodes", "seconds", "episodes_per_s", "speedup"])
 
 
 if __name__ == "__main__":

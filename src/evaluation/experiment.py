@@ -28,6 +28,7 @@ import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +79,7 @@ class ExperimentFile:
         n_responders: team sizes for single-model entries.
         assumed: the drone's assumed models: ``true`` (the true ones) or model specs.
         max_steps: step limit (default: each scenario's).
+        quick_trials: trials for a first look (``airsar reproduce --quick``).
         sensor_range, detection_prob: the drone's sensor.
     """
 
@@ -90,6 +92,7 @@ class ExperimentFile:
     n_responders: list[int] = Field(default_factory=lambda: [1], min_length=1)
     assumed: list[bool | ModelSpec] = Field(default_factory=lambda: [True], min_length=1)
     max_steps: int | None = Field(default=None, ge=1)
+    quick_trials: int | None = Field(default=None, ge=1)
     sensor_range: int = Field(default=0, ge=0)
     detection_prob: float = Field(default=1.0, gt=0.0, le=1.0)
 
@@ -152,6 +155,22 @@ class Experiment:
             raise ExperimentError(source, [f"not valid {path.suffix[1:].upper()}: {exc}"]) \
                 from None
         return cls.from_dict(data, source=source, base_dir=path.parent)
+
+    @classmethod
+    def shipped(cls, name: str, quick: bool = False) -> Experiment:
+        """One of the paper's experiments shipped with the package (``table1``, ``table2``,
+        ``large``); ``quick`` runs its ``quick_trials`` instead of all trials."""
+        files = resources.files("evaluation") / "experiments"
+        available = sorted(p.name.removesuffix(".yaml") for p in files.iterdir()
+                           if p.name.endswith(".yaml"))
+        if name not in available:
+            raise ExperimentError(name, [f"no shipped experiment {name!r}; available: "
+                                         f"{', '.join(available)}"])
+        path = files / f"{name}.yaml"
+        data = yaml.safe_load(path.read_text())
+        if quick and data.get("quick_trials"):
+            data = {**data, "trials": data["quick_trials"], "name": f"{data['name']}-quick"}
+        return cls.from_dict(data, source=f"{name}.yaml (shipped)", base_dir=".")
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<experiment>",
@@ -244,13 +263,15 @@ class Experiment:
                             [responders.from_config(assumed).config()] * len(team)
                         for policy in spec.policies:
                             name, params = _policy_parts(policy)
-                            out.append({
+                            config = {
                                 "scenario": scenario_spec, "responders": true,
                                 "assumed": drone_models, "policy": {"name": name, **params},
                                 "max_steps": spec.max_steps,
                                 "sensor_range": spec.sensor_range,
                                 "detection_prob": spec.detection_prob,
-                            })
+                            }
+                            if config not in out:  # e.g. assumed: [true, <the true model>]
+                                out.append(config)
         return out
 
     def tasks(self) -> list[EpisodeTask]:

@@ -142,7 +142,10 @@ def _run_local(tasks: list[EpisodeTask], workers: int,
     retried once and then recorded as an error."""
     attempts = {(t.config_hash, t.trial): 0 for t in tasks}
     pending = list(tasks)
-    context = multiprocessing.get_context("spawn")
+    # fork (where there is one) starts workers with the compiled kernels already loaded; the
+    # workers never touch the store's connection, which only the driver uses
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    context = multiprocessing.get_context(method)
     while pending:
         with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
             futures: dict[Future, EpisodeTask] = {}

@@ -1,0 +1,110 @@
+# The paper's Table 2: the building-like environment, 100 simulations per step, every
+# combination of belief (cF, aF), rollout policy and action, and exploration strategy
+# (with gH and bH for the entropy ones) that the table draws from; 100 trials.
+name: table2
+seed: 0
+trials: 100
+quick_trials: 5
+scenarios: [building]
+responders: [goal_seeker]
+policies:
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: stRS, rollout_action: bRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: stRS, rollout_action: bRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: stRS, rollout_action: bRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: stRS, rollout_action: bRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: stRS, rollout_action: bRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: stRS, rollout_action: sRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: stRS, rollout_action: sRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: stRS, rollout_action: sRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: stRS, rollout_action: sRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: stRS, rollout_action: sRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dnRS, rollout_action: bRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dnRS, rollout_action: bRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dnRS, rollout_action: bRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dnRS, rollout_action: bRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dnRS, rollout_action: bRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dnRS, rollout_action: sRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dnRS, rollout_action: sRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dnRS, rollout_action: sRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dnRS, rollout_action: sRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dnRS, rollout_action: sRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: snRS, rollout_action: bRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: snRS, rollout_action: bRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: snRS, rollout_action: bRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: snRS, rollout_action: bRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: snRS, rollout_action: bRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: snRS, rollout_action: sRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: snRS, rollout_action: sRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: snRS, rollout_action: sRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: snRS, rollout_action: sRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: snRS, rollout_action: sRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dpRS, rollout_action: bRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dpRS, rollout_action: bRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dpRS, rollout_action: bRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dpRS, rollout_action: bRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dpRS, rollout_action: bRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dpRS, rollout_action: sRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dpRS, rollout_action: sRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dpRS, rollout_action: sRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dpRS, rollout_action: sRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: dpRS, rollout_action: sRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: spRS, rollout_action: bRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: spRS, rollout_action: bRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: spRS, rollout_action: bRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: spRS, rollout_action: bRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: spRS, rollout_action: bRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: spRS, rollout_action: sRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: spRS, rollout_action: sRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: spRS, rollout_action: sRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: spRS, rollout_action: sRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: cF, rollout: spRS, rollout_action: sRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: stRS, rollout_action: bRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: stRS, rollout_action: bRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: stRS, rollout_action: bRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: stRS, rollout_action: bRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: stRS, rollout_action: bRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: stRS, rollout_action: sRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: stRS, rollout_action: sRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: stRS, rollout_action: sRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: stRS, rollout_action: sRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: stRS, rollout_action: sRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dnRS, rollout_action: bRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dnRS, rollout_action: bRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dnRS, rollout_action: bRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dnRS, rollout_action: bRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dnRS, rollout_action: bRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dnRS, rollout_action: sRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dnRS, rollout_action: sRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dnRS, rollout_action: sRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dnRS, rollout_action: sRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dnRS, rollout_action: sRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: snRS, rollout_action: bRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: snRS, rollout_action: bRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: snRS, rollout_action: bRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: snRS, rollout_action: bRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: snRS, rollout_action: bRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: snRS, rollout_action: sRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: snRS, rollout_action: sRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: snRS, rollout_action: sRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: snRS, rollout_action: sRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: snRS, rollout_action: sRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dpRS, rollout_action: bRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dpRS, rollout_action: bRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dpRS, rollout_action: bRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dpRS, rollout_action: bRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dpRS, rollout_action: bRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dpRS, rollout_action: sRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dpRS, rollout_action: sRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dpRS, rollout_action: sRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dpRS, rollout_action: sRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: dpRS, rollout_action: sRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: spRS, rollout_action: bRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: spRS, rollout_action: bRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: spRS, rollout_action: bRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: spRS, rollout_action: bRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: spRS, rollout_action: bRA, exploration: ehES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: spRS, rollout_action: sRA, exploration: dfES}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: spRS, rollout_action: sRA, exploration: thES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: spRS, rollout_action: sRA, exploration: thES, entropy: bH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: spRS, rollout_action: sRA, exploration: ehES, entropy: gH}
+  - {name: pomcp, simulations: 100, max_depth: 60, belief: aF, rollout: spRS, rollout_action: sRA, exploration: ehES, entropy: bH}
