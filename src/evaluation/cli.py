@@ -272,6 +272,23 @@ def report_cmd(results: str, experiment: str | None, out_dir: str | None) -> Non
     click.echo(f"(tables and plots written to {target}/)", err=True)
 
 
+@main.command("replay")
+@click.argument("results", type=click.Path(exists=True, dir_okay=False))
+@click.option("--episode", "key", required=True,
+              help="CONFIG_HASH:TRIAL or EXPERIMENT:CONFIG_HASH:TRIAL (columns of the store).")
+@click.option("--out", default="episode.gif", show_default=True,
+              type=click.Path(dir_okay=False))
+def replay_cmd(results: str, key: str, out: str) -> None:
+    """Render a stored episode frame by frame (GIF), the drone's belief as a heatmap."""
+    from evaluation.replay import replay
+
+    try:
+        info = replay(results, key, out)
+    except (ValueError, RuntimeError) as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(f"{info['episode']}: {info['frames']} frames written to {info['out']}")
+
+
 @main.command("reproduce")
 @click.argument("name", type=click.Choice(["table1", "table2", "large"]))
 @click.option("--quick", is_flag=True, help="Fewer trials, for a first look.")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,9 +52,12 @@ def run_episode(scenario: Scenario, policy: DronePolicy,
                 responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
                 assumed_models: Sequence[ResponderModel | str | dict] | None = None,
                 sensor_range: int = 0, detection_prob: float = 1.0,
-                max_steps: int | None = None) -> EpisodeResult:
+                max_steps: int | None = None,
+                on_step: Callable[[SearchRescueEnv, DronePolicy], None] | None = None
+                ) -> EpisodeResult:
     """Play one episode: responders act by ``responder_models``; the drone by ``policy``,
-    which assumes ``assumed_models`` (default: the true ones)."""
+    which assumes ``assumed_models`` (default: the true ones). ``on_step(env, policy)`` is
+    called after the reset and after every step (replays render frames there)."""
     models = [from_config(m) for m in responder_models]
     assumed = tuple(models if assumed_models is None else
                     [from_config(m) for m in assumed_models])
@@ -73,6 +76,8 @@ def run_episode(scenario: Scenario, policy: DronePolicy,
                               true_target if policy.needs_true_target else None))
     trajectory = [tuple(int(x) for x in env.state())]
     robs, reward, plan_time, success = 0, 0.0, 0.0, False
+    if on_step is not None:
+        on_step(env, policy)
     while env.agents:
         start = time.perf_counter()
         action = policy.act(obs[DRONE])
@@ -84,6 +89,10 @@ def run_episode(scenario: Scenario, policy: DronePolicy,
         reward += rewards[DRONE]
         success = terms[DRONE]
         trajectory.append(tuple(int(x) for x in env.state()))
+        if on_step is not None:
+            if env.agents:  # bring the belief up to date with this step's observation
+                policy.observe(obs[DRONE])
+            on_step(env, policy)
         if not success and any(v is not None for k, v in infos[DRONE]["sightings"].items()
                                if k != "target"):
             robs += 1

@@ -54,6 +54,7 @@ class DronePolicy(ABC):
         self.setup: EpisodeSetup | None = None
         self.belief: Belief | None = None
         self._last_action: int | None = None
+        self._pending_update = False
         self.info: dict[str, Any] = {}
 
     def reset(self, setup: EpisodeSetup | Scenario, seed: int = 0, **options: Any) -> None:
@@ -69,6 +70,7 @@ class DronePolicy(ABC):
                              "EpisodeSetup")
         self.setup = self._adjust(setup)
         self._last_action = None
+        self._pending_update = False
         self.belief = self._make_belief(self.setup)
         self._start(self.setup)
 
@@ -85,14 +87,23 @@ class DronePolicy(ABC):
                            sensor_range=setup.sensor_range,
                            detection_prob=setup.detection_prob)
 
+    def observe(self, observation: Any) -> None:
+        """Bring the belief up to date with ``observation`` now, before the next ``act``
+        (which then does not update again): replays draw the belief after every step."""
+        if self.belief is not None and self._last_action is not None:
+            self.belief.update(self._last_action, observation)
+            self._pending_update = False
+
     def act(self, observation: Any) -> int:
         if self.setup is None:
             raise RuntimeError("call reset() before act()")
         tb = self.setup.scenario.tables
         obs = DroneObservation.parse(observation, len(self.setup.assumed_models), tb.n_nodes)
-        if self.belief is not None and self._last_action is not None:
+        if self.belief is not None and self._last_action is not None and \
+                self._pending_update:
             self.belief.update(self._last_action, observation)
         action = int(self._choose(obs))
+        self._pending_update = True
         if not 0 <= action < tb.n_actions:
             raise AssertionError(f"{self.name} chose action {action} outside the action space")
         self._last_action = action

@@ -109,3 +109,35 @@ def test_reproduce_table1_quick(tmp_path):
     config = json.loads(frame["config"].iloc[0])
     assert config["scenario"]["preset"] == "small"
     assert (tmp_path / "t1-report" / "table1.md").exists()
+
+
+def test_replay_renders_the_stored_episode(fixture_store, tmp_path):
+    path, frame = fixture_store
+    from PIL import Image
+
+    from evaluation.replay import replay
+    for policy in ("sweep", "pomcp(belief=aF,exploration=dfES,simulations=40)"):
+        row = frame[frame["policy"] == policy].iloc[0]
+        out = tmp_path / f"{row['config_hash']}.gif"
+        info = replay(path, f"{row['config_hash']}:{row['trial']}", out)
+        assert info["frames"] == row["steps"] + 1
+        with Image.open(out) as gif:
+            assert gif.n_frames == row["steps"] + 1
+    result = CliRunner().invoke(main, ["replay", str(path), "--episode", "nope:0"])
+    assert result.exit_code == 1 and "no finished episode 'nope:0'" in result.output
+
+
+def test_replay_notices_a_changed_episode(fixture_store, tmp_path):
+    import shutil
+    import sqlite3
+
+    path, frame = fixture_store
+    copy = tmp_path / "copy.sqlite"
+    shutil.copy(path, copy)
+    row = frame[frame["policy"] == "oracle"].iloc[0]
+    with sqlite3.connect(copy) as db:
+        db.execute("UPDATE episodes SET trajectory = '[[0, 0, 0, 0]]' WHERE config_hash = ? "
+                   "AND trial = ?", (row["config_hash"], int(row["trial"])))
+    from evaluation.replay import replay
+    with pytest.raises(RuntimeError, match="differs from the stored episode"):
+        replay(copy, f"fixture:{row['config_hash']}:{row['trial']}", tmp_path / "x.gif")
