@@ -252,7 +252,10 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
 @click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False),
               help="Where to write the tables (Markdown, CSV) and plots (PNG); default: "
                    "RESULTS without its suffix, plus '-report'.")
-def report_cmd(results: str, experiment: str | None, out_dir: str | None) -> None:
+@click.option("--json", "as_json", is_flag=True,
+              help="Print the tables as one JSON object of record lists.")
+def report_cmd(results: str, experiment: str | None, out_dir: str | None,
+               as_json: bool) -> None:
     """Print and write the paper's Table 1 and Table 2 layouts, the robustness matrix and
     plots for the episodes in RESULTS."""
     from evaluation.reports import as_markdown, write_report
@@ -268,7 +271,11 @@ def report_cmd(results: str, experiment: str | None, out_dir: str | None) -> Non
                                    + (f" for experiment {experiment!r}" if experiment else ""))
     target = out_dir or os.path.splitext(results)[0] + "-report"
     tables = write_report(frame, target)
-    click.echo(as_markdown(tables))
+    if as_json:
+        click.echo(json.dumps({name: json.loads(table.reset_index().to_json(orient="records"))
+                               for name, table in tables.items()}))
+    else:
+        click.echo(as_markdown(tables))
     click.echo(f"(tables and plots written to {target}/)", err=True)
 
 
@@ -290,7 +297,7 @@ def replay_cmd(results: str, key: str, out: str) -> None:
 
 
 @main.command("reproduce")
-@click.argument("name", type=click.Choice(["table1", "table2", "large"]))
+@click.argument("name", type=click.Choice(["table1", "table2", "large", "robustness"]))
 @click.option("--quick", is_flag=True, help="Fewer trials, for a first look.")
 @click.option("--out", default=None, type=click.Path(dir_okay=False),
               help="The results store (default: NAME.sqlite, or NAME-quick.sqlite).")

@@ -121,7 +121,8 @@ class ResultsStore:
                 frame.to_parquet(out, index=False)
             except ImportError as exc:
                 raise ValueError(f"writing Parquet needs pyarrow ({exc}); "
-                                 "pip install pyarrow, or export to .csv") from None
+                                 "pip install 'airsar-marl[parquet]', or export to .csv") \
+                    from None
         else:
             raise ValueError(f"export to {out!r}: use a .csv or .parquet file name")
 

@@ -13,7 +13,8 @@ def run(*args: str):
 
 def test_help_on_every_verb():
     for verb in ([], ["maps"], ["maps", "show"], ["env"], ["env", "demo"], ["run"], ["sweep"],
-                 ["bench"],
+                 ["report"], ["reproduce"], ["replay"], ["bench", "planner"],
+                 ["bench", "sweep"], ["bench"],
                  ["bench", "maps"], ["bench", "responders"], ["bench", "beliefs"]):
         result = run(*verb, "--help")
         assert result.exit_code == 0 and "Usage" in result.output
@@ -128,6 +129,15 @@ def test_sweep_end_to_end(tmp_path):
                    "policies: [sweep]\n")
     failed = CliRunner().invoke(main, ["sweep", str(bad), "--out", str(out)])
     assert failed.exit_code == 1 and "unknown preset 'smal'" in failed.output
+
+
+def test_bench_sweep_and_planner_on_tiny_budgets():
+    rows = json.loads(run("bench", "sweep", "--episodes", "4", "--sims", "5", "--json").stdout)
+    assert [r["episodes"] for r in rows] == [4, 4] and rows[1]["speedup"] > 0
+    rows = json.loads(run("bench", "planner", "--episodes", "1", "--decisions", "1",
+                          "--no-compile", "--json").stdout)
+    assert {"case", "sims_per_s", "ms_per_decision"} <= set(rows[0])
+    assert len(rows) == 9 and all(r["ms_per_decision"] > 0 for r in rows)
 
 
 def test_bench_maps_json():

@@ -185,11 +185,16 @@ def test_failures_are_recorded_retried_once_and_the_sweep_goes_on(tmp_path, monk
     assert len(calls) == 3 + 2 * 3  # each greedy episode tried twice
 
 
-def test_export_csv(tmp_path):
+def test_export_csv_and_parquet(tmp_path):
     exp = Experiment.from_dict(BASE)
     with ResultsStore(tmp_path / "r.sqlite") as store:
         run_experiment(exp, store, backend="serial")
         store.export(tmp_path / "r.csv")
+        pytest.importorskip("pyarrow", reason="pyarrow is not installed (extra 'parquet')")
+        store.export(tmp_path / "r.parquet")
+        import pandas as pd
+        back = pd.read_parquet(tmp_path / "r.parquet")
+        assert list(back["steps"]) == list(store.frame()["steps"])
         with pytest.raises(ValueError, match=r"use a \.csv or \.parquet"):
             store.export(tmp_path / "r.xlsx")
     text = (tmp_path / "r.csv").read_text().splitlines()

@@ -93,6 +93,10 @@ def test_report_cli(fixture_store, tmp_path):
     result = CliRunner().invoke(main, ["report", str(path), "--out", str(tmp_path / "r")])
     assert result.exit_code == 0, result.output
     assert "Table 1 layout" in result.stdout and "oracle" in result.stdout
+    as_json = CliRunner().invoke(main, ["report", str(path), "--out", str(tmp_path / "j"),
+                                        "--json"])
+    tables = json.loads(as_json.stdout)
+    assert set(tables) == {"table1", "table2", "robustness"}
     empty = CliRunner().invoke(main, ["report", str(path), "--experiment", "nothing"])
     assert empty.exit_code == 1 and "no finished episodes" in empty.output
 
