@@ -277,7 +277,7 @@ class POMCPPlanner(DronePolicy):
                 for name in ("cum", "prob", "next_node", "next_mode")}
         return dict(action_next=tb.action_next, action_mask=tb.action_mask,
                     target_index=tb.target_index.astype(np.int64), target_dist=tb.target_dist,
-                    next_hop=tb.next_hop, cum_t=stacked["cum"], prob_t=stacked["prob"],
+                    next_hop=tb.next_hop, prob_t=stacked["prob"],
                     next_node_t=stacked["next_node"], next_mode_t=stacked["next_mode"],
                     n_nodes=tb.n_nodes, n_modes=stacked["n_modes"], ball_start=ball_start,
                     ball_nodes=ball_nodes, p_detect=fm.detection_prob,

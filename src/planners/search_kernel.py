@@ -183,7 +183,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            bonus_mode, entropy_kind, entropy_weight, n_states,
            node_w, node_h, node_start, node_koff, pool_codes, pool_probs, pool_used,
            pool_reserve, scratch, in_range,
-           action_next, action_mask, target_index, target_dist, next_hop, cum_t, prob_t,
+           action_next, action_mask, target_index, target_dist, next_hop, prob_t,
            next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
            rng_state, cum2, prob2, next_node2, next_mode2, row_base, mode_stride, range0,
            candidate_of, legal_actions, n_legal):
