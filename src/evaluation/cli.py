@@ -177,7 +177,6 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
     sweep's."""
     from evaluation.experiment import Experiment, ExperimentError
     from evaluation.reports import wilson
-    from evaluation.runner import run_experiment
     from evaluation.store import ResultsStore
 
     policy: dict = {"name": policy_name}
@@ -201,11 +200,8 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
         store = ResultsStore(out or ":memory:")
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
-    with store, click.progressbar(length=episodes, label=f"{policy_name} on {scenario}",
-                                  file=sys.stderr, show_eta=True) as bar:
-        bar.update(len(store.finished(experiment.spec.name)))
-        run_experiment(experiment, store, backend="serial" if workers == 1 else "local",
-                       workers=workers, on_result=lambda row: bar.update(1))
+    with store:
+        _run_with_progress(experiment, store, "serial" if workers == 1 else "local", workers)
         key = experiment.tasks()[0].config_hash  # --out may hold other runs too
         every = store.frame(experiment.spec.name, include_errors=True)
         every = every[every["config_hash"] == key]
@@ -309,7 +305,6 @@ def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
     """Run one of the paper's experiments as shipped, then print its tables."""
     from evaluation.experiment import Experiment, ExperimentError
     from evaluation.reports import as_markdown, write_report
-    from evaluation.runner import run_experiment
     from evaluation.store import ResultsStore
 
     try:
@@ -317,12 +312,8 @@ def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
         store = ResultsStore(out or f"{experiment.spec.name}.sqlite")
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
-    total = len(experiment.tasks())
-    with store, click.progressbar(length=total, label=f"{experiment.spec.name}: {total} "
-                                  "episodes", file=sys.stderr, show_eta=True) as bar:
-        bar.update(len(store.finished(experiment.spec.name)))
-        run_experiment(experiment, store, backend=backend, workers=workers,
-                       on_result=lambda row: bar.update(1))
+    with store:
+        _run_with_progress(experiment, store, backend, workers)
         frame = store.frame(experiment.spec.name)
     tables = write_report(frame, os.path.splitext(store.path)[0] + "-report")
     click.echo(as_markdown(tables))
@@ -343,7 +334,6 @@ def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
               address: str | None, as_json: bool) -> None:
     """Run every episode of EXPERIMENT_FILE (YAML or TOML) not yet in --out."""
     from evaluation.experiment import Experiment, ExperimentError
-    from evaluation.runner import run_experiment
     from evaluation.store import ResultsStore
 
     try:
@@ -352,15 +342,8 @@ def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
     name = experiment.spec.name
-    total = len(experiment.tasks())
-    with store, click.progressbar(length=total, label=f"{name}: {total} episodes",
-                                  file=sys.stderr, show_eta=True) as bar:
-        bar.update(len(store.finished(name)))
-        try:
-            counts = run_experiment(experiment, store, backend=backend, workers=workers,
-                                    address=address, on_result=lambda row: bar.update(1))
-        except ValueError as exc:
-            raise click.ClickException(str(exc)) from None
+    with store:
+        counts = _run_with_progress(experiment, store, backend, workers, address)
         summary = summarise(store.frame(name))
         errors = store.count(name).get("error", 0)
     click.echo(f"{name}: ran {counts['ok']} episode(s), {counts['error']} error(s), "
@@ -372,6 +355,23 @@ def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
         click.echo(summary.to_json(orient="records"))
     else:
         click.echo(summary.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
+
+
+def _run_with_progress(experiment, store, backend: str, workers: int | None,
+                       address: str | None = None) -> dict[str, int]:
+    """Run what ``store`` lacks of ``experiment`` under a progress bar with ETA (stderr)."""
+    from evaluation.runner import run_experiment
+
+    name = experiment.spec.name
+    total = len(experiment.tasks())
+    with click.progressbar(length=total, label=f"{name}: {total} episodes", file=sys.stderr,
+                           show_eta=True) as bar:
+        bar.update(len(store.finished(name)))
+        try:
+            return run_experiment(experiment, store, backend=backend, workers=workers,
+                                  address=address, on_result=lambda row: bar.update(1))
+        except ValueError as exc:
+            raise click.ClickException(str(exc)) from None
 
 
 def summarise(frame: pd.DataFrame) -> pd.DataFrame:
