@@ -90,9 +90,10 @@ class DronePolicy(ABC):
     def observe(self, observation: Any) -> None:
         """Bring the belief up to date with ``observation`` now, before the next ``act``
         (which then does not update again): replays draw the belief after every step."""
-        if self.belief is not None and self._last_action is not None:
+        if self.belief is not None and self._last_action is not None and \
+                self._pending_update:
             self.belief.update(self._last_action, observation)
-            self._pending_update = False
+        self._pending_update = False
 
     def act(self, observation: Any) -> int:
         if self.setup is None:

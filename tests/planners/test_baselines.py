@@ -102,3 +102,19 @@ def test_bad_policy_inputs():
         make_policy("oracle").reset(EpisodeSetup(make_scenario("small"), ("goal_seeker",)))
     with pytest.raises(RuntimeError, match="reset"):
         make_policy("sweep").act(np.array([12, -1, -1]))
+
+
+def test_observe_updates_the_belief_once():
+    sc = make_scenario("small")
+    policy = make_policy("greedy")
+    policy.reset(sc, seed=0)
+    here = sc.tables.index[(2, 2)]
+    action = policy.act(np.array([here, -1, -1]))
+    there = sc.tables.step(here, action)
+    policy.observe(np.array([there, -1, -1]))
+    after_one = policy.belief.target_weights()
+    policy.observe(np.array([there, -1, -1]))  # a second call changes nothing
+    assert np.array_equal(policy.belief.target_weights(), after_one)
+    assert policy.belief.steps == 1
+    policy.act(np.array([there, -1, -1]))  # nor does the act that follows
+    assert policy.belief.steps == 1
