@@ -8,6 +8,7 @@ which it used.
 
 from __future__ import annotations
 
+import itertools
 import os
 from collections.abc import Callable, Hashable, Sequence
 
@@ -141,14 +142,10 @@ def choose_targets(tables: GraphTables, how: str | int, rng: np.random.Generator
 
 def sweep_length(tables: GraphTables, start: Node, targets: Sequence[Node]) -> int:
     """Steps of the nearest-first tour from ``start`` through every target (connected graph)."""
-    rows = [tables.distances_from(tables.index[t]) for t in targets]
-    here, left, total = tables.index[start], set(range(len(targets))), 0
-    while left:
-        k = min(left, key=lambda t: (rows[t][here], t))
-        total += int(rows[k][here])
-        here = tables.index[targets[k]]
-        left.remove(k)
-    return total
+    here = tables.index[start]
+    candidates = [tables.index[t] for t in targets]
+    stops = [here] + [candidates[k] for k in tables.nearest_first_tour(here, candidates)]
+    return sum(tables.distance(a, b) for a, b in itertools.pairwise(stops))
 
 
 def scenario_from_graph(

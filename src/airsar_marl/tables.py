@@ -159,6 +159,18 @@ class GraphTables:
         """Shortest-path cost in steps between two nodes."""
         return self.distance(self.index[a], self.index[b])
 
+    def nearest_first_tour(self, start: int, candidates: Sequence[int]) -> list[int]:
+        """The order (positions in ``candidates``, node indices) in which a nearest-first
+        tour from node index ``start`` visits them; ties go to the earlier candidate."""
+        rows = [self.distances_from(int(c)) for c in candidates]
+        here, left, order = start, set(range(len(candidates))), []
+        while left:
+            k = min(left, key=lambda j: (int(rows[j][here]), j))
+            order.append(k)
+            here = int(candidates[k])
+            left.remove(k)
+        return order
+
     def ball(self, i: int, radius: int) -> frozenset[int]:
         """Node indices within ``radius`` hops of ``i`` (cached)."""
         key = (i, radius)

@@ -162,38 +162,23 @@ def bench_beliefs(episodes: int = 3, steps: int = 100) -> list[dict[str, object]
 
 
 def _planner_decisions(scenario, config: dict, n_responders: int, episodes: int,
-                       max_decisions: int, seed: int = 0) -> tuple[list[float], list[int], int]:
+                       max_decisions: int, seed: int = 0) -> tuple[list[float], int]:
     """Wall-clock ms of every ``act`` of a POMCP drone over a few episodes (goal-seeker
-    responders), the simulations each did, and the largest tree's bytes."""
-    from evaluation.episode import episode_seed
-    from planners.policy import EpisodeSetup
+    responders, at most ``max_decisions`` steps each), and the trees' bytes."""
+    from evaluation.episode import episode_seed, run_episode
     from planners.pomcp import POMCPPlanner
 
-    model = responders.make("goal_seeker")
-    times, sims, tree_bytes = [], [], 0
+    planner = POMCPPlanner(**config)
+    times: list[float] = []
     for e in range(episodes):
-        env = parallel_env(scenario=scenario, n_responders=n_responders)
-        rng = np.random.default_rng(seed + e)
-        obs, _ = env.reset(seed=episode_seed(seed, e))
-        mates = [responders.ResponderPolicy(model, scenario) for _ in range(n_responders)]
-        for r, mate in enumerate(mates):
-            mate.reset(obs[responder_name(r)], rng)
-        planner = POMCPPlanner(**config)
-        planner.reset(EpisodeSetup(scenario, (model,) * n_responders, seed=e))
-        while env.agents and len(times) < max_decisions * (e + 1):
-            start = time.perf_counter()
-            action = planner.act(obs[DRONE])
-            times.append((time.perf_counter() - start) * 1000)
-            sims.append(planner.info["simulations"])
-            tree_bytes = max(tree_bytes, planner._trees[0].nbytes() + planner._trees[1].nbytes())
-            actions = {DRONE: action}
-            for r, mate in enumerate(mates):
-                actions[responder_name(r)] = mate.act(obs[responder_name(r)], rng)
-            obs, *_ = env.step(actions)
-    return times, sims, tree_bytes
+        result = run_episode(scenario, planner, ["goal_seeker"] * n_responders,
+                             seed=episode_seed(seed, e),
+                             max_steps=min(max_decisions, scenario.max_steps))
+        times += result.step_ms
+    return times, sum(tree.nbytes() for tree in planner._trees)
 
 
-def bench_planner(episodes: int = 3, max_decisions: int = 30) -> list[dict[str, object]]:
+def bench_planner(episodes: int = 10, max_decisions: int = 30) -> list[dict[str, object]]:
     """The planner benchmark of the POMCP issue; medians over every decision."""
     small, building = make_scenario("small"), make_scenario("building")
     random64 = make_scenario("random64")
@@ -209,10 +194,10 @@ def bench_planner(episodes: int = 3, max_decisions: int = 30) -> list[dict[str, 
     _planner_decisions(small, dict(simulations=10), 1, 1, 2)  # load the compiled kernels
     rows = []
     for label, sc, n, config in cases:
-        times, sims, tree_bytes = _planner_decisions(sc, config, n, episodes, max_decisions)
+        times, tree_bytes = _planner_decisions(sc, config, n, episodes, max_decisions)
         ms = statistics.median(times)
         rows.append({"case": label, "ms_per_decision": round(ms, 3),
-                     "sims_per_s": round(statistics.median(sims) / ms * 1000, 0),
+                     "sims_per_s": round(config["simulations"] / ms * 1000, 0),
                      "decisions": len(times), "tree_mib": round(tree_bytes / 2**20, 1)})
     return rows
 

@@ -22,8 +22,8 @@ class EpisodeResult:
         steps: steps taken (the step limit when it failed).
         robs: steps on which the drone saw a responder before finding the target (RObs).
         total_reward: the drone's summed reward.
-        plan_ms_per_step: mean wall-clock time of the policy's ``act``.
         trajectory: the environment state (node indices) after reset and after every step.
+        step_ms: wall-clock time of the policy's ``act`` at every step.
     """
 
     seed: int
@@ -31,8 +31,13 @@ class EpisodeResult:
     steps: int
     robs: int
     total_reward: float
-    plan_ms_per_step: float
     trajectory: tuple[tuple[int, ...], ...]
+    step_ms: tuple[float, ...]
+
+    @property
+    def plan_ms_per_step(self) -> float:
+        """Mean wall-clock time of the policy's ``act``."""
+        return sum(self.step_ms) / max(len(self.step_ms), 1)
 
 
 def episode_seed(master_seed: int, episode: int) -> int:
@@ -75,13 +80,14 @@ def run_episode(scenario: Scenario, policy: DronePolicy,
     policy.reset(EpisodeSetup(scenario, assumed, sensor_range, detection_prob, policy_seed,
                               true_target if policy.needs_true_target else None))
     trajectory = [tuple(int(x) for x in env.state())]
-    robs, reward, plan_time, success = 0, 0.0, 0.0, False
+    robs, reward, success = 0, 0.0, False
+    step_ms: list[float] = []
     if on_step is not None:
         on_step(env, policy)
     while env.agents:
         start = time.perf_counter()
         action = policy.act(obs[DRONE])
-        plan_time += time.perf_counter() - start
+        step_ms.append((time.perf_counter() - start) * 1000)
         actions = {DRONE: action}
         for r, mate in enumerate(teammates):
             actions[responder_name(r)] = mate.act(obs[responder_name(r)], rng)
@@ -96,5 +102,5 @@ def run_episode(scenario: Scenario, policy: DronePolicy,
         if not success and any(v is not None for k, v in infos[DRONE]["sightings"].items()
                                if k != "target"):
             robs += 1
-    return EpisodeResult(seed, bool(success), env.steps, robs, reward,
-                         1000 * plan_time / max(env.steps, 1), tuple(trajectory))
+    return EpisodeResult(seed, bool(success), env.steps, robs, reward, tuple(trajectory),
+                         tuple(step_ms))

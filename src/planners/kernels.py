@@ -12,6 +12,19 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def sample_slot(cum, prob, u):
+    """The successor slot chosen by uniform ``u`` from one state's cumulative row (slots with
+    probability 0, padding included, are never chosen)."""
+    n_slots = cum.shape[0]
+    s = 0
+    while s < n_slots - 1 and (cum[s] <= u or prob[s] == 0.0):
+        s += 1
+    while prob[s] == 0.0:
+        s -= 1
+    return s
+
+
 @njit(cache=True)
 def predict_observe(offsets, codes, probs, active, prob_t, next_node_t, next_mode_t,
                     n_nodes, n_modes, seen_node, p_detect, in_range, scratch):
@@ -90,7 +103,6 @@ def sample_particles(codes, uniforms, cum_tables, prob_tables, next_node_tables,
     responder ``r`` was seen (-1: unseen). Returns the new codes and the weights.
     """
     n_particles, n_responders = codes.shape
-    n_slots = prob_tables.shape[4]
     new_codes = np.empty_like(codes)
     weights = np.ones(n_particles, dtype=np.float64)
     for p in range(n_particles):
@@ -100,13 +112,7 @@ def sample_particles(codes, uniforms, cum_tables, prob_tables, next_node_tables,
             bm = c // n_nodes
             m = bm % n_modes[r]
             b = bm // n_modes[r]
-            u = uniforms[p, r]
-            s = 0
-            while s < n_slots - 1 and (cum_tables[r, b, m, i, s] <= u
-                                       or prob_tables[r, b, m, i, s] == 0.0):
-                s += 1
-            while prob_tables[r, b, m, i, s] == 0.0:
-                s -= 1
+            s = sample_slot(cum_tables[r, b, m, i], prob_tables[r, b, m, i], uniforms[p, r])
             j = next_node_tables[r, b, m, i, s]
             new_codes[p, r] = (b * n_modes[r] + next_mode_tables[r, b, m, i, s]) * n_nodes + j
             if seen[r] >= 0:

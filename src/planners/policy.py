@@ -118,11 +118,9 @@ class DronePolicy(ABC):
         """The first shortest-path action toward candidate index ``candidate``."""
         return int(self.setup.scenario.tables.next_hop[candidate, here])
 
-    def _possible(self) -> np.ndarray:
-        """Candidates the belief still allows (all, without a belief)."""
-        if self.belief is None:
-            return np.ones(len(self.setup.scenario.targets), dtype=bool)
-        return self.belief.target_weights() > 0
+    def _candidate(self, node: int) -> int:
+        """The candidate index of node index ``node`` (a candidate target)."""
+        return int(np.flatnonzero(self.setup.scenario.tables.target_index == node)[0])
 
 
 class Sweep(DronePolicy):
@@ -135,21 +133,14 @@ class Sweep(DronePolicy):
         return None
 
     def _start(self, setup: EpisodeSetup) -> None:
-        sc = setup.scenario
-        tb = sc.tables
-        here, left, tour = tb.index[sc.drone_start], set(range(len(sc.targets))), []
-        while left:
-            k = min(left, key=lambda j: (int(tb.target_dist[j, here]), j))
-            tour.append(k)
-            here = int(tb.target_index[k])
-            left.remove(k)
-        self.tour = tour
+        tb = setup.scenario.tables
+        self.tour = tb.nearest_first_tour(tb.index[setup.scenario.drone_start], tb.target_index)
         self._leg = 0
 
     def _choose(self, obs: DroneObservation) -> int:
         tb = self.setup.scenario.tables
         if obs.target >= 0:  # seen within sensor range: go there
-            return self._toward(obs.drone, int(np.flatnonzero(tb.target_index == obs.target)[0]))
+            return self._toward(obs.drone, self._candidate(obs.target))
         while self._leg < len(self.tour) and \
                 tb.target_index[self.tour[self._leg]] == obs.drone:
             self._leg += 1
@@ -182,7 +173,7 @@ class FollowResponder(DronePolicy):
     def _choose(self, obs: DroneObservation) -> int:
         tb = self.setup.scenario.tables
         if obs.target >= 0:
-            return self._toward(obs.drone, int(np.flatnonzero(tb.target_index == obs.target)[0]))
+            return self._toward(obs.drone, self._candidate(obs.target))
         where = obs.responders[0]
         if where < 0:
             where = int(np.argmax(self.belief.responder_weights(0)))

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from planners.kernels import sample_slot
 from planners.tree_beliefs import belief_step, expand_belief, load_node
 
 # rollout policies, rollout actions and entropy bonuses (ids shared with planners.pomcp)
@@ -63,16 +64,10 @@ def generative_step(drone, target_node, resp, action, action_next, cum2, prob2, 
     responders' stacked ones flattened to rows ``row_base[r] + (b * mode_stride + m) * N + i``.
     Returns (new drone node, target seen (-1), any responder seen)."""
     new_drone = action_next[drone, action]
-    n_slots = prob2.shape[1]
     any_seen = False
     for r in range(resp.shape[0]):
         row = row_base[r] + (resp[r, 0] * mode_stride + resp[r, 1]) * n_nodes + resp[r, 2]
-        u = next_random(rng_state)
-        s = 0
-        while s < n_slots - 1 and (cum2[row, s] <= u or prob2[row, s] == 0.0):
-            s += 1
-        while prob2[row, s] == 0.0:
-            s -= 1
+        s = sample_slot(cum2[row], prob2[row], next_random(rng_state))
         j = next_node2[row, s]
         resp[r, 1] = next_mode2[row, s]
         resp[r, 2] = j

@@ -49,13 +49,7 @@ class Sweeper(ResponderModel):
     def tour(scenario: Scenario, start: Node) -> tuple[int, ...]:
         """Candidate indices in nearest-first order from ``start``."""
         tb = scenario.tables
-        here, left, order = start, set(range(len(scenario.targets))), []
-        while left:
-            nxt = min(left, key=lambda j: (tb.cost(here, scenario.targets[j]), j))
-            order.append(nxt)
-            here = scenario.targets[nxt]
-            left.remove(nxt)
-        return tuple(order)
+        return tuple(tb.nearest_first_tour(tb.index[start], tb.target_index))
 
     def _after(self, scenario: Scenario, r: int, leg: int, node: Node, target: Node) -> int:
         """The mode after standing on ``node`` in leg ``leg`` of tour ``r``."""
