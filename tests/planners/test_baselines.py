@@ -8,8 +8,8 @@ import pytest
 import responders
 from airsar_marl import DRONE, make_scenario, parallel_env
 from evaluation.episode import episode_seed, run_episode
-from planners.drone_policies import make_policy
-from planners.policy import EpisodeSetup
+from planners.drone_policy import EpisodeSetup
+from planners.policy_registry import make_policy
 from responders import ResponderPolicy
 
 

@@ -6,8 +6,8 @@ import pytest
 from airsar_marl import Scenario, make_scenario, square_grid
 from evaluation.episode import episode_seed, run_episode
 from planners import search_kernel as sk
-from planners.drone_policies import make_policy
-from planners.policy import EpisodeSetup
+from planners.drone_policy import EpisodeSetup
+from planners.policy_registry import make_policy
 from planners.pomcp import POMCPConfig, POMCPPlanner, legal_action_table
 
 GAMMA = 0.95

@@ -20,7 +20,7 @@ from airsar_marl import Scenario, make_scenario
 from evaluation.episode import run_episode
 from evaluation.experiment import EpisodeTask, Experiment
 from evaluation.store import ResultsStore
-from planners.drone_policies import make_policy
+from planners.policy_registry import make_policy
 
 BACKENDS = ("serial", "local", "ray")
 _scenario_cache: dict[str, Scenario] = {}

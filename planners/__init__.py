@@ -1,16 +1,16 @@
-"""The drone's side (DESIGN.md section 3): beliefs (``cF``, ``aF``, ``particles``), cost-based
+"""The drone's side: beliefs (``cF``, ``aF``, ``particles``), cost-based
 goal recognition, the POMCP planner with the paper's exploration strategies and rollout
 policies, and the baselines. ``make_policy(name, **params)`` builds a drone policy."""
 
 from __future__ import annotations
 
-from planners.belief import Belief, BeliefState, DroneObservation, FilterModel
-from planners.beliefs import BELIEFS, belief_parameters, make_belief
-from planners.drone_policies import POLICIES, make_policy
+from planners.belief_base import Belief, BeliefState, DroneObservation, FilterModel
+from planners.belief_registry import BELIEFS, belief_parameters, make_belief
+from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact_filter import CompleteFilter, TruncatedFilter
 from planners.goal_recognition import CostGoalRecognizer, efficiency_ratio
 from planners.particles import ParticleBelief
-from planners.policy import DronePolicy, EpisodeSetup
+from planners.policy_registry import POLICIES, make_policy
 from planners.pomcp import POMCPConfig, POMCPPlanner
 
 __all__ = [

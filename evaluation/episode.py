@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from airsar_marl import DRONE, Scenario, SearchRescueEnv, responder_name
-from planners.policy import DronePolicy, EpisodeSetup
+from planners.drone_policy import DronePolicy, EpisodeSetup
 from responders import ResponderModel, ResponderPolicy, from_config
 
 

@@ -6,7 +6,7 @@ import inspect
 from collections.abc import Sequence
 
 from airsar_marl import Scenario
-from planners.belief import Belief, FilterModel
+from planners.belief_base import Belief, FilterModel
 from planners.exact_filter import CompleteFilter, TruncatedFilter
 from planners.particles import ParticleBelief
 from responders import ResponderModel

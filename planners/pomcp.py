@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 
 from planners import search_kernel as sk
-from planners.belief import Belief, DroneObservation
-from planners.beliefs import BELIEFS, make_belief
-from planners.policy import DronePolicy, EpisodeSetup
+from planners.belief_base import Belief, DroneObservation
+from planners.belief_registry import BELIEFS, make_belief
+from planners.drone_policy import DronePolicy, EpisodeSetup
 
 #: exploration strategy -> the entropy bonus it applies (dfES and rrES apply none)
 EXPLORATION = {"dfES": sk.BONUS_NONE, "rrES": sk.BONUS_NONE, "chES": sk.BONUS_COMPLETE,

@@ -1,5 +1,5 @@
 """Responder behaviour models: each is both a policy for a responder agent and the generative
-model that the drone's filters and planner simulate (DESIGN.md section 2).
+model that the drone's filters and planner simulate.
 
 ``responders.make("goal_seeker", p_still=0.5)`` or ``responders.from_config({"model":
 "noisy_rational", "beta": 2})``; ``MODELS`` lists them. ``DroneGymEnv`` lets models act for the

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from planners import kernels
-from planners.belief import Belief, BeliefState, FilterModel, entropy
+from planners.belief_base import Belief, BeliefState, FilterModel, entropy
 
 
 class ParticleBelief(Belief):

@@ -211,7 +211,7 @@ def compile_times() -> dict[str, float]:
 
     probe = ("import time, numpy as np; t = time.perf_counter();"
              "from airsar_marl import make_scenario; from planners.pomcp import POMCPPlanner;"
-             "from planners.policy import EpisodeSetup; sc = make_scenario('small');"
+             "from planners.drone_policy import EpisodeSetup; sc = make_scenario('small');"
              "p = POMCPPlanner(simulations=10, exploration='chES'); "
              "p.reset(EpisodeSetup(sc, ('goal_seeker',)));"
              "p.act(np.array([12, -1, -1])); print(time.perf_counter() - t)")

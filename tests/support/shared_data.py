@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 MAPS_DIR = Path(os.environ.get("AIRSAR_MAPS", REPO.parent / "shared" / "maps"))
 MISSING = f"benchmark maps not found at {MAPS_DIR} (set AIRSAR_MAPS to their folder)"
 

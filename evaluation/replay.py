@@ -16,8 +16,8 @@ from evaluation.episode import run_episode
 from evaluation.experiment import EpisodeTask
 from evaluation.runner import _scenario
 from evaluation.store import ResultsStore
-from planners.drone_policies import make_policy
-from planners.policy import DronePolicy
+from planners.drone_policy import DronePolicy
+from planners.policy_registry import make_policy
 
 
 def belief_heatmap(policy: DronePolicy, n_nodes: int) -> np.ndarray | None:

@@ -1,7 +1,7 @@
 """The paper's scenarios and the registry that makes a scenario from a name, a map file or a
 graph.
 
-Presets (DESIGN.md section 1): ``small`` (SE), ``large`` (LE), ``cross`` (CE), ``building`` and
+Presets: ``small`` (SE), ``large`` (LE), ``cross`` (CE), ``building`` and
 ``random64``. Each takes ``connectivity`` (4, the default, or 8), since the paper does not say
 which it used.
 """

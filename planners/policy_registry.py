@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from planners.policy import BASELINES, DronePolicy
+from planners.baselines import BASELINES
+from planners.drone_policy import DronePolicy
 from planners.pomcp import POMCPPlanner
 
 POLICIES: dict[str, type[DronePolicy]] = {"pomcp": POMCPPlanner, **BASELINES}

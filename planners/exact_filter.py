@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from planners import kernels
-from planners.belief import Belief, BeliefState, FilterModel, entropy
+from planners.belief_base import Belief, BeliefState, FilterModel, entropy
 from planners.goal_recognition import CostGoalRecognizer, efficiency_ratio, mixture_weight
 
 Score = Callable[[int, int, int], float]

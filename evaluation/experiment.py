@@ -39,7 +39,7 @@ from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 import responders
 from airsar_marl import PRESETS
-from planners.drone_policies import POLICIES, make_policy
+from planners.policy_registry import POLICIES, make_policy
 
 if sys.version_info >= (3, 11):
     import tomllib

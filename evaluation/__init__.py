@@ -1,0 +1,1 @@
+"""Experiments, runners, results, reports and the ``airsar`` command line."""

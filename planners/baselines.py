@@ -1,0 +1,93 @@
+"""The baselines every planner is compared with: the candidate sweep, greedy nearest
+candidate, following the responder, and the oracle that knows the target."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planners.belief_base import DroneObservation
+from planners.drone_policy import DronePolicy, EpisodeSetup
+
+
+class Sweep(DronePolicy):
+    """Candidate (corner) sweep: the nearest-first tour from the start, fixed at reset; it
+    skips only candidates it has already stood on. It reads nothing from the responders."""
+
+    name = "sweep"
+
+    def _make_belief(self, setup: EpisodeSetup) -> None:
+        return None
+
+    def _start(self, setup: EpisodeSetup) -> None:
+        tb = setup.scenario.tables
+        self.tour = tb.nearest_first_tour(tb.index[setup.scenario.drone_start], tb.target_index)
+        self._leg = 0
+
+    def _choose(self, obs: DroneObservation) -> int:
+        tb = self.setup.scenario.tables
+        if obs.target >= 0:  # seen within sensor range: go there
+            return self._toward(obs.drone, self._candidate(obs.target))
+        while self._leg < len(self.tour) and \
+                tb.target_index[self.tour[self._leg]] == obs.drone:
+            self._leg += 1
+        if self._leg == len(self.tour):
+            return 0
+        return self._toward(obs.drone, self.tour[self._leg])
+
+
+class GreedyNearest(DronePolicy):
+    """Greedy: each step, head for the nearest candidate the belief (``cF`` under the assumed
+    models) still allows, ties to the more probable; so it skips candidates that the
+    responders' behaviour has ruled out."""
+
+    name = "greedy"
+
+    def _choose(self, obs: DroneObservation) -> int:
+        tb = self.setup.scenario.tables
+        weights = self.belief.target_weights()
+        allowed = np.flatnonzero(weights > 0)
+        best = min(allowed, key=lambda k: (int(tb.target_dist[k, obs.drone]), -weights[k], k))
+        return self._toward(obs.drone, int(best))
+
+
+class FollowResponder(DronePolicy):
+    """Follow the responder: head for responder 0's most probable node under the belief (its
+    sighting, when in view), and for the target once it is in view."""
+
+    name = "follow"
+
+    def _choose(self, obs: DroneObservation) -> int:
+        tb = self.setup.scenario.tables
+        if obs.target >= 0:
+            return self._toward(obs.drone, self._candidate(obs.target))
+        where = obs.responders[0]
+        if where < 0:
+            where = int(np.argmax(self.belief.responder_weights(0)))
+        if where == obs.drone:
+            return 0
+        dist = tb.distances_from(where)
+        moves = tb.action_next[obs.drone]
+        closer = [a for a in range(1, tb.n_actions)
+                  if tb.action_mask[obs.drone, a] and dist[moves[a]] < dist[obs.drone]]
+        return closer[0] if closer else 0
+
+
+class Oracle(DronePolicy):
+    """Knows the target (``EpisodeSetup.true_target``) and takes a shortest path to it: the
+    lower bound on steps."""
+
+    name = "oracle"
+    needs_true_target = True
+
+    def _make_belief(self, setup: EpisodeSetup) -> None:
+        if setup.true_target is None:
+            raise ValueError("the oracle baseline needs EpisodeSetup.true_target")
+        return None
+
+    def _choose(self, obs: DroneObservation) -> int:
+        sc = self.setup.scenario
+        return self._toward(obs.drone, sc.targets.index(self.setup.true_target))
+
+
+BASELINES: dict[str, type[DronePolicy]] = {cls.name: cls for cls in
+                                           (Sweep, GreedyNearest, FollowResponder, Oracle)}
