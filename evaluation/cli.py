@@ -122,6 +122,25 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
                    f"{sightings}, {elapsed:.2f} s")
 
 
+def _backend_options(default: str | None):
+    """``--backend``, ``--workers`` and ``--address``, the same on every verb that runs
+    episodes."""
+    def wrap(command):
+        command = click.option(
+            "--address", default=None,
+            help="With --backend ray: the address of an existing Ray cluster.")(command)
+        command = click.option(
+            "--workers", default=None, type=click.IntRange(min=1),
+            help="Local processes, or CPUs of a local Ray (default: one per core).")(command)
+        return click.option(
+            "--backend", default=default, show_default=default is not None,
+            type=click.Choice(["local", "serial", "ray"]),
+            help="Where episodes run" + ("" if default else
+                                         " (default: serial, or local with --workers)")
+            + ".")(command)
+    return wrap
+
+
 @main.command("run")
 @click.option("--scenario", default="small", show_default=True,
               help="A preset (small, large, cross, building, random64) or a map file.")
@@ -157,8 +176,7 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
 @click.option("--detection-prob", default=1.0, show_default=True,
               type=click.FloatRange(0.0, 1.0, min_open=True))
 @click.option("--connectivity", type=click.Choice(["4", "8"]), default="4", show_default=True)
-@click.option("--workers", default=1, show_default=True, type=click.IntRange(min=1),
-              help="1: serially; more: on local processes.")
+@_backend_options(default=None)
 @click.option("--out", default=None, type=click.Path(dir_okay=False),
               help="Store the episodes in this results store (resumable).")
 @click.option("--name", "out_name", default=None,
@@ -168,13 +186,15 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
             entropy: str, rollout: str, rollout_action: str, belief: str, n_states: int,
             time_budget_ms: float | None, responder: str, assumed: str | None,
             n_responders: int, episodes: int, seed: int, sensor_range: int,
-            detection_prob: float, connectivity: str, workers: int, out: str | None,
+            detection_prob: float, connectivity: str, backend: str | None,
+            workers: int | None, address: str | None, out: str | None,
             out_name: str | None, as_json: bool) -> None:
     """Evaluate one drone policy against one responder model.
 
     POMCP options (--sims ... --time-budget-ms) apply to --policy pomcp only. Episodes run
-    serially, or on --workers processes; with --out they are stored (and resumed) like a
-    sweep's."""
+    serially by default, on local processes (--workers) or on Ray (--backend ray); with --out
+    they are stored (and resumed) like a sweep's. Exits with status 1 when an episode ended in
+    error."""
     from evaluation.experiment import Experiment, ExperimentError
     from evaluation.reports import wilson
     from evaluation.store import ResultsStore
@@ -200,16 +220,17 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
         store = ResultsStore(out or ":memory:")
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
+    if backend is None:
+        backend = "local" if workers and workers > 1 else "serial"
     with store:
-        _run_with_progress(experiment, store, "serial" if workers == 1 else "local", workers)
+        _run_with_progress(experiment, store, backend, workers, address)
         key = experiment.tasks()[0].config_hash  # --out may hold other runs too
         every = store.frame(experiment.spec.name, include_errors=True)
         every = every[every["config_hash"] == key]
         frame = every[every["status"] == "ok"]
-        errors = int((every["status"] == "error").sum())
+        errors = _say_errors(every, out)
     if frame.empty:
-        raise click.ClickException(f"every episode failed ({errors}); see the store's "
-                                   "error rows (--out) for the tracebacks")
+        raise click.ClickException(f"every episode ended in error ({errors})")
     config = experiment.configs[0]
     n = len(frame)
     steps = frame["steps"].astype(float)
@@ -229,16 +250,23 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
     }
     if as_json:
         click.echo(json.dumps(summary))
-        return
+    else:
+        label = policy_name if policy_name != "pomcp" else \
+            f"pomcp {strategy}/{rollout}/{rollout_action}/{belief} {sims} sims"
+        _print_run_table(summary, label)
+    if errors:
+        sys.exit(1)
+
+
+def _print_run_table(summary: dict, label: str) -> None:
     lo, hi = summary["success_ci95"]
-    label = policy_name if policy_name != "pomcp" else \
-        f"pomcp {strategy}/{rollout}/{rollout_action}/{belief} {sims} sims"
     table = pd.DataFrame([{
         "scenario": summary["scenario"], "policy": label,
-        "responder": config["responders"][0]["model"], "episodes": n,
-        "success": summary["success_rate"], "95% CI": f"{lo:.2f}-{hi:.2f}",
-        "steps": summary["mean_steps"], "± sem": summary["steps_sem"],
-        "RObs": summary["robs_total"], "plan ms": summary["plan_ms_per_step"]}])
+        "responder": summary["responder"]["model"], "episodes": summary["episodes"],
+        "errors": summary["errors"], "success": summary["success_rate"],
+        "95% CI": f"{lo:.2f}-{hi:.2f}", "steps": summary["mean_steps"],
+        "± sem": summary["steps_sem"], "RObs": summary["robs_total"],
+        "plan ms": summary["plan_ms_per_step"]}])
     click.echo(table.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
 
 
@@ -297,12 +325,11 @@ def replay_cmd(results: str, key: str, out: str) -> None:
 @click.option("--quick", is_flag=True, help="Fewer trials, for a first look.")
 @click.option("--out", default=None, type=click.Path(dir_okay=False),
               help="The results store (default: NAME.sqlite, or NAME-quick.sqlite).")
-@click.option("--backend", default="local", show_default=True,
-              type=click.Choice(["local", "serial", "ray"]))
-@click.option("--workers", default=None, type=click.IntRange(min=1))
+@_backend_options(default="local")
 def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
-                  workers: int | None) -> None:
-    """Run one of the paper's experiments as shipped, then print its tables."""
+                  workers: int | None, address: str | None) -> None:
+    """Run one of the paper's experiments as shipped, then print its tables. Exits with
+    status 1 when an episode ended in error."""
     from evaluation.experiment import Experiment, ExperimentError
     from evaluation.reports import as_markdown, write_report
     from evaluation.store import ResultsStore
@@ -313,26 +340,25 @@ def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
     with store:
-        _run_with_progress(experiment, store, backend, workers)
+        _run_with_progress(experiment, store, backend, workers, address)
         frame = store.frame(experiment.spec.name)
+        errors = _say_errors(store.frame(experiment.spec.name, include_errors=True), store.path)
     tables = write_report(frame, os.path.splitext(store.path)[0] + "-report")
     click.echo(as_markdown(tables))
+    if errors:
+        sys.exit(1)
 
 
 @main.command("sweep")
 @click.argument("experiment_file", type=click.Path(dir_okay=False))
 @click.option("--out", required=True, type=click.Path(dir_okay=False),
               help="The results store (SQLite); a stopped sweep resumes from it.")
-@click.option("--backend", default="local", show_default=True,
-              type=click.Choice(["local", "serial", "ray"]))
-@click.option("--workers", default=None, type=click.IntRange(min=1),
-              help="Local processes, or CPUs of a local Ray (default: one per core).")
-@click.option("--address", default=None,
-              help="With --backend ray: the address of an existing Ray cluster.")
+@_backend_options(default="local")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON rows.")
 def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
               address: str | None, as_json: bool) -> None:
-    """Run every episode of EXPERIMENT_FILE (YAML or TOML) not yet in --out."""
+    """Run every episode of EXPERIMENT_FILE (YAML or TOML) not yet in --out. Exits with
+    status 1 when an episode ended in error."""
     from evaluation.experiment import Experiment, ExperimentError
     from evaluation.store import ResultsStore
 
@@ -344,17 +370,16 @@ def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
     name = experiment.spec.name
     with store:
         counts = _run_with_progress(experiment, store, backend, workers, address)
-        summary = summarise(store.frame(name))
-        errors = store.count(name).get("error", 0)
+        every = store.frame(name, include_errors=True)
     click.echo(f"{name}: ran {counts['ok']} episode(s), {counts['error']} error(s), "
                f"{counts['skipped']} already in {out}", err=True)
-    if errors:
-        click.echo(f"{errors} episode(s) failed twice; their tracebacks are in {out} "
-                   "(status 'error')", err=True)
+    summary = summarise(every)
     if as_json:
         click.echo(summary.to_json(orient="records"))
     else:
         click.echo(summary.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
+    if _say_errors(every, out):
+        sys.exit(1)
 
 
 def _run_with_progress(experiment, store, backend: str, workers: int | None,
@@ -375,17 +400,42 @@ def _run_with_progress(experiment, store, backend: str, workers: int | None,
 
 
 def summarise(frame: pd.DataFrame) -> pd.DataFrame:
-    """Per configuration: episodes, success rate, mean steps (and its standard error), RObs,
-    planning time."""
+    """Per configuration: finished episodes, episodes that ended in error, success rate, mean
+    steps (and its standard error), RObs, planning time (metrics over finished episodes)."""
     keys = ["scenario", "policy", "responder", "assumed", "n_responders"]
+    columns = [*keys, "episodes", "errors", "success_rate", "mean_steps", "steps_sem",
+               "robs_total", "plan_ms_per_step"]
     if frame.empty:
-        return pd.DataFrame(columns=[*keys, "episodes", "success_rate", "mean_steps",
-                                     "steps_sem", "robs_total", "plan_ms_per_step"])
-    grouped = frame.groupby(keys, sort=True)
-    return grouped.agg(episodes=("trial", "size"), success_rate=("success", "mean"),
-                       mean_steps=("steps", "mean"), steps_sem=("steps", "sem"),
-                       robs_total=("robs", "sum"),
-                       plan_ms_per_step=("plan_ms_per_step", "mean")).reset_index()
+        return pd.DataFrame(columns=columns)
+    frame = frame.assign(ok=frame["status"] == "ok", failed=frame["status"] == "error")
+    finished = frame[frame["ok"]]
+    counts = frame.groupby(keys, sort=True).agg(episodes=("ok", "sum"),
+                                                errors=("failed", "sum"))
+    metrics = finished.groupby(keys, sort=True).agg(
+        success_rate=("success", "mean"), mean_steps=("steps", "mean"),
+        steps_sem=("steps", "sem"), robs_total=("robs", "sum"),
+        plan_ms_per_step=("plan_ms_per_step", "mean"))
+    out = counts.join(metrics).reset_index()
+    out["episodes"] = out["episodes"].astype(int)
+    out["errors"] = out["errors"].astype(int)
+    return out[columns]
+
+
+def _say_errors(every: pd.DataFrame, out: str | None) -> int:
+    """Tell (stderr) how many episodes ended in error and where their tracebacks are; returns
+    the count."""
+    failed = every[every["status"] == "error"]
+    if failed.empty:
+        return 0
+    if out and out != ":memory:":
+        click.echo(f"{len(failed)} episode(s) ended in error (after a retry); their tracebacks "
+                   f"are in {out}: rows with status 'error', e.g. "
+                   f"ResultsStore({out!r}).frame(include_errors=True)", err=True)
+    else:
+        click.echo(f"{len(failed)} episode(s) ended in error (after a retry); give --out to "
+                   "keep every traceback. The first:\n" + str(failed["error"].iloc[0]),
+                   err=True)
+    return len(failed)
 
 
 def _model_spec(text: str) -> object:

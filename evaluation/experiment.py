@@ -25,6 +25,7 @@ import hashlib
 import json
 import os
 import sys
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -38,7 +39,8 @@ from pydantic import ConfigDict, Field, ValidationError
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 import responders
-from airsar_marl import PRESETS
+from airsar_marl import PRESETS, Scenario, ScenarioWarning, make_scenario
+from planners.drone_policy import EpisodeSetup
 from planners.policy_registry import POLICIES, make_policy
 
 if sys.version_info >= (3, 11):
@@ -122,15 +124,13 @@ def task_seed(master_seed: int, config_key: str, trial: int) -> int:
 
 
 class Experiment:
-    """A validated experiment. Build with :meth:`load` (a file) or :meth:`from_dict`."""
+    """A validated experiment. Build with :meth:`load` (a file), :meth:`shipped` or
+    :meth:`from_dict`; each refuses an experiment that cannot run, naming every problem."""
 
     def __init__(self, spec: ExperimentFile, source: str, base_dir: Path) -> None:
         self.spec = spec
         self.source = source
         self.base_dir = base_dir
-        problems = self._check()
-        if problems:
-            raise ExperimentError(source, problems)
 
     # -- loading -----------------------------------------------------------------------------
     @classmethod
@@ -175,75 +175,29 @@ class Experiment:
     @classmethod
     def from_dict(cls, data: Any, source: str = "<experiment>",
                   base_dir: str | os.PathLike = ".") -> Experiment:
+        """Validate ``data`` whole, its shape and its meaning together, and refuse it with
+        every problem at once: each scenario is loaded, each responder model compiled on each
+        scenario and each policy reset on each, so nothing fails once episodes run."""
         if not isinstance(data, Mapping):
             raise ExperimentError(source, ["the file must hold a mapping of keys (name, "
                                            "scenarios, responders, policies, ...)"])
+        problems: list[str] = []
+        spec = None
         try:
             spec = ExperimentFile(**data)
         except ValidationError as exc:
-            raise ExperimentError(source, [_describe(e) for e in exc.errors()]) from None
+            problems += [_describe(e) for e in exc.errors()]
         except TypeError as exc:
-            raise ExperimentError(source, [str(exc)]) from None
+            problems.append(str(exc))
+        problems += _MeaningCheck(data, Path(base_dir)).problems()
+        if problems:
+            raise ExperimentError(source, problems)
         return cls(spec, source, Path(base_dir))
-
-    # -- meaning -----------------------------------------------------------------------------
-    def _check(self) -> list[str]:
-        problems: list[str] = []
-        for i, entry in enumerate(self.spec.scenarios):
-            try:
-                self.scenario_spec(entry)
-            except ValueError as exc:
-                problems.append(f"scenarios[{i}] = {entry!r}: {exc}")
-        for i, entry in enumerate(self.spec.responders):
-            team = entry if isinstance(entry, list) else [entry]
-            if not team:
-                problems.append(f"responders[{i}] = []: a team needs at least one model")
-            for j, model in enumerate(team):
-                where = f"responders[{i}]" + (f"[{j}]" if isinstance(entry, list) else "")
-                problems += _model_problem(where, model)
-        for i, entry in enumerate(self.spec.assumed):
-            if entry is True:
-                continue
-            if entry is False:
-                problems.append(f"assumed[{i}] = false: use true (the true models) or a model")
-                continue
-            problems += _model_problem(f"assumed[{i}]", entry)
-        for i, n in enumerate(self.spec.n_responders):
-            if n < 1:
-                problems.append(f"n_responders[{i}] = {n}: must be at least 1")
-        for i, entry in enumerate(self.spec.policies):
-            name, params = _policy_parts(entry)
-            if name not in POLICIES:
-                problems.append(f"policies[{i}] = {entry!r}: unknown policy {name!r}; allowed: "
-                                f"{', '.join(POLICIES)}")
-                continue
-            try:
-                make_policy(name, **params)
-            except (ValueError, TypeError) as exc:
-                problems.append(f"policies[{i}] = {entry!r}: {exc}")
-        return problems
 
     def scenario_spec(self, entry: str | Mapping[str, Any]) -> dict[str, Any]:
         """A scenario entry resolved to ``{"preset": ...}`` or ``{"map": absolute path}``
         with its options; raises ValueError for unknown presets and missing map files."""
-        if isinstance(entry, str):
-            entry = {"preset": entry} if entry in PRESETS or not (
-                entry.endswith(".map") or os.sep in entry) else {"map": entry}
-        spec = dict(entry)
-        if ("preset" in spec) == ("map" in spec):
-            raise ValueError("give exactly one of 'preset' or 'map'")
-        if "preset" in spec:
-            if spec["preset"] not in PRESETS:
-                raise ValueError(f"unknown preset {spec['preset']!r}; allowed: "
-                                 f"{', '.join(PRESETS)}")
-        else:
-            path = Path(spec["map"])
-            if not path.is_absolute():
-                path = (self.base_dir / path).resolve()
-            if not path.is_file():
-                raise ValueError(f"map file {str(path)!r} does not exist")
-            spec["map"] = str(path)
-        return spec
+        return resolve_scenario_entry(entry, self.base_dir)
 
     # -- expansion ---------------------------------------------------------------------------
     @cached_property
@@ -292,19 +246,178 @@ class Experiment:
         return out
 
 
+def resolve_scenario_entry(entry: str | Mapping[str, Any], base_dir: Path) -> dict[str, Any]:
+    """A scenario entry as ``{"preset": name, ...options}`` or ``{"map": absolute path,
+    ...options}``; raises ValueError for an unknown preset or a missing map file."""
+    if isinstance(entry, str):
+        entry = {"preset": entry} if entry in PRESETS or not (
+            entry.endswith(".map") or os.sep in entry) else {"map": entry}
+    spec = dict(entry)
+    if ("preset" in spec) == ("map" in spec):
+        raise ValueError("give exactly one of 'preset' or 'map'")
+    if "preset" in spec:
+        if spec["preset"] not in PRESETS:
+            raise ValueError(f"unknown preset {spec['preset']!r}; allowed: "
+                             f"{', '.join(PRESETS)}")
+    else:
+        path = Path(spec["map"])
+        if not path.is_absolute():
+            path = (base_dir / path).resolve()
+        if not path.is_file():
+            raise ValueError(f"map file {str(path)!r} does not exist")
+        spec["map"] = str(path)
+    return spec
+
+
+_scenario_cache: dict[str, Scenario] = {}
+
+
+def load_scenario(spec: Mapping[str, Any]) -> Scenario:
+    """The scenario of a resolved entry, built once per process: validation builds it, and
+    runners (forked workers included) reuse it with its graph tables."""
+    key = json.dumps(spec, sort_keys=True)
+    if key not in _scenario_cache:
+        options = {k: v for k, v in spec.items() if k not in ("preset", "map")}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ScenarioWarning)  # reported once, by validation
+            _scenario_cache[key] = make_scenario(spec.get("preset") or spec["map"], **options)
+    return _scenario_cache[key]
+
+
+class _MeaningCheck:
+    """What the schema cannot see, checked on the raw file so that it runs beside the schema
+    check: entries of the wrong type are the schema's to report and are passed over here."""
+
+    def __init__(self, data: Mapping[str, Any], base_dir: Path) -> None:
+        self.data = data
+        self.base_dir = base_dir
+        self.found: list[str] = []
+
+    def _entries(self, key: str) -> list[tuple[int, Any]]:
+        value = self.data.get(key)
+        return list(enumerate(value)) if isinstance(value, list) else []
+
+    def problems(self) -> list[str]:
+        scenarios = self._scenarios()
+        teams = self._models(scenarios)
+        self._policies(scenarios, teams)
+        return self.found
+
+    def _scenarios(self) -> list[tuple[str, Scenario]]:
+        loaded = []
+        for i, entry in self._entries("scenarios"):
+            if not isinstance(entry, str | Mapping):
+                continue
+            where = f"scenarios[{i}] = {entry!r}"
+            try:
+                spec = resolve_scenario_entry(entry, self.base_dir)
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always", ScenarioWarning)
+                    scenario = load_scenario(spec)
+                for warning in caught:
+                    warnings.warn(f"{where}: {warning.message}", ScenarioWarning, stacklevel=4)
+            except Exception as exc:  # a map that does not parse, a bad option, ...
+                self.found.append(f"{where}: {_message(exc)}")
+                continue
+            loaded.append((f"scenarios[{i}]", scenario))
+        return loaded
+
+    def _compile(self, where: str, spec: Any, scenarios: list[tuple[str, Scenario]]
+                 ) -> responders.ResponderModel | None:
+        try:
+            model = responders.from_config(spec)
+        except (ValueError, TypeError) as exc:
+            self.found.append(f"{where} = {spec!r}: {exc}")
+            return None
+        for scenario_key, scenario in scenarios:
+            try:
+                model.compile(scenario)
+            except Exception as exc:
+                self.found.append(f"{where} = {spec!r} on {scenario_key}: {_message(exc)}")
+                return None
+        return model
+
+    def _models(self, scenarios: list[tuple[str, Scenario]]) -> list[list[Any]]:
+        """Compile every model on every scenario; returns the teams whose models are sound."""
+        teams = []
+        sizes = [n for n in self.data.get("n_responders", [1]) or []
+                 if isinstance(n, int) and not isinstance(n, bool)] \
+            if isinstance(self.data.get("n_responders", [1]), list) else []
+        for i, n in enumerate(sizes):
+            if n < 1:
+                self.found.append(f"n_responders[{i}] = {n}: must be at least 1")
+        for i, entry in self._entries("responders"):
+            team = entry if isinstance(entry, list) else [entry]
+            if not team:
+                self.found.append(f"responders[{i}] = []: a team needs at least one model")
+                continue
+            sound = True
+            for j, model in enumerate(team):
+                where = f"responders[{i}]" + (f"[{j}]" if isinstance(entry, list) else "")
+                if isinstance(model, str | Mapping):
+                    sound &= self._compile(where, model, scenarios) is not None
+            if sound and isinstance(entry, list):
+                teams.append(list(entry))
+            elif sound:
+                teams += [[entry] * n for n in sizes if n >= 1]
+        for i, entry in self._entries("assumed"):
+            if entry is False:
+                self.found.append(f"assumed[{i}] = false: use true (the true models) or a "
+                                  "model")
+            elif entry is not True and isinstance(entry, str | Mapping):
+                self._compile(f"assumed[{i}]", entry, scenarios)
+        return teams
+
+    def _policies(self, scenarios: list[tuple[str, Scenario]], teams: list[list[Any]]
+                  ) -> None:
+        """Build every policy, and reset it on every scenario for every team size (its belief
+        and planner parameters are checked there)."""
+        sizes = {len(team): team for team in teams}
+        sensor = {k: self.data[k] for k in ("sensor_range", "detection_prob")
+                  if isinstance(self.data.get(k), int | float)
+                  and not isinstance(self.data.get(k), bool)}
+        for i, entry in self._entries("policies"):
+            if not isinstance(entry, str | Mapping):
+                continue
+            name, params = _policy_parts(entry)
+            where = f"policies[{i}] = {entry!r}"
+            if name not in POLICIES:
+                self.found.append(f"{where}: unknown policy {name!r}; allowed: "
+                                  f"{', '.join(POLICIES)}")
+                continue
+            try:
+                policy = make_policy(name, **params)
+            except (ValueError, TypeError) as exc:
+                self.found.append(f"{where}: {exc}")
+                continue
+            for scenario_key, scenario in scenarios:
+                for team in sizes.values():
+                    setup = EpisodeSetup(scenario, tuple(team), seed=0,
+                                         true_target=scenario.targets[0], **sensor)
+                    try:
+                        policy.reset(setup)
+                    except Exception as exc:
+                        self.found.append(f"{where} on {scenario_key} with {len(team)} "
+                                          f"responder(s): {_message(exc)}")
+                        break
+                else:
+                    continue
+                break
+
+
+def _message(exc: BaseException) -> str:
+    """An exception as a one-line problem; its type is named unless it is a plain
+    ValueError (whose message says what is wrong)."""
+    if isinstance(exc, ValueError) and type(exc).__name__ in ("ValueError", "MapError"):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}"
+
+
 def _policy_parts(entry: str | Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     if isinstance(entry, str):
         return entry, {}
     params = dict(entry)
     return str(params.pop("name", "")), params
-
-
-def _model_problem(where: str, model: Any) -> list[str]:
-    try:
-        responders.from_config(model)
-    except (ValueError, TypeError) as exc:
-        return [f"{where} = {model!r}: {exc}"]
-    return []
 
 
 def _describe(error: Mapping[str, Any]) -> str:

@@ -13,8 +13,7 @@ from PIL import Image
 
 from airsar_marl import SearchRescueEnv
 from evaluation.episode import run_episode
-from evaluation.experiment import EpisodeTask
-from evaluation.runner import _scenario
+from evaluation.experiment import EpisodeTask, load_scenario
 from evaluation.store import ResultsStore
 from planners.drone_policy import DronePolicy
 from planners.policy_registry import make_policy
@@ -56,7 +55,7 @@ def find_task(store: ResultsStore, key: str) -> tuple[EpisodeTask, list[list[int
 def replay_frames(task: EpisodeTask, stored: list[list[int]] | None = None) -> list[np.ndarray]:
     """RGB frames of the episode, one per step (and one after the reset)."""
     config = task.config
-    scenario = _scenario(config["scenario"])
+    scenario = load_scenario(config["scenario"])
     params = {k: v for k, v in config["policy"].items() if k != "name"}
     policy = make_policy(config["policy"]["name"], **params)
     frames: list[np.ndarray] = []

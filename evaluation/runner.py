@@ -7,8 +7,13 @@ the number of workers. Only the driver (this process) writes to the store.
 
 from __future__ import annotations
 
-import json
+import ctypes
 import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
 import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -16,23 +21,12 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import airsar_marl
-from airsar_marl import Scenario, make_scenario
 from evaluation.episode import run_episode
-from evaluation.experiment import EpisodeTask, Experiment
+from evaluation.experiment import EpisodeTask, Experiment, load_scenario
 from evaluation.store import ResultsStore
 from planners.policy_registry import make_policy
 
 BACKENDS = ("serial", "local", "ray")
-_scenario_cache: dict[str, Scenario] = {}
-
-
-def _scenario(spec: dict[str, Any]) -> Scenario:
-    """Scenarios are built once per process (their graph tables are reused)."""
-    key = json.dumps(spec, sort_keys=True)
-    if key not in _scenario_cache:
-        options = {k: v for k, v in spec.items() if k not in ("preset", "map")}
-        _scenario_cache[key] = make_scenario(spec.get("preset") or spec["map"], **options)
-    return _scenario_cache[key]
 
 
 def run_task(task: EpisodeTask) -> dict[str, Any]:
@@ -42,7 +36,7 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
                            "version": airsar_marl.__version__}
     try:
         config = task.config
-        scenario = _scenario(config["scenario"])
+        scenario = load_scenario(config["scenario"])
         params = {k: v for k, v in config["policy"].items() if k != "name"}
         policy = make_policy(config["policy"]["name"], **params)
         result = run_episode(scenario, policy, config["responders"], seed=task.seed,
@@ -147,7 +141,9 @@ def _run_local(tasks: list[EpisodeTask], workers: int,
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     context = multiprocessing.get_context(method)
     while pending:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                 initializer=_exit_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
             futures: dict[Future, EpisodeTask] = {}
             queue = list(pending)
             pending = []
@@ -175,3 +171,29 @@ def _run_local(tasks: list[EpisodeTask], workers: int,
                 if broken:
                     pending += queue
                     queue = []
+
+
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Worker initialiser: the worker exits when the driver does, even a driver killed by
+    SIGKILL, which gives it no chance to shut its pool down (the workers would otherwise wait
+    on their task queue forever). Linux delivers SIGKILL to the worker the moment its parent
+    dies; elsewhere, and as a fallback, a daemon thread watches the parent process id."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # no prctl: the watcher below still works
+            pass
+    if os.getppid() != parent:  # the driver died before the line above took effect
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent,), name="airsar-parent-watch",
+                     daemon=True).start()
+
+
+def _watch_parent(parent: int, period_s: float = 0.5) -> None:
+    while os.getppid() == parent:
+        time.sleep(period_s)
+    os._exit(1)

@@ -61,10 +61,42 @@ def test_documented_errors_name_key_value_and_rule(changes, fragment):
 
 
 def test_all_problems_are_reported_at_once():
-    found = problems(trials=0, scenarios=["smal"])
-    assert len(found) == 1  # shape errors stop before meaning is checked
+    # shape (the trial count) and meaning (scenario, model, POMCP option) together
+    found = problems(trials=-2, scenarios=["smal", "small"], responders=["flyer"],
+                     policies=[{"name": "pomcp", "simulations": 10, "explorationn": "chES"}])
+    assert len(found) == 4, found
+    assert found[0].startswith("trials = -2")
+    assert found[1].startswith("scenarios[0] = 'smal': unknown preset")
+    assert found[2].startswith("responders[0] = 'flyer': unknown responder model")
+    assert found[3].startswith("policies[0] = ") and "no parameter 'explorationn'" in found[3]
     found = problems(scenarios=["smal"], responders=["flyer"], policies=["nope"])
     assert len(found) == 3
+
+
+def test_a_map_that_does_not_parse_is_refused_with_file_line_and_column(tmp_path):
+    notes = tmp_path / "some.txt"
+    notes.write_text("#####\n#...#\n#.x.#\n#####\n")
+    with pytest.raises(ExperimentError) as info:
+        Experiment.from_dict({**BASE, "scenarios": [{"map": "some.txt"}]},
+                             source="exp.yaml", base_dir=tmp_path)
+    (problem,) = info.value.problems
+    assert problem.startswith("scenarios[0] = {'map': 'some.txt'}: ")
+    assert f"{notes}:3:3: unknown character 'x'" in problem
+
+
+def test_configurations_are_built_against_every_scenario_before_any_episode():
+    # a belief option only the belief knows, and a team the POMCP option does not fit
+    found = problems(scenarios=["small", "building"], n_responders=[1, 2], policies=[
+        {"name": "pomcp", "belief": "aF", "belief_params": {"n_statez": 3}},
+        {"name": "pomcp", "assumed_models": ["goal_seeker"]}])
+    assert len(found) == 2, found
+    assert "policies[0]" in found[0] and "on scenarios[0]" in found[0]
+    assert "no parameter 'n_statez'" in found[0]
+    assert "policies[1]" in found[1] and "with 2 responder(s)" in found[1]
+    # a model whose parameters do not fit the scenario: two decoy weights for four candidates
+    found = problems(responders=[{"model": "misinformed", "decoy_prior": [0.5, 0.5]}])
+    assert len(found) == 1 and found[0].startswith("responders[0] = ") and \
+        "on scenarios[0]" in found[0], found
 
 
 def test_file_errors(tmp_path):
@@ -241,3 +273,52 @@ def test_resume_after_kill_minus_nine_loses_nothing(tmp_path):
     assert len(a) == 40 and a["trial"].is_unique
     cols = ["config_hash", "trial", "seed", "success", "steps", "robs", "trajectory"]
     assert a[cols].equals(b[cols])
+
+
+def _children(pid: int) -> list[int]:
+    """Process ids whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    """Running, as opposed to gone or a zombie waiting for a new parent to reap it."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_local_workers_exit_when_their_parent_is_killed(tmp_path):
+    spec = {**BASE, "name": "orphans", "trials": 60,
+            "policies": [{"name": "pomcp", "simulations": 400}]}
+    exp_file = tmp_path / "orphans.yaml"
+    exp_file.write_text(yaml.safe_dump(spec))
+    store = tmp_path / "orphans.sqlite"
+    proc = subprocess.Popen([sys.executable, "-m", "evaluation.cli", "sweep", str(exp_file),
+                             "--out", str(store), "--backend", "local", "--workers", "2"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while _rows(store) < 2 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    workers = [p for p in _children(proc.pid) if _alive(p)]
+    assert proc.poll() is None and len(workers) >= 2, workers  # mid-sweep, workers busy
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 10
+    while any(_alive(p) for p in workers) and time.time() < deadline:
+        time.sleep(0.05)
+    left = [p for p in workers if _alive(p)]
+    for p in left:  # do not leave them behind for the rest of the suite
+        os.kill(p, signal.SIGKILL)
+    assert not left, f"workers {left} outlived their killed parent"
