@@ -143,3 +143,55 @@ def test_bench_sweep_and_planner_on_tiny_budgets():
 def test_bench_maps_json():
     rows = json.loads(run("bench", "maps", "small", "--repeats", "1", "--json").output)
     assert rows[0]["case"] == "small" and rows[0]["nodes"] == 25
+
+
+def _greedy_explodes(monkeypatch):
+    from evaluation import runner
+
+    real = runner.run_episode
+
+    def flaky(scenario, policy, *args, seed, **kwargs):
+        if policy.name == "greedy" and (seed // 7) % 2:
+            raise RuntimeError("greedy exploded")
+        return real(scenario, policy, *args, seed=seed, **kwargs)
+
+    monkeypatch.setattr(runner, "run_episode", flaky)
+
+
+def test_run_and_sweep_exit_nonzero_on_episode_errors(tmp_path, monkeypatch):
+    _greedy_explodes(monkeypatch)
+    result = CliRunner().invoke(main, ["run", "--policy", "greedy", "--episodes", "8",
+                                       "--json"])
+    summary = json.loads(result.stdout)
+    assert result.exit_code == 1 and summary["errors"] > 0
+    assert summary["episodes"] + summary["errors"] == 8
+    assert f"{summary['errors']} episode(s) ended in error" in result.stderr
+    assert "RuntimeError: greedy exploded" in result.stderr  # no store: the first traceback
+    exp = tmp_path / "e.yaml"
+    exp.write_text("name: cli\ntrials: 6\nscenarios: [small]\nresponders: [goal_seeker]\n"
+                   "policies: [sweep, greedy]\n")
+    out = tmp_path / "r.sqlite"
+    result = CliRunner().invoke(main, ["sweep", str(exp), "--out", str(out), "--backend",
+                                       "serial", "--json"])
+    rows = {r["policy"]: r for r in json.loads(result.stdout)}
+    assert result.exit_code == 1
+    assert rows["sweep"]["errors"] == 0 and rows["sweep"]["episodes"] == 6
+    greedy = rows["greedy"]
+    assert greedy["errors"] > 0 and greedy["episodes"] + greedy["errors"] == 6
+    assert f"{greedy['errors']} episode(s) ended in error" in result.stderr
+    assert f"tracebacks are in {out}" in result.stderr
+    monkeypatch.undo()  # a clean run of the same store succeeds, and resumes only the errors
+    again = CliRunner().invoke(main, ["sweep", str(exp), "--out", str(out), "--backend",
+                                      "serial"])
+    assert again.exit_code == 0, again.output
+    assert f"ran {greedy['errors']} episode(s), 0 error(s), " in again.stderr
+
+
+def test_run_takes_the_sweep_backends():
+    serial = json.loads(run("run", "--policy", "greedy", "--episodes", "6", "--backend",
+                            "serial", "--json").stdout)
+    local = json.loads(run("run", "--policy", "greedy", "--episodes", "6", "--backend",
+                           "local", "--workers", "2", "--json").stdout)
+    assert local["mean_steps"] == serial["mean_steps"]
+    bad = CliRunner().invoke(main, ["run", "--backend", "cloud"])
+    assert bad.exit_code == 2 and "'cloud' is not one of" in bad.output
