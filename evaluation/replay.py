@@ -6,15 +6,21 @@ from __future__ import annotations
 
 import json
 import os
+import textwrap
 from typing import Any
 
+import matplotlib
+
+matplotlib.use("Agg")  # files only, no screen
+import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.patches import Patch
 from PIL import Image
 
-from airsar_marl import SearchRescueEnv
+from airsar_marl import Scenario, SearchRescueEnv, render
 from evaluation.episode import run_episode
 from evaluation.experiment import EpisodeTask, load_scenario
-from evaluation.store import ResultsStore
+from evaluation.store import ResultsStore, policy_label, scenario_label
 from planners.drone_policy import DronePolicy
 from planners.policy_registry import make_policy
 
@@ -52,22 +58,92 @@ def find_task(store: ResultsStore, key: str) -> tuple[EpisodeTask, list[list[int
     return task, json.loads(row["trajectory"])
 
 
+class FrameDrawer:
+    """Draws replay frames: the map with the agents and the drone's belief as a heatmap, the
+    drone's target marginal as bars beside it, a title naming the episode, the step and the
+    step limit, and a legend. One matplotlib figure is reused for every frame."""
+
+    def __init__(self, scenario: Scenario, title: str) -> None:
+        self.scenario = scenario
+        candidates = [str(t) for t in scenario.targets]
+        self.figure = plt.figure(figsize=(8.0, 4.6), dpi=90)
+        grid = self.figure.add_gridspec(1, 2, width_ratios=(3, 2), left=0.03, right=0.97,
+                                        top=0.80, bottom=0.2, wspace=0.25)
+        self.map_axes = self.figure.add_subplot(grid[0])
+        self.bar_axes = self.figure.add_subplot(grid[1])
+        self.map_axes.set_axis_off()
+        self.image = None
+        y = np.arange(len(candidates))
+        self.bars = self.bar_axes.barh(y, np.zeros(len(candidates)), color=_rgb(render.HEAT))
+        self.bar_axes.set_yticks(y, candidates, fontsize=7)
+        self.bar_axes.invert_yaxis()
+        self.bar_axes.set_xlim(0, 1)
+        self.bar_axes.set_xlabel("P(target) under the drone's belief", fontsize=8)
+        self.bar_axes.tick_params(axis="x", labelsize=7)
+        self.no_belief = self.bar_axes.text(0.5, 0.5, "", ha="center", va="center",
+                                            transform=self.bar_axes.transAxes, fontsize=8)
+        self.figure.suptitle(title, fontsize=8, y=0.985, va="top")
+        self.step_text = self.figure.text(0.03, 0.83, "", fontsize=9, weight="bold")
+        legend = [Patch(color=_rgb(render.DRONE), label="drone"),
+                  Patch(color=_rgb(render.RESPONDER), label="responders"),
+                  Patch(facecolor="none", edgecolor=_rgb(render.CANDIDATE), linewidth=2,
+                        label="candidates"),
+                  Patch(facecolor="none", edgecolor=_rgb(render.TARGET), linewidth=2,
+                        label="target"),
+                  Patch(color=_rgb(render.HEAT), alpha=0.6, label="belief (heat)")]
+        self.figure.legend(handles=legend, loc="lower center", ncol=5, fontsize=8,
+                           frameon=False)
+
+    def draw(self, env: SearchRescueEnv, policy: DronePolicy) -> np.ndarray:
+        picture = env.render("rgb_array", heatmap=belief_heatmap(policy, env.tables.n_nodes))
+        if self.image is None:
+            self.image = self.map_axes.imshow(picture, interpolation="nearest")
+        else:
+            self.image.set_data(picture)
+        weights = policy.belief.target_weights() if policy.belief is not None else None
+        for k, bar in enumerate(self.bars):
+            bar.set_width(0.0 if weights is None else float(weights[k]))
+        self.no_belief.set_text("" if weights is not None else "this policy keeps no belief")
+        self.step_text.set_text(f"step {env.steps} / {env.max_cycles}")
+        self.figure.canvas.draw()
+        return np.asarray(self.figure.canvas.buffer_rgba())[..., :3].copy()
+
+    def close(self) -> None:
+        plt.close(self.figure)
+
+
+def _rgb(colour: np.ndarray) -> tuple[float, ...]:
+    return tuple(float(c) / 255 for c in colour)
+
+
+def episode_title(task: EpisodeTask) -> str:
+    """Scenario, policy, true and assumed models and seed of a stored episode."""
+    config = task.config
+    true = "+".join(m["model"] for m in config["responders"])
+    assumed = "+".join(m["model"] for m in config["assumed"])
+    policy = textwrap.shorten(policy_label(config["policy"]), width=90, placeholder="...")
+    return (f"{scenario_label(config['scenario'])} | {policy}\n"
+            f"responders {true}, drone assumes {assumed} | seed {task.seed} "
+            f"(trial {task.trial})")
+
+
 def replay_frames(task: EpisodeTask, stored: list[list[int]] | None = None) -> list[np.ndarray]:
     """RGB frames of the episode, one per step (and one after the reset)."""
     config = task.config
     scenario = load_scenario(config["scenario"])
     params = {k: v for k, v in config["policy"].items() if k != "name"}
     policy = make_policy(config["policy"]["name"], **params)
+    drawer = FrameDrawer(scenario, episode_title(task))
     frames: list[np.ndarray] = []
-
-    def draw(env: SearchRescueEnv, policy: DronePolicy) -> None:
-        heat = belief_heatmap(policy, env.tables.n_nodes)
-        frames.append(env.render("rgb_array", heatmap=heat))
-
-    result = run_episode(scenario, policy, config["responders"], seed=task.seed,
-                         assumed_models=config["assumed"], sensor_range=config["sensor_range"],
-                         detection_prob=config["detection_prob"],
-                         max_steps=config["max_steps"], on_step=draw)
+    try:
+        result = run_episode(scenario, policy, config["responders"], seed=task.seed,
+                             assumed_models=config["assumed"],
+                             sensor_range=config["sensor_range"],
+                             detection_prob=config["detection_prob"],
+                             max_steps=config["max_steps"],
+                             on_step=lambda env, pol: frames.append(drawer.draw(env, pol)))
+    finally:
+        drawer.close()
     if stored is not None and [list(s) for s in result.trajectory] != stored:
         raise RuntimeError("the replay differs from the stored episode: the library version "
                            "or the configuration's meaning has changed since it was stored")

@@ -7,6 +7,7 @@ Every figure is computed from the stored episodes; intervals are 95%: Wilson for
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from collections.abc import Mapping
@@ -39,14 +40,15 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
 
 def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
     """The store's frame plus the drone policy's parameters as columns (POMCP defaults filled
-    in): policy_name, simulations, exploration, entropy, rollout, rollout_action, belief."""
+    in): policy_name, simulations, exploration, entropy, rollout, rollout_action, belief, and
+    ``policy_label``, a short name for the policy (see :func:`policy_labels`)."""
     out = frame.copy()
     rows = []
     for text in out["config"]:
         policy = json.loads(text)["policy"]
         row: dict[str, Any] = {"policy_name": policy["name"]}
         if policy["name"] == "pomcp":
-            cfg = POMCPConfig(**{k: v for k, v in policy.items() if k != "name"})
+            cfg = _pomcp_config(policy)
             row.update(simulations=cfg.simulations, exploration=cfg.exploration,
                        entropy=cfg.entropy if cfg.exploration in ENTROPY_STRATEGIES else "-",
                        rollout=cfg.rollout, rollout_action=cfg.rollout_action,
@@ -57,69 +59,132 @@ def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
                    "belief"):
         if column not in extra:
             extra[column] = None
-    return pd.concat([out, extra], axis=1)
+    out = pd.concat([out, extra], axis=1)
+    out["policy_label"] = policy_labels(out)
+    return out
+
+
+def _pomcp_config(policy: Mapping[str, Any]) -> POMCPConfig:
+    return POMCPConfig(**{k: v for k, v in policy.items() if k != "name"})
+
+
+#: POMCP parameters whose value alone names them in a short label (others read "key=value")
+_SELF_NAMING = ("entropy", "rollout", "rollout_action", "belief")
+
+
+def policy_labels(frame: pd.DataFrame) -> pd.Series:
+    """A short, unique label for each row's drone policy: a baseline's name; for POMCP its
+    exploration strategy and budget (``chES 1000``, or ``chES 10ms`` with a time budget), then
+    whatever else differs between the POMCP configurations in ``frame`` (``dfES 1000 dpRS
+    aF``, ``dfES 1000 max_depth=20``). The full configuration stays in the ``policy``
+    column."""
+    specs = {label: json.loads(text)["policy"]
+             for label, text in zip(frame["policy"], frame["config"], strict=True)}
+    pomcp = {label: dataclasses.asdict(_pomcp_config(spec)) for label, spec in specs.items()
+             if spec["name"] == "pomcp"}
+    varying = [f.name for f in dataclasses.fields(POMCPConfig)
+               if f.name not in ("exploration", "simulations", "time_budget_ms")
+               and len({repr(c[f.name]) for c in pomcp.values()}) > 1]
+    short: dict[str, str] = {}
+    for label, spec in specs.items():
+        if label not in pomcp:
+            short[label] = spec["name"]
+            continue
+        cfg = pomcp[label]
+        budget = f"{cfg['time_budget_ms']:g}ms" if cfg["time_budget_ms"] is not None else \
+            str(cfg["simulations"])
+        parts = [cfg["exploration"], budget]
+        parts += [str(cfg[k]) if k in _SELF_NAMING else f"{k}={_compact(cfg[k])}"
+                  for k in varying]
+        short[label] = " ".join(parts)
+    seen: dict[str, int] = {}
+    for label in sorted(short):  # two configurations never share a label
+        name = short[label]
+        seen[name] = seen.get(name, 0) + 1
+        if seen[name] > 1:
+            short[label] = f"{name} #{seen[name]}"
+    return frame["policy"].map(short)
+
+
+def _compact(value: Any) -> str:
+    if isinstance(value, Mapping):
+        return ",".join(f"{k}:{_compact(v)}" for k, v in value.items()) or "{}"
+    if isinstance(value, list | tuple):
+        return "+".join(_compact(v) for v in value)
+    return str(value)
 
 
 def table1(frame: pd.DataFrame) -> pd.DataFrame:
-    """The paper's Table 1 layout, per scenario: rows Success, Steps, RObs (and Episodes); one
-    column per (simulations, exploration strategy) of the POMCP runs, in the paper's order,
-    and one per baseline beside them."""
+    """The paper's Table 1 layout: per scenario the rows Success, Steps, RObs and Episodes
+    (columns ``scenario`` and ``metric``), one column per drone policy (labelled by
+    :func:`policy_labels`), POMCP by budget then in the paper's strategy order, baselines
+    last. Episodes of every responder and assumed model in ``frame`` are pooled."""
     frame = with_policy_columns(frame)
-    blocks = []
+    order = _column_order_of(frame)
+    labels = sorted(order, key=order.get)
+    rows = []
     for scenario, part in frame.groupby("scenario", sort=True):
-        columns: dict[tuple[str, str], dict[str, float]] = {}
-        pomcp = part[part["policy_name"] == "pomcp"]
-        for (sims, strategy), group in pomcp.groupby(["simulations", "exploration"]):
-            columns[(f"{int(sims)} sims", strategy)] = _table1_column(group)
-        for name, group in part[part["policy_name"] != "pomcp"].groupby("policy_name"):
-            columns[("baseline", name)] = _table1_column(group)
-        block = pd.DataFrame(columns)
-        block = block.reindex(sorted(block.columns, key=_column_order), axis=1)
-        block.columns = [f"{group} {name}" if group != "baseline" else name
-                         for group, name in block.columns]
-        block.index = pd.MultiIndex.from_product([[scenario], block.index],
-                                                 names=["scenario", ""])
-        blocks.append(block)
-    return pd.concat(blocks) if blocks else pd.DataFrame()
+        columns = {label: _table1_column(group)
+                   for label, group in part.groupby("policy_label")}
+        for metric in ("Success", "Steps", "RObs", "Episodes"):
+            rows.append({"scenario": scenario, "metric": metric,
+                         **{label: columns[label][metric] if label in columns else None
+                            for label in labels}})
+    return pd.DataFrame(rows, columns=["scenario", "metric", *labels], dtype=object)
 
 
-def _column_order(column: tuple[str, str]) -> tuple:
-    group, name = column
+def _column_order_of(frame: pd.DataFrame) -> dict[str, tuple]:
     strategies = ("chES", "rrES", "thES", "dfES", "ehES", "fhES")  # the paper's order
-    if group == "baseline":
-        return (1, 0, name)
-    sims = -int(group.split()[0])
-    return (0, sims, strategies.index(name) if name in strategies else 99)
+    keys = {}
+    for row in frame.drop_duplicates("policy_label").itertuples():
+        if row.policy_name != "pomcp":
+            keys[row.policy_label] = (1, 0, 0, row.policy_label)
+        else:
+            keys[row.policy_label] = (0, -int(row.simulations),
+                                      strategies.index(row.exploration), row.policy_label)
+    return keys
 
 
-def _table1_column(group: pd.DataFrame) -> dict[str, float]:
+def _table1_column(group: pd.DataFrame) -> dict[str, float | int]:
     return {"Success": float(group["success"].mean()), "Steps": float(group["steps"].mean()),
             "RObs": int(group["robs"].sum()), "Episodes": len(group)}
 
 
+TABLE2_COLUMNS = ["Scenario", "Approx", "Belief", "Rollout Pol", "Rollout Act",
+                  "Expl Strategy", "H", "Sims", "steps", "time", "reward", "reward/time",
+                  "episodes", "responder", "assumed", "policy"]
+
+
 def table2(frame: pd.DataFrame) -> pd.DataFrame:
-    """The paper's Table 2 layout, one row per POMCP configuration, best reward first: Approx
-    (aF), Rollout Pol, Rollout Act, Expl Strategy, H, steps, time (planning seconds), reward,
-    reward/time."""
+    """The paper's Table 2 layout, one row per POMCP configuration (every parameter, the
+    budget included, and per true and assumed model: nothing is pooled), best reward first:
+    Approx (aF), Rollout Pol, Rollout Act, Expl Strategy, H, Sims, steps (summed), time
+    (planning seconds, summed), reward (summed), reward/time."""
     frame = with_policy_columns(frame)
     pomcp = frame[frame["policy_name"] == "pomcp"].copy()
     if pomcp.empty:
-        return pd.DataFrame(columns=["Approx", "Rollout Pol", "Rollout Act", "Expl Strategy",
-                                     "H", "steps", "time", "reward", "reward/time"])
+        return pd.DataFrame(columns=TABLE2_COLUMNS)
     pomcp["seconds"] = pomcp["plan_ms_per_step"] * pomcp["steps"] / 1000
-    keys = ["belief", "rollout", "rollout_action", "exploration", "entropy", "scenario"]
     rows = []
-    for (belief, rollout, act, strategy, entropy, scenario), group in pomcp.groupby(keys):
+    for (scenario, true, assumed, policy), group in pomcp.groupby(
+            ["scenario", "responder", "assumed", "policy"]):
+        first = group.iloc[0]
         seconds = float(group["seconds"].sum())
         reward = float(group["total_reward"].sum())
-        rows.append({"Scenario": scenario, "Approx": belief == "aF", "Belief": belief,
-                     "Rollout Pol": rollout, "Rollout Act": act, "Expl Strategy": strategy,
-                     "H": entropy, "steps": int(group["steps"].sum()),
-                     "time": round(seconds, 3), "reward": reward,
+        spec = json.loads(first["config"])["policy"]
+        rows.append({"Scenario": scenario, "Approx": first["belief"] == "aF",
+                     "Belief": first["belief"], "Rollout Pol": first["rollout"],
+                     "Rollout Act": first["rollout_action"],
+                     "Expl Strategy": first["exploration"], "H": first["entropy"],
+                     "Sims": "-" if spec.get("time_budget_ms") is not None else
+                     int(first["simulations"]),
+                     "steps": int(group["steps"].sum()), "time": round(seconds, 3),
+                     "reward": reward,
                      "reward/time": round(reward / seconds, 3) if seconds > 0 else np.nan,
-                     "episodes": len(group)})
-    return pd.DataFrame(rows).sort_values(["reward", "reward/time"], ascending=False,
-                                          ignore_index=True)
+                     "episodes": len(group), "responder": true, "assumed": assumed,
+                     "policy": policy})
+    return pd.DataFrame(rows, columns=TABLE2_COLUMNS).sort_values(
+        ["reward", "reward/time"], ascending=False, ignore_index=True)
 
 
 def robustness(frame: pd.DataFrame) -> pd.DataFrame:
@@ -149,29 +214,54 @@ def robustness_matrix(rows: pd.DataFrame, scenario: str, policy: str,
     return chosen.pivot(index="true", columns="assumed", values=value)
 
 
-def plot_configurations(frame: pd.DataFrame, path: str | os.PathLike) -> None:
-    """Success rate and mean steps per configuration, with 95% error bars."""
-    summary = frame.groupby(["scenario", "policy", "responder", "assumed"])
-    stats = summary.agg(n=("success", "size"), wins=("success", "sum"),
-                        steps=("steps", "mean"), sem=("steps", "sem")).reset_index()
-    labels = [f"{r.scenario} | {r.policy} | {r.responder}->{r.assumed}"
-              for r in stats.itertuples()]
-    rate = stats["wins"] / stats["n"]
-    bounds = np.array([wilson(int(w), int(n)) for w, n in zip(stats["wins"], stats["n"],
-                                                             strict=True)])
-    fig, axes = plt.subplots(1, 2, figsize=(12, 0.4 * len(stats) + 1.5), sharey=True)
+def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
+    """One row per configuration (scenario, policy, true and assumed models): a short
+    ``label``, episodes, success rate with its Wilson interval, mean steps with a 95% interval,
+    and the full policy configuration."""
+    frame = with_policy_columns(frame)
+    keys = ["scenario", "policy", "responder", "assumed"]
+    stats = frame.groupby(keys).agg(
+        policy_label=("policy_label", "first"), episodes=("success", "size"),
+        successes=("success", "sum"), steps=("steps", "mean"),
+        steps_sem=("steps", "sem")).reset_index()
+    stats["successes"] = stats["successes"].astype(int)
+    stats["success"] = stats["successes"] / stats["episodes"]
+    bounds = [wilson(int(w), int(n)) for w, n in zip(stats["successes"], stats["episodes"],
+                                                     strict=True)]
+    stats["success_lo"] = [lo for lo, _ in bounds]
+    stats["success_hi"] = [hi for _, hi in bounds]
+    stats["steps_half95"] = Z95 * stats["steps_sem"].fillna(0.0)
+    label = stats["policy_label"].astype(str)
+    if stats["scenario"].nunique() > 1:  # scenario and models are named only where they vary
+        label = stats["scenario"].astype(str) + " | " + label
+    if stats["responder"].nunique() > 1 or stats["assumed"].nunique() > 1:
+        models = [true if true == assumed else f"{true}→{assumed}"
+                  for true, assumed in zip(stats["responder"], stats["assumed"], strict=True)]
+        label = label + " | " + pd.Series(models, index=stats.index)
+    stats.insert(0, "label", label)
+    return stats.drop(columns="policy_label")
+
+
+def plot_configurations(frame: pd.DataFrame, path: str | os.PathLike) -> pd.DataFrame:
+    """Success rate and mean steps per configuration, with 95% error bars, each bar labelled
+    briefly (``chES 1000``); returns the statistics, full configurations included, that
+    :func:`write_report` writes beside the plot as ``configurations.csv``."""
+    stats = configuration_stats(frame)
+    rate = stats["success"]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 0.3 * len(stats) + 1.4), sharey=True)
     y = np.arange(len(stats))
-    axes[0].barh(y, rate, xerr=[rate - bounds[:, 0], bounds[:, 1] - rate], color="tab:green",
-                 capsize=3)
+    axes[0].barh(y, rate, xerr=[rate - stats["success_lo"], stats["success_hi"] - rate],
+                 color="tab:green", capsize=3)
     axes[0].set_xlim(0, 1)
     axes[0].set_xlabel("success rate (95% Wilson)")
-    axes[1].barh(y, stats["steps"], xerr=Z95 * stats["sem"].fillna(0), color="tab:blue",
-                 capsize=3)
+    axes[1].barh(y, stats["steps"], xerr=stats["steps_half95"], color="tab:blue", capsize=3)
     axes[1].set_xlabel("mean steps (95%)")
-    axes[0].set_yticks(y, labels, fontsize=7)
+    axes[0].set_yticks(y, stats["label"], fontsize=8)
+    axes[0].invert_yaxis()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+    return stats
 
 
 def plot_robustness(rows: pd.DataFrame, scenario: str, policy: str,
@@ -202,10 +292,11 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike) -> dict[str, A
     tables: dict[str, pd.DataFrame] = {"table1": table1(frame), "table2": table2(frame),
                                        "robustness": robustness(frame)}
     for name, table in tables.items():
-        table.to_csv(out / f"{name}.csv")
-        (out / f"{name}.md").write_text(table.to_markdown(floatfmt=".3f") + "\n")
+        table.to_csv(out / f"{name}.csv", index=False)
+        (out / f"{name}.md").write_text(markdown_table(table) + "\n")
     if not frame.empty:
-        plot_configurations(frame, out / "configurations.png")
+        stats = plot_configurations(frame, out / "configurations.png")
+        stats.to_csv(out / "configurations.csv", index=False)
         pairs = tables["robustness"][["scenario", "policy"]].drop_duplicates()
         for scenario, policy in pairs.itertuples(index=False):
             safe = "".join(c if c.isalnum() else "_" for c in f"{scenario}_{policy}")[:80]
@@ -220,5 +311,23 @@ def as_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
               "table2": "Table 2 layout: POMCP configurations",
               "robustness": "Robustness: true model x assumed model"}
     for name, table in tables.items():
-        parts.append(f"## {titles.get(name, name)}\n\n{table.to_markdown(floatfmt='.3f')}\n")
+        parts.append(f"## {titles.get(name, name)}\n\n{markdown_table(table)}\n")
     return "\n".join(parts)
+
+
+def markdown_table(table: pd.DataFrame) -> str:
+    """A table as Markdown: rates and means with three decimals, counts as integers, gaps
+    as ``-``."""
+    def cell(value: Any) -> str:
+        if value is None or (isinstance(value, float) and np.isnan(value)):
+            return "-"
+        if isinstance(value, bool | np.bool_):
+            return str(bool(value))
+        if isinstance(value, int | np.integer):
+            return str(int(value))
+        if isinstance(value, float | np.floating):
+            return f"{value:.3f}"
+        return str(value)
+
+    shown = table.map(cell) if not table.empty else table
+    return shown.to_markdown(index=False, disable_numparse=True)

@@ -102,8 +102,8 @@ class ResultsStore:
         frame = pd.read_sql_query(query + " ORDER BY experiment, config_hash, trial", self._db,
                                   params=params)
         configs = [json.loads(c) for c in frame["config"]]
-        frame["scenario"] = [_scenario_label(c["scenario"]) for c in configs]
-        frame["policy"] = [_policy_label(c["policy"]) for c in configs]
+        frame["scenario"] = [scenario_label(c["scenario"]) for c in configs]
+        frame["policy"] = [policy_label(c["policy"]) for c in configs]
         frame["responder"] = ["+".join(m["model"] for m in c["responders"]) for c in configs]
         frame["assumed"] = ["+".join(m["model"] for m in c["assumed"]) for c in configs]
         frame["n_responders"] = [len(c["responders"]) for c in configs]
@@ -132,13 +132,16 @@ class ResultsStore:
         return {status: int(n) for status, n in rows}
 
 
-def _scenario_label(spec: Mapping[str, Any]) -> str:
+def scenario_label(spec: Mapping[str, Any]) -> str:
+    """A scenario entry as a label: ``small``, ``small(connectivity=8)``, ``den520d(targets=6)``."""
     base = spec.get("preset") or os.path.splitext(os.path.basename(spec["map"]))[0]
     extra = ",".join(f"{k}={v}" for k, v in sorted(spec.items()) if k not in ("preset", "map"))
     return f"{base}({extra})" if extra else base
 
 
-def _policy_label(spec: Mapping[str, Any]) -> str:
+def policy_label(spec: Mapping[str, Any]) -> str:
+    """A policy entry as a label naming every parameter:
+    ``pomcp(exploration=chES,simulations=100)``."""
     params = {k: v for k, v in spec.items() if k != "name"}
     if not params:
         return spec["name"]

@@ -3,12 +3,22 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 from click.testing import CliRunner
 
 from evaluation.cli import main
 from evaluation.experiment import Experiment
-from evaluation.reports import robustness, robustness_matrix, table1, table2, wilson, write_report
+from evaluation.reports import (
+    markdown_table,
+    policy_labels,
+    robustness,
+    robustness_matrix,
+    table1,
+    table2,
+    wilson,
+    write_report,
+)
 from evaluation.runner import run_experiment
 from evaluation.store import ResultsStore
 
@@ -38,30 +48,65 @@ def test_wilson_interval():
 def test_table1_layout_and_values(fixture_store):
     _, frame = fixture_store
     table = table1(frame)
-    assert list(table.index.get_level_values(1)) == ["Success", "Steps", "RObs", "Episodes"]
-    assert list(table.columns) == ["40 sims chES", "40 sims dfES", "oracle", "sweep"]
+    assert list(table.columns) == ["scenario", "metric", "chES 40 cF", "dfES 40 aF", "oracle",
+                                   "sweep"]
+    assert list(table["metric"]) == ["Success", "Steps", "RObs", "Episodes"]
+    rows = table.set_index("metric")
     oracle = frame[frame["policy"] == "oracle"]
-    assert table.loc[("small", "Steps"), "oracle"] == pytest.approx(oracle["steps"].mean())
-    assert table.loc[("small", "Success"), "oracle"] == 1.0
+    assert rows.loc["Steps", "oracle"] == pytest.approx(oracle["steps"].mean())
+    assert rows.loc["Success", "oracle"] == 1.0
     sweep = frame[frame["policy"] == "sweep"]
-    assert table.loc[("small", "RObs"), "sweep"] == sweep["robs"].sum()
+    assert rows.loc["RObs", "sweep"] == sweep["robs"].sum()
     # goal_seeker assumed for a goal_seeker is "assumed: true" again: 3 configurations, not 4
-    assert table.loc[("small", "Episodes"), "sweep"] == len(sweep) == 6 * 3
+    assert rows.loc["Episodes", "sweep"] == len(sweep) == 6 * 3
+    counts = rows.loc[["RObs", "Episodes"], list(table.columns[2:])].to_numpy().ravel()
+    assert all(isinstance(v, int) for v in counts)
+    text = markdown_table(table)
+    assert "('small'" not in text and "| small      | Episodes |" in text
+    assert "| 18 " in text and "18.000" not in text  # counts print as integers
 
 
 def test_table2_layout_and_values(fixture_store):
     _, frame = fixture_store
     table = table2(frame)
-    assert list(table.columns[:9]) == ["Scenario", "Approx", "Belief", "Rollout Pol",
-                                       "Rollout Act", "Expl Strategy", "H", "steps", "time"]
+    assert list(table.columns[:10]) == ["Scenario", "Approx", "Belief", "Rollout Pol",
+                                        "Rollout Act", "Expl Strategy", "H", "Sims", "steps",
+                                        "time"]
     assert set(table["Expl Strategy"]) == {"chES", "dfES"}
     approx = table[table["Approx"]]
-    assert list(approx["Belief"]) == ["aF"] and list(approx["H"]) == ["-"]
-    assert list(table[table["Expl Strategy"] == "chES"]["H"]) == ["gH"]
-    df = frame[frame["policy"].str.contains("dfES")]
-    row = table[table["Expl Strategy"] == "dfES"].iloc[0]
-    assert row["steps"] == df["steps"].sum() and row["reward"] == df["total_reward"].sum()
+    assert set(approx["Belief"]) == {"aF"} and set(approx["H"]) == {"-"}
+    assert set(table[table["Expl Strategy"] == "chES"]["H"]) == {"gH"}
+    for _, row in table.iterrows():  # one row per configuration and pair of models
+        part = frame[(frame["policy"] == row["policy"]) & (frame["responder"] ==
+                     row["responder"]) & (frame["assumed"] == row["assumed"])]
+        assert row["episodes"] == len(part) == 6
+        assert row["steps"] == part["steps"].sum()
+        assert row["reward"] == part["total_reward"].sum()
     assert list(table["reward"]) == sorted(table["reward"], reverse=True)
+
+
+def test_budgets_are_never_pooled_and_labels_are_brief():
+    base = {"success": True, "steps": 5, "robs": 0, "total_reward": 1.0,
+            "plan_ms_per_step": 1.0, "scenario": "small", "responder": "goal_seeker",
+            "assumed": "goal_seeker"}
+    rows = []
+    for sims in (100, 1000):
+        for trial in range(3):
+            policy = {"name": "pomcp", "simulations": sims, "exploration": "chES"}
+            rows.append({**base, "trial": trial, "steps": 5 + sims // 100,
+                         "policy": f"pomcp(exploration=chES,simulations={sims})",
+                         "config": json.dumps({"policy": policy})})
+    rows.append({**base, "trial": 0, "policy": "pomcp(exploration=dfES,rollout=dpRS)",
+                 "config": json.dumps({"policy": {"name": "pomcp", "exploration": "dfES",
+                                                  "rollout": "dpRS"}})})
+    frame = pd.DataFrame(rows)
+    table = table2(frame)
+    assert sorted(table["Sims"]) == [100, 1000, 1000] and set(table["episodes"]) == {1, 3}
+    assert sorted(table["steps"]) == [5, 18, 45]
+    labels = set(policy_labels(frame))
+    assert labels == {"chES 100 rRS", "chES 1000 rRS", "dfES 1000 dpRS"}
+    assert list(table1(frame).columns[2:]) == ["chES 1000 rRS", "dfES 1000 dpRS",
+                                               "chES 100 rRS"]
 
 
 def test_robustness_matrix(fixture_store):
@@ -86,6 +131,13 @@ def test_write_report_files(fixture_store, tmp_path):
             "configurations.png"} <= names
     assert any(n.startswith("robustness_small_sweep") for n in names)
     assert (tmp_path / "configurations.png").read_bytes()[:4] == b"\x89PNG"
+    stats = pd.read_csv(tmp_path / "configurations.csv")
+    assert len(stats) == 4 * 3  # policies x (true, assumed) pairs
+    assert stats["label"].is_unique and stats["label"].str.len().max() <= 40
+    assert set(stats["label"].str.split(" | ", regex=False).str[0]) == {
+        "oracle", "sweep", "chES 40 cF", "dfES 40 aF"}
+    assert "pomcp(belief=aF,exploration=dfES,simulations=40)" in set(stats["policy"])
+    assert "random_walk→goal_seeker" in " ".join(stats["label"])
 
 
 def test_report_cli(fixture_store, tmp_path):
@@ -106,7 +158,7 @@ def test_reproduce_table1_quick(tmp_path):
     result = CliRunner().invoke(main, ["reproduce", "table1", "--quick", "--out", str(out),
                                        "--workers", "2"])
     assert result.exit_code == 0, result.output
-    assert "1000 sims chES" in result.stdout and "100 sims dfES" in result.stdout
+    assert "| chES 1000 " in result.stdout and "| dfES 100 " in result.stdout
     with ResultsStore(out) as store:
         frame = store.frame("table1-quick")
     assert len(frame) == 20 * 9 * 2  # quick trials x policies x connectivities
@@ -129,6 +181,31 @@ def test_replay_renders_the_stored_episode(fixture_store, tmp_path):
             assert gif.n_frames == row["steps"] + 1
     result = CliRunner().invoke(main, ["replay", str(path), "--episode", "nope:0"])
     assert result.exit_code == 1 and "no finished episode 'nope:0'" in result.output
+
+
+def test_replay_frames_carry_title_step_legend_and_belief_bars(fixture_store):
+    from airsar_marl import render
+    from evaluation.replay import episode_title, find_task, replay_frames
+
+    path, frame = fixture_store
+
+    def bar_pixels(image):  # the target-marginal bars, right of the map, in the heat colour
+        right = image[:, int(image.shape[1] * 0.6):]
+        return int(np.all(np.abs(right.astype(int) - render.HEAT) <= 2, axis=2).sum())
+
+    with ResultsStore(path) as store:
+        for policy, has_belief in (("sweep", False), ("pomcp(exploration=chES,simulations=40)",
+                                                        True)):
+            row = frame[(frame["policy"] == policy) & (frame["responder"] == "goal_seeker")]
+            task, _ = find_task(store, f"{row['config_hash'].iloc[0]}:0")
+            title = episode_title(task)
+            assert title.startswith(f"small | {policy}")
+            assert "responders goal_seeker, drone assumes goal_seeker" in title
+            assert f"seed {task.seed}" in title
+            frames = replay_frames(task)
+            assert len({f.shape for f in frames}) == 1 and frames[0].shape[1] > 600
+            assert (bar_pixels(frames[0]) > 0) == has_belief
+            assert not np.array_equal(frames[0], frames[1])  # the step count moves on
 
 
 def test_replay_notices_a_changed_episode(fixture_store, tmp_path):
