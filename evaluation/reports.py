@@ -224,6 +224,10 @@ def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
         policy_label=("policy_label", "first"), episodes=("success", "size"),
         successes=("success", "sum"), steps=("steps", "mean"),
         steps_sem=("steps", "sem")).reset_index()
+    order = _column_order_of(frame)
+    stats = stats.sort_values(["scenario", "policy_label", "responder", "assumed"],
+                              key=lambda c: c.map(order) if c.name == "policy_label" else c,
+                              ignore_index=True)
     stats["successes"] = stats["successes"].astype(int)
     stats["success"] = stats["successes"] / stats["episodes"]
     bounds = [wilson(int(w), int(n)) for w, n in zip(stats["successes"], stats["episodes"],
