@@ -1,0 +1,46 @@
+"""The search kernel gives the same trees as the reference kernel it replaced, decision by
+decision, where the random stream is unchanged.
+
+``data/pomcp_reference.json`` was recorded once with the kernel as of the commit that added it
+(before the search loop was restructured for speed): for each configuration, one episode with
+a fixed seed, and at every decision the root's visit counts and values and the tree's size.
+Optimisations must reproduce it exactly; a change that alters the random stream or the
+arithmetic on purpose must say so and re-record it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from airsar_marl import make_scenario
+from evaluation.episode import run_episode
+from planners.pomcp import POMCPPlanner
+
+CASES = json.loads((Path(__file__).parent / "data" / "pomcp_reference.json").read_text())
+
+
+@pytest.mark.parametrize("case", CASES, ids=[
+    f"{c['scenario']}-{c['responders']}-" + "-".join(f"{v}" for v in c["config"].values())
+    + ("-sensor" if c["sensor"] else "") for c in CASES])
+def test_decisions_equal_the_reference_kernel(case):
+    scenario = make_scenario(case["scenario"], **case["options"])
+    planner = POMCPPlanner(**case["config"])
+    decisions = []
+
+    def record(env, policy):
+        if policy.info:
+            decisions.append({k: policy.info[k] for k in case["decisions"][0]})
+
+    result = run_episode(scenario, planner, ["goal_seeker"] * case["responders"],
+                         seed=case["seed"], max_steps=case["max_steps"], on_step=record,
+                         **case["sensor"])
+    assert [list(s) for s in result.trajectory] == case["trajectory"]
+    assert len(decisions) == len(case["decisions"])
+    for step, (got, want) in enumerate(zip(decisions, case["decisions"], strict=True)):
+        assert got["root_visits"] == want["root_visits"], step
+        assert got["root_values"] == want["root_values"], step
+        assert (got["tree_nodes"], got["action_nodes"]) == \
+            (want["tree_nodes"], want["action_nodes"]), step
