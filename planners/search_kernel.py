@@ -5,6 +5,15 @@ history nodes ``h`` (after an observation) and action nodes ``q = h_first_q[h] +
 observation children of an action node form a sibling list (few distinct observations follow
 one action). A state is the drone's node, the target index and one code per responder
 (``(b * M + m) * N + i``, as in the filters), plus a bit mask of candidates known empty.
+
+Speed: tree steps and rollout steps share one loop in :func:`search`, and the per-step code
+(UCB, the generative step, observation hashing, marking candidates visited) is written in place.
+numba gives every array passed to an inlined helper an atomic reference-count increment and
+decrement per call, which LLVM cannot remove across the helper's loops: on this loop that was
+three quarters of the time. Helpers on the per-step path therefore take and return scalars only
+(the random generator's state is a local ``uint64``); helpers that take arrays are called only
+once per rollout or per new node (picking a rollout target, a belief update), or on the ``sRA``
+path. ``tests/planners/test_search_kernel_ir.py`` checks the compiled loop for reference counting.
 """
 
 from __future__ import annotations
@@ -12,7 +21,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.kernels import sample_slot
 from planners.tree_beliefs import belief_step, expand_belief, load_node
 
 # rollout policies, rollout actions and entropy bonuses (ids shared with planners.pomcp)
@@ -23,14 +31,26 @@ MASK64 = np.uint64(0xFFFFFFFFFFFFFFFF)
 
 
 @njit(cache=True, inline="always")
-def next_random(state):
-    """xorshift64*: a uniform float in [0, 1); ``state`` is a one-element uint64 array."""
-    x = state[0]
+def _xorshift(x):
+    """xorshift64*: the next state and a uniform float in [0, 1) from state ``x`` (uint64)."""
     x ^= x >> np.uint64(12)
     x ^= (x << np.uint64(25)) & MASK64
     x ^= x >> np.uint64(27)
-    state[0] = x
-    return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) / 9007199254740992.0
+    return x, float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) / 9007199254740992.0
+
+
+@njit(cache=True, inline="always")
+def _mix(h, v):
+    """One round of the observation hash: ``h`` (uint64) absorbs value ``v``."""
+    h = (h ^ np.uint64(v + 1)) * np.uint64(0xBF58476D1CE4E5B9)
+    return h ^ (h >> np.uint64(31))
+
+
+@njit(cache=True, inline="always")
+def _finish(h, target_seen):
+    h = (h ^ np.uint64(target_seen + 1)) * np.uint64(0x94D049BB133111EB)
+    h ^= h >> np.uint64(29)
+    return np.int64(h & np.uint64(0x7FFFFFFFFFFFFFFF))
 
 
 @njit(cache=True)
@@ -39,62 +59,8 @@ def observation_code(seen, target_seen):
     drone's own node is implied by the action, so it is left out."""
     h = np.uint64(0x9E3779B97F4A7C15)
     for v in seen:
-        h = (h ^ np.uint64(v + 1)) * np.uint64(0xBF58476D1CE4E5B9)
-        h ^= h >> np.uint64(31)
-    h = (h ^ np.uint64(target_seen + 1)) * np.uint64(0x94D049BB133111EB)
-    h ^= h >> np.uint64(29)
-    return np.int64(h & np.uint64(0x7FFFFFFFFFFFFFFF))
-
-
-@njit(cache=True, inline="always")
-def _in_range(ball_start, ball_nodes, drone, node):
-    # an explicit loop: numba compiles no generator inside any()
-    for e in range(ball_start[drone], ball_start[drone + 1]):  # noqa: SIM110
-        if ball_nodes[e] == node:
-            return True
-    return False
-
-
-@njit(cache=True, inline="always")
-def generative_step(drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
-                    next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes,
-                    range0, p_detect, rng_state, seen_out):
-    """Move the drone and every responder one step; ``resp[r]`` = (believed target, mode,
-    node), updated in place; fill ``seen_out`` with what the drone sees. Tables are the
-    responders' stacked ones flattened to rows ``row_base[r] + (b * mode_stride + m) * N + i``.
-    Returns (new drone node, target seen (-1), any responder seen)."""
-    new_drone = action_next[drone, action]
-    any_seen = False
-    for r in range(resp.shape[0]):
-        row = row_base[r] + (resp[r, 0] * mode_stride + resp[r, 1]) * n_nodes + resp[r, 2]
-        s = sample_slot(cum2[row], prob2[row], next_random(rng_state))
-        j = next_node2[row, s]
-        resp[r, 1] = next_mode2[row, s]
-        resp[r, 2] = j
-        seen_out[r] = -1
-        if (j == new_drone if range0 else _in_range(ball_start, ball_nodes, new_drone, j)) \
-                and (p_detect >= 1.0 or next_random(rng_state) < p_detect):
-            seen_out[r] = j
-            any_seen = True
-    target_seen = -1
-    if (target_node == new_drone if range0 else
-            _in_range(ball_start, ball_nodes, new_drone, target_node)) and \
-            (p_detect >= 1.0 or next_random(rng_state) < p_detect):
-        target_seen = target_node
-    return new_drone, target_seen, any_seen
-
-
-@njit(cache=True, inline="always")
-def _mark_visited(visited, drone, candidate_of, ball_start, ball_nodes, p_detect):
-    """Candidates in sensor range (and unseen: the caller checks) are known empty when the
-    sensor never misses. ``candidate_of[node]`` is the candidate index there, or -1."""
-    if p_detect < 1.0:
-        return visited
-    for e in range(ball_start[drone], ball_start[drone + 1]):
-        g = candidate_of[ball_nodes[e]]
-        if g >= 0:
-            visited |= np.uint64(1) << np.uint64(g)
-    return visited
+        h = _mix(h, v)
+    return _finish(h, target_seen)
 
 
 @njit(cache=True, inline="always")
@@ -102,12 +68,13 @@ def _bit(g):
     return np.uint64(1) << np.uint64(g)
 
 
-@njit(cache=True, inline="always")
-def _pick_rollout_target(policy, drone, k, visited, target_dist, rng_state, leaf_w):
-    """The candidate a target-seeking rollout heads for (-1: none left)."""
+@njit(cache=True)
+def pick_rollout_target(policy, drone, k, visited, target_dist, rng, node_w, leaf):
+    """The candidate a target-seeking rollout heads for (-1: none left) and the generator's
+    new state ``rng``. ``node_w[leaf]`` are the target weights dpRS and spRS read."""
     n_targets = target_dist.shape[0]
     if policy == R_SAMPLED:
-        return k
+        return k, rng
     best, best_score, total = -1, -1e300, 0.0
     for g in range(n_targets):
         if visited & _bit(g):
@@ -115,60 +82,57 @@ def _pick_rollout_target(policy, drone, k, visited, target_dist, rng_state, leaf
         if policy == R_NEAREST:
             score = -float(target_dist[g, drone])
         elif policy == R_PROBABLE:
-            score = leaf_w[g]
+            score = node_w[leaf, g]
         else:
             total += 1.0 / max(target_dist[g, drone], 1) if policy == R_STOCH_NEAREST \
-                else leaf_w[g]
+                else node_w[leaf, g]
             continue
         if score > best_score:
             best, best_score = g, score
     if policy in (R_NEAREST, R_PROBABLE):
-        return best
+        return best, rng
     if total <= 0.0:  # spRS with no weight left on unvisited candidates: the nearest
         best_d = 1 << 60
         for g in range(n_targets):
             if not visited & _bit(g) and target_dist[g, drone] < best_d:
                 best, best_d = g, target_dist[g, drone]
-        return best
-    u = next_random(rng_state) * total
+        return best, rng
+    rng, u = _xorshift(rng)
+    u *= total
     last = -1
     for g in range(n_targets):
         if visited & _bit(g):
             continue
         last = g
-        u -= 1.0 / max(target_dist[g, drone], 1) if policy == R_STOCH_NEAREST else leaf_w[g]
+        u -= 1.0 / max(target_dist[g, drone], 1) if policy == R_STOCH_NEAREST \
+            else node_w[leaf, g]
         if u <= 0.0:
-            return g
-    return last
+            return g, rng
+    return last, rng
 
 
-@njit(cache=True, inline="always")
-def _rollout_action(act_policy, drone, goal, action_next, action_mask, target_dist, next_hop,
-                    rng_state, legal_actions, n_legal):
-    """rRS (no goal): a uniformly random legal action (``legal_actions[drone, :n_legal]``);
-    bRA: the precomputed best move toward the goal; sRA: a move with probability proportional
-    to 1 / (distance to the goal after it)."""
+@njit(cache=True)
+def stochastic_move(drone, goal, action_next, action_mask, target_dist, rng):
+    """sRA: a move toward ``goal`` with probability proportional to 1 / (distance after the
+    move); a move that reaches the goal is taken. Returns (action, new generator state)."""
     n_actions = action_next.shape[1]
-    if goal < 0:  # random, or nothing left to head for
-        return legal_actions[drone, int(next_random(rng_state) * n_legal[drone])]
-    if act_policy == A_BEST:
-        return next_hop[goal, drone]
     total = 0.0
     for a in range(1, n_actions):
         if action_mask[drone, a]:
             d = target_dist[goal, action_next[drone, a]]
             if d == 0:
-                return a
+                return a, rng
             total += 1.0 / d
-    u = next_random(rng_state) * total
+    rng, u = _xorshift(rng)
+    u *= total
     last = 0
     for a in range(1, n_actions):
         if action_mask[drone, a]:
             last = a
             u -= 1.0 / target_dist[goal, action_next[drone, a]]
             if u <= 0.0:
-                return a
-    return last
+                return a, rng
+    return last, rng
 
 
 @njit(cache=True)
@@ -186,13 +150,16 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
 
     ``counters`` = [history nodes, action nodes, simulations done]. With ``bonus_mode`` (an
     entropy strategy) or a belief-driven rollout, every new history node gets its belief (the
-    parent's, updated with the action and observation) in the pool. Returns 0 when done, 1
+    parent's, updated with the action and observation) in the pool. ``rng_state[0]`` is the
+    generator's state, read at the start and written back at the end. Returns 0 when done, 1
     when the tree is full, 2 when the belief pool is full (the caller grows it and goes on).
     """
     n_actions = action_next.shape[1]
     n_responders = sample_codes.shape[1]
+    n_slots = cum2.shape[1]
     use_leaf_w = rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE)
     use_beliefs = bonus_mode != BONUS_NONE or use_leaf_w
+    sensor_exact = p_detect >= 1.0
     resp = np.empty((n_responders, 3), dtype=np.int64)  # believed target, mode, node
     seen = np.empty(n_responders, dtype=np.int64)
     path_q = np.empty(max_depth + 1, dtype=np.int64)
@@ -200,11 +167,15 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     path_r = np.empty(max_depth + 1, dtype=np.float64)
     max_h = h_visits.shape[0]
     max_q = q_visits.shape[0]
+    rng = rng_state[0]
+    status = 0
     for sim in range(n_sims):
         if counters[0] + 1 >= max_h or counters[1] + n_actions >= max_q:
-            return 1
+            status = 1
+            break
         if use_beliefs and pool_used[0] + pool_reserve > pool_codes.shape[0]:
-            return 2
+            status = 2
+            break
         e = (sample_offset + sim) % sample_targets.shape[0]
         k = sample_targets[e]
         for r in range(n_responders):
@@ -215,9 +186,12 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
             resp[r, 2] = c % n_nodes
         drone, visited, h, depth, n_path = root_drone, root_visited, 0, 0, 0
         target_node = target_index[k]
-        tail = 0.0
+        tail, scale = 0.0, 1.0
+        in_tree = True
+        goal = -1
         while depth < max_depth:
-            if h_first_q[h] < 0:  # a leaf: expand it, estimate it by a rollout
+            # -- the action: UCB1 in the tree, the rollout policy below it ---------------------
+            if in_tree and h_first_q[h] < 0:  # a leaf: expand it, estimate it by a rollout
                 h_first_q[h] = counters[1]
                 for a in range(n_actions):
                     q = counters[1] + a
@@ -225,53 +199,122 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     q_value[q] = 0.0
                     q_child[q] = -1
                 counters[1] += n_actions
+                in_tree = False
                 if bonus_mode == BONUS_COMPLETE:
-                    tail = _entropy_rollout(
+                    tail, rng = _entropy_rollout(
                         h, drone, k, resp, visited, depth, max_depth, discount,
                         rollout_policy, rollout_act, observe_bonus, entropy_kind,
                         entropy_weight, n_states, node_w, node_start, node_koff, pool_codes,
                         pool_probs, scratch, in_range, action_next, action_mask, target_index,
                         target_dist, next_hop, prob_t, next_node_t, next_mode_t, n_nodes,
-                        n_modes, ball_start, ball_nodes, p_detect, rng_state, seen, cum2,
+                        n_modes, ball_start, ball_nodes, p_detect, rng, seen, cum2,
                         prob2, next_node2, next_mode2, row_base, mode_stride, range0,
                         candidate_of, legal_actions, n_legal)
                     break
-                leaf_w = node_w[h] if use_leaf_w else node_w[0]
-                scale = 1.0
-                goal = -1 if rollout_policy == R_RANDOM else _pick_rollout_target(
-                    rollout_policy, drone, k, visited, target_dist, rng_state, leaf_w)
-                while depth < max_depth:
-                    action = _rollout_action(rollout_act, drone, goal, action_next,
-                                             action_mask, target_dist, next_hop, rng_state,
-                                             legal_actions, n_legal)
-                    drone, target_seen, any_seen = generative_step(
-                        drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
-                        next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes,
-                        range0, p_detect, rng_state, seen)
-                    reward = observe_bonus if any_seen else 0.0
-                    if drone == target_node:
-                        tail += scale * (reward + 1.0)
+                if rollout_policy != R_RANDOM:
+                    goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
+                                                    target_dist, rng, node_w,
+                                                    h if use_leaf_w else 0)
+                continue
+            first = h_first_q[h]
+            if in_tree:
+                untried = 0
+                for a in range(n_actions):
+                    if action_mask[drone, a] and q_visits[first + a] == 0:
+                        untried += 1
+                action = 0
+                if untried > 0:  # untried actions first, in random order
+                    rng, u = _xorshift(rng)
+                    pick = int(u * untried)
+                    for a in range(n_actions):
+                        if action_mask[drone, a] and q_visits[first + a] == 0:
+                            if pick == 0:
+                                action = a
+                                break
+                            pick -= 1
+                else:
+                    best_score = -1e300
+                    log_n = np.log(max(h_visits[h], 1))
+                    for a in range(n_actions):
+                        if action_mask[drone, a]:
+                            q = first + a
+                            score = q_value[q] + ucb_c * np.sqrt(log_n / q_visits[q])
+                            if score > best_score:
+                                action, best_score = a, score
+            elif goal < 0:  # rRS, or nothing left to head for: a random legal action
+                rng, u = _xorshift(rng)
+                action = legal_actions[drone, int(u * n_legal[drone])]
+            elif rollout_act == A_BEST:
+                action = next_hop[goal, drone]
+            else:
+                action, rng = stochastic_move(drone, goal, action_next, action_mask,
+                                              target_dist, rng)
+            # -- the generative step: every responder moves, the drone looks -----------------
+            drone = action_next[drone, action]
+            any_seen = False
+            for r in range(n_responders):
+                row = row_base[r] + (resp[r, 0] * mode_stride + resp[r, 1]) * n_nodes \
+                    + resp[r, 2]
+                rng, u = _xorshift(rng)
+                s = 0
+                while s < n_slots - 1 and (cum2[row, s] <= u or prob2[row, s] == 0.0):
+                    s += 1
+                while prob2[row, s] == 0.0:
+                    s -= 1
+                j = next_node2[row, s]
+                resp[r, 1] = next_mode2[row, s]
+                resp[r, 2] = j
+                seen[r] = -1
+                hit = j == drone
+                if not range0:
+                    hit = False
+                    for b in range(ball_start[drone], ball_start[drone + 1]):
+                        if ball_nodes[b] == j:
+                            hit = True
+                            break
+                if hit and not sensor_exact:
+                    rng, u = _xorshift(rng)
+                    hit = u < p_detect
+                if hit:
+                    seen[r] = j
+                    any_seen = True
+            hit = target_node == drone
+            if not range0:
+                hit = False
+                for b in range(ball_start[drone], ball_start[drone + 1]):
+                    if ball_nodes[b] == target_node:
+                        hit = True
                         break
-                    tail += scale * reward
-                    scale *= discount
-                    depth += 1
-                    if target_seen < 0:
-                        visited = _mark_visited(visited, drone, candidate_of, ball_start,
-                                                ball_nodes, p_detect)
-                    if rollout_policy != R_RANDOM and (
-                            goal < 0 or drone == target_index[goal] or visited & _bit(goal)):
-                        goal = k if target_seen >= 0 else _pick_rollout_target(
-                            rollout_policy, drone, k, visited, target_dist, rng_state, leaf_w)
-                break
-            best_a = _ucb(h, drone, h_visits, h_first_q, q_visits, q_value, action_mask,
-                          n_actions, ucb_c, rng_state)
-            q = h_first_q[h] + best_a
-            drone, target_seen, any_seen = generative_step(
-                drone, target_node, resp, best_a, action_next, cum2, prob2, next_node2,
-                next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes, range0,
-                p_detect, rng_state, seen)
+            if hit and not sensor_exact:
+                rng, u = _xorshift(rng)
+                hit = u < p_detect
+            target_seen = target_node if hit else -1
             reward = observe_bonus if any_seen else 0.0
             found = drone == target_node
+            if not found and target_seen < 0 and sensor_exact:
+                # candidates in sensor range are now known empty
+                for b in range(ball_start[drone], ball_start[drone + 1]):
+                    g = candidate_of[ball_nodes[b]]
+                    if g >= 0:
+                        visited |= _bit(g)
+            if not in_tree:  # -- a rollout step -------------------------------------------
+                if found:
+                    tail += scale * (reward + 1.0)
+                    break
+                tail += scale * reward
+                scale *= discount
+                depth += 1
+                if rollout_policy != R_RANDOM and (
+                        goal < 0 or drone == target_index[goal] or visited & _bit(goal)):
+                    if target_seen >= 0:
+                        goal = k
+                    else:
+                        goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
+                                                        target_dist, rng, node_w,
+                                                        h if use_leaf_w else 0)
+                continue
+            # -- a tree step: follow (or add) the observation's history node ------------------
+            q = first + action
             if found:
                 reward += 1.0
             path_q[n_path] = q
@@ -281,10 +324,10 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
             if found:
                 path_r[n_path - 1] = reward
                 break
-            if target_seen < 0:
-                visited = _mark_visited(visited, drone, candidate_of, ball_start, ball_nodes,
-                                        p_detect)
-            obs = observation_code(seen, target_seen)
+            code = np.uint64(0x9E3779B97F4A7C15)
+            for r in range(n_responders):
+                code = _mix(code, seen[r])
+            obs = _finish(code, target_seen)
             child = q_child[q]
             while child >= 0 and h_obs[child] != obs:
                 child = h_sibling[child]
@@ -320,34 +363,68 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
         if n_path == 0:
             h_visits[0] += 1
         counters[2] += 1
-    return 0
+    rng_state[0] = rng
+    return status
 
 
-@njit(cache=True, inline="always")
-def _ucb(h, drone, h_visits, h_first_q, q_visits, q_value, action_mask, n_actions, ucb_c,
-         rng_state):
-    """UCB1 over the legal actions; untried ones first, in random order."""
-    first = h_first_q[h]
-    untried = 0
-    for a in range(n_actions):
-        if action_mask[drone, a] and q_visits[first + a] == 0:
-            untried += 1
-    if untried > 0:
-        pick = int(next_random(rng_state) * untried)
-        for a in range(n_actions):
-            if action_mask[drone, a] and q_visits[first + a] == 0:
-                if pick == 0:
-                    return a
-                pick -= 1
-    best_a, best_score = 0, -1e300
-    log_n = np.log(max(h_visits[h], 1))
-    for a in range(n_actions):
-        if action_mask[drone, a]:
-            q = first + a
-            score = q_value[q] + ucb_c * np.sqrt(log_n / q_visits[q])
-            if score > best_score:
-                best_a, best_score = a, score
-    return best_a
+@njit(cache=True)
+def generative_step(drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
+                    next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes,
+                    range0, p_detect, rng, seen_out):
+    """Move the drone and every responder one step; ``resp[r]`` = (believed target, mode,
+    node), updated in place; fill ``seen_out`` with what the drone sees. Tables are the
+    responders' stacked ones flattened to rows ``row_base[r] + (b * mode_stride + m) * N + i``.
+    Returns (new drone node, target seen (-1), any responder seen, generator state)."""
+    n_slots = cum2.shape[1]
+    drone = action_next[drone, action]
+    any_seen = False
+    for r in range(resp.shape[0]):
+        row = row_base[r] + (resp[r, 0] * mode_stride + resp[r, 1]) * n_nodes + resp[r, 2]
+        rng, u = _xorshift(rng)
+        s = 0
+        while s < n_slots - 1 and (cum2[row, s] <= u or prob2[row, s] == 0.0):
+            s += 1
+        while prob2[row, s] == 0.0:
+            s -= 1
+        j = next_node2[row, s]
+        resp[r, 1] = next_mode2[row, s]
+        resp[r, 2] = j
+        seen_out[r] = -1
+        hit = j == drone
+        if not range0:
+            hit = False
+            for b in range(ball_start[drone], ball_start[drone + 1]):
+                if ball_nodes[b] == j:
+                    hit = True
+                    break
+        if hit and p_detect < 1.0:
+            rng, u = _xorshift(rng)
+            hit = u < p_detect
+        if hit:
+            seen_out[r] = j
+            any_seen = True
+    hit = target_node == drone
+    if not range0:
+        hit = False
+        for b in range(ball_start[drone], ball_start[drone + 1]):
+            if ball_nodes[b] == target_node:
+                hit = True
+                break
+    if hit and p_detect < 1.0:
+        rng, u = _xorshift(rng)
+        hit = u < p_detect
+    return drone, target_node if hit else -1, any_seen, rng
+
+
+@njit(cache=True)
+def mark_visited(visited, drone, candidate_of, ball_start, ball_nodes):
+    """Candidates in sensor range of ``drone`` are known empty (an exact sensor saw no
+    target): their bits are set in ``visited``."""
+    for b in range(ball_start[drone], ball_start[drone + 1]):
+        g = candidate_of[ball_nodes[b]]
+        if g >= 0:
+            visited |= _bit(g)
+    return visited
 
 
 @njit(cache=True)
@@ -356,28 +433,37 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
                      n_states, node_w, node_start, node_koff, pool_codes, pool_probs, scratch,
                      in_range, action_next, action_mask, target_index, target_dist, next_hop,
                      prob_t, next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
-                     ball_nodes, p_detect, rng_state, seen, cum2, prob2, next_node2,
+                     ball_nodes, p_detect, rng, seen, cum2, prob2, next_node2,
                      next_mode2, row_base, mode_stride, range0, candidate_of, legal_actions,
                      n_legal):
     """chES's rollout: the leaf's belief goes along, updated at every step, and each step
-    pays -weight * H of the updated belief. (The plain rollout is inlined in ``search``.)"""
+    pays -weight * H of the updated belief. Returns (discounted return, generator state)."""
     w, koffs, cl, pl = load_node(leaf, node_w, node_start, node_koff, pool_codes, pool_probs,
                                  resp.shape[0])
-    leaf_w = w.copy()
+    leaf_w = np.empty((1, w.shape[0]))
+    leaf_w[0, :] = w
     total, scale = 0.0, 1.0
-    goal = -1 if rollout_policy == R_RANDOM else \
-        _pick_rollout_target(rollout_policy, drone, k, visited, target_dist, rng_state, leaf_w)
+    goal = -1
+    if rollout_policy != R_RANDOM:
+        goal, rng = pick_rollout_target(rollout_policy, drone, k, visited, target_dist, rng,
+                                        leaf_w, 0)
     target_node = target_index[k]
     while depth < max_depth:
-        action = _rollout_action(rollout_act, drone, goal, action_next, action_mask,
-                                 target_dist, next_hop, rng_state, legal_actions, n_legal)
-        drone, target_seen, any_seen = generative_step(
+        if goal < 0:
+            rng, u = _xorshift(rng)
+            action = legal_actions[drone, int(u * n_legal[drone])]
+        elif rollout_act == A_BEST:
+            action = next_hop[goal, drone]
+        else:
+            action, rng = stochastic_move(drone, goal, action_next, action_mask, target_dist,
+                                          rng)
+        drone, target_seen, any_seen, rng = generative_step(
             drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
             next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes, range0,
-            p_detect, rng_state, seen)
+            p_detect, rng, seen)
         reward = observe_bonus if any_seen else 0.0
         if drone == target_node:
-            return total + scale * (reward + 1.0)
+            return total + scale * (reward + 1.0), rng
         w, koffs, cl, pl, gh, bh = belief_step(
             w, koffs, cl, pl, drone, seen, target_seen, target_index, prob_t, next_node_t,
             next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
@@ -386,14 +472,16 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
         total += scale * reward
         scale *= discount
         depth += 1
-        if target_seen < 0:
-            visited = _mark_visited(visited, drone, candidate_of, ball_start, ball_nodes,
-                                    p_detect)
+        if target_seen < 0 and p_detect >= 1.0:
+            visited = mark_visited(visited, drone, candidate_of, ball_start, ball_nodes)
         if rollout_policy != R_RANDOM and (goal < 0 or drone == target_index[goal]
                                            or visited & _bit(goal)):
-            goal = k if target_seen >= 0 else _pick_rollout_target(
-                rollout_policy, drone, k, visited, target_dist, rng_state, leaf_w)
-    return total
+            if target_seen >= 0:
+                goal = k
+            else:
+                goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
+                                                target_dist, rng, leaf_w, 0)
+    return total, rng
 
 
 @njit(cache=True)
