@@ -243,15 +243,12 @@ class CompleteFilter(Belief):
 
     def sample_batch(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
         targets = rng.choice(self.fm.n_targets, size=n, p=self.w).astype(np.int64)
-        codes = np.empty((n, self.fm.n_responders), dtype=np.int64)
+        codes = np.empty((self.fm.n_responders, n), dtype=np.int64)
+        uniforms = rng.random(n * self.fm.n_responders)
         for r, factor in enumerate(self.factors):
-            for k in np.unique(targets):
-                rows = np.flatnonzero(targets == k)
-                seg_codes, seg_probs = factor.segment(int(k))
-                cum = np.cumsum(seg_probs)
-                picks = np.searchsorted(cum, rng.random(rows.size) * cum[-1], side="right")
-                codes[rows, r] = seg_codes[np.minimum(picks, len(seg_codes) - 1)]
-        return targets, codes
+            kernels.sample_segments(targets, factor.offsets, factor.codes, factor.probs,
+                                    uniforms[r * n:(r + 1) * n], codes[r])
+        return targets, np.ascontiguousarray(codes.T)
 
     def copy(self) -> CompleteFilter:
         clone = object.__new__(type(self))

@@ -120,3 +120,31 @@ def sample_particles(codes, uniforms, cum_tables, prob_tables, next_node_tables,
             elif in_range[j]:
                 weights[p] *= 1.0 - p_detect
     return new_codes, weights
+
+
+@njit(cache=True)
+def sample_segments(targets, offsets, codes, probs, uniforms, out):
+    """Draw one state per row from target ``targets[row]``'s segment of a factor, by inverse
+    CDF: rows are served by target in ascending order, and within a target in row order, each
+    taking the next of ``uniforms``; ``out[row]`` receives the code."""
+    n = targets.shape[0]
+    n_targets = offsets.shape[0] - 1
+    counts = np.zeros(n_targets + 1, dtype=np.int64)
+    for row in range(n):
+        counts[targets[row] + 1] += 1
+    for k in range(n_targets):
+        counts[k + 1] += counts[k]
+    order = np.empty(n, dtype=np.int64)
+    fill = counts[:n_targets].copy()
+    for row in range(n):
+        order[fill[targets[row]]] = row
+        fill[targets[row]] += 1
+    for k in range(n_targets):
+        if counts[k + 1] == counts[k]:
+            continue
+        lo, hi = offsets[k], offsets[k + 1]
+        cum = np.cumsum(probs[lo:hi])
+        last = cum[cum.shape[0] - 1]
+        for e in range(counts[k], counts[k + 1]):
+            pick = np.searchsorted(cum, uniforms[e] * last, side="right")
+            out[order[e]] = codes[lo + min(pick, hi - lo - 1)]

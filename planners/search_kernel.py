@@ -32,7 +32,9 @@ MASK64 = np.uint64(0xFFFFFFFFFFFFFFFF)
 
 @njit(cache=True, inline="always")
 def _xorshift(x):
-    """xorshift64*: the next state and a uniform float in [0, 1) from state ``x`` (uint64)."""
+    """xorshift64*: the next state and a uniform float in [0, 1) from state ``x`` (uint64;
+    cast, since an int64 would silently promote the shifts to float64)."""
+    x = np.uint64(x)
     x ^= x >> np.uint64(12)
     x ^= (x << np.uint64(25)) & MASK64
     x ^= x >> np.uint64(27)

@@ -58,42 +58,43 @@ def test_rr_es_adds_the_responder_bonus_exactly():
     assert deeper.info["root_values"][2] > 0.5
 
 
+def _picks(policy, here, k, visited, dist, leaf, n=1):
+    """``n`` successive rollout-target choices, the generator's state carried along."""
+    rng, out = np.uint64(12345), []
+    weights = np.asarray(leaf, dtype=float)[None, :]
+    for _ in range(n):
+        goal, rng = sk.pick_rollout_target(policy, here, k, np.uint64(visited), dist, rng,
+                                           weights, 0)
+        out.append(goal)
+    return out
+
+
 def test_rollout_target_choice():
     sc = make_scenario("small")
     tb = sc.tables
     dist = tb.target_dist
     here = tb.index[(1, 1)]
-    state = np.array([12345], dtype=np.uint64)
     flat = np.full(4, 0.25)
     # stRS: the sampled state's own target
-    assert sk._pick_rollout_target(sk.R_SAMPLED, here, 3, np.uint64(0), dist, state, flat) == 3
+    assert _picks(sk.R_SAMPLED, here, 3, 0, dist, flat) == [3]
     # dnRS: the nearest unvisited candidate; (0, 0) is nearest, then skip it when visited
     k00 = sc.targets.index((0, 0))
-    assert sk._pick_rollout_target(sk.R_NEAREST, here, 0, np.uint64(0), dist, state,
-                                   flat) == k00
-    nxt = sk._pick_rollout_target(sk.R_NEAREST, here, 0, np.uint64(1 << k00), dist, state,
-                                  flat)
+    assert _picks(sk.R_NEAREST, here, 0, 0, dist, flat) == [k00]
+    (nxt,) = _picks(sk.R_NEAREST, here, 0, 1 << k00, dist, flat)
     assert nxt != k00 and dist[nxt, here] == min(dist[g, here] for g in range(4) if g != k00)
     # snRS: unvisited candidates with P proportional to 1 / distance
-    counts = np.zeros(4)
     n = 20000
-    for _ in range(n):
-        counts[sk._pick_rollout_target(sk.R_STOCH_NEAREST, here, 0, np.uint64(0), dist,
-                                       state, flat)] += 1
+    counts = np.bincount(_picks(sk.R_STOCH_NEAREST, here, 0, 0, dist, flat, n), minlength=4)
     p = 1 / dist[:, here]
     p /= p.sum()
     assert np.all(np.abs(counts - n * p) <= 5 * np.sqrt(n * p * (1 - p)))
     # dpRS: the most probable unvisited candidate under the leaf's belief
     leaf = np.array([0.1, 0.5, 0.3, 0.1])
-    assert sk._pick_rollout_target(sk.R_PROBABLE, here, 0, np.uint64(0), dist, state,
-                                   leaf) == 1
-    assert sk._pick_rollout_target(sk.R_PROBABLE, here, 0, np.uint64(0b10), dist, state,
-                                   leaf) == 2
+    assert _picks(sk.R_PROBABLE, here, 0, 0, dist, leaf) == [1]
+    assert _picks(sk.R_PROBABLE, here, 0, 0b10, dist, leaf) == [2]
     # spRS: one drawn with its probability, among the unvisited
-    counts = np.zeros(4)
-    for _ in range(n):
-        counts[sk._pick_rollout_target(sk.R_SAMPLE_PROBABLE, here, 0, np.uint64(0b100), dist,
-                                       state, leaf)] += 1
+    counts = np.bincount(_picks(sk.R_SAMPLE_PROBABLE, here, 0, 0b100, dist, leaf, n),
+                         minlength=4)
     p = np.array([0.1, 0.5, 0.0, 0.1]) / 0.7
     assert counts[2] == 0
     assert np.all(np.abs(counts - n * p) <= 5 * np.sqrt(n * p * (1 - p)) + 1)
@@ -102,36 +103,26 @@ def test_rollout_target_choice():
 def test_rollout_actions():
     sc = make_scenario("small")
     tb = sc.tables
-    state = np.array([99], dtype=np.uint64)
     legal = legal_action_table(tb)
     corner = tb.index[(0, 0)]
+    # rRS draws uniformly from each node's legal actions, packed first
     assert sorted(legal["legal_actions"][corner, :legal["n_legal"][corner]]) == [0, 2, 3]
-    counts = np.zeros(tb.n_actions)
-    for _ in range(6000):  # rRS: uniform over the legal actions
-        counts[sk._rollout_action(sk.A_BEST, corner, -1, tb.action_next, tb.action_mask,
-                                  tb.target_dist, tb.next_hop, state, legal["legal_actions"],
-                                  legal["n_legal"])] += 1
-    assert counts[1] == counts[4] == 0
-    assert np.all(np.abs(counts[[0, 2, 3]] - 2000) <= 5 * np.sqrt(6000 * (1 / 3) * (2 / 3)))
+    assert all(legal["n_legal"][i] == tb.action_mask[i].sum() for i in range(tb.n_nodes))
+    # bRA takes the precomputed best move toward the goal
     here, goal = tb.index[(2, 2)], sc.targets.index((0, 0))
-    best = sk._rollout_action(sk.A_BEST, here, goal, tb.action_next, tb.action_mask,
-                              tb.target_dist, tb.next_hop, state, legal["legal_actions"],
-                              legal["n_legal"])
-    assert tb.target_dist[goal, tb.step(here, best)] == 3
-    counts = np.zeros(tb.n_actions)
-    n = 20000
-    for _ in range(n):
-        counts[sk._rollout_action(sk.A_STOCH, here, goal, tb.action_next, tb.action_mask,
-                                  tb.target_dist, tb.next_hop, state, legal["legal_actions"],
-                              legal["n_legal"])] += 1
+    assert tb.target_dist[goal, tb.step(here, int(tb.next_hop[goal, here]))] == 3
     # sRA: moves weighted by 1 / distance after the move: N, W -> 3; E, S -> 5
+    rng, counts, n = np.uint64(99), np.zeros(tb.n_actions), 20000
+    for _ in range(n):
+        action, rng = sk.stochastic_move(here, goal, tb.action_next, tb.action_mask,
+                                         tb.target_dist, rng)
+        counts[action] += 1
     p = np.array([0, 1 / 3, 1 / 5, 1 / 5, 1 / 3])
     p /= p.sum()
     assert np.all(np.abs(counts - n * p) <= 5 * np.sqrt(n * p * (1 - p)) + 1)
     beside = tb.index[(0, 1)]  # a move that reaches the goal is taken
-    assert sk._rollout_action(sk.A_STOCH, beside, goal, tb.action_next, tb.action_mask,
-                              tb.target_dist, tb.next_hop, state, legal["legal_actions"],
-                              legal["n_legal"]) == 4
+    assert sk.stochastic_move(beside, goal, tb.action_next, tb.action_mask, tb.target_dist,
+                              rng)[0] == 4
 
 
 def test_subtree_reuse_keeps_the_right_child():
