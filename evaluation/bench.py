@@ -162,42 +162,61 @@ def bench_beliefs(episodes: int = 3, steps: int = 100) -> list[dict[str, object]
 
 
 def _planner_decisions(scenario, config: dict, n_responders: int, episodes: int,
-                       max_decisions: int, seed: int = 0) -> tuple[list[float], int]:
-    """Wall-clock ms of every ``act`` of a POMCP drone over a few episodes (goal-seeker
-    responders, at most ``max_decisions`` steps each), and the trees' bytes."""
+                       max_decisions: int, seed: int = 0) -> tuple[list[float], list[int], int]:
+    """Wall-clock ms and simulated steps of every ``act`` of a POMCP drone over a few episodes
+    (goal-seeker responders, at most ``max_decisions`` steps each), and the trees' bytes."""
     from evaluation.episode import episode_seed, run_episode
     from planners.pomcp import POMCPPlanner
 
     planner = POMCPPlanner(**config)
     times: list[float] = []
+    steps: list[int] = []
+    act = planner.act
+
+    def counted_act(observation):  # an on_step hook would move the belief update out of act
+        action = act(observation)
+        steps.append(planner.info["simulated_steps"])
+        return action
+
+    planner.act = counted_act
     for e in range(episodes):
         result = run_episode(scenario, planner, ["goal_seeker"] * n_responders,
                              seed=episode_seed(seed, e),
                              max_steps=min(max_decisions, scenario.max_steps))
         times += result.step_ms
-    return times, sum(tree.nbytes() for tree in planner._trees)
+    return times, steps, sum(tree.nbytes() for tree in planner._trees)
+
+
+#: The planner benchmark's cases: (label, scenario, responders, POMCP parameters)
+PLANNER_CASES = [
+    ("small 1000 sims d14 dfES/rRS/cF", "small", 1,
+     dict(simulations=1000, max_depth=14, rollout="rRS", belief="cF")),
+    ("large 1000 sims d40 dfES/dpRS/cF", "large", 1,
+     dict(simulations=1000, max_depth=40, rollout="dpRS", belief="cF")),
+    *[(f"building 100 sims {strategy}/dpRS/bRA/aF", "building", 1,
+       dict(simulations=100, max_depth=60, exploration=strategy, rollout="dpRS", belief="aF"))
+      for strategy in ("dfES", "rrES", "chES", "thES", "ehES", "fhES")],
+    *[(f"random64 1000 sims d200 stRS/bRA/cF, {n} resp.", "random64", n,
+       dict(simulations=1000, max_depth=200, rollout="stRS", belief="cF")) for n in (1, 3)],
+]
 
 
 def bench_planner(episodes: int = 10, max_decisions: int = 30) -> list[dict[str, object]]:
-    """The planner benchmark of the POMCP issue; medians over every decision."""
-    small, building = make_scenario("small"), make_scenario("building")
-    random64 = make_scenario("random64")
-    cases = [("small 1000 sims d14 dfES/rRS/cF", small, 1,
-              dict(simulations=1000, max_depth=14, rollout="rRS", belief="cF"))]
-    for strategy in ("dfES", "rrES", "chES", "thES", "ehES", "fhES"):
-        cases.append((f"building 100 sims {strategy}/dpRS/bRA/aF", building, 1,
-                      dict(simulations=100, max_depth=60, exploration=strategy,
-                           rollout="dpRS", belief="aF")))
-    for n in (1, 3):
-        cases.append((f"random64 1000 sims d200 stRS/bRA/cF, {n} resp.", random64, n,
-                      dict(simulations=1000, max_depth=200, rollout="stRS", belief="cF")))
-    _planner_decisions(small, dict(simulations=10), 1, 1, 2)  # load the compiled kernels
+    """Medians over every decision of each case: ms per decision (the belief update
+    included), simulations/s end to end, and ns per simulated step (tree and rollout)."""
+    scenarios = {name: make_scenario(name) for name in {c[1] for c in PLANNER_CASES}}
+    _planner_decisions(scenarios["small"], dict(simulations=10), 1, 1, 2)  # load the kernels
     rows = []
-    for label, sc, n, config in cases:
-        times, tree_bytes = _planner_decisions(sc, config, n, episodes, max_decisions)
+    for label, name, n, config in PLANNER_CASES:
+        times, steps, tree_bytes = _planner_decisions(scenarios[name], config, n, episodes,
+                                                      max_decisions)
         ms = statistics.median(times)
+        per_step = [t * 1e6 / s for t, s in zip(times, steps, strict=True) if s > 0]
         rows.append({"case": label, "ms_per_decision": round(ms, 3),
                      "sims_per_s": round(config["simulations"] / ms * 1000, 0),
+                     "ns_per_step": round(statistics.median(per_step), 1) if per_step else None,
+                     "steps_per_sim": round(statistics.median(steps) / config["simulations"],
+                                            1),
                      "decisions": len(times), "tree_mib": round(tree_bytes / 2**20, 1)})
     return rows
 

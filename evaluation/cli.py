@@ -530,14 +530,14 @@ def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, as_json: 
     rows = bench_planner(episodes, decisions)
     if not no_compile:
         times = compile_times()
-        rows.append({"case": "first decision, cold numba cache", "ms_per_decision":
-                     times["cold"] * 1000, "sims_per_s": None, "decisions": 1, "tree_mib": None})
-        rows.append({"case": "first decision, warm numba cache", "ms_per_decision":
-                     times["warm"] * 1000, "sims_per_s": None, "decisions": 1, "tree_mib": None})
-    _emit(rows, as_json, ["case", "ms_per_decision", "sims_per_s", "decisions", "tree_mib"])
+        for cache in ("cold", "warm"):
+            rows.append({"case": f"first decision, {cache} numba cache",
+                         "ms_per_decision": times[cache] * 1000, "decisions": 1})
+    _emit(rows, as_json, ["case", "ms_per_decision", "sims_per_s", "ns_per_step",
+                          "steps_per_sim", "decisions", "tree_mib"])
     if not as_json:
         click.echo("(medians over every timed decision; a decision includes the belief "
-                   "update)")
+                   "update; ns_per_step: decision time per simulated step, tree and rollout)")
 
 
 @bench.command("sweep")

@@ -242,12 +242,15 @@ class CompleteFilter(Belief):
         return BeliefState(k, tuple(nodes), tuple(modes), tuple(believed))
 
     def sample_batch(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
-        targets = rng.choice(self.fm.n_targets, size=n, p=self.w).astype(np.int64)
+        # the targets as rng.choice(p=w) draws them (same stream), then each responder's state
+        uniforms = rng.random(n * (1 + self.fm.n_responders))
+        cdf = np.cumsum(self.w)
+        cdf /= cdf[-1]
+        targets = np.searchsorted(cdf, uniforms[:n], side="right").astype(np.int64)
         codes = np.empty((self.fm.n_responders, n), dtype=np.int64)
-        uniforms = rng.random(n * self.fm.n_responders)
         for r, factor in enumerate(self.factors):
             kernels.sample_segments(targets, factor.offsets, factor.codes, factor.probs,
-                                    uniforms[r * n:(r + 1) * n], codes[r])
+                                    uniforms[(r + 1) * n:(r + 2) * n], codes[r])
         return targets, np.ascontiguousarray(codes.T)
 
     def copy(self) -> CompleteFilter:

@@ -122,6 +122,9 @@ class POMCPConfig:
             fail("root_samples", self.root_samples, "must be positive")
 
 
+_LOG_TABLE = sk.log_table(1 << 16)  # UCB's log(visits), read-only and shared
+
+
 def legal_action_table(tables) -> dict[str, np.ndarray]:
     """Each node's legal actions packed first (``legal_actions[i, :n_legal[i]]``)."""
     mask = tables.action_mask == 1
@@ -145,7 +148,7 @@ class _Tree:
         self.q_visits = np.zeros(max_q, dtype=np.int64)
         self.q_value = np.zeros(max_q, dtype=np.float64)
         self.q_child = np.full(max_q, -1, dtype=np.int64)
-        self.counters = np.zeros(3, dtype=np.int64)
+        self.counters = np.zeros(4, dtype=np.int64)
         nodes = max_h if beliefs else 1
         self.node_w = np.zeros((nodes, n_targets))
         self.node_h = np.zeros((nodes, 2))
@@ -158,7 +161,7 @@ class _Tree:
         self.clear()
 
     def clear(self) -> None:
-        self.counters[:] = (1, 0, 0)
+        self.counters[:] = (1, 0, 0, 0)
         self.h_visits[0], self.h_first_q[0], self.h_sibling[0] = 0, -1, -1
         self.pool_used[0] = 0
 
@@ -211,7 +214,8 @@ class _Tree:
 class POMCPPlanner(DronePolicy):
     """The drone's POMCP planner (policy name ``pomcp``); ``POMCPPlanner(simulations=100,
     rollout="stRS")`` or ``POMCPPlanner(POMCPConfig(...))``. After each ``act``, ``info`` holds
-    the decision's simulations, tree size, root action values and visits, and time."""
+    the decision's simulations and simulated steps, tree size, root action values and visits,
+    and time."""
 
     name = "pomcp"
 
@@ -283,7 +287,8 @@ class POMCPPlanner(DronePolicy):
                     ball_nodes=ball_nodes, p_detect=fm.detection_prob,
                     row_base=np.arange(fm.n_responders, dtype=np.int64) * rows_per_responder,
                     mode_stride=int(stacked["prob"].shape[2]), range0=fm.sensor_range == 0,
-                    candidate_of=candidate_of, **legal_action_table(tb), **flat)
+                    candidate_of=candidate_of, log_table=_LOG_TABLE,
+                    **legal_action_table(tb), **flat)
 
     def _reuse(self, obs: DroneObservation) -> None:
         """Keep the subtree under the last real action and this observation."""
@@ -319,6 +324,7 @@ class POMCPPlanner(DronePolicy):
         rollout = ROLLOUTS[cfg.rollout]
         bonus = cfg.responder_reward if cfg.exploration == "rrES" else 0.0
         done = 0
+        tree.counters[3] = 0
         while True:
             todo = cfg.simulations - done if cfg.time_budget_ms is None else 32
             status = sk.search(
@@ -330,8 +336,9 @@ class POMCPPlanner(DronePolicy):
                 self._in_range, rng_state=self._rng_state, **self._tables)
             done = int(tree.counters[2])
             if status == 1:  # the tree is full: start afresh rather than stop planning
+                steps = int(tree.counters[3])
                 tree.clear()
-                tree.counters[2] = done
+                tree.counters[2:] = (done, steps)
                 if cfg.tree_beliefs:
                     tree.set_root_belief(self.belief)
                 reused = 0
@@ -346,7 +353,8 @@ class POMCPPlanner(DronePolicy):
         first = int(tree.h_first_q[0])
         n_actions = tree.n_actions
         self.info = {
-            "simulations": done, "reused_visits": reused,
+            "simulations": done, "simulated_steps": int(tree.counters[3]),
+            "reused_visits": reused,
             "tree_nodes": int(tree.counters[0]), "action_nodes": int(tree.counters[1]),
             "root_values": tree.q_value[first:first + n_actions].tolist(),
             "root_visits": tree.q_visits[first:first + n_actions].tolist(),

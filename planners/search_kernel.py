@@ -71,6 +71,16 @@ def _bit(g):
 
 
 @njit(cache=True)
+def log_table(size):
+    """``log(n)`` for ``n < size`` (``log(1)`` at 0), computed by the same compiled ``log`` as
+    the search's, so UCB scores are the same with or without the table."""
+    out = np.empty(size)
+    for n in range(size):
+        out[n] = np.log(max(n, 1))
+    return out
+
+
+@njit(cache=True)
 def pick_rollout_target(policy, drone, k, visited, target_dist, rng, node_w, leaf):
     """The candidate a target-seeking rollout heads for (-1: none left) and the generator's
     new state ``rng``. ``node_w[leaf]`` are the target weights dpRS and spRS read."""
@@ -147,14 +157,15 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            action_next, action_mask, target_index, target_dist, next_hop, prob_t,
            next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
            rng_state, cum2, prob2, next_node2, next_mode2, row_base, mode_stride, range0,
-           candidate_of, legal_actions, n_legal):
+           candidate_of, legal_actions, n_legal, log_table):
     """Run ``n_sims`` simulations from the root (history node 0).
 
-    ``counters`` = [history nodes, action nodes, simulations done]. With ``bonus_mode`` (an
-    entropy strategy) or a belief-driven rollout, every new history node gets its belief (the
-    parent's, updated with the action and observation) in the pool. ``rng_state[0]`` is the
-    generator's state, read at the start and written back at the end. Returns 0 when done, 1
-    when the tree is full, 2 when the belief pool is full (the caller grows it and goes on).
+    ``counters`` = [history nodes, action nodes, simulations done, simulated steps]. With
+    ``bonus_mode`` (an entropy strategy) or a belief-driven rollout, every new history node gets
+    its belief (the parent's, updated with the action and observation) in the pool.
+    ``rng_state[0]`` is the generator's state, read at the start and written back at the end.
+    Returns 0 when done, 1 when the tree is full, 2 when the belief pool is full (the caller
+    grows it and goes on).
     """
     n_actions = action_next.shape[1]
     n_responders = sample_codes.shape[1]
@@ -171,6 +182,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     max_q = q_visits.shape[0]
     rng = rng_state[0]
     status = 0
+    n_steps = 0
     for sim in range(n_sims):
         if counters[0] + 1 >= max_h or counters[1] + n_actions >= max_q:
             status = 1
@@ -203,7 +215,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 counters[1] += n_actions
                 in_tree = False
                 if bonus_mode == BONUS_COMPLETE:
-                    tail, rng = _entropy_rollout(
+                    tail, rng, rollout_steps = _entropy_rollout(
                         h, drone, k, resp, visited, depth, max_depth, discount,
                         rollout_policy, rollout_act, observe_bonus, entropy_kind,
                         entropy_weight, n_states, node_w, node_start, node_koff, pool_codes,
@@ -212,6 +224,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                         n_modes, ball_start, ball_nodes, p_detect, rng, seen, cum2,
                         prob2, next_node2, next_mode2, row_base, mode_stride, range0,
                         candidate_of, legal_actions, n_legal)
+                    n_steps += rollout_steps
                     break
                 if rollout_policy != R_RANDOM:
                     goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
@@ -236,7 +249,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                             pick -= 1
                 else:
                     best_score = -1e300
-                    log_n = np.log(max(h_visits[h], 1))
+                    n_h = max(h_visits[h], 1)
+                    log_n = log_table[n_h] if n_h < log_table.shape[0] else np.log(n_h)
                     for a in range(n_actions):
                         if action_mask[drone, a]:
                             q = first + a
@@ -253,6 +267,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                                               target_dist, rng)
             # -- the generative step: every responder moves, the drone looks -----------------
             drone = action_next[drone, action]
+            n_steps += 1
             any_seen = False
             for r in range(n_responders):
                 row = row_base[r] + (resp[r, 0] * mode_stride + resp[r, 1]) * n_nodes \
@@ -366,6 +381,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
             h_visits[0] += 1
         counters[2] += 1
     rng_state[0] = rng
+    counters[3] += n_steps
     return status
 
 
@@ -439,7 +455,8 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
                      next_mode2, row_base, mode_stride, range0, candidate_of, legal_actions,
                      n_legal):
     """chES's rollout: the leaf's belief goes along, updated at every step, and each step
-    pays -weight * H of the updated belief. Returns (discounted return, generator state)."""
+    pays -weight * H of the updated belief. Returns (discounted return, generator state,
+    steps simulated)."""
     w, koffs, cl, pl = load_node(leaf, node_w, node_start, node_koff, pool_codes, pool_probs,
                                  resp.shape[0])
     leaf_w = np.empty((1, w.shape[0]))
@@ -450,6 +467,7 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
         goal, rng = pick_rollout_target(rollout_policy, drone, k, visited, target_dist, rng,
                                         leaf_w, 0)
     target_node = target_index[k]
+    start = depth
     while depth < max_depth:
         if goal < 0:
             rng, u = _xorshift(rng)
@@ -465,7 +483,7 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
             p_detect, rng, seen)
         reward = observe_bonus if any_seen else 0.0
         if drone == target_node:
-            return total + scale * (reward + 1.0), rng
+            return total + scale * (reward + 1.0), rng, depth - start + 1
         w, koffs, cl, pl, gh, bh = belief_step(
             w, koffs, cl, pl, drone, seen, target_seen, target_index, prob_t, next_node_t,
             next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
@@ -483,7 +501,7 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
             else:
                 goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
                                                 target_dist, rng, leaf_w, 0)
-    return total, rng
+    return total, rng, depth - start
 
 
 @njit(cache=True)
@@ -547,3 +565,4 @@ def copy_subtree(root, h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value,
     counters[0] = n_h
     counters[1] = n_q
     counters[2] = 0
+    counters[3] = 0
