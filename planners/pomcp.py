@@ -257,16 +257,28 @@ class POMCPPlanner(DronePolicy):
             1 << 18
         cfg = self.config
         fm = self.belief.fm
-        dense = sum(len(setup.scenario.targets) * c.n_modes * tb.n_nodes for c in fm.compiled)
-        # room for one more node's belief: N_s states per responder, or every state
-        self._reserve = cfg.n_states * fm.n_responders if cfg.n_states else dense
-        pool = max(1 << 16, 8 * self._reserve)
-        self._trees = tuple(_Tree(max_h, tb.n_actions, len(setup.scenario.targets),
-                                  fm.n_responders, cfg.tree_beliefs, pool) for _ in range(2))
+        n_targets = len(setup.scenario.targets)
+        codes = [fm.scratch[r].shape[0] for r in range(fm.n_responders)]  # B * M * N each
+        # room for one more belief as an update writes it: before aF's truncation, N_s states
+        # per responder times their successors; for cF every (target, state) pair
+        self._reserve = sum(min(n_targets * codes[r], cfg.n_states * c.n_slots)
+                            if cfg.n_states else n_targets * codes[r]
+                            for r, c in enumerate(fm.compiled))
+        pool = max(1 << 16, 2 * self._reserve) if cfg.tree_beliefs else 1
+        self._trees = tuple(_Tree(max_h, tb.n_actions, n_targets, fm.n_responders,
+                                  cfg.tree_beliefs, pool) for _ in range(2))
         self._tables = self._search_tables()
-        self._scratch = np.zeros((fm.n_responders, max(fm.scratch[r].shape[0]
-                                                       for r in range(fm.n_responders))))
+        self._scratch = np.zeros((fm.n_responders, max(codes)))
         self._in_range = np.zeros(tb.n_nodes, dtype=np.bool_)
+        self._touched = np.zeros(max(codes), dtype=np.int64)
+        rollout = 2 if cfg.exploration == "chES" else 1  # chES's rollouts carry a belief
+        self._rollout_beliefs = (
+            np.zeros((rollout, n_targets)),
+            np.zeros((rollout, fm.n_responders, n_targets + 1), dtype=np.int64),
+            np.zeros((rollout, fm.n_responders), dtype=np.int64),
+            np.zeros(rollout * self._reserve if rollout == 2 else 1, dtype=np.int64),
+            np.zeros(rollout * self._reserve if rollout == 2 else 1),
+            np.zeros(1, dtype=np.int64))
 
     def _search_tables(self) -> dict[str, Any]:
         fm = self.belief.fm
@@ -333,7 +345,8 @@ class POMCPPlanner(DronePolicy):
                 ROLLOUT_ACTIONS[cfg.rollout_action], bonus, EXPLORATION[cfg.exploration],
                 0 if cfg.entropy == "gH" else 1, cfg.entropy_weight, cfg.n_states,
                 *tree.belief_arrays(), tree.pool_used, self._reserve, self._scratch,
-                self._in_range, rng_state=self._rng_state, **self._tables)
+                self._in_range, self._touched, *self._rollout_beliefs,
+                rng_state=self._rng_state, **self._tables)
             done = int(tree.counters[2])
             if status == 1:  # the tree is full: start afresh rather than stop planning
                 steps = int(tree.counters[3])

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.tree_beliefs import belief_step, expand_belief, load_node
+from planners.tree_beliefs import expand_belief, update_into
 
 # rollout policies, rollout actions and entropy bonuses (ids shared with planners.pomcp)
 R_RANDOM, R_SAMPLED, R_NEAREST, R_STOCH_NEAREST, R_PROBABLE, R_SAMPLE_PROBABLE = range(6)
@@ -153,8 +153,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            max_depth, discount, ucb_c, rollout_policy, rollout_act, observe_bonus,
            bonus_mode, entropy_kind, entropy_weight, n_states,
            node_w, node_h, node_start, node_koff, pool_codes, pool_probs, pool_used,
-           pool_reserve, scratch, in_range,
-           action_next, action_mask, target_index, target_dist, next_hop, prob_t,
+           pool_reserve, scratch, in_range, touched, roll_w, roll_koff, roll_start, roll_codes,
+           roll_probs, roll_used, action_next, action_mask, target_index, target_dist, next_hop, prob_t,
            next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
            rng_state, cum2, prob2, next_node2, next_mode2, row_base, mode_stride, range0,
            candidate_of, legal_actions, n_legal, log_table):
@@ -172,6 +172,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     n_slots = cum2.shape[1]
     use_leaf_w = rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE)
     use_beliefs = bonus_mode != BONUS_NONE or use_leaf_w
+    want_bh = bonus_mode != BONUS_NONE and entropy_kind == 1
     sensor_exact = p_detect >= 1.0
     resp = np.empty((n_responders, 3), dtype=np.int64)  # believed target, mode, node
     seen = np.empty(n_responders, dtype=np.int64)
@@ -219,7 +220,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                         h, drone, k, resp, visited, depth, max_depth, discount,
                         rollout_policy, rollout_act, observe_bonus, entropy_kind,
                         entropy_weight, n_states, node_w, node_start, node_koff, pool_codes,
-                        pool_probs, scratch, in_range, action_next, action_mask, target_index,
+                        pool_probs, scratch, in_range, touched, roll_w, roll_koff, roll_start,
+                        roll_codes, roll_probs, roll_used, action_next, action_mask, target_index,
                         target_dist, next_hop, prob_t, next_node_t, next_mode_t, n_nodes,
                         n_modes, ball_start, ball_nodes, p_detect, rng, seen, cum2,
                         prob2, next_node2, next_mode2, row_base, mode_stride, range0,
@@ -359,9 +361,9 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 if use_beliefs:
                     expand_belief(h, child, drone, seen, target_seen, target_index, prob_t,
                                   next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
-                                  ball_nodes, p_detect, n_states, scratch, in_range, node_w,
-                                  node_h, node_start, node_koff, pool_codes, pool_probs,
-                                  pool_used)
+                                  ball_nodes, p_detect, n_states, want_bh, scratch, in_range,
+                                  touched, node_w, node_h, node_start, node_koff, pool_codes,
+                                  pool_probs, pool_used)
             # entropy bonuses in the tree, on the belief of the node the step leads to
             last_tree_step = h_first_q[child] < 0 or depth >= max_depth
             if bonus_mode in (BONUS_COMPLETE, BONUS_TREE) or \
@@ -449,25 +451,25 @@ def mark_visited(visited, drone, candidate_of, ball_start, ball_nodes):
 def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
                      rollout_policy, rollout_act, observe_bonus, entropy_kind, entropy_weight,
                      n_states, node_w, node_start, node_koff, pool_codes, pool_probs, scratch,
-                     in_range, action_next, action_mask, target_index, target_dist, next_hop,
+                     in_range, touched, roll_w, roll_koff, roll_start, roll_codes, roll_probs,
+                     roll_used, action_next, action_mask, target_index, target_dist, next_hop,
                      prob_t, next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
                      ball_nodes, p_detect, rng, seen, cum2, prob2, next_node2,
                      next_mode2, row_base, mode_stride, range0, candidate_of, legal_actions,
                      n_legal):
     """chES's rollout: the leaf's belief goes along, updated at every step, and each step
-    pays -weight * H of the updated belief. Returns (discounted return, generator state,
-    steps simulated)."""
-    w, koffs, cl, pl = load_node(leaf, node_w, node_start, node_koff, pool_codes, pool_probs,
-                                 resp.shape[0])
-    leaf_w = np.empty((1, w.shape[0]))
-    leaf_w[0, :] = w
+    pays -weight * H of the updated belief. The rollout's beliefs alternate between the two
+    halves of the ``roll_*`` buffers. Returns (discounted return, generator state, steps
+    simulated)."""
+    half = roll_codes.shape[0] // 2
     total, scale = 0.0, 1.0
     goal = -1
     if rollout_policy != R_RANDOM:
         goal, rng = pick_rollout_target(rollout_policy, drone, k, visited, target_dist, rng,
-                                        leaf_w, 0)
+                                        node_w, leaf)
     target_node = target_index[k]
     start = depth
+    here = -1  # the half holding the current belief; -1: the leaf's, in the tree's pool
     while depth < max_depth:
         if goal < 0:
             rng, u = _xorshift(rng)
@@ -484,10 +486,23 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
         reward = observe_bonus if any_seen else 0.0
         if drone == target_node:
             return total + scale * (reward + 1.0), rng, depth - start + 1
-        w, koffs, cl, pl, gh, bh = belief_step(
-            w, koffs, cl, pl, drone, seen, target_seen, target_index, prob_t, next_node_t,
-            next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
-            scratch, in_range)
+        there = 0 if here != 0 else 1
+        roll_used[0] = there * half
+        if here < 0:
+            gh, bh = update_into(
+                node_w[leaf], node_koff[leaf], node_start[leaf], pool_codes, pool_probs,
+                drone, seen, target_seen, target_index, prob_t, next_node_t, next_mode_t,
+                n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
+                entropy_kind == 1, scratch, in_range, touched, roll_w[there],
+                roll_koff[there], roll_start[there], roll_codes, roll_probs, roll_used)
+        else:
+            gh, bh = update_into(
+                roll_w[here], roll_koff[here], roll_start[here], roll_codes, roll_probs,
+                drone, seen, target_seen, target_index, prob_t, next_node_t, next_mode_t,
+                n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
+                entropy_kind == 1, scratch, in_range, touched, roll_w[there],
+                roll_koff[there], roll_start[there], roll_codes, roll_probs, roll_used)
+        here = there
         reward -= entropy_weight * (gh if entropy_kind == 0 else bh)
         total += scale * reward
         scale *= discount
@@ -500,7 +515,7 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
                 goal = k
             else:
                 goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
-                                                target_dist, rng, leaf_w, 0)
+                                                target_dist, rng, node_w, leaf)
     return total, rng, depth - start
 
 

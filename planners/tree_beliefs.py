@@ -172,14 +172,203 @@ def load_node(h, node_w, node_start, node_koff, pool_codes, pool_probs, n_respon
 @njit(cache=True)
 def expand_belief(parent, child, drone, seen, target_seen, target_index, prob_t, next_node_t,
                   next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
-                  scratch, in_range, node_w, node_h, node_start, node_koff, pool_codes,
-                  pool_probs, pool_used):
-    """A new tree node's belief: its parent's, updated once with the step's observation."""
-    w, koffs, cl, pl = load_node(parent, node_w, node_start, node_koff, pool_codes, pool_probs,
-                                 node_start.shape[1])
-    w, koffs, cl, pl, gh, bh = belief_step(
-        w, koffs, cl, pl, drone, seen, target_seen, target_index, prob_t, next_node_t,
-        next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states, scratch,
-        in_range)
-    store_node(child, w, koffs, cl, pl, gh, bh, node_w, node_h, node_start, node_koff,
-               pool_codes, pool_probs, pool_used)
+                  want_bh, scratch, in_range, touched, node_w, node_h, node_start, node_koff,
+                  pool_codes, pool_probs, pool_used):
+    """A new tree node's belief: its parent's, updated once with the step's observation, and
+    appended to the pool with its entropies."""
+    gh, bh = update_into(
+        node_w[parent], node_koff[parent], node_start[parent], pool_codes, pool_probs, drone,
+        seen, target_seen, target_index, prob_t, next_node_t, next_mode_t, n_nodes, n_modes,
+        ball_start, ball_nodes, p_detect, n_states, want_bh, scratch, in_range, touched,
+        node_w[child], node_koff[child], node_start[child], pool_codes, pool_probs, pool_used)
+    node_h[child, 0] = gh
+    node_h[child, 1] = bh
+
+
+@njit(cache=True)
+def _segment_out(scratch, touched, count, lo_code, hi_code, out_codes, out_probs, at):
+    """Write one target segment's accumulated masses (in ``scratch`` at the ``count`` codes
+    of ``touched``, between ``lo_code`` and ``hi_code``) to ``out_*[at:]`` in ascending code
+    order, normalised, zeroing ``scratch``; returns (entries written, the segment's mass).
+    A short code range is scanned, a long one sorted: the order, and so every sum, is the
+    same either way."""
+    span = hi_code - lo_code + 1
+    if span <= 8 * count:
+        n = 0
+        for c in range(lo_code, hi_code + 1):
+            if scratch[c] != 0.0:
+                touched[n] = c
+                n += 1
+    else:
+        touched[:count].sort()
+    total = 0.0
+    for e in range(count):
+        total += scratch[touched[e]]
+    n = 0
+    for e in range(count):
+        c = touched[e]
+        if total > 0.0:
+            out_codes[at + n] = c
+            out_probs[at + n] = scratch[c] / total
+            n += 1
+        scratch[c] = 0.0
+    return n, total
+
+
+@njit(cache=True)
+def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_index, prob_t,
+                next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
+                n_states, want_bh, scratch, in_range, touched, out_w, out_koff, out_start,
+                out_codes, out_probs, out_used):
+    """One filter update, allocation-free: the belief ``w`` with, for responder ``r``, target
+    ``k``'s states at ``codes/probs[start[r] + koff[r, k] : start[r] + koff[r, k + 1]]``, is
+    predicted, weighted by the observation, normalised and (``n_states`` > 0) truncated; the
+    result is appended to ``out_codes/out_probs`` at ``out_used[0]``, its layout written to
+    ``out_w``, ``out_koff`` and ``out_start``. As :func:`belief_step`, an observation the
+    belief calls impossible falls back to prediction alone, and the entropies (gH, and bH when
+    ``want_bh``, else 0) are taken before truncation. ``touched`` holds one output
+    responder's worth of codes."""
+    n_targets = w.shape[0]
+    n_responders = koff.shape[0]
+    for e in range(ball_start[drone], ball_start[drone + 1]):
+        in_range[ball_nodes[e]] = True
+    base = out_used[0]
+    total = 0.0
+    for attempt in range(2):
+        evidence = attempt == 0
+        at = base
+        for k in range(n_targets):
+            out_w[k] = w[k]
+        for r in range(n_responders):
+            out_start[r] = at
+            n_slots = prob_t[r].shape[3]
+            for k in range(n_targets):
+                out_koff[r, k] = at - out_start[r]
+                if not w[k] > 0.0:
+                    out_w[k] *= 0.0
+                    continue
+                count = 0
+                lo_code, hi_code = 1 << 62, -1
+                for e in range(start[r] + koff[r, k], start[r] + koff[r, k + 1]):
+                    c = codes[e]
+                    p = probs[e]
+                    i = c % n_nodes
+                    bm = c // n_nodes
+                    m = bm % n_modes[r]
+                    b = bm // n_modes[r]
+                    for s in range(n_slots):
+                        q = prob_t[r, b, m, i, s]
+                        if q == 0.0:
+                            continue
+                        j = next_node_t[r, b, m, i, s]
+                        if evidence and seen[r] >= 0:
+                            if j != seen[r]:
+                                continue
+                            like = p_detect
+                        elif evidence and in_range[j]:
+                            like = 1.0 - p_detect
+                        else:
+                            like = 1.0
+                        mass = p * q * like
+                        if mass == 0.0:
+                            continue
+                        nc = (b * n_modes[r] + next_mode_t[r, b, m, i, s]) * n_nodes + j
+                        if scratch[r, nc] == 0.0:
+                            touched[count] = nc
+                            count += 1
+                            lo_code = min(lo_code, nc)
+                            hi_code = max(hi_code, nc)
+                        scratch[r, nc] += mass
+                n, z = _segment_out(scratch[r], touched, count, lo_code, hi_code, out_codes,
+                                    out_probs, at)
+                at += n
+                out_w[k] *= z
+            out_koff[r, n_targets] = at - out_start[r]
+        if evidence:
+            for k in range(n_targets):
+                t = target_index[k]
+                if target_seen >= 0:
+                    out_w[k] *= p_detect if t == target_seen else 0.0
+                elif in_range[t]:
+                    out_w[k] *= 1.0 - p_detect
+        total = out_w.sum()
+        if total > 0.0:
+            break
+    for e in range(ball_start[drone], ball_start[drone + 1]):
+        in_range[ball_nodes[e]] = False
+    if total > 0.0:
+        out_w /= total
+    else:
+        out_w[:] = w
+    g_entropy = entropy_of(out_w)
+    b_entropy = 0.0
+    if want_bh:
+        conditional = 0.0
+        for r in range(n_responders):
+            for k in range(n_targets):
+                if out_w[k] > 0.0:
+                    seg = 0.0
+                    for e in range(out_start[r] + out_koff[r, k],
+                                   out_start[r] + out_koff[r, k + 1]):
+                        x = out_probs[e]
+                        if x > 0.0:
+                            seg -= x * np.log(x)
+                    conditional += out_w[k] * seg
+        b_entropy = g_entropy + conditional
+    out_used[0] = at
+    if n_states > 0:
+        _truncate_in_place(out_w, out_koff, out_start, out_codes, out_probs, out_used,
+                           n_states)
+    return g_entropy, b_entropy
+
+
+@njit(cache=True)
+def _truncate_in_place(w, koff, start, codes, probs, used, n_states):
+    """aF's truncation of a belief just written at the pool's end: each responder keeps its
+    ``n_states`` most probable (target, state) pairs (by weight times probability, ties to the
+    earlier), compacted in place; the weights are reweighted by the kept mass."""
+    n_targets = w.shape[0]
+    kept_all = np.ones(n_targets)
+    write = start[0]
+    for r in range(koff.shape[0]):
+        lo = start[r]
+        n = koff[r, n_targets]
+        kept = np.zeros(n_targets)
+        if n <= n_states:
+            for k in range(n_targets):
+                if koff[r, k + 1] > koff[r, k]:
+                    kept[k] = 1.0
+            for e in range(n):  # compact after an earlier responder's truncation
+                codes[write + e] = codes[lo + e]
+                probs[write + e] = probs[lo + e]
+            start[r] = write
+            write += n
+        else:
+            joint = np.empty(n)
+            owner = np.empty(n, dtype=np.int64)
+            for k in range(n_targets):
+                for e in range(koff[r, k], koff[r, k + 1]):
+                    joint[e] = w[k] * probs[lo + e]
+                    owner[e] = k
+            order = np.sort(np.argsort(-joint, kind="mergesort")[:n_states])
+            counts = np.zeros(n_targets + 1, dtype=np.int64)
+            for e in order:
+                counts[owner[e] + 1] += 1
+                kept[owner[e]] += probs[lo + e]
+            for k in range(n_targets):
+                counts[k + 1] += counts[k]
+            for j in range(order.shape[0]):
+                e = order[j]
+                codes[write + j] = codes[lo + e]
+                probs[write + j] = probs[lo + e] / kept[owner[e]]
+            koff[r, :] = counts
+            start[r] = write
+            write += order.shape[0]
+        for k in range(n_targets):
+            kept_all[k] *= kept[k]
+    used[0] = write
+    for k in range(n_targets):
+        w[k] = w[k] * kept_all[k]
+    s = w.sum()
+    if s > 0.0:
+        w /= s

@@ -5,6 +5,7 @@ outside the checkout."""
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -30,9 +31,12 @@ def fresh_install(tmp_path_factory) -> Path:
     dependencies are borrowed from the running environment through a .pth file (which adds
     their folders, not their .pth files, so the checkout's editable install stays out)."""
     root = tmp_path_factory.mktemp("fresh")
+    source = root / "source"  # a copy: setuptools writes build/ beside the sources
+    shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".*_cache"))
     wheels = root / "wheels"
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels),
-                    str(REPO)], check=True, cwd=root)
+                    str(source)], check=True, cwd=root)
     (wheel,) = wheels.glob("airsar_marl-*.whl")
     env_dir = root / "venv"
     venv.create(env_dir, with_pip=True)
