@@ -271,6 +271,7 @@ class POMCPPlanner(DronePolicy):
         self._scratch = np.zeros((fm.n_responders, max(codes)))
         self._in_range = np.zeros(tb.n_nodes, dtype=np.bool_)
         self._touched = np.zeros(max(codes), dtype=np.int64)
+        self._work = np.zeros(max(codes))
         rollout = 2 if cfg.exploration == "chES" else 1  # chES's rollouts carry a belief
         self._rollout_beliefs = (
             np.zeros((rollout, n_targets)),
@@ -345,7 +346,7 @@ class POMCPPlanner(DronePolicy):
                 ROLLOUT_ACTIONS[cfg.rollout_action], bonus, EXPLORATION[cfg.exploration],
                 0 if cfg.entropy == "gH" else 1, cfg.entropy_weight, cfg.n_states,
                 *tree.belief_arrays(), tree.pool_used, self._reserve, self._scratch,
-                self._in_range, self._touched, *self._rollout_beliefs,
+                self._in_range, self._touched, self._work, *self._rollout_beliefs,
                 rng_state=self._rng_state, **self._tables)
             done = int(tree.counters[2])
             if status == 1:  # the tree is full: start afresh rather than stop planning

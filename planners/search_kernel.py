@@ -153,8 +153,9 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            max_depth, discount, ucb_c, rollout_policy, rollout_act, observe_bonus,
            bonus_mode, entropy_kind, entropy_weight, n_states,
            node_w, node_h, node_start, node_koff, pool_codes, pool_probs, pool_used,
-           pool_reserve, scratch, in_range, touched, roll_w, roll_koff, roll_start, roll_codes,
-           roll_probs, roll_used, action_next, action_mask, target_index, target_dist, next_hop, prob_t,
+           pool_reserve, scratch, in_range, touched, work, roll_w, roll_koff, roll_start,
+           roll_codes, roll_probs, roll_used, action_next, action_mask, target_index, target_dist,
+           next_hop, prob_t,
            next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
            rng_state, cum2, prob2, next_node2, next_mode2, row_base, mode_stride, range0,
            candidate_of, legal_actions, n_legal, log_table):
@@ -220,8 +221,9 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                         h, drone, k, resp, visited, depth, max_depth, discount,
                         rollout_policy, rollout_act, observe_bonus, entropy_kind,
                         entropy_weight, n_states, node_w, node_start, node_koff, pool_codes,
-                        pool_probs, scratch, in_range, touched, roll_w, roll_koff, roll_start,
-                        roll_codes, roll_probs, roll_used, action_next, action_mask, target_index,
+                        pool_probs, scratch, in_range, touched, work, roll_w, roll_koff,
+                        roll_start, roll_codes, roll_probs, roll_used, action_next, action_mask,
+                        target_index,
                         target_dist, next_hop, prob_t, next_node_t, next_mode_t, n_nodes,
                         n_modes, ball_start, ball_nodes, p_detect, rng, seen, cum2,
                         prob2, next_node2, next_mode2, row_base, mode_stride, range0,
@@ -362,8 +364,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     expand_belief(h, child, drone, seen, target_seen, target_index, prob_t,
                                   next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
                                   ball_nodes, p_detect, n_states, want_bh, scratch, in_range,
-                                  touched, node_w, node_h, node_start, node_koff, pool_codes,
-                                  pool_probs, pool_used)
+                                  touched, work, node_w, node_h, node_start, node_koff,
+                                  pool_codes, pool_probs, pool_used)
             # entropy bonuses in the tree, on the belief of the node the step leads to
             last_tree_step = h_first_q[child] < 0 or depth >= max_depth
             if bonus_mode in (BONUS_COMPLETE, BONUS_TREE) or \
@@ -451,8 +453,9 @@ def mark_visited(visited, drone, candidate_of, ball_start, ball_nodes):
 def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
                      rollout_policy, rollout_act, observe_bonus, entropy_kind, entropy_weight,
                      n_states, node_w, node_start, node_koff, pool_codes, pool_probs, scratch,
-                     in_range, touched, roll_w, roll_koff, roll_start, roll_codes, roll_probs,
-                     roll_used, action_next, action_mask, target_index, target_dist, next_hop,
+                     in_range, touched, work, roll_w, roll_koff, roll_start, roll_codes,
+                     roll_probs, roll_used, action_next, action_mask, target_index, target_dist,
+                     next_hop,
                      prob_t, next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
                      ball_nodes, p_detect, rng, seen, cum2, prob2, next_node2,
                      next_mode2, row_base, mode_stride, range0, candidate_of, legal_actions,
@@ -493,14 +496,14 @@ def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
                 node_w[leaf], node_koff[leaf], node_start[leaf], pool_codes, pool_probs,
                 drone, seen, target_seen, target_index, prob_t, next_node_t, next_mode_t,
                 n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
-                entropy_kind == 1, scratch, in_range, touched, roll_w[there],
+                entropy_kind == 1, scratch, in_range, touched, work, roll_w[there],
                 roll_koff[there], roll_start[there], roll_codes, roll_probs, roll_used)
         else:
             gh, bh = update_into(
                 roll_w[here], roll_koff[here], roll_start[here], roll_codes, roll_probs,
                 drone, seen, target_seen, target_index, prob_t, next_node_t, next_mode_t,
                 n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
-                entropy_kind == 1, scratch, in_range, touched, roll_w[there],
+                entropy_kind == 1, scratch, in_range, touched, work, roll_w[there],
                 roll_koff[there], roll_start[there], roll_codes, roll_probs, roll_used)
         here = there
         reward -= entropy_weight * (gh if entropy_kind == 0 else bh)
