@@ -81,10 +81,12 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                 for e in range(start[r] + koff[r, k], start[r] + koff[r, k + 1]):
                     c = codes[e]
                     p = probs[e]
-                    i = c % n_nodes
-                    bm = c // n_nodes
-                    m = bm % modes
-                    b = bm // modes
+                    bm = c // n_nodes  # one integer division per state where it can be
+                    i = c - bm * n_nodes
+                    b, m = bm, 0
+                    if modes > 1:
+                        b = bm // modes
+                        m = bm - b * modes
                     for s in range(n_slots):
                         q = prob_t[r, b, m, i, s]
                         if q == 0.0:
