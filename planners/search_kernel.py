@@ -11,9 +11,10 @@ Speed: tree steps and rollout steps share one loop in :func:`search`, and the pe
 numba gives every array passed to an inlined helper an atomic reference-count increment and
 decrement per call, which LLVM cannot remove across the helper's loops: on this loop that was
 three quarters of the time. Helpers on the per-step path therefore take and return scalars only
-(the random generator's state is a local ``uint64``); helpers that take arrays are called only
-once per rollout or per new node (picking a rollout target, a belief update), or on the ``sRA``
-path. ``tests/planners/test_search_kernel_ir.py`` checks the compiled loop for reference counting.
+(the random generator's state is a local ``uint64``). Helpers that take arrays are called where
+their own work dwarfs the call: picking a rollout target (when the goal changes), a new tree
+node's belief, chES's belief update at each rollout step, and an ``sRA`` move.
+``tests/planners/test_search_kernel_ir.py`` checks the compiled loop for reference counting.
 """
 
 from __future__ import annotations
@@ -174,6 +175,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     use_leaf_w = rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE)
     use_beliefs = bonus_mode != BONUS_NONE or use_leaf_w
     want_bh = bonus_mode != BONUS_NONE and entropy_kind == 1
+    half = roll_codes.shape[0] // 2  # chES's rollout beliefs alternate between two halves
+    here = -1
     sensor_exact = p_detect >= 1.0
     resp = np.empty((n_responders, 3), dtype=np.int64)  # believed target, mode, node
     seen = np.empty(n_responders, dtype=np.int64)
@@ -216,20 +219,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     q_child[q] = -1
                 counters[1] += n_actions
                 in_tree = False
-                if bonus_mode == BONUS_COMPLETE:
-                    tail, rng, rollout_steps = _entropy_rollout(
-                        h, drone, k, resp, visited, depth, max_depth, discount,
-                        rollout_policy, rollout_act, observe_bonus, entropy_kind,
-                        entropy_weight, n_states, node_w, node_start, node_koff, pool_codes,
-                        pool_probs, scratch, in_range, touched, work, roll_w, roll_koff,
-                        roll_start, roll_codes, roll_probs, roll_used, action_next, action_mask,
-                        target_index,
-                        target_dist, next_hop, prob_t, next_node_t, next_mode_t, n_nodes,
-                        n_modes, ball_start, ball_nodes, p_detect, rng, seen, cum2,
-                        prob2, next_node2, next_mode2, row_base, mode_stride, range0,
-                        candidate_of, legal_actions, n_legal)
-                    n_steps += rollout_steps
-                    break
+                here = -1  # chES: the rollout's belief is the leaf's, in the tree's pool
                 if rollout_policy != R_RANDOM:
                     goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
                                                     target_dist, rng, node_w,
@@ -322,6 +312,27 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 if found:
                     tail += scale * (reward + 1.0)
                     break
+                if bonus_mode == BONUS_COMPLETE:  # chES: the belief goes along, pays -w * H
+                    there = 0 if here != 0 else 1
+                    roll_used[0] = there * half
+                    if here < 0:
+                        gh, bh = update_into(
+                            node_w[h], node_koff[h], node_start[h], pool_codes, pool_probs,
+                            drone, seen, target_seen, target_index, prob_t, next_node_t,
+                            next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
+                            n_states, want_bh, scratch, in_range, touched, work,
+                            roll_w[there], roll_koff[there], roll_start[there], roll_codes,
+                            roll_probs, roll_used)
+                    else:
+                        gh, bh = update_into(
+                            roll_w[here], roll_koff[here], roll_start[here], roll_codes,
+                            roll_probs, drone, seen, target_seen, target_index, prob_t,
+                            next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
+                            ball_nodes, p_detect, n_states, want_bh, scratch, in_range,
+                            touched, work, roll_w[there], roll_koff[there], roll_start[there],
+                            roll_codes, roll_probs, roll_used)
+                    here = there
+                    reward -= entropy_weight * (gh if entropy_kind == 0 else bh)
                 tail += scale * reward
                 scale *= discount
                 depth += 1
@@ -387,139 +398,6 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     rng_state[0] = rng
     counters[3] += n_steps
     return status
-
-
-@njit(cache=True)
-def generative_step(drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
-                    next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes,
-                    range0, p_detect, rng, seen_out):
-    """Move the drone and every responder one step; ``resp[r]`` = (believed target, mode,
-    node), updated in place; fill ``seen_out`` with what the drone sees. Tables are the
-    responders' stacked ones flattened to rows ``row_base[r] + (b * mode_stride + m) * N + i``.
-    Returns (new drone node, target seen (-1), any responder seen, generator state)."""
-    n_slots = cum2.shape[1]
-    drone = action_next[drone, action]
-    any_seen = False
-    for r in range(resp.shape[0]):
-        row = row_base[r] + (resp[r, 0] * mode_stride + resp[r, 1]) * n_nodes + resp[r, 2]
-        rng, u = _xorshift(rng)
-        s = 0
-        while s < n_slots - 1 and (cum2[row, s] <= u or prob2[row, s] == 0.0):
-            s += 1
-        while prob2[row, s] == 0.0:
-            s -= 1
-        j = next_node2[row, s]
-        resp[r, 1] = next_mode2[row, s]
-        resp[r, 2] = j
-        seen_out[r] = -1
-        hit = j == drone
-        if not range0:
-            hit = False
-            for b in range(ball_start[drone], ball_start[drone + 1]):
-                if ball_nodes[b] == j:
-                    hit = True
-                    break
-        if hit and p_detect < 1.0:
-            rng, u = _xorshift(rng)
-            hit = u < p_detect
-        if hit:
-            seen_out[r] = j
-            any_seen = True
-    hit = target_node == drone
-    if not range0:
-        hit = False
-        for b in range(ball_start[drone], ball_start[drone + 1]):
-            if ball_nodes[b] == target_node:
-                hit = True
-                break
-    if hit and p_detect < 1.0:
-        rng, u = _xorshift(rng)
-        hit = u < p_detect
-    return drone, target_node if hit else -1, any_seen, rng
-
-
-@njit(cache=True)
-def mark_visited(visited, drone, candidate_of, ball_start, ball_nodes):
-    """Candidates in sensor range of ``drone`` are known empty (an exact sensor saw no
-    target): their bits are set in ``visited``."""
-    for b in range(ball_start[drone], ball_start[drone + 1]):
-        g = candidate_of[ball_nodes[b]]
-        if g >= 0:
-            visited |= _bit(g)
-    return visited
-
-
-@njit(cache=True)
-def _entropy_rollout(leaf, drone, k, resp, visited, depth, max_depth, discount,
-                     rollout_policy, rollout_act, observe_bonus, entropy_kind, entropy_weight,
-                     n_states, node_w, node_start, node_koff, pool_codes, pool_probs, scratch,
-                     in_range, touched, work, roll_w, roll_koff, roll_start, roll_codes,
-                     roll_probs, roll_used, action_next, action_mask, target_index, target_dist,
-                     next_hop,
-                     prob_t, next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
-                     ball_nodes, p_detect, rng, seen, cum2, prob2, next_node2,
-                     next_mode2, row_base, mode_stride, range0, candidate_of, legal_actions,
-                     n_legal):
-    """chES's rollout: the leaf's belief goes along, updated at every step, and each step
-    pays -weight * H of the updated belief. The rollout's beliefs alternate between the two
-    halves of the ``roll_*`` buffers. Returns (discounted return, generator state, steps
-    simulated)."""
-    half = roll_codes.shape[0] // 2
-    total, scale = 0.0, 1.0
-    goal = -1
-    if rollout_policy != R_RANDOM:
-        goal, rng = pick_rollout_target(rollout_policy, drone, k, visited, target_dist, rng,
-                                        node_w, leaf)
-    target_node = target_index[k]
-    start = depth
-    here = -1  # the half holding the current belief; -1: the leaf's, in the tree's pool
-    while depth < max_depth:
-        if goal < 0:
-            rng, u = _xorshift(rng)
-            action = legal_actions[drone, int(u * n_legal[drone])]
-        elif rollout_act == A_BEST:
-            action = next_hop[goal, drone]
-        else:
-            action, rng = stochastic_move(drone, goal, action_next, action_mask, target_dist,
-                                          rng)
-        drone, target_seen, any_seen, rng = generative_step(
-            drone, target_node, resp, action, action_next, cum2, prob2, next_node2,
-            next_mode2, row_base, mode_stride, n_nodes, ball_start, ball_nodes, range0,
-            p_detect, rng, seen)
-        reward = observe_bonus if any_seen else 0.0
-        if drone == target_node:
-            return total + scale * (reward + 1.0), rng, depth - start + 1
-        there = 0 if here != 0 else 1
-        roll_used[0] = there * half
-        if here < 0:
-            gh, bh = update_into(
-                node_w[leaf], node_koff[leaf], node_start[leaf], pool_codes, pool_probs,
-                drone, seen, target_seen, target_index, prob_t, next_node_t, next_mode_t,
-                n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
-                entropy_kind == 1, scratch, in_range, touched, work, roll_w[there],
-                roll_koff[there], roll_start[there], roll_codes, roll_probs, roll_used)
-        else:
-            gh, bh = update_into(
-                roll_w[here], roll_koff[here], roll_start[here], roll_codes, roll_probs,
-                drone, seen, target_seen, target_index, prob_t, next_node_t, next_mode_t,
-                n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
-                entropy_kind == 1, scratch, in_range, touched, work, roll_w[there],
-                roll_koff[there], roll_start[there], roll_codes, roll_probs, roll_used)
-        here = there
-        reward -= entropy_weight * (gh if entropy_kind == 0 else bh)
-        total += scale * reward
-        scale *= discount
-        depth += 1
-        if target_seen < 0 and p_detect >= 1.0:
-            visited = mark_visited(visited, drone, candidate_of, ball_start, ball_nodes)
-        if rollout_policy != R_RANDOM and (goal < 0 or drone == target_index[goal]
-                                           or visited & _bit(goal)):
-            if target_seen >= 0:
-                goal = k
-            else:
-                goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
-                                                target_dist, rng, node_w, leaf)
-    return total, rng, depth - start
 
 
 @njit(cache=True)
