@@ -318,16 +318,17 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     if here < 0:
                         gh, bh = update_into(
                             node_w[h], node_koff[h], node_start[h], pool_codes, pool_probs,
-                            drone, seen, target_seen, target_index, prob_t, next_node_t,
-                            next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
+                            drone, seen, target_seen, target_index, prob2, next_node2,
+                            next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes,
+                            p_detect,
                             n_states, want_bh, scratch, in_range, touched, work,
                             roll_w[there], roll_koff[there], roll_start[there], roll_codes,
                             roll_probs, roll_used)
                     else:
                         gh, bh = update_into(
                             roll_w[here], roll_koff[here], roll_start[here], roll_codes,
-                            roll_probs, drone, seen, target_seen, target_index, prob_t,
-                            next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
+                            roll_probs, drone, seen, target_seen, target_index, prob2,
+                            next_node2, next_mode2, mode_stride, n_nodes, n_modes, ball_start,
                             ball_nodes, p_detect, n_states, want_bh, scratch, in_range,
                             touched, work, roll_w[there], roll_koff[there], roll_start[there],
                             roll_codes, roll_probs, roll_used)
@@ -372,9 +373,10 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 h_sibling[child] = q_child[q]
                 q_child[q] = child
                 if use_beliefs:
-                    expand_belief(h, child, drone, seen, target_seen, target_index, prob_t,
-                                  next_node_t, next_mode_t, n_nodes, n_modes, ball_start,
-                                  ball_nodes, p_detect, n_states, want_bh, scratch, in_range,
+                    expand_belief(h, child, drone, seen, target_seen, target_index, prob2,
+                                  next_node2, next_mode2, mode_stride, n_nodes, n_modes,
+                                  ball_start, ball_nodes, p_detect, n_states, want_bh, scratch,
+                                  in_range,
                                   touched, work, node_w, node_h, node_start, node_koff,
                                   pool_codes, pool_probs, pool_used)
             # entropy bonuses in the tree, on the belief of the node the step leads to

@@ -23,26 +23,27 @@ def entropy_of(p):
 
 
 @njit(cache=True)
-def expand_belief(parent, child, drone, seen, target_seen, target_index, prob_t, next_node_t,
-                  next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
-                  want_bh, scratch, in_range, touched, work, node_w, node_h, node_start,
-                  node_koff, pool_codes, pool_probs, pool_used):
+def expand_belief(parent, child, drone, seen, target_seen, target_index, prob2, next_node2,
+                  next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
+                  n_states, want_bh, scratch, in_range, touched, work, node_w, node_h,
+                  node_start, node_koff, pool_codes, pool_probs, pool_used):
     """A new tree node's belief: its parent's, updated once with the step's observation, and
     appended to the pool with its entropies."""
     gh, bh = update_into(
         node_w[parent], node_koff[parent], node_start[parent], pool_codes, pool_probs, drone,
-        seen, target_seen, target_index, prob_t, next_node_t, next_mode_t, n_nodes, n_modes,
-        ball_start, ball_nodes, p_detect, n_states, want_bh, scratch, in_range, touched, work,
-        node_w[child], node_koff[child], node_start[child], pool_codes, pool_probs, pool_used)
+        seen, target_seen, target_index, prob2, next_node2, next_mode2, mode_stride, n_nodes,
+        n_modes, ball_start, ball_nodes, p_detect, n_states, want_bh, scratch, in_range,
+        touched, work, node_w[child], node_koff[child], node_start[child], pool_codes,
+        pool_probs, pool_used)
     node_h[child, 0] = gh
     node_h[child, 1] = bh
 
 
 @njit(cache=True)
-def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_index, prob_t,
-                next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
-                n_states, want_bh, scratch, in_range, touched, work, out_w, out_koff, out_start,
-                out_codes, out_probs, out_used):
+def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_index, prob2,
+                next_node2, next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes,
+                p_detect, n_states, want_bh, scratch, in_range, touched, work, out_w, out_koff,
+                out_start, out_codes, out_probs, out_used):
     """One filter update, allocation-free: the belief ``w`` with, for responder ``r``, target
     ``k``'s states at ``codes/probs[start[r] + koff[r, k] : start[r] + koff[r, k + 1]]``, is
     predicted, weighted by the observation, normalised and (``n_states`` > 0) truncated; the
@@ -50,7 +51,9 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
     ``out_w``, ``out_koff`` and ``out_start``. As in the drone's own filter, an observation the
     belief calls impossible falls back to prediction alone, and the entropies (gH, and bH when
     ``want_bh``, else 0) are taken before truncation. ``scratch[r]`` is a zeroed buffer of
-    one responder's codes (left zeroed); ``touched`` and ``work`` hold as many codes.
+    one responder's codes (left zeroed); ``touched`` and ``work`` hold as many codes. The
+    responders' transition tables are flattened to rows ``r * rows + (b * mode_stride + m) * N
+    + i`` (``rows`` per responder) of successor slots.
 
     A target's new states come out in ascending code order: a short code range is scanned,
     a long one sorted, and the order (so every sum) is the same either way.
@@ -62,6 +65,8 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
     base = out_used[0]
     total = 0.0
     at = base
+    n_slots = prob2.shape[1]
+    rows = prob2.shape[0] // n_responders
     for attempt in range(2):
         evidence = attempt == 0
         at = base
@@ -69,8 +74,8 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
             out_w[k] = w[k]
         for r in range(n_responders):
             out_start[r] = at
-            n_slots = prob_t.shape[4]
             modes = n_modes[r]
+            seen_r = seen[r] if evidence else -1
             for k in range(n_targets):
                 out_koff[r, k] = at - out_start[r]
                 if not w[k] > 0.0:
@@ -87,13 +92,14 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                     if modes > 1:
                         b = bm // modes
                         m = bm - b * modes
+                    row = r * rows + (b * mode_stride + m) * n_nodes + i
                     for s in range(n_slots):
-                        q = prob_t[r, b, m, i, s]
+                        q = prob2[row, s]
                         if q == 0.0:
                             continue
-                        j = next_node_t[r, b, m, i, s]
-                        if evidence and seen[r] >= 0:
-                            if j != seen[r]:
+                        j = next_node2[row, s]
+                        if seen_r >= 0:
+                            if j != seen_r:
                                 continue
                             like = p_detect
                         elif evidence and in_range[j]:
@@ -103,7 +109,7 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                         mass = p * q * like
                         if mass == 0.0:
                             continue
-                        nc = (b * modes + next_mode_t[r, b, m, i, s]) * n_nodes + j
+                        nc = (b * modes + next_mode2[row, s]) * n_nodes + j
                         if scratch[r, nc] == 0.0:
                             touched[count] = nc
                             count += 1

@@ -136,8 +136,12 @@ def test_bench_sweep_and_planner_on_tiny_budgets():
     assert [r["episodes"] for r in rows] == [4, 4] and rows[1]["speedup"] > 0
     rows = json.loads(run("bench", "planner", "--episodes", "1", "--decisions", "1",
                           "--no-compile", "--json").stdout)
-    assert {"case", "sims_per_s", "ms_per_decision"} <= set(rows[0])
-    assert len(rows) == 9 and all(r["ms_per_decision"] > 0 for r in rows)
+    assert {"case", "sims_per_s", "ms_per_decision", "ns_per_step", "steps_per_sim"} <= \
+        set(rows[0])
+    from evaluation.bench import PLANNER_CASES
+    assert [r["case"] for r in rows] == [case[0] for case in PLANNER_CASES]
+    assert all(r["ms_per_decision"] > 0 and r["ns_per_step"] > 0 for r in rows)
+    assert all(r["steps_per_sim"] >= 1 for r in rows)
 
 
 def test_bench_maps_json():
