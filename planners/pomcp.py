@@ -125,6 +125,20 @@ class POMCPConfig:
 _LOG_TABLE = sk.log_table(1 << 16)  # UCB's log(visits), read-only and shared
 
 
+def _sorted_segments(offsets: np.ndarray, codes: np.ndarray, probs: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """A factor with each target's states in ascending code order, as tree nodes keep them
+    (the filters already write them so; this only checks, and sorts if ever needed)."""
+    rising = np.diff(codes) > 0
+    inner = offsets[(offsets > 0) & (offsets < len(codes))]
+    rising[inner - 1] = True  # codes may fall from one target's segment to the next
+    if rising.all():
+        return codes, probs
+    owner = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    order = np.lexsort((codes, owner))
+    return codes[order], probs[order]
+
+
 def legal_action_table(tables) -> dict[str, np.ndarray]:
     """Each node's legal actions packed first (``legal_actions[i, :n_legal[i]]``)."""
     mask = tables.action_mask == 1
@@ -154,6 +168,10 @@ class _Tree:
         self.node_h = np.zeros((nodes, 2))
         self.node_start = np.zeros((nodes, n_responders), dtype=np.int64)
         self.node_koff = np.zeros((nodes, n_responders, n_targets + 1), dtype=np.int64)
+        # whether a node's whole belief is in the pool, and the step that made it:
+        # (parent, drone node, target seen, responders seen)
+        self.node_full = np.zeros(nodes, dtype=np.int64)
+        self.node_step = np.zeros((nodes, 3 + n_responders), dtype=np.int64)
         capacity = pool_capacity if beliefs else 1
         self.pool_codes = np.zeros(capacity, dtype=np.int64)
         self.pool_probs = np.zeros(capacity)
@@ -182,12 +200,14 @@ class _Tree:
             while self.pool_used[0] + n > self.pool_codes.shape[0]:
                 self.grow_pool()
             start = int(self.pool_used[0])
-            self.pool_codes[start:start + n] = factor.codes
-            self.pool_probs[start:start + n] = factor.probs
+            codes, probs = _sorted_segments(factor.offsets, factor.codes, factor.probs)
+            self.pool_codes[start:start + n] = codes
+            self.pool_probs[start:start + n] = probs
             self.node_start[0, r] = start
             self.node_koff[0, r] = factor.offsets
             self.pool_used[0] = start + n
         self.node_h[0] = (belief.entropy("gH"), belief.entropy("bH"))
+        self.node_full[0] = 1
 
     def arrays(self) -> tuple[np.ndarray, ...]:
         return (self.h_visits, self.h_first_q, self.h_obs, self.h_sibling, self.q_visits,
@@ -195,7 +215,7 @@ class _Tree:
 
     def belief_arrays(self) -> tuple[np.ndarray, ...]:
         return (self.node_w, self.node_h, self.node_start, self.node_koff, self.pool_codes,
-                self.pool_probs)
+                self.pool_probs, self.node_full, self.node_step)
 
     def child(self, action: int, obs_code: int) -> int:
         """The history node after ``action`` and observation ``obs_code`` from the root."""

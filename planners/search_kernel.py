@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.tree_beliefs import expand_belief, update_into
+from planners.tree_beliefs import expand_belief, update_into, weights_into
 
 # rollout policies, rollout actions and entropy bonuses (ids shared with planners.pomcp)
 R_RANDOM, R_SAMPLED, R_NEAREST, R_STOCH_NEAREST, R_PROBABLE, R_SAMPLE_PROBABLE = range(6)
@@ -153,7 +153,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child, counters,
            max_depth, discount, ucb_c, rollout_policy, rollout_act, observe_bonus,
            bonus_mode, entropy_kind, entropy_weight, n_states,
-           node_w, node_h, node_start, node_koff, pool_codes, pool_probs, pool_used,
+           node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full,
+           node_step, pool_used,
            pool_reserve, scratch, in_range, touched, work, roll_w, roll_koff, roll_start,
            roll_codes, roll_probs, roll_used, action_next, action_mask, target_index, target_dist,
            next_hop, prob_t,
@@ -175,6 +176,10 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     use_leaf_w = rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE)
     use_beliefs = bonus_mode != BONUS_NONE or use_leaf_w
     want_bh = bonus_mode != BONUS_NONE and entropy_kind == 1
+    # new nodes that need only target weights get those alone, and their whole belief once they
+    # have a child (exact filter, range-0 sensor; chES and bH read whole beliefs at once)
+    lazy = use_beliefs and n_states == 0 and range0 and not want_bh and \
+        bonus_mode != BONUS_COMPLETE
     half = roll_codes.shape[0] // 2  # chES's rollout beliefs alternate between two halves
     here = -1
     sensor_exact = p_detect >= 1.0
@@ -372,13 +377,33 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 h_obs[child] = obs
                 h_sibling[child] = q_child[q]
                 q_child[q] = child
-                if use_beliefs:
+                if lazy:
+                    if node_full[h] == 0:  # h has its first child: h's whole belief now
+                        expand_belief(node_step[h, 0], h, node_step[h, 1], node_step[h, 3:],
+                                      node_step[h, 2], target_index, prob2, next_node2,
+                                      next_mode2, mode_stride, n_nodes, n_modes, ball_start,
+                                      ball_nodes, p_detect, n_states, want_bh, scratch,
+                                      in_range, touched, work, node_w, node_h, node_start,
+                                      node_koff, pool_codes, pool_probs, pool_used)
+                        node_full[h] = 1
+                    node_h[child, 0] = weights_into(
+                        node_w[h], node_koff[h], node_start[h], pool_codes, pool_probs, drone,
+                        seen, target_seen, target_index, prob2, next_node2, mode_stride,
+                        n_nodes, n_modes, action_next, action_mask, p_detect, node_w[child])
+                    node_h[child, 1] = 0.0
+                    node_full[child] = 0
+                    node_step[child, 0] = h
+                    node_step[child, 1] = drone
+                    node_step[child, 2] = target_seen
+                    for r in range(n_responders):
+                        node_step[child, 3 + r] = seen[r]
+                elif use_beliefs:
                     expand_belief(h, child, drone, seen, target_seen, target_index, prob2,
                                   next_node2, next_mode2, mode_stride, n_nodes, n_modes,
                                   ball_start, ball_nodes, p_detect, n_states, want_bh, scratch,
-                                  in_range,
-                                  touched, work, node_w, node_h, node_start, node_koff,
-                                  pool_codes, pool_probs, pool_used)
+                                  in_range, touched, work, node_w, node_h, node_start,
+                                  node_koff, pool_codes, pool_probs, pool_used)
+                    node_full[child] = 1
             # entropy bonuses in the tree, on the belief of the node the step leads to
             last_tree_step = h_first_q[child] < 0 or depth >= max_depth
             if bonus_mode in (BONUS_COMPLETE, BONUS_TREE) or \
@@ -406,11 +431,12 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
 def copy_subtree(root, h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child,
                  n_actions, out_h_visits, out_h_first_q, out_h_obs, out_h_sibling,
                  out_q_visits, out_q_value, out_q_child, counters, copy_beliefs,
-                 node_w, node_h, node_start, node_koff, pool_codes, pool_probs,
-                 out_node_w, out_node_h, out_node_start, out_node_koff, out_pool_codes,
-                 out_pool_probs, out_pool_used):
+                 node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full,
+                 node_step, out_node_w, out_node_h, out_node_start, out_node_koff,
+                 out_pool_codes, out_pool_probs, out_node_full, out_node_step, out_pool_used):
     """Copy the subtree under history node ``root`` (and, with ``copy_beliefs``, the nodes'
-    beliefs) into the ``out_`` arrays, root at 0: subtree reuse after a real step.
+    beliefs: weights and entropies, whole beliefs where a node has one, the step that made a
+    node) into the ``out_`` arrays, root at 0: subtree reuse after a real step.
     ``counters`` receives the new node counts."""
     stack = np.empty(h_visits.shape[0], dtype=np.int64)
     new_of = np.full(h_visits.shape[0], -1, dtype=np.int64)
@@ -430,6 +456,10 @@ def copy_subtree(root, h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value,
         if copy_beliefs:
             out_node_w[new, :] = node_w[old, :]
             out_node_h[new, :] = node_h[old, :]
+            out_node_full[new] = node_full[old]
+            out_node_step[new, :] = node_step[old, :]
+            out_node_step[new, 0] = new_of[node_step[old, 0]] if old != root else -1
+        if copy_beliefs and node_full[old]:
             for r in range(n_responders):
                 start = node_start[old, r]
                 n = node_koff[old, r, node_koff.shape[2] - 1]

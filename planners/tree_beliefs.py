@@ -247,3 +247,77 @@ def _truncate_in_place(w, koff, start, codes, probs, used, n_states, order, join
     s = w.sum()
     if s > 0.0:
         w /= s
+
+
+@njit(cache=True)
+def _lower_bound(codes, lo, hi, code):
+    """The first position in sorted ``codes[lo:hi]`` holding at least ``code``."""
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if codes[mid] < code:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, target_index,
+                 prob2, next_node2, mode_stride, n_nodes, n_modes, action_next, action_mask,
+                 p_detect, out_w):
+    """The target weights alone after one step, from a stored belief, for a sensor of range
+    0: each responder's likelihood of what the drone saw at ``drone`` needs only the mass of
+    states that can step there (the node itself and its neighbours), found by binary search in
+    each target's sorted states. Exact, up to rounding (the full update sums the complement).
+    Returns gH, the entropy of the new weights."""
+    n_targets = w.shape[0]
+    n_responders = koff.shape[0]
+    n_actions = action_next.shape[1]
+    rows = prob2.shape[0] // n_responders
+    n_slots = prob2.shape[1]
+    total = 0.0
+    for k in range(n_targets):
+        out_w[k] = 0.0
+        if not w[k] > 0.0:
+            continue
+        z = w[k]
+        for r in range(n_responders):
+            modes = n_modes[r]
+            mass = 0.0  # P(responder r's next node is the drone's | target k)
+            pos, hi = start[r] + koff[r, k], start[r] + koff[r, k + 1]
+            while pos < hi:  # one block of states per (believed target, mode)
+                bm = codes[pos] // n_nodes
+                end = _lower_bound(codes, pos, hi, (bm + 1) * n_nodes)
+                b, m = bm, 0
+                if modes > 1:
+                    b = bm // modes
+                    m = bm - b * modes
+                row0 = r * rows + (b * mode_stride + m) * n_nodes
+                for a in range(n_actions):  # stay (slot 0) and every neighbour of the drone
+                    if a > 0 and not action_mask[drone, a]:
+                        continue
+                    i = drone if a == 0 else action_next[drone, a]
+                    e = _lower_bound(codes, pos, end, bm * n_nodes + i)
+                    if e < end and codes[e] == bm * n_nodes + i:
+                        row = row0 + i
+                        for s in range(n_slots):
+                            if next_node2[row, s] == drone:
+                                mass += probs[e] * prob2[row, s]
+                pos = end
+            if seen[r] >= 0:
+                z *= p_detect * mass
+            else:
+                z *= 1.0 - p_detect * mass
+        t = target_index[k]
+        if target_seen >= 0:
+            z *= p_detect if t == target_seen else 0.0
+        elif t == drone:
+            z *= 1.0 - p_detect
+        out_w[k] = z
+        total += z
+    if total > 0.0:
+        for k in range(n_targets):
+            out_w[k] /= total
+    else:  # an observation the belief calls impossible: prediction alone keeps the weights
+        out_w[:] = w
+    return entropy_of(out_w)

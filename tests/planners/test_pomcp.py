@@ -292,3 +292,54 @@ def test_reset_from_a_scenario_and_planner_assumed_models():
     assert [m.name for m in default.belief.fm.models] == ["goal_seeker", "goal_seeker"]
     with pytest.raises(ValueError, match="assumes 1 responder models, the episode has 2"):
         planner.reset(sc, seed=0, n_responders=2)
+
+
+@pytest.mark.parametrize("scenario", ["small", "large"])
+def test_lazy_node_weights_equal_the_full_update(scenario):
+    """With cF, a range-0 sensor and a configuration that reads only target weights at new
+    nodes (dpRS here), a new node gets its weights alone and its whole belief once it has a
+    child: the weights are the full update's up to rounding, and every node with a child has
+    its whole belief."""
+    from planners import tree_beliefs as tbf
+
+    sc = make_scenario(scenario)
+    tb = sc.tables
+    planner = POMCPPlanner(simulations=300, max_depth=20, rollout="dpRS")
+    planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=4))
+    here = tb.index[sc.drone_start]
+    for _ in range(3):  # grow and reuse the tree a few times
+        action = planner.act(np.array([here, -1, -1]))
+        here = tb.step(here, action)
+    tree, tables = planner._trees[0], planner._tables
+    n_targets, n_resp = len(sc.targets), 1
+    out_w, out_koff = np.zeros(n_targets), np.zeros((n_resp, n_targets + 1), dtype=np.int64)
+    out_start, used = np.zeros(n_resp, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    out_codes = np.zeros(planner._reserve, dtype=np.int64)
+    out_probs = np.zeros(planner._reserve)
+    lazy = compared = 0
+    for h in range(1, int(tree.counters[0])):
+        first = tree.h_first_q[h]
+        has_child = first >= 0 and (tree.q_child[first:first + tb.n_actions] >= 0).any()
+        assert tree.node_full[h] or not has_child, h
+        parent = int(tree.node_step[h, 0])
+        if not tree.node_full[parent]:
+            continue
+        used[0] = 0
+        tbf.update_into(tree.node_w[parent], tree.node_koff[parent], tree.node_start[parent],
+                        tree.pool_codes, tree.pool_probs, int(tree.node_step[h, 1]),
+                        tree.node_step[h, 3:].copy(), int(tree.node_step[h, 2]),
+                        tables["target_index"], tables["prob2"], tables["next_node2"],
+                        tables["next_mode2"], tables["mode_stride"], tables["n_nodes"],
+                        tables["n_modes"], tables["ball_start"], tables["ball_nodes"], 1.0, 0,
+                        False, planner._scratch.copy(), planner._in_range.copy(),
+                        planner._touched.copy(), planner._work.copy(), out_w, out_koff[0:1],
+                        out_start, out_codes, out_probs, used)
+        if tree.node_full[h]:
+            assert np.array_equal(tree.node_w[h], out_w)
+        else:
+            lazy += 1
+            np.testing.assert_allclose(tree.node_w[h], out_w, rtol=1e-12, atol=1e-15)
+            assert tree.node_h[h, 0] == pytest.approx(-np.sum(out_w[out_w > 0] *
+                                                              np.log(out_w[out_w > 0])))
+        compared += 1
+    assert lazy > 50 and compared > 2 * lazy / 3, (lazy, compared)

@@ -5,7 +5,11 @@ decision, where the random stream is unchanged.
 (before the search loop was restructured for speed): for each configuration, one episode with
 a fixed seed, and at every decision the root's visit counts and values and the tree's size.
 Optimisations must reproduce it exactly; a change that alters the random stream or the
-arithmetic on purpose must say so and re-record it.
+arithmetic on purpose must say so and re-record it. The two cases marked ``recorded_with`` were
+re-recorded when new tree nodes of cF beliefs with a range-0 sensor began to get their target
+weights alone (from the complement of the drone's cell's mass: exact, up to rounding, which can
+flip a tie between equally probable candidates); ``test_pomcp.py``'s
+``test_lazy_node_weights_equal_the_full_update`` checks those weights against the full update.
 """
 
 from __future__ import annotations

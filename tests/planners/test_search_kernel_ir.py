@@ -20,9 +20,10 @@ from evaluation.episode import run_episode
 from planners import search_kernel as sk
 from planners.pomcp import POMCPPlanner
 
-#: helpers whose own work dwarfs a call: a goal change, a new node's belief, chES's belief
-#: update in a rollout step, an sRA move
-ONCE_PER_ROLLOUT = ("pick_rollout_target", "expand_belief", "update_into", "stochastic_move")
+#: helpers whose own work dwarfs a call: a goal change, a new node's belief or weights, chES's
+#: belief update in a rollout step, an sRA move
+ONCE_PER_ROLLOUT = ("pick_rollout_target", "expand_belief", "update_into", "weights_into",
+                    "stochastic_move")
 
 # The shape of what numba emits, by hand: a loop whose body increments and decrements a
 # reference count (an inlined array helper), or does so around a call, or not at all.
