@@ -251,6 +251,7 @@ class POMCPPlanner(DronePolicy):
         values.update(overrides)
         self.config = POMCPConfig(**values)
         self._trees: tuple[_Tree, _Tree] | None = None
+        self._tree_shape: tuple | None = None
 
     def _adjust(self, setup: EpisodeSetup) -> EpisodeSetup:
         models = self.config.assumed_models
@@ -285,8 +286,13 @@ class POMCPPlanner(DronePolicy):
                             if cfg.n_states else n_targets * codes[r]
                             for r, c in enumerate(fm.compiled))
         pool = max(1 << 16, 2 * self._reserve) if cfg.tree_beliefs else 1
-        self._trees = tuple(_Tree(max_h, tb.n_actions, n_targets, fm.n_responders,
-                                  cfg.tree_beliefs, pool) for _ in range(2))
+        shape = (max_h, tb.n_actions, n_targets, fm.n_responders, cfg.tree_beliefs)
+        if self._trees is None or self._tree_shape != shape:
+            self._trees = tuple(_Tree(*shape, pool) for _ in range(2))
+            self._tree_shape = shape
+        else:  # the next episode of the same kind: the trees and their grown pools are kept
+            for tree in self._trees:
+                tree.clear()
         self._tables = self._search_tables()
         self._scratch = np.zeros((fm.n_responders, max(codes)))
         self._in_range = np.zeros(tb.n_nodes, dtype=np.bool_)
