@@ -11,7 +11,10 @@ The entropy strategies (``chES``, ``thES``, ``ehES``, ``fhES``) and the belief-d
 (``dpRS``, ``spRS``) read beliefs cached at tree nodes (:mod:`planners.tree_beliefs`): each new
 node's belief is its parent's, updated once with the node's action and observation by the
 drone's filter (``cF``, or ``aF`` truncated to N_s states), and its entropies are stored with
-it. They need a filter belief (``cF`` or ``aF``), not ``particles``.
+it. They need a filter belief (``cF`` or ``aF``), not ``particles``. With ``cF``, a range-0
+sensor and a configuration that reads only target weights and gH at new nodes (dpRS, spRS,
+thES, ehES, fhES with gH), a new node gets those alone and its whole belief once it has a
+child: most nodes never do, and the weights need only the states next to the drone.
 """
 
 from __future__ import annotations
@@ -320,8 +323,7 @@ class POMCPPlanner(DronePolicy):
                 for name in ("cum", "prob", "next_node", "next_mode")}
         return dict(action_next=tb.action_next, action_mask=tb.action_mask,
                     target_index=tb.target_index.astype(np.int64), target_dist=tb.target_dist,
-                    next_hop=tb.next_hop, prob_t=stacked["prob"],
-                    next_node_t=stacked["next_node"], next_mode_t=stacked["next_mode"],
+                    next_hop=tb.next_hop,
                     n_nodes=tb.n_nodes, n_modes=stacked["n_modes"], ball_start=ball_start,
                     ball_nodes=ball_nodes, p_detect=fm.detection_prob,
                     row_base=np.arange(fm.n_responders, dtype=np.int64) * rows_per_responder,

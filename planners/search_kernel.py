@@ -153,19 +153,19 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child, counters,
            max_depth, discount, ucb_c, rollout_policy, rollout_act, observe_bonus,
            bonus_mode, entropy_kind, entropy_weight, n_states,
-           node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full,
-           node_step, pool_used,
-           pool_reserve, scratch, in_range, touched, work, roll_w, roll_koff, roll_start,
-           roll_codes, roll_probs, roll_used, action_next, action_mask, target_index, target_dist,
-           next_hop, prob_t,
-           next_node_t, next_mode_t, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
-           rng_state, cum2, prob2, next_node2, next_mode2, row_base, mode_stride, range0,
-           candidate_of, legal_actions, n_legal, log_table):
+           node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full, node_step,
+           pool_used, pool_reserve, scratch, in_range, touched, work,
+           roll_w, roll_koff, roll_start, roll_codes, roll_probs, roll_used,
+           action_next, action_mask, target_index, target_dist, next_hop, n_nodes, n_modes,
+           ball_start, ball_nodes, p_detect, rng_state, cum2, prob2, next_node2, next_mode2,
+           row_base, mode_stride, range0, candidate_of, legal_actions, n_legal, log_table):
     """Run ``n_sims`` simulations from the root (history node 0).
 
     ``counters`` = [history nodes, action nodes, simulations done, simulated steps]. With
     ``bonus_mode`` (an entropy strategy) or a belief-driven rollout, every new history node gets
-    its belief (the parent's, updated with the action and observation) in the pool.
+    its belief (the parent's, updated with the action and observation) in the pool; where only
+    its target weights are read (``lazy``), it gets those, and its whole belief once it has a
+    child (``node_full``; ``node_step`` keeps the step that made each node).
     ``rng_state[0]`` is the generator's state, read at the start and written back at the end.
     Returns 0 when done, 1 when the tree is full, 2 when the belief pool is full (the caller
     grows it and goes on).
