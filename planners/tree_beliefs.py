@@ -22,6 +22,18 @@ def entropy_of(p):
     return total
 
 
+@njit(cache=True, inline="always")
+def _div(c, n, inv_n):
+    """``c // n`` for non-negative integers below 2**52, by a multiplication and a
+    correction (an integer division costs tens of cycles)."""
+    q = int(c * inv_n)
+    if q * n > c:
+        q -= 1
+    elif (q + 1) * n <= c:
+        q += 1
+    return q
+
+
 @njit(cache=True)
 def expand_belief(parent, child, drone, seen, target_seen, target_index, prob2, next_node2,
                   next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
@@ -55,8 +67,8 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
     responders' transition tables are flattened to rows ``r * rows + (b * mode_stride + m) * N
     + i`` (``rows`` per responder) of successor slots.
 
-    A target's new states come out in ascending code order: a short code range is scanned,
-    a long one sorted, and the order (so every sum) is the same either way.
+    A target's new states come out in ascending code order (sorted by insertion, by a scan
+    of a dense code range, or by quicksort, by size): the order, so every sum, is the same.
     """
     n_targets = w.shape[0]
     n_responders = koff.shape[0]
@@ -67,6 +79,7 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
     at = base
     n_slots = prob2.shape[1]
     rows = prob2.shape[0] // n_responders
+    inv_nodes = 1.0 / n_nodes
     for attempt in range(2):
         evidence = attempt == 0
         at = base
@@ -86,7 +99,7 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                 for e in range(start[r] + koff[r, k], start[r] + koff[r, k + 1]):
                     c = codes[e]
                     p = probs[e]
-                    bm = c // n_nodes  # one integer division per state where it can be
+                    bm = _div(c, n_nodes, inv_nodes)
                     i = c - bm * n_nodes
                     b, m = bm, 0
                     if modes > 1:
@@ -116,7 +129,15 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                             lo_code = min(lo_code, nc)
                             hi_code = max(hi_code, nc)
                         scratch[r, nc] += mass
-                if hi_code - lo_code + 1 <= 8 * count:
+                if count <= 24:  # few codes: sorted by insertion
+                    for e in range(1, count):
+                        c = touched[e]
+                        f = e
+                        while f > 0 and touched[f - 1] > c:
+                            touched[f] = touched[f - 1]
+                            f -= 1
+                        touched[f] = c
+                elif hi_code - lo_code + 1 <= 4 * count:  # a dense range: scanned
                     n = 0
                     for c in range(lo_code, hi_code + 1):
                         if scratch[r, c] != 0.0:
@@ -179,14 +200,17 @@ def _truncate_in_place(w, koff, start, codes, probs, used, n_states, order, join
     """aF's truncation of a belief just written at the pool's end: each responder keeps its
     ``n_states`` most probable (target, state) pairs by weight times probability, ties to the
     earlier (as a stable sort would), compacted in place; the weights are reweighted by the
-    kept mass. ``order`` and ``joint`` are work buffers (replaced when too small)."""
+    kept mass. ``order`` and ``joint`` are work buffers of at least ``n_states`` plus a few
+    entries per target (replaced when too small)."""
     n_targets = w.shape[0]
-    if order.shape[0] < n_states or joint.shape[0] < n_states:
-        order = np.empty(n_states, dtype=np.int64)
-        joint = np.empty(n_states)
-    kept_all = np.ones(n_targets)
-    kept = np.zeros(n_targets)
-    new_koff = np.zeros(n_targets + 1, dtype=np.int64)
+    if order.shape[0] < n_states + n_targets + 1 or joint.shape[0] < n_states + 2 * n_targets:
+        order = np.empty(n_states + n_targets + 1, dtype=np.int64)
+        joint = np.empty(n_states + 2 * n_targets)
+    # the work buffers' tails hold the kept mass per target, its product and the new offsets
+    kept = joint[n_states:n_states + n_targets]
+    kept_all = joint[n_states + n_targets:n_states + 2 * n_targets]
+    kept_all[:] = 1.0
+    new_koff = order[n_states:n_states + n_targets + 1]
     write = start[0]
     for r in range(koff.shape[0]):
         lo = start[r]
