@@ -145,8 +145,10 @@ def _backend_options(default: str | None):
 @click.option("--scenario", default="small", show_default=True,
               help="A preset (small, large, cross, building, random64) or a map file.")
 @click.option("--policy", "policy_name", default="pomcp", show_default=True,
-              type=click.Choice(["pomcp", "sweep", "greedy", "follow", "oracle"]),
-              help="The drone policy: the POMCP planner or a baseline.")
+              type=click.Choice(["pomcp", "lookahead", "sweep", "greedy", "follow", "oracle"]),
+              help="The drone policy: the POMCP planner, the belief lookahead or a baseline.")
+@click.option("--lookahead-depth", default=2, show_default=True, type=click.IntRange(1, 3),
+              help="Moves of exact expectimax, for --policy lookahead.")
 @click.option("--sims", default=1000, show_default=True, type=click.IntRange(min=1),
               help="POMCP simulations per step.")
 @click.option("--depth", default=14, show_default=True, type=click.IntRange(min=1),
@@ -182,8 +184,9 @@ def _backend_options(default: str | None):
 @click.option("--name", "out_name", default=None,
               help="The experiment name in --out (default: run).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON summary object.")
-def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: str,
-            entropy: str, rollout: str, rollout_action: str, belief: str, n_states: int,
+def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int, depth: int,
+            strategy: str, entropy: str, rollout: str, rollout_action: str, belief: str,
+            n_states: int,
             time_budget_ms: float | None, responder: str, assumed: str | None,
             n_responders: int, episodes: int, seed: int, sensor_range: int,
             detection_prob: float, connectivity: str, backend: str | None,
@@ -200,6 +203,8 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
     from evaluation.store import ResultsStore
 
     policy: dict = {"name": policy_name}
+    if policy_name == "lookahead":
+        policy["depth"] = lookahead_depth
     if policy_name == "pomcp":
         policy.update(simulations=sims, max_depth=depth, exploration=strategy, entropy=entropy,
                       rollout=rollout, rollout_action=rollout_action, belief=belief)
@@ -251,8 +256,9 @@ def run_cmd(scenario: str, policy_name: str, sims: int, depth: int, strategy: st
     if as_json:
         click.echo(json.dumps(summary))
     else:
-        label = policy_name if policy_name != "pomcp" else \
-            f"pomcp {strategy}/{rollout}/{rollout_action}/{belief} {sims} sims"
+        label = {"pomcp": f"pomcp {strategy}/{rollout}/{rollout_action}/{belief} {sims} sims",
+                 "lookahead": f"lookahead depth {lookahead_depth}"}.get(policy_name,
+                                                                        policy_name)
         _print_run_table(summary, label)
     if errors:
         sys.exit(1)

@@ -78,7 +78,8 @@ def run_episode(scenario: Scenario, policy: DronePolicy,
     for r, mate in enumerate(teammates):
         mate.reset(obs[responder_name(r)], rng)
     policy.reset(EpisodeSetup(scenario, assumed, sensor_range, detection_prob, policy_seed,
-                              true_target if policy.needs_true_target else None))
+                              true_target if policy.needs_true_target else None,
+                              max_steps=env.max_cycles))
     trajectory = [tuple(int(x) for x in env.state())]
     robs, reward, success = 0, 0.0, False
     step_ms: list[float] = []

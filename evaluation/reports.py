@@ -73,7 +73,8 @@ _SELF_NAMING = ("entropy", "rollout", "rollout_action", "belief")
 
 
 def policy_labels(frame: pd.DataFrame) -> pd.Series:
-    """A short, unique label for each row's drone policy: a baseline's name; for POMCP its
+    """A short, unique label for each row's drone policy: a baseline's name (with its
+    parameters, e.g. ``lookahead depth=2``); for POMCP its
     exploration strategy and budget (``chES 1000``, or ``chES 10ms`` with a time budget), then
     whatever else differs between the POMCP configurations in ``frame`` (``dfES 1000 dpRS
     aF``, ``dfES 1000 max_depth=20``). The full configuration stays in the ``policy``
@@ -87,8 +88,9 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
                and len({repr(c[f.name]) for c in pomcp.values()}) > 1]
     short: dict[str, str] = {}
     for label, spec in specs.items():
-        if label not in pomcp:
-            short[label] = spec["name"]
+        if label not in pomcp:  # a baseline, or a policy with parameters: name them
+            short[label] = " ".join([spec["name"], *(f"{k}={_compact(v)}" for k, v in
+                                                     sorted(spec.items()) if k != "name")])
             continue
         cfg = pomcp[label]
         budget = f"{cfg['time_budget_ms']:g}ms" if cfg["time_budget_ms"] is not None else \

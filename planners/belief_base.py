@@ -178,6 +178,10 @@ class Belief(ABC):
         self.fm = fm
         self.drone = fm.tables.index[fm.scenario.drone_start]
         self.steps = 0
+        #: P(the observation the last update absorbed | the belief before it, the action);
+        #: 0 when the assumed models called it impossible and the belief was rebuilt (an
+        #: estimate for particles: their mean weight)
+        self.observation_probability = float("nan")
 
     @property
     def scenario(self) -> Scenario:
@@ -197,7 +201,7 @@ class Belief(ABC):
     @abstractmethod
     def update(self, action: int, observation: Any) -> Belief:
         """Condition on the drone's action and its observation (as the environment returns
-        it); returns ``self``."""
+        it); returns ``self``, with :attr:`observation_probability` set."""
 
     @abstractmethod
     def target_weights(self) -> np.ndarray:

@@ -33,6 +33,8 @@ class EpisodeSetup:
         sensor_range, detection_prob: the drone's sensor, as the environment's.
         seed: for the policy's own random draws.
         true_target: only for the oracle baseline; None otherwise.
+        max_steps: the episode's step limit (None: the scenario's); a policy that plans for
+            the deadline reads :attr:`limit`.
     """
 
     scenario: Scenario
@@ -41,6 +43,12 @@ class EpisodeSetup:
     detection_prob: float = 1.0
     seed: int = 0
     true_target: Node | None = None
+    max_steps: int | None = None
+
+    @property
+    def limit(self) -> int:
+        """The step limit in force: ``max_steps``, or the scenario's."""
+        return int(self.max_steps if self.max_steps is not None else self.scenario.max_steps)
 
 
 class DronePolicy(ABC):
@@ -56,6 +64,8 @@ class DronePolicy(ABC):
         self._last_action: int | None = None
         self._pending_update = False
         self.info: dict[str, Any] = {}
+        #: decisions taken this episode: the step the next ``act`` decides
+        self.step = 0
 
     def reset(self, setup: EpisodeSetup | Scenario, seed: int = 0, **options: Any) -> None:
         """Start an episode: ``reset(EpisodeSetup(...))``, or ``reset(scenario, seed,
@@ -71,6 +81,7 @@ class DronePolicy(ABC):
         self.setup = self._adjust(setup)
         self._last_action = None
         self._pending_update = False
+        self.step = 0
         self.belief = self._make_belief(self.setup)
         self._start(self.setup)
 
@@ -108,7 +119,16 @@ class DronePolicy(ABC):
         if not 0 <= action < tb.n_actions:
             raise AssertionError(f"{self.name} chose action {action} outside the action space")
         self._last_action = action
+        self.step += 1
         return action
+
+    @property
+    def steps_left(self) -> int:
+        """Steps the episode has left, this one included (the step limit minus the steps
+        taken)."""
+        if self.setup is None:
+            raise RuntimeError("call reset() before asking for the steps left")
+        return self.setup.limit - self.step
 
     @abstractmethod
     def _choose(self, obs: DroneObservation) -> int:

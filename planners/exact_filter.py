@@ -109,9 +109,11 @@ class CompleteFilter(Belief):
         self.steps += 1
         total = new_w.sum()
         if total > 0 and np.isfinite(total):
+            self.observation_probability = float(total)
             self.w = new_w / total
             self.factors = predicted
         else:
+            self.observation_probability = 0.0
             self._rebuild(obs.responders, predicted, z)
         for r, seen in enumerate(obs.responders):
             if seen >= 0:

@@ -60,6 +60,7 @@ class ParticleBelief(Belief):
         self.drone = obs.drone
         self.steps += 1
         total = weights.sum()
+        self.observation_probability = float(total / len(weights))
         if total > 0:
             picks = self._systematic(weights / total)
             self.targets, self.codes = self.targets[picks], codes[picks]

@@ -1,0 +1,103 @@
+"""``lookahead``: exact expectimax over the drone's filter belief, a few moves deep, with the
+best candidate tour as the value of a leaf.
+
+At each decision every legal move is scored by the expected number of steps until the drone
+stands on the target (a failure costs the step limit plus a penalty): the belief is branched
+on every observation the move can bring (the target here or not; each responder seen, at each
+node in sensor range, or not), each with the probability the belief gives it, to ``depth``
+moves; below that the belief is worth its best tour (:func:`planners.tour_value.tour_value`).
+It plans for the deadline: it knows the step limit and the steps taken. A baseline users can
+run, and a yardstick for POMCP.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from planners.belief_base import Belief, DroneObservation
+from planners.drone_policy import DronePolicy
+from planners.tour_value import tour_value
+
+
+class Lookahead(DronePolicy):
+    """``Lookahead(depth=2, failure_penalty=None)``: ``depth`` moves of exact expectimax (1 to
+    3); ``failure_penalty`` is added to the step limit for an episode that fails (default:
+    the step limit, so failing costs twice the limit). After each ``act``, ``info`` holds
+    every legal move's expected cost."""
+
+    name = "lookahead"
+
+    def __init__(self, depth: int = 2, failure_penalty: float | None = None) -> None:
+        super().__init__()
+        if isinstance(depth, bool) or not isinstance(depth, int) or not 1 <= depth <= 3:
+            raise ValueError(f"lookahead depth={depth!r}: must be an integer from 1 to 3")
+        if failure_penalty is not None and not (isinstance(failure_penalty, int | float)
+                                                and failure_penalty >= 0):
+            raise ValueError(f"lookahead failure_penalty={failure_penalty!r}: must be a "
+                             "number >= 0")
+        self.depth = depth
+        self.failure_penalty = failure_penalty
+
+    @property
+    def _penalty(self) -> float:
+        return float(self.setup.limit if self.failure_penalty is None else self.failure_penalty)
+
+    def _choose(self, obs: DroneObservation) -> int:
+        costs = self.action_costs(self.belief, self.step, self.depth)
+        self.info = {"action_costs": costs}
+        return min(costs, key=lambda a: (costs[a], a))
+
+    def action_costs(self, belief: Belief, steps_taken: int, depth: int) -> dict[int, float]:
+        """Every legal move's expected cost from ``belief``, ``steps_taken`` steps in."""
+        tb = self.setup.scenario.tables
+        return {a: self._move_cost(belief, a, steps_taken, depth)
+                for a in range(tb.n_actions) if tb.action_mask[belief.drone, a]}
+
+    def _value(self, belief: Belief, steps_taken: int, depth: int) -> float:
+        limit = self.setup.limit
+        if steps_taken >= limit:
+            return limit + self._penalty
+        if depth == 0:
+            return tour_value(self.setup.scenario.tables, belief.drone,
+                              belief.target_weights(), steps_taken, limit,
+                              self._penalty).expected_cost
+        return min(self.action_costs(belief, steps_taken, depth).values())
+
+    def _move_cost(self, belief: Belief, action: int, steps_taken: int, depth: int) -> float:
+        total = 0.0
+        for observation, probability, after in self.outcomes(belief, action):
+            if observation.target == observation.drone:  # standing on it: found
+                total += probability * (steps_taken + 1)
+            elif observation.target >= 0:  # seen within range: a shortest walk to it
+                k = int(np.flatnonzero(self.setup.scenario.tables.target_index ==
+                                       observation.target)[0])
+                arrival = steps_taken + 1 + int(self.setup.scenario.tables
+                                                .target_dist[k, observation.drone])
+                total += probability * (arrival if arrival <= self.setup.limit else
+                                        self.setup.limit + self._penalty)
+            else:
+                total += probability * self._value(after, steps_taken + 1, depth - 1)
+        return total
+
+    def outcomes(self, belief: Belief, action: int
+                 ) -> list[tuple[DroneObservation, float, Belief]]:
+        """Every observation ``action`` can bring with a positive probability under
+        ``belief``, that probability, and the belief after it (the probabilities sum to
+        one)."""
+        fm = belief.fm
+        tb = fm.tables
+        drone = tb.step(belief.drone, action)
+        in_range = np.flatnonzero(fm.in_range(drone))
+        candidates = [int(t) for t in tb.target_index if t in set(in_range.tolist())]
+        out = []
+        per_responder = [[-1, *in_range.tolist()]] * fm.n_responders
+        for target in [-1, *candidates]:
+            for seen in itertools.product(*per_responder):
+                vector = np.array([drone, *seen, target], dtype=np.int64)
+                after = belief.copy().update(action, vector)
+                if after.observation_probability > 0:
+                    out.append((DroneObservation(drone, tuple(seen), target),
+                                after.observation_probability, after))
+        return out
