@@ -151,8 +151,13 @@ def _backend_options(default: str | None):
               help="Moves of exact expectimax, for --policy lookahead.")
 @click.option("--sims", default=1000, show_default=True, type=click.IntRange(min=1),
               help="POMCP simulations per step.")
-@click.option("--depth", default=14, show_default=True, type=click.IntRange(min=1),
-              help="POMCP simulation depth.")
+@click.option("--depth", default=None, type=click.IntRange(min=1),
+              help="POMCP simulation depth (default: 14 for the discounted objective, the "
+                   "steps left for the deadline one).")
+@click.option("--objective", default="discounted", show_default=True,
+              type=click.Choice(["discounted", "deadline"]),
+              help="POMCP's objective: the paper's discounted reward, or the steps to find "
+                   "the target with a failure penalty at the step limit.")
 @click.option("--strategy", default="dfES", show_default=True,
               type=click.Choice(["dfES", "rrES", "chES", "thES", "ehES", "fhES"]))
 @click.option("--entropy", default="gH", show_default=True, type=click.Choice(["gH", "bH"]))
@@ -184,14 +189,13 @@ def _backend_options(default: str | None):
 @click.option("--name", "out_name", default=None,
               help="The experiment name in --out (default: run).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON summary object.")
-def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int, depth: int,
-            strategy: str, entropy: str, rollout: str, rollout_action: str, belief: str,
-            n_states: int,
-            time_budget_ms: float | None, responder: str, assumed: str | None,
-            n_responders: int, episodes: int, seed: int, sensor_range: int,
-            detection_prob: float, connectivity: str, backend: str | None,
-            workers: int | None, address: str | None, out: str | None,
-            out_name: str | None, as_json: bool) -> None:
+def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int,
+            depth: int | None, objective: str, strategy: str, entropy: str, rollout: str,
+            rollout_action: str, belief: str, n_states: int, time_budget_ms: float | None,
+            responder: str, assumed: str | None, n_responders: int, episodes: int, seed: int,
+            sensor_range: int, detection_prob: float, connectivity: str, backend: str | None,
+            workers: int | None, address: str | None, out: str | None, out_name: str | None,
+            as_json: bool) -> None:
     """Evaluate one drone policy against one responder model.
 
     POMCP options (--sims ... --time-budget-ms) apply to --policy pomcp only. Episodes run
@@ -206,8 +210,11 @@ def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int, de
     if policy_name == "lookahead":
         policy["depth"] = lookahead_depth
     if policy_name == "pomcp":
-        policy.update(simulations=sims, max_depth=depth, exploration=strategy, entropy=entropy,
-                      rollout=rollout, rollout_action=rollout_action, belief=belief)
+        policy.update(simulations=sims, exploration=strategy, entropy=entropy,
+                      rollout=rollout, rollout_action=rollout_action, belief=belief,
+                      max_depth=depth if depth is not None or objective == "deadline" else 14)
+        if objective != "discounted":
+            policy["objective"] = objective
         if time_budget_ms is not None:
             policy["time_budget_ms"] = time_budget_ms
         if belief == "aF":

@@ -37,6 +37,7 @@ EXPLORATION = {"dfES": sk.BONUS_NONE, "rrES": sk.BONUS_NONE, "chES": sk.BONUS_CO
 ROLLOUTS = {"rRS": sk.R_RANDOM, "stRS": sk.R_SAMPLED, "dnRS": sk.R_NEAREST,
             "snRS": sk.R_STOCH_NEAREST, "dpRS": sk.R_PROBABLE, "spRS": sk.R_SAMPLE_PROBABLE}
 ROLLOUT_ACTIONS = {"bRA": sk.A_BEST, "sRA": sk.A_STOCH}
+OBJECTIVES = ("discounted", "deadline")
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,8 @@ class POMCPConfig:
 
     Attributes:
         simulations: simulations per real step (paper: 1000 or 100).
-        max_depth: depth of a simulation, tree and rollout together (paper, small: 14).
+        max_depth: depth of a simulation, tree and rollout together (paper, small: 14); None:
+            the steps the episode has left.
         discount: discount of the simulated return (not given by the paper; 0.95).
         ucb_c: UCB1 exploration constant (rewards lie in [0, 1]; 1).
         exploration: ``dfES`` (task reward only), ``rrES`` (+``responder_reward`` per
@@ -63,10 +65,18 @@ class POMCPConfig:
         root_samples: states drawn from the belief per step (cycled through by simulations).
         assumed_models: the drone's responder models (names or config dicts, one per
             responder); None: the ones the episode's setup gives.
+        objective: ``discounted`` (the paper's: reward 1 for finding the target, discounted)
+            or ``deadline`` (what ``run`` reports: every step costs, failing at the step
+            limit costs ``failure_penalty`` more, undiscounted; rewards are scaled by the
+            limit plus the penalty, so they lie in [-1, 0]). With ``deadline`` a simulation
+            ends at the step limit, or at ``max_depth`` if that comes first (then without
+            the penalty).
+        failure_penalty: the cost of failing, in steps, for ``deadline`` (None: the step
+            limit, so failing costs twice the limit).
     """
 
     simulations: int = 1000
-    max_depth: int = 14
+    max_depth: int | None = 14
     discount: float = 0.95
     ucb_c: float = 1.0
     exploration: str = "dfES"
@@ -80,6 +90,8 @@ class POMCPConfig:
     time_budget_ms: float | None = None
     root_samples: int = 1024
     assumed_models: tuple[str | dict, ...] | None = None
+    objective: str = "discounted"
+    failure_penalty: float | None = None
 
     @property
     def tree_beliefs(self) -> bool:
@@ -99,9 +111,16 @@ class POMCPConfig:
         if isinstance(self.simulations, bool) or not isinstance(self.simulations, int) or \
                 self.simulations < 1:
             fail("simulations", self.simulations, "must be a positive integer")
-        if isinstance(self.max_depth, bool) or not isinstance(self.max_depth, int) or \
-                self.max_depth < 1:
-            fail("max_depth", self.max_depth, "must be a positive integer")
+        depth = self.max_depth
+        if depth is not None and (isinstance(depth, bool) or not isinstance(depth, int)
+                                  or depth < 1):
+            fail("max_depth", depth, "must be a positive integer or None (the steps left)")
+        if self.objective not in OBJECTIVES:
+            fail("objective", self.objective, f"must be one of {', '.join(OBJECTIVES)}")
+        penalty = self.failure_penalty
+        if penalty is not None and (isinstance(penalty, bool) or
+                                    not isinstance(penalty, int | float) or not penalty >= 0):
+            fail("failure_penalty", penalty, "must be a number >= 0 or None")
         if not 0.0 < self.discount <= 1.0:
             fail("discount", self.discount, "must be in (0, 1]")
         if self.ucb_c < 0:
@@ -364,14 +383,16 @@ class POMCPPlanner(DronePolicy):
             visited |= 1 << int(g)
         rollout = ROLLOUTS[cfg.rollout]
         bonus = cfg.responder_reward if cfg.exploration == "rrES" else 0.0
+        depth, discount, rewards = self._objective()
         done = 0
         tree.counters[3] = 0
         while True:
             todo = cfg.simulations - done if cfg.time_budget_ms is None else 32
             status = sk.search(
                 todo, obs.drone, np.uint64(visited), targets, codes, done, *tree.arrays(),
-                tree.counters, cfg.max_depth, cfg.discount, cfg.ucb_c, rollout,
-                ROLLOUT_ACTIONS[cfg.rollout_action], bonus, EXPLORATION[cfg.exploration],
+                tree.counters, depth, discount, cfg.ucb_c, rollout,
+                ROLLOUT_ACTIONS[cfg.rollout_action], bonus, *rewards,
+                EXPLORATION[cfg.exploration],
                 0 if cfg.entropy == "gH" else 1, cfg.entropy_weight, cfg.n_states,
                 *tree.belief_arrays(), tree.pool_used, self._reserve, self._scratch,
                 self._in_range, self._touched, self._work, *self._rollout_beliefs,
@@ -403,6 +424,20 @@ class POMCPPlanner(DronePolicy):
             "ms": (time.perf_counter() - start) * 1000,
         }
         return action
+
+    def _objective(self) -> tuple[int, float, tuple[float, float, float]]:
+        """This decision's simulation depth, discount and (step, find, fail) rewards."""
+        cfg = self.config
+        left = max(self.steps_left, 1)
+        depth = left if cfg.max_depth is None else cfg.max_depth
+        if cfg.objective == "discounted":
+            return depth, cfg.discount, (0.0, 1.0, 0.0)
+        depth = min(depth, left)
+        limit = self.setup.limit
+        penalty = float(limit if cfg.failure_penalty is None else cfg.failure_penalty)
+        scale = limit + penalty
+        fail = -penalty / scale if depth == left else 0.0
+        return depth, 1.0, (-1.0 / scale, 0.0, fail)
 
     def _best_action(self, tree: _Tree, drone: int) -> int:
         tb = self.setup.scenario.tables

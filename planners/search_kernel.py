@@ -152,7 +152,8 @@ def stochastic_move(drone, goal, action_next, action_mask, target_dist, rng):
 def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sample_offset,
            h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child, counters,
            max_depth, discount, ucb_c, rollout_policy, rollout_act, observe_bonus,
-           bonus_mode, entropy_kind, entropy_weight, n_states,
+           step_reward, find_reward, fail_reward, bonus_mode, entropy_kind, entropy_weight,
+           n_states,
            node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full, node_step,
            pool_used, pool_reserve, scratch, in_range, touched, work,
            roll_w, roll_koff, roll_start, roll_codes, roll_probs, roll_used,
@@ -166,6 +167,10 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     its belief (the parent's, updated with the action and observation) in the pool; where only
     its target weights are read (``lazy``), it gets those, and its whole belief once it has a
     child (``node_full``; ``node_step`` keeps the step that made each node).
+    Every simulated step earns ``step_reward`` (plus ``observe_bonus`` for a responder seen),
+    finding the target ``find_reward``, and a simulation that reaches ``max_depth`` without it
+    ``fail_reward``: the paper's objective is (0, 1, 0) discounted; planning for a deadline,
+    a step cost, no reward for finding and a failure penalty, undiscounted.
     ``rng_state[0]`` is the generator's state, read at the start and written back at the end.
     Returns 0 when done, 1 when the tree is full, 2 when the belief pool is full (the caller
     grows it and goes on).
@@ -212,6 +217,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
         target_node = target_index[k]
         tail, scale = 0.0, 1.0
         in_tree = True
+        hit_target = False
         goal = -1
         while depth < max_depth:
             # -- the action: UCB1 in the tree, the rollout policy below it ---------------------
@@ -305,8 +311,9 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 rng, u = _xorshift(rng)
                 hit = u < p_detect
             target_seen = target_node if hit else -1
-            reward = observe_bonus if any_seen else 0.0
+            reward = (observe_bonus if any_seen else 0.0) + step_reward
             found = drone == target_node
+            hit_target |= found
             if not found and target_seen < 0 and sensor_exact:
                 # candidates in sensor range are now known empty
                 for b in range(ball_start[drone], ball_start[drone + 1]):
@@ -315,7 +322,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                         visited |= _bit(g)
             if not in_tree:  # -- a rollout step -------------------------------------------
                 if found:
-                    tail += scale * (reward + 1.0)
+                    tail += scale * (reward + find_reward)
                     break
                 if bonus_mode == BONUS_COMPLETE:  # chES: the belief goes along, pays -w * H
                     there = 0 if here != 0 else 1
@@ -354,7 +361,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
             # -- a tree step: follow (or add) the observation's history node ------------------
             q = first + action
             if found:
-                reward += 1.0
+                reward += find_reward
             path_q[n_path] = q
             path_h[n_path] = h
             n_path += 1
@@ -412,6 +419,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 reward -= entropy_weight * node_h[child, entropy_kind]
             path_r[n_path - 1] = reward
             h = child
+        if not hit_target:  # the horizon came first (the deadline's cost, when it is one)
+            tail += scale * fail_reward
         value = tail
         for t in range(n_path - 1, -1, -1):
             value = path_r[t] + discount * value

@@ -343,3 +343,30 @@ def test_lazy_node_weights_equal_the_full_update(scenario):
                                                               np.log(out_w[out_w > 0])))
         compared += 1
     assert lazy > 50 and compared > 2 * lazy / 3, (lazy, compared)
+
+
+def test_the_deadline_objective_goes_for_the_candidate_it_can_still_reach():
+    """A corridor: the near candidate (2 steps west, P 0.3) and the far one (6 steps east,
+    P 0.7); 7 steps allow one of them. Discounted reward heads west (the near one first, the
+    far one after the limit still counts); the deadline objective heads east (0.7 success
+    instead of 0.3), as does the lookahead."""
+    sc = Scenario(square_grid(1, 9), (0, 2), ((0, 4),), ((0, 0), (0, 8)), 7,
+                  target_prior=(0.3, 0.7), name="deadline")
+    tb = sc.tables
+    observation = np.array([tb.index[(0, 2)], -1, -1])
+
+    def first_move(**config):
+        planner = POMCPPlanner(simulations=20000, **config)
+        planner.reset(EpisodeSetup(sc, ("random_walk",), seed=0))
+        return tb.action_names[planner.act(observation)], planner
+
+    assert first_move(max_depth=14)[0] == "W"
+    move, planner = first_move(objective="deadline", max_depth=None)
+    assert move == "E"
+    values = planner.info["root_values"]  # scaled by limit + penalty = 14: about -(0.7 * 6 + 0.3 * 14) / 14
+    assert values[2] == pytest.approx(-(0.7 * 6 + 0.3 * 14) / 14, abs=0.02)
+    lookahead = make_policy("lookahead", depth=2)
+    lookahead.reset(EpisodeSetup(sc, ("random_walk",), seed=0))
+    assert tb.action_names[lookahead.act(observation)] == "E"
+    with pytest.raises(ValueError, match="objective='soon'"):
+        POMCPPlanner(objective="soon")
