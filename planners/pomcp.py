@@ -73,6 +73,9 @@ class POMCPConfig:
             the penalty).
         failure_penalty: the cost of failing, in steps, for ``deadline`` (None: the step
             limit, so failing costs twice the limit).
+        leaf: how a new leaf is valued: ``rollout`` (the paper's: by the rollout policy) or
+            ``tour`` (by the belief at the leaf: the return of touring the candidates it still
+            allows, most weight per step first, under the objective; no rollout).
     """
 
     simulations: int = 1000
@@ -92,12 +95,13 @@ class POMCPConfig:
     assumed_models: tuple[str | dict, ...] | None = None
     objective: str = "discounted"
     failure_penalty: float | None = None
+    leaf: str = "rollout"
 
     @property
     def tree_beliefs(self) -> bool:
-        """Whether tree nodes carry beliefs (entropy strategies, dpRS and spRS)."""
+        """Whether tree nodes carry beliefs (entropy strategies, dpRS, spRS, tour leaves)."""
         return EXPLORATION.get(self.exploration) not in (None, sk.BONUS_NONE) or \
-            self.rollout in ("dpRS", "spRS")
+            self.rollout in ("dpRS", "spRS") or self.leaf == "tour"
 
     @property
     def n_states(self) -> int:
@@ -115,6 +119,8 @@ class POMCPConfig:
         if depth is not None and (isinstance(depth, bool) or not isinstance(depth, int)
                                   or depth < 1):
             fail("max_depth", depth, "must be a positive integer or None (the steps left)")
+        if self.leaf not in ("rollout", "tour"):
+            fail("leaf", self.leaf, "must be rollout or tour")
         if self.objective not in OBJECTIVES:
             fail("objective", self.objective, f"must be one of {', '.join(OBJECTIVES)}")
         penalty = self.failure_penalty
@@ -391,7 +397,7 @@ class POMCPPlanner(DronePolicy):
             status = sk.search(
                 todo, obs.drone, np.uint64(visited), targets, codes, done, *tree.arrays(),
                 tree.counters, depth, discount, cfg.ucb_c, rollout,
-                ROLLOUT_ACTIONS[cfg.rollout_action], bonus, *rewards,
+                ROLLOUT_ACTIONS[cfg.rollout_action], bonus, *rewards, cfg.leaf == "tour",
                 EXPLORATION[cfg.exploration],
                 0 if cfg.entropy == "gH" else 1, cfg.entropy_weight, cfg.n_states,
                 *tree.belief_arrays(), tree.pool_used, self._reserve, self._scratch,

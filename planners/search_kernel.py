@@ -125,6 +125,57 @@ def pick_rollout_target(policy, drone, k, visited, target_dist, rng, node_w, lea
 
 
 @njit(cache=True)
+def tour_leaf_value(node_w, leaf, drone, visited, target_dist, target_index, left, discount,
+                    step_reward, find_reward, fail_reward):
+    """A leaf's value without a rollout: the return of touring the candidates with weight in
+    ``node_w[leaf]`` from ``drone``, the next one always the one with the most weight per step
+    of travel, with ``left`` steps to go; each candidate's share is what the simulation would
+    have earned finding the target there (or failing at the horizon)."""
+    n_targets = target_dist.shape[0]
+    total_w = 0.0
+    for g in range(n_targets):
+        if not visited & _bit(g):
+            total_w += node_w[leaf, g]
+    if not total_w > 0.0:
+        return _steps_return(left, discount, step_reward) + discount ** left * fail_reward
+    value = 0.0
+    done = np.uint64(0)
+    here = drone
+    arrival = 0
+    for _ in range(n_targets):
+        best, best_score = -1, -1.0
+        for g in range(n_targets):
+            w = node_w[leaf, g]
+            if w > 0.0 and not (visited | done) & _bit(g):
+                score = w / max(target_dist[g, here], 1)
+                if score > best_score:
+                    best, best_score = g, score
+        if best < 0:
+            break
+        done |= _bit(best)
+        arrival += target_dist[best, here]
+        here = target_index[best]
+        share = node_w[leaf, best] / total_w
+        if arrival <= left:
+            value += share * (_steps_return(arrival, discount, step_reward)
+                              + discount ** max(arrival - 1, 0) * find_reward)
+        else:
+            value += share * (_steps_return(left, discount, step_reward)
+                              + discount ** left * fail_reward)
+    return value
+
+
+@njit(cache=True, inline="always")
+def _steps_return(n, discount, step_reward):
+    """The discounted sum of ``n`` step rewards."""
+    if step_reward == 0.0:
+        return 0.0
+    if discount == 1.0:
+        return n * step_reward
+    return step_reward * (1.0 - discount ** n) / (1.0 - discount)
+
+
+@njit(cache=True)
 def stochastic_move(drone, goal, action_next, action_mask, target_dist, rng):
     """sRA: a move toward ``goal`` with probability proportional to 1 / (distance after the
     move); a move that reaches the goal is taken. Returns (action, new generator state)."""
@@ -152,7 +203,8 @@ def stochastic_move(drone, goal, action_next, action_mask, target_dist, rng):
 def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sample_offset,
            h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child, counters,
            max_depth, discount, ucb_c, rollout_policy, rollout_act, observe_bonus,
-           step_reward, find_reward, fail_reward, bonus_mode, entropy_kind, entropy_weight,
+           step_reward, find_reward, fail_reward, leaf_tour, bonus_mode, entropy_kind,
+           entropy_weight,
            n_states,
            node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full, node_step,
            pool_used, pool_reserve, scratch, in_range, touched, work,
@@ -179,7 +231,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     n_responders = sample_codes.shape[1]
     n_slots = cum2.shape[1]
     use_leaf_w = rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE)
-    use_beliefs = bonus_mode != BONUS_NONE or use_leaf_w
+    use_beliefs = bonus_mode != BONUS_NONE or use_leaf_w or leaf_tour
     want_bh = bonus_mode != BONUS_NONE and entropy_kind == 1
     # new nodes that need only target weights get those alone, and their whole belief once they
     # have a child (exact filter, range-0 sensor; chES and bH read whole beliefs at once)
@@ -231,6 +283,12 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 counters[1] += n_actions
                 in_tree = False
                 here = -1  # chES: the rollout's belief is the leaf's, in the tree's pool
+                if leaf_tour:  # the leaf's value from its belief, no rollout
+                    tail = tour_leaf_value(node_w, h, drone, visited, target_dist,
+                                           target_index, max_depth - depth, discount,
+                                           step_reward, find_reward, fail_reward)
+                    hit_target = True  # the value holds the horizon's cost already
+                    break
                 if rollout_policy != R_RANDOM:
                     goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
                                                     target_dist, rng, node_w,

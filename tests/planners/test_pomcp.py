@@ -349,7 +349,8 @@ def test_the_deadline_objective_goes_for_the_candidate_it_can_still_reach():
     """A corridor: the near candidate (2 steps west, P 0.3) and the far one (6 steps east,
     P 0.7); 7 steps allow one of them. Discounted reward heads west (the near one first, the
     far one after the limit still counts); the deadline objective heads east (0.7 success
-    instead of 0.3), as does the lookahead."""
+    instead of 0.3), as does the lookahead. (Its values are scaled by limit plus penalty, 14:
+    a spread of 0.15 between the moves, so UCB's constant is 0.1, not the paper's 1.)"""
     sc = Scenario(square_grid(1, 9), (0, 2), ((0, 4),), ((0, 0), (0, 8)), 7,
                   target_prior=(0.3, 0.7), name="deadline")
     tb = sc.tables
@@ -361,12 +362,55 @@ def test_the_deadline_objective_goes_for_the_candidate_it_can_still_reach():
         return tb.action_names[planner.act(observation)], planner
 
     assert first_move(max_depth=14)[0] == "W"
-    move, planner = first_move(objective="deadline", max_depth=None)
-    assert move == "E"
-    values = planner.info["root_values"]  # scaled by limit + penalty = 14: about -(0.7 * 6 + 0.3 * 14) / 14
-    assert values[2] == pytest.approx(-(0.7 * 6 + 0.3 * 14) / 14, abs=0.02)
+    for leaf in ("tour", "rollout"):
+        move, planner = first_move(objective="deadline", max_depth=None, ucb_c=0.1, leaf=leaf,
+                                   rollout="stRS")
+        assert move == "E", leaf
+    move, planner = first_move(objective="deadline", max_depth=None, ucb_c=0.1, leaf="tour")
+    exact_east = -(0.7 * 6 + 0.3 * (7 + 7)) / 14  # found on step 6, or failed: limit + penalty
+    assert planner.info["root_values"][2] == pytest.approx(exact_east, abs=0.04)
     lookahead = make_policy("lookahead", depth=2)
     lookahead.reset(EpisodeSetup(sc, ("random_walk",), seed=0))
     assert tb.action_names[lookahead.act(observation)] == "E"
     with pytest.raises(ValueError, match="objective='soon'"):
         POMCPPlanner(objective="soon")
+    with pytest.raises(ValueError, match="leaf='oracle'"):
+        POMCPPlanner(leaf="oracle")
+
+
+def test_a_tour_leaf_is_the_return_of_the_most_weight_per_step_tour():
+    import itertools
+
+    from planners.tour_value import tour_value
+
+    sc = make_scenario("small")
+    tb = sc.tables
+    drone = tb.index[(2, 1)]
+    weights = np.array([0.55, 0.25, 0.15, 0.05])
+    node_w = weights[None, :]
+    for left, penalty in ((16, 16.0), (9, 5.0), (5, 3.0)):
+        got = sk.tour_leaf_value(node_w, 0, drone, np.uint64(0), tb.target_dist,
+                                 tb.target_index, left, 1.0, -1.0, 0.0, -penalty)
+
+        def charged(order, left=left, penalty=penalty):
+            arrival, here, cost = 0, drone, 0.0
+            for k in order:
+                arrival += int(tb.target_dist[k, here])
+                here = tb.target_index[k]
+                cost += weights[k] * (arrival if arrival <= left else left + penalty)
+            return cost
+
+        greedy, here, rest = [], drone, set(range(4))
+        while rest:  # the most weight per step of travel first
+            k = max(rest, key=lambda g: weights[g] / max(tb.target_dist[g, here], 1))
+            greedy.append(k)
+            rest.remove(k)
+            here = tb.target_index[k]
+        assert got == pytest.approx(-charged(greedy))
+        best = min(charged(order) for order in itertools.permutations(range(4)))
+        assert -got >= best - 1e-9  # never better than the best tour
+        assert tour_value(tb, drone, weights, 0, left, penalty).expected_cost >= best - 1e-9
+    # a discounted objective: each candidate's share earns discount ** (arrival - 1)
+    value = sk.tour_leaf_value(node_w, 0, drone, np.uint64(0b1110), tb.target_dist,
+                               tb.target_index, 14, 0.95, 0.0, 1.0, 0.0)
+    assert value == pytest.approx(0.95 ** (tb.target_dist[0, drone] - 1))
