@@ -158,6 +158,11 @@ def _backend_options(default: str | None):
               type=click.Choice(["discounted", "deadline"]),
               help="POMCP's objective: the paper's discounted reward, or the steps to find "
                    "the target with a failure penalty at the step limit.")
+@click.option("--leaf", default="rollout", show_default=True,
+              type=click.Choice(["rollout", "tour"]),
+              help="How POMCP values a new leaf: a rollout, or the belief's candidate tour.")
+@click.option("--ucb-c", default=1.0, show_default=True, type=click.FloatRange(min=0),
+              help="POMCP's UCB1 constant (about 0.1 suits --objective deadline).")
 @click.option("--strategy", default="dfES", show_default=True,
               type=click.Choice(["dfES", "rrES", "chES", "thES", "ehES", "fhES"]))
 @click.option("--entropy", default="gH", show_default=True, type=click.Choice(["gH", "bH"]))
@@ -190,10 +195,11 @@ def _backend_options(default: str | None):
               help="The experiment name in --out (default: run).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON summary object.")
 def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int,
-            depth: int | None, objective: str, strategy: str, entropy: str, rollout: str,
-            rollout_action: str, belief: str, n_states: int, time_budget_ms: float | None,
-            responder: str, assumed: str | None, n_responders: int, episodes: int, seed: int,
-            sensor_range: int, detection_prob: float, connectivity: str, backend: str | None,
+            depth: int | None, objective: str, leaf: str, ucb_c: float, strategy: str,
+            entropy: str, rollout: str, rollout_action: str, belief: str, n_states: int,
+            time_budget_ms: float | None, responder: str, assumed: str | None,
+            n_responders: int, episodes: int, seed: int, sensor_range: int,
+            detection_prob: float, connectivity: str, backend: str | None,
             workers: int | None, address: str | None, out: str | None, out_name: str | None,
             as_json: bool) -> None:
     """Evaluate one drone policy against one responder model.
@@ -215,6 +221,10 @@ def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int,
                       max_depth=depth if depth is not None or objective == "deadline" else 14)
         if objective != "discounted":
             policy["objective"] = objective
+        if leaf != "rollout":
+            policy["leaf"] = leaf
+        if ucb_c != 1.0:
+            policy["ucb_c"] = ucb_c
         if time_budget_ms is not None:
             policy["time_budget_ms"] = time_budget_ms
         if belief == "aF":
