@@ -69,7 +69,7 @@ def _pomcp_config(policy: Mapping[str, Any]) -> POMCPConfig:
 
 
 #: POMCP parameters whose value alone names them in a short label (others read "key=value")
-_SELF_NAMING = ("entropy", "rollout", "rollout_action", "belief")
+_SELF_NAMING = ("entropy", "rollout", "rollout_action", "belief", "objective", "leaf")
 
 
 def policy_labels(frame: pd.DataFrame) -> pd.Series:
