@@ -267,3 +267,27 @@ def bench_sweep(episodes: int = 200, simulations: int = 1000) -> list[dict[str, 
     rows[1]["speedup"] = round(rows[0]["seconds"] / rows[1]["seconds"], 2)
     rows[0]["speedup"] = 1.0
     return rows
+
+
+def bench_pomdp_py(episodes: int = 3, max_decisions: int = 16) -> list[dict[str, object]]:
+    """``small`` with 1000 simulations, depth 14, random rollouts: our planner and
+    pomdp_py's POMCP on the same generative model, timed per decision the same way."""
+    from evaluation.episode import episode_seed, run_episode
+    from evaluation.pomdp_py_baseline import PomdpPyPOMCP
+    from planners.pomcp import POMCPPlanner
+
+    sc = make_scenario("small")
+    rows = []
+    for label, policy in (("airsar POMCP", POMCPPlanner(simulations=1000, max_depth=14)),
+                          ("pomdp_py POMCP", PomdpPyPOMCP(simulations=1000, max_depth=14))):
+        run_episode(sc, policy, ["goal_seeker"], seed=1, max_steps=1)  # compile, warm up
+        times: list[float] = []
+        for e in range(episodes):
+            times += run_episode(sc, policy, ["goal_seeker"], seed=episode_seed(0, e),
+                                 max_steps=max_decisions).step_ms
+        ms = statistics.median(times)
+        rows.append({"case": f"small 1000 sims d14 rRS: {label}", "ms_per_decision":
+                     round(ms, 3), "sims_per_s": round(1000 / ms * 1000, 0),
+                     "decisions": len(times)})
+    rows[0]["speedup"] = round(rows[1]["ms_per_decision"] / rows[0]["ms_per_decision"], 1)
+    return rows

@@ -563,6 +563,21 @@ def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, as_json: 
                    "update; ns_per_step: decision time per simulated step, tree and rollout)")
 
 
+@bench.command("pomdp-py")
+@click.option("--episodes", default=3, show_default=True, type=click.IntRange(min=1))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON list of objects.")
+def bench_pomdp_py_cmd(episodes: int, as_json: bool) -> None:
+    """Our POMCP beside pomdp_py's on the same model (small, 1000 simulations, depth 14);
+    needs pip install 'airsar-marl[compare]'."""
+    from evaluation.bench import bench_pomdp_py
+
+    try:
+        rows = bench_pomdp_py(episodes)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+    _emit(rows, as_json, ["case", "ms_per_decision", "sims_per_s", "decisions", "speedup"])
+
+
 @bench.command("sweep")
 @click.option("--episodes", default=200, show_default=True, type=click.IntRange(min=2))
 @click.option("--sims", default=1000, show_default=True, type=click.IntRange(min=1))

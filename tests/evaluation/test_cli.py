@@ -199,3 +199,18 @@ def test_run_takes_the_sweep_backends():
     assert local["mean_steps"] == serial["mean_steps"]
     bad = CliRunner().invoke(main, ["run", "--backend", "cloud"])
     assert bad.exit_code == 2 and "'cloud' is not one of" in bad.output
+
+
+def test_bench_pomdp_py_plays_the_same_model():
+    import pytest
+    pytest.importorskip("pomdp_py", reason="pomdp_py is not installed (extra 'compare')")
+    rows = json.loads(run("bench", "pomdp-py", "--episodes", "1", "--json").stdout)
+    assert [r["case"].split(": ")[1] for r in rows] == ["airsar POMCP", "pomdp_py POMCP"]
+    assert all(r["decisions"] >= 1 and r["ms_per_decision"] > 0 for r in rows)
+    from airsar_marl import make_scenario
+    from evaluation.episode import run_episode
+    from evaluation.pomdp_py_baseline import PomdpPyPOMCP
+
+    sc = make_scenario("small")
+    result = run_episode(sc, PomdpPyPOMCP(simulations=200), ["goal_seeker"], seed=3)
+    assert 1 <= result.steps <= sc.max_steps and len(result.trajectory) == result.steps + 1
