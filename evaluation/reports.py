@@ -1,5 +1,6 @@
 """Reports from a results store: the paper's Table 1 and Table 2 layouts, the robustness matrix
-(true responder model x the drone's assumed model), and plots.
+(true responder model x the drone's assumed model), the information use of each configuration
+(how much of the sweep-to-oracle gap it closes), and plots.
 
 Every figure is computed from the stored episodes; intervals are 95%: Wilson for success rates,
 1.96 standard errors for mean steps.
@@ -208,6 +209,46 @@ def robustness(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def information_use(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0) -> pd.DataFrame:
+    """How much of the gap between the sweep (which reads nothing from the responders) and
+    the oracle (which knows the target) each configuration closes: (sweep steps - its steps) /
+    (sweep steps - oracle steps), on the same episodes (paired by seed within a scenario and
+    true model), with a 95% percentile interval from ``resamples`` paired bootstrap samples
+    (seeded: the same store gives the same interval). 1 is the oracle's steps, 0 the sweep's,
+    below 0 worse than the sweep."""
+    columns = ["scenario", "policy", "responder", "assumed", "episodes", "information_use",
+               "lo", "hi"]
+    rng = np.random.default_rng(seed)
+    rows = []
+    for (scenario, true), part in frame.groupby(["scenario", "responder"], sort=True):
+        reference = {name: part[part["policy"] == name].drop_duplicates("seed")
+                     .set_index("seed")["steps"].astype(float) for name in ("sweep", "oracle")}
+        if reference["sweep"].empty or reference["oracle"].empty:
+            continue
+        for (policy, assumed), group in part.groupby(["policy", "assumed"], sort=True):
+            if policy in ("sweep", "oracle"):
+                continue
+            steps = group.drop_duplicates("seed").set_index("seed")["steps"].astype(float)
+            common = steps.index.intersection(reference["sweep"].index) \
+                .intersection(reference["oracle"].index)
+            if len(common) < 2:
+                continue
+            mine = steps[common].to_numpy()
+            sweep = reference["sweep"][common].to_numpy()
+            oracle = reference["oracle"][common].to_numpy()
+            picks = rng.integers(0, len(common), size=(resamples, len(common)))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                value = (sweep.mean() - mine.mean()) / (sweep.mean() - oracle.mean())
+                boot = (sweep[picks].mean(1) - mine[picks].mean(1)) / \
+                    (sweep[picks].mean(1) - oracle[picks].mean(1))
+            boot = boot[np.isfinite(boot)]
+            lo, hi = (np.percentile(boot, [2.5, 97.5]) if len(boot) else (np.nan, np.nan))
+            rows.append({"scenario": scenario, "policy": policy, "responder": true,
+                         "assumed": assumed, "episodes": len(common),
+                         "information_use": float(value), "lo": float(lo), "hi": float(hi)})
+    return pd.DataFrame(rows, columns=columns)
+
+
 def robustness_matrix(rows: pd.DataFrame, scenario: str, policy: str,
                       value: str = "success") -> pd.DataFrame:
     """The matrix of one policy on one scenario: true model (rows) x assumed model
@@ -296,7 +337,8 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike) -> dict[str, A
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tables: dict[str, pd.DataFrame] = {"table1": table1(frame), "table2": table2(frame),
-                                       "robustness": robustness(frame)}
+                                       "robustness": robustness(frame),
+                                       "information_use": information_use(frame)}
     for name, table in tables.items():
         table.to_csv(out / f"{name}.csv", index=False)
         (out / f"{name}.md").write_text(markdown_table(table) + "\n")
@@ -315,7 +357,9 @@ def as_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
     parts = []
     titles = {"table1": "Table 1 layout: success, steps, RObs",
               "table2": "Table 2 layout: POMCP configurations",
-              "robustness": "Robustness: true model x assumed model"}
+              "robustness": "Robustness: true model x assumed model",
+              "information_use": "Information use: (sweep - policy) / (sweep - oracle) steps, "
+                                 "paired episodes, 95% bootstrap interval"}
     for name, table in tables.items():
         parts.append(f"## {titles.get(name, name)}\n\n{markdown_table(table)}\n")
     return "\n".join(parts)

@@ -10,6 +10,7 @@ from click.testing import CliRunner
 from evaluation.cli import main
 from evaluation.experiment import Experiment
 from evaluation.reports import (
+    information_use,
     markdown_table,
     policy_labels,
     robustness,
@@ -148,7 +149,7 @@ def test_report_cli(fixture_store, tmp_path):
     as_json = CliRunner().invoke(main, ["report", str(path), "--out", str(tmp_path / "j"),
                                         "--json"])
     tables = json.loads(as_json.stdout)
-    assert set(tables) == {"table1", "table2", "robustness"}
+    assert set(tables) == {"table1", "table2", "robustness", "information_use"}
     empty = CliRunner().invoke(main, ["report", str(path), "--experiment", "nothing"])
     assert empty.exit_code == 1 and "no finished episodes" in empty.output
 
@@ -222,3 +223,34 @@ def test_replay_notices_a_changed_episode(fixture_store, tmp_path):
     from evaluation.replay import replay
     with pytest.raises(RuntimeError, match="differs from the stored episode"):
         replay(copy, f"fixture:{row['config_hash']}:{row['trial']}", tmp_path / "x.gif")
+
+
+def test_information_use_is_the_share_of_the_sweep_to_oracle_gap_on_paired_episodes():
+    rows = []
+    for seed in range(6):  # sweep 10 steps, oracle 4, the planner 7 or 5: closes 1/2 or 5/6
+        for policy, steps in (("sweep", 10), ("oracle", 4), ("pomcp", 7 if seed % 2 else 5)):
+            rows.append({"scenario": "s", "responder": "goal_seeker", "assumed": "goal_seeker",
+                         "policy": policy, "seed": seed, "steps": steps})
+    rows.append({"scenario": "s", "responder": "goal_seeker", "assumed": "goal_seeker",
+                 "policy": "pomcp", "seed": 99, "steps": 1})  # no sweep on this episode
+    table = information_use(pd.DataFrame(rows))
+    (row,) = table.itertuples()
+    assert row.policy == "pomcp" and row.episodes == 6
+    assert row.information_use == pytest.approx((10 - 6) / (10 - 4))
+    assert 0.5 - 1e-12 <= row.lo <= row.information_use <= row.hi <= 5 / 6 + 1e-12
+    assert information_use(pd.DataFrame(rows)).equals(table)  # a seeded bootstrap
+
+
+def test_information_use_on_a_store(fixture_store):
+    _, frame = fixture_store
+    table = information_use(frame)
+    assert set(table["policy"]) == {"pomcp(exploration=chES,simulations=40)",
+                                    "pomcp(belief=aF,exploration=dfES,simulations=40)"}
+    row = table[(table["responder"] == "goal_seeker") &
+                table["policy"].str.contains("chES")].iloc[0]
+    part = frame[frame["responder"] == "goal_seeker"]
+    mean = {p: part[part["policy"] == p].drop_duplicates("seed")["steps"].mean()
+            for p in ("sweep", "oracle", row["policy"])}
+    assert row["information_use"] == pytest.approx(
+        (mean["sweep"] - mean[row["policy"]]) / (mean["sweep"] - mean["oracle"]))
+    assert row["lo"] <= row["information_use"] <= row["hi"]
