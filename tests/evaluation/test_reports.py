@@ -162,7 +162,8 @@ def test_reproduce_table1_quick(tmp_path):
     assert "| chES 1000 " in result.stdout and "| dfES 100 " in result.stdout
     with ResultsStore(out) as store:
         frame = store.frame("table1-quick")
-    assert len(frame) == 20 * 9 * 2  # quick trials x policies x connectivities
+    assert len(frame) == 20 * 10 * 2  # quick trials x policies x connectivities
+    assert "## Information use" in result.stdout and "| chES 1000 " in result.stdout
     config = json.loads(frame["config"].iloc[0])
     assert config["scenario"]["preset"] == "small"
     assert (tmp_path / "t1-report" / "table1.md").exists()
