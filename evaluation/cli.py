@@ -344,7 +344,8 @@ def replay_cmd(results: str, key: str, out: str) -> None:
 
 
 @main.command("reproduce")
-@click.argument("name", type=click.Choice(["table1", "table2", "large", "robustness"]))
+@click.argument("name", type=click.Choice(["table1", "table2", "large", "robustness",
+                                           "building", "random64"]))
 @click.option("--quick", is_flag=True, help="Fewer trials, for a first look.")
 @click.option("--out", default=None, type=click.Path(dir_okay=False),
               help="The results store (default: NAME.sqlite, or NAME-quick.sqlite).")

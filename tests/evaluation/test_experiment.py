@@ -322,3 +322,11 @@ def test_local_workers_exit_when_their_parent_is_killed(tmp_path):
     for p in left:  # do not leave them behind for the rest of the suite
         os.kill(p, signal.SIGKILL)
     assert not left, f"workers {left} outlived their killed parent"
+
+
+@pytest.mark.parametrize("name", ["table1", "table2", "large", "robustness", "building",
+                                  "random64"])
+def test_every_shipped_experiment_is_valid(name):
+    for quick in (False, True):
+        exp = Experiment.shipped(name, quick=quick)
+        assert exp.tasks() and len({t.config_hash for t in exp.tasks()}) == len(exp.configs)
