@@ -90,7 +90,8 @@ class Lookahead(DronePolicy):
         tb = fm.tables
         drone = tb.step(belief.drone, action)
         in_range = np.flatnonzero(fm.in_range(drone))
-        candidates = [int(t) for t in tb.target_index if t in set(in_range.tolist())]
+        visible = set(in_range.tolist())
+        candidates = [int(t) for t in tb.target_index if int(t) in visible]
         out = []
         per_responder = [[-1, *in_range.tolist()]] * fm.n_responders
         for target in [-1, *candidates]:
