@@ -67,6 +67,7 @@ class PomdpPyPOMCP(DronePolicy):
 
 
 if pomdp_py is not None:
+    # each class spells out its hashing: a shared mixin breaks the Cython bases' copying
     class _State(pomdp_py.State):
         def __init__(self, drone: int, target: int, responders: tuple, found: bool) -> None:
             self.drone, self.target, self.responders, self.found = \
