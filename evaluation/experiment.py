@@ -340,12 +340,15 @@ class _MeaningCheck:
     def _models(self, scenarios: list[tuple[str, Scenario]]) -> list[list[Any]]:
         """Compile every model on every scenario; returns the teams whose models are sound."""
         teams = []
-        sizes = [n for n in self.data.get("n_responders", [1]) or []
-                 if isinstance(n, int) and not isinstance(n, bool)] \
-            if isinstance(self.data.get("n_responders", [1]), list) else []
-        for i, n in enumerate(sizes):
+        sizes = []
+        raw = self.data.get("n_responders", [1])
+        for i, n in enumerate(raw if isinstance(raw, list) else []):
+            if isinstance(n, bool) or not isinstance(n, int):
+                continue  # the schema's to report
             if n < 1:
                 self.found.append(f"n_responders[{i}] = {n}: must be at least 1")
+            else:
+                sizes.append(n)
         for i, entry in self._entries("responders"):
             team = entry if isinstance(entry, list) else [entry]
             if not team:
@@ -359,7 +362,7 @@ class _MeaningCheck:
             if sound and isinstance(entry, list):
                 teams.append(list(entry))
             elif sound:
-                teams += [[entry] * n for n in sizes if n >= 1]
+                teams += [[entry] * n for n in sizes]
         for i, entry in self._entries("assumed"):
             if entry is False:
                 self.found.append(f"assumed[{i}] = false: use true (the true models) or a "

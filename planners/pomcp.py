@@ -326,14 +326,14 @@ class POMCPPlanner(DronePolicy):
         self._in_range = np.zeros(tb.n_nodes, dtype=np.bool_)
         self._touched = np.zeros(max(codes), dtype=np.int64)
         self._work = np.zeros(max(codes))
-        rollout = 2 if cfg.exploration == "chES" else 1  # chES's rollouts carry a belief
+        # chES's rollouts carry a belief, alternating between two halves of one buffer
+        carries = cfg.exploration == "chES"
+        halves, size = (2, 2 * self._reserve) if carries else (1, 1)
         self._rollout_beliefs = (
-            np.zeros((rollout, n_targets)),
-            np.zeros((rollout, fm.n_responders, n_targets + 1), dtype=np.int64),
-            np.zeros((rollout, fm.n_responders), dtype=np.int64),
-            np.zeros(rollout * self._reserve if rollout == 2 else 1, dtype=np.int64),
-            np.zeros(rollout * self._reserve if rollout == 2 else 1),
-            np.zeros(1, dtype=np.int64))
+            np.zeros((halves, n_targets)),
+            np.zeros((halves, fm.n_responders, n_targets + 1), dtype=np.int64),
+            np.zeros((halves, fm.n_responders), dtype=np.int64),
+            np.zeros(size, dtype=np.int64), np.zeros(size), np.zeros(1, dtype=np.int64))
 
     def _search_tables(self) -> dict[str, Any]:
         fm = self.belief.fm

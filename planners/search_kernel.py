@@ -332,19 +332,23 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
             drone = action_next[drone, action]
             n_steps += 1
             any_seen = False
-            for r in range(n_responders):
-                row = row_base[r] + (resp[r, 0] * mode_stride + resp[r, 1]) * n_nodes \
-                    + resp[r, 2]
-                rng, u = _xorshift(rng)
-                s = 0
-                while s < n_slots - 1 and (cum2[row, s] <= u or prob2[row, s] == 0.0):
-                    s += 1
-                while prob2[row, s] == 0.0:
-                    s -= 1
-                j = next_node2[row, s]
-                resp[r, 1] = next_mode2[row, s]
-                resp[r, 2] = j
-                seen[r] = -1
+            target_seen = -1
+            for r in range(n_responders + 1):  # each responder moves, then all are looked for
+                if r < n_responders:
+                    row = row_base[r] + (resp[r, 0] * mode_stride + resp[r, 1]) * n_nodes \
+                        + resp[r, 2]
+                    rng, u = _xorshift(rng)
+                    s = 0
+                    while s < n_slots - 1 and (cum2[row, s] <= u or prob2[row, s] == 0.0):
+                        s += 1
+                    while prob2[row, s] == 0.0:
+                        s -= 1
+                    j = next_node2[row, s]
+                    resp[r, 1] = next_mode2[row, s]
+                    resp[r, 2] = j
+                    seen[r] = -1
+                else:  # the last one looked for is the target
+                    j = target_node
                 hit = j == drone
                 if not range0:
                     hit = False
@@ -355,20 +359,11 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 if hit and not sensor_exact:
                     rng, u = _xorshift(rng)
                     hit = u < p_detect
-                if hit:
+                if hit and r < n_responders:
                     seen[r] = j
                     any_seen = True
-            hit = target_node == drone
-            if not range0:
-                hit = False
-                for b in range(ball_start[drone], ball_start[drone + 1]):
-                    if ball_nodes[b] == target_node:
-                        hit = True
-                        break
-            if hit and not sensor_exact:
-                rng, u = _xorshift(rng)
-                hit = u < p_detect
-            target_seen = target_node if hit else -1
+                elif hit:
+                    target_seen = j
             reward = (observe_bonus if any_seen else 0.0) + step_reward
             found = drone == target_node
             hit_target |= found
