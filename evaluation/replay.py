@@ -18,11 +18,10 @@ from matplotlib.patches import Patch
 from PIL import Image
 
 from airsar_marl import Scenario, SearchRescueEnv, render
-from evaluation.episode import run_episode
 from evaluation.experiment import EpisodeTask, load_scenario
+from evaluation.runner import play_task
 from evaluation.store import ResultsStore, policy_label, scenario_label
 from planners.drone_policy import DronePolicy
-from planners.policy_registry import make_policy
 
 
 def belief_heatmap(policy: DronePolicy, n_nodes: int) -> np.ndarray | None:
@@ -129,19 +128,10 @@ def episode_title(task: EpisodeTask) -> str:
 
 def replay_frames(task: EpisodeTask, stored: list[list[int]] | None = None) -> list[np.ndarray]:
     """RGB frames of the episode, one per step (and one after the reset)."""
-    config = task.config
-    scenario = load_scenario(config["scenario"])
-    params = {k: v for k, v in config["policy"].items() if k != "name"}
-    policy = make_policy(config["policy"]["name"], **params)
-    drawer = FrameDrawer(scenario, episode_title(task))
+    drawer = FrameDrawer(load_scenario(task.config["scenario"]), episode_title(task))
     frames: list[np.ndarray] = []
     try:
-        result = run_episode(scenario, policy, config["responders"], seed=task.seed,
-                             assumed_models=config["assumed"],
-                             sensor_range=config["sensor_range"],
-                             detection_prob=config["detection_prob"],
-                             max_steps=config["max_steps"],
-                             on_step=lambda env, pol: frames.append(drawer.draw(env, pol)))
+        result = play_task(task, on_step=lambda env, pol: frames.append(drawer.draw(env, pol)))
     finally:
         drawer.close()
     if stored is not None and [list(s) for s in result.trajectory] != stored:

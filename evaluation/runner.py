@@ -21,12 +21,29 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import airsar_marl
-from evaluation.episode import run_episode
+from airsar_marl import SearchRescueEnv
+from evaluation.episode import EpisodeResult, run_episode
 from evaluation.experiment import EpisodeTask, Experiment, load_scenario
 from evaluation.store import ResultsStore
+from planners.drone_policy import DronePolicy
 from planners.policy_registry import make_policy
 
 BACKENDS = ("serial", "local", "ray")
+
+
+def play_task(task: EpisodeTask,
+              on_step: Callable[[SearchRescueEnv, DronePolicy], None] | None = None
+              ) -> EpisodeResult:
+    """Play the episode a task names, as its configuration says (``on_step`` as in
+    :func:`evaluation.episode.run_episode`)."""
+    config = task.config
+    params = {k: v for k, v in config["policy"].items() if k != "name"}
+    return run_episode(load_scenario(config["scenario"]),
+                       make_policy(config["policy"]["name"], **params), config["responders"],
+                       seed=task.seed, assumed_models=config["assumed"],
+                       sensor_range=config["sensor_range"],
+                       detection_prob=config["detection_prob"], max_steps=config["max_steps"],
+                       on_step=on_step)
 
 
 def run_task(task: EpisodeTask) -> dict[str, Any]:
@@ -35,16 +52,9 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
                            "trial": task.trial, "config": task.config, "seed": task.seed,
                            "version": airsar_marl.__version__}
     try:
-        config = task.config
-        scenario = load_scenario(config["scenario"])
-        params = {k: v for k, v in config["policy"].items() if k != "name"}
-        policy = make_policy(config["policy"]["name"], **params)
-        result = run_episode(scenario, policy, config["responders"], seed=task.seed,
-                             assumed_models=config["assumed"],
-                             sensor_range=config["sensor_range"],
-                             detection_prob=config["detection_prob"],
-                             max_steps=config["max_steps"])
-        sims = params.get("simulations", 1000) if config["policy"]["name"] == "pomcp" and \
+        result = play_task(task)
+        params = task.config["policy"]
+        sims = params.get("simulations", 1000) if params["name"] == "pomcp" and \
             params.get("time_budget_ms") is None else None
         row.update(status="ok", success=result.success, steps=result.steps, robs=result.robs,
                    total_reward=result.total_reward, plan_ms_per_step=result.plan_ms_per_step,
