@@ -201,7 +201,7 @@ PLANNER_CASES = [
 ]
 
 
-def bench_planner(episodes: int = 10, max_decisions: int = 30) -> list[dict[str, object]]:
+def bench_planner(episodes: int = 30, max_decisions: int = 30) -> list[dict[str, object]]:
     """Medians over every decision of each case: ms per decision (the belief update
     included), simulations/s end to end, and ns per simulated step (tree and rollout)."""
     scenarios = {name: make_scenario(name) for name in {c[1] for c in PLANNER_CASES}}

@@ -542,7 +542,9 @@ def bench_beliefs_cmd(episodes: int, steps: int, as_json: bool) -> None:
 
 
 @bench.command("planner")
-@click.option("--episodes", default=10, show_default=True, type=click.IntRange(min=1))
+@click.option("--episodes", default=30, show_default=True, type=click.IntRange(min=1),
+              help="Episodes per case: a decision's cost follows the belief's size, which "
+                   "varies with the episode, so fewer episodes give noisier medians.")
 @click.option("--decisions", default=30, show_default=True, type=click.IntRange(min=1),
               help="At most this many decisions per episode are timed.")
 @click.option("--no-compile", is_flag=True, help="Skip the cold/warm compile measurement.")

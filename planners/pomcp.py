@@ -200,6 +200,10 @@ class _Tree:
         # (parent, drone node, target seen, responders seen)
         self.node_full = np.zeros(nodes, dtype=np.int64)
         self.node_step = np.zeros((nodes, 3 + n_responders), dtype=np.int64)
+        # a node's one-step prediction (before any observation), shared by its children
+        self.pred_w = np.zeros((nodes, n_targets))
+        self.pred_start = np.zeros((nodes, n_responders), dtype=np.int64)
+        self.pred_koff = np.zeros((nodes, n_responders, n_targets + 1), dtype=np.int64)
         capacity = pool_capacity if beliefs else 1
         self.pool_codes = np.zeros(capacity, dtype=np.int64)
         self.pool_probs = np.zeros(capacity)
@@ -243,7 +247,8 @@ class _Tree:
 
     def belief_arrays(self) -> tuple[np.ndarray, ...]:
         return (self.node_w, self.node_h, self.node_start, self.node_koff, self.pool_codes,
-                self.pool_probs, self.node_full, self.node_step)
+                self.pool_probs, self.node_full, self.node_step, self.pred_w, self.pred_start,
+                self.pred_koff)
 
     def child(self, action: int, obs_code: int) -> int:
         """The history node after ``action`` and observation ``obs_code`` from the root."""
@@ -313,7 +318,7 @@ class POMCPPlanner(DronePolicy):
         self._reserve = sum(min(n_targets * codes[r], cfg.n_states * c.n_slots)
                             if cfg.n_states else n_targets * codes[r]
                             for r, c in enumerate(fm.compiled))
-        pool = max(1 << 16, 2 * self._reserve) if cfg.tree_beliefs else 1
+        pool = max(1 << 16, 4 * self._reserve) if cfg.tree_beliefs else 1
         shape = (max_h, tb.n_actions, n_targets, fm.n_responders, cfg.tree_beliefs)
         if self._trees is None or self._tree_shape != shape:
             self._trees = tuple(_Tree(*shape, pool) for _ in range(2))

@@ -207,7 +207,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            entropy_weight,
            n_states,
            node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full, node_step,
-           pool_used, pool_reserve, scratch, in_range, touched, work,
+           pred_w, pred_start, pred_koff, pool_used, pool_reserve, scratch, in_range, touched,
+           work,
            roll_w, roll_koff, roll_start, roll_codes, roll_probs, roll_used,
            action_next, action_mask, target_index, target_dist, next_hop, n_nodes, n_modes,
            ball_start, ball_nodes, p_detect, rng_state, cum2, prob2, next_node2, next_mode2,
@@ -218,7 +219,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     ``bonus_mode`` (an entropy strategy) or a belief-driven rollout, every new history node gets
     its belief (the parent's, updated with the action and observation) in the pool; where only
     its target weights are read (``lazy``), it gets those, and its whole belief once it has a
-    child (``node_full``; ``node_step`` keeps the step that made each node).
+    child (``node_full`` bit 1; ``node_step`` keeps the step that made each node). A node's
+    one-step prediction, shared by all its children, is kept at ``pred_*`` (bit 2).
     Every simulated step earns ``step_reward`` (plus ``observe_bonus`` for a responder seen),
     finding the target ``find_reward``, and a simulation that reaches ``max_depth`` without it
     ``fail_reward``: the paper's objective is (0, 1, 0) discounted; planning for a deadline,
@@ -254,7 +256,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
         if counters[0] + 1 >= max_h or counters[1] + n_actions >= max_q:
             status = 1
             break
-        if use_beliefs and pool_used[0] + pool_reserve > pool_codes.shape[0]:
+        # a simulation appends at most two beliefs: a node's prediction and its child's
+        if use_beliefs and pool_used[0] + 2 * pool_reserve > pool_codes.shape[0]:
             status = 2
             break
         e = (sample_offset + sim) % sample_targets.shape[0]
@@ -438,13 +441,14 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 h_sibling[child] = q_child[q]
                 q_child[q] = child
                 if lazy:
-                    if node_full[h] == 0:  # h has its first child: h's whole belief now
+                    if not node_full[h] & 1:  # h has its first child: h's whole belief now
                         expand_belief(node_step[h, 0], h, node_step[h, 1], node_step[h, 3:],
                                       node_step[h, 2], target_index, prob2, next_node2,
                                       next_mode2, mode_stride, n_nodes, n_modes, ball_start,
                                       ball_nodes, p_detect, n_states, want_bh, scratch,
                                       in_range, touched, work, node_w, node_h, node_start,
-                                      node_koff, pool_codes, pool_probs, pool_used)
+                                      node_koff, node_full, pred_w, pred_start, pred_koff,
+                                      pool_codes, pool_probs, pool_used)
                         node_full[h] = 1
                     node_h[child, 0] = weights_into(
                         node_w[h], node_koff[h], node_start[h], pool_codes, pool_probs, drone,
@@ -462,7 +466,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                                   next_node2, next_mode2, mode_stride, n_nodes, n_modes,
                                   ball_start, ball_nodes, p_detect, n_states, want_bh, scratch,
                                   in_range, touched, work, node_w, node_h, node_start,
-                                  node_koff, pool_codes, pool_probs, pool_used)
+                                  node_koff, node_full, pred_w, pred_start, pred_koff,
+                                  pool_codes, pool_probs, pool_used)
                     node_full[child] = 1
             # entropy bonuses in the tree, on the belief of the node the step leads to
             last_tree_step = h_first_q[child] < 0 or depth >= max_depth
@@ -490,15 +495,31 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
 
 
 @njit(cache=True)
+def _copy_belief(koff, start, codes, probs, out_koff, out_start, out_codes, out_probs,
+                 out_used):
+    """Append one stored belief's states to another pool."""
+    for r in range(start.shape[0]):
+        n = koff[r, koff.shape[1] - 1]
+        dest = out_used[0]
+        out_start[r] = dest
+        out_koff[r, :] = koff[r, :]
+        out_codes[dest:dest + n] = codes[start[r]:start[r] + n]
+        out_probs[dest:dest + n] = probs[start[r]:start[r] + n]
+        out_used[0] = dest + n
+
+
+@njit(cache=True)
 def copy_subtree(root, h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child,
                  n_actions, out_h_visits, out_h_first_q, out_h_obs, out_h_sibling,
                  out_q_visits, out_q_value, out_q_child, counters, copy_beliefs,
                  node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full,
-                 node_step, out_node_w, out_node_h, out_node_start, out_node_koff,
-                 out_pool_codes, out_pool_probs, out_node_full, out_node_step, out_pool_used):
+                 node_step, pred_w, pred_start, pred_koff, out_node_w, out_node_h,
+                 out_node_start, out_node_koff, out_pool_codes, out_pool_probs, out_node_full,
+                 out_node_step, out_pred_w, out_pred_start, out_pred_koff, out_pool_used):
     """Copy the subtree under history node ``root`` (and, with ``copy_beliefs``, the nodes'
     beliefs: weights and entropies, whole beliefs where a node has one, the step that made a
-    node) into the ``out_`` arrays, root at 0: subtree reuse after a real step.
+    node, its prediction where it has one) into the ``out_`` arrays, root at 0: subtree reuse
+    after a real step.
     ``counters`` receives the new node counts."""
     stack = np.empty(h_visits.shape[0], dtype=np.int64)
     new_of = np.full(h_visits.shape[0], -1, dtype=np.int64)
@@ -508,7 +529,6 @@ def copy_subtree(root, h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value,
     out_pool_used[0] = 0
     stack[0] = root
     top = 1
-    n_responders = node_start.shape[1]
     while top > 0:
         top -= 1
         old = stack[top]
@@ -518,19 +538,19 @@ def copy_subtree(root, h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value,
         if copy_beliefs:
             out_node_w[new, :] = node_w[old, :]
             out_node_h[new, :] = node_h[old, :]
-            out_node_full[new] = node_full[old]
+            # the new root's belief is the drone's own, so its prediction is made again
+            out_node_full[new] = node_full[old] if old != root else node_full[old] & 1
             out_node_step[new, :] = node_step[old, :]
             out_node_step[new, 0] = new_of[node_step[old, 0]] if old != root else -1
-        if copy_beliefs and node_full[old]:
-            for r in range(n_responders):
-                start = node_start[old, r]
-                n = node_koff[old, r, node_koff.shape[2] - 1]
-                dest = out_pool_used[0]
-                out_node_start[new, r] = dest
-                out_node_koff[new, r, :] = node_koff[old, r, :]
-                out_pool_codes[dest:dest + n] = pool_codes[start:start + n]
-                out_pool_probs[dest:dest + n] = pool_probs[start:start + n]
-                out_pool_used[0] = dest + n
+            if node_full[old] & 1:
+                _copy_belief(node_koff[old], node_start[old], pool_codes, pool_probs,
+                             out_node_koff[new], out_node_start[new], out_pool_codes,
+                             out_pool_probs, out_pool_used)
+            if out_node_full[new] & 2:
+                out_pred_w[new, :] = pred_w[old, :]
+                _copy_belief(pred_koff[old], pred_start[old], pool_codes, pool_probs,
+                             out_pred_koff[new], out_pred_start[new], out_pool_codes,
+                             out_pool_probs, out_pool_used)
         if h_first_q[old] < 0:
             out_h_first_q[new] = -1
             continue

@@ -4,7 +4,8 @@ weights stored once, when the node is created.
 
 Node ``h`` keeps target weights ``node_w[h]``, entropies ``node_h[h] = (gH, bH)`` and, per
 responder ``r``, its states in ``pool_codes/pool_probs[node_start[h, r] + node_koff[h, r, k] :
-... node_koff[h, r, k + 1]]`` for each target ``k``.
+... node_koff[h, r, k + 1]]`` for each target ``k``; its one-step prediction, once a child
+needs it, likewise at ``pred_w``, ``pred_start`` and ``pred_koff``.
 """
 
 from __future__ import annotations
@@ -38,17 +39,138 @@ def _div(c, n, inv_n):
 def expand_belief(parent, child, drone, seen, target_seen, target_index, prob2, next_node2,
                   next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
                   n_states, want_bh, scratch, in_range, touched, work, node_w, node_h,
-                  node_start, node_koff, pool_codes, pool_probs, pool_used):
-    """A new tree node's belief: its parent's, updated once with the step's observation, and
-    appended to the pool with its entropies."""
-    gh, bh = update_into(
-        node_w[parent], node_koff[parent], node_start[parent], pool_codes, pool_probs, drone,
-        seen, target_seen, target_index, prob2, next_node2, next_mode2, mode_stride, n_nodes,
-        n_modes, ball_start, ball_nodes, p_detect, n_states, want_bh, scratch, in_range,
-        touched, work, node_w[child], node_koff[child], node_start[child], pool_codes,
-        pool_probs, pool_used)
+                  node_start, node_koff, node_full, pred_w, pred_start, pred_koff, pool_codes,
+                  pool_probs, pool_used):
+    """A new tree node's belief: its parent's, predicted one step, weighted by the step's
+    observation, normalised (and truncated), appended to the pool with its entropies. The
+    parent's prediction is the same for every action and observation, so it is computed
+    once, at the parent's first such child, and kept in the pool (``node_full`` bit 2).
+    aF's truncation keeps its most probable states, which rounding may reorder where two tie:
+    there the update is the filter's own, in one pass, so the tree keeps what the drone would."""
+    if n_states > 0:
+        gh, bh = update_into(
+            node_w[parent], node_koff[parent], node_start[parent], pool_codes, pool_probs,
+            drone, seen, target_seen, target_index, prob2, next_node2, next_mode2,
+            mode_stride, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
+            want_bh, scratch, in_range, touched, work, node_w[child], node_koff[child],
+            node_start[child], pool_codes, pool_probs, pool_used)
+        node_h[child, 0] = gh
+        node_h[child, 1] = bh
+        return
+    if not node_full[parent] & 2:
+        predict_into(node_w[parent], node_koff[parent], node_start[parent], pool_codes,
+                     pool_probs, target_index, prob2, next_node2, next_mode2, mode_stride,
+                     n_nodes, n_modes, scratch, in_range, touched, work, pred_w[parent],
+                     pred_koff[parent], pred_start[parent], pool_codes, pool_probs, pool_used)
+        node_full[parent] |= 2
+    gh, bh = observe_into(
+        pred_w[parent], pred_koff[parent], pred_start[parent], pool_codes, pool_probs, drone,
+        seen, target_seen, target_index, n_nodes, ball_start, ball_nodes, p_detect, n_states,
+        want_bh, in_range, touched, work, node_w[child], node_koff[child], node_start[child],
+        pool_codes, pool_probs, pool_used)
     node_h[child, 0] = gh
     node_h[child, 1] = bh
+
+
+@njit(cache=True, inline="always")
+def _reweigh(w, koff, start, codes, probs, seen, n_nodes, in_range, p_detect, out_w,
+             out_koff, out_start, out_codes, out_probs, at):
+    """A predicted belief weighted by whether each responder was seen, normalised per target
+    (what ``_propagate`` does with evidence, on states already moved). Returns the next free
+    position."""
+    n_targets = w.shape[0]
+    inv_nodes = 1.0 / n_nodes
+    for k in range(n_targets):
+        out_w[k] = w[k]
+    for r in range(koff.shape[0]):
+        out_start[r] = at
+        seen_r = seen[r]
+        for k in range(n_targets):
+            out_koff[r, k] = at - out_start[r]
+            if not w[k] > 0.0:
+                out_w[k] *= 0.0
+                continue
+            first = at
+            z = 0.0
+            for e in range(start[r] + koff[r, k], start[r] + koff[r, k + 1]):
+                c = codes[e]
+                j = c - _div(c, n_nodes, inv_nodes) * n_nodes
+                if seen_r >= 0:
+                    if j != seen_r:
+                        continue
+                    mass = probs[e] * p_detect
+                elif in_range[j]:
+                    mass = probs[e] * (1.0 - p_detect)
+                else:
+                    mass = probs[e]
+                if mass == 0.0:
+                    continue
+                out_codes[at] = c
+                out_probs[at] = mass
+                z += mass
+                at += 1
+            for e in range(first, at):
+                out_probs[e] /= z
+            out_w[k] *= z
+        out_koff[r, n_targets] = at - out_start[r]
+    return at
+
+
+@njit(cache=True, inline="always")
+def _observe_target(out_w, target_seen, target_index, in_range, p_detect):
+    """The target weights times the likelihood of what the drone saw of the target."""
+    for k in range(out_w.shape[0]):
+        t = target_index[k]
+        if target_seen >= 0:
+            out_w[k] *= p_detect if t == target_seen else 0.0
+        elif in_range[t]:
+            out_w[k] *= 1.0 - p_detect
+
+
+@njit(cache=True)
+def predict_into(w, koff, start, codes, probs, target_index, prob2, next_node2, next_mode2,
+                 mode_stride, n_nodes, n_modes, scratch, in_range, touched, work, out_w,
+                 out_koff, out_start, out_codes, out_probs, out_used):
+    """A belief's prediction one step on, before any observation, appended to the pool at
+    ``out_used[0]`` (layout as ``update_into``'s): the update of a sensor that sees nothing."""
+    blind_start = np.zeros(2, dtype=np.int64)
+    blind_nodes = np.empty(0, dtype=np.int64)
+    unseen = np.full(koff.shape[0], -1, dtype=np.int64)
+    update_into(w, koff, start, codes, probs, 0, unseen, -1, target_index, prob2, next_node2,
+                next_mode2, mode_stride, n_nodes, n_modes, blind_start, blind_nodes, 1.0, 0,
+                False, scratch, in_range, touched, work, out_w, out_koff, out_start,
+                out_codes, out_probs, out_used)
+
+
+@njit(cache=True)
+def observe_into(w, koff, start, codes, probs, drone, seen, target_seen, target_index,
+                 n_nodes, ball_start, ball_nodes, p_detect, n_states, want_bh, in_range,
+                 touched, work, out_w, out_koff, out_start, out_codes, out_probs, out_used):
+    """``update_into`` from a belief already predicted: weighted by the observation,
+    normalised, appended, with its entropies (and aF's truncation)."""
+    for e in range(ball_start[drone], ball_start[drone + 1]):
+        in_range[ball_nodes[e]] = True
+    base = out_used[0]
+    at = _reweigh(w, koff, start, codes, probs, seen, n_nodes, in_range, p_detect, out_w,
+                  out_koff, out_start, out_codes, out_probs, base)
+    _observe_target(out_w, target_seen, target_index, in_range, p_detect)
+    total = out_w.sum()
+    for e in range(ball_start[drone], ball_start[drone + 1]):
+        in_range[ball_nodes[e]] = False
+    if not total > 0.0:  # impossible: the prediction alone
+        at = base
+        for r in range(koff.shape[0]):
+            out_start[r] = at
+            n = koff[r, koff.shape[1] - 1]
+            out_codes[at:at + n] = codes[start[r]:start[r] + n]
+            out_probs[at:at + n] = probs[start[r]:start[r] + n]
+            out_koff[r, :] = koff[r, :]
+            at += n
+        out_w[:] = w
+        total = out_w.sum()
+    out_used[0] = at
+    return _conclude(w, total, want_bh, n_states, touched, work, out_w, out_koff, out_start,
+                     out_codes, out_probs, out_used)
 
 
 @njit(cache=True)
@@ -158,17 +280,23 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                 out_w[k] *= z
             out_koff[r, n_targets] = at - out_start[r]
         if evidence:
-            for k in range(n_targets):
-                t = target_index[k]
-                if target_seen >= 0:
-                    out_w[k] *= p_detect if t == target_seen else 0.0
-                elif in_range[t]:
-                    out_w[k] *= 1.0 - p_detect
+            _observe_target(out_w, target_seen, target_index, in_range, p_detect)
         total = out_w.sum()
         if total > 0.0:
             break
     for e in range(ball_start[drone], ball_start[drone + 1]):
         in_range[ball_nodes[e]] = False
+    out_used[0] = at
+    return _conclude(w, total, want_bh, n_states, touched, work, out_w, out_koff, out_start,
+                     out_codes, out_probs, out_used)
+
+
+@njit(cache=True, inline="always")
+def _conclude(w, total, want_bh, n_states, touched, work, out_w, out_koff, out_start,
+              out_codes, out_probs, out_used):
+    """A just-written belief's weights normalised by ``total`` (``w`` kept when nothing is
+    left), its entropies taken and (``n_states`` > 0) aF's truncation applied."""
+    n_targets = out_w.shape[0]
     if total > 0.0:
         out_w /= total
     else:
@@ -177,7 +305,7 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
     b_entropy = 0.0
     if want_bh:
         conditional = 0.0
-        for r in range(n_responders):
+        for r in range(out_koff.shape[0]):
             for k in range(n_targets):
                 if out_w[k] > 0.0:
                     seg = 0.0
@@ -188,7 +316,6 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                             seg -= x * np.log(x)
                     conditional += out_w[k] * seg
         b_entropy = g_entropy + conditional
-    out_used[0] = at
     if n_states > 0:
         _truncate_in_place(out_w, out_koff, out_start, out_codes, out_probs, out_used,
                            n_states, touched, work)

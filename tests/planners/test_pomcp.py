@@ -334,11 +334,16 @@ def test_lazy_node_weights_equal_the_full_update(scenario):
                         False, planner._scratch.copy(), planner._in_range.copy(),
                         planner._touched.copy(), planner._work.copy(), out_w, out_koff[0:1],
                         out_start, out_codes, out_probs, used)
-        if tree.node_full[h]:
-            assert np.array_equal(tree.node_w[h], out_w)
+        np.testing.assert_allclose(tree.node_w[h], out_w, rtol=1e-12, atol=1e-15)
+        if tree.node_full[h]:  # made from its parent's shared prediction: the same states
+            start = int(tree.node_start[h, 0])
+            n = int(tree.node_koff[h, 0, -1])
+            assert np.array_equal(tree.node_koff[h, 0], out_koff[0])
+            assert np.array_equal(tree.pool_codes[start:start + n], out_codes[:n])
+            np.testing.assert_allclose(tree.pool_probs[start:start + n], out_probs[:n],
+                                       rtol=1e-12, atol=1e-15)
         else:
             lazy += 1
-            np.testing.assert_allclose(tree.node_w[h], out_w, rtol=1e-12, atol=1e-15)
             assert tree.node_h[h, 0] == pytest.approx(-np.sum(out_w[out_w > 0] *
                                                               np.log(out_w[out_w > 0])))
         compared += 1

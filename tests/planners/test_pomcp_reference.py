@@ -4,12 +4,15 @@ decision, where the random stream is unchanged.
 ``data/pomcp_reference.json`` was recorded once with the kernel as of the commit that added it
 (before the search loop was restructured for speed): for each configuration, one episode with
 a fixed seed, and at every decision the root's visit counts and values and the tree's size.
-Optimisations must reproduce it exactly; a change that alters the random stream or the
-arithmetic on purpose must say so and re-record it. The two cases marked ``recorded_with`` were
-re-recorded when new tree nodes of cF beliefs with a range-0 sensor began to get their target
-weights alone (from the complement of the drone's cell's mass: exact, up to rounding, which can
-flip a tie between equally probable candidates); ``test_pomcp.py``'s
-``test_lazy_node_weights_equal_the_full_update`` checks those weights against the full update.
+Optimisations must reproduce its visit counts and tree sizes exactly, and its values up to
+rounding (a node's prediction, shared by its children, sums in another order than the one-pass
+update); a change that alters the random stream or the arithmetic on purpose must say so and
+re-record it. The two cases marked ``recorded_with`` were re-recorded where rounding flips a tie
+between equally probable candidates, so the episode itself changes: when new tree nodes of cF
+beliefs with a range-0 sensor began to get their target weights alone (from the complement of
+the drone's cell's mass), and (``large``) when children began to share their parent's
+prediction. ``test_pomcp.py``'s ``test_lazy_node_weights_equal_the_full_update`` checks both
+against the one-pass update.
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ def test_decisions_equal_the_reference_kernel(case):
     assert len(decisions) == len(case["decisions"])
     for step, (got, want) in enumerate(zip(decisions, case["decisions"], strict=True)):
         assert got["root_visits"] == want["root_visits"], step
-        assert got["root_values"] == want["root_values"], step
+        assert got["root_values"] == pytest.approx(want["root_values"], rel=1e-12, abs=1e-15), \
+            step
         assert (got["tree_nodes"], got["action_nodes"]) == \
             (want["tree_nodes"], want["action_nodes"]), step
