@@ -141,12 +141,45 @@ def _backend_options(default: str | None):
     return wrap
 
 
+def _policy_asked(policy_name: str) -> str:
+    """``run``'s policy: POMCP options alone ask for POMCP, --lookahead-depth alone for the
+    lookahead; options of another policy than the one named are an error."""
+    ctx = click.get_current_context()
+    default = click.core.ParameterSource.DEFAULT
+    options = {"pomcp": [name for name in _POMCP_OPTIONS
+                         if ctx.get_parameter_source(name) != default],
+               "lookahead": ["lookahead_depth"]
+               if ctx.get_parameter_source("lookahead_depth") != default else []}
+    asked = [name for name, given in options.items() if given]
+    if ctx.get_parameter_source("policy_name") == default:
+        if len(asked) > 1:
+            flags = ", ".join("--" + o.replace("_", "-") for n in asked for o in options[n])
+            raise click.UsageError(f"{flags}: options of different policies "
+                                   f"({', '.join(asked)}); name one with --policy")
+        return asked[0] if asked else policy_name
+    for name in asked:
+        if name != policy_name:
+            flags = ", ".join("--" + o.replace("_", "-") for o in options[name])
+            raise click.UsageError(f"{flags}: options of --policy {name}, not --policy "
+                                   f"{policy_name}")
+    return policy_name
+
+
+#: ``run``'s options that configure POMCP
+_POMCP_OPTIONS = ("sims", "depth", "objective", "leaf", "ucb_c", "strategy", "entropy",
+                  "rollout", "rollout_action", "belief", "n_states", "time_budget_ms")
+
+
 @main.command("run")
 @click.option("--scenario", default="small", show_default=True,
               help="A preset (small, large, cross, building, random64) or a map file.")
-@click.option("--policy", "policy_name", default="pomcp", show_default=True,
-              type=click.Choice(["pomcp", "lookahead", "sweep", "greedy", "follow", "oracle"]),
-              help="The drone policy: the POMCP planner, the belief lookahead or a baseline.")
+@click.option("--policy", "policy_name", default="recommended", show_default=True,
+              type=click.Choice(["recommended", "pomcp", "lookahead", "sweep", "greedy",
+                                 "follow", "oracle"]),
+              help="The drone policy: the strongest configuration measured for the scenario "
+                   "(recommended), the POMCP planner (the paper's configuration unless its "
+                   "options say otherwise), the belief lookahead or a baseline. POMCP options "
+                   "without --policy run POMCP.")
 @click.option("--lookahead-depth", default=2, show_default=True, type=click.IntRange(1, 3),
               help="Moves of exact expectimax, for --policy lookahead.")
 @click.option("--sims", default=1000, show_default=True, type=click.IntRange(min=1),
@@ -204,14 +237,19 @@ def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int,
             as_json: bool) -> None:
     """Evaluate one drone policy against one responder model.
 
-    POMCP options (--sims ... --time-budget-ms) apply to --policy pomcp only. Episodes run
+    With no policy named, the recommended configuration for the scenario's size runs (see the
+    README's recommended settings); POMCP options (--sims ... --time-budget-ms) ask for POMCP,
+    with the paper's configuration where they are silent, and --lookahead-depth for the
+    lookahead. Episodes run
     serially by default, on local processes (--workers) or on Ray (--backend ray); with --out
     they are stored (and resumed) like a sweep's. Exits with status 1 when an episode ended in
     error."""
-    from evaluation.experiment import Experiment, ExperimentError
+    from evaluation.experiment import Experiment, ExperimentError, load_scenario
     from evaluation.reports import wilson
     from evaluation.store import ResultsStore
+    from planners import EpisodeSetup, recommended_config
 
+    policy_name = _policy_asked(policy_name)
     policy: dict = {"name": policy_name}
     if policy_name == "lookahead":
         policy["depth"] = lookahead_depth
@@ -270,12 +308,19 @@ def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int,
         "sims_per_s": None if frame["sims_per_s"].isna().all() else
         float(frame["sims_per_s"].mean()),
     }
+    if policy_name == "recommended":
+        chosen, params = recommended_config(EpisodeSetup(
+            load_scenario(config["scenario"]), tuple(config["assumed"]),
+            sensor_range=sensor_range, detection_prob=detection_prob))
+        summary["planner"] = {"chosen": chosen, **params}
     if as_json:
         click.echo(json.dumps(summary))
     else:
         label = {"pomcp": f"pomcp {strategy}/{rollout}/{rollout_action}/{belief} {sims} sims",
-                 "lookahead": f"lookahead depth {lookahead_depth}"}.get(policy_name,
-                                                                        policy_name)
+                 "lookahead": f"lookahead depth {lookahead_depth}",
+                 "recommended": "recommended: " + " ".join(
+                     f"{v}" if k == "chosen" else f"{k}={v}"
+                     for k, v in summary["planner"].items())}.get(policy_name, policy_name)
         _print_run_table(summary, label)
     if errors:
         sys.exit(1)

@@ -13,6 +13,7 @@ from planners.lookahead import Lookahead
 from planners.particles import ParticleBelief
 from planners.policy_registry import POLICIES, make_policy
 from planners.pomcp import POMCPConfig, POMCPPlanner
+from planners.recommended import Recommended, recommended_config
 from planners.tour_value import TourValue, tour_value
 
 __all__ = [
@@ -30,11 +31,13 @@ __all__ = [
     "POMCPConfig",
     "POMCPPlanner",
     "ParticleBelief",
+    "Recommended",
     "TourValue",
     "TruncatedFilter",
     "belief_parameters",
     "efficiency_ratio",
     "make_belief",
     "make_policy",
+    "recommended_config",
     "tour_value",
 ]

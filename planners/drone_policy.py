@@ -71,19 +71,25 @@ class DronePolicy(ABC):
         """Start an episode: ``reset(EpisodeSetup(...))``, or ``reset(scenario, seed,
         assumed_models=..., n_responders=1, sensor_range=0, detection_prob=1.0)`` (the
         assumed models default to the paper's goal seeker for every responder)."""
-        if isinstance(setup, Scenario):
-            n = int(options.pop("n_responders", 1))
-            models = tuple(options.pop("assumed_models", ("goal_seeker",) * n))
-            setup = EpisodeSetup(setup, models, seed=seed, **options)
-        elif options:
-            raise ValueError(f"options {sorted(options)} go with a Scenario, not an "
-                             "EpisodeSetup")
-        self.setup = self._adjust(setup)
+        self.setup = self._adjust(self.episode_setup(setup, seed, **options))
         self._last_action = None
         self._pending_update = False
         self.step = 0
         self.belief = self._make_belief(self.setup)
         self._start(self.setup)
+
+    @staticmethod
+    def episode_setup(setup: EpisodeSetup | Scenario, seed: int = 0,
+                      **options: Any) -> EpisodeSetup:
+        """The :class:`EpisodeSetup` ``reset`` receives, from either of its forms."""
+        if isinstance(setup, Scenario):
+            n = int(options.pop("n_responders", 1))
+            models = tuple(options.pop("assumed_models", ("goal_seeker",) * n))
+            return EpisodeSetup(setup, models, seed=seed, **options)
+        if options:
+            raise ValueError(f"options {sorted(options)} go with a Scenario, not an "
+                             "EpisodeSetup")
+        return setup
 
     def _start(self, setup: EpisodeSetup) -> None:  # noqa: B027 (an optional hook)
         """Hook: per-episode preparation of a policy (its belief is already made)."""

@@ -1,4 +1,5 @@
-"""Drone policies by name: the POMCP planner, the lookahead and the baselines."""
+"""Drone policies by name: the recommended configuration, the POMCP planner, the lookahead and
+the baselines."""
 
 from __future__ import annotations
 
@@ -8,9 +9,10 @@ from planners.baselines import BASELINES
 from planners.drone_policy import DronePolicy
 from planners.lookahead import Lookahead
 from planners.pomcp import POMCPConfig, POMCPPlanner
+from planners.recommended import Recommended
 
-POLICIES: dict[str, type[DronePolicy]] = {"pomcp": POMCPPlanner, "lookahead": Lookahead,
-                                          **BASELINES}
+POLICIES: dict[str, type[DronePolicy]] = {"recommended": Recommended, "pomcp": POMCPPlanner,
+                                          "lookahead": Lookahead, **BASELINES}
 
 
 def policy_parameters(name: str) -> list[str]:
@@ -23,8 +25,9 @@ def policy_parameters(name: str) -> list[str]:
 
 def make_policy(name: str, **params: object) -> DronePolicy:
     """``make_policy("pomcp", simulations=1000, rollout="stRS")``, ``make_policy("lookahead",
-    depth=2)``, or a baseline by name: ``sweep``, ``greedy``, ``follow``, ``oracle`` (they
-    take no parameters)."""
+    depth=2)``, ``make_policy("recommended")`` (the strongest configuration measured for the
+    episode's scenario), or a baseline by name: ``sweep``, ``greedy``, ``follow``, ``oracle``
+    (they take no parameters)."""
     try:
         cls = POLICIES[name]
     except KeyError:

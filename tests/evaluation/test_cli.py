@@ -214,3 +214,22 @@ def test_bench_pomdp_py_plays_the_same_model():
     sc = make_scenario("small")
     result = run_episode(sc, PomdpPyPOMCP(simulations=200), ["goal_seeker"], seed=3)
     assert 1 <= result.steps <= sc.max_steps and len(result.trajectory) == result.steps + 1
+
+
+def test_run_without_a_policy_plays_the_recommended_one():
+    out = json.loads(run("run", "--episodes", "4", "--json").stdout)
+    assert out["policy"] == "recommended"
+    assert out["planner"] == {"chosen": "lookahead", "depth": 1}
+    look = json.loads(run("run", "--policy", "lookahead", "--lookahead-depth", "1",
+                          "--episodes", "4", "--json").stdout)
+    assert (out["mean_steps"], out["success_rate"]) == (look["mean_steps"],
+                                                        look["success_rate"])
+    pomcp = json.loads(run("run", "--sims", "30", "--episodes", "2", "--json").stdout)
+    assert pomcp["policy"] == "pomcp" and pomcp["planner"]["simulations"] == 30
+    assert pomcp["planner"]["exploration"] == "dfES"  # the paper's, where the options are silent
+    for args, message in ((["--policy", "sweep", "--sims", "10"],
+                           "--sims: options of --policy pomcp, not --policy sweep"),
+                          (["--lookahead-depth", "2", "--leaf", "tour"],
+                           "options of different policies (pomcp, lookahead)")):
+        bad = CliRunner().invoke(main, ["run", *args])
+        assert bad.exit_code == 2 and message in bad.output, bad.output

@@ -1,0 +1,86 @@
+"""``recommended``: the strongest configuration measured for a scenario's size, chosen when the
+episode starts, so that a user who names no planner gets the best drone we know within about
+10 ms per decision on a 2-core machine.
+
+What was measured (the paper's responder as the true and the assumed model, fresh seeds; the
+README's table of recommended settings has the figures): the exact lookahead one move deep,
+whose leaves are the best candidate tour, matched or beat POMCP with the deadline objective and
+tour leaves at an 8 ms budget on ``small``, ``large``, ``building`` and ``random64``; deeper
+lookahead did not pay. Its cost grows with the observations a move can bring (each responder
+seen in sensor range or not, the target there or not), so large teams or sensors get the POMCP
+configuration, whose time is bounded by its budget.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from planners.belief_base import DroneObservation
+from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.lookahead import Lookahead
+from planners.pomcp import POMCPPlanner
+
+#: the POMCP configuration for teams and sensors the lookahead cannot afford
+POMCP_DEADLINE: dict[str, Any] = {"objective": "deadline", "leaf": "tour", "ucb_c": 0.1,
+                                  "max_depth": None, "time_budget_ms": 8.0}
+#: the lookahead's limit: observations a move can bring (its cost grows with them)
+MAX_OUTCOMES = 8
+
+
+def move_outcomes(n_responders: int, visible_nodes: int) -> int:
+    """How many responder observations one move can bring at most: each responder unseen or
+    seen at one of the ``visible_nodes`` nodes in sensor range."""
+    return (1 + visible_nodes) ** n_responders
+
+
+def recommended_config(setup: EpisodeSetup) -> tuple[str, dict[str, Any]]:
+    """The policy name and parameters ``recommended`` plays in an episode of ``setup``."""
+    tb = setup.scenario.tables
+    visible = 1
+    if setup.sensor_range > 0:  # the widest view any node gives
+        visible = max(len(tb.ball(i, setup.sensor_range)) for i in range(tb.n_nodes))
+    if move_outcomes(len(setup.assumed_models), visible) <= MAX_OUTCOMES:
+        return "lookahead", {"depth": 1}
+    return "pomcp", dict(POMCP_DEADLINE)
+
+
+class Recommended(DronePolicy):
+    """The drone policy ``recommended``: at every reset it builds the configuration
+    :func:`recommended_config` names for the episode and plays it; ``chosen`` is that policy
+    (its belief and ``info`` are this one's)."""
+
+    name = "recommended"
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.chosen: DronePolicy | None = None
+        self._chosen_config: tuple[str, dict[str, Any]] | None = None
+
+    def reset(self, setup: EpisodeSetup | Any, seed: int = 0, **options: Any) -> None:
+        setup = self.episode_setup(setup, seed, **options)
+        config = recommended_config(setup)
+        if config != self._chosen_config:  # else kept: POMCP keeps its trees between episodes
+            name, params = config
+            self.chosen = Lookahead(**params) if name == "lookahead" else \
+                POMCPPlanner(**params)
+            self._chosen_config = config
+        self.chosen.reset(setup)
+        self.setup = self.chosen.setup
+        self.belief = self.chosen.belief
+        self.step = 0
+        self.info = {}
+
+    def act(self, observation: Any) -> int:
+        if self.chosen is None:
+            raise RuntimeError("call reset() before act()")
+        action = self.chosen.act(observation)
+        self.step = self.chosen.step
+        self.info = {"policy": self._chosen_config[0], **self.chosen.info}
+        return action
+
+    def observe(self, observation: Any) -> None:
+        if self.chosen is not None:
+            self.chosen.observe(observation)
+
+    def _choose(self, obs: DroneObservation) -> int:  # act() delegates; never called
+        raise AssertionError("recommended delegates act() to the policy it chose")

@@ -1,0 +1,52 @@
+"""The ``recommended`` policy plays the configuration chosen for the episode's size."""
+
+from __future__ import annotations
+
+import pytest
+
+from airsar_marl import make_scenario
+from evaluation.episode import run_episode
+from planners import EpisodeSetup, Lookahead, POMCPPlanner, make_policy, recommended_config
+from planners.recommended import MAX_OUTCOMES, POMCP_DEADLINE, move_outcomes
+
+
+@pytest.mark.parametrize(("team", "sensor_range", "expected"), [
+    (1, 0, "lookahead"), (3, 0, "lookahead"), (4, 0, "pomcp"), (1, 1, "lookahead"),
+    (2, 1, "pomcp"), (1, 2, "pomcp")])
+def test_the_choice_follows_what_a_move_can_show(team, sensor_range, expected):
+    """On a 4-connected grid a range-1 sensor sees up to 5 nodes, range 2 up to 13: the
+    lookahead branches on each responder unseen or seen at each, so its cost grows as
+    (1 + seen nodes) ** team."""
+    sc = make_scenario("large")
+    setup = EpisodeSetup(sc, ("goal_seeker",) * team, sensor_range=sensor_range)
+    name, params = recommended_config(setup)
+    assert name == expected
+    visible = {0: 1, 1: 5, 2: 13}[sensor_range]
+    assert (move_outcomes(team, visible) <= MAX_OUTCOMES) == (name == "lookahead")
+    assert params == ({"depth": 1} if name == "lookahead" else POMCP_DEADLINE)
+
+
+def test_it_plays_the_chosen_policy_move_for_move():
+    sc = make_scenario("building")
+    policy = make_policy("recommended")
+    mine = run_episode(sc, policy, ["goal_seeker"], seed=5, max_steps=15)
+    theirs = run_episode(sc, Lookahead(depth=1), ["goal_seeker"], seed=5, max_steps=15)
+    assert mine.trajectory == theirs.trajectory
+    assert policy.info["policy"] == "lookahead" and "action_costs" in policy.info
+    assert policy.belief is policy.chosen.belief
+    policy.reset(EpisodeSetup(sc, ("goal_seeker",) * 4))  # a team the lookahead cannot afford
+    assert isinstance(policy.chosen, POMCPPlanner)
+    assert {k: getattr(policy.chosen.config, k) for k in POMCP_DEADLINE} == POMCP_DEADLINE
+
+
+def test_the_chosen_policy_is_kept_between_episodes_of_one_kind():
+    sc = make_scenario("small")
+    policy = make_policy("recommended")
+    policy.reset(sc, seed=1)
+    first = policy.chosen
+    policy.reset(sc, seed=2)
+    assert policy.chosen is first and policy.step == 0
+    policy.reset(sc, seed=2, n_responders=4)
+    assert isinstance(policy.chosen, POMCPPlanner)
+    with pytest.raises(RuntimeError, match="reset"):
+        make_policy("recommended").act([0, -1, -1])
