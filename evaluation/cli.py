@@ -174,12 +174,11 @@ _POMCP_OPTIONS = ("sims", "depth", "objective", "leaf", "ucb_c", "strategy", "en
 @click.option("--scenario", default="small", show_default=True,
               help="A preset (small, large, cross, building, random64) or a map file.")
 @click.option("--policy", "policy_name", default="recommended", show_default=True,
-              type=click.Choice(["recommended", "pomcp", "lookahead", "sweep", "greedy",
-                                 "follow", "oracle"]),
-              help="The drone policy: the strongest configuration measured for the scenario "
-                   "(recommended), the POMCP planner (the paper's configuration unless its "
-                   "options say otherwise), the belief lookahead or a baseline. POMCP options "
-                   "without --policy run POMCP.")
+              help="The drone policy: recommended (the strongest configuration measured for "
+                   "the scenario), pomcp (the paper's configuration unless its options say "
+                   "otherwise), lookahead, a baseline (sweep, greedy, follow, oracle), a "
+                   "registered policy of your own or a package.module:Class reference. POMCP "
+                   "options without --policy run POMCP.")
 @click.option("--lookahead-depth", default=2, show_default=True, type=click.IntRange(1, 3),
               help="Moves of exact expectimax, for --policy lookahead.")
 @click.option("--sims", default=1000, show_default=True, type=click.IntRange(min=1),
@@ -247,9 +246,13 @@ def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int,
     from evaluation.experiment import Experiment, ExperimentError, load_scenario
     from evaluation.reports import wilson
     from evaluation.store import ResultsStore
-    from planners import EpisodeSetup, recommended_config
+    from planners import POLICIES, EpisodeSetup, recommended_config
 
     policy_name = _policy_asked(policy_name)
+    try:
+        POLICIES.get_class(policy_name)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--policy") from None
     policy: dict = {"name": policy_name}
     if policy_name == "lookahead":
         policy["depth"] = lookahead_depth

@@ -41,7 +41,7 @@ from pydantic.dataclasses import dataclass as pydantic_dataclass
 import responders
 from airsar_marl import PRESETS, Scenario, ScenarioWarning, make_scenario
 from planners.drone_policy import EpisodeSetup
-from planners.policy_registry import POLICIES, make_policy
+from planners.policy_registry import make_policy
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -384,10 +384,6 @@ class _MeaningCheck:
                 continue
             name, params = _policy_parts(entry)
             where = f"policies[{i}] = {entry!r}"
-            if name not in POLICIES:
-                self.found.append(f"{where}: unknown policy {name!r}; allowed: "
-                                  f"{', '.join(POLICIES)}")
-                continue
             try:
                 policy = make_policy(name, **params)
             except (ValueError, TypeError) as exc:

@@ -11,7 +11,7 @@ from planners.exact_filter import CompleteFilter, TruncatedFilter
 from planners.goal_recognition import CostGoalRecognizer, efficiency_ratio
 from planners.lookahead import Lookahead
 from planners.particles import ParticleBelief
-from planners.policy_registry import POLICIES, make_policy
+from planners.policy_registry import POLICIES, make_policy, register_policy
 from planners.pomcp import POMCPConfig, POMCPPlanner
 from planners.recommended import Recommended, recommended_config
 from planners.tour_value import TourValue, tour_value
@@ -39,5 +39,6 @@ __all__ = [
     "make_belief",
     "make_policy",
     "recommended_config",
+    "register_policy",
     "tour_value",
 ]

@@ -26,13 +26,13 @@ class Sweep(DronePolicy):
     def _choose(self, obs: DroneObservation) -> int:
         tb = self.setup.scenario.tables
         if obs.target >= 0:  # seen within sensor range: go there
-            return self._toward(obs.drone, self._candidate(obs.target))
+            return self.step_toward(obs.drone, obs.target)
         while self._leg < len(self.tour) and \
                 tb.target_index[self.tour[self._leg]] == obs.drone:
             self._leg += 1
         if self._leg == len(self.tour):
             return 0
-        return self._toward(obs.drone, self.tour[self._leg])
+        return self.step_toward(obs.drone, int(tb.target_index[self.tour[self._leg]]))
 
 
 class GreedyNearest(DronePolicy):
@@ -47,7 +47,7 @@ class GreedyNearest(DronePolicy):
         weights = self.belief.target_weights()
         allowed = np.flatnonzero(weights > 0)
         best = min(allowed, key=lambda k: (int(tb.target_dist[k, obs.drone]), -weights[k], k))
-        return self._toward(obs.drone, int(best))
+        return self.step_toward(obs.drone, int(tb.target_index[best]))
 
 
 class FollowResponder(DronePolicy):
@@ -57,19 +57,12 @@ class FollowResponder(DronePolicy):
     name = "follow"
 
     def _choose(self, obs: DroneObservation) -> int:
-        tb = self.setup.scenario.tables
         if obs.target >= 0:
-            return self._toward(obs.drone, self._candidate(obs.target))
+            return self.step_toward(obs.drone, obs.target)
         where = obs.responders[0]
         if where < 0:
             where = int(np.argmax(self.belief.responder_weights(0)))
-        if where == obs.drone:
-            return 0
-        dist = tb.distances_from(where)
-        moves = tb.action_next[obs.drone]
-        closer = [a for a in range(1, tb.n_actions)
-                  if tb.action_mask[obs.drone, a] and dist[moves[a]] < dist[obs.drone]]
-        return closer[0] if closer else 0
+        return self.step_toward(obs.drone, where)
 
 
 class Oracle(DronePolicy):
@@ -86,7 +79,7 @@ class Oracle(DronePolicy):
 
     def _choose(self, obs: DroneObservation) -> int:
         sc = self.setup.scenario
-        return self._toward(obs.drone, sc.targets.index(self.setup.true_target))
+        return self.step_toward(obs.drone, sc.tables.index[self.setup.true_target])
 
 
 BASELINES: dict[str, type[DronePolicy]] = {cls.name: cls for cls in

@@ -8,6 +8,7 @@ drive it, whatever the environment runs.
 
 from __future__ import annotations
 
+import itertools
 from abc import ABC, abstractmethod
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
@@ -233,6 +234,28 @@ class Belief(ABC):
     @abstractmethod
     def copy(self) -> Belief:
         """An independent copy (cheap: arrays are small and shared until replaced)."""
+
+    def outcomes(self, action: int) -> list[tuple[DroneObservation, float, Belief]]:
+        """What ``action`` can show: every observation it brings with a positive probability
+        under this belief (the target in range or not; each responder unseen or seen at each
+        node in range), that probability, and the belief after it (a copy: this one is left
+        as it is). The probabilities sum to one. Safe to call on any belief, nested too."""
+        fm = self.fm
+        tb = fm.tables
+        drone = tb.step(self.drone, action)
+        in_range = np.flatnonzero(fm.in_range(drone))
+        visible = set(in_range.tolist())
+        candidates = [int(t) for t in tb.target_index if int(t) in visible]
+        out = []
+        per_responder = [[-1, *in_range.tolist()]] * fm.n_responders
+        for target in [-1, *candidates]:
+            for seen in itertools.product(*per_responder):
+                vector = np.array([drone, *seen, target], dtype=np.int64)
+                after = self.copy().update(action, vector)
+                if after.observation_probability > 0:
+                    out.append((DroneObservation(drone, tuple(seen), target),
+                                after.observation_probability, after))
+        return out
 
     def target_marginal(self) -> dict[Node, float]:
         weights = self.target_weights()

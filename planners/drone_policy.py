@@ -52,7 +52,25 @@ class EpisodeSetup:
 
 
 class DronePolicy(ABC):
-    """Base class: ``reset(setup)``, then ``act(observation) -> action`` every step."""
+    """Base class: ``reset(setup)``, then ``act(observation) -> action`` every step.
+
+    The protocol, for a policy of your own (subclass it and implement :meth:`_choose`):
+
+    1. ``reset`` stores the :class:`EpisodeSetup` (``self.setup``), sets ``self.step`` to 0,
+       builds the belief (``self.belief``, from :meth:`_make_belief`: the exact filter ``cF``
+       under the assumed models unless overridden; ``None`` for a policy without one) and
+       calls the hook :meth:`_start`.
+    2. Each ``act(observation)`` first brings the belief up to date with the previous action
+       and this observation (once: :meth:`observe` may have done it already), then asks
+       :meth:`_choose` for the action, given the parsed :class:`DroneObservation` (the
+       drone's node index, each responder's node index or -1 when not seen, the target's or
+       -1). After it, ``self.step`` counts the decisions taken and :attr:`steps_left` the
+       steps the episode has left.
+    3. In :meth:`_choose`, read the belief (``target_weights()``, ``responder_weights(r)``,
+       ``outcomes(action)`` for what a move can show and the beliefs after it) and move with
+       :meth:`step_toward`. Never update ``self.belief`` there: copy it (``copy()``) to try
+       things. ``self.info`` is yours to fill (the evaluation shows it in replays).
+    """
 
     name: ClassVar[str] = ""
     #: Whether the policy is told the true target (only the oracle baseline is).
@@ -140,10 +158,15 @@ class DronePolicy(ABC):
     def _choose(self, obs: DroneObservation) -> int:
         """The action for this step (the belief, if any, is already up to date)."""
 
-    def _toward(self, here: int, candidate: int) -> int:
-        """The first shortest-path action toward candidate index ``candidate``."""
-        return int(self.setup.scenario.tables.next_hop[candidate, here])
-
-    def _candidate(self, node: int) -> int:
-        """The candidate index of node index ``node`` (a candidate target)."""
-        return int(np.flatnonzero(self.setup.scenario.tables.target_index == node)[0])
+    def step_toward(self, here: int, node: int) -> int:
+        """The first action of a shortest path from node index ``here`` to node index
+        ``node`` (the first such action in action order; 0, stay, once there)."""
+        tb = self.setup.scenario.tables
+        candidate = np.flatnonzero(tb.target_index == node)
+        if len(candidate):  # candidates have their next hops tabled
+            return int(tb.next_hop[int(candidate[0]), here])
+        dist = tb.distances_from(node)
+        for a in range(1, tb.n_actions):
+            if tb.action_mask[here, a] and dist[tb.action_next[here, a]] == dist[here] - 1:
+                return a
+        return 0

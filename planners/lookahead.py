@@ -12,8 +12,6 @@ run, and a yardstick for POMCP.
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 
 from planners.belief_base import Belief, DroneObservation
@@ -67,7 +65,7 @@ class Lookahead(DronePolicy):
 
     def _move_cost(self, belief: Belief, action: int, steps_taken: int, depth: int) -> float:
         total = 0.0
-        for observation, probability, after in self.outcomes(belief, action):
+        for observation, probability, after in belief.outcomes(action):
             if observation.target == observation.drone:  # standing on it: found
                 total += probability * (steps_taken + 1)
             elif observation.target >= 0:  # seen within range: a shortest walk to it
@@ -80,25 +78,3 @@ class Lookahead(DronePolicy):
             else:
                 total += probability * self._value(after, steps_taken + 1, depth - 1)
         return total
-
-    def outcomes(self, belief: Belief, action: int
-                 ) -> list[tuple[DroneObservation, float, Belief]]:
-        """Every observation ``action`` can bring with a positive probability under
-        ``belief``, that probability, and the belief after it (the probabilities sum to
-        one)."""
-        fm = belief.fm
-        tb = fm.tables
-        drone = tb.step(belief.drone, action)
-        in_range = np.flatnonzero(fm.in_range(drone))
-        visible = set(in_range.tolist())
-        candidates = [int(t) for t in tb.target_index if int(t) in visible]
-        out = []
-        per_responder = [[-1, *in_range.tolist()]] * fm.n_responders
-        for target in [-1, *candidates]:
-            for seen in itertools.product(*per_responder):
-                vector = np.array([drone, *seen, target], dtype=np.int64)
-                after = belief.copy().update(action, vector)
-                if after.observation_probability > 0:
-                    out.append((DroneObservation(drone, tuple(seen), target),
-                                after.observation_probability, after))
-        return out

@@ -1,23 +1,34 @@
-"""Drone policies by name: the recommended configuration, the POMCP planner, the lookahead and
-the baselines."""
+"""Drone policies by name: the recommended configuration, the POMCP planner, the lookahead, the
+baselines, those registered with :func:`register_policy` or an ``airsar.policies`` entry
+point, and ``package.module:Class`` references."""
 
 from __future__ import annotations
 
 import inspect
 
+from airsar_marl.plugins import Registry
 from planners.baselines import BASELINES
 from planners.drone_policy import DronePolicy
 from planners.lookahead import Lookahead
 from planners.pomcp import POMCPConfig, POMCPPlanner
 from planners.recommended import Recommended
 
-POLICIES: dict[str, type[DronePolicy]] = {"recommended": Recommended, "pomcp": POMCPPlanner,
-                                          "lookahead": Lookahead, **BASELINES}
+#: every drone policy known by name (a live view: plugins join it once used)
+POLICIES: Registry[DronePolicy] = Registry(
+    "drone policy", DronePolicy, "airsar.policies",
+    {"recommended": Recommended, "pomcp": POMCPPlanner, "lookahead": Lookahead, **BASELINES})
+
+
+def register_policy(name: str, cls: type[DronePolicy]) -> type[DronePolicy]:
+    """Make a drone policy of your own known as ``name`` to ``make_policy``, experiment files
+    and ``--policy``: a :class:`DronePolicy` subclass whose ``__init__`` takes its parameters
+    by keyword (see :class:`DronePolicy` for the observe/act protocol)."""
+    return POLICIES.register(name, cls)
 
 
 def policy_parameters(name: str) -> list[str]:
     """The parameters a policy takes by keyword (POMCP: every :class:`POMCPConfig` field)."""
-    cls = POLICIES[name]
+    cls = POLICIES.get_class(name)
     if cls is POMCPPlanner:
         return [f.name for f in POMCPConfig.__dataclass_fields__.values()]
     return [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
@@ -28,10 +39,7 @@ def make_policy(name: str, **params: object) -> DronePolicy:
     depth=2)``, ``make_policy("recommended")`` (the strongest configuration measured for the
     episode's scenario), or a baseline by name: ``sweep``, ``greedy``, ``follow``, ``oracle``
     (they take no parameters)."""
-    try:
-        cls = POLICIES[name]
-    except KeyError:
-        raise ValueError(f"unknown drone policy {name!r}; known: {', '.join(POLICIES)}") from None
+    cls = POLICIES.get_class(name)
     allowed = policy_parameters(name)
     unknown = sorted(set(params) - set(allowed))
     if unknown and not allowed:

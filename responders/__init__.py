@@ -2,7 +2,8 @@
 model that the drone's filters and planner simulate.
 
 ``responders.make("goal_seeker", p_still=0.5)`` or ``responders.from_config({"model":
-"noisy_rational", "beta": 2})``; ``MODELS`` lists them. ``DroneGymEnv`` lets models act for the
+"noisy_rational", "beta": 2})``; ``MODELS`` lists them, and ``responders.register(name, cls)``
+adds a model of your own. ``DroneGymEnv`` lets models act for the
 responders and gives the drone a single-agent Gymnasium environment.
 """
 
@@ -18,7 +19,7 @@ from responders.misinformed import Misinformed
 from responders.noisy_rational import NoisyRational
 from responders.policy import ResponderPolicy
 from responders.random_walk import RandomWalk
-from responders.registry import MODELS, from_config, make, parameters
+from responders.registry import MODELS, from_config, make, parameters, register
 from responders.sweeper import Sweeper
 
 #: ``gymnasium.make(GYM_ID, scenario=..., responders=...)`` builds a :class:`DroneGymEnv`.
@@ -46,5 +47,6 @@ __all__ = [
     "log_likelihood",
     "make",
     "parameters",
+    "register",
     "trajectory_log_likelihood",
 ]

@@ -81,8 +81,8 @@ class CompiledModel:
 class ResponderModel(ABC):
     """Base class: a frozen dataclass of documented parameters plus the model's definition.
 
-    Subclasses set ``name`` and implement :meth:`n_modes`, :meth:`initial_modes`,
-    :meth:`transition` and :meth:`_compile`.
+    Subclasses set ``name`` and implement :meth:`n_modes`, :meth:`initial_modes` and
+    :meth:`transition`; the built-in models also vectorise :meth:`_compile`.
     """
 
     name: ClassVar[str] = ""
@@ -125,9 +125,58 @@ class ResponderModel(ABC):
             out[nxt] = out.get(nxt, 0.0) + p
         return out
 
-    @abstractmethod
     def _compile(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Vectorised tables ``(action, next_mode, prob)``, each shaped [K, M, N, S]."""
+        """Tables ``(action, next_mode, prob)``, each shaped [K, M, N, S]. The built-in models
+        vectorise them; by default they are read from :meth:`transition` state by state
+        (one slot per successor; a model of your own needs nothing more)."""
+        tb = scenario.tables
+        n_modes = self.n_modes(scenario)
+        rows: dict[tuple[int, int, int], list[tuple[int, int, float]]] = {}
+        for k, target in enumerate(scenario.targets):
+            for m in range(n_modes):
+                for i, node in enumerate(tb.nodes):
+                    rows[k, m, i] = self._slots(scenario, node, target, m, i)
+        n_slots = max((len(r) for r in rows.values()), default=1)
+        shape = (len(scenario.targets), n_modes, tb.n_nodes, n_slots)
+        action = np.zeros(shape, dtype=np.int64)
+        next_mode = np.zeros(shape, dtype=np.int64)
+        prob = np.zeros(shape)
+        for (k, m, i), slots in rows.items():
+            for s, (a, mode, p) in enumerate(slots):
+                action[k, m, i, s], next_mode[k, m, i, s], prob[k, m, i, s] = a, mode, p
+        return action, next_mode, prob
+
+    def _slots(self, scenario: Scenario, node: Node, target: Node, mode: int,
+               i: int) -> list[tuple[int, int, float]]:
+        """One state's successors from :meth:`transition`, as (action, next mode, prob)."""
+        tb = scenario.tables
+        n_modes = self.n_modes(scenario)
+        where = f"{self.name}.transition(node={node!r}, target={target!r}, mode={mode})"
+        try:
+            successors = self.transition(scenario, node, target, mode)
+        except Exception as exc:
+            raise ValueError(f"{where} failed: {type(exc).__name__}: {exc}") from exc
+        if not isinstance(successors, Mapping):
+            raise ValueError(f"{where} returned {type(successors).__name__}, not a mapping "
+                             "(next node, next mode) -> probability")
+        action_of = {int(tb.action_next[i, a]): a for a in range(tb.n_actions)
+                     if a == 0 or tb.action_mask[i, a]}
+        slots = []
+        for key, p in successors.items():
+            if not (isinstance(key, tuple) and len(key) == 2):
+                raise ValueError(f"{where}: key {key!r} is not a (next node, next mode) pair")
+            nxt, next_mode = key
+            j = tb.index.get(nxt)
+            if j is None or j not in action_of:
+                raise ValueError(f"{where}: {nxt!r} is not the node or one of its "
+                                 "neighbours")
+            if not (isinstance(next_mode, int | np.integer) and 0 <= next_mode < n_modes):
+                raise ValueError(f"{where}: next mode {next_mode!r} is not in 0..{n_modes - 1}")
+            if not (isinstance(p, int | float) and 0.0 <= p <= 1.0):
+                raise ValueError(f"{where}: probability {p!r} of {key!r} is not in [0, 1]")
+            if p > 0:
+                slots.append((action_of[j], int(next_mode), float(p)))
+        return slots
 
     # -- compiled form -----------------------------------------------------------------------
     def compile(self, scenario: Scenario) -> CompiledModel:

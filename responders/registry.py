@@ -1,10 +1,13 @@
-"""Responder models by name, from keyword arguments or config dicts."""
+"""Responder models by name, from keyword arguments or config dicts: the built-in ones, those
+registered with :func:`register` or an ``airsar.responders`` entry point, and
+``package.module:Class`` references."""
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
 
+from airsar_marl.plugins import PluginError, Registry
 from responders.base import ResponderModel
 from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
 from responders.misinformed import Misinformed
@@ -12,10 +15,22 @@ from responders.noisy_rational import NoisyRational
 from responders.random_walk import RandomWalk
 from responders.sweeper import Sweeper
 
-MODELS: dict[str, type[ResponderModel]] = {
-    cls.name: cls for cls in (GoalSeeker, NoisyRational, RandomWalk, Misinformed, Sweeper,
-                              Lazy, Hesitant)
-}
+#: every responder model known by name (a live view: plugins join it once used)
+MODELS: Registry[ResponderModel] = Registry(
+    "responder model", ResponderModel, "airsar.responders",
+    {cls.name: cls for cls in (GoalSeeker, NoisyRational, RandomWalk, Misinformed, Sweeper,
+                               Lazy, Hesitant)})
+
+
+def register(name: str, cls: type[ResponderModel]) -> type[ResponderModel]:
+    """Make a model class of your own known as ``name`` everywhere a model is named
+    (experiment files, ``--responder``/``--assumed``). It is a frozen dataclass subclass of
+    :class:`ResponderModel` defining ``n_modes``, ``initial_modes`` and ``transition``; its
+    tables are compiled from ``transition``. Its ``name`` must be ``name`` (or unset)."""
+    if getattr(cls, "name", "") not in ("", name):
+        raise PluginError(f"responder model {name!r}: {cls.__qualname__}.name is "
+                          f"{cls.name!r}; register it under that name")
+    return MODELS.register(name, cls)
 
 
 def parameters(name: str) -> dict[str, object]:
@@ -25,11 +40,7 @@ def parameters(name: str) -> dict[str, object]:
 
 
 def _model_class(name: str) -> type[ResponderModel]:
-    try:
-        return MODELS[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown responder model {name!r}; known models: "
-                         f"{', '.join(MODELS)}") from None
+    return MODELS.get_class(name)
 
 
 def make(name: str, **params: object) -> ResponderModel:

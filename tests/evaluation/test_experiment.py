@@ -46,7 +46,7 @@ def problems(**changes) -> list[str]:
     ({"responders": [{"model": "noisy_rational", "beta": -1}]},
      "beta must be a finite number >= 0"),
     ({"responders": [["goal_seeker", "flyer"]]}, "responders[0][1] = 'flyer'"),
-    ({"policies": ["pomcpx"]}, "policies[0] = 'pomcpx': unknown policy 'pomcpx'"),
+    ({"policies": ["pomcpx"]}, "policies[0] = 'pomcpx': unknown drone policy 'pomcpx'"),
     ({"policies": [{"name": "pomcp", "simulations": -5}]}, "POMCP simulations=-5"),
     ({"policies": [{"name": "pomcp", "exploration": "xxES"}]}, "must be one of dfES"),
     ({"policies": [{"name": "sweep", "simulations": 5}]}, "takes no parameters"),

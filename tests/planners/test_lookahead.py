@@ -109,7 +109,7 @@ def test_lookahead_equals_brute_force_expectimax(depth):
     for a in got:
         assert got[a] == pytest.approx(expected[a], rel=1e-9), a
     for a in got:  # every move's outcomes are a distribution
-        assert sum(p for _, p, _ in policy.outcomes(policy.belief, a)) == pytest.approx(1.0)
+        assert sum(p for _, p, _ in policy.belief.outcomes(a)) == pytest.approx(1.0)
 
 
 def test_policies_know_the_step_limit_and_the_steps_left():
