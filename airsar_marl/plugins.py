@@ -1,6 +1,6 @@
 """Registries of named classes that users extend: their own responder models and drone
-policies, by :meth:`Registry.register`, by an entry point of the registry's group (found on
-first use of a name it does not know), or by a ``package.module:Class`` reference.
+policies, by :meth:`Registry.register`, by an entry point of the registry's group (found when
+a name is not yet known), or by a ``package.module:Class`` reference.
 
 A class loaded by reference is known by that reference (its ``name`` becomes it when it has no
 other registered name), so a configuration that names it can be rebuilt in any process that can
@@ -33,7 +33,6 @@ class Registry(Mapping[str, type[T]], Generic[T]):
         self.group = group
         self._classes: dict[str, type[T]] = dict(builtins)
         self._builtins = frozenset(builtins)
-        self._entry_points_loaded = False
 
     # -- the mapping: what is registered now ----------------------------------------------
     def __getitem__(self, name: str) -> type[T]:
@@ -79,7 +78,7 @@ class Registry(Mapping[str, type[T]], Generic[T]):
             return self._classes[name]
         if ":" in name:
             return self._import(name)
-        self._load_entry_points()
+        self._load_entry_points(name)
         if name in self._classes:
             return self._classes[name]
         raise PluginError(f"unknown {self.kind} {name!r}; known: {', '.join(self._classes)}, "
@@ -111,17 +110,21 @@ class Registry(Mapping[str, type[T]], Generic[T]):
             obj.name = reference  # type: ignore[attr-defined]  # known by its reference
         return self.register(reference, obj, where=f"imported from {module_name}")
 
-    def _load_entry_points(self) -> None:
-        if self._entry_points_loaded:
-            return
-        self._entry_points_loaded = True
+    def _load_entry_points(self, wanted: str) -> None:
+        """Register every entry point of the group not yet known (read again at each unknown
+        name, so a package installed in a running session is found). One that fails to load
+        is an error when it is the one ``wanted``, and passed over otherwise."""
         for entry in importlib.metadata.entry_points(group=self.group):
+            if entry.name in self._classes:
+                continue
             where = f"entry point {entry.name!r} = {entry.value!r} of group {self.group!r}"
             if entry.dist is not None:
                 where += f" in {entry.dist.name}"
             try:
                 cls = entry.load()
             except Exception as exc:
+                if entry.name != wanted:
+                    continue
                 raise PluginError(f"{self.kind} {entry.name!r} ({where}): cannot be loaded "
                                   f"({type(exc).__name__}: {exc})") from None
             self.register(entry.name, cls, where=where)

@@ -41,8 +41,9 @@ class EpisodeResult:
 
 
 def episode_seed(master_seed: int, episode: int) -> int:
-    """An episode's seed, from the master seed and the episode's index only (so results do
-    not depend on the order or place episodes run in)."""
+    """Episode ``episode``'s seed under master seed ``master_seed``: the one derivation of
+    ``airsar run``, sweeps and :func:`run_episodes` (from these two numbers only, so results
+    do not depend on the order or place episodes run in, nor on the policy)."""
     seq = np.random.SeedSequence(master_seed, spawn_key=(episode,))
     return int(seq.generate_state(1, np.uint32)[0])
 
@@ -105,3 +106,13 @@ def run_episode(scenario: Scenario, policy: DronePolicy,
             robs += 1
     return EpisodeResult(seed, bool(success), env.steps, robs, reward, tuple(trajectory),
                          tuple(step_ms))
+
+
+def run_episodes(scenario: Scenario, policy: DronePolicy,
+                 responder_models: Sequence[ResponderModel | str | dict], episodes: int, *,
+                 seed: int = 0, **options: object) -> list[EpisodeResult]:
+    """Episodes ``0..episodes-1`` under master seed ``seed``: the episodes ``airsar run
+    --seed SEED --episodes N`` (and a sweep's trials) give every policy on the same world.
+    ``options`` are :func:`run_episode`'s."""
+    return [run_episode(scenario, policy, responder_models, seed=episode_seed(seed, e),
+                        **options) for e in range(episodes)]

@@ -33,13 +33,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 from pydantic import ConfigDict, Field, ValidationError
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 import responders
 from airsar_marl import PRESETS, Scenario, ScenarioWarning, make_scenario
+from evaluation.episode import episode_seed
 from planners.drone_policy import EpisodeSetup
 from planners.policy_registry import make_policy
 
@@ -114,13 +114,6 @@ def config_hash(config: Mapping[str, Any]) -> str:
     """A short, stable hash of a configuration (canonical JSON)."""
     text = json.dumps(config, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def task_seed(master_seed: int, config_key: str, trial: int) -> int:
-    """The seed of one episode, from the master seed and the episode's key only."""
-    words = [int(config_key[i:i + 8], 16) for i in range(0, len(config_key), 8)]
-    seq = np.random.SeedSequence(master_seed, spawn_key=(*words, trial))
-    return int(seq.generate_state(1, np.uint32)[0])
 
 
 class Experiment:
@@ -231,18 +224,17 @@ class Experiment:
     def tasks(self) -> list[EpisodeTask]:
         """Every episode of the experiment.
 
-        The seed comes from the *world* of the configuration (scenario, true responders,
-        sensor, step limit) and the trial, not from the drone's policy or assumed models: every
-        policy meets the same episodes (common random numbers), so comparisons are paired.
+        An episode's seed is :func:`evaluation.episode.episode_seed` of the master seed and
+        the trial, whatever the configuration: every policy and every world meets the same
+        random numbers (common random numbers, so comparisons are paired), and
+        ``run_episodes(..., seed=master)`` in Python plays exactly these episodes.
         """
         out = []
         for config in self.configs:
             key = config_hash(config)
-            world = config_hash({k: v for k, v in config.items()
-                                 if k not in ("policy", "assumed")})
             for trial in range(self.spec.trials):
                 out.append(EpisodeTask(self.spec.name, key, trial,
-                                       task_seed(self.spec.seed, world, trial), config))
+                                       episode_seed(self.spec.seed, trial), config))
         return out
 
 

@@ -22,9 +22,10 @@ from planners.pomcp import POMCPPlanner
 
 #: the POMCP configuration for teams and sensors the lookahead cannot afford
 POMCP_DEADLINE: dict[str, Any] = {"objective": "deadline", "leaf": "tour", "ucb_c": 0.1,
-                                  "max_depth": None, "time_budget_ms": 8.0}
-#: the lookahead's limit: observations a move can bring (its cost grows with them)
-MAX_OUTCOMES = 8
+                                  "max_depth": None, "time_budget_ms": 7.0}
+#: the lookahead's limit: observations a move can bring (its cost grows with them; with three
+#: responders, 8, it took 14 ms a decision on random64)
+MAX_OUTCOMES = 4
 
 
 def move_outcomes(n_responders: int, visible_nodes: int) -> int:

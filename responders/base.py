@@ -148,7 +148,8 @@ class ResponderModel(ABC):
 
     def _slots(self, scenario: Scenario, node: Node, target: Node, mode: int,
                i: int) -> list[tuple[int, int, float]]:
-        """One state's successors from :meth:`transition`, as (action, next mode, prob)."""
+        """One state's successors from :meth:`transition`, as (action, next mode, prob),
+        checked: each a neighbour (or the node), a mode of the model, a probability."""
         tb = scenario.tables
         n_modes = self.n_modes(scenario)
         where = f"{self.name}.transition(node={node!r}, target={target!r}, mode={mode})"
@@ -176,7 +177,7 @@ class ResponderModel(ABC):
                 raise ValueError(f"{where}: probability {p!r} of {key!r} is not in [0, 1]")
             if p > 0:
                 slots.append((action_of[j], int(next_mode), float(p)))
-        return slots
+        return sorted(slots)  # in action order, as the built-in tables: the same draws
 
     # -- compiled form -----------------------------------------------------------------------
     def compile(self, scenario: Scenario) -> CompiledModel:

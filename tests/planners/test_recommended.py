@@ -11,12 +11,12 @@ from planners.recommended import MAX_OUTCOMES, POMCP_DEADLINE, move_outcomes
 
 
 @pytest.mark.parametrize(("team", "sensor_range", "expected"), [
-    (1, 0, "lookahead"), (3, 0, "lookahead"), (4, 0, "pomcp"), (1, 1, "lookahead"),
-    (2, 1, "pomcp"), (1, 2, "pomcp")])
+    (1, 0, "lookahead"), (2, 0, "lookahead"), (3, 0, "pomcp"), (1, 1, "pomcp"),
+    (1, 2, "pomcp")])
 def test_the_choice_follows_what_a_move_can_show(team, sensor_range, expected):
     """On a 4-connected grid a range-1 sensor sees up to 5 nodes, range 2 up to 13: the
     lookahead branches on each responder unseen or seen at each, so its cost grows as
-    (1 + seen nodes) ** team."""
+    (1 + seen nodes) ** team; with a range-0 sensor, 2 ** team."""
     sc = make_scenario("large")
     setup = EpisodeSetup(sc, ("goal_seeker",) * team, sensor_range=sensor_range)
     name, params = recommended_config(setup)
