@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import gymnasium
 
-from responders.base import CompiledModel, ResponderModel
+from responders.base import CompiledModel, ResponderModel, SingleModeModel
 from responders.fitting import FitResult, fit, log_likelihood, trajectory_log_likelihood
 from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
 from responders.gym_env import DroneGymEnv
@@ -41,6 +41,7 @@ __all__ = [
     "RandomWalk",
     "ResponderModel",
     "ResponderPolicy",
+    "SingleModeModel",
     "Sweeper",
     "fit",
     "from_config",
