@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from airsar_marl import UNSEEN, Scenario
-from responders import CompiledModel, ResponderModel, from_config
+from responders import CompiledModel, Mixture, ResponderModel, from_config
 
 Node = Hashable
 
@@ -211,6 +211,26 @@ class Belief(ABC):
     @abstractmethod
     def responder_weights(self, r: int) -> np.ndarray:
         """P(responder ``r`` is at node index i) for every node index."""
+
+    @abstractmethod
+    def mode_weights(self, r: int) -> np.ndarray:
+        """P(responder ``r`` is in mode m) for every mode m of its assumed model."""
+
+    def model_posterior(self, r: int = 0) -> dict[str, float]:
+        """P(responder ``r`` is of each type | what the drone saw), when its assumed model is
+        a mixture (keyed by component name, ``name[t]`` where a name repeats); a single
+        model has probability 1."""
+        model = self.fm.models[r]
+        if not isinstance(model, Mixture):
+            return {model.name: 1.0}
+        weights = self.mode_weights(r)
+        offsets = model.offsets(self.scenario)
+        names = [c.name for c in model.components]
+        out = {}
+        for t, name in enumerate(names):
+            key = name if names.count(name) == 1 else f"{name}[{t}]"
+            out[key] = float(weights[offsets[t]:offsets[t + 1]].sum())
+        return out
 
     @abstractmethod
     def entropy(self, kind: str = "gH") -> float:

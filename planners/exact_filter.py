@@ -216,6 +216,13 @@ class CompleteFilter(Belief):
         return np.bincount(factor.codes % self.fm.n_nodes, weights=weights,
                            minlength=self.fm.n_nodes)
 
+    def mode_weights(self, r: int) -> np.ndarray:
+        factor = self.factors[r]
+        n_modes = self.fm.compiled[r].n_modes
+        weights = np.repeat(self.w, np.diff(factor.offsets)) * factor.probs
+        return np.bincount((factor.codes // self.fm.n_nodes) % n_modes, weights=weights,
+                           minlength=n_modes)
+
     def entropy(self, kind: str = "gH") -> float:
         self._check_kind(kind)
         if kind not in self._entropy:

@@ -111,6 +111,11 @@ class ParticleBelief(Belief):
         return np.bincount(self.codes[:, r] % self.fm.n_nodes,
                            minlength=self.fm.n_nodes) / self.n_particles
 
+    def mode_weights(self, r: int) -> np.ndarray:
+        n_modes = self.fm.compiled[r].n_modes
+        return np.bincount((self.codes[:, r] // self.fm.n_nodes) % n_modes,
+                           minlength=n_modes) / self.n_particles
+
     def entropy(self, kind: str = "gH") -> float:
         self._check_kind(kind)
         if kind == "gH":

@@ -16,6 +16,7 @@ from responders.fitting import FitResult, fit, log_likelihood, trajectory_log_li
 from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
 from responders.gym_env import DroneGymEnv
 from responders.misinformed import Misinformed
+from responders.mixture import Mixture
 from responders.noisy_rational import NoisyRational
 from responders.policy import ResponderPolicy
 from responders.random_walk import RandomWalk
@@ -37,6 +38,7 @@ __all__ = [
     "Hesitant",
     "Lazy",
     "Misinformed",
+    "Mixture",
     "NoisyRational",
     "RandomWalk",
     "ResponderModel",

@@ -11,6 +11,7 @@ from airsar_marl.plugins import PluginError, Registry
 from responders.base import ResponderModel
 from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
 from responders.misinformed import Misinformed
+from responders.mixture import Mixture, mixture_from_config
 from responders.noisy_rational import NoisyRational
 from responders.random_walk import RandomWalk
 from responders.sweeper import Sweeper
@@ -56,12 +57,17 @@ def make(name: str, **params: object) -> ResponderModel:
 
 
 def from_config(config: Mapping[str, object] | str | ResponderModel) -> ResponderModel:
-    """A model from ``{"model": "noisy_rational", "beta": 2}``, a bare name, or a model."""
+    """A model from ``{"model": "noisy_rational", "beta": 2}``, a bare name, or a model; a
+    mixture of types from ``{"mixture": [models...], "weights": [...]}`` or ``"a|b|c"``."""
     if isinstance(config, ResponderModel):
         return config
     if isinstance(config, str):
-        return make(config)
+        return mixture_from_config(config, from_config) if "|" in config else make(config)
+    if isinstance(config, Mapping) and ("mixture" in config or
+                                        config.get("model") == Mixture.name):
+        return mixture_from_config(config, from_config)
     if not isinstance(config, Mapping) or "model" not in config:
-        raise ValueError(f"a responder config is a mapping with a 'model' key, got {config!r}")
+        raise ValueError(f"a responder config is a mapping with a 'model' key (or a "
+                         f"'mixture' of models), got {config!r}")
     params = {k: v for k, v in config.items() if k != "model"}
     return make(str(config["model"]), **params)  # type: ignore[arg-type]
