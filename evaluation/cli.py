@@ -330,10 +330,12 @@ def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int,
 
 
 def _print_run_table(summary: dict, label: str) -> None:
+    from responders import model_label
+
     lo, hi = summary["success_ci95"]
     table = pd.DataFrame([{
         "scenario": summary["scenario"], "policy": label,
-        "responder": summary["responder"]["model"], "episodes": summary["episodes"],
+        "responder": model_label(summary["responder"]), "episodes": summary["episodes"],
         "errors": summary["errors"], "success": summary["success_rate"],
         "95% CI": f"{lo:.2f}-{hi:.2f}", "steps": summary["mean_steps"],
         "± sem": summary["steps_sem"], "RObs": summary["robs_total"],

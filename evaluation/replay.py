@@ -22,6 +22,7 @@ from evaluation.experiment import EpisodeTask, load_scenario
 from evaluation.runner import play_task
 from evaluation.store import ResultsStore, policy_label, scenario_label
 from planners.drone_policy import DronePolicy
+from responders import model_label
 
 
 def belief_heatmap(policy: DronePolicy, n_nodes: int) -> np.ndarray | None:
@@ -118,8 +119,8 @@ def _rgb(colour: np.ndarray) -> tuple[float, ...]:
 def episode_title(task: EpisodeTask) -> str:
     """Scenario, policy, true and assumed models and seed of a stored episode."""
     config = task.config
-    true = "+".join(m["model"] for m in config["responders"])
-    assumed = "+".join(m["model"] for m in config["assumed"])
+    true = "+".join(model_label(m) for m in config["responders"])
+    assumed = "+".join(model_label(m) for m in config["assumed"])
     policy = textwrap.shorten(policy_label(config["policy"]), width=90, placeholder="...")
     return (f"{scenario_label(config['scenario'])} | {policy}\n"
             f"responders {true}, drone assumes {assumed} | seed {task.seed} "

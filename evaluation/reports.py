@@ -1,6 +1,7 @@
 """Reports from a results store: the paper's Table 1 and Table 2 layouts, the robustness matrix
-(true responder model x the drone's assumed model), the information use of each configuration
-(how much of the sweep-to-oracle gap it closes), and plots.
+(true responder model x the drone's assumed model) with what each wrong assumption costs against
+the matched drone and its worst case, the information use of each configuration (how much of
+the sweep-to-oracle gap it closes), and plots.
 
 Every figure is computed from the stored episodes; intervals are 95%: Wilson for success rates,
 1.96 standard errors for mean steps.
@@ -249,6 +250,55 @@ def information_use(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0) -
     return pd.DataFrame(rows, columns=columns)
 
 
+def assumption_loss(frame: pd.DataFrame) -> pd.DataFrame:
+    """What a wrong assumption costs: for each (scenario, policy, true model, assumed model),
+    the matched drone's (assumed = true) success minus this one's, and this one's steps minus
+    the matched one's, on the same episodes (paired by seed), each with a 95% interval (1.96
+    standard errors of the paired differences). Positive is a loss."""
+    columns = ["scenario", "policy", "true", "assumed", "episodes", "success_loss",
+               "success_loss_lo", "success_loss_hi", "steps_loss", "steps_loss_lo",
+               "steps_loss_hi"]
+    rows = []
+    for (scenario, policy, true), part in frame.groupby(["scenario", "policy", "responder"]):
+        matched = part[part["assumed"] == true].drop_duplicates("seed").set_index("seed")
+        if matched.empty:
+            continue
+        for assumed, group in part.groupby("assumed"):
+            mine = group.drop_duplicates("seed").set_index("seed")
+            common = mine.index.intersection(matched.index)
+            if len(common) < 2:
+                continue
+            row = {"scenario": scenario, "policy": policy, "true": true, "assumed": assumed,
+                   "episodes": len(common)}
+            for name, sign, column in (("success", 1.0, "success"), ("steps", -1.0, "steps")):
+                diff = sign * (matched.loc[common, column].astype(float).to_numpy()
+                               - mine.loc[common, column].astype(float).to_numpy())
+                half = Z95 * diff.std(ddof=1) / np.sqrt(len(diff))
+                row.update({f"{name}_loss": float(diff.mean()),
+                            f"{name}_loss_lo": float(diff.mean() - half),
+                            f"{name}_loss_hi": float(diff.mean() + half)})
+            rows.append(row)
+    return pd.DataFrame(rows, columns=columns)
+
+
+def worst_case_loss(losses: pd.DataFrame) -> pd.DataFrame:
+    """Each assumed model's worst case over the true models (of :func:`assumption_loss`):
+    its largest success loss, with the true model it happens under and its interval, and its
+    largest steps loss."""
+    columns = ["scenario", "policy", "assumed", "true_models", "worst_success_loss",
+               "lo", "hi", "worst_for", "worst_steps_loss", "worst_steps_for"]
+    rows = []
+    for (scenario, policy, assumed), group in losses.groupby(["scenario", "policy", "assumed"]):
+        worst = group.loc[group["success_loss"].idxmax()]
+        slow = group.loc[group["steps_loss"].idxmax()]
+        rows.append({"scenario": scenario, "policy": policy, "assumed": assumed,
+                     "true_models": len(group), "worst_success_loss": worst["success_loss"],
+                     "lo": worst["success_loss_lo"], "hi": worst["success_loss_hi"],
+                     "worst_for": worst["true"], "worst_steps_loss": slow["steps_loss"],
+                     "worst_steps_for": slow["true"]})
+    return pd.DataFrame(rows, columns=columns)
+
+
 def robustness_matrix(rows: pd.DataFrame, scenario: str, policy: str,
                       value: str = "success") -> pd.DataFrame:
     """The matrix of one policy on one scenario: true model (rows) x assumed model
@@ -339,6 +389,8 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike) -> dict[str, A
     tables: dict[str, pd.DataFrame] = {"table1": table1(frame), "table2": table2(frame),
                                        "robustness": robustness(frame),
                                        "information_use": information_use(frame)}
+    tables["assumption_loss"] = assumption_loss(frame)
+    tables["worst_case_loss"] = worst_case_loss(tables["assumption_loss"])
     for name, table in tables.items():
         table.to_csv(out / f"{name}.csv", index=False)
         (out / f"{name}.md").write_text(markdown_table(table) + "\n")
@@ -359,7 +411,11 @@ def as_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
               "table2": "Table 2 layout: POMCP configurations",
               "robustness": "Robustness: true model x assumed model",
               "information_use": "Information use: (sweep - policy) / (sweep - oracle) steps, "
-                                 "paired episodes, 95% bootstrap interval"}
+                                 "paired episodes, 95% bootstrap interval",
+              "assumption_loss": "What a wrong assumption costs: the matched drone's success "
+                                 "minus this one's, this one's steps minus the matched one's "
+                                 "(paired, 95% intervals)",
+              "worst_case_loss": "Each assumed model's worst case over the true models"}
     for name, table in tables.items():
         parts.append(f"## {titles.get(name, name)}\n\n{markdown_table(table)}\n")
     return "\n".join(parts)

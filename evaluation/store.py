@@ -17,6 +17,8 @@ from typing import Any
 
 import pandas as pd
 
+from responders import model_label
+
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS episodes (
     experiment TEXT NOT NULL,
@@ -104,8 +106,9 @@ class ResultsStore:
         configs = [json.loads(c) for c in frame["config"]]
         frame["scenario"] = [scenario_label(c["scenario"]) for c in configs]
         frame["policy"] = [policy_label(c["policy"]) for c in configs]
-        frame["responder"] = ["+".join(m["model"] for m in c["responders"]) for c in configs]
-        frame["assumed"] = ["+".join(m["model"] for m in c["assumed"]) for c in configs]
+        frame["responder"] = ["+".join(model_label(m) for m in c["responders"])
+                              for c in configs]
+        frame["assumed"] = ["+".join(model_label(m) for m in c["assumed"]) for c in configs]
         frame["n_responders"] = [len(c["responders"]) for c in configs]
         frame["success"] = frame["success"].astype("boolean")
         return frame

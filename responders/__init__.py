@@ -20,7 +20,7 @@ from responders.mixture import Mixture
 from responders.noisy_rational import NoisyRational
 from responders.policy import ResponderPolicy
 from responders.random_walk import RandomWalk
-from responders.registry import MODELS, from_config, make, parameters, register
+from responders.registry import MODELS, from_config, make, model_label, parameters, register
 from responders.sweeper import Sweeper
 
 #: ``gymnasium.make(GYM_ID, scenario=..., responders=...)`` builds a :class:`DroneGymEnv`.
@@ -49,6 +49,7 @@ __all__ = [
     "from_config",
     "log_likelihood",
     "make",
+    "model_label",
     "parameters",
     "register",
     "trajectory_log_likelihood",

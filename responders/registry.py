@@ -71,3 +71,12 @@ def from_config(config: Mapping[str, object] | str | ResponderModel) -> Responde
                          f"'mixture' of models), got {config!r}")
     params = {k: v for k, v in config.items() if k != "model"}
     return make(str(config["model"]), **params)  # type: ignore[arg-type]
+
+
+def model_label(config: Mapping[str, object]) -> str:
+    """A model config's short name in tables: its model's, ``a|b|c`` for a mixture."""
+    if "mixture" in config or config.get("model") == Mixture.name:
+        parts = config.get("mixture", config.get("components"))
+        return "|".join(model_label(p) if isinstance(p, Mapping) else str(p)
+                        for p in parts)  # type: ignore[union-attr]
+    return str(config["model"])

@@ -10,6 +10,7 @@ from click.testing import CliRunner
 from evaluation.cli import main
 from evaluation.experiment import Experiment
 from evaluation.reports import (
+    assumption_loss,
     information_use,
     markdown_table,
     policy_labels,
@@ -18,6 +19,7 @@ from evaluation.reports import (
     table1,
     table2,
     wilson,
+    worst_case_loss,
     write_report,
 )
 from evaluation.runner import run_experiment
@@ -149,7 +151,8 @@ def test_report_cli(fixture_store, tmp_path):
     as_json = CliRunner().invoke(main, ["report", str(path), "--out", str(tmp_path / "j"),
                                         "--json"])
     tables = json.loads(as_json.stdout)
-    assert set(tables) == {"table1", "table2", "robustness", "information_use"}
+    assert set(tables) == {"table1", "table2", "robustness", "information_use",
+                           "assumption_loss", "worst_case_loss"}
     empty = CliRunner().invoke(main, ["report", str(path), "--experiment", "nothing"])
     assert empty.exit_code == 1 and "no finished episodes" in empty.output
 
@@ -255,3 +258,36 @@ def test_information_use_on_a_store(fixture_store):
     assert row["information_use"] == pytest.approx(
         (mean["sweep"] - mean[row["policy"]]) / (mean["sweep"] - mean["oracle"]))
     assert row["lo"] <= row["information_use"] <= row["hi"]
+
+
+def test_assumption_loss_against_the_matched_drone_and_its_worst_case():
+    """Two true models, three assumed (the two and a mixture), four paired episodes each: the
+    losses are the mean paired differences, with 1.96 standard errors of them."""
+    rows = []
+    outcomes = {  # (true, assumed): (success per seed, steps per seed)
+        ("a", "a"): ([1, 1, 1, 1], [10, 12, 14, 16]),
+        ("a", "b"): ([1, 0, 1, 0], [12, 20, 14, 20]),
+        ("a", "a|b"): ([1, 1, 1, 0], [11, 12, 15, 20]),
+        ("b", "b"): ([1, 1, 0, 1], [8, 9, 20, 9]),
+        ("b", "a"): ([0, 1, 0, 1], [20, 9, 20, 11]),
+        ("b", "a|b"): ([1, 1, 0, 1], [8, 10, 20, 9]),
+    }
+    for (true, assumed), (wins, steps) in outcomes.items():
+        for seed, (w, n) in enumerate(zip(wins, steps, strict=True)):
+            rows.append({"scenario": "s", "policy": "p", "responder": true,
+                         "assumed": assumed, "seed": seed, "success": w, "steps": n})
+    losses = assumption_loss(pd.DataFrame(rows)).set_index(["true", "assumed"])
+    diff = np.array([0, 1, 0, 1], dtype=float)
+    row = losses.loc[("a", "b")]
+    assert row["success_loss"] == pytest.approx(0.5)
+    assert row["success_loss_hi"] - row["success_loss"] == \
+        pytest.approx(1.96 * diff.std(ddof=1) / 2)
+    assert row["steps_loss"] == pytest.approx(np.mean([2, 8, 0, 4]))
+    assert losses.loc[("b", "b"), "success_loss"] == 0.0
+    assert losses.loc[("b", "a|b"), "steps_loss"] == pytest.approx(0.25)
+    worst = worst_case_loss(losses.reset_index()).set_index("assumed")
+    assert worst.loc["a|b", "worst_success_loss"] == pytest.approx(0.25)
+    assert worst.loc["a|b", "worst_for"] == "a"
+    assert worst.loc["a", "worst_success_loss"] == pytest.approx(0.25)  # under true b
+    assert worst.loc["b", "worst_success_loss"] == pytest.approx(0.5)
+    assert list(worst["true_models"]) == [2, 2, 2]
