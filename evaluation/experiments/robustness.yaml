@@ -1,13 +1,21 @@
-# Robustness: every responder model as the true one, against a drone that assumes each of them
-# (the matrix true model x assumed model), on the small environment; the greedy baseline (its
-# belief uses the assumed model) and POMCP with 300 simulations.
+# Robustness: what a drone loses when people are not who it assumes. Every responder model is
+# the true one in turn, against a drone (the recommended one) that assumes each model, or the
+# uniform mixture of all seven (a drone that hedges: its filter tracks the responder's type);
+# on building and random64, where the responder's path says most. The report gives each
+# assumed model's loss against the matched drone and its worst case over the true models.
 name: robustness
 seed: 0
-trials: 20
+trials: 100
 quick_trials: 5
-scenarios: [small]
+scenarios: [building, random64]
 responders: [goal_seeker, noisy_rational, random_walk, misinformed, sweeper, lazy, hesitant]
-assumed: [goal_seeker, noisy_rational, random_walk, misinformed, sweeper, lazy, hesitant]
-policies:
-  - greedy
-  - {name: pomcp, simulations: 300, max_depth: 14}
+assumed:
+  - goal_seeker
+  - noisy_rational
+  - random_walk
+  - misinformed
+  - sweeper
+  - lazy
+  - hesitant
+  - {mixture: [goal_seeker, noisy_rational, random_walk, misinformed, sweeper, lazy, hesitant]}
+policies: [recommended]
