@@ -20,9 +20,11 @@ from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.lookahead import Lookahead
 from planners.pomcp import POMCPPlanner
 
-#: the POMCP configuration for teams and sensors the lookahead cannot afford
+#: the POMCP configuration for teams and sensors the lookahead cannot afford: a simulation
+#: count, not a time budget, so that a seed gives the same episode on any machine (100 is
+#: what 7 ms allowed on random64 with three responders, whose node beliefs are large)
 POMCP_DEADLINE: dict[str, Any] = {"objective": "deadline", "leaf": "tour", "ucb_c": 0.1,
-                                  "max_depth": None, "time_budget_ms": 7.0}
+                                  "max_depth": None, "simulations": 100}
 #: the lookahead's limit: observations a move can bring (its cost grows with them; with three
 #: responders, 8, it took 14 ms a decision on random64)
 MAX_OUTCOMES = 4
