@@ -15,13 +15,14 @@ toward every target still possible (case I). ``cF`` weights by the cost-based re
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from planners import kernels
-from planners.belief_base import Belief, BeliefState, FilterModel, entropy
+from planners.belief_base import Belief, BeliefState, DroneObservation, FilterModel, entropy
 from planners.goal_recognition import CostGoalRecognizer, efficiency_ratio, mixture_weight
 
 Score = Callable[[int, int, int], float]
@@ -89,19 +90,54 @@ class CompleteFilter(Belief):
     # -- updating ----------------------------------------------------------------------------
     def update(self, action: int, observation: Any) -> CompleteFilter:
         obs = self._parse(action, observation)
+        in_range = self.fm.in_range(obs.drone)
+        factors = [self._predict_observe(r, seen, in_range)
+                   for r, seen in enumerate(obs.responders)]
+        return self._absorb(obs, [f for f, _ in factors], [z for _, z in factors])
+
+    def outcomes(self, action: int) -> list[tuple[DroneObservation, float, Belief]]:
+        # The factors are independent given the target: each responder's factor is updated
+        # once per thing the drone may see of it, and the team's outcomes combine those.
         fm = self.fm
-        in_range = fm.in_range(obs.drone)
-        active = self.w > 0
-        predicted, z = [], []
-        for r, factor in enumerate(self.factors):
-            c = fm.compiled[r]
-            off, codes, probs, zr = kernels.predict_observe(
-                factor.offsets, factor.codes, factor.probs, active, c.prob, c.next_node,
-                c.next_mode, fm.n_nodes, c.n_modes, obs.responders[r], fm.detection_prob,
-                in_range, fm.scratch[r])
-            predicted.append(Segments(off, codes, probs))
-            z.append(zr)
-        target_lik = fm.target_likelihood(obs.drone, obs.target)
+        tb = fm.tables
+        drone = tb.step(self.drone, action)
+        in_range = fm.in_range(drone)
+        views = [-1, *np.flatnonzero(in_range).tolist()]
+        per_responder = [{seen: self._predict_observe(r, seen, in_range) for seen in views}
+                         for r in range(fm.n_responders)]
+        candidates = [int(t) for t in tb.target_index if in_range[t]]
+        out = []
+        for target in [-1, *candidates]:
+            target_lik = fm.target_likelihood(drone, target)
+            for seen in itertools.product(views, repeat=fm.n_responders):
+                z = [per_responder[r][s][1] for r, s in enumerate(seen)]
+                total = (self.w * target_lik * np.prod(z, axis=0)).sum()
+                if not (total > 0 and np.isfinite(total)):
+                    continue  # impossible: no outcome (an update would rebuild)
+                obs = DroneObservation(drone, tuple(seen), target)
+                after = self.copy()._absorb(obs, [per_responder[r][s][0]
+                                                  for r, s in enumerate(seen)], z)
+                out.append((obs, after.observation_probability, after))
+        return out
+
+    def _predict_observe(self, r: int, seen: int, in_range: np.ndarray
+                         ) -> tuple[Segments, np.ndarray]:
+        """Responder ``r``'s factor one step on, weighted by being seen at ``seen`` (-1:
+        not seen), and each target's likelihood of that."""
+        fm = self.fm
+        factor = self.factors[r]
+        c = fm.compiled[r]
+        off, codes, probs, z = kernels.predict_observe(
+            factor.offsets, factor.codes, factor.probs, self.w > 0, c.prob, c.next_node,
+            c.next_mode, fm.n_nodes, c.n_modes, seen, fm.detection_prob, in_range,
+            fm.scratch[r])
+        return Segments(off, codes, probs), z
+
+    def _absorb(self, obs: DroneObservation, predicted: list[Segments],
+                z: list[np.ndarray]) -> CompleteFilter:
+        """The update's second half: the responders' predicted factors and likelihoods, and
+        the target's, make the new belief (rebuilt when the observation is impossible)."""
+        target_lik = self.fm.target_likelihood(obs.drone, obs.target)
         self.likelihood = self.likelihood * target_lik
         new_w = self.w * target_lik * np.prod(z, axis=0)
         self.drone = obs.drone

@@ -26,8 +26,8 @@ from planners.pomcp import POMCPPlanner
 POMCP_DEADLINE: dict[str, Any] = {"objective": "deadline", "leaf": "tour", "ucb_c": 0.1,
                                   "max_depth": None, "simulations": 100}
 #: the lookahead's limit: observations a move can bring (its cost grows with them; with three
-#: responders, 8, it took 14 ms a decision on random64)
-MAX_OUTCOMES = 4
+#: responders, 8, it took about 6 ms a decision on random64, with four 10 on building)
+MAX_OUTCOMES = 8
 
 
 def move_outcomes(n_responders: int, visible_nodes: int) -> int:

@@ -347,3 +347,32 @@ def test_goal_recognizer_is_cost_difference_sigmoid():
     # cost differences: (0,0): 1+2-3 = 0, (0,4): 0, (4,0): 1+6-5 = 2, (4,4): 2
     like = [1 / (1 + math.exp(2 * d)) for d in (0, 0, 2, 2)]
     assert list(post.values()) == pytest.approx([x / sum(like) for x in like])
+
+
+@pytest.mark.parametrize(("belief_name", "team", "sensor_range"), [
+    ("cF", 1, 0), ("cF", 3, 0), ("aF", 2, 0), ("cF", 2, 1)])
+def test_outcomes_of_a_factored_filter_equal_updating_by_each(belief_name, team, sensor_range):
+    """The exact filters combine each responder's factor, updated once per view, into the
+    team's outcomes: the same observations, probabilities and beliefs as the generic way,
+    which updates a copy by every observation a move can bring."""
+    from planners.belief_base import Belief
+
+    sc = make_scenario("small")
+    params = {"n_states": 8} if belief_name == "aF" else {}
+    belief = make_belief(belief_name, sc, ["goal_seeker"] * team, sensor_range=sensor_range,
+                         **params)
+    tb = sc.tables
+    here = belief.drone
+    for action in range(tb.n_actions):
+        if not tb.action_mask[here, action]:
+            continue
+        fast = belief.outcomes(action)
+        slow = Belief.outcomes(belief, action)
+        assert [o for o, _, _ in fast] == [o for o, _, _ in slow]
+        assert [p for _, p, _ in fast] == pytest.approx([p for _, p, _ in slow], abs=1e-12)
+        assert sum(p for _, p, _ in fast) == pytest.approx(1.0)
+        for (_, _, a), (_, _, b) in zip(fast, slow, strict=True):
+            assert np.array_equal(a.target_weights(), b.target_weights())
+            for r in range(team):
+                assert np.array_equal(a.responder_weights(r), b.responder_weights(r))
+            assert a.drone_path == b.drone_path and a.sightings == b.sightings

@@ -11,8 +11,8 @@ from planners.recommended import MAX_OUTCOMES, POMCP_DEADLINE, move_outcomes
 
 
 @pytest.mark.parametrize(("team", "sensor_range", "expected"), [
-    (1, 0, "lookahead"), (2, 0, "lookahead"), (3, 0, "pomcp"), (1, 1, "pomcp"),
-    (1, 2, "pomcp")])
+    (1, 0, "lookahead"), (3, 0, "lookahead"), (4, 0, "pomcp"), (1, 1, "lookahead"),
+    (2, 1, "pomcp"), (1, 2, "pomcp")])
 def test_the_choice_follows_what_a_move_can_show(team, sensor_range, expected):
     """On a 4-connected grid a range-1 sensor sees up to 5 nodes, range 2 up to 13: the
     lookahead branches on each responder unseen or seen at each, so its cost grows as
