@@ -167,7 +167,10 @@ class ResponderModel(ABC):
             if not (isinstance(key, tuple) and len(key) == 2):
                 raise ValueError(f"{where}: key {key!r} is not a (next node, next mode) pair")
             nxt, next_mode = key
-            j = tb.index.get(nxt)
+            try:
+                j = tb.index.get(nxt)
+            except TypeError:  # unhashable: not a node
+                j = None
             if j is None or j not in action_of:
                 raise ValueError(f"{where}: {nxt!r} is not the node or one of its "
                                  "neighbours")

@@ -53,10 +53,6 @@ class Mixture(ResponderModel):
         return {"components": [c.config() for c in self.components],
                 "weights": list(self.weights)}
 
-    def label(self) -> str:
-        """``goal_seeker|lazy``: the components' names."""
-        return "|".join(c.name for c in self.components)
-
     # -- the definition ----------------------------------------------------------------------
     def offsets(self, scenario: Scenario) -> list[int]:
         """Where each component's modes start (and, last, how many modes there are)."""

@@ -13,6 +13,7 @@ import venv
 from pathlib import Path
 
 import pytest
+
 from shared_data import REPO
 
 PACKAGES = ("airsar_marl", "responders", "planners", "evaluation")

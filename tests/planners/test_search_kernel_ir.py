@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import numba
 import pytest
-from llvm_loops import function_blocks, refcounts_in_loops
 
 from airsar_marl import make_scenario
 from evaluation.episode import run_episode
+from llvm_loops import function_blocks, refcounts_in_loops
 from planners import search_kernel as sk
 from planners.pomcp import POMCPPlanner
 
