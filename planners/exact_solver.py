@@ -1,0 +1,226 @@
+"""The certified optimum of a small scenario: exact expectimax over the drone's beliefs.
+
+The objective is the one ``airsar run`` reports: the expected number of steps until the drone
+stands on the target, counting the step limit when it does not get there in time. Beliefs are
+the exact filter ``cF`` under the responder models the drone assumes (for the optimum, the true
+ones); a move branches on every observation it can bring, with the probability the belief gives
+it. Equal beliefs reached by different histories are solved once (memoised by time, drone node
+and belief). Two bounds prune and certify:
+
+- below: every target found by the shortest path from here (what a drone that knew the target
+  would need), at most the step limit;
+- above: the best candidate tour from here, open loop (a policy the drone could follow), as
+  :func:`planners.tour_value.tour_value` values it.
+
+A search limited to ``depth`` moves puts those bounds at its frontier, so it returns a lower and
+an upper bound on the optimum; deepening until they meet (or time runs out) certifies it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from airsar_marl import Scenario
+from planners.belief_base import Belief, DroneObservation
+from planners.belief_registry import make_belief
+from planners.tour_value import tour_value
+from responders import ResponderModel
+
+#: an exact solve stops here rather than exhaust the machine (the ``optimal`` policy refuses)
+DEFAULT_NODE_BUDGET = 5_000_000
+
+
+class SolverBudgetError(RuntimeError):
+    """The belief space is larger than the solver was allowed to explore."""
+
+
+@dataclass
+class Bounds:
+    """A certified interval on the optimal expected steps from one belief, the probability of
+    finding the target within the limit under the best policy found, and that policy's move."""
+
+    lower: float
+    upper: float
+    success_prob: float
+    action: int
+
+    @property
+    def exact(self) -> bool:
+        return self.upper - self.lower <= 1e-9
+
+
+@dataclass
+class SolveResult:
+    """What :meth:`BeliefSolver.solve` found: the value (exact when ``lower == upper``), the
+    probability of success under the optimal policy, the search depth the bounds come from,
+    nodes expanded and seconds."""
+
+    value: float
+    lower: float
+    upper: float
+    success_prob: float
+    depth: int
+    nodes: int
+    seconds: float
+    exact: bool = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.exact = self.upper - self.lower <= 1e-9
+
+
+class BeliefSolver:
+    """Exact expectimax over ``cF`` beliefs of ``scenario`` with the drone assuming ``models``
+    (one per responder), its sensor and the step limit (default: the scenario's).
+    ``memoise=False`` searches every history (for tests); ``node_budget`` bounds the work."""
+
+    def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict], *,
+                 sensor_range: int = 0, detection_prob: float = 1.0, limit: int | None = None,
+                 memoise: bool = True, node_budget: int = DEFAULT_NODE_BUDGET) -> None:
+        self.scenario = scenario
+        self.tables = scenario.tables
+        self.limit = int(scenario.max_steps if limit is None else limit)
+        self.root = make_belief("cF", scenario, list(models), sensor_range=sensor_range,
+                                detection_prob=detection_prob)
+        self.memoise = memoise
+        self.node_budget = node_budget
+        self.nodes = 0
+        self._memo: dict[tuple, Bounds] = {}
+
+    # -- bounds ------------------------------------------------------------------------------
+    def lower_bound(self, belief: Belief, t: int) -> float:
+        """Each target found by the shortest path from the drone's node, within the limit."""
+        dist = self.tables.target_dist[:, belief.drone].astype(float)
+        return float(np.sum(belief.target_weights() * np.minimum(t + dist, self.limit)))
+
+    def upper_bound(self, belief: Belief, t: int) -> tuple[float, float]:
+        """The best candidate tour's expected steps (late counts the limit) and success."""
+        value = tour_value(self.tables, belief.drone, belief.target_weights(), t, self.limit,
+                           0.0)
+        return value.expected_cost, value.success_prob
+
+    # -- the search --------------------------------------------------------------------------
+    def _key(self, belief: Belief, t: int, frontier: int) -> tuple:
+        """Time, frontier, drone node and the belief itself (weights and every factor, to 13
+        decimals: the same belief reached by different histories sums in another order)."""
+        parts: list[bytes] = [np.round(belief.w, 13).tobytes()]
+        for factor in belief.factors:
+            parts += [factor.offsets.tobytes(), factor.codes.tobytes(),
+                      np.round(factor.probs, 13).tobytes()]
+        return (t, frontier, belief.drone, *parts)
+
+    def _found(self, obs: DroneObservation, t: int) -> tuple[float, float] | None:
+        """When ``obs`` shows the target: the final steps (it walks straight there; the
+        limit if it cannot make it) and whether that is in time. None otherwise."""
+        if obs.target < 0:
+            return None
+        k = int(np.flatnonzero(self.tables.target_index == obs.target)[0])
+        arrival = t + 1 + int(self.tables.target_dist[k, obs.drone])
+        return float(min(arrival, self.limit)), float(arrival <= self.limit)
+
+    def bounds(self, belief: Belief, t: int, depth: int) -> Bounds:
+        """Bounds on the optimal expected steps from ``belief`` after ``t`` steps, searching
+        ``depth`` more moves exactly (the frontier holds the bounds)."""
+        if t >= self.limit:
+            return Bounds(float(self.limit), float(self.limit), 0.0, 0)
+        if depth == 0:
+            hi, success = self.upper_bound(belief, t)
+            return Bounds(self.lower_bound(belief, t), hi, success, 0)
+        key = self._key(belief, t, t + depth) if self.memoise else None
+        if key is not None and key in self._memo:
+            return self._memo[key]
+        self.nodes += 1
+        if self.nodes > self.node_budget:
+            raise SolverBudgetError(
+                f"scenario {self.scenario.name!r}: more than {self.node_budget:,} belief nodes "
+                f"({self.tables.n_nodes} nodes, {len(self.scenario.targets)} candidates, "
+                f"{self.limit} steps); the exact solver is for small scenarios")
+        tb = self.tables
+        options = []
+        for a in range(tb.n_actions):
+            if not tb.action_mask[belief.drone, a] and a != 0:
+                continue
+            outcomes = belief.outcomes(a)
+            optimistic = 0.0
+            for obs, p, after in outcomes:
+                found = self._found(obs, t)
+                optimistic += p * (found[0] if found is not None else
+                                   self.lower_bound(after, t + 1))
+            options.append((optimistic, a, outcomes))
+        options.sort(key=lambda o: (o[0], o[1]))
+        best: Bounds | None = None
+        for optimistic, a, outcomes in options:
+            if best is not None and optimistic >= best.upper - 1e-12:
+                break  # sorted: no later move can do better than the best found
+            lo = hi = success = 0.0
+            for obs, p, after in outcomes:
+                found = self._found(obs, t)
+                if found is not None:
+                    lo += p * found[0]
+                    hi += p * found[0]
+                    success += p * found[1]
+                    continue
+                child = self.bounds(after, t + 1, depth - 1)
+                lo += p * child.lower
+                hi += p * child.upper
+                success += p * child.success_prob
+            if best is None or hi < best.upper - 1e-15 or \
+                    (abs(hi - best.upper) <= 1e-15 and lo < best.lower):
+                best = Bounds(min(lo, best.lower) if best else lo, hi, success, a)
+            else:
+                best.lower = min(best.lower, lo)
+        # a pruned move's value is at least its optimistic bound, which is at least the best
+        # upper bound found: the node's lower bound is the least over the moves searched
+        assert best is not None
+        if key is not None:
+            self._memo[key] = best
+        return best
+
+    def solve(self, time_budget_s: float | None = None, depth: int | None = None
+              ) -> SolveResult:
+        """Bounds on the optimum from the start: searched to the step limit (exact), or, with
+        ``depth``, that many moves; with ``time_budget_s``, deepened one move at a time until
+        the bounds meet or the time is up (the last completed depth's bounds)."""
+        start = time.perf_counter()
+        depths = [depth if depth is not None else self.limit] if time_budget_s is None else \
+            list(range(1, (depth or self.limit) + 1))
+        result: Bounds | None = None
+        done = 0
+        for d in depths:
+            self._memo = {}  # a new frontier: nothing of the last one is reused
+            try:
+                result = self.bounds(self.root, 0, d)
+            except SolverBudgetError:
+                if result is None:
+                    raise
+                break
+            done = d
+            if result.exact or (time_budget_s is not None and
+                                time.perf_counter() - start > time_budget_s):
+                break
+        seconds = time.perf_counter() - start
+        value = result.upper if result.exact else (result.lower + result.upper) / 2
+        return SolveResult(value, result.lower, result.upper, result.success_prob, done,
+                           self.nodes, seconds)
+
+    def best_action(self, belief: Belief, t: int) -> int:
+        """The optimal move from ``belief`` after ``t`` steps (solved now if not yet)."""
+        return self.bounds(belief, t, self.limit - t).action
+
+    def policy_tree(self, belief: Belief | None = None, t: int = 0, moves: int = 2
+                    ) -> list[tuple[int, list[tuple[DroneObservation, float, list]]]]:
+        """The optimal policy's first ``moves`` moves: the move, then per observation (with
+        its probability) the subtree below it."""
+        belief = self.root if belief is None else belief
+        if moves == 0 or t >= self.limit:
+            return []
+        action = self.best_action(belief, t)
+        branches = []
+        for obs, p, after in belief.outcomes(action):
+            below = [] if self._found(obs, t) is not None else \
+                self.policy_tree(after, t + 1, moves - 1)
+            branches.append((obs, p, below))
+        return [(action, branches)]
