@@ -33,7 +33,7 @@ def enumerate_policies(solver: BeliefSolver) -> float:
     number grows doubly exponentially, so only for a few steps)."""
     tb = solver.tables
 
-    @functools.lru_cache(maxsize=None)
+    @functools.cache
     def values(history: tuple) -> list[float]:
         belief, t = replay(history)
         if t >= solver.limit:
@@ -55,7 +55,7 @@ def enumerate_policies(solver: BeliefSolver) -> float:
             out += totals
         return out
 
-    @functools.lru_cache(maxsize=None)
+    @functools.cache
     def replay(history: tuple):
         belief = solver.root.copy()
         for a, obs in history:
