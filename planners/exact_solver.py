@@ -38,6 +38,10 @@ class SolverBudgetError(RuntimeError):
     """The belief space is larger than the solver was allowed to explore."""
 
 
+class SolverTimeout(Exception):
+    """The exact search ran out of its time budget (``solve`` then falls back to bounds)."""
+
+
 @dataclass
 class Bounds:
     """A certified interval on the optimal expected steps from one belief, the probability of
@@ -89,6 +93,7 @@ class BeliefSolver:
         self.node_budget = node_budget
         self.nodes = 0
         self._memo: dict[tuple, Bounds] = {}
+        self._deadline: float | None = None
 
     # -- bounds ------------------------------------------------------------------------------
     def lower_bound(self, belief: Belief, t: int) -> float:
@@ -132,12 +137,7 @@ class BeliefSolver:
         key = self._key(belief, t, t + depth) if self.memoise else None
         if key is not None and key in self._memo:
             return self._memo[key]
-        self.nodes += 1
-        if self.nodes > self.node_budget:
-            raise SolverBudgetError(
-                f"scenario {self.scenario.name!r}: more than {self.node_budget:,} belief nodes "
-                f"({self.tables.n_nodes} nodes, {len(self.scenario.targets)} candidates, "
-                f"{self.limit} steps); the exact solver is for small scenarios")
+        self._count_node()
         tb = self.tables
         options = []
         for a in range(tb.n_actions):
@@ -179,36 +179,131 @@ class BeliefSolver:
             self._memo[key] = best
         return best
 
+    def exact(self, belief: Belief, t: int, cutoff: float = np.inf) -> Bounds:
+        """The optimal expected steps from ``belief`` after ``t`` steps, searched to the step
+        limit with cutoffs: moves are tried best bound first, and a move is abandoned as soon
+        as what is known of it (its outcomes searched so far, bounds for the rest) reaches
+        the best found or ``cutoff``; each outcome is searched with the cutoff that would make
+        it decide that. The result is exact (``lower == upper``), or, when every move is at
+        least ``cutoff``, only a lower bound (``upper`` is infinite). Before any move is
+        searched, the best candidate tour is the value to beat: it is a policy too."""
+        if t >= self.limit:
+            return Bounds(float(self.limit), float(self.limit), 0.0, 0)
+        key = self._key(belief, t, -1) if self.memoise else None  # -1: no frontier
+        known = self._memo.get(key) if key is not None else None
+        if known is not None and (known.exact or known.lower >= cutoff):
+            return known
+        self._count_node()
+        if self._deadline is not None and time.perf_counter() > self._deadline:
+            raise SolverTimeout
+        tb = self.tables
+        tour = tour_value(tb, belief.drone, belief.target_weights(), t, self.limit, 0.0)
+        options = []
+        for a in range(tb.n_actions):
+            if a and not tb.action_mask[belief.drone, a]:
+                continue
+            parts, optimistic = [], 0.0
+            for obs, p, after in belief.outcomes(a):
+                found = self._found(obs, t)
+                bound = found[0] if found is not None else self.lower_bound(after, t + 1)
+                parts.append((p, found, after, bound))
+                optimistic += p * bound
+            options.append((optimistic, a, parts))
+        options.sort(key=lambda o: (o[0], o[1]))
+        first = int(tb.target_index[tour.tour[0]]) if tour.tour else belief.drone
+        best = Bounds(tour.expected_cost, tour.expected_cost, tour.success_prob,
+                      self._first_move(belief.drone, first))
+        searched = False  # whether ``best`` is a searched move's value (else the tour's)
+        least_abandoned = np.inf
+        tol = 1e-12
+        for optimistic, a, parts in options:
+            threshold = min(best.upper, cutoff)
+            if optimistic >= threshold - tol:
+                least_abandoned = min(least_abandoned, optimistic)
+                break  # sorted by bound: no later move can do better either
+            total, success, abandoned = optimistic, 0.0, False
+            for p, found, after, bound in parts:
+                if found is not None:
+                    success += p * found[1]
+                    continue
+                rest = total - p * bound
+                child = self.exact(after, t + 1, (threshold - rest) / p)
+                total = rest + p * child.lower
+                if not child.exact:  # at least its cutoff: this move reaches the threshold
+                    abandoned = True
+                    break
+                success += p * child.success_prob
+            if abandoned:
+                least_abandoned = min(least_abandoned, total)
+            elif total < best.upper - 1e-15 or (not searched and total <= best.upper + tol):
+                best, searched = Bounds(total, total, success, a), True
+        if best.upper <= cutoff + tol and (searched or best.upper <= least_abandoned + tol):
+            result = best  # exact: a searched move, or the tour when nothing beats it
+        else:  # every move is at least the cutoff
+            result = Bounds(max(min(best.upper, least_abandoned), cutoff), np.inf, 0.0,
+                            best.action)
+        if key is not None:
+            self._memo[key] = result
+        return result
+
+    def _first_move(self, here: int, node: int) -> int:
+        """The first action of a shortest path toward node index ``node`` (0 once there)."""
+        candidate = np.flatnonzero(self.tables.target_index == node)
+        return int(self.tables.next_hop[int(candidate[0]), here]) if len(candidate) else 0
+
+    def _count_node(self) -> None:
+        self.nodes += 1
+        if self.nodes > self.node_budget:
+            raise SolverBudgetError(
+                f"scenario {self.scenario.name!r}: more than {self.node_budget:,} belief nodes "
+                f"({self.tables.n_nodes} nodes, {len(self.scenario.targets)} candidates, "
+                f"{self.limit} steps); the exact solver is for small scenarios")
+
     def solve(self, time_budget_s: float | None = None, depth: int | None = None
               ) -> SolveResult:
-        """Bounds on the optimum from the start: searched to the step limit (exact), or, with
-        ``depth``, that many moves; with ``time_budget_s``, deepened one move at a time until
-        the bounds meet or the time is up (the last completed depth's bounds)."""
+        """The optimum from the start. Without ``depth``, the exact search (within
+        ``time_budget_s`` if given); when it cannot finish, or with ``depth``, certified
+        bounds from depth-limited searches, deepened one move at a time while the time lasts
+        (the last completed depth's bounds)."""
         start = time.perf_counter()
-        depths = [depth if depth is not None else self.limit] if time_budget_s is None else \
-            list(range(1, (depth or self.limit) + 1))
+        if depth is None:
+            self._deadline = None if time_budget_s is None else start + time_budget_s / 2
+            try:
+                best = self.exact(self.root, 0)
+                return SolveResult(best.upper, best.lower, best.upper, best.success_prob,
+                                   self.limit, self.nodes, time.perf_counter() - start)
+            except (SolverTimeout, SolverBudgetError):
+                if time_budget_s is None:
+                    raise
+            finally:
+                self._deadline = None
         result: Bounds | None = None
         done = 0
-        for d in depths:
-            self._memo = {}  # a new frontier: nothing of the last one is reused
-            try:
-                result = self.bounds(self.root, 0, d)
-            except SolverBudgetError:
-                if result is None:
-                    raise
-                break
-            done = d
-            if result.exact or (time_budget_s is not None and
-                                time.perf_counter() - start > time_budget_s):
-                break
-        seconds = time.perf_counter() - start
+        memo, self._memo = self._memo, {}  # the exact search's entries stay for best_action
+        try:
+            for d in range(1, (depth or self.limit) + 1):
+                if depth is not None and d < depth and time_budget_s is None:
+                    continue  # a fixed depth: only that one
+                self._memo = {}  # a new frontier: nothing of the last one is reused
+                try:
+                    result = self.bounds(self.root, 0, d)
+                except SolverBudgetError:
+                    if result is None:
+                        raise
+                    break
+                done = d
+                if result.exact or (time_budget_s is not None and
+                                    time.perf_counter() - start > time_budget_s):
+                    break
+        finally:
+            self._memo = memo
         value = result.upper if result.exact else (result.lower + result.upper) / 2
         return SolveResult(value, result.lower, result.upper, result.success_prob, done,
-                           self.nodes, seconds)
+                           self.nodes, time.perf_counter() - start)
 
     def best_action(self, belief: Belief, t: int) -> int:
         """The optimal move from ``belief`` after ``t`` steps (solved now if not yet)."""
-        return self.bounds(belief, t, self.limit - t).action
+        return self.exact(belief, t).action
 
     def policy_tree(self, belief: Belief | None = None, t: int = 0, moves: int = 2
                     ) -> list[tuple[int, list[tuple[DroneObservation, float, list]]]]:

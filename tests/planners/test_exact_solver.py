@@ -79,6 +79,18 @@ def test_the_solver_equals_the_best_enumerated_policy(scenario, models):
     assert plain.nodes >= result.nodes
 
 
+@pytest.mark.parametrize(("scenario", "models"), [
+    (corridor(limit=6), ["goal_seeker"]), (grid3(limit=5), ["goal_seeker"]),
+    (grid3(limit=5), ["random_walk"])])
+def test_the_search_with_cutoffs_equals_the_full_search(scenario, models):
+    """Cutoffs and the tour as the value to beat change the work, not the value."""
+    fast = BeliefSolver(scenario, models)
+    full = BeliefSolver(scenario, models)
+    assert fast.exact(fast.root, 0).upper == pytest.approx(
+        full.bounds(full.root, 0, scenario.max_steps).upper, abs=1e-9)
+    assert fast.nodes <= full.nodes
+
+
 @pytest.mark.parametrize("depth", [0, 1, 2, 3, 4])
 def test_bounds_bracket_the_optimum_at_every_depth(depth):
     scenario = grid3(limit=5)
