@@ -343,6 +343,77 @@ def _print_run_table(summary: dict, label: str) -> None:
     click.echo(table.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
 
 
+@main.command("solve")
+@click.argument("scenario")
+@click.option("--connectivity", type=click.Choice(["4", "8"]), default="4", show_default=True)
+@click.option("--responder", default="goal_seeker", show_default=True,
+              help="The responders' model (the drone assumes it): a name or a JSON config.")
+@click.option("--responders", "n_responders", default=1, show_default=True,
+              type=click.IntRange(min=1))
+@click.option("--time-budget", "time_budget", default=None,
+              type=click.FloatRange(min=0, min_open=True),
+              help="Seconds: beyond them, certified bounds instead of the exact value.")
+@click.option("--moves", default=2, show_default=True, type=click.IntRange(0, 6),
+              help="How many of the optimal policy's first moves to print.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print value, lower, upper, success_prob, seconds, nodes as JSON.")
+def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: int,
+              time_budget: float | None, moves: int, as_json: bool) -> None:
+    """The optimal expected steps of SCENARIO (a preset or a map file), certified: exact
+    expectimax over the drone's exact belief, its responder model as the drone assumes it,
+    the sensor of range 0 and the scenario's step limit. Prints the value, the success
+    probability, the bounds (equal when solved), the work and the first optimal moves."""
+    from airsar_marl import make_scenario
+    from planners.exact_solver import BeliefSolver, SolverBudgetError
+    from planners.optimal import MAX_SIZE
+
+    try:
+        sc = make_scenario(scenario, connectivity=int(connectivity))
+        size = sc.tables.n_nodes * len(sc.targets) * sc.max_steps
+        if size > MAX_SIZE and time_budget is None:
+            raise ValueError(f"scenario {sc.name!r} is too large to solve exactly "
+                             f"({sc.tables.n_nodes} nodes x {len(sc.targets)} candidates x "
+                             f"{sc.max_steps} steps = {size:,} > {MAX_SIZE:,}); give "
+                             "--time-budget for certified bounds")
+        models = [_model_spec(responder)] * n_responders
+        solver = BeliefSolver(sc, models)
+        result = solver.solve(time_budget_s=time_budget)
+    except SolverBudgetError as exc:
+        raise click.ClickException(str(exc)) from None
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+    summary = {"scenario": sc.name, "value": result.value, "lower": result.lower,
+               "upper": result.upper, "exact": result.exact,
+               "success_prob": result.success_prob, "seconds": round(result.seconds, 3),
+               "nodes": result.nodes, "depth": result.depth}
+    if as_json:
+        click.echo(json.dumps(summary))
+        return
+    state = "exact" if result.exact else f"bounds from a search {result.depth} moves deep"
+    click.echo(f"{sc.name}: E[steps] {result.value:.6f} ({state}: [{result.lower:.6f}, "
+               f"{result.upper:.6f}]), P(success) {result.success_prob:.4f}, "
+               f"{result.nodes:,} belief nodes, {result.seconds:.1f} s")
+    if moves and result.exact:
+        click.echo("optimal first moves:")
+        tb = sc.tables
+        for line in _policy_lines(solver.policy_tree(moves=moves), tb, 1):
+            click.echo(line)
+
+
+def _policy_lines(tree: list, tables, indent: int) -> list[str]:
+    """A policy tree as indented lines: the move, then per observation its subtree."""
+    lines = []
+    for action, branches in tree:
+        lines.append("  " * indent + f"move {tables.action_names[action]}")
+        for obs, p, below in branches:
+            seen = ", ".join("responder at " + str(tables.nodes[n]) if n >= 0 else
+                             "responder unseen" for n in obs.responders)
+            what = "target found" if obs.target >= 0 else seen
+            lines.append("  " * (indent + 1) + f"{p:.3f}: {what}")
+            lines += _policy_lines(below, tables, indent + 2)
+    return lines
+
+
 @main.command("report")
 @click.argument("results", type=click.Path(exists=True, dir_okay=False))
 @click.option("--experiment", default=None, help="Only this experiment of the store.")

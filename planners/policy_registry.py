@@ -10,13 +10,15 @@ from airsar_marl.plugins import Registry
 from planners.baselines import BASELINES
 from planners.drone_policy import DronePolicy
 from planners.lookahead import Lookahead
+from planners.optimal import OptimalPolicy
 from planners.pomcp import POMCPConfig, POMCPPlanner
 from planners.recommended import Recommended
 
 #: every drone policy known by name (a live view: plugins join it once used)
 POLICIES: Registry[DronePolicy] = Registry(
     "drone policy", DronePolicy, "airsar.policies",
-    {"recommended": Recommended, "pomcp": POMCPPlanner, "lookahead": Lookahead, **BASELINES})
+    {"recommended": Recommended, "pomcp": POMCPPlanner, "lookahead": Lookahead,
+     "optimal": OptimalPolicy, **BASELINES})
 
 
 def register_policy(name: str, cls: type[DronePolicy]) -> type[DronePolicy]:

@@ -11,7 +11,7 @@ import pytest
 
 from airsar_marl import Scenario, square_grid
 from evaluation.episode import run_episodes
-from planners import DronePolicy
+from planners import make_policy
 from planners.exact_solver import BeliefSolver
 
 
@@ -100,27 +100,50 @@ def test_bounds_bracket_the_optimum_at_every_depth(depth):
     assert bounds.lower <= exact + 1e-9 <= bounds.upper + 2e-9
 
 
-class Optimal(DronePolicy):
-    """The solved policy, played from the solver's memo."""
-
-    name = "optimal_probe"
-
-    def __init__(self, solver: BeliefSolver) -> None:
-        super().__init__()
-        self.solver = solver
-
-    def _choose(self, obs) -> int:
-        return self.solver.best_action(self.belief, self.step)
-
-
 def test_the_optimal_policy_plays_its_value():
     scenario = corridor(limit=6)
     solver = BeliefSolver(scenario, ["goal_seeker"])
     result = solver.solve()
     episodes = 400
-    played = run_episodes(scenario, Optimal(solver), ["goal_seeker"], episodes, seed=1)
+    policy = make_policy("optimal")
+    played = run_episodes(scenario, policy, ["goal_seeker"], episodes, seed=1)
+    assert policy.solver.exact(policy.solver.root, 0).upper == pytest.approx(result.value)
     steps = np.array([r.steps for r in played], dtype=float)
     tolerance = 4 * steps.std(ddof=1) / np.sqrt(episodes)  # 4 standard errors
     assert abs(steps.mean() - result.value) < tolerance
     assert np.mean([r.success for r in played]) == pytest.approx(result.success_prob,
                                                                  abs=4 * 0.5 / np.sqrt(episodes))
+
+
+def test_the_optimal_policy_refuses_what_it_cannot_solve():
+    from airsar_marl import make_scenario
+
+    with pytest.raises(ValueError, match=r"scenario 'building' is too large to solve exactly "
+                                         r"\(189 nodes x 8 candidates x 60 steps"):
+        make_policy("optimal").reset(make_scenario("building"))
+    policy = make_policy("optimal", node_budget=3)
+    with pytest.raises(ValueError, match="more than 3 belief nodes"):
+        run_episodes(grid3(limit=5), policy, ["goal_seeker"], 1, seed=0)
+
+
+def test_solve_on_the_command_line(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from evaluation.cli import main
+
+    path = tmp_path / "corridor.txt"
+    path.write_text("T.DR.T\n")
+    out = CliRunner().invoke(main, ["solve", str(path), "--json"])
+    summary = json.loads(out.stdout)
+    assert summary["exact"] and summary["lower"] == summary["upper"] == summary["value"]
+    from airsar_marl import make_scenario
+
+    expected = BeliefSolver(make_scenario(str(path)), ["goal_seeker"]).solve().value
+    assert summary["value"] == pytest.approx(expected)
+    assert set(summary) >= {"value", "lower", "upper", "success_prob", "seconds"}
+    text = CliRunner().invoke(main, ["solve", str(path)]).stdout
+    assert "optimal first moves" in text and "move W" in text
+    big = CliRunner().invoke(main, ["solve", "building"])
+    assert big.exit_code == 1 and "give --time-budget for certified bounds" in big.output

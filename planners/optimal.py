@@ -1,0 +1,58 @@
+"""``optimal``: the drone that plays the exact solver's policy, for small scenarios.
+
+Each decision is the solver's best move from the drone's own belief (the exact filter, updated
+as the solver's beliefs are, so the memo is shared): what it has not solved yet it solves then.
+One solver serves every episode of the same kind, so later episodes reuse the memo.
+"""
+
+from __future__ import annotations
+
+from planners.belief_base import DroneObservation
+from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.exact_solver import DEFAULT_NODE_BUDGET, BeliefSolver, SolverBudgetError
+from responders import from_config
+
+#: scenarios larger than this (nodes x candidates x step limit) are refused at once
+MAX_SIZE = 50_000
+
+
+class OptimalPolicy(DronePolicy):
+    """``OptimalPolicy(node_budget=...)``: refuses, naming the scenario's size, a scenario
+    larger than :data:`MAX_SIZE` at reset, and one whose belief space needs more than
+    ``node_budget`` belief nodes to solve when it gets there."""
+
+    name = "optimal"
+
+    def __init__(self, node_budget: int = DEFAULT_NODE_BUDGET) -> None:
+        super().__init__()
+        if isinstance(node_budget, bool) or not isinstance(node_budget, int) or \
+                node_budget < 1:
+            raise ValueError(f"optimal node_budget={node_budget!r}: must be a positive "
+                             "integer")
+        self.node_budget = node_budget
+        self.solver: BeliefSolver | None = None
+        self._solver_key: tuple | None = None
+
+    def _start(self, setup: EpisodeSetup) -> None:
+        sc = setup.scenario
+        size = sc.tables.n_nodes * len(sc.targets) * setup.limit
+        if size > MAX_SIZE:
+            raise ValueError(f"policy optimal: scenario {sc.name!r} is too large to solve "
+                             f"exactly ({sc.tables.n_nodes} nodes x {len(sc.targets)} "
+                             f"candidates x {setup.limit} steps = {size:,} > {MAX_SIZE:,})")
+        models = tuple(from_config(m) for m in setup.assumed_models)
+        key = (id(setup.scenario), models, setup.sensor_range, setup.detection_prob,
+               setup.limit)
+        if key != self._solver_key:
+            self.solver = BeliefSolver(setup.scenario, models, sensor_range=setup.sensor_range,
+                                       detection_prob=setup.detection_prob, limit=setup.limit,
+                                       node_budget=self.node_budget)
+            self._solver_key = key
+
+    def _choose(self, obs: DroneObservation) -> int:
+        try:
+            action = self.solver.best_action(self.belief, self.step)
+        except SolverBudgetError as exc:
+            raise ValueError(f"policy optimal: {exc}") from None
+        self.info = {"solver_nodes": self.solver.nodes}
+        return action
