@@ -702,6 +702,25 @@ def bench_pomdp_py_cmd(episodes: int, as_json: bool) -> None:
     _emit(rows, as_json, ["case", "ms_per_decision", "sims_per_s", "decisions", "speedup"])
 
 
+@bench.command("solver")
+@click.option("--case", "cases", multiple=True,
+              help="Only this case (repeatable); default: every case.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON list of objects.")
+def bench_solver_cmd(cases: tuple[str, ...], as_json: bool) -> None:
+    """The exact solver on small: 4-connected with the goal seeker's p_still 0.5, 0 and 0.8
+    (5 minutes each at most), 8-connected (10 minutes): value, bounds, nodes, seconds."""
+    from evaluation.bench import SOLVER_CASES, bench_solver
+
+    known = [c[0] for c in SOLVER_CASES]
+    unknown = [c for c in cases if c not in known]
+    if unknown:
+        raise click.BadParameter(f"unknown case {unknown[0]!r}; cases: {'; '.join(known)}",
+                                 param_hint="--case")
+    rows = bench_solver(list(cases) or None)
+    _emit(rows, as_json, ["case", "value", "lower", "upper", "gap", "success_prob", "nodes",
+                          "seconds", "budget_s"])
+
+
 @bench.command("sweep")
 @click.option("--episodes", default=200, show_default=True, type=click.IntRange(min=2))
 @click.option("--sims", default=1000, show_default=True, type=click.IntRange(min=1))
