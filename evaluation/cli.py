@@ -420,9 +420,12 @@ def _policy_lines(tree: list, tables, indent: int) -> list[str]:
 @click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False),
               help="Where to write the tables (Markdown, CSV) and plots (PNG); default: "
                    "RESULTS without its suffix, plus '-report'.")
+@click.option("--optimum", is_flag=True,
+              help="Also solve every scenario small enough (airsar solve) and give each "
+                   "configuration's gap to the optimum.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print the tables as one JSON object of record lists.")
-def report_cmd(results: str, experiment: str | None, out_dir: str | None,
+def report_cmd(results: str, experiment: str | None, out_dir: str | None, optimum: bool,
                as_json: bool) -> None:
     """Print and write the paper's Table 1 and Table 2 layouts, the robustness matrix and
     plots for the episodes in RESULTS."""
@@ -438,7 +441,7 @@ def report_cmd(results: str, experiment: str | None, out_dir: str | None,
         raise click.ClickException(f"{results}: no finished episodes"
                                    + (f" for experiment {experiment!r}" if experiment else ""))
     target = out_dir or os.path.splitext(results)[0] + "-report"
-    tables = write_report(frame, target)
+    tables = write_report(frame, target, optimum=optimum)
     if as_json:
         click.echo(json.dumps({name: json.loads(table.reset_index().to_json(orient="records"))
                                for name, table in tables.items()}))

@@ -299,6 +299,52 @@ def worst_case_loss(losses: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=columns)
 
 
+def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFrame:
+    """How far each configuration is from the best possible drone: for every world in the
+    store small enough to solve (scenario, true responders as the drone's assumed models,
+    sensor, step limit), the certified optimum of E[steps], and each configuration's mean
+    steps above it with a 95% interval (1.96 standard errors; the optimum is exact, or its
+    bounds are given when the time budget ran out)."""
+    from evaluation.experiment import load_scenario
+    from planners.exact_solver import BeliefSolver, SolverBudgetError
+    from planners.optimal import MAX_SIZE
+
+    columns = ["scenario", "policy", "responder", "assumed", "episodes", "steps", "optimum",
+               "optimum_lower", "optimum_upper", "gap", "gap_lo", "gap_hi"]
+    rows = []
+    worlds: dict[str, Any] = {}
+    for text in frame["config"].unique():
+        config = json.loads(text)
+        world = json.dumps({k: config.get(k) for k in ("scenario", "responders", "max_steps",
+                                                        "sensor_range", "detection_prob")},
+                           sort_keys=True)
+        worlds.setdefault(world, []).append(text)
+    for world, texts in worlds.items():
+        spec = json.loads(world)
+        sc = load_scenario(spec["scenario"])
+        limit = spec["max_steps"] or sc.max_steps
+        if sc.tables.n_nodes * len(sc.targets) * limit > MAX_SIZE:
+            continue
+        solver = BeliefSolver(sc, spec["responders"], sensor_range=spec["sensor_range"] or 0,
+                              detection_prob=spec["detection_prob"] or 1.0, limit=limit)
+        try:
+            best = solver.solve(time_budget_s=time_budget_s)
+        except SolverBudgetError:
+            continue
+        part = frame[frame["config"].isin(texts)]
+        for (policy, true, assumed), group in part.groupby(["policy", "responder",
+                                                            "assumed"]):
+            steps = group["steps"].astype(float)
+            half = Z95 * steps.std(ddof=1) / np.sqrt(len(steps)) if len(steps) > 1 else np.nan
+            gap = float(steps.mean() - best.value)
+            rows.append({"scenario": group["scenario"].iloc[0], "policy": policy,
+                         "responder": true, "assumed": assumed, "episodes": len(steps),
+                         "steps": float(steps.mean()), "optimum": best.value,
+                         "optimum_lower": best.lower, "optimum_upper": best.upper,
+                         "gap": gap, "gap_lo": gap - half, "gap_hi": gap + half})
+    return pd.DataFrame(rows, columns=columns)
+
+
 def robustness_matrix(rows: pd.DataFrame, scenario: str, policy: str,
                       value: str = "success") -> pd.DataFrame:
     """The matrix of one policy on one scenario: true model (rows) x assumed model
@@ -381,9 +427,10 @@ def plot_robustness(rows: pd.DataFrame, scenario: str, policy: str,
     plt.close(fig)
 
 
-def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike) -> dict[str, Any]:
+def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
+                 optimum: bool = False) -> dict[str, Any]:
     """Write every table (Markdown and CSV) and plot (PNG) to ``out_dir``; returns the
-    tables."""
+    tables. With ``optimum``, the gap of each configuration to the solved optimum too."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tables: dict[str, pd.DataFrame] = {"table1": table1(frame), "table2": table2(frame),
@@ -391,6 +438,8 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike) -> dict[str, A
                                        "information_use": information_use(frame)}
     tables["assumption_loss"] = assumption_loss(frame)
     tables["worst_case_loss"] = worst_case_loss(tables["assumption_loss"])
+    if optimum:
+        tables["optimum_gap"] = optimum_gap(frame)
     for name, table in tables.items():
         table.to_csv(out / f"{name}.csv", index=False)
         (out / f"{name}.md").write_text(markdown_table(table) + "\n")
@@ -415,7 +464,8 @@ def as_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
               "assumption_loss": "What a wrong assumption costs: the matched drone's success "
                                  "minus this one's, this one's steps minus the matched one's "
                                  "(paired, 95% intervals)",
-              "worst_case_loss": "Each assumed model's worst case over the true models"}
+              "worst_case_loss": "Each assumed model's worst case over the true models",
+              "optimum_gap": "Mean steps above the certified optimum (95% intervals)"}
     for name, table in tables.items():
         parts.append(f"## {titles.get(name, name)}\n\n{markdown_table(table)}\n")
     return "\n".join(parts)

@@ -147,3 +147,32 @@ def test_solve_on_the_command_line(tmp_path):
     assert "optimal first moves" in text and "move W" in text
     big = CliRunner().invoke(main, ["solve", "building"])
     assert big.exit_code == 1 and "give --time-budget for certified bounds" in big.output
+
+
+def test_reports_give_each_configuration_its_gap_to_the_optimum(tmp_path):
+    from evaluation.experiment import Experiment
+    from evaluation.reports import optimum_gap
+    from evaluation.runner import run_experiment
+    from evaluation.store import ResultsStore
+
+    path = tmp_path / "corridor.txt"
+    path.write_text("T.DR.T\n")
+    exp = Experiment.from_dict({"name": "gap", "seed": 0, "trials": 30,
+                                "scenarios": [{"map": str(path)}],
+                                "responders": ["goal_seeker"],
+                                "policies": ["optimal", "sweep"]}, base_dir=str(tmp_path))
+    with ResultsStore(tmp_path / "s.sqlite") as store:
+        run_experiment(exp, store, backend="serial")
+        frame = store.frame()
+    gaps = optimum_gap(frame).set_index("policy")
+    from airsar_marl import make_scenario
+
+    value = BeliefSolver(make_scenario(str(path)), ["goal_seeker"]).solve().value
+    assert (gaps["optimum"] == value).all()
+    for policy in ("optimal", "sweep"):
+        mean = frame[frame["policy"] == policy]["steps"].mean()
+        assert gaps.loc[policy, "steps"] == pytest.approx(mean)
+        assert gaps.loc[policy, "gap"] == pytest.approx(mean - value)
+    # the optimal drone's mean is the optimum within its interval
+    assert gaps.loc["optimal", "gap_lo"] <= 0 <= gaps.loc["optimal", "gap_hi"] or \
+        abs(gaps.loc["optimal", "gap"]) < 1e-9
