@@ -12,8 +12,10 @@ and belief). Two bounds prune and certify:
 - above: the best candidate tour from here, open loop (a policy the drone could follow), as
   :func:`planners.tour_value.tour_value` values it.
 
-A search limited to ``depth`` moves puts those bounds at its frontier, so it returns a lower and
-an upper bound on the optimum; deepening until they meet (or time runs out) certifies it.
+The exact search (:meth:`BeliefSolver.exact`) tries moves best bound first and abandons one
+as soon as it cannot beat the best found, with the tour as the value to beat from the start.
+When it does not fit a time budget, a search limited to ``depth`` moves puts the bounds at its
+frontier, so it returns a lower and an upper bound on the optimum, deepened while time lasts.
 """
 
 from __future__ import annotations
