@@ -140,6 +140,8 @@ class BeliefSolver:
         if key is not None and key in self._memo:
             return self._memo[key]
         self._count_node()
+        if self._deadline is not None and time.perf_counter() > self._deadline:
+            raise SolverTimeout
         tb = self.tables
         options = []
         for a in range(tb.n_actions):
@@ -282,6 +284,8 @@ class BeliefSolver:
         result: Bounds | None = None
         done = 0
         memo, self._memo = self._memo, {}  # the exact search's entries stay for best_action
+        if time_budget_s is not None:
+            self._deadline = start + time_budget_s
         try:
             for d in range(1, (depth or self.limit) + 1):
                 if depth is not None and d < depth and time_budget_s is None:
@@ -289,16 +293,18 @@ class BeliefSolver:
                 self._memo = {}  # a new frontier: nothing of the last one is reused
                 try:
                     result = self.bounds(self.root, 0, d)
-                except SolverBudgetError:
-                    if result is None:
-                        raise
-                    break
+                except (SolverBudgetError, SolverTimeout):
+                    if result is None:  # not even one move deep: the bounds of the start
+                        self._deadline = None
+                        result = self.bounds(self.root, 0, 0)
+                    break  # the last completed depth's bounds
                 done = d
                 if result.exact or (time_budget_s is not None and
                                     time.perf_counter() - start > time_budget_s):
                     break
         finally:
             self._memo = memo
+            self._deadline = None
         value = result.upper if result.exact else (result.lower + result.upper) / 2
         return SolveResult(value, result.lower, result.upper, result.success_prob, done,
                            self.nodes, time.perf_counter() - start)

@@ -2,7 +2,8 @@
 
 Each decision is the solver's best move from the drone's own belief (the exact filter, updated
 as the solver's beliefs are, so the memo is shared): what it has not solved yet it solves then.
-One solver serves every episode of the same kind, so later episodes reuse the memo.
+One solver serves every episode of the same kind in a process (evaluation builds a policy per
+episode), so later episodes reuse the memo.
 """
 
 from __future__ import annotations
@@ -14,6 +15,9 @@ from responders import from_config
 
 #: scenarios larger than this (nodes x candidates x step limit) are refused at once
 MAX_SIZE = 50_000
+#: the process's solvers, by scenario, assumed models, sensor, step limit and budget (each
+#: keeps its scenario, so the id in its key stays that scenario's)
+_SOLVERS: dict[tuple, BeliefSolver] = {}
 
 
 class OptimalPolicy(DronePolicy):
@@ -31,7 +35,6 @@ class OptimalPolicy(DronePolicy):
                              "integer")
         self.node_budget = node_budget
         self.solver: BeliefSolver | None = None
-        self._solver_key: tuple | None = None
 
     def _start(self, setup: EpisodeSetup) -> None:
         sc = setup.scenario
@@ -41,13 +44,15 @@ class OptimalPolicy(DronePolicy):
                              f"exactly ({sc.tables.n_nodes} nodes x {len(sc.targets)} "
                              f"candidates x {setup.limit} steps = {size:,} > {MAX_SIZE:,})")
         models = tuple(from_config(m) for m in setup.assumed_models)
-        key = (id(setup.scenario), models, setup.sensor_range, setup.detection_prob,
-               setup.limit)
-        if key != self._solver_key:
-            self.solver = BeliefSolver(setup.scenario, models, sensor_range=setup.sensor_range,
-                                       detection_prob=setup.detection_prob, limit=setup.limit,
-                                       node_budget=self.node_budget)
-            self._solver_key = key
+        key = (id(sc), models, setup.sensor_range, setup.detection_prob, setup.limit,
+               self.node_budget)
+        solver = _SOLVERS.get(key)
+        if solver is None or solver.scenario is not sc:
+            solver = BeliefSolver(sc, models, sensor_range=setup.sensor_range,
+                                  detection_prob=setup.detection_prob, limit=setup.limit,
+                                  node_budget=self.node_budget)
+            _SOLVERS[key] = solver
+        self.solver = solver
 
     def _choose(self, obs: DroneObservation) -> int:
         try:
