@@ -352,7 +352,8 @@ def _print_run_table(summary: dict, label: str) -> None:
               type=click.IntRange(min=1))
 @click.option("--time-budget", "time_budget", default=None,
               type=click.FloatRange(min=0, min_open=True),
-              help="Seconds: beyond them, certified bounds instead of the exact value.")
+              help="Seconds: half for the exact search, then certified bounds from searches "
+                   "deepened while the rest lasts.")
 @click.option("--moves", default=2, show_default=True, type=click.IntRange(0, 6),
               help="How many of the optimal policy's first moves to print.")
 @click.option("--json", "as_json", is_flag=True,

@@ -265,10 +265,10 @@ class BeliefSolver:
 
     def solve(self, time_budget_s: float | None = None, depth: int | None = None
               ) -> SolveResult:
-        """The optimum from the start. Without ``depth``, the exact search (within
-        ``time_budget_s`` if given); when it cannot finish, or with ``depth``, certified
-        bounds from depth-limited searches, deepened one move at a time while the time lasts
-        (the last completed depth's bounds)."""
+        """The optimum from the start. Without ``depth``, the exact search (given half of
+        ``time_budget_s``, if any); when it cannot finish, or with ``depth``, certified
+        bounds from depth-limited searches, deepened one move at a time until the budget is
+        spent (the last completed depth's bounds)."""
         start = time.perf_counter()
         if depth is None:
             self._deadline = None if time_budget_s is None else start + time_budget_s / 2
