@@ -140,28 +140,12 @@ class BeliefSolver:
         if key is not None and key in self._memo:
             return self._memo[key]
         self._count_node()
-        if self._deadline is not None and time.perf_counter() > self._deadline:
-            raise SolverTimeout
-        tb = self.tables
-        options = []
-        for a in range(tb.n_actions):
-            if not tb.action_mask[belief.drone, a] and a != 0:
-                continue
-            outcomes = belief.outcomes(a)
-            optimistic = 0.0
-            for obs, p, after in outcomes:
-                found = self._found(obs, t)
-                optimistic += p * (found[0] if found is not None else
-                                   self.lower_bound(after, t + 1))
-            options.append((optimistic, a, outcomes))
-        options.sort(key=lambda o: (o[0], o[1]))
         best: Bounds | None = None
-        for optimistic, a, outcomes in options:
+        for optimistic, a, parts in self._moves(belief, t):
             if best is not None and optimistic >= best.upper - 1e-12:
                 break  # sorted: no later move can do better than the best found
             lo = hi = success = 0.0
-            for obs, p, after in outcomes:
-                found = self._found(obs, t)
+            for p, found, after, _ in parts:
                 if found is not None:
                     lo += p * found[0]
                     hi += p * found[0]
@@ -198,29 +182,15 @@ class BeliefSolver:
         if known is not None and (known.exact or known.lower >= cutoff):
             return known
         self._count_node()
-        if self._deadline is not None and time.perf_counter() > self._deadline:
-            raise SolverTimeout
         tb = self.tables
         tour = tour_value(tb, belief.drone, belief.target_weights(), t, self.limit, 0.0)
-        options = []
-        for a in range(tb.n_actions):
-            if a and not tb.action_mask[belief.drone, a]:
-                continue
-            parts, optimistic = [], 0.0
-            for obs, p, after in belief.outcomes(a):
-                found = self._found(obs, t)
-                bound = found[0] if found is not None else self.lower_bound(after, t + 1)
-                parts.append((p, found, after, bound))
-                optimistic += p * bound
-            options.append((optimistic, a, parts))
-        options.sort(key=lambda o: (o[0], o[1]))
         first = int(tb.target_index[tour.tour[0]]) if tour.tour else belief.drone
         best = Bounds(tour.expected_cost, tour.expected_cost, tour.success_prob,
                       self._first_move(belief.drone, first))
         searched = False  # whether ``best`` is a searched move's value (else the tour's)
         least_abandoned = np.inf
         tol = 1e-12
-        for optimistic, a, parts in options:
+        for optimistic, a, parts in self._moves(belief, t):
             threshold = min(best.upper, cutoff)
             if optimistic >= threshold - tol:
                 least_abandoned = min(least_abandoned, optimistic)
@@ -250,13 +220,34 @@ class BeliefSolver:
             self._memo[key] = result
         return result
 
+    def _moves(self, belief: Belief, t: int) -> list[tuple[float, int, list[tuple]]]:
+        """Every legal move with its optimistic value (found outcomes at their cost, the others
+        at their lower bound) and its outcomes as (probability, found, belief after, bound),
+        best bound first."""
+        tb = self.tables
+        moves = []
+        for a in range(tb.n_actions):
+            if a and not tb.action_mask[belief.drone, a]:
+                continue
+            parts, optimistic = [], 0.0
+            for obs, p, after in belief.outcomes(a):
+                found = self._found(obs, t)
+                bound = found[0] if found is not None else self.lower_bound(after, t + 1)
+                parts.append((p, found, after, bound))
+                optimistic += p * bound
+            moves.append((optimistic, a, parts))
+        return sorted(moves, key=lambda m: (m[0], m[1]))
+
     def _first_move(self, here: int, node: int) -> int:
         """The first action of a shortest path toward node index ``node`` (0 once there)."""
         candidate = np.flatnonzero(self.tables.target_index == node)
         return int(self.tables.next_hop[int(candidate[0]), here]) if len(candidate) else 0
 
     def _count_node(self) -> None:
+        """One more belief node searched: within the node budget and the deadline."""
         self.nodes += 1
+        if self._deadline is not None and time.perf_counter() > self._deadline:
+            raise SolverTimeout
         if self.nodes > self.node_budget:
             raise SolverBudgetError(
                 f"scenario {self.scenario.name!r}: more than {self.node_budget:,} belief nodes "
