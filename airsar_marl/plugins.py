@@ -101,8 +101,7 @@ class Registry(Mapping[str, type[T]], Generic[T]):
             except AttributeError:
                 raise PluginError(f"{self.kind} {reference!r}: module {module_name!r} has no "
                                   f"{attribute!r}") from None
-        registered = [n for n, c in self._classes.items() if c is obj]
-        if registered:  # already known by a name (an entry point): that name stays
+        if any(c is obj for c in self._classes.values()):  # known by a name: it stays
             self._classes[reference] = obj
             return obj
         if isinstance(obj, type) and issubclass(obj, self.base) and \

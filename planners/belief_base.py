@@ -255,21 +255,24 @@ class Belief(ABC):
     def copy(self) -> Belief:
         """An independent copy (cheap: arrays are small and shared until replaced)."""
 
+    def views(self, action: int) -> tuple[int, list[int], list[int]]:
+        """Where ``action`` takes the drone, what it may see of each responder there (-1,
+        unseen, or a node in range) and of the target (-1, or a candidate in range)."""
+        tb = self.fm.tables
+        drone = tb.step(self.drone, action)
+        in_range = self.fm.in_range(drone)
+        targets = [-1, *(int(t) for t in tb.target_index if in_range[t])]
+        return drone, [-1, *np.flatnonzero(in_range).tolist()], targets
+
     def outcomes(self, action: int) -> list[tuple[DroneObservation, float, Belief]]:
         """What ``action`` can show: every observation it brings with a positive probability
         under this belief (the target in range or not; each responder unseen or seen at each
         node in range), that probability, and the belief after it (a copy: this one is left
         as it is). The probabilities sum to one. Safe to call on any belief, nested too."""
-        fm = self.fm
-        tb = fm.tables
-        drone = tb.step(self.drone, action)
-        in_range = np.flatnonzero(fm.in_range(drone))
-        visible = set(in_range.tolist())
-        candidates = [int(t) for t in tb.target_index if int(t) in visible]
+        drone, views, targets = self.views(action)
         out = []
-        per_responder = [[-1, *in_range.tolist()]] * fm.n_responders
-        for target in [-1, *candidates]:
-            for seen in itertools.product(*per_responder):
+        for target in targets:
+            for seen in itertools.product(views, repeat=self.fm.n_responders):
                 vector = np.array([drone, *seen, target], dtype=np.int64)
                 after = self.copy().update(action, vector)
                 if after.observation_probability > 0:

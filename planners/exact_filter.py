@@ -99,15 +99,12 @@ class CompleteFilter(Belief):
         # The factors are independent given the target: each responder's factor is updated
         # once per thing the drone may see of it, and the team's outcomes combine those.
         fm = self.fm
-        tb = fm.tables
-        drone = tb.step(self.drone, action)
+        drone, views, targets = self.views(action)
         in_range = fm.in_range(drone)
-        views = [-1, *np.flatnonzero(in_range).tolist()]
         per_responder = [{seen: self._predict_observe(r, seen, in_range) for seen in views}
                          for r in range(fm.n_responders)]
-        candidates = [int(t) for t in tb.target_index if in_range[t]]
         out = []
-        for target in [-1, *candidates]:
+        for target in targets:
             target_lik = fm.target_likelihood(drone, target)
             for seen in itertools.product(views, repeat=fm.n_responders):
                 z = [per_responder[r][s][1] for r, s in enumerate(seen)]
