@@ -170,44 +170,89 @@ _POMCP_OPTIONS = ("sims", "depth", "objective", "leaf", "ucb_c", "strategy", "en
                   "rollout", "rollout_action", "belief", "n_states", "time_budget_ms")
 
 
+def _policy_options(command):
+    """The drone policy's options (--policy, --lookahead-depth and POMCP's), the same on
+    ``run`` and ``play``; :func:`_policy_entry` turns them into a policy entry."""
+    for option in reversed(_POLICY_OPTIONS):
+        command = option(command)
+    return command
+
+
+_POLICY_OPTIONS = [
+    click.option("--policy", "policy_name", default="recommended", show_default=True,
+                 help="The drone policy: recommended (the strongest configuration measured for "
+                      "the scenario), pomcp (the paper's configuration unless its options say "
+                      "otherwise), lookahead, a baseline (sweep, greedy, follow, oracle), a "
+                      "registered policy of your own or a package.module:Class reference. POMCP "
+                      "options without --policy run POMCP."),
+    click.option("--lookahead-depth", default=2, show_default=True, type=click.IntRange(1, 3),
+                 help="Moves of exact expectimax, for --policy lookahead."),
+    click.option("--sims", default=1000, show_default=True, type=click.IntRange(min=1),
+                 help="POMCP simulations per step."),
+    click.option("--depth", default=None, type=click.IntRange(min=1),
+                 help="POMCP simulation depth (default: 14 for the discounted objective, the "
+                      "steps left for the deadline one)."),
+    click.option("--objective", default="discounted", show_default=True,
+                 type=click.Choice(["discounted", "deadline"]),
+                 help="POMCP's objective: the paper's discounted reward, or the steps to find "
+                      "the target with a failure penalty at the step limit."),
+    click.option("--leaf", default="rollout", show_default=True,
+                 type=click.Choice(["rollout", "tour"]),
+                 help="How POMCP values a new leaf: a rollout, or the belief's candidate tour."),
+    click.option("--ucb-c", default=1.0, show_default=True, type=click.FloatRange(min=0),
+                 help="POMCP's UCB1 constant (about 0.1 suits --objective deadline)."),
+    click.option("--strategy", default="dfES", show_default=True,
+                 type=click.Choice(["dfES", "rrES", "chES", "thES", "ehES", "fhES"])),
+    click.option("--entropy", default="gH", show_default=True, type=click.Choice(["gH", "bH"])),
+    click.option("--rollout", default="rRS", show_default=True,
+                 type=click.Choice(["rRS", "stRS", "dnRS", "snRS", "dpRS", "spRS"])),
+    click.option("--rollout-action", default="bRA", show_default=True,
+                 type=click.Choice(["bRA", "sRA"])),
+    click.option("--belief", default="cF", show_default=True,
+                 type=click.Choice(["cF", "aF", "particles"])),
+    click.option("--n-states", default=20, show_default=True, type=click.IntRange(min=1),
+                 help="N_s of the aF belief."),
+    click.option("--time-budget-ms", default=None, type=click.FloatRange(min=0, min_open=True),
+                 help="Plan for this long per step instead of --sims simulations."),
+]
+
+
+def _policy_entry(options: dict) -> dict:
+    """The policy entry (``{"name": ..., parameters}``) the options of
+    :func:`_policy_options` ask for."""
+    from planners import POLICIES
+
+    policy_name = _policy_asked(options["policy_name"])
+    try:
+        POLICIES.get_class(policy_name)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--policy") from None
+    policy: dict = {"name": policy_name}
+    if policy_name == "lookahead":
+        policy["depth"] = options["lookahead_depth"]
+    if policy_name == "pomcp":
+        depth, objective = options["depth"], options["objective"]
+        policy.update(simulations=options["sims"], exploration=options["strategy"],
+                      entropy=options["entropy"], rollout=options["rollout"],
+                      rollout_action=options["rollout_action"], belief=options["belief"],
+                      max_depth=depth if depth is not None or objective == "deadline" else 14)
+        if objective != "discounted":
+            policy["objective"] = objective
+        if options["leaf"] != "rollout":
+            policy["leaf"] = options["leaf"]
+        if options["ucb_c"] != 1.0:
+            policy["ucb_c"] = options["ucb_c"]
+        if options["time_budget_ms"] is not None:
+            policy["time_budget_ms"] = options["time_budget_ms"]
+        if options["belief"] == "aF":
+            policy["belief_params"] = {"n_states": options["n_states"]}
+    return policy
+
+
 @main.command("run")
 @click.option("--scenario", default="small", show_default=True,
               help="A preset (small, large, cross, building, random64) or a map file.")
-@click.option("--policy", "policy_name", default="recommended", show_default=True,
-              help="The drone policy: recommended (the strongest configuration measured for "
-                   "the scenario), pomcp (the paper's configuration unless its options say "
-                   "otherwise), lookahead, a baseline (sweep, greedy, follow, oracle), a "
-                   "registered policy of your own or a package.module:Class reference. POMCP "
-                   "options without --policy run POMCP.")
-@click.option("--lookahead-depth", default=2, show_default=True, type=click.IntRange(1, 3),
-              help="Moves of exact expectimax, for --policy lookahead.")
-@click.option("--sims", default=1000, show_default=True, type=click.IntRange(min=1),
-              help="POMCP simulations per step.")
-@click.option("--depth", default=None, type=click.IntRange(min=1),
-              help="POMCP simulation depth (default: 14 for the discounted objective, the "
-                   "steps left for the deadline one).")
-@click.option("--objective", default="discounted", show_default=True,
-              type=click.Choice(["discounted", "deadline"]),
-              help="POMCP's objective: the paper's discounted reward, or the steps to find "
-                   "the target with a failure penalty at the step limit.")
-@click.option("--leaf", default="rollout", show_default=True,
-              type=click.Choice(["rollout", "tour"]),
-              help="How POMCP values a new leaf: a rollout, or the belief's candidate tour.")
-@click.option("--ucb-c", default=1.0, show_default=True, type=click.FloatRange(min=0),
-              help="POMCP's UCB1 constant (about 0.1 suits --objective deadline).")
-@click.option("--strategy", default="dfES", show_default=True,
-              type=click.Choice(["dfES", "rrES", "chES", "thES", "ehES", "fhES"]))
-@click.option("--entropy", default="gH", show_default=True, type=click.Choice(["gH", "bH"]))
-@click.option("--rollout", default="rRS", show_default=True,
-              type=click.Choice(["rRS", "stRS", "dnRS", "snRS", "dpRS", "spRS"]))
-@click.option("--rollout-action", default="bRA", show_default=True,
-              type=click.Choice(["bRA", "sRA"]))
-@click.option("--belief", default="cF", show_default=True,
-              type=click.Choice(["cF", "aF", "particles"]))
-@click.option("--n-states", default=20, show_default=True, type=click.IntRange(min=1),
-              help="N_s of the aF belief.")
-@click.option("--time-budget-ms", default=None, type=click.FloatRange(min=0, min_open=True),
-              help="Plan for this long per step instead of --sims simulations.")
+@_policy_options
 @click.option("--responder", default="goal_seeker", show_default=True,
               help="The responders' true model: a name or a JSON config "
                    "('{\"model\": \"noisy_rational\", \"beta\": 2}').")
@@ -226,14 +271,10 @@ _POMCP_OPTIONS = ("sims", "depth", "objective", "leaf", "ucb_c", "strategy", "en
 @click.option("--name", "out_name", default=None,
               help="The experiment name in --out (default: run).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON summary object.")
-def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int,
-            depth: int | None, objective: str, leaf: str, ucb_c: float, strategy: str,
-            entropy: str, rollout: str, rollout_action: str, belief: str, n_states: int,
-            time_budget_ms: float | None, responder: str, assumed: str | None,
-            n_responders: int, episodes: int, seed: int, sensor_range: int,
-            detection_prob: float, connectivity: str, backend: str | None,
+def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: int, seed: int,
+            sensor_range: int, detection_prob: float, connectivity: str, backend: str | None,
             workers: int | None, address: str | None, out: str | None, out_name: str | None,
-            as_json: bool) -> None:
+            as_json: bool, scenario: str, **planner) -> None:
     """Evaluate one drone policy against one responder model.
 
     With no policy named, the recommended configuration for the scenario's size runs (see the
@@ -246,30 +287,10 @@ def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int,
     from evaluation.experiment import Experiment, ExperimentError, load_scenario
     from evaluation.reports import wilson
     from evaluation.store import ResultsStore
-    from planners import POLICIES, EpisodeSetup, recommended_config
+    from planners import EpisodeSetup, recommended_config
 
-    policy_name = _policy_asked(policy_name)
-    try:
-        POLICIES.get_class(policy_name)
-    except ValueError as exc:
-        raise click.BadParameter(str(exc), param_hint="--policy") from None
-    policy: dict = {"name": policy_name}
-    if policy_name == "lookahead":
-        policy["depth"] = lookahead_depth
-    if policy_name == "pomcp":
-        policy.update(simulations=sims, exploration=strategy, entropy=entropy,
-                      rollout=rollout, rollout_action=rollout_action, belief=belief,
-                      max_depth=depth if depth is not None or objective == "deadline" else 14)
-        if objective != "discounted":
-            policy["objective"] = objective
-        if leaf != "rollout":
-            policy["leaf"] = leaf
-        if ucb_c != 1.0:
-            policy["ucb_c"] = ucb_c
-        if time_budget_ms is not None:
-            policy["time_budget_ms"] = time_budget_ms
-        if belief == "aF":
-            policy["belief_params"] = {"n_states": n_states}
+    policy = _policy_entry(planner)
+    policy_name = policy["name"]
     kind = "preset" if scenario in PRESETS else "map"
     try:
         true_spec = _model_spec(responder)
@@ -319,8 +340,9 @@ def run_cmd(scenario: str, policy_name: str, lookahead_depth: int, sims: int,
     if as_json:
         click.echo(json.dumps(summary))
     else:
-        label = {"pomcp": f"pomcp {strategy}/{rollout}/{rollout_action}/{belief} {sims} sims",
-                 "lookahead": f"lookahead depth {lookahead_depth}",
+        label = {"pomcp": "pomcp {strategy}/{rollout}/{rollout_action}/{belief} {sims} sims"
+                 .format(**planner),
+                 "lookahead": f"lookahead depth {planner['lookahead_depth']}",
                  "recommended": "recommended: " + " ".join(
                      f"{v}" if k == "chosen" else f"{k}={v}"
                      for k, v in summary["planner"].items())}.get(policy_name, policy_name)
@@ -415,6 +437,128 @@ def _policy_lines(tree: list, tables, indent: int) -> list[str]:
     return lines
 
 
+@main.command("play")
+@click.option("--scenario", default="small", show_default=True,
+              help="A preset (small, large, cross, building, random64) or a map file.")
+@click.option("--role", default="responder", show_default=True,
+              type=click.Choice(["responder", "drone"]),
+              help="What the person plays: responder_0 beside the live drone, or the drone "
+                   "against simulated responders.")
+@_policy_options
+@click.option("--responder", default="goal_seeker", show_default=True,
+              help="The simulated responders' model (every responder the person does not "
+                   "play): a name, a JSON config or a .json file.")
+@click.option("--assumed", default=None,
+              help="The drone's assumed model of every responder, the person included: a "
+                   "name, a JSON config or a .json file such as airsar fit writes (default: "
+                   "--responder).")
+@click.option("--responders", "n_responders", default=1, show_default=True,
+              type=click.IntRange(min=1), help="Team size, the person included.")
+@click.option("--out", default="play.sqlite", show_default=True,
+              type=click.Path(dir_okay=False), help="The results store episodes go to.")
+@click.option("--experiment", default="play", show_default=True,
+              help="The experiment name the episodes are stored under.")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="Where to listen; only this machine unless you say otherwise.")
+@click.option("--port", default=8765, show_default=True, type=click.IntRange(0, 65535),
+              help="The port (0: any free one; the address is printed).")
+@click.option("--participant", default=None,
+              help="The participant id stored with every episode (default: the page asks).")
+@click.option("--condition", default=None, help="A study condition label stored with it.")
+@click.option("--seed", default=0, show_default=True, type=int,
+              help="Master seed: a person's n-th episode is trial n of a sweep with it.")
+@click.option("--step-time-limit", default=30.0, show_default=True,
+              type=click.FloatRange(min=0, min_open=True),
+              help="Seconds a person has for a step; then they stay (recorded as a time-out).")
+@click.option("--sensor-range", default=0, show_default=True, type=click.IntRange(min=0))
+@click.option("--detection-prob", default=1.0, show_default=True,
+              type=click.FloatRange(0.0, 1.0, min_open=True))
+@click.option("--max-steps", default=None, type=click.IntRange(min=1),
+              help="The step limit (default: the scenario's).")
+@click.option("--connectivity", type=click.Choice(["4", "8"]), default="4", show_default=True)
+@click.option("--no-browser", is_flag=True, help="Print the address but open no browser.")
+def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_responders: int,
+             out: str, experiment: str, host: str, port: int, participant: str | None,
+             condition: str | None, seed: int, step_time_limit: float, sensor_range: int,
+             detection_prob: float, max_steps: int | None, connectivity: str,
+             no_browser: bool, **planner) -> None:
+    """Serve a study in the browser: a person plays a responder (or the drone) while the
+    drone plans live; every episode goes to --out, finished or abandoned. Several people
+    can play at once, each in their own tab. Needs pip install 'airsar-marl[play]'."""
+    from evaluation.play.session import PlaySettings
+
+    ctx = click.get_current_context()
+    given = [name for name in ("policy_name", "lookahead_depth", *_POMCP_OPTIONS)
+             if ctx.get_parameter_source(name) != click.core.ParameterSource.DEFAULT]
+    if role == "drone" and given:
+        flags = ", ".join("--" + n.replace("_name", "").replace("_", "-") for n in given)
+        raise click.UsageError(f"{flags}: the person flies the drone with --role drone")
+    try:
+        from evaluation.play.server import serve
+    except ImportError as exc:
+        raise click.ClickException(str(exc)) from None
+    try:
+        settings = PlaySettings(
+            scenario=scenario, connectivity=int(connectivity), role=role,
+            policy=_policy_entry(planner) if role == "responder" else {"name": "human"},
+            responder=_model_spec(responder),
+            assumed=None if assumed is None else _model_spec(assumed),
+            n_responders=n_responders, participant=participant, condition=condition,
+            seed=seed, experiment=experiment, step_time_limit_s=step_time_limit,
+            sensor_range=sensor_range, detection_prob=detection_prob, max_steps=max_steps)
+        serve(settings, out, host=host, port=port, open_browser=not no_browser)
+    except ValueError as exc:  # ExperimentError included: a study that cannot run
+        raise click.ClickException(str(exc)) from None
+
+
+@main.command("fit")
+@click.argument("results", type=click.Path(exists=True, dir_okay=False))
+@click.option("--experiment", default="play", show_default=True,
+              help="The experiment the people's episodes are stored under.")
+@click.option("--models", default=",".join(("goal_seeker", "noisy_rational", "lazy",
+                                            "hesitant", "random_walk")), show_default=True,
+              help="Comma-separated models to fit (names, or package.module:Class).")
+@click.option("--per-participant", is_flag=True, help="Also fit and rank for each person.")
+@click.option("--criterion", default="aic", show_default=True, type=click.Choice(["aic", "bic"]),
+              help="What ranks the models.")
+@click.option("--out", default="fitted.json", show_default=True,
+              type=click.Path(dir_okay=False),
+              help="Where the best model's config goes (--assumed takes it); with "
+                   "--per-participant each person's best also goes to OUT with the id "
+                   "before the suffix (fitted.P01.json).")
+@click.option("--json", "as_json", is_flag=True, help="Print the table as JSON rows.")
+def fit_cmd(results: str, experiment: str, models: str, per_participant: bool,
+            criterion: str, out: str, as_json: bool) -> None:
+    """Fit responder models to the trajectories people played (airsar play) by maximum
+    likelihood and rank them; write the best one's config for the drone to assume."""
+    from evaluation.fit_people import fit_people
+
+    names = [m.strip() for m in models.split(",") if m.strip()]
+    if not names:
+        raise click.BadParameter("name at least one model", param_hint="--models")
+    try:
+        table, best = fit_people(results, experiment, names, per_participant, criterion)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+    if as_json:
+        click.echo(table.to_json(orient="records"))
+    else:
+        click.echo(table.to_string(index=False, float_format=lambda x: f"{x:.2f}"))
+    if "all" not in best:
+        raise click.ClickException("no model explains every trajectory (log-likelihood "
+                                   "-inf for all); nothing written")
+    stem, suffix = os.path.splitext(out)
+    written = []
+    for scope, config in best.items():
+        path = out if scope == "all" else f"{stem}.{scope}{suffix or '.json'}"
+        with open(path, "w") as handle:
+            json.dump(config, handle, indent=2)
+            handle.write("\n")
+        written.append(path)
+    click.echo(f"best by {criterion.upper()}: {best['all']['model']}; wrote "
+               f"{', '.join(written)} (use it with --assumed)", err=True)
+
+
 @main.command("report")
 @click.argument("results", type=click.Path(exists=True, dir_okay=False))
 @click.option("--experiment", default=None, help="Only this experiment of the store.")
@@ -503,16 +647,20 @@ def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
 @click.option("--out", required=True, type=click.Path(dir_okay=False),
               help="The results store (SQLite); a stopped sweep resumes from it.")
 @_backend_options(default="local")
+@click.option("--assumed", default=None,
+              help="Replace the file's assumed models with this one: a name, a JSON config "
+                   "or a .json file (e.g. what airsar fit wrote).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON rows.")
 def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
-              address: str | None, as_json: bool) -> None:
+              address: str | None, assumed: str | None, as_json: bool) -> None:
     """Run every episode of EXPERIMENT_FILE (YAML or TOML) not yet in --out. Exits with
     status 1 when an episode ended in error."""
     from evaluation.experiment import Experiment, ExperimentError
     from evaluation.store import ResultsStore
 
     try:
-        experiment = Experiment.load(experiment_file)
+        overrides = None if assumed is None else {"assumed": [_model_spec(assumed)]}
+        experiment = Experiment.load(experiment_file, overrides)
         store = ResultsStore(out)
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
@@ -588,13 +736,18 @@ def _say_errors(every: pd.DataFrame, out: str | None) -> int:
 
 
 def _model_spec(text: str) -> object:
-    """A model name, or a JSON config object."""
+    """A model name, a JSON config object, or a ``.json`` file holding one (``airsar fit``
+    writes them)."""
+    from evaluation.experiment import read_model_file
+
     text = text.strip()
     if text.startswith("{"):
         try:
             return json.loads(text)
         except json.JSONDecodeError as exc:
             raise ValueError(f"responder config {text!r} is not valid JSON: {exc}") from None
+    if text.lower().endswith(".json"):
+        return read_model_file(text)
     return text
 
 

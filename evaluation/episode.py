@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,58 +55,165 @@ def _split(seed: int) -> tuple[int, int, int]:
                  for s in np.random.SeedSequence(seed).spawn(3))
 
 
-def run_episode(scenario: Scenario, policy: DronePolicy,
+#: A responder slot played by a person (``airsar play``): its moves come from outside.
+HUMAN: dict[str, str] = {"model": "human"}
+#: The policy entry of a drone played by a person.
+HUMAN_POLICY: dict[str, str] = {"name": "human"}
+
+
+def is_human(spec: object) -> bool:
+    """Whether a responder spec marks a slot a person plays."""
+    return isinstance(spec, dict) and spec.get("model") == HUMAN["model"] and len(spec) == 1
+
+
+def human_agents(responder_models: Sequence[object], policy: object | None) -> list[str]:
+    """The agents people play: responder slots marked :data:`HUMAN`, and the drone when it
+    has no policy."""
+    return [responder_name(r) for r, m in enumerate(responder_models) if is_human(m)] + \
+        ([DRONE] if policy is None else [])
+
+
+class Episode:
+    """One episode, stepped from outside: :func:`run_episode` steps it to the end, and a
+    person's session (``airsar play``) steps it as the person moves.
+
+    Responders act by ``responder_models``; a slot given as :data:`HUMAN` is a person's, and
+    ``policy=None`` makes the drone a person's. A person's action is passed to :meth:`step`;
+    everyone else's is drawn here, in the same order and from the same streams whoever plays,
+    so a stored episode plays again from its seed and the person's recorded moves.
+    """
+
+    def __init__(self, scenario: Scenario, policy: DronePolicy | None,
+                 responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
+                 assumed_models: Sequence[ResponderModel | str | dict] | None = None,
+                 sensor_range: int = 0, detection_prob: float = 1.0,
+                 max_steps: int | None = None) -> None:
+        self.humans = human_agents(responder_models, policy)
+        models = [None if is_human(m) else from_config(m) for m in responder_models]
+        if policy is not None:
+            assumed = tuple(models if assumed_models is None else
+                            [from_config(m) for m in assumed_models])
+            if len(assumed) != len(models):
+                raise ValueError(f"{len(assumed)} assumed models for {len(models)} responders")
+            if any(m is None for m in assumed):
+                raise ValueError("the drone needs an assumed model for a responder a person "
+                                 "plays")
+        self.scenario, self.policy, self.seed = scenario, policy, seed
+        self.env = SearchRescueEnv(scenario=scenario, n_responders=len(models),
+                                   max_cycles=max_steps, sensor_range=sensor_range,
+                                   detection_prob=detection_prob)
+        env_seed, responder_seed, policy_seed = _split(seed)
+        self.obs, self.infos = self.env.reset(seed=env_seed)
+        true_target = self.env.tables.nodes[int(self.env.state()[1 + len(models)])]
+        self._rng = np.random.default_rng(responder_seed)
+        self._teammates = [None if m is None else ResponderPolicy(m, scenario) for m in models]
+        for r, mate in enumerate(self._teammates):
+            if mate is not None:
+                mate.reset(self.obs[responder_name(r)], self._rng)
+        if policy is not None:
+            policy.reset(EpisodeSetup(scenario, assumed, sensor_range, detection_prob,
+                                      policy_seed,
+                                      true_target if policy.needs_true_target else None,
+                                      max_steps=self.env.max_cycles))
+        self.trajectory = [tuple(int(x) for x in self.env.state())]
+        self.robs, self.reward, self.success = 0, 0.0, False
+        self.step_ms: list[float] = []
+        self._drone_action: int | None = None
+
+    @property
+    def done(self) -> bool:
+        return not self.env.agents
+
+    def drone_action(self) -> int | None:
+        """The drone policy's action for this step (decided once; None when a person flies
+        the drone). It depends only on what the drone has seen, so it may be decided before
+        the people move."""
+        if self.policy is None or self.done:
+            return None
+        if self._drone_action is None:
+            start = time.perf_counter()
+            self._drone_action = self.policy.act(self.obs[DRONE])
+            self.step_ms.append((time.perf_counter() - start) * 1000)
+        return self._drone_action
+
+    def step(self, human_actions: Mapping[str, int] | None = None) -> None:
+        """One step: the people's actions (by agent name) and everyone else's."""
+        human_actions = dict(human_actions or {})
+        if sorted(human_actions) != sorted(self.humans):
+            raise ValueError(f"step needs the actions of {self.humans}, got "
+                             f"{sorted(human_actions)}")
+        actions = dict(human_actions)
+        if self.policy is not None:
+            actions[DRONE] = self.drone_action()
+        for r, mate in enumerate(self._teammates):
+            if mate is not None:
+                actions[responder_name(r)] = mate.act(self.obs[responder_name(r)], self._rng)
+        self.obs, rewards, terms, _, self.infos = self.env.step(actions)
+        self._drone_action = None
+        self.reward += rewards[DRONE]
+        self.success = bool(terms[DRONE])
+        self.trajectory.append(tuple(int(x) for x in self.env.state()))
+        if self.policy is not None and not self.done:
+            self.policy.observe(self.obs[DRONE])  # the belief after this step, for pictures
+        if not self.success and any(v is not None for k, v in
+                                    self.infos[DRONE]["sightings"].items() if k != "target"):
+            self.robs += 1
+
+    def result(self) -> EpisodeResult:
+        return EpisodeResult(self.seed, self.success, self.env.steps, self.robs, self.reward,
+                             tuple(self.trajectory), tuple(self.step_ms))
+
+
+def run_episode(scenario: Scenario, policy: DronePolicy | None,
                 responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
                 assumed_models: Sequence[ResponderModel | str | dict] | None = None,
                 sensor_range: int = 0, detection_prob: float = 1.0,
                 max_steps: int | None = None,
-                on_step: Callable[[SearchRescueEnv, DronePolicy], None] | None = None
-                ) -> EpisodeResult:
+                on_step: Callable[[SearchRescueEnv, DronePolicy | None], None] | None = None,
+                human_actions: Sequence[Mapping[str, int]] | None = None) -> EpisodeResult:
     """Play one episode: responders act by ``responder_models``; the drone by ``policy``,
     which assumes ``assumed_models`` (default: the true ones). ``on_step(env, policy)`` is
-    called after the reset and after every step (replays render frames there)."""
-    models = [from_config(m) for m in responder_models]
-    assumed = tuple(models if assumed_models is None else
-                    [from_config(m) for m in assumed_models])
-    if len(assumed) != len(models):
-        raise ValueError(f"{len(assumed)} assumed models for {len(models)} responders")
-    env = SearchRescueEnv(scenario=scenario, n_responders=len(models), max_cycles=max_steps,
-                          sensor_range=sensor_range, detection_prob=detection_prob)
-    env_seed, responder_seed, policy_seed = _split(seed)
-    obs, _ = env.reset(seed=env_seed)
-    true_target = env.tables.nodes[int(env.state()[1 + len(models)])]
-    rng = np.random.default_rng(responder_seed)
-    teammates = [ResponderPolicy(m, scenario) for m in models]
-    for r, mate in enumerate(teammates):
-        mate.reset(obs[responder_name(r)], rng)
-    policy.reset(EpisodeSetup(scenario, assumed, sensor_range, detection_prob, policy_seed,
-                              true_target if policy.needs_true_target else None,
-                              max_steps=env.max_cycles))
-    trajectory = [tuple(int(x) for x in env.state())]
-    robs, reward, success = 0, 0.0, False
-    step_ms: list[float] = []
+    called after the reset and after every step (replays render frames there). Where people
+    played (see :class:`Episode`), ``human_actions`` gives their actions step by step, and
+    the episode stops where they run out."""
+    episode = Episode(scenario, policy, responder_models, seed=seed,
+                      assumed_models=assumed_models, sensor_range=sensor_range,
+                      detection_prob=detection_prob, max_steps=max_steps)
+    if episode.humans and human_actions is None:
+        raise ValueError(f"{', '.join(episode.humans)} played by a person: give their "
+                         "recorded actions (human_actions)")
     if on_step is not None:
-        on_step(env, policy)
-    while env.agents:
-        start = time.perf_counter()
-        action = policy.act(obs[DRONE])
-        step_ms.append((time.perf_counter() - start) * 1000)
-        actions = {DRONE: action}
-        for r, mate in enumerate(teammates):
-            actions[responder_name(r)] = mate.act(obs[responder_name(r)], rng)
-        obs, rewards, terms, _, infos = env.step(actions)
-        reward += rewards[DRONE]
-        success = terms[DRONE]
-        trajectory.append(tuple(int(x) for x in env.state()))
+        on_step(episode.env, policy)
+    while not episode.done:
+        if human_actions is not None and episode.env.steps >= len(human_actions):
+            break
+        episode.step(None if human_actions is None else human_actions[episode.env.steps])
         if on_step is not None:
-            if env.agents:  # bring the belief up to date with this step's observation
-                policy.observe(obs[DRONE])
-            on_step(env, policy)
-        if not success and any(v is not None for k, v in infos[DRONE]["sightings"].items()
-                               if k != "target"):
-            robs += 1
-    return EpisodeResult(seed, bool(success), env.steps, robs, reward, tuple(trajectory),
-                         tuple(step_ms))
+            on_step(episode.env, policy)
+    return episode.result()
+
+
+def recorded_actions(scenario: Scenario, trajectory: Sequence[Sequence[int]],
+                     agents: Sequence[str]) -> list[dict[str, int]]:
+    """The actions of ``agents`` step by step, read off a stored trajectory of states
+    (``env.state()``): the action that takes each agent from its node to its next (stay
+    where it did not move)."""
+    tb = scenario.tables
+    n_responders = (len(trajectory[0]) - 2) // 2
+    column = {DRONE: 0, **{responder_name(r): 1 + r for r in range(n_responders)}}
+    out = []
+    for t, (before, after) in enumerate(itertools.pairwise(trajectory)):
+        actions = {}
+        for agent in agents:
+            i, j = int(before[column[agent]]), int(after[column[agent]])
+            moves = [0] if i == j else [a for a in range(1, tb.n_actions)
+                                       if tb.action_mask[i, a] and tb.action_next[i, a] == j]
+            if not moves:
+                raise ValueError(f"stored step {t + 1}: {agent} moved from node {i} to node "
+                                 f"{j}, which is not a neighbour")
+            actions[agent] = moves[0]
+        out.append(actions)
+    return out
 
 
 def run_episodes(scenario: Scenario, policy: DronePolicy,

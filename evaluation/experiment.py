@@ -127,7 +127,10 @@ class Experiment:
 
     # -- loading -----------------------------------------------------------------------------
     @classmethod
-    def load(cls, path: str | os.PathLike) -> Experiment:
+    def load(cls, path: str | os.PathLike, overrides: Mapping[str, Any] | None = None
+             ) -> Experiment:
+        """The experiment file at ``path``; ``overrides`` replace its top-level keys (e.g.
+        ``{"assumed": ["fitted.json"]}``, paths in them relative to the current directory)."""
         path = Path(path)
         source = str(path)
         try:
@@ -147,6 +150,8 @@ class Experiment:
         except (yaml.YAMLError, tomllib.TOMLDecodeError) as exc:
             raise ExperimentError(source, [f"not valid {path.suffix[1:].upper()}: {exc}"]) \
                 from None
+        if overrides and isinstance(data, Mapping):
+            data = {**data, **_absolute_model_files(overrides)}
         return cls.from_dict(data, source=source, base_dir=path.parent)
 
     @classmethod
@@ -175,6 +180,7 @@ class Experiment:
             raise ExperimentError(source, ["the file must hold a mapping of keys (name, "
                                            "scenarios, responders, policies, ...)"])
         problems: list[str] = []
+        data = _read_model_files(data, Path(base_dir), problems)
         spec = None
         try:
             spec = ExperimentFile(**data)
@@ -206,7 +212,7 @@ class Experiment:
                 for team in teams:
                     true = [responders.from_config(m).config() for m in team]
                     for assumed in spec.assumed:
-                        drone_models = true if assumed is True else \
+                        drone_models = list(true) if assumed is True else \
                             [responders.from_config(assumed).config()] * len(team)
                         for policy in spec.policies:
                             name, params = _policy_parts(policy)
@@ -236,6 +242,62 @@ class Experiment:
                 out.append(EpisodeTask(self.spec.name, key, trial,
                                        episode_seed(self.spec.seed, trial), config))
         return out
+
+
+def read_model_file(path: str | os.PathLike) -> dict[str, Any]:
+    """A responder model config stored as JSON (``airsar fit`` writes them): usable wherever
+    a model is named, e.g. ``--assumed fitted.json``."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ValueError(f"model file {os.fspath(path)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"model file {os.fspath(path)!r}: cannot read it ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"model file {os.fspath(path)!r} is not valid JSON: {exc}") from None
+    if not isinstance(data, dict) or "model" not in data:
+        raise ValueError(f"model file {os.fspath(path)!r} must hold one model config, e.g. "
+                         '{"model": "goal_seeker", "p_still": 0.4}')
+    return data
+
+
+def _is_model_file(entry: object) -> bool:
+    return isinstance(entry, str) and entry.lower().endswith(".json")
+
+
+def _absolute_model_files(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Model files named in command-line overrides, made absolute (they are relative to the
+    current directory, not to the experiment file)."""
+    def fix(entry: Any) -> Any:
+        if isinstance(entry, list):
+            return [fix(e) for e in entry]
+        return os.path.abspath(entry) if _is_model_file(entry) else entry
+    return {key: fix(value) for key, value in overrides.items()}
+
+
+def _read_model_files(data: Mapping[str, Any], base_dir: Path, problems: list[str]
+                      ) -> dict[str, Any]:
+    """``responders`` and ``assumed`` with every ``*.json`` entry replaced by the model it
+    holds (paths relative to the experiment file); unreadable files become problems."""
+    out = dict(data)
+    for key in ("responders", "assumed"):
+        entries = data.get(key)
+        if not isinstance(entries, list):
+            continue
+
+        def read(entry: Any, where: str) -> Any:
+            if isinstance(entry, list):
+                return [read(e, f"{where}[{j}]") for j, e in enumerate(entry)]
+            if not _is_model_file(entry):
+                return entry
+            path = Path(entry) if Path(entry).is_absolute() else base_dir / entry
+            try:
+                return read_model_file(path)
+            except ValueError as exc:
+                problems.append(f"{where} = {entry!r}: {exc}")
+                return entry
+        out[key] = [read(e, f"{key}[{i}]") for i, e in enumerate(entries)]
+    return out
 
 
 def resolve_scenario_entry(entry: str | Mapping[str, Any], base_dir: Path) -> dict[str, Any]:

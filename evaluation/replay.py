@@ -25,10 +25,11 @@ from planners.drone_policy import DronePolicy
 from responders import model_label
 
 
-def belief_heatmap(policy: DronePolicy, n_nodes: int) -> np.ndarray | None:
+def belief_heatmap(policy: DronePolicy | None, n_nodes: int) -> np.ndarray | None:
     """Where the drone believes the responders and the target are: the responders' node
-    marginals plus the target marginal at the candidates (None without a belief)."""
-    belief = policy.belief
+    marginals plus the target marginal at the candidates (None without a belief, or when a
+    person flew the drone)."""
+    belief = None if policy is None else policy.belief
     if belief is None:
         return None
     heat = np.zeros(n_nodes)
@@ -39,13 +40,13 @@ def belief_heatmap(policy: DronePolicy, n_nodes: int) -> np.ndarray | None:
 
 
 def find_task(store: ResultsStore, key: str) -> tuple[EpisodeTask, list[list[int]]]:
-    """The stored episode named ``EXPERIMENT:CONFIG_HASH:TRIAL`` or ``CONFIG_HASH:TRIAL``,
-    and its stored trajectory."""
+    """The stored episode named ``EXPERIMENT:CONFIG_HASH:TRIAL`` or ``CONFIG_HASH:TRIAL``
+    (finished, or abandoned by the person playing it), and its stored trajectory."""
     parts = key.split(":")
     if len(parts) not in (2, 3) or not parts[-1].isdigit():
         raise ValueError(f"episode key {key!r}: use CONFIG_HASH:TRIAL or "
                          "EXPERIMENT:CONFIG_HASH:TRIAL")
-    frame = store.frame(parts[0] if len(parts) == 3 else None)
+    frame = store.frame(parts[0] if len(parts) == 3 else None, statuses=("ok", "abandoned"))
     rows = frame[(frame["config_hash"] == parts[-2]) & (frame["trial"] == int(parts[-1]))]
     if rows.empty:
         raise ValueError(f"no finished episode {key!r} in {store.path}")
@@ -94,16 +95,19 @@ class FrameDrawer:
         self.figure.legend(handles=legend, loc="lower center", ncol=5, fontsize=8,
                            frameon=False)
 
-    def draw(self, env: SearchRescueEnv, policy: DronePolicy) -> np.ndarray:
+    def draw(self, env: SearchRescueEnv, policy: DronePolicy | None) -> np.ndarray:
         picture = env.render("rgb_array", heatmap=belief_heatmap(policy, env.tables.n_nodes))
         if self.image is None:
             self.image = self.map_axes.imshow(picture, interpolation="nearest")
         else:
             self.image.set_data(picture)
-        weights = policy.belief.target_weights() if policy.belief is not None else None
+        belief = None if policy is None else policy.belief
+        weights = belief.target_weights() if belief is not None else None
         for k, bar in enumerate(self.bars):
             bar.set_width(0.0 if weights is None else float(weights[k]))
-        self.no_belief.set_text("" if weights is not None else "this policy keeps no belief")
+        self.no_belief.set_text("" if weights is not None else
+                                "a person flew the drone" if policy is None else
+                                "this policy keeps no belief")
         self.step_text.set_text(f"step {env.steps} / {env.max_cycles}")
         self.figure.canvas.draw()
         return np.asarray(self.figure.canvas.buffer_rgba())[..., :3].copy()
@@ -122,7 +126,9 @@ def episode_title(task: EpisodeTask) -> str:
     true = "+".join(model_label(m) for m in config["responders"])
     assumed = "+".join(model_label(m) for m in config["assumed"])
     policy = textwrap.shorten(policy_label(config["policy"]), width=90, placeholder="...")
-    return (f"{scenario_label(config['scenario'])} | {policy}\n"
+    play = config.get("play")
+    who = f" | {play['role']} played by {play['participant']}" if play else ""
+    return (f"{scenario_label(config['scenario'])} | {policy}{who}\n"
             f"responders {true}, drone assumes {assumed} | seed {task.seed} "
             f"(trial {task.trial})")
 
@@ -132,7 +138,8 @@ def replay_frames(task: EpisodeTask, stored: list[list[int]] | None = None) -> l
     drawer = FrameDrawer(load_scenario(task.config["scenario"]), episode_title(task))
     frames: list[np.ndarray] = []
     try:
-        result = play_task(task, on_step=lambda env, pol: frames.append(drawer.draw(env, pol)))
+        result = play_task(task, on_step=lambda env, pol: frames.append(drawer.draw(env, pol)),
+                           recorded=stored)
     finally:
         drawer.close()
     if stored is not None and [list(s) for s in result.trajectory] != stored:

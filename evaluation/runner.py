@@ -15,14 +15,20 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import airsar_marl
 from airsar_marl import SearchRescueEnv
-from evaluation.episode import EpisodeResult, run_episode
+from evaluation.episode import (
+    HUMAN_POLICY,
+    EpisodeResult,
+    human_agents,
+    recorded_actions,
+    run_episode,
+)
 from evaluation.experiment import EpisodeTask, Experiment, load_scenario
 from evaluation.store import ResultsStore
 from planners.drone_policy import DronePolicy
@@ -32,18 +38,27 @@ BACKENDS = ("serial", "local", "ray")
 
 
 def play_task(task: EpisodeTask,
-              on_step: Callable[[SearchRescueEnv, DronePolicy], None] | None = None
-              ) -> EpisodeResult:
+              on_step: Callable[[SearchRescueEnv, DronePolicy | None], None] | None = None,
+              recorded: Sequence[Sequence[int]] | None = None) -> EpisodeResult:
     """Play the episode a task names, as its configuration says (``on_step`` as in
-    :func:`evaluation.episode.run_episode`)."""
+    :func:`evaluation.episode.run_episode`). An episode a person played needs its stored
+    trajectory (``recorded``): the person's moves are read off it."""
     config = task.config
+    scenario = load_scenario(config["scenario"])
     params = {k: v for k, v in config["policy"].items() if k != "name"}
-    return run_episode(load_scenario(config["scenario"]),
-                       make_policy(config["policy"]["name"], **params), config["responders"],
-                       seed=task.seed, assumed_models=config["assumed"],
-                       sensor_range=config["sensor_range"],
+    policy = None if config["policy"] == HUMAN_POLICY else \
+        make_policy(config["policy"]["name"], **params)
+    humans = human_agents(config["responders"], policy)
+    human_actions = None
+    if humans:
+        if recorded is None:
+            raise ValueError(f"episode {task.experiment}:{task.config_hash}:{task.trial} was "
+                             "played by a person: give its stored trajectory")
+        human_actions = recorded_actions(scenario, recorded, humans)
+    return run_episode(scenario, policy, config["responders"], seed=task.seed,
+                       assumed_models=config["assumed"], sensor_range=config["sensor_range"],
                        detection_prob=config["detection_prob"], max_steps=config["max_steps"],
-                       on_step=on_step)
+                       on_step=on_step, human_actions=human_actions)
 
 
 def run_task(task: EpisodeTask) -> dict[str, Any]:

@@ -4,6 +4,12 @@ Rows are written by the driver alone, the moment an episode finishes (WAL mode, 
 row), keyed by (experiment, config hash, trial): a sweep stopped at any point and started again
 runs only what is missing and loses nothing. Errors are rows too (status ``error``, with the
 traceback), so a failing configuration is visible rather than silently absent.
+
+Episodes people play (``airsar play``) are rows of the same table: their configuration names
+the person's slot, and the ``human`` column holds what the person did at each step (action,
+reaction time, time-outs). Their row is written when the episode starts and after every step,
+with status ``abandoned`` until the episode ends (then ``ok``), so an episode left unfinished,
+even by a server that was killed, stays in the store as far as it went.
 """
 
 from __future__ import annotations
@@ -11,8 +17,9 @@ from __future__ import annotations
 import json
 import os
 import sqlite3
+import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import pandas as pd
@@ -35,6 +42,7 @@ CREATE TABLE IF NOT EXISTS episodes (
     plan_ms_per_step REAL,
     sims_per_s REAL,
     trajectory TEXT,
+    human TEXT,
     error TEXT,
     attempts INTEGER NOT NULL,
     finished_at REAL NOT NULL,
@@ -42,18 +50,27 @@ CREATE TABLE IF NOT EXISTS episodes (
 )
 """
 METRICS = ("success", "steps", "robs", "total_reward", "plan_ms_per_step", "sims_per_s")
+#: Row statuses: finished, failed (with a traceback), or played by a person and not finished.
+STATUSES = ("ok", "error", "abandoned")
+#: Fields of a played episode's configuration that become columns of :meth:`frame`.
+PLAY_FIELDS = ("participant", "condition", "role")
 
 
 class ResultsStore:
-    """Open (or create) the store at ``path``."""
+    """Open (or create) the store at ``path``. Threads may share one store (the play server's
+    sessions do): its writes are serialised."""
 
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = os.fspath(path)
+        self._lock = threading.Lock()
         try:
-            self._db = sqlite3.connect(self.path, timeout=30)
+            self._db = sqlite3.connect(self.path, timeout=30, check_same_thread=False)
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")
             self._db.execute(SCHEMA)
+            columns = {row[1] for row in self._db.execute("PRAGMA table_info(episodes)")}
+            if "human" not in columns:  # a store written before people could play
+                self._db.execute("ALTER TABLE episodes ADD COLUMN human TEXT")
         except sqlite3.DatabaseError as exc:
             raise ValueError(f"{self.path}: not a results store ({exc})") from None
 
@@ -74,31 +91,68 @@ class ResultsStore:
 
     def write(self, row: Mapping[str, Any]) -> None:
         """Insert or replace one episode's row, committed at once."""
+        with self._lock, self._db:
+            self._insert(row, replace=True)
+
+    def reserve_trial(self, row: Mapping[str, Any], seed_of: Callable[[int], int]) -> int:
+        """Store ``row`` under the next trial number of its configuration, with that trial's
+        seed (``seed_of(trial)``), and return the number. Atomic across processes, so people
+        playing one configuration at once (in tabs, or from several servers on one store)
+        never share a trial."""
+        with self._lock:
+            return self._reserve(row, seed_of)
+
+    def _reserve(self, row: Mapping[str, Any], seed_of: Callable[[int], int]) -> int:
+        try:
+            self._db.execute("BEGIN IMMEDIATE")
+            (last,) = self._db.execute(
+                "SELECT MAX(trial) FROM episodes WHERE experiment = ? AND config_hash = ?",
+                (row["experiment"], row["config_hash"])).fetchone()
+            trial = 0 if last is None else int(last) + 1
+            self._insert({**row, "trial": trial, "seed": seed_of(trial)}, replace=False)
+            self._db.execute("COMMIT")
+        except BaseException:
+            self._db.execute("ROLLBACK")
+            raise
+        return trial
+
+    def _insert(self, row: Mapping[str, Any], replace: bool) -> None:
+        if row["status"] not in STATUSES:
+            raise ValueError(f"row status {row['status']!r}: use one of {', '.join(STATUSES)}")
+        human = row.get("human")
         values = {
             "experiment": row["experiment"], "config_hash": row["config_hash"],
             "trial": int(row["trial"]), "status": row["status"],
             "config": json.dumps(row["config"], sort_keys=True), "seed": int(row["seed"]),
             "version": row["version"], "trajectory": json.dumps(row.get("trajectory")),
+            "human": None if human is None else json.dumps(human),
             "error": row.get("error"), "attempts": int(row.get("attempts", 1)),
             "finished_at": time.time(),
             **{m: row.get(m) for m in METRICS},
         }
         names = ", ".join(values)
         marks = ", ".join("?" for _ in values)
-        with self._db:
-            self._db.execute(f"INSERT OR REPLACE INTO episodes ({names}) VALUES ({marks})",
-                             tuple(values.values()))
+        verb = "INSERT OR REPLACE" if replace else "INSERT"
+        self._db.execute(f"{verb} INTO episodes ({names}) VALUES ({marks})",
+                         tuple(values.values()))
 
-    def frame(self, experiment: str | None = None, include_errors: bool = False
-              ) -> pd.DataFrame:
-        """The episodes as a DataFrame, the configuration spread into columns."""
+    def frame(self, experiment: str | None = None, include_errors: bool = False,
+              statuses: tuple[str, ...] | None = None) -> pd.DataFrame:
+        """The episodes as a DataFrame, the configuration spread into columns: finished ones
+        (``statuses`` says which others; ``include_errors`` means every status)."""
         query = "SELECT * FROM episodes"
         clauses, params = [], []
         if experiment is not None:
             clauses.append("experiment = ?")
             params.append(experiment)
-        if not include_errors:
-            clauses.append("status = 'ok'")
+        if statuses is None and not include_errors:
+            statuses = ("ok",)
+        if statuses is not None:
+            for status in statuses:
+                if status not in STATUSES:
+                    raise ValueError(f"status {status!r}: use one of {', '.join(STATUSES)}")
+            clauses.append(f"status IN ({', '.join('?' for _ in statuses)})")
+            params += list(statuses)
         if clauses:
             query += " WHERE " + " AND ".join(clauses)
         frame = pd.read_sql_query(query + " ORDER BY experiment, config_hash, trial", self._db,
@@ -110,6 +164,8 @@ class ResultsStore:
                               for c in configs]
         frame["assumed"] = ["+".join(model_label(m) for m in c["assumed"]) for c in configs]
         frame["n_responders"] = [len(c["responders"]) for c in configs]
+        for field in PLAY_FIELDS:
+            frame[field] = [c.get("play", {}).get(field) for c in configs]
         frame["success"] = frame["success"].astype("boolean")
         return frame
 

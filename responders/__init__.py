@@ -12,7 +12,13 @@ from __future__ import annotations
 import gymnasium
 
 from responders.base import CompiledModel, ResponderModel, SingleModeModel
-from responders.fitting import FitResult, fit, log_likelihood, trajectory_log_likelihood
+from responders.fitting import (
+    FitResult,
+    fit,
+    fit_scenarios,
+    log_likelihood,
+    trajectory_log_likelihood,
+)
 from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
 from responders.gym_env import DroneGymEnv
 from responders.misinformed import Misinformed
@@ -46,6 +52,7 @@ __all__ = [
     "SingleModeModel",
     "Sweeper",
     "fit",
+    "fit_scenarios",
     "from_config",
     "log_likelihood",
     "make",

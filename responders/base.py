@@ -86,6 +86,10 @@ class ResponderModel(ABC):
     """
 
     name: ClassVar[str] = ""
+    #: The parameters a fit to people frees (``airsar fit``); the others keep their values,
+    #: which is what tells two models of one family apart (``lazy`` is the goal seeker with
+    #: ``p_still`` held at 0.8). None free: the model is scored as it stands.
+    fit_params: ClassVar[tuple[str, ...]] = ()
     _cache: weakref.WeakKeyDictionary = field(default_factory=weakref.WeakKeyDictionary,
                                               init=False, repr=False, compare=False)
 

@@ -88,9 +88,20 @@ def fit(model: ResponderModel | str | Mapping[str, object], scenario: Scenario,
 
     ``model`` gives the starting point and the fixed parameters.
     """
+    return fit_scenarios(model, [(scenario, trajectories)], params, bounds)
+
+
+def fit_scenarios(model: ResponderModel | str | Mapping[str, object],
+                  groups: Sequence[tuple[Scenario, Iterable[Trajectory]]],
+                  params: Sequence[str],
+                  bounds: Mapping[str, tuple[float, float]] | None = None) -> FitResult:
+    """:func:`fit` to trajectories recorded on several scenarios (``(scenario, trajectories)``
+    pairs): one set of parameters for all. With no ``params`` the model is scored as it is.
+    Where no parameter values explain every trajectory the log-likelihood is ``-inf``."""
     base = from_config(model)
-    data = [(list(nodes), target) for nodes, target in trajectories]
-    if not data:
+    data = [(scenario, [(list(nodes), target) for nodes, target in trajectories])
+            for scenario, trajectories in groups]
+    if not any(trajectories for _, trajectories in data):
         raise ValueError("fit needs at least one trajectory")
     known = base.params()
     for name in params:
@@ -99,27 +110,38 @@ def fit(model: ResponderModel | str | Mapping[str, object], scenario: Scenario,
                              f"parameters: {', '.join(known)}")
     limits = [(bounds or {}).get(name, DEFAULT_BOUNDS.get(name, (-np.inf, np.inf)))
               for name in params]
+    n_steps = sum(len(nodes) - 1 for _, trajectories in data for nodes, _ in trajectories)
 
-    def with_values(x: np.ndarray) -> ResponderModel:
+    def with_values(x: Sequence[float]) -> ResponderModel:
         return dataclasses.replace(base, **{n: float(v) for n, v in zip(params, x, strict=True)})
 
+    def total(x: Sequence[float]) -> float:
+        candidate = with_values(x)
+        return sum(log_likelihood(candidate, scenario, trajectories)
+                   for scenario, trajectories in data)
+
+    if not params:
+        return FitResult(base, {}, total([]), {}, n_steps)
+
     def neg_ll(x: np.ndarray) -> float:
-        ll = log_likelihood(with_values(x), scenario, data)
+        ll = total(x)
         return 1e12 if not math.isfinite(ll) else -ll
 
     x0 = np.clip([float(known[n]) for n in params], [lo for lo, _ in limits],
                  [hi for _, hi in limits])
     result = minimize(neg_ll, x0, method="L-BFGS-B", bounds=limits)
     best = result.x
-    hessian = _hessian(neg_ll, best, limits)
-    try:
-        cov = np.linalg.inv(hessian)
-        stderr = {n: float(math.sqrt(cov[i, i])) if cov[i, i] > 0 else math.inf
-                  for i, n in enumerate(params)}
-    except np.linalg.LinAlgError:
-        stderr = dict.fromkeys(params, math.inf)
+    ll = total(best)
+    stderr = dict.fromkeys(params, math.inf)
+    if math.isfinite(ll):
+        try:
+            cov = np.linalg.inv(_hessian(neg_ll, best, limits))
+            stderr = {n: float(math.sqrt(cov[i, i])) if cov[i, i] > 0 else math.inf
+                      for i, n in enumerate(params)}
+        except np.linalg.LinAlgError:
+            pass
     return FitResult(with_values(best), {n: float(v) for n, v in zip(params, best, strict=True)},
-                     -float(result.fun), stderr, sum(len(nodes) - 1 for nodes, _ in data))
+                     ll, stderr, n_steps)
 
 
 def _hessian(f, x: np.ndarray, limits: Sequence[tuple[float, float]]) -> np.ndarray:

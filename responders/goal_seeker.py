@@ -34,6 +34,7 @@ class GoalSeeker(SingleModeModel):
     """
 
     name: ClassVar[str] = "goal_seeker"
+    fit_params: ClassVar[tuple[str, ...]] = ("p_still", "p_direct")
     p_still: float = 0.5
     p_direct: float = 0.95
     p_back: float = 0.0
@@ -60,6 +61,7 @@ class Lazy(GoalSeeker):
     direction shows late."""
 
     name: ClassVar[str] = "lazy"
+    fit_params: ClassVar[tuple[str, ...]] = ("p_direct",)
     p_still: float = 0.8
 
 
@@ -69,4 +71,5 @@ class Hesitant(GoalSeeker):
     a neighbour that does not bring it closer, so its path looks less efficient than it is."""
 
     name: ClassVar[str] = "hesitant"
+    fit_params: ClassVar[tuple[str, ...]] = ("p_still", "p_direct", "p_back")
     p_back: float = 0.2

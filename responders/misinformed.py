@@ -38,6 +38,7 @@ class Misinformed(ResponderModel):
     """
 
     name: ClassVar[str] = "misinformed"
+    fit_params: ClassVar[tuple[str, ...]] = ("p_still", "p_direct")
     p_still: float = 0.5
     p_direct: float = 0.95
     decoy_prior: tuple[float, ...] | None = None

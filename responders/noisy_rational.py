@@ -30,6 +30,7 @@ class NoisyRational(ResponderModel):
     """
 
     name: ClassVar[str] = "noisy_rational"
+    fit_params: ClassVar[tuple[str, ...]] = ("beta", "gamma")
     beta: float = 2.0
     gamma: float = 0.0
 

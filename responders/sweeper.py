@@ -35,6 +35,7 @@ class Sweeper(ResponderModel):
     """
 
     name: ClassVar[str] = "sweeper"
+    fit_params: ClassVar[tuple[str, ...]] = ("p_still", "p_direct")
     p_still: float = 0.5
     p_direct: float = 0.95
 

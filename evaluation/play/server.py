@@ -1,0 +1,228 @@
+"""The local web application of ``airsar play``: the page (plain HTML, JavaScript and a
+canvas, shipped with the package) and one WebSocket per browser tab, each tab playing its own
+episodes.
+
+Only the server writes the store. The page can send nothing but the messages of
+:mod:`evaluation.play.protocol`; it never names a file, and the only files served are the
+page's own. WebSockets from pages of another origin are refused, so another site open in the
+same browser cannot play (or write) here.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import os
+import socket
+import sys
+import threading
+import traceback
+import webbrowser
+from importlib import resources
+from typing import Any
+from urllib.parse import urlsplit
+
+try:
+    import uvicorn
+    from starlette.applications import Starlette
+    from starlette.requests import Request
+    from starlette.responses import HTMLResponse
+    from starlette.routing import Mount, Route, WebSocketRoute
+    from starlette.staticfiles import StaticFiles
+    from starlette.websockets import WebSocket
+except ImportError as exc:  # pragma: no cover - exercised without the extra
+    raise ImportError(f"airsar play needs its web server ({exc.name} is missing): "
+                      "pip install 'airsar-marl[play]'") from None
+
+from evaluation.play.protocol import Move, Quit, Refused, Start, parse_message
+from evaluation.play.session import PlayedEpisode, PlaySettings
+from evaluation.store import ResultsStore
+
+#: Tabs that may play at once.
+MAX_CONNECTIONS = 64
+#: Largest WebSocket frame accepted (bytes); messages are far smaller.
+MAX_FRAME = 4096
+_HEADERS = {"Content-Security-Policy": "default-src 'self'; img-src 'self' data:",
+            "X-Content-Type-Options": "nosniff", "Referrer-Policy": "no-referrer",
+            "Cache-Control": "no-store"}
+
+
+class PlayServer:
+    """The application's state: the study's settings, its validated configuration, the store
+    and the episodes being played."""
+
+    def __init__(self, settings: PlaySettings, store_path: str | os.PathLike) -> None:
+        self.settings = settings
+        self.base_config = settings.base_config()  # refuse a bad study before serving
+        self.store = ResultsStore(store_path)
+        self.live: set[PlayedEpisode] = set()
+        self.connections = 0
+
+    def app(self) -> Starlette:
+        static = StaticFiles(packages=[("evaluation.play", "static")])
+        routes = [Route("/", self.index), Mount("/static", static, name="static"),
+                  WebSocketRoute("/ws", self.socket)]
+
+        @contextlib.asynccontextmanager
+        async def lifespan(app: Starlette):
+            yield
+            for episode in list(self.live):  # whatever is still open is kept as abandoned
+                await asyncio.to_thread(episode.abandon, "server stopped")
+            self.store.close()
+
+        return Starlette(routes=routes, lifespan=lifespan)
+
+    async def index(self, request: Request) -> HTMLResponse:
+        page = (resources.files("evaluation.play") / "static" / "index.html").read_text()
+        return HTMLResponse(page, headers=_HEADERS)
+
+    async def socket(self, ws: WebSocket) -> None:
+        origin = ws.headers.get("origin")
+        if origin is not None and urlsplit(origin).netloc != ws.headers.get("host"):
+            await ws.close(code=1008, reason="cross-origin connections are refused")
+            return
+        await ws.accept()
+        if self.connections >= MAX_CONNECTIONS:
+            await ws.send_json({"type": "refused", "reason": f"{MAX_CONNECTIONS} tabs are "
+                                "playing already; close one"})
+            await ws.close(code=1013)
+            return
+        self.connections += 1
+        tab = _Tab(self, ws)
+        try:
+            await tab.run()
+        finally:
+            self.connections -= 1
+            await tab.leave("page closed")
+
+
+class _Tab:
+    """One browser tab: its messages in order, its current episode and the step's timer."""
+
+    def __init__(self, server: PlayServer, ws: WebSocket) -> None:
+        self.server, self.ws = server, ws
+        self.episode: PlayedEpisode | None = None
+        self.timer: asyncio.Task | None = None
+        self.turn = asyncio.Lock()  # a move and the step's time-out never interleave
+
+    async def run(self) -> None:
+        settings = self.server.settings
+        await self.send({"type": "welcome", "role": settings.role,
+                         "participant": settings.participant,
+                         "participant_fixed": settings.participant is not None,
+                         "condition": settings.condition, "scenario": settings.scenario})
+        while True:
+            message = await self.ws.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            text = message.get("text")
+            try:
+                parsed = parse_message(text if text is not None else message.get("bytes"))
+                async with self.turn:
+                    await self.handle(parsed)
+            except Refused as exc:
+                await self.send({"type": "refused", "reason": str(exc)})
+            except Exception as exc:  # a fault of ours: keep the episode, tell, keep serving
+                traceback.print_exc()
+                await self.leave(f"server error: {type(exc).__name__}: {exc}")
+                self.episode = None
+                await self.send({"type": "error", "reason": "the server failed on that "
+                                 f"message ({type(exc).__name__}: {exc}); the episode was "
+                                 "stored as abandoned; start another"})
+
+    async def handle(self, message: Start | Move | Quit) -> None:
+        if isinstance(message, Start):
+            await self.start(message)
+        elif isinstance(message, Quit):
+            if self.episode is None or self.episode.done:
+                raise Refused("no episode is running")
+            await self.leave("quit")
+            await self.send({"type": "over", "success": False, "outcome": "quit",
+                             "steps": None, "trial": None, "episode": None})
+        else:
+            if self.episode is None:
+                raise Refused("no episode is running; start one first")
+            await asyncio.to_thread(self.episode.move, message)
+            await self.after_step()
+
+    async def start(self, message: Start) -> None:
+        if self.episode is not None and not self.episode.done:
+            raise Refused("an episode is running; finish it (or quit) first")
+        fixed = self.server.settings.participant
+        if fixed is not None and message.participant not in (None, fixed):
+            raise Refused(f"this server records participant {fixed!r}; start another "
+                          "server (airsar play --participant ...) for someone else")
+        participant = message.participant or fixed
+        if participant is None:
+            raise Refused("give a participant id")
+        self.episode = await asyncio.to_thread(
+            PlayedEpisode, self.server.settings, self.server.base_config, participant,
+            self.server.store)
+        self.server.live.add(self.episode)
+        await self.send(self.episode.map_message())
+        await self.after_step()
+
+    async def after_step(self) -> None:
+        """Show the new step (and time it), or the end."""
+        self.cancel_timer()
+        episode = self.episode
+        if episode.done:
+            self.server.live.discard(episode)
+            await self.send(episode.over_message())
+            return
+        await self.send(await asyncio.to_thread(episode.view))
+        self.timer = asyncio.create_task(self.expire(episode, episode.step))
+
+    async def expire(self, episode: PlayedEpisode, step: int) -> None:
+        await asyncio.sleep(episode.limit_s)
+        async with self.turn:
+            if episode is not self.episode:
+                return
+            if await asyncio.to_thread(episode.time_out, step):
+                await self.send({"type": "timeout", "step": step})
+                await self.after_step()
+
+    def cancel_timer(self) -> None:
+        if self.timer is not None and self.timer is not asyncio.current_task():
+            self.timer.cancel()
+        self.timer = None
+
+    async def leave(self, why: str) -> None:
+        self.cancel_timer()
+        if self.episode is not None:
+            await asyncio.to_thread(self.episode.abandon, why)
+            self.server.live.discard(self.episode)
+
+    async def send(self, message: dict[str, Any]) -> None:
+        with contextlib.suppress(RuntimeError):  # the page went away meanwhile
+            await self.ws.send_text(json.dumps(message))
+
+
+def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = "127.0.0.1",
+          port: int = 8765, open_browser: bool = True) -> None:
+    """Serve the study until interrupted; prints the address (``--port 0``: a free port)."""
+    server = PlayServer(settings, store_path)
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise ValueError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
+    sock.listen(128)
+    bound = sock.getsockname()[1]
+    shown = f"[{host}]" if family == socket.AF_INET6 else host
+    url = f"http://{shown}:{bound}/"
+    print(f"airsar play: serving {url} ({settings.role}, scenario {settings.scenario}, "
+          f"participant {settings.participant or 'asked by the page'}); episodes go to "
+          f"{os.fspath(store_path)}; Ctrl-C stops", flush=True)
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"airsar play: listening on {host}: anyone who can reach this machine can "
+              "play and add episodes to the store", file=sys.stderr, flush=True)
+    if open_browser:
+        threading.Timer(0.5, webbrowser.open, args=(url,)).start()
+    config = uvicorn.Config(server.app(), log_level="warning", access_log=False,
+                            ws_max_size=MAX_FRAME, lifespan="on")
+    uvicorn.Server(config).run(sockets=[sock])

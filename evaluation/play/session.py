@@ -1,0 +1,344 @@
+"""A person's episode: the live episode, what the page is shown, the person's moves checked
+and timed, and the stored row kept up to date after every step.
+
+Nothing here knows about the web: the server (:mod:`evaluation.play.server`) turns page
+messages into calls of :class:`PlayedEpisode` and sends back what they return.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+import airsar_marl
+from airsar_marl import DRONE, responder_name
+from airsar_marl.graphs import layout_positions
+from evaluation.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
+from evaluation.experiment import Experiment, config_hash, load_scenario
+from evaluation.play.protocol import Move, Refused, check_id
+from evaluation.store import ResultsStore
+from planners.policy_registry import make_policy
+
+ROLES = ("responder", "drone")
+
+
+@dataclass(frozen=True)
+class PlaySettings:
+    """One study condition, as ``airsar play`` was started.
+
+    Attributes:
+        scenario: a preset name or a map file, with ``connectivity``.
+        role: what the person plays: ``responder`` (responder_0, beside the live drone) or
+            ``drone`` (against simulated responders, seeing only what the drone sees).
+        policy: the drone's policy entry when the person plays a responder (default the
+            recommended drone).
+        responder: the model of the simulated responders (all but the person).
+        assumed: the drone's assumed model of every responder, the person included
+            (default: ``responder``).
+        n_responders: team size, the person included when they play a responder.
+        participant: the participant id, or None to have the page ask for it.
+        condition: a label of the study condition, stored with every episode.
+        seed: master seed: a participant's n-th episode of a configuration has the seed of
+            trial n of a sweep with this seed, so participants meet the same worlds in turn.
+        experiment: the experiment name in the store.
+        step_time_limit_s: how long a person may take over a step; then they stay.
+        sensor_range, detection_prob, max_steps: as in experiments (max_steps None: the
+            scenario's).
+    """
+
+    scenario: str = "small"
+    connectivity: int = 4
+    role: str = "responder"
+    policy: Mapping[str, Any] = field(default_factory=lambda: {"name": "recommended"})
+    responder: str | Mapping[str, Any] = "goal_seeker"
+    assumed: str | Mapping[str, Any] | None = None
+    n_responders: int = 1
+    participant: str | None = None
+    condition: str | None = None
+    seed: int = 0
+    experiment: str = "play"
+    step_time_limit_s: float = 30.0
+    sensor_range: int = 0
+    detection_prob: float = 1.0
+    max_steps: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.role not in ROLES:
+            raise ValueError(f"role must be one of {', '.join(ROLES)}, got {self.role!r}")
+        if not self.step_time_limit_s > 0:
+            raise ValueError(f"step_time_limit_s must be positive, got "
+                             f"{self.step_time_limit_s!r}")
+        for what, value in (("participant", self.participant), ("condition", self.condition),
+                            ("experiment", self.experiment)):
+            if value is not None:
+                try:
+                    check_id(value, what)
+                except Refused as exc:
+                    raise ValueError(str(exc)) from None
+
+    def base_config(self) -> dict[str, Any]:
+        """The episodes' configuration without the participant, validated as an experiment's
+        (every model compiled, the drone's policy reset on the scenario)."""
+        kind = "preset" if self.scenario in airsar_marl.PRESETS else "map"
+        experiment = Experiment.from_dict({
+            "name": self.experiment, "seed": self.seed, "trials": 1,
+            "scenarios": [{kind: self.scenario, "connectivity": self.connectivity}],
+            "responders": [[self.responder] * self.n_responders],
+            "assumed": [True if self.assumed is None else self.assumed],
+            # a drone the person flies has no policy; the placeholder only passes validation
+            "policies": [dict(self.policy) if self.role == "responder" else "sweep"],
+            "sensor_range": self.sensor_range, "detection_prob": self.detection_prob,
+            "max_steps": self.max_steps}, source="airsar play", base_dir=".")
+        config = experiment.configs[0]
+        if self.role == "responder":
+            config["responders"] = [dict(HUMAN), *config["responders"][1:]]
+        else:
+            config["policy"] = dict(HUMAN_POLICY)
+        config["play"] = {"role": self.role, "slot": 0 if self.role == "responder" else None,
+                          "condition": self.condition,
+                          "step_time_limit_s": float(self.step_time_limit_s)}
+        return config
+
+
+class PlayedEpisode:
+    """One episode a person plays, stored from its first step: the row is written when the
+    episode starts and after every step, with status ``abandoned`` until it ends.
+
+    Calls are serialised by the episode's own lock, so a move and the step's time-out cannot
+    both act on one step.
+    """
+
+    def __init__(self, settings: PlaySettings, base_config: Mapping[str, Any],
+                 participant: str, store: ResultsStore) -> None:
+        self.settings = settings
+        self.config = {**base_config, "play": {**base_config["play"],
+                                               "participant": participant}}
+        self.key = config_hash(self.config)
+        self.store = store
+        self.scenario = load_scenario(self.config["scenario"])
+        self.tables = self.scenario.tables
+        play = self.config["play"]
+        self.agent = DRONE if play["role"] == "drone" else responder_name(play["slot"])
+        self.column = 0 if self.agent == DRONE else 1 + play["slot"]
+        self.limit_s = float(play["step_time_limit_s"])
+        self.lock = threading.Lock()
+        self.record: dict[str, Any] = {"agent": self.agent, "actions": [], "reaction_ms": [],
+                                       "timed_out": [], "refused": [], "end": "in progress",
+                                       "started_at": time.time()}
+        self._refused = 0
+        self._shown_at: float | None = None
+        self.episode: Episode | None = None
+        self.trial = self.seed = 0  # until the reservation gives them
+        self.trial = store.reserve_trial(self._row(), self._seed)
+        self.seed = self._seed(self.trial)
+        policy = self.config["policy"]
+        try:
+            drone = None if policy == HUMAN_POLICY else make_policy(
+                policy["name"], **{k: v for k, v in policy.items() if k != "name"})
+            self.episode = Episode(self.scenario, drone, self.config["responders"],
+                                   seed=self.seed, assumed_models=self.config["assumed"],
+                                   sensor_range=self.config["sensor_range"],
+                                   detection_prob=self.config["detection_prob"],
+                                   max_steps=self.config["max_steps"])
+        except Exception:  # the row says what happened, the page is told
+            self.store.write({**self._row(), "status": "error",
+                              "error": traceback.format_exc()})
+            raise
+        n = len(self.config["responders"])
+        self._last_seen: list[tuple[int, int] | None] = [None] * n
+        self._note_sightings()
+        self._save()
+
+    def _seed(self, trial: int) -> int:
+        return episode_seed(self.settings.seed, trial)
+
+    # -- what the page is shown --------------------------------------------------------------
+    @property
+    def step(self) -> int:
+        return self.episode.env.steps
+
+    @property
+    def done(self) -> bool:
+        return self.episode.done
+
+    @property
+    def episode_key(self) -> str:
+        """The key ``airsar replay --episode`` takes."""
+        return f"{self.settings.experiment}:{self.key}:{self.trial}"
+
+    def map_message(self) -> dict[str, Any]:
+        """The map, once per episode: cells (grids) or points and edges (other graphs),
+        rooms, candidates, and the moves with their names."""
+        sc, tb = self.scenario, self.tables
+        rooms = [sc.graph.nodes[n].get("room") for n in tb.nodes]
+        labels = sorted({str(r) for r in rooms if r is not None and r != "corridor"})
+        message: dict[str, Any] = {
+            "type": "map", "scenario": sc.name, "grid": bool(sc.is_grid),
+            "rooms": [labels.index(str(r)) if r is not None and str(r) in labels else -1
+                      for r in rooms],
+            "candidates": [int(i) for i in tb.target_index],
+            "candidate_labels": [str(t) for t in sc.targets],
+            "actions": list(tb.action_names), "role": self.config["play"]["role"],
+            "you": self.agent, "n_responders": len(self.config["responders"]),
+            "max_steps": int(self.episode.env.max_cycles),
+            "step_time_limit_s": self.limit_s}
+        if sc.is_grid:
+            rows, cols = sc.graph.graph["shape"]
+            message.update(rows=int(rows), cols=int(cols),
+                           cells=[[int(r), int(c)] for r, c in tb.nodes])
+        else:
+            layout = layout_positions(sc.graph)
+            xy = np.array([layout[n] for n in tb.nodes], dtype=float)
+            xy -= xy.min(axis=0)
+            xy /= max(float(xy.max()), 1e-9)
+            message.update(points=np.round(xy, 4).tolist(),
+                           edges=[[int(i), int(j)] for i in range(tb.n_nodes)
+                                  for j in tb.neighbors[i] if j > i])
+        return message
+
+    def legal_moves(self) -> dict[str, int]:
+        """The person's moves this step: action name -> the node it leads to."""
+        here = int(self.episode.env.state()[self.column])
+        tb = self.tables
+        return {tb.action_names[a]: int(tb.action_next[here, a]) for a in range(tb.n_actions)
+                if tb.action_mask[here, a]}
+
+    def view(self) -> dict[str, Any]:
+        """The state message for the current step; the person's reaction time is counted
+        from here. Playing a responder, the drone has decided its move already (it cannot
+        see this step's moves), and the page shows where it is heading."""
+        with self.lock:
+            return self._view()
+
+    def _view(self) -> dict[str, Any]:
+        state = [int(x) for x in self.episode.env.state()]
+        n = len(self.config["responders"])
+        message: dict[str, Any] = {"type": "state", "step": self.step, "trial": self.trial,
+                                   "you": self.agent, "node": state[self.column],
+                                   "moves": self.legal_moves(), "time_limit_s": self.limit_s}
+        if self.agent == DRONE:
+            seen = [int(v) for v in self.episode.obs[DRONE]["observation"]]
+            message["agents"] = {DRONE: state[0], **{
+                responder_name(r): (seen[1 + r] if seen[1 + r] >= 0 else None)
+                for r in range(n)}}
+            message["last_seen"] = {responder_name(r): {"node": s[0], "step": s[1]}
+                                    for r, s in enumerate(self._last_seen) if s is not None}
+            message["target"] = seen[-1] if seen[-1] >= 0 else None
+            message["belief"] = None
+        else:
+            message["agents"] = {DRONE: state[0], **{responder_name(r): state[1 + r]
+                                                     for r in range(n)}}
+            message["target"] = state[2 + n + self.config["play"]["slot"]]  # believed
+            action = self.episode.drone_action()
+            belief = self.episode.policy.belief
+            message["drone_next"] = None if action is None else \
+                int(self.tables.action_next[state[0], action])
+            message["belief"] = None if belief is None else \
+                [round(float(w), 4) for w in belief.target_weights()]
+        self._shown_at = time.monotonic()
+        return message
+
+    def over_message(self) -> dict[str, Any]:
+        return {"type": "over", "success": self.episode.success, "steps": self.step,
+                "outcome": self.record["end"], "trial": self.trial,
+                "episode": self.episode_key}
+
+    # -- the person's moves ------------------------------------------------------------------
+    def move(self, message: Move) -> None:
+        """Apply the person's move for the current step, or refuse it (:class:`Refused`)."""
+        with self.lock:
+            self._move(message)
+
+    def _move(self, message: Move) -> None:
+        if self.done:
+            raise Refused("the episode is over; start the next one")
+        if message.step != self.step:
+            raise Refused(f"that move was for step {message.step}, but this is step "
+                          f"{self.step}")
+        moves = self.legal_moves()
+        if message.action is not None:
+            if message.action not in self.tables.action_names:
+                self._refused += 1
+                raise Refused(f"unknown move {message.action!r}; moves: "
+                              f"{', '.join(self.tables.action_names)}")
+            if message.action not in moves:
+                self._refused += 1
+                raise Refused(f"{message.action} is blocked here (a wall or the map's edge); "
+                              f"possible: {', '.join(moves)}")
+            name = message.action
+        else:
+            names = [a for a, node in moves.items() if node == message.node]
+            if not names:
+                self._refused += 1
+                raise Refused(f"node {message.node} is not next to you; you can reach "
+                              f"{sorted(set(moves.values()))} (your own node: stay)")
+            name = names[0]
+        self._apply(name, timed_out=False)
+
+    def time_out(self, step: int) -> bool:
+        """The step's time ran out: the person stays (recorded as a time-out). False when the
+        step was already taken."""
+        with self.lock:
+            if self.done or step != self.step:
+                return False
+            self._apply(self.tables.action_names[0], timed_out=True)
+            return True
+
+    def abandon(self, why: str) -> None:
+        """The person left (closed the page, quit) or the server stopped: the row keeps
+        status ``abandoned`` with the steps played and why."""
+        with self.lock:
+            if self.done or self.record["end"] != "in progress":
+                return
+            self.record["end"] = why
+            self._save()
+
+    def _apply(self, name: str, timed_out: bool) -> None:
+        shown = self._shown_at if self._shown_at is not None else time.monotonic()
+        reaction = self.limit_s * 1000 if timed_out else (time.monotonic() - shown) * 1000
+        self.episode.step({self.agent: self.tables.action_names.index(name)})
+        self.record["actions"].append(name)
+        self.record["reaction_ms"].append(round(reaction, 1))
+        self.record["timed_out"].append(timed_out)
+        self.record["refused"].append(self._refused)
+        self._refused = 0
+        self._shown_at = None
+        self._note_sightings()
+        if self.done:
+            self.record["end"] = "found" if self.episode.success else "step limit"
+        self._save()
+
+    def _note_sightings(self) -> None:
+        seen = self.episode.obs.get(DRONE, {}).get("observation") if not self.done else None
+        if seen is None:
+            return
+        for r in range(len(self._last_seen)):
+            if int(seen[1 + r]) >= 0:
+                self._last_seen[r] = (int(seen[1 + r]), self.step)
+
+    # -- the stored row ----------------------------------------------------------------------
+    def _row(self) -> dict[str, Any]:
+        """The row as it stands (before the episode exists: the reservation)."""
+        row: dict[str, Any] = {
+            "experiment": self.settings.experiment, "config_hash": self.key,
+            "trial": self.trial, "config": self.config, "seed": self.seed,
+            "version": airsar_marl.__version__, "status": "abandoned", "human": self.record,
+            "attempts": 1}
+        if self.episode is not None:
+            result = self.episode.result()
+            finished = self.done
+            row.update(status="ok" if finished else "abandoned",
+                       success=result.success if finished else None, steps=result.steps,
+                       robs=result.robs, total_reward=result.total_reward,
+                       plan_ms_per_step=result.plan_ms_per_step if result.step_ms else None,
+                       trajectory=[list(s) for s in result.trajectory])
+        return row
+
+    def _save(self) -> None:
+        self.store.write(self._row())
