@@ -19,6 +19,7 @@ import sys
 import threading
 import traceback
 import webbrowser
+from collections.abc import Awaitable, Callable
 from importlib import resources
 from typing import Any
 from urllib.parse import urlsplit
@@ -30,7 +31,7 @@ try:
     from starlette.responses import HTMLResponse
     from starlette.routing import Mount, Route, WebSocketRoute
     from starlette.staticfiles import StaticFiles
-    from starlette.websockets import WebSocket
+    from starlette.websockets import WebSocket, WebSocketDisconnect
 except ImportError as exc:  # pragma: no cover - exercised without the extra
     raise ImportError(f"airsar play needs its web server ({exc.name} is missing): "
                       "pip install 'airsar-marl[play]'") from None
@@ -117,19 +118,24 @@ class _Tab:
             if message["type"] == "websocket.disconnect":
                 return
             text = message.get("text")
-            try:
-                parsed = parse_message(text if text is not None else message.get("bytes"))
-                async with self.turn:
-                    await self.handle(parsed)
-            except Refused as exc:
-                await self.send({"type": "refused", "reason": str(exc)})
-            except Exception as exc:  # a fault of ours: keep the episode, tell, keep serving
-                traceback.print_exc()
-                await self.leave(f"server error: {type(exc).__name__}: {exc}")
-                self.episode = None
-                await self.send({"type": "error", "reason": "the server failed on that "
-                                 f"message ({type(exc).__name__}: {exc}); the episode was "
-                                 "stored as abandoned; start another"})
+            await self.guarded(lambda text=text, message=message: self.handle(
+                parse_message(text if text is not None else message.get("bytes"))))
+
+    async def guarded(self, work: Callable[[], Awaitable[None]]) -> None:
+        """Run ``work`` in turn: a refusal goes back to the page; a fault of ours is printed,
+        the episode kept as abandoned and the page told, and the tab keeps being served."""
+        try:
+            async with self.turn:
+                await work()
+        except Refused as exc:
+            await self.send({"type": "refused", "reason": str(exc)})
+        except Exception as exc:
+            traceback.print_exc()
+            await self.leave(f"server error: {type(exc).__name__}: {exc}")
+            self.episode = None
+            await self.send({"type": "error", "reason": "the server failed "
+                             f"({type(exc).__name__}: {exc}); the episode was stored as "
+                             "abandoned; start another"})
 
     async def handle(self, message: Start | Move | Quit) -> None:
         if isinstance(message, Start):
@@ -176,12 +182,12 @@ class _Tab:
 
     async def expire(self, episode: PlayedEpisode, step: int) -> None:
         await asyncio.sleep(episode.limit_s)
-        async with self.turn:
-            if episode is not self.episode:
-                return
-            if await asyncio.to_thread(episode.time_out, step):
+
+        async def time_out() -> None:
+            if episode is self.episode and await asyncio.to_thread(episode.time_out, step):
                 await self.send({"type": "timeout", "step": step})
                 await self.after_step()
+        await self.guarded(time_out)
 
     def cancel_timer(self) -> None:
         if self.timer is not None and self.timer is not asyncio.current_task():
@@ -195,7 +201,7 @@ class _Tab:
             self.server.live.discard(self.episode)
 
     async def send(self, message: dict[str, Any]) -> None:
-        with contextlib.suppress(RuntimeError):  # the page went away meanwhile
+        with contextlib.suppress(RuntimeError, WebSocketDisconnect):  # the page went away
             await self.ws.send_text(json.dumps(message))
 
 

@@ -217,37 +217,47 @@ class PlayedEpisode:
             return self._view()
 
     def _view(self) -> dict[str, Any]:
-        state = [int(x) for x in self.episode.env.state()]
-        n = len(self.config["responders"])
         message: dict[str, Any] = {"type": "state", "step": self.step, "trial": self.trial,
-                                   "you": self.agent, "node": state[self.column],
-                                   "moves": self.legal_moves(), "time_limit_s": self.limit_s}
-        if self.agent == DRONE:
-            seen = [int(v) for v in self.episode.obs[DRONE]["observation"]]
-            message["agents"] = {DRONE: state[0], **{
-                responder_name(r): (seen[1 + r] if seen[1 + r] >= 0 else None)
-                for r in range(n)}}
-            message["last_seen"] = {responder_name(r): {"node": s[0], "step": s[1]}
-                                    for r, s in enumerate(self._last_seen) if s is not None}
-            message["target"] = seen[-1] if seen[-1] >= 0 else None
-            message["belief"] = None
-        else:
-            message["agents"] = {DRONE: state[0], **{responder_name(r): state[1 + r]
-                                                     for r in range(n)}}
-            message["target"] = state[2 + n + self.config["play"]["slot"]]  # believed
+                                   "moves": self.legal_moves(), "time_limit_s": self.limit_s,
+                                   **self._picture()}
+        if self.agent != DRONE:
             action = self.episode.drone_action()
             belief = self.episode.policy.belief
+            drone = message["agents"][DRONE]
             message["drone_next"] = None if action is None else \
-                int(self.tables.action_next[state[0], action])
+                int(self.tables.action_next[drone, action])
             message["belief"] = None if belief is None else \
                 [round(float(w), 4) for w in belief.target_weights()]
         self._shown_at = time.monotonic()
         return message
 
+    def _picture(self) -> dict[str, Any]:
+        """Where everybody is, as far as the person may see: everything beside the drone,
+        or what the drone's sensor shows (and where each responder was last seen)."""
+        state = [int(x) for x in self.episode.env.state()]
+        n = len(self.config["responders"])
+        picture: dict[str, Any] = {"you": self.agent, "node": state[self.column],
+                                   "belief": None}
+        if self.agent == DRONE:
+            seen = [int(v) for v in self.episode.obs[DRONE]["observation"]]
+            picture["agents"] = {DRONE: state[0], **{
+                responder_name(r): (seen[1 + r] if seen[1 + r] >= 0 else None)
+                for r in range(n)}}
+            picture["last_seen"] = {responder_name(r): {"node": s[0], "step": s[1]}
+                                    for r, s in enumerate(self._last_seen) if s is not None}
+            picture["target"] = seen[-1] if seen[-1] >= 0 else None
+        else:
+            picture["agents"] = {DRONE: state[0], **{responder_name(r): state[1 + r]
+                                                     for r in range(n)}}
+            picture["target"] = state[2 + n + self.config["play"]["slot"]]  # believed
+        return picture
+
     def over_message(self) -> dict[str, Any]:
-        return {"type": "over", "success": self.episode.success, "steps": self.step,
-                "outcome": self.record["end"], "trial": self.trial,
-                "episode": self.episode_key}
+        """The end, with where everybody ended up."""
+        with self.lock:
+            return {"type": "over", "success": self.episode.success, "steps": self.step,
+                    "outcome": self.record["end"], "trial": self.trial,
+                    "episode": self.episode_key, "moves": {}, **self._picture()}
 
     # -- the person's moves ------------------------------------------------------------------
     def move(self, message: Move) -> None:

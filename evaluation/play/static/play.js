@@ -20,6 +20,7 @@ const page = {
   welcome: null,
 };
 const $ = (id) => document.getElementById(id);
+window.airsarPage = page;  // what the page holds, for a look from the browser's console
 
 function say(text, isError = true) {
   const box = $("message");
@@ -87,7 +88,7 @@ function newMap(msg) {
   const room = Math.min(window.innerWidth - 420, 720);
   const side = Math.max(room, 320);
   if (msg.grid) {
-    page.cell = Math.max(6, Math.min(40, Math.floor(side / Math.max(msg.rows, msg.cols))));
+    page.cell = Math.max(6, Math.min(72, Math.floor(side / Math.max(msg.rows, msg.cols))));
     canvas.width = page.cell * msg.cols;
     canvas.height = page.cell * msg.rows;
   } else {
@@ -139,6 +140,11 @@ function newState(msg) {
 
 function over(msg) {
   stopClock();
+  if (msg.agents) {  // where everybody ended up; no moves left
+    $("step").textContent = msg.steps;
+    page.state = msg;
+    draw();
+  }
   page.state = null;
   const text = msg.outcome === "found"
     ? `The drone found the survivor in ${msg.steps} steps.`
@@ -227,6 +233,9 @@ function draw() {
     if (st.belief && st.belief[k] > 0) box(g, i, size, `rgba(${COLOURS.heat}, ${0.75 *
       st.belief[k] / peak})`, null);
     box(g, i, size, null, COLOURS.candidate, 3);
+    if (st.belief && size >= 24) {
+      label(g, centre(i), `${Math.round(100 * st.belief[k])}%`, size * 0.8, "#222");
+    }
   });
   if (st.target !== null && st.target !== undefined) {
     box(g, st.target, size, null, COLOURS.target, 4);
@@ -238,7 +247,7 @@ function draw() {
     for (const [agent, seen] of Object.entries(st.last_seen)) {
       if (st.agents[agent] === null) {
         disc(g, centre(seen.node), size * 0.3, COLOURS.responder + "66", null);
-        label(g, centre(seen.node), `${agent.split("_")[1]}@${seen.step}`, size, "#555");
+        label(g, centre(seen.node), `${agent.split("_")[1]}@${seen.step}`, size * 0.6, "#555");
       }
     }
   }
