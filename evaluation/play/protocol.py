@@ -84,7 +84,8 @@ def parse_message(text: object) -> Message:
                       f"{', '.join(sorted(_FIELDS[kind]))}")
     if kind == "start":
         participant = data.get("participant")
-        return Start(None if participant in (None, "") else check_id(participant))
+        blank = participant is None or (isinstance(participant, str) and not participant.strip())
+        return Start(None if blank else check_id(participant))
     if kind == "quit":
         return Quit()
     step = data.get("step")

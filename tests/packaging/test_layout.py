@@ -55,15 +55,19 @@ def fresh_install(tmp_path_factory) -> Path:
 def test_a_wheel_installed_in_a_fresh_venv_imports_from_outside_the_checkout(fresh_install,
                                                                            tmp_path):
     python = fresh_install / "bin" / "python"
-    code = ("import json, " + ", ".join(PACKAGES) + "; from evaluation.experiment import "
-            "Experiment; print(json.dumps({'files': [m.__file__ for m in (" +
-            ", ".join(PACKAGES) + ")], 'shipped': len(Experiment.shipped('table1').tasks())}))")
+    code = ("import json, " + ", ".join(PACKAGES) + "; from importlib import resources; "
+            "from evaluation.experiment import Experiment; "
+            "page = resources.files('evaluation.play') / 'static'; "
+            "print(json.dumps({'files': [m.__file__ for m in (" + ", ".join(PACKAGES) + ")], "
+            "'shipped': len(Experiment.shipped('table1').tasks()), "
+            "'page': sorted(p.name for p in page.iterdir())}))")
     found = json.loads(subprocess.run([str(python), "-c", code], check=True, cwd=tmp_path,
                                       capture_output=True, text=True).stdout)
     for file in found["files"]:
         assert Path(file).is_relative_to(fresh_install), file
         assert not Path(file).is_relative_to(REPO), file
     assert found["shipped"] > 0  # the experiment files are package data
+    assert found["page"] == ["index.html", "play.css", "play.js"]  # and the play page
 
 
 def test_the_installed_command_runs_a_real_evaluation(fresh_install, tmp_path):

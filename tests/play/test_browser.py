@@ -20,7 +20,7 @@ from play_server import chromium, play_server
 #: for root), headless.
 FLAGS = ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
          "--disable-quic", "--no-first-run", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--window-size=1280,900")
+         "--disable-component-update", "--disable-sync", "--window-size=1280,1000")
 KEYS = ("ARROW_LEFT", "ARROW_UP", "ARROW_RIGHT", "ARROW_DOWN")
 
 
@@ -78,6 +78,7 @@ def _press(driver, key_names) -> None:
 
 def _shoot(driver, tmp_path: Path, name: str) -> Path:
     shot = tmp_path / name
+    driver.execute_script("window.scrollTo(0, 0)")
     driver.save_screenshot(str(shot))
     keep = os.environ.get("AIRSAR_SCREENSHOTS")
     if keep:
@@ -96,7 +97,8 @@ def _start(driver, url: str, participant: str | None = None) -> None:
 
 def test_a_person_plays_a_responder_by_key_presses(tmp_path, browser):
     store = tmp_path / "study.sqlite"
-    with play_server(store, "--scenario", "building", "--condition", "keys") as url:
+    with play_server(store, "--scenario", "building", "--condition", "keys",
+                     "--sensor-range", "2") as url:
         _start(browser, url, participant="P-browser")
         assert _text(browser, "max-steps") == str(make_scenario("building").max_steps)
         legend = _text(browser, "legend")
@@ -114,12 +116,14 @@ def test_a_person_plays_a_responder_by_key_presses(tmp_path, browser):
             canvas, int((col + 0.5) * cell - canvas.size["width"] / 2),
             int((row + 0.5) * cell - canvas.size["height"] / 2)).click().perform()
         _wait(browser, lambda: _text(browser, "step") == "1")
-        shot = _shoot(browser, tmp_path, "play-responder.png")
-        assert shot.stat().st_size > 10_000
-        presses = 1
+        presses, shot = 1, None
         while not _over(browser):
+            if presses == 8:  # a few steps in, the drone's belief has moved
+                shot = _shoot(browser, tmp_path, "play-responder.png")
             _press(browser, KEYS[presses % 4:] + KEYS[:presses % 4])
             presses += 1
+        shot = shot or _shoot(browser, tmp_path, "play-responder.png")
+        assert shot.stat().st_size > 10_000
         outcome = _text(browser, "outcome")
         assert "found the survivor" in outcome or "Out of steps" in outcome
     with ResultsStore(store) as db:

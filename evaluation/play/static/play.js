@@ -263,8 +263,12 @@ function draw() {
     label(g, centre(node), agent.split("_")[1], size, "#fff");
   }
   const drone = st.agents.drone_0;
-  disc(g, centre(drone), size * 0.3, COLOURS.drone, st.you === "drone_0" ? COLOURS.you : null,
-    st.you === "drone_0" ? Math.max(2, size * 0.12) : 0);
+  const shared = Object.entries(st.agents).some(([a, n]) => a !== "drone_0" && n === drone);
+  let [x, y] = centre(drone);
+  if (shared) { x -= size * 0.25; y -= size * 0.25; }  // beside the responder it meets
+  disc(g, [x, y], size * (shared ? 0.2 : 0.3), COLOURS.drone,
+    st.you === "drone_0" ? COLOURS.you : "#ffffff",
+    st.you === "drone_0" ? Math.max(2, size * 0.12) : (shared ? 2 : 0));
 }
 
 function box(g, i, size, fill, stroke, width = 2) {
