@@ -22,7 +22,12 @@ import pandas as pd
 from airsar_marl import Scenario
 from evaluation.experiment import load_scenario
 from evaluation.store import ResultsStore
-from responders import fit_scenarios, from_config, trajectory_log_likelihood
+from responders import (
+    ResponderModel,
+    fit_scenarios,
+    from_config,
+    trajectory_log_likelihood,
+)
 
 DEFAULT_MODELS = ("goal_seeker", "noisy_rational", "lazy", "hesitant", "random_walk")
 CRITERIA = ("aic", "bic")
@@ -61,7 +66,8 @@ def human_trajectories(store: ResultsStore, experiment: str = "play"
     return out
 
 
-def fit_table(trajectories: Sequence[HumanTrajectory], models: Sequence[str | dict],
+def fit_table(trajectories: Sequence[HumanTrajectory],
+              models: Sequence[str | dict | ResponderModel],
               criterion: str = "aic") -> tuple[pd.DataFrame, list[dict[str, Any]]]:
     """One row per model: log-likelihood, fitted parameters and standard errors, k, AIC,
     BIC and the difference to the best by ``criterion``; and each model's fitted config,
@@ -98,11 +104,13 @@ def fit_table(trajectories: Sequence[HumanTrajectory], models: Sequence[str | di
 
 
 def fit_people(store_path: str, experiment: str = "play",
-               models: Sequence[str | dict] = DEFAULT_MODELS, per_participant: bool = False,
+               models: Sequence[str | dict | ResponderModel] = DEFAULT_MODELS,
+               per_participant: bool = False,
                criterion: str = "aic") -> tuple[pd.DataFrame, dict[str, dict[str, Any]]]:
     """The ranking over everybody (``participant`` = ``all``) and, with ``per_participant``,
     over each person; and the best model's config for everybody (key ``all``) and each
     person."""
+    models = [from_config(m) for m in models]  # unknown models are refused before any work
     with ResultsStore(store_path) as store:
         trajectories = human_trajectories(store, experiment)
     if not trajectories:

@@ -123,8 +123,10 @@ def test_participant_ids_from_the_page_are_checked(tmp_path):
 
 def test_abandoned_timed_out_and_parallel_episodes_are_stored(tmp_path):
     store = tmp_path / "p.sqlite"
+    fitted = tmp_path / "fitted.json"
+    fitted.write_text(json.dumps({"model": "goal_seeker", "p_still": 0.25}))
     args = ("--participant", "P01", "--condition", "pilot", "--step-time-limit", "0.4",
-            "--seed", "5", "--responders", "2")
+            "--seed", "5", "--responders", "2", "--assumed", str(fitted))
     with play_server(store, *args) as url:
         with _connect(url) as first, _connect(url) as second:
             recv(first), recv(second)
@@ -144,6 +146,7 @@ def test_abandoned_timed_out_and_parallel_episodes_are_stored(tmp_path):
     assert set(frame["status"]) == {"abandoned"}
     assert set(frame["condition"]) == {"pilot"} and set(frame["role"]) == {"responder"}
     for row in frame.itertuples():
+        assert [m["p_still"] for m in json.loads(row.config)["assumed"]] == [0.25, 0.25]
         human = json.loads(row.human)
         trajectory = json.loads(row.trajectory)
         assert row.seed == episode_seed(5, row.trial)
@@ -214,3 +217,27 @@ def test_fit_recovers_p_still_of_people_recorded_through_the_server(tmp_path):
                                     "--assumed", str(fitted), "--json"])
     assert run.exit_code == 0, run.output
     assert json.loads(run.stdout)["assumed"] == config
+
+
+def test_the_command_refuses_what_cannot_run(tmp_path):
+    import socket
+
+    runner = CliRunner()
+    out = str(tmp_path / "p.sqlite")
+    for args, reason in ((["--participant", "../x"], "is not allowed"),
+                         (["--role", "drone", "--sims", "10"], "--sims: the person flies"),
+                         (["--responder", "nobody"], "unknown responder model 'nobody'"),
+                         (["--assumed", str(tmp_path / "none.json")], "does not exist"),
+                         (["--scenario", "nowhere.map"], "does not exist")):
+        result = runner.invoke(main, ["play", "--no-browser", "--out", out, *args])
+        assert result.exit_code != 0 and reason in result.output, (args, result.output)
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = str(taken.getsockname()[1])
+        result = runner.invoke(main, ["play", "--no-browser", "--out", out, "--port", port])
+    assert result.exit_code != 0 and "cannot listen on 127.0.0.1:" in result.output
+    for args, reason in ((["--models", "nobody"], "unknown responder model"),
+                         (["--experiment", "other"], "no responder trajectories")):
+        result = runner.invoke(main, ["fit", out, *args])
+        assert result.exit_code != 0 and reason in result.output, (args, result.output)

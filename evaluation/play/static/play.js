@@ -68,9 +68,14 @@ function welcome(msg) {
   const input = $("participant");
   if (msg.participant) input.value = msg.participant;
   input.disabled = msg.participant_fixed;
-  $("help").textContent = "Arrow keys or W A S D move one cell, space (or X) stays; or " +
-    "click a neighbouring cell. One move per step" +
-    (msg.role === "drone" ? "." : "; if the time runs out you stay.");
+}
+
+function helpText(map) {
+  const keys = map.grid ? "Arrow keys or W A S D move one cell" +
+    (map.actions.includes("NE") ? " (Q E Z C diagonally)" : "") + ", space (or X) stays; or " +
+    "click a neighbouring cell." : "Click a neighbouring node to move there, space (or X) " +
+    "stays.";
+  return `${keys} One move per step; if the time runs out you stay where you are.`;
 }
 
 function startEpisode() {
@@ -84,6 +89,7 @@ function newMap(msg) {
   $("over-panel").hidden = true;
   $("quit").hidden = false;
   $("max-steps").textContent = msg.max_steps;
+  $("help").textContent = helpText(msg);
   const canvas = $("map");
   const room = Math.min(window.innerWidth - 420, 720);
   const side = Math.max(room, 320);
