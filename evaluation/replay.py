@@ -49,7 +49,7 @@ def find_task(store: ResultsStore, key: str) -> tuple[EpisodeTask, list[list[int
     frame = store.frame(parts[0] if len(parts) == 3 else None, statuses=("ok", "abandoned"))
     rows = frame[(frame["config_hash"] == parts[-2]) & (frame["trial"] == int(parts[-1]))]
     if rows.empty:
-        raise ValueError(f"no finished episode {key!r} in {store.path}")
+        raise ValueError(f"no stored episode {key!r} (finished or abandoned) in {store.path}")
     if len(rows) > 1:
         raise ValueError(f"episode {key!r} is in several experiments "
                          f"({', '.join(rows['experiment'])}); prefix the experiment name")

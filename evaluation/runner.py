@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -37,6 +37,21 @@ from planners.policy_registry import make_policy
 BACKENDS = ("serial", "local", "ray")
 
 
+def config_policy(config: Mapping[str, Any]) -> DronePolicy | None:
+    """The drone policy a configuration names (None where a person flies the drone)."""
+    entry = config["policy"]
+    if entry == HUMAN_POLICY:
+        return None
+    return make_policy(entry["name"], **{k: v for k, v in entry.items() if k != "name"})
+
+
+def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
+    """A configuration's options of :class:`evaluation.episode.Episode` and
+    :func:`evaluation.episode.run_episode`, besides the scenario, policy and responders."""
+    return {"assumed_models": config["assumed"], "sensor_range": config["sensor_range"],
+            "detection_prob": config["detection_prob"], "max_steps": config["max_steps"]}
+
+
 def play_task(task: EpisodeTask,
               on_step: Callable[[SearchRescueEnv, DronePolicy | None], None] | None = None,
               recorded: Sequence[Sequence[int]] | None = None) -> EpisodeResult:
@@ -45,9 +60,7 @@ def play_task(task: EpisodeTask,
     trajectory (``recorded``): the person's moves are read off it."""
     config = task.config
     scenario = load_scenario(config["scenario"])
-    params = {k: v for k, v in config["policy"].items() if k != "name"}
-    policy = None if config["policy"] == HUMAN_POLICY else \
-        make_policy(config["policy"]["name"], **params)
+    policy = config_policy(config)
     humans = human_agents(config["responders"], policy)
     human_actions = None
     if humans:
@@ -56,9 +69,7 @@ def play_task(task: EpisodeTask,
                              "played by a person: give its stored trajectory")
         human_actions = recorded_actions(scenario, recorded, humans)
     return run_episode(scenario, policy, config["responders"], seed=task.seed,
-                       assumed_models=config["assumed"], sensor_range=config["sensor_range"],
-                       detection_prob=config["detection_prob"], max_steps=config["max_steps"],
-                       on_step=on_step, human_actions=human_actions)
+                       on_step=on_step, human_actions=human_actions, **episode_options(config))
 
 
 def run_task(task: EpisodeTask) -> dict[str, Any]:

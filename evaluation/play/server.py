@@ -4,8 +4,9 @@ episodes.
 
 Only the server writes the store. The page can send nothing but the messages of
 :mod:`evaluation.play.protocol`; it never names a file, and the only files served are the
-page's own. WebSockets from pages of another origin are refused, so another site open in the
-same browser cannot play (or write) here.
+page's own. WebSockets from pages of another origin are refused, and so are requests that
+name this server by another host (DNS rebinding), so another site open in the same browser
+cannot play (or write) here.
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ from urllib.parse import urlsplit
 try:
     import uvicorn
     from starlette.applications import Starlette
+    from starlette.middleware import Middleware
+    from starlette.middleware.trustedhost import TrustedHostMiddleware
     from starlette.requests import Request
     from starlette.responses import HTMLResponse
     from starlette.routing import Mount, Route, WebSocketRoute
@@ -44,6 +47,7 @@ from evaluation.store import ResultsStore
 MAX_CONNECTIONS = 64
 #: Largest WebSocket frame accepted (bytes); messages are far smaller.
 MAX_FRAME = 4096
+_LOOPBACK = ("127.0.0.1", "localhost", "::1")
 _HEADERS = {"Content-Security-Policy": "default-src 'self'; img-src 'self' data:",
             "X-Content-Type-Options": "nosniff", "Referrer-Policy": "no-referrer",
             "Cache-Control": "no-store"}
@@ -53,8 +57,10 @@ class PlayServer:
     """The application's state: the study's settings, its validated configuration, the store
     and the episodes being played."""
 
-    def __init__(self, settings: PlaySettings, store_path: str | os.PathLike) -> None:
+    def __init__(self, settings: PlaySettings, store_path: str | os.PathLike,
+                 host: str = "127.0.0.1") -> None:
         self.settings = settings
+        self.host = host
         self.base_config = settings.base_config()  # refuse a bad study before serving
         self.store = ResultsStore(store_path)
         self.live: set[PlayedEpisode] = set()
@@ -72,7 +78,11 @@ class PlayServer:
                 await asyncio.to_thread(episode.abandon, "server stopped")
             self.store.close()
 
-        return Starlette(routes=routes, lifespan=lifespan)
+        # a page that reaches this server under another name (DNS rebinding) is refused
+        hosts = ["*"] if self.host in ("0.0.0.0", "::", "") else \
+            sorted({self.host, *_LOOPBACK})
+        return Starlette(routes=routes, lifespan=lifespan,
+                         middleware=[Middleware(TrustedHostMiddleware, allowed_hosts=hosts)])
 
     async def index(self, request: Request) -> HTMLResponse:
         page = (resources.files("evaluation.play") / "static" / "index.html").read_text()
@@ -144,8 +154,10 @@ class _Tab:
             if self.episode is None or self.episode.done:
                 raise Refused("no episode is running")
             await self.leave("quit")
+            trial, key = self.episode.trial, self.episode.episode_key
+            self.episode = None
             await self.send({"type": "over", "success": False, "outcome": "quit",
-                             "steps": None, "trial": None, "episode": None})
+                             "steps": None, "trial": trial, "episode": key})
         else:
             if self.episode is None:
                 raise Refused("no episode is running; start one first")
@@ -208,7 +220,7 @@ class _Tab:
 def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = "127.0.0.1",
           port: int = 8765, open_browser: bool = True) -> None:
     """Serve the study until interrupted; prints the address (``--port 0``: a free port)."""
-    server = PlayServer(settings, store_path)
+    server = PlayServer(settings, store_path, host)
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -224,7 +236,7 @@ def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = "12
     print(f"airsar play: serving {url} ({settings.role}, scenario {settings.scenario}, "
           f"participant {settings.participant or 'asked by the page'}); episodes go to "
           f"{os.fspath(store_path)}; Ctrl-C stops", flush=True)
-    if host not in ("127.0.0.1", "localhost", "::1"):
+    if host not in _LOOPBACK:
         print(f"airsar play: listening on {host}: anyone who can reach this machine can "
               "play and add episodes to the store", file=sys.stderr, flush=True)
     if open_browser:

@@ -22,8 +22,8 @@ from airsar_marl.graphs import layout_positions
 from evaluation.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
 from evaluation.experiment import Experiment, config_hash, load_scenario
 from evaluation.play.protocol import Move, Refused, check_id
+from evaluation.runner import config_policy, episode_options
 from evaluation.store import ResultsStore
-from planners.policy_registry import make_policy
 
 ROLES = ("responder", "drone")
 
@@ -137,15 +137,10 @@ class PlayedEpisode:
         self.trial = self.seed = 0  # until the reservation gives them
         self.trial = store.reserve_trial(self._row(), self._seed)
         self.seed = self._seed(self.trial)
-        policy = self.config["policy"]
         try:
-            drone = None if policy == HUMAN_POLICY else make_policy(
-                policy["name"], **{k: v for k, v in policy.items() if k != "name"})
-            self.episode = Episode(self.scenario, drone, self.config["responders"],
-                                   seed=self.seed, assumed_models=self.config["assumed"],
-                                   sensor_range=self.config["sensor_range"],
-                                   detection_prob=self.config["detection_prob"],
-                                   max_steps=self.config["max_steps"])
+            self.episode = Episode(self.scenario, config_policy(self.config),
+                                   self.config["responders"], seed=self.seed,
+                                   **episode_options(self.config))
         except Exception:  # the row says what happened, the page is told
             self.store.write({**self._row(), "status": "error",
                               "error": traceback.format_exc()})

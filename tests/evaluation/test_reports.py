@@ -185,7 +185,7 @@ def test_replay_renders_the_stored_episode(fixture_store, tmp_path):
         with Image.open(out) as gif:
             assert gif.n_frames == row["steps"] + 1
     result = CliRunner().invoke(main, ["replay", str(path), "--episode", "nope:0"])
-    assert result.exit_code == 1 and "no finished episode 'nope:0'" in result.output
+    assert result.exit_code == 1 and "no stored episode 'nope:0'" in result.output
 
 
 def test_replay_frames_carry_title_step_legend_and_belief_bars(fixture_store):

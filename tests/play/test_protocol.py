@@ -7,6 +7,8 @@ from __future__ import annotations
 import json
 import math
 import time
+import urllib.error
+import urllib.request
 
 import numpy as np
 import pytest
@@ -92,7 +94,7 @@ def test_bad_messages_are_refused_and_the_server_keeps_serving(tmp_path):
     assert human["actions"] == ["stay"] * finished["steps"]
 
 
-def test_other_origins_are_refused(tmp_path):
+def test_other_origins_and_hosts_are_refused(tmp_path):
     with play_server(tmp_path / "p.sqlite", "--participant", "P01") as url:
         from websockets.exceptions import InvalidStatus
 
@@ -101,6 +103,13 @@ def test_other_origins_are_refused(tmp_path):
             recv(ws)
         with _connect(url, origin=url.rstrip("/")) as ws:  # the page's own origin plays
             assert recv(ws)["type"] == "welcome"
+        port = url.rstrip("/").rsplit(":", 1)[1]
+        rebound = urllib.request.Request(url, headers={"Host": f"evil.example:{port}"})
+        with pytest.raises(urllib.error.HTTPError, match="400"):
+            urllib.request.urlopen(rebound, timeout=10)
+        with urllib.request.urlopen(url, timeout=10) as page:
+            assert "airsar play" in page.read().decode()
+            assert "default-src 'self'" in page.headers["Content-Security-Policy"]
 
 
 def test_participant_ids_from_the_page_are_checked(tmp_path):
@@ -113,11 +122,14 @@ def test_participant_ids_from_the_page_are_checked(tmp_path):
             assert "not allowed" in reason or "give a participant" in reason, (bad, reason)
         _start(ws, "  P-07.b  ")
         ws.send(json.dumps({"type": "quit"}))
-        assert recv(ws, "over")["outcome"] == "quit"
+        left = recv(ws, "over")
+        assert left["outcome"] == "quit" and left["episode"].endswith(":0")
+        _, state = _start(ws, "P-07.b")  # and plays on
+        assert state["trial"] == 1
     with ResultsStore(store) as db:
         frame = db.frame("play", statuses=("ok", "abandoned"))
-    assert list(frame["participant"]) == ["P-07.b"]
-    assert json.loads(frame["human"].iloc[0])["end"] == "quit"
+    assert list(frame["participant"]) == ["P-07.b", "P-07.b"]
+    assert [json.loads(h)["end"] for h in frame["human"]] == ["quit", "page closed"]
     assert not list(tmp_path.glob("*etc*"))
 
 
