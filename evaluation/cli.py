@@ -170,14 +170,7 @@ _POMCP_OPTIONS = ("sims", "depth", "objective", "leaf", "ucb_c", "strategy", "en
                   "rollout", "rollout_action", "belief", "n_states", "time_budget_ms")
 
 
-def _policy_options(command):
-    """The drone policy's options (--policy, --lookahead-depth and POMCP's), the same on
-    ``run`` and ``play``; :func:`_policy_entry` turns them into a policy entry."""
-    for option in reversed(_POLICY_OPTIONS):
-        command = option(command)
-    return command
-
-
+#: The drone policy's options, on ``run`` and ``play``.
 _POLICY_OPTIONS = [
     click.option("--policy", "policy_name", default="recommended", show_default=True,
                  help="The drone policy: recommended (the strongest configuration measured for "
@@ -215,6 +208,14 @@ _POLICY_OPTIONS = [
     click.option("--time-budget-ms", default=None, type=click.FloatRange(min=0, min_open=True),
                  help="Plan for this long per step instead of --sims simulations."),
 ]
+
+
+def _policy_options(command):
+    """The drone policy's options (--policy, --lookahead-depth and POMCP's), the same on
+    ``run`` and ``play``; :func:`_policy_entry` turns them into a policy entry."""
+    for option in reversed(_POLICY_OPTIONS):
+        command = option(command)
+    return command
 
 
 def _policy_entry(options: dict) -> dict:

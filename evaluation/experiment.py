@@ -129,8 +129,8 @@ class Experiment:
     @classmethod
     def load(cls, path: str | os.PathLike, overrides: Mapping[str, Any] | None = None
              ) -> Experiment:
-        """The experiment file at ``path``; ``overrides`` replace its top-level keys (e.g.
-        ``{"assumed": ["fitted.json"]}``, paths in them relative to the current directory)."""
+        """The experiment file at ``path``; ``overrides`` replace its top-level keys as if the
+        file said them (``{"assumed": [{"model": "lazy"}]}``)."""
         path = Path(path)
         source = str(path)
         try:
@@ -151,7 +151,7 @@ class Experiment:
             raise ExperimentError(source, [f"not valid {path.suffix[1:].upper()}: {exc}"]) \
                 from None
         if overrides and isinstance(data, Mapping):
-            data = {**data, **_absolute_model_files(overrides)}
+            data = {**data, **overrides}
         return cls.from_dict(data, source=source, base_dir=path.parent)
 
     @classmethod
@@ -265,38 +265,26 @@ def _is_model_file(entry: object) -> bool:
     return isinstance(entry, str) and entry.lower().endswith(".json")
 
 
-def _absolute_model_files(overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """Model files named in command-line overrides, made absolute (they are relative to the
-    current directory, not to the experiment file)."""
-    def fix(entry: Any) -> Any:
-        if isinstance(entry, list):
-            return [fix(e) for e in entry]
-        return os.path.abspath(entry) if _is_model_file(entry) else entry
-    return {key: fix(value) for key, value in overrides.items()}
-
-
 def _read_model_files(data: Mapping[str, Any], base_dir: Path, problems: list[str]
                       ) -> dict[str, Any]:
     """``responders`` and ``assumed`` with every ``*.json`` entry replaced by the model it
     holds (paths relative to the experiment file); unreadable files become problems."""
+    def read(entry: Any, where: str) -> Any:
+        if isinstance(entry, list):
+            return [read(e, f"{where}[{j}]") for j, e in enumerate(entry)]
+        if not _is_model_file(entry):
+            return entry
+        path = Path(entry) if Path(entry).is_absolute() else base_dir / entry
+        try:
+            return read_model_file(path)
+        except ValueError as exc:
+            problems.append(f"{where} = {entry!r}: {exc}")
+            return entry
+
     out = dict(data)
     for key in ("responders", "assumed"):
-        entries = data.get(key)
-        if not isinstance(entries, list):
-            continue
-
-        def read(entry: Any, where: str) -> Any:
-            if isinstance(entry, list):
-                return [read(e, f"{where}[{j}]") for j, e in enumerate(entry)]
-            if not _is_model_file(entry):
-                return entry
-            path = Path(entry) if Path(entry).is_absolute() else base_dir / entry
-            try:
-                return read_model_file(path)
-            except ValueError as exc:
-                problems.append(f"{where} = {entry!r}: {exc}")
-                return entry
-        out[key] = [read(e, f"{key}[{i}]") for i, e in enumerate(entries)]
+        if isinstance(data.get(key), list):
+            out[key] = [read(e, f"{key}[{i}]") for i, e in enumerate(data[key])]
     return out
 
 

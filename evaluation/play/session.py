@@ -178,11 +178,8 @@ class PlayedEpisode:
             "rooms": [labels.index(str(r)) if r is not None and str(r) in labels else -1
                       for r in rooms],
             "candidates": [int(i) for i in tb.target_index],
-            "candidate_labels": [str(t) for t in sc.targets],
             "actions": list(tb.action_names), "role": self.config["play"]["role"],
-            "you": self.agent, "n_responders": len(self.config["responders"]),
-            "max_steps": int(self.episode.env.max_cycles),
-            "step_time_limit_s": self.limit_s}
+            "you": self.agent, "max_steps": int(self.episode.env.max_cycles)}
         if sc.is_grid:
             rows, cols = sc.graph.graph["shape"]
             message.update(rows=int(rows), cols=int(cols),
@@ -320,9 +317,7 @@ class PlayedEpisode:
         self._save()
 
     def _note_sightings(self) -> None:
-        seen = self.episode.obs.get(DRONE, {}).get("observation") if not self.done else None
-        if seen is None:
-            return
+        seen = self.episode.obs[DRONE]["observation"]
         for r in range(len(self._last_seen)):
             if int(seen[1 + r]) >= 0:
                 self._last_seen[r] = (int(seen[1 + r]), self.step)

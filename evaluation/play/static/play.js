@@ -17,7 +17,6 @@ const KEYS = {
 
 const page = {
   socket: null, map: null, state: null, cell: 0, waiting: false, deadline: 0, clock: null,
-  welcome: null,
 };
 const $ = (id) => document.getElementById(id);
 window.airsarPage = page;  // what the page holds, for a look from the browser's console
@@ -59,7 +58,6 @@ function receive(msg) {
 }
 
 function welcome(msg) {
-  page.welcome = msg;
   const who = msg.role === "drone"
     ? "You fly the drone: find the survivor. You see only what the drone sees."
     : "You are a responder: walk to the target you believe in; the drone searches with you.";
