@@ -35,10 +35,14 @@ def browser(tmp_path):
     for flag in FLAGS:
         options.add_argument(flag)
     options.add_argument(f"--user-data-dir={tmp_path / 'chromium-profile'}")
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     driver = webdriver.Chrome(service=Service(driver_path), options=options)
     driver.set_page_load_timeout(30)
     try:
         yield driver
+        errors = [e for e in driver.get_log("browser") if e["level"] == "SEVERE"
+                  and "favicon.ico" not in e["message"]]
+        assert not errors, errors  # the page ran without a script error
     finally:
         driver.quit()
 
