@@ -471,6 +471,9 @@ def _policy_lines(tree: list, tables, indent: int) -> list[str]:
 @click.option("--step-time-limit", default=30.0, show_default=True,
               type=click.FloatRange(min=0, min_open=True),
               help="Seconds a person has for a step; then they stay (recorded as a time-out).")
+@click.option("--drone-intent/--no-drone-intent", default=True, show_default=True,
+              help="Show a person playing a responder the drone's belief and its next move "
+                   "(a study condition; the drone itself is always shown).")
 @click.option("--sensor-range", default=0, show_default=True, type=click.IntRange(min=0))
 @click.option("--detection-prob", default=1.0, show_default=True,
               type=click.FloatRange(0.0, 1.0, min_open=True))
@@ -480,9 +483,9 @@ def _policy_lines(tree: list, tables, indent: int) -> list[str]:
 @click.option("--no-browser", is_flag=True, help="Print the address but open no browser.")
 def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_responders: int,
              out: str, experiment: str, host: str, port: int, participant: str | None,
-             condition: str | None, seed: int, step_time_limit: float, sensor_range: int,
-             detection_prob: float, max_steps: int | None, connectivity: str,
-             no_browser: bool, **planner) -> None:
+             condition: str | None, seed: int, step_time_limit: float, drone_intent: bool,
+             sensor_range: int, detection_prob: float, max_steps: int | None,
+             connectivity: str, no_browser: bool, **planner) -> None:
     """Serve a study in the browser: a person plays a responder (or the drone) while the
     drone plans live; every episode goes to --out, finished or abandoned. Several people
     can play at once, each in their own tab. Needs pip install 'airsar-marl[play]'."""
@@ -506,7 +509,8 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
             assumed=None if assumed is None else _model_spec(assumed),
             n_responders=n_responders, participant=participant, condition=condition,
             seed=seed, experiment=experiment, step_time_limit_s=step_time_limit,
-            sensor_range=sensor_range, detection_prob=detection_prob, max_steps=max_steps)
+            drone_intent=drone_intent, sensor_range=sensor_range,
+            detection_prob=detection_prob, max_steps=max_steps)
         serve(settings, out, host=host, port=port, open_browser=not no_browser)
     except ValueError as exc:  # ExperimentError included: a study that cannot run
         raise click.ClickException(str(exc)) from None

@@ -65,6 +65,8 @@ class PlayServer:
         self.store = ResultsStore(store_path)
         self.live: set[PlayedEpisode] = set()
         self.connections = 0
+        #: set once the server is shutting down (uvicorn closes the tabs' sockets first)
+        self.stopping = False
 
     def app(self) -> Starlette:
         static = StaticFiles(packages=[("evaluation.play", "static")])
@@ -105,7 +107,7 @@ class PlayServer:
             await tab.run()
         finally:
             self.connections -= 1
-            await tab.leave("page closed")
+            await tab.leave("server stopped" if self.stopping else "page closed")
 
 
 class _Tab:
@@ -243,4 +245,17 @@ def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = "12
         threading.Timer(0.5, webbrowser.open, args=(url,)).start()
     config = uvicorn.Config(server.app(), log_level="warning", access_log=False,
                             ws_max_size=MAX_FRAME, lifespan="on")
-    uvicorn.Server(config).run(sockets=[sock])
+    _StudyServer(config, server).run(sockets=[sock])
+
+
+class _StudyServer(uvicorn.Server):
+    """uvicorn's server, telling the study when it starts to shut down, so the episodes it
+    closes are stored as stopped by the server rather than by the person."""
+
+    def __init__(self, config: uvicorn.Config, study: PlayServer) -> None:
+        super().__init__(config)
+        self.study = study
+
+    def handle_exit(self, sig: int, frame: Any) -> None:
+        self.study.stopping = True
+        super().handle_exit(sig, frame)

@@ -48,6 +48,8 @@ class PlaySettings:
             trial n of a sweep with this seed, so participants meet the same worlds in turn.
         experiment: the experiment name in the store.
         step_time_limit_s: how long a person may take over a step; then they stay.
+        drone_intent: show a person playing a responder the drone's belief and its next move
+            (False hides them, e.g. as a study condition; the drone is shown either way).
         sensor_range, detection_prob, max_steps: as in experiments (max_steps None: the
             scenario's).
     """
@@ -64,6 +66,7 @@ class PlaySettings:
     seed: int = 0
     experiment: str = "play"
     step_time_limit_s: float = 30.0
+    drone_intent: bool = True
     sensor_range: int = 0
     detection_prob: float = 1.0
     max_steps: int | None = None
@@ -102,7 +105,8 @@ class PlaySettings:
             config["policy"] = dict(HUMAN_POLICY)
         config["play"] = {"role": self.role, "slot": 0 if self.role == "responder" else None,
                           "condition": self.condition,
-                          "step_time_limit_s": float(self.step_time_limit_s)}
+                          "step_time_limit_s": float(self.step_time_limit_s),
+                          "drone_intent": bool(self.drone_intent and self.role == "responder")}
         return config
 
 
@@ -179,7 +183,8 @@ class PlayedEpisode:
                       for r in rooms],
             "candidates": [int(i) for i in tb.target_index],
             "actions": list(tb.action_names), "role": self.config["play"]["role"],
-            "you": self.agent, "max_steps": int(self.episode.env.max_cycles)}
+            "you": self.agent, "max_steps": int(self.episode.env.max_cycles),
+            "drone_intent": self.config["play"]["drone_intent"]}
         if sc.is_grid:
             rows, cols = sc.graph.graph["shape"]
             message.update(rows=int(rows), cols=int(cols),
@@ -213,13 +218,14 @@ class PlayedEpisode:
                                    "moves": self.legal_moves(), "time_limit_s": self.limit_s,
                                    **self._picture()}
         if self.agent != DRONE:
-            action = self.episode.drone_action()
+            action = self.episode.drone_action()  # decided now, shown or not
             belief = self.episode.policy.belief
-            drone = message["agents"][DRONE]
-            message["drone_next"] = None if action is None else \
-                int(self.tables.action_next[drone, action])
-            message["belief"] = None if belief is None else \
-                [round(float(w), 4) for w in belief.target_weights()]
+            if self.config["play"]["drone_intent"]:
+                drone = message["agents"][DRONE]
+                message["drone_next"] = None if action is None else \
+                    int(self.tables.action_next[drone, action])
+                message["belief"] = None if belief is None else \
+                    [round(float(w), 4) for w in belief.target_weights()]
         self._shown_at = time.monotonic()
         return message
 

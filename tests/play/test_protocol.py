@@ -176,6 +176,20 @@ def test_abandoned_timed_out_and_parallel_episodes_are_stored(tmp_path):
     assert "frames written" in result.output
 
 
+def test_episodes_open_when_the_server_stops_are_kept(tmp_path):
+    store = tmp_path / "p.sqlite"
+    with play_server(store, "--participant", "P01") as url:
+        ws = _connect(url)
+        recv(ws)
+        _start(ws)
+        ws.send(json.dumps({"type": "move", "step": 0, "action": "stay"}))
+        recv(ws, "state")
+    ws.close()  # the server stopped (Ctrl-C) while the tab was still playing
+    with ResultsStore(store) as db:
+        row = db.frame("play", statuses=("abandoned",)).iloc[0]
+    assert row["steps"] == 1 and json.loads(row["human"])["end"] == "server stopped"
+
+
 def _bot_episode(ws, model, scenario, rng, use_nodes: bool) -> int:
     """Play one episode as ``model`` would; returns the steps played."""
     compiled = model.compile(scenario)

@@ -69,6 +69,21 @@ def test_the_row_is_stored_from_the_start_and_after_every_step(tmp_path):
     assert done["responder"] == "human+goal_seeker"
 
 
+def test_the_drones_intent_can_be_hidden_as_a_condition(tmp_path):
+    shown, store = _played(tmp_path, PlaySettings(scenario="building"))
+    hidden, _ = _played(tmp_path, PlaySettings(scenario="building", drone_intent=False),
+                        store=store)
+    assert hidden.key != shown.key and hidden.map_message()["drone_intent"] is False
+    both = [shown.view(), hidden.view()]
+    assert both[0]["belief"] is not None and both[0]["drone_next"] is not None
+    assert both[1]["belief"] is None and "drone_next" not in both[1]
+    assert both[1]["agents"] == both[0]["agents"]  # the same world, the drone still shown
+    for episode in (shown, hidden):
+        episode.move(Move(0, action="stay"))
+    # the drone decides alike whether or not the person sees it
+    assert list(hidden.episode.env.state()) == list(shown.episode.env.state())
+
+
 def test_trials_count_per_configuration_and_seeds_follow_sweeps(tmp_path):
     settings = PlaySettings(scenario="small", seed=9)
     first, store = _played(tmp_path, settings, "P01")

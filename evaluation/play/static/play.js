@@ -117,9 +117,11 @@ function legend() {
   } else {
     items.push([COLOURS.you, "you (responder_0)", false]);
     items.push([COLOURS.target, "the target you believe in", false]);
-    items.push([`rgba(${COLOURS.heat}, 0.6)`, "the drone's belief: where it thinks the " +
-      "survivor is", true]);
-    items.push([COLOURS.drone, "the drone's next move (arrow)", false]);
+    if (page.map.drone_intent) {
+      items.push([`rgba(${COLOURS.heat}, 0.6)`, "the drone's belief: where it thinks the " +
+        "survivor is", true]);
+      items.push([COLOURS.drone, "the drone's next move (arrow)", false]);
+    }
   }
   items.push([COLOURS.wall, "wall", true]);
   const list = $("legend");
