@@ -524,6 +524,9 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
                                             "hesitant", "random_walk")), show_default=True,
               help="Comma-separated models to fit (names, or package.module:Class).")
 @click.option("--per-participant", is_flag=True, help="Also fit and rank for each person.")
+@click.option("--lapses", is_flag=True,
+              help="Also fit each model with lapses: with a fitted rate epsilon, a step "
+                   "uniform over staying and the neighbours (model 'lapse').")
 @click.option("--criterion", default="aic", show_default=True, type=click.Choice(["aic", "bic"]),
               help="What ranks the models.")
 @click.option("--out", default="fitted.json", show_default=True,
@@ -533,16 +536,18 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
                    "before the suffix (fitted.P01.json).")
 @click.option("--json", "as_json", is_flag=True, help="Print the table as JSON rows.")
 def fit_cmd(results: str, experiment: str, models: str, per_participant: bool,
-            criterion: str, out: str, as_json: bool) -> None:
+            lapses: bool, criterion: str, out: str, as_json: bool) -> None:
     """Fit responder models to the trajectories people played (airsar play) by maximum
     likelihood and rank them; write the best one's config for the drone to assume."""
     from evaluation.fit_people import fit_people
+    from responders import model_label
 
     names = [m.strip() for m in models.split(",") if m.strip()]
     if not names:
         raise click.BadParameter("name at least one model", param_hint="--models")
     try:
-        table, best = fit_people(results, experiment, names, per_participant, criterion)
+        table, best = fit_people(results, experiment, names, per_participant, criterion,
+                                 lapses)
     except ValueError as exc:
         raise click.ClickException(str(exc)) from None
     if as_json:
@@ -560,7 +565,7 @@ def fit_cmd(results: str, experiment: str, models: str, per_participant: bool,
             json.dump(config, handle, indent=2)
             handle.write("\n")
         written.append(path)
-    click.echo(f"best by {criterion.upper()}: {best['all']['model']}; wrote "
+    click.echo(f"best by {criterion.upper()}: {model_label(best['all'])}; wrote "
                f"{', '.join(written)} (use it with --assumed)", err=True)
 
 

@@ -6,7 +6,8 @@ data as far as it went). Each model is fitted by maximum likelihood over the par
 frees (``fit_params``; hidden modes summed out exactly), on all people together and, if
 asked, on each person alone, and ranked by AIC (2k - 2 log L) or BIC (k ln n - 2 log L, n the
 steps). A step the person timed out on is a stay, as in the episode. A model that cannot
-produce some recorded step scores -inf (``impossible`` counts those trajectories).
+produce some recorded step scores -inf (``impossible`` counts those trajectories); the same
+model with lapses (:class:`responders.Lapse`) can, at the price of one parameter.
 """
 
 from __future__ import annotations
@@ -23,9 +24,11 @@ from airsar_marl import Scenario
 from evaluation.experiment import load_scenario
 from evaluation.store import ResultsStore
 from responders import (
+    Lapse,
     ResponderModel,
     fit_scenarios,
     from_config,
+    model_label,
     trajectory_log_likelihood,
 )
 
@@ -88,8 +91,8 @@ def fit_table(trajectories: Sequence[HumanTrajectory],
                                                         t.target)) for t in trajectories)
         k, n, ll = len(model.fit_params), max(result.n_steps, 1), result.log_likelihood
         rows.append({
-            "model": model.name, "trajectories": len(trajectories), "steps": result.n_steps,
-            "log_lik": ll, "k": k,
+            "model": model_label(model.config()), "trajectories": len(trajectories),
+            "steps": result.n_steps, "log_lik": ll, "k": k,
             "params": ", ".join(f"{p}={v:.3f}±{result.stderr[p]:.3f}"
                                 for p, v in result.params.items()) or "-",
             "aic": 2 * k - 2 * ll, "bic": k * math.log(n) - 2 * ll,
@@ -105,12 +108,14 @@ def fit_table(trajectories: Sequence[HumanTrajectory],
 
 def fit_people(store_path: str, experiment: str = "play",
                models: Sequence[str | dict | ResponderModel] = DEFAULT_MODELS,
-               per_participant: bool = False,
-               criterion: str = "aic") -> tuple[pd.DataFrame, dict[str, dict[str, Any]]]:
+               per_participant: bool = False, criterion: str = "aic", lapses: bool = False
+               ) -> tuple[pd.DataFrame, dict[str, dict[str, Any]]]:
     """The ranking over everybody (``participant`` = ``all``) and, with ``per_participant``,
     over each person; and the best model's config for everybody (key ``all``) and each
-    person."""
+    person. ``lapses`` also fits each model with lapses (:class:`responders.Lapse`)."""
     models = [from_config(m) for m in models]  # unknown models are refused before any work
+    if lapses:
+        models += [Lapse(m) for m in models if not isinstance(m, Lapse)]
     with ResultsStore(store_path) as store:
         trajectories = human_trajectories(store, experiment)
     if not trajectories:

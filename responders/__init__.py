@@ -21,6 +21,7 @@ from responders.fitting import (
 )
 from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
 from responders.gym_env import DroneGymEnv
+from responders.lapse import Lapse
 from responders.misinformed import Misinformed
 from responders.mixture import Mixture
 from responders.noisy_rational import NoisyRational
@@ -42,6 +43,7 @@ __all__ = [
     "FitResult",
     "GoalSeeker",
     "Hesitant",
+    "Lapse",
     "Lazy",
     "Misinformed",
     "Mixture",

@@ -27,7 +27,7 @@ Trajectory = tuple[Sequence[Node], Node]
 #: likelihood of a noisy trajectory can vanish).
 DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
     "p_still": (1e-4, 1 - 1e-4), "p_direct": (1e-4, 1 - 1e-4), "p_back": (1e-4, 1 - 1e-4),
-    "gamma": (1e-4, 1 - 1e-4), "beta": (1e-3, 50.0),
+    "gamma": (1e-4, 1 - 1e-4), "beta": (1e-3, 50.0), "epsilon": (1e-4, 1 - 1e-4),
 }
 
 
@@ -103,17 +103,14 @@ def fit_scenarios(model: ResponderModel | str | Mapping[str, object],
             for scenario, trajectories in groups]
     if not any(trajectories for _, trajectories in data):
         raise ValueError("fit needs at least one trajectory")
-    known = base.params()
-    for name in params:
-        if name not in known or not isinstance(known[name], (int, float)):
-            raise ValueError(f"{base.name} has no continuous parameter {name!r}; its "
-                             f"parameters: {', '.join(known)}")
-    limits = [(bounds or {}).get(name, DEFAULT_BOUNDS.get(name, (-np.inf, np.inf)))
+    start = [_parameter(base, name) for name in params]
+    limits = [(bounds or {}).get(name, DEFAULT_BOUNDS.get(name.rsplit(".", 1)[-1],
+                                                          (-np.inf, np.inf)))
               for name in params]
     n_steps = sum(len(nodes) - 1 for _, trajectories in data for nodes, _ in trajectories)
 
     def with_values(x: Sequence[float]) -> ResponderModel:
-        return dataclasses.replace(base, **{n: float(v) for n, v in zip(params, x, strict=True)})
+        return _replaced(base, {n: float(v) for n, v in zip(params, x, strict=True)})
 
     def total(x: Sequence[float]) -> float:
         candidate = with_values(x)
@@ -127,8 +124,7 @@ def fit_scenarios(model: ResponderModel | str | Mapping[str, object],
         ll = total(x)
         return 1e12 if not math.isfinite(ll) else -ll
 
-    x0 = np.clip([float(known[n]) for n in params], [lo for lo, _ in limits],
-                 [hi for _, hi in limits])
+    x0 = np.clip(start, [lo for lo, _ in limits], [hi for _, hi in limits])
     result = minimize(neg_ll, x0, method="L-BFGS-B", bounds=limits)
     best = result.x
     ll = total(best)
@@ -142,6 +138,32 @@ def fit_scenarios(model: ResponderModel | str | Mapping[str, object],
             pass
     return FitResult(with_values(best), {n: float(v) for n, v in zip(params, best, strict=True)},
                      ll, stderr, n_steps)
+
+
+def _parameter(model: ResponderModel, name: str) -> float:
+    """The value of continuous parameter ``name`` (``base.p_still``: of the model inside)."""
+    head, _, rest = name.partition(".")
+    known = model.params()
+    inner = getattr(model, head, None) if rest else None
+    if rest and isinstance(inner, ResponderModel):
+        return _parameter(inner, rest)
+    if rest or head not in known or isinstance(known[head], bool) or \
+            not isinstance(known[head], (int, float)):
+        raise ValueError(f"{model.name} has no continuous parameter {name!r}; its "
+                         f"parameters: {', '.join(known)}")
+    return float(known[head])
+
+
+def _replaced(model: ResponderModel, values: Mapping[str, float]) -> ResponderModel:
+    """``model`` with ``values`` (names as in :func:`_parameter`) put in."""
+    own = {n: v for n, v in values.items() if "." not in n}
+    inner: dict[str, dict[str, float]] = {}
+    for name, v in values.items():
+        if "." in name:
+            head, rest = name.split(".", 1)
+            inner.setdefault(head, {})[rest] = v
+    own.update({head: _replaced(getattr(model, head), sub) for head, sub in inner.items()})
+    return dataclasses.replace(model, **own)
 
 
 def _hessian(f, x: np.ndarray, limits: Sequence[tuple[float, float]]) -> np.ndarray:

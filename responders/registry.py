@@ -10,6 +10,7 @@ from collections.abc import Mapping
 from airsar_marl.plugins import PluginError, Registry
 from responders.base import ResponderModel
 from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
+from responders.lapse import Lapse, lapse_from_config
 from responders.misinformed import Misinformed
 from responders.mixture import Mixture, mixture_from_config
 from responders.noisy_rational import NoisyRational
@@ -58,7 +59,8 @@ def make(name: str, **params: object) -> ResponderModel:
 
 def from_config(config: Mapping[str, object] | str | ResponderModel) -> ResponderModel:
     """A model from ``{"model": "noisy_rational", "beta": 2}``, a bare name, or a model; a
-    mixture of types from ``{"mixture": [models...], "weights": [...]}`` or ``"a|b|c"``."""
+    mixture of types from ``{"mixture": [models...], "weights": [...]}`` or ``"a|b|c"``; a
+    model with lapses from ``{"model": "lapse", "base": model, "epsilon": 0.05}``."""
     if isinstance(config, ResponderModel):
         return config
     if isinstance(config, str):
@@ -66,6 +68,8 @@ def from_config(config: Mapping[str, object] | str | ResponderModel) -> Responde
     if isinstance(config, Mapping) and ("mixture" in config or
                                         config.get("model") == Mixture.name):
         return mixture_from_config(config, from_config)
+    if isinstance(config, Mapping) and config.get("model") == Lapse.name:
+        return lapse_from_config(config, from_config)
     if not isinstance(config, Mapping) or "model" not in config:
         raise ValueError(f"a responder config is a mapping with a 'model' key (or a "
                          f"'mixture' of models), got {config!r}")
@@ -74,9 +78,13 @@ def from_config(config: Mapping[str, object] | str | ResponderModel) -> Responde
 
 
 def model_label(config: Mapping[str, object]) -> str:
-    """A model config's short name in tables: its model's, ``a|b|c`` for a mixture."""
+    """A model config's short name in tables: its model's, ``a|b|c`` for a mixture,
+    ``lapse(a)`` for a model with lapses."""
     if "mixture" in config or config.get("model") == Mixture.name:
         parts = config.get("mixture", config.get("components"))
         return "|".join(model_label(p) if isinstance(p, Mapping) else str(p)
                         for p in parts)  # type: ignore[union-attr]
+    if config.get("model") == Lapse.name:
+        base = config.get("base")
+        return f"lapse({model_label(base) if isinstance(base, Mapping) else base})"
     return str(config["model"])
