@@ -262,6 +262,15 @@ def test_a_model_that_cannot_explain_a_step_scores_minus_infinity(tmp_path):
     assert nodes.index(human_trajectories(store)[0].target) < len(nodes) - 1  # stepped off
     assert seeker["log_lik"] == -math.inf and seeker["impossible"] == 1
     assert math.isinf(seeker["aic"]) and list(table["model"]) == ["random_walk", "goal_seeker"]
+    # with lapses the goal seeker explains the stray step, and wins
+    fitted = tmp_path / "fitted.json"
+    result = CliRunner().invoke(main, ["fit", str(tmp_path / "p.sqlite"), "--lapses",
+                                       "--models", "goal_seeker,random_walk", "--json",
+                                       "--out", str(fitted)])
+    assert result.exit_code == 0, result.output
+    ranked = json.loads(result.stdout)
+    assert ranked[0]["model"] == "lapse(goal_seeker)" and ranked[0]["impossible"] == 0
+    assert json.loads(fitted.read_text())["model"] == "lapse"
 
 
 def test_fitted_model_files_drive_sweeps_and_refuse_bad_files(tmp_path):
