@@ -318,3 +318,59 @@ def bench_solver(cases: list[str] | None = None) -> list[dict[str, object]]:
                      "nodes": result.nodes, "seconds": round(result.seconds, 2),
                      "budget_s": budget})
     return rows
+
+
+#: ``bench play`` cases: (label, scenario, the drone's policy entry).
+PLAY_CASES = (
+    ("building, recommended", "building", {"name": "recommended"}),
+    ("random64, recommended", "random64", {"name": "recommended"}),
+    ("large, POMCP 1000 sims", "large", {"name": "pomcp", "simulations": 1000}),
+)
+
+
+def bench_play(episodes: int = 5) -> list[dict[str, object]]:
+    """What a person waits for in ``airsar play``: from sending a move over the WebSocket to
+    the next step's picture (the drone's next decision and the stored row included), on a
+    real server, with a scripted person who stays."""
+    import json
+    import tempfile
+    import threading
+    from pathlib import Path
+
+    from websockets.sync.client import connect
+
+    from evaluation.play.server import PlayServer, address, listen, uvicorn_server
+    from evaluation.play.session import PlaySettings
+
+    rows = []
+    for label, scenario, policy in PLAY_CASES:
+        with tempfile.TemporaryDirectory() as tmp:
+            settings = PlaySettings(scenario=scenario, policy=policy, participant="bench",
+                                    step_time_limit_s=600)
+            server = uvicorn_server(PlayServer(settings, Path(tmp) / "bench.sqlite"))
+            sock = listen("127.0.0.1", 0)
+            thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]},
+                                      daemon=True)
+            thread.start()
+            waits: list[float] = []
+            try:
+                with connect(address(sock).replace("http", "ws") + "ws",
+                             open_timeout=30) as ws:
+                    ws.recv(timeout=30)
+                    for _ in range(episodes):
+                        ws.send(json.dumps({"type": "start"}))
+                        ws.recv(timeout=60)  # the map
+                        state = json.loads(ws.recv(timeout=60))
+                        while state["type"] == "state":
+                            start = time.perf_counter()
+                            ws.send(json.dumps({"type": "move", "step": state["step"],
+                                                "action": "stay"}))
+                            state = json.loads(ws.recv(timeout=60))
+                            waits.append((time.perf_counter() - start) * 1000)
+            finally:
+                server.should_exit = True
+                thread.join(timeout=30)
+        rows.append({"case": label, "steps": len(waits),
+                     "median_ms": statistics.median(waits),
+                     "p90_ms": float(np.percentile(waits, 90)), "max_ms": max(waits)})
+    return rows

@@ -869,6 +869,22 @@ def bench_pomdp_py_cmd(episodes: int, as_json: bool) -> None:
     _emit(rows, as_json, ["case", "ms_per_decision", "sims_per_s", "decisions", "speedup"])
 
 
+@bench.command("play")
+@click.option("--episodes", default=5, show_default=True, type=click.IntRange(min=1),
+              help="Episodes per case, played by a scripted person who stays.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON list of objects.")
+def bench_play_cmd(episodes: int, as_json: bool) -> None:
+    """What a person waits for in airsar play: a move sent to the next step shown (the
+    drone's next decision and the stored row included), on a real local server."""
+    from evaluation.bench import bench_play
+
+    try:
+        rows = bench_play(episodes)
+    except ImportError as exc:
+        raise click.ClickException(str(exc)) from None
+    _emit(rows, as_json, ["case", "steps", "median_ms", "p90_ms", "max_ms"])
+
+
 @bench.command("solver")
 @click.option("--case", "cases", multiple=True,
               help="Only this case (repeatable); default: every case.")

@@ -219,10 +219,8 @@ class _Tab:
             await self.ws.send_text(json.dumps(message))
 
 
-def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = "127.0.0.1",
-          port: int = 8765, open_browser: bool = True) -> None:
-    """Serve the study until interrupted; prints the address (``--port 0``: a free port)."""
-    server = PlayServer(settings, store_path, host)
+def listen(host: str, port: int) -> socket.socket:
+    """A listening socket on ``host:port`` (port 0: a free one), or a ValueError naming it."""
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -232,9 +230,28 @@ def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = "12
         sock.close()
         raise ValueError(f"cannot listen on {host}:{port}: {exc.strerror}") from None
     sock.listen(128)
-    bound = sock.getsockname()[1]
-    shown = f"[{host}]" if family == socket.AF_INET6 else host
-    url = f"http://{shown}:{bound}/"
+    return sock
+
+
+def address(sock: socket.socket) -> str:
+    """The page's address on a socket of :func:`listen`."""
+    host, port = sock.getsockname()[:2]
+    return f"http://[{host}]:{port}/" if sock.family == socket.AF_INET6 else \
+        f"http://{host}:{port}/"
+
+
+def uvicorn_server(server: PlayServer) -> uvicorn.Server:
+    config = uvicorn.Config(server.app(), log_level="warning", access_log=False,
+                            ws_max_size=MAX_FRAME, lifespan="on")
+    return _StudyServer(config, server)
+
+
+def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = "127.0.0.1",
+          port: int = 8765, open_browser: bool = True) -> None:
+    """Serve the study until interrupted; prints the address (``--port 0``: a free port)."""
+    server = PlayServer(settings, store_path, host)
+    sock = listen(host, port)
+    url = address(sock)
     print(f"airsar play: serving {url} ({settings.role}, scenario {settings.scenario}, "
           f"participant {settings.participant or 'asked by the page'}); episodes go to "
           f"{os.fspath(store_path)}; Ctrl-C stops", flush=True)
@@ -243,9 +260,7 @@ def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = "12
               "play and add episodes to the store", file=sys.stderr, flush=True)
     if open_browser:
         threading.Timer(0.5, webbrowser.open, args=(url,)).start()
-    config = uvicorn.Config(server.app(), log_level="warning", access_log=False,
-                            ws_max_size=MAX_FRAME, lifespan="on")
-    _StudyServer(config, server).run(sockets=[sock])
+    uvicorn_server(server).run(sockets=[sock])
 
 
 class _StudyServer(uvicorn.Server):

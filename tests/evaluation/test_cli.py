@@ -15,7 +15,8 @@ def test_help_on_every_verb():
     for verb in ([], ["maps"], ["maps", "show"], ["env"], ["env", "demo"], ["run"], ["sweep"],
                  ["report"], ["reproduce"], ["replay"], ["bench", "planner"],
                  ["bench", "sweep"], ["bench", "solver"], ["solve"], ["bench"],
-                 ["bench", "maps"], ["bench", "responders"], ["bench", "beliefs"]):
+                 ["bench", "maps"], ["bench", "responders"], ["bench", "beliefs"],
+                 ["bench", "play"], ["play"], ["fit"]):
         result = run(*verb, "--help")
         assert result.exit_code == 0 and "Usage" in result.output
 

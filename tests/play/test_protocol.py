@@ -267,3 +267,13 @@ def test_the_command_refuses_what_cannot_run(tmp_path):
                          (["--experiment", "other"], "no responder trajectories")):
         result = runner.invoke(main, ["fit", out, *args])
         assert result.exit_code != 0 and reason in result.output, (args, result.output)
+
+
+def test_bench_play_prints_what_a_person_waits_for():
+    result = CliRunner().invoke(main, ["bench", "play", "--episodes", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    rows = json.loads(result.stdout)
+    assert [r["case"] for r in rows] == ["building, recommended", "random64, recommended",
+                                         "large, POMCP 1000 sims"]
+    for row in rows:
+        assert row["steps"] >= 1 and 0 < row["median_ms"] <= row["p90_ms"] <= row["max_ms"]
