@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import os
 import statistics
+import tempfile
+import threading
 import time
 import tracemalloc
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -332,12 +336,7 @@ def bench_play(episodes: int = 5) -> list[dict[str, object]]:
     """What a person waits for in ``airsar play``: from sending a move over the WebSocket to
     the next step's picture (the drone's next decision and the stored row included), on a
     real server, with a scripted person who stays."""
-    import json
-    import tempfile
-    import threading
-    from pathlib import Path
-
-    from websockets.sync.client import connect
+    from websockets.sync.client import connect  # the play extra
 
     from evaluation.play.server import PlayServer, address, listen, uvicorn_server
     from evaluation.play.session import PlaySettings
