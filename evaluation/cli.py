@@ -141,17 +141,19 @@ def _backend_options(default: str | None):
     return wrap
 
 
+def _given(*names: str) -> list[str]:
+    """Those of the current command's parameters ``names`` the user set (not defaults)."""
+    ctx = click.get_current_context()
+    return [name for name in names
+            if ctx.get_parameter_source(name) != click.core.ParameterSource.DEFAULT]
+
+
 def _policy_asked(policy_name: str) -> str:
     """``run``'s policy: POMCP options alone ask for POMCP, --lookahead-depth alone for the
     lookahead; options of another policy than the one named are an error."""
-    ctx = click.get_current_context()
-    default = click.core.ParameterSource.DEFAULT
-    options = {"pomcp": [name for name in _POMCP_OPTIONS
-                         if ctx.get_parameter_source(name) != default],
-               "lookahead": ["lookahead_depth"]
-               if ctx.get_parameter_source("lookahead_depth") != default else []}
+    options = {"pomcp": _given(*_POMCP_OPTIONS), "lookahead": _given("lookahead_depth")}
     asked = [name for name, given in options.items() if given]
-    if ctx.get_parameter_source("policy_name") == default:
+    if not _given("policy_name"):
         if len(asked) > 1:
             flags = ", ".join("--" + o.replace("_", "-") for n in asked for o in options[n])
             raise click.UsageError(f"{flags}: options of different policies "
@@ -491,9 +493,7 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
     can play at once, each in their own tab. Needs pip install 'airsar-marl[play]'."""
     from evaluation.play.session import PlaySettings
 
-    ctx = click.get_current_context()
-    given = [name for name in ("policy_name", "lookahead_depth", *_POMCP_OPTIONS)
-             if ctx.get_parameter_source(name) != click.core.ParameterSource.DEFAULT]
+    given = _given("policy_name", "lookahead_depth", *_POMCP_OPTIONS)
     if role == "drone" and given:
         flags = ", ".join("--" + n.replace("_name", "").replace("_", "-") for n in given)
         raise click.UsageError(f"{flags}: the person flies the drone with --role drone")
