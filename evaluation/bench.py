@@ -307,7 +307,7 @@ SOLVER_CASES = [("small 4-connected, p_still 0.5", 4, 0.5, 300.0),
 def bench_solver(cases: list[str] | None = None) -> list[dict[str, object]]:
     """The exact solver on ``small``: value, bounds, success, nodes and seconds per case
     (``cases``: labels to run, default all)."""
-    from planners.exact_solver import BeliefSolver
+    from planners.exact.solver import BeliefSolver
 
     rows = []
     for label, connectivity, p_still, budget in SOLVER_CASES:

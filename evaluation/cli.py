@@ -390,8 +390,8 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
     the sensor of range 0 and the scenario's step limit. Prints the value, the success
     probability, the bounds (equal when solved), the work and the first optimal moves."""
     from airsar_marl import make_scenario
-    from planners.exact_solver import BeliefSolver, SolverBudgetError
-    from planners.optimal import MAX_SIZE
+    from planners.exact.solver import BeliefSolver, SolverBudgetError
+    from planners.policies.optimal import MAX_SIZE
 
     try:
         sc = make_scenario(scenario, connectivity=int(connectivity))

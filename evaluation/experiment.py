@@ -41,7 +41,7 @@ import responders
 from airsar_marl import PRESETS, Scenario, ScenarioWarning, make_scenario
 from evaluation.episode import episode_seed
 from planners.drone_policy import EpisodeSetup
-from planners.policy_registry import make_policy
+from planners.policies.registry import make_policy
 
 if sys.version_info >= (3, 11):
     import tomllib

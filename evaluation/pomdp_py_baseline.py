@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.belief_base import DroneObservation
+from planners.beliefs.base import DroneObservation
 from planners.drone_policy import DronePolicy, EpisodeSetup
 
 try:  # an optional extra

@@ -306,8 +306,8 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFra
     steps above it with a 95% interval (1.96 standard errors; the optimum is exact, or its
     bounds are given when the time budget ran out)."""
     from evaluation.experiment import load_scenario
-    from planners.exact_solver import BeliefSolver, SolverBudgetError
-    from planners.optimal import MAX_SIZE
+    from planners.exact.solver import BeliefSolver, SolverBudgetError
+    from planners.policies.optimal import MAX_SIZE
 
     columns = ["scenario", "policy", "responder", "assumed", "episodes", "steps", "optimum",
                "optimum_lower", "optimum_upper", "gap", "gap_lo", "gap_hi"]

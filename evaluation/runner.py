@@ -32,7 +32,7 @@ from evaluation.episode import (
 from evaluation.experiment import EpisodeTask, Experiment, load_scenario
 from evaluation.store import ResultsStore
 from planners.drone_policy import DronePolicy
-from planners.policy_registry import make_policy
+from planners.policies.registry import make_policy
 
 BACKENDS = ("serial", "local", "ray")
 

@@ -1,20 +1,37 @@
-"""The drone's side: beliefs (``cF``, ``aF``, ``particles``), cost-based goal recognition,
-the POMCP planner with the paper's exploration strategies and rollout policies, the belief
-lookahead, and the baselines. ``make_policy(name, **params)`` builds a drone policy."""
+"""The drone's side, in four rooms: ``beliefs`` (``cF``, ``aF``, ``particles``, cost-based goal
+recognition), ``pomcp`` (the planner with the paper's exploration strategies and rollout
+policies), ``exact`` (the certified optimum and candidate-tour values) and ``policies`` (the
+baselines, the lookahead, the optimal and recommended drones, and the registry), over the
+drone-policy interface in :mod:`planners.drone_policy`. ``make_policy(name, **params)`` builds
+a drone policy; every public name is importable from here."""
 
 from __future__ import annotations
 
-from planners.belief_base import Belief, BeliefState, DroneObservation, FilterModel
-from planners.belief_registry import BELIEFS, belief_parameters, make_belief
+from planners.beliefs import (
+    BELIEFS,
+    Belief,
+    BeliefState,
+    CompleteFilter,
+    CostGoalRecognizer,
+    DroneObservation,
+    FilterModel,
+    ParticleBelief,
+    TruncatedFilter,
+    belief_parameters,
+    efficiency_ratio,
+    make_belief,
+)
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact_filter import CompleteFilter, TruncatedFilter
-from planners.goal_recognition import CostGoalRecognizer, efficiency_ratio
-from planners.lookahead import Lookahead
-from planners.particles import ParticleBelief
-from planners.policy_registry import POLICIES, make_policy, register_policy
+from planners.exact import TourValue, tour_value
+from planners.policies import (
+    POLICIES,
+    Lookahead,
+    Recommended,
+    make_policy,
+    recommended_config,
+    register_policy,
+)
 from planners.pomcp import POMCPConfig, POMCPPlanner
-from planners.recommended import Recommended, recommended_config
-from planners.tour_value import TourValue, tour_value
 
 __all__ = [
     "BELIEFS",

@@ -16,8 +16,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from airsar_marl import Scenario
-from planners.belief_base import Belief, DroneObservation
-from planners.belief_registry import make_belief
+from planners.beliefs.base import Belief, DroneObservation
+from planners.beliefs.registry import make_belief
 from responders import ResponderModel
 
 Node = Hashable

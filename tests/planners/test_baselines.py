@@ -9,7 +9,7 @@ import responders
 from airsar_marl import DRONE, make_scenario, parallel_env
 from evaluation.episode import episode_seed, run_episode
 from planners.drone_policy import EpisodeSetup
-from planners.policy_registry import make_policy
+from planners.policies.registry import make_policy
 from responders import ResponderPolicy
 
 

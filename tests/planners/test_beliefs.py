@@ -355,7 +355,7 @@ def test_outcomes_of_a_factored_filter_equal_updating_by_each(belief_name, team,
     """The exact filters combine each responder's factor, updated once per view, into the
     team's outcomes: the same observations, probabilities and beliefs as the generic way,
     which updates a copy by every observation a move can bring."""
-    from planners.belief_base import Belief
+    from planners.beliefs.base import Belief
 
     sc = make_scenario("small")
     params = {"n_states": 8} if belief_name == "aF" else {}

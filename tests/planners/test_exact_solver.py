@@ -12,7 +12,7 @@ import pytest
 from airsar_marl import Scenario, square_grid
 from evaluation.episode import run_episodes
 from planners import make_policy
-from planners.exact_solver import BeliefSolver
+from planners.exact.solver import BeliefSolver
 
 
 def corridor(length=5, drone=2, limit=6):

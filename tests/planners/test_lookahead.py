@@ -11,9 +11,9 @@ import responders
 from airsar_marl import Scenario, make_scenario, square_grid
 from evaluation.episode import run_episode
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.lookahead import Lookahead
-from planners.policy_registry import make_policy
-from planners.tour_value import tour_value
+from planners.exact.tour_value import tour_value
+from planners.policies.lookahead import Lookahead
+from planners.policies.registry import make_policy
 
 
 def corridor(length=7, drone=2, responder=3, limit=12) -> Scenario:

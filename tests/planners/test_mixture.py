@@ -12,7 +12,7 @@ import responders
 from airsar_marl import make_scenario
 from evaluation.episode import run_episode
 from planners import Lookahead, POMCPPlanner, make_belief
-from planners.baselines import GreedyNearest
+from planners.policies.baselines import GreedyNearest
 
 
 class Recorder(GreedyNearest):

@@ -5,10 +5,11 @@ import pytest
 
 from airsar_marl import Scenario, make_scenario, square_grid
 from evaluation.episode import episode_seed, run_episode
-from planners import search_kernel as sk
 from planners.drone_policy import EpisodeSetup
-from planners.policy_registry import make_policy
-from planners.pomcp import POMCPConfig, POMCPPlanner, legal_action_table
+from planners.policies.registry import make_policy
+from planners.pomcp import POMCPConfig, POMCPPlanner
+from planners.pomcp.planner import legal_action_table
+from planners.pomcp import search_kernel as sk
 
 GAMMA = 0.95
 
@@ -184,7 +185,7 @@ def test_pomcp_beats_random_on_small():
     ({"exploration": "chES", "belief": "particles"}, "needs a filter"),
     ({"rollout": "dpRS", "belief": "particles"}, "needs a filter"),
     ({"rollout": "zzRS"}, "must be one of rRS"),
-    ({"rollout_action": "xRA"}, "bRA or sRA"),
+    ({"rollout_action": "xRA"}, "one of bRA, sRA"),
     ({"belief": "xF"}, "must be one of cF"),
     ({"discount": 1.5}, "discount"),
     ({"sims": 10}, "has no parameter 'sims'"),
@@ -300,7 +301,7 @@ def test_lazy_node_weights_equal_the_full_update(scenario):
     nodes (dpRS here), a new node gets its weights alone and its whole belief once it has a
     child: the weights are the full update's up to rounding, and every node with a child has
     its whole belief."""
-    from planners import tree_beliefs as tbf
+    from planners.pomcp import tree_beliefs as tbf
 
     sc = make_scenario(scenario)
     tb = sc.tables
@@ -386,7 +387,7 @@ def test_the_deadline_objective_goes_for_the_candidate_it_can_still_reach():
 def test_a_tour_leaf_is_the_return_of_the_most_weight_per_step_tour():
     import itertools
 
-    from planners.tour_value import tour_value
+    from planners.exact.tour_value import tour_value
 
     sc = make_scenario("small")
     tb = sc.tables

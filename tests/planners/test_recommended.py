@@ -7,7 +7,7 @@ import pytest
 from airsar_marl import make_scenario
 from evaluation.episode import run_episode
 from planners import EpisodeSetup, Lookahead, POMCPPlanner, make_policy, recommended_config
-from planners.recommended import MAX_OUTCOMES, POMCP_DEADLINE, move_outcomes
+from planners.policies.recommended import MAX_OUTCOMES, POMCP_DEADLINE, move_outcomes
 
 
 @pytest.mark.parametrize(("team", "sensor_range", "expected"), [

@@ -17,8 +17,8 @@ import pytest
 from airsar_marl import make_scenario
 from evaluation.episode import run_episode
 from llvm_loops import function_blocks, refcounts_in_loops
-from planners import search_kernel as sk
 from planners.pomcp import POMCPPlanner
+from planners.pomcp import search_kernel as sk
 
 #: helpers whose own work dwarfs a call: a goal change, a new node's belief or weights, chES's
 #: belief update in a rollout step, an sRA move
@@ -72,6 +72,6 @@ def test_the_search_loop_does_no_reference_counting(config):
     assert sk.search.signatures
     for signature in sk.search.signatures:
         blocks = function_blocks(_llvm_of(sk.search, signature),
-                                 "planners.search_kernel.search")
+                                 "planners.pomcp.search_kernel.search")
         assert len(blocks) > 50  # the real function, not its wrapper
         assert refcounts_in_loops(blocks, ONCE_PER_ROLLOUT) == []

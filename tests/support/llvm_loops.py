@@ -14,8 +14,9 @@ _DEFINED = re.compile(r"@([^\s(]+)\(")
 
 
 def _mangled(qualname: str) -> str:
-    """``planners.search_kernel.search`` as numba mangles it: ``8planners13search_kernel6search``
-    (the C++ style numba uses; the CPython wrapper's name has ``7cpython`` before it)."""
+    """``planners.pomcp.search_kernel.search`` as numba mangles it:
+    ``8planners5pomcp13search_kernel6search`` (the C++ style numba uses; the CPython wrapper's
+    name has ``7cpython`` before it)."""
     return "".join(f"{len(part)}{part}" for part in qualname.split("."))
 
 
@@ -36,7 +37,7 @@ class Block:
 
 def function_blocks(ir: str, qualname: str) -> list[Block]:
     """The basic blocks of the compiled function ``qualname`` (e.g.
-    ``planners.search_kernel.search``) in ``ir``, not of its CPython wrapper."""
+    ``planners.pomcp.search_kernel.search``) in ``ir``, not of its CPython wrapper."""
     lines = ir.split("\n")
     wanted = "_ZN" + _mangled(qualname)
 

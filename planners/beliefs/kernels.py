@@ -1,5 +1,6 @@
 """Compiled inner loops of the filters. Small on purpose: plain arrays in, plain arrays out;
-the Python classes in :mod:`planners.exact_filter` and :mod:`planners.particles` wrap them.
+the Python classes in :mod:`planners.beliefs.exact_filter` and
+:mod:`planners.beliefs.particles` wrap them.
 
 A responder state is coded ``c = (b * M + m) * N + i``: believed target ``b``, mode ``m``,
 node ``i`` (``M`` modes, ``N`` nodes). Transition tables are a responder model's compiled

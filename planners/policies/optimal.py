@@ -8,9 +8,9 @@ episode), so later episodes reuse the memo.
 
 from __future__ import annotations
 
-from planners.belief_base import DroneObservation
+from planners.beliefs.base import DroneObservation
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact_solver import DEFAULT_NODE_BUDGET, BeliefSolver, SolverBudgetError
+from planners.exact.solver import DEFAULT_NODE_BUDGET, BeliefSolver, SolverBudgetError
 from responders import from_config
 
 #: scenarios larger than this (nodes x candidates x step limit) are refused at once

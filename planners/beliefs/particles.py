@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from planners import kernels
-from planners.belief_base import Belief, BeliefState, FilterModel, entropy
+from planners.beliefs import kernels
+from planners.beliefs.base import Belief, BeliefState, FilterModel, entropy
 
 
 class ParticleBelief(Belief):

@@ -10,7 +10,7 @@ and belief). Two bounds prune and certify:
 - below: every target found by the shortest path from here (what a drone that knew the target
   would need), at most the step limit;
 - above: the best candidate tour from here, open loop (a policy the drone could follow), as
-  :func:`planners.tour_value.tour_value` values it.
+  :func:`planners.exact.tour_value.tour_value` values it.
 
 The exact search (:meth:`BeliefSolver.exact`) tries moves best bound first and abandons one
 as soon as it cannot beat the best found, with the tour as the value to beat from the start.
@@ -27,9 +27,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from airsar_marl import Scenario
-from planners.belief_base import Belief, DroneObservation
-from planners.belief_registry import make_belief
-from planners.tour_value import tour_value
+from planners.beliefs.base import Belief, DroneObservation
+from planners.beliefs.registry import make_belief
+from planners.exact.tour_value import tour_value
 from responders import ResponderModel
 
 #: an exact solve stops here rather than exhaust the machine (the ``optimal`` policy refuses)

@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from planners import kernels
-from planners.belief_base import Belief, BeliefState, DroneObservation, FilterModel, entropy
-from planners.goal_recognition import CostGoalRecognizer, efficiency_ratio, mixture_weight
+from planners.beliefs import kernels
+from planners.beliefs.base import Belief, BeliefState, DroneObservation, FilterModel, entropy
+from planners.beliefs.goal_recognition import CostGoalRecognizer, efficiency_ratio, mixture_weight
 
 Score = Callable[[int, int, int], float]
 

@@ -15,10 +15,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from planners.belief_base import DroneObservation
+from planners.beliefs.base import DroneObservation
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.lookahead import Lookahead
-from planners.pomcp import POMCPPlanner
+from planners.policies.lookahead import Lookahead
+from planners.pomcp.planner import POMCPPlanner
 
 #: the POMCP configuration for teams and sensors the lookahead cannot afford: a simulation
 #: count, not a time budget, so that a seed gives the same episode on any machine (100 is

@@ -5,150 +5,32 @@ Each real step runs N simulations from the current belief: a state is sampled fr
 the tree is descended by UCB1 over (action, observation) histories, one node is added and
 estimated by a rollout, and the discounted return is backed up. After the real step the
 subtree under the real action and observation is kept. The loop runs in
-:mod:`planners.search_kernel`.
+:mod:`planners.pomcp.search_kernel`.
 
 The entropy strategies (``chES``, ``thES``, ``ehES``, ``fhES``) and the belief-driven rollouts
-(``dpRS``, ``spRS``) read beliefs cached at tree nodes (:mod:`planners.tree_beliefs`): each new
-node's belief is its parent's, updated once with the node's action and observation by the
-drone's filter (``cF``, or ``aF`` truncated to N_s states), and its entropies are stored with
-it. They need a filter belief (``cF`` or ``aF``), not ``particles``. With ``cF``, a range-0
-sensor and a configuration that reads only target weights and gH at new nodes (dpRS, spRS,
-thES, ehES, fhES with gH), a new node gets those alone and its whole belief once it has a
-child: most nodes never do, and the weights need only the states next to the drone.
+(``dpRS``, ``spRS``) read beliefs cached at tree nodes (:mod:`planners.pomcp.tree_beliefs`):
+each new node's belief is its parent's, updated once with the node's action and observation
+by the drone's filter (``cF``, or ``aF`` truncated to N_s states), and its entropies are
+stored with it. They need a filter belief (``cF`` or ``aF``), not ``particles``. With ``cF``,
+a range-0 sensor and a configuration that reads only target weights and gH at new nodes (dpRS,
+spRS, thES, ehES, fhES with gH), a new node gets those alone and its whole belief once it has
+a child: most nodes never do, and the weights need only the states next to the drone.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
 
-from planners import search_kernel as sk
-from planners.belief_base import Belief, DroneObservation
-from planners.belief_registry import BELIEFS, make_belief
+from planners.beliefs.base import Belief, DroneObservation
+from planners.beliefs.registry import make_belief
 from planners.drone_policy import DronePolicy, EpisodeSetup
-
-#: exploration strategy -> the entropy bonus it applies (dfES and rrES apply none)
-EXPLORATION = {"dfES": sk.BONUS_NONE, "rrES": sk.BONUS_NONE, "chES": sk.BONUS_COMPLETE,
-               "thES": sk.BONUS_TREE, "ehES": sk.BONUS_END, "fhES": sk.BONUS_FIRST}
-ROLLOUTS = {"rRS": sk.R_RANDOM, "stRS": sk.R_SAMPLED, "dnRS": sk.R_NEAREST,
-            "snRS": sk.R_STOCH_NEAREST, "dpRS": sk.R_PROBABLE, "spRS": sk.R_SAMPLE_PROBABLE}
-ROLLOUT_ACTIONS = {"bRA": sk.A_BEST, "sRA": sk.A_STOCH}
-OBJECTIVES = ("discounted", "deadline")
-
-
-@dataclass(frozen=True)
-class POMCPConfig:
-    """POMCP's parameters, with the paper's defaults where it gives them.
-
-    Attributes:
-        simulations: simulations per real step (paper: 1000 or 100).
-        max_depth: depth of a simulation, tree and rollout together (paper, small: 14); None:
-            the steps the episode has left.
-        discount: discount of the simulated return (not given by the paper; 0.95).
-        ucb_c: UCB1 exploration constant (rewards lie in [0, 1]; 1).
-        exploration: ``dfES`` (task reward only), ``rrES`` (+``responder_reward`` per
-            simulated responder sighting), ``chES`` (-weight * H at every simulated step),
-            ``thES`` (in the tree only), ``ehES`` (at the last tree step only), ``fhES``
-            (after the first tree step only).
-        responder_reward: the rrES bonus (paper: 0.1).
-        entropy: ``gH`` or ``bH`` for the entropy strategies.
-        entropy_weight: weight of -H in the entropy strategies (paper: 0.2).
-        rollout: ``rRS``, ``stRS``, ``dnRS``, ``snRS``, ``dpRS``, ``spRS``.
-        rollout_action: ``bRA`` (best move) or ``sRA`` (stochastic, by 1/distance).
-        belief: ``cF``, ``aF`` or ``particles``.
-        belief_params: the belief's own parameters, e.g. ``{"n_states": 20}``.
-        time_budget_ms: if set, simulate for this long per step instead of a count.
-        root_samples: states drawn from the belief per step (cycled through by simulations).
-        assumed_models: the drone's responder models (names or config dicts, one per
-            responder); None: the ones the episode's setup gives.
-        objective: ``discounted`` (the paper's: reward 1 for finding the target, discounted)
-            or ``deadline`` (what ``run`` reports: every step costs, failing at the step
-            limit costs ``failure_penalty`` more, undiscounted; rewards are scaled by the
-            limit plus the penalty, so they lie in [-1, 0]). With ``deadline`` a simulation
-            ends at the step limit, or at ``max_depth`` if that comes first (then without
-            the penalty).
-        failure_penalty: the cost of failing, in steps, for ``deadline`` (None: the step
-            limit, so failing costs twice the limit).
-        leaf: how a new leaf is valued: ``rollout`` (the paper's: by the rollout policy) or
-            ``tour`` (by the belief at the leaf: the return of touring the candidates it still
-            allows, most weight per step first, under the objective; no rollout).
-    """
-
-    simulations: int = 1000
-    max_depth: int | None = 14
-    discount: float = 0.95
-    ucb_c: float = 1.0
-    exploration: str = "dfES"
-    responder_reward: float = 0.1
-    entropy: str = "gH"
-    entropy_weight: float = 0.2
-    rollout: str = "rRS"
-    rollout_action: str = "bRA"
-    belief: str = "cF"
-    belief_params: dict[str, Any] = field(default_factory=dict)
-    time_budget_ms: float | None = None
-    root_samples: int = 1024
-    assumed_models: tuple[str | dict, ...] | None = None
-    objective: str = "discounted"
-    failure_penalty: float | None = None
-    leaf: str = "rollout"
-
-    @property
-    def tree_beliefs(self) -> bool:
-        """Whether tree nodes carry beliefs (entropy strategies, dpRS, spRS, tour leaves)."""
-        return EXPLORATION.get(self.exploration) not in (None, sk.BONUS_NONE) or \
-            self.rollout in ("dpRS", "spRS") or self.leaf == "tour"
-
-    @property
-    def n_states(self) -> int:
-        """The truncation N_s of tree-node beliefs (0: exact)."""
-        return int(self.belief_params.get("n_states", 20)) if self.belief == "aF" else 0
-
-    def __post_init__(self) -> None:
-        def fail(name: str, value: object, allowed: str) -> None:
-            raise ValueError(f"POMCP {name}={value!r}: {allowed}")
-
-        if isinstance(self.simulations, bool) or not isinstance(self.simulations, int) or \
-                self.simulations < 1:
-            fail("simulations", self.simulations, "must be a positive integer")
-        depth = self.max_depth
-        if depth is not None and (isinstance(depth, bool) or not isinstance(depth, int)
-                                  or depth < 1):
-            fail("max_depth", depth, "must be a positive integer or None (the steps left)")
-        if self.leaf not in ("rollout", "tour"):
-            fail("leaf", self.leaf, "must be rollout or tour")
-        if self.objective not in OBJECTIVES:
-            fail("objective", self.objective, f"must be one of {', '.join(OBJECTIVES)}")
-        penalty = self.failure_penalty
-        if penalty is not None and (isinstance(penalty, bool) or
-                                    not isinstance(penalty, int | float) or not penalty >= 0):
-            fail("failure_penalty", penalty, "must be a number >= 0 or None")
-        if not 0.0 < self.discount <= 1.0:
-            fail("discount", self.discount, "must be in (0, 1]")
-        if self.ucb_c < 0:
-            fail("ucb_c", self.ucb_c, "must be >= 0")
-        if self.exploration not in EXPLORATION:
-            fail("exploration", self.exploration, f"must be one of {', '.join(EXPLORATION)}")
-        if self.entropy not in ("gH", "bH"):
-            fail("entropy", self.entropy, "must be gH or bH")
-        if self.rollout not in ROLLOUTS:
-            fail("rollout", self.rollout, f"must be one of {', '.join(ROLLOUTS)}")
-        if self.rollout_action not in ROLLOUT_ACTIONS:
-            fail("rollout_action", self.rollout_action, "must be bRA or sRA")
-        if self.belief not in BELIEFS:
-            fail("belief", self.belief, f"must be one of {', '.join(BELIEFS)}")
-        if self.tree_beliefs and self.belief == "particles":
-            fail("belief", self.belief, f"{self.exploration}/{self.rollout} read the belief at "
-                 "tree nodes, which needs a filter: cF or aF")
-        if self.time_budget_ms is not None and not self.time_budget_ms > 0:
-            fail("time_budget_ms", self.time_budget_ms, "must be positive")
-        if self.root_samples < 1:
-            fail("root_samples", self.root_samples, "must be positive")
-
+from planners.pomcp import search_kernel as sk
+from planners.pomcp.config import EXPLORATION, ROLLOUT_ACTIONS, ROLLOUTS, POMCPConfig
 
 _LOG_TABLE = sk.log_table(1 << 16)  # UCB's log(visits), read-only and shared
 

@@ -6,9 +6,9 @@ import inspect
 from collections.abc import Sequence
 
 from airsar_marl import Scenario
-from planners.belief_base import Belief, FilterModel
-from planners.exact_filter import CompleteFilter, TruncatedFilter
-from planners.particles import ParticleBelief
+from planners.beliefs.base import Belief, FilterModel
+from planners.beliefs.exact_filter import CompleteFilter, TruncatedFilter
+from planners.beliefs.particles import ParticleBelief
 from responders import ResponderModel
 
 BELIEFS: dict[str, type[Belief]] = {"cF": CompleteFilter, "aF": TruncatedFilter,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planners.belief_base import DroneObservation
+from planners.beliefs.base import DroneObservation
 from planners.drone_policy import DronePolicy, EpisodeSetup
 
 

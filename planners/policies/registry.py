@@ -7,12 +7,13 @@ from __future__ import annotations
 import inspect
 
 from airsar_marl.plugins import Registry
-from planners.baselines import BASELINES
 from planners.drone_policy import DronePolicy
-from planners.lookahead import Lookahead
-from planners.optimal import OptimalPolicy
-from planners.pomcp import POMCPConfig, POMCPPlanner
-from planners.recommended import Recommended
+from planners.policies.baselines import BASELINES
+from planners.policies.lookahead import Lookahead
+from planners.policies.optimal import OptimalPolicy
+from planners.policies.recommended import Recommended
+from planners.pomcp.config import POMCPConfig
+from planners.pomcp.planner import POMCPPlanner
 
 #: every drone policy known by name (a live view: plugins join it once used)
 POLICIES: Registry[DronePolicy] = Registry(

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.tree_beliefs import expand_belief, update_into, weights_into
+from planners.pomcp.tree_beliefs import expand_belief, update_into, weights_into
 
 # rollout policies, rollout actions and entropy bonuses (ids shared with planners.pomcp)
 R_RANDOM, R_SAMPLED, R_NEAREST, R_STOCH_NEAREST, R_PROBABLE, R_SAMPLE_PROBABLE = range(6)

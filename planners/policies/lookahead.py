@@ -5,7 +5,7 @@ At each decision every legal move is scored by the expected number of steps unti
 stands on the target (a failure costs the step limit plus a penalty): the belief is branched
 on every observation the move can bring (the target here or not; each responder seen, at each
 node in sensor range, or not), each with the probability the belief gives it, to ``depth``
-moves; below that the belief is worth its best tour (:func:`planners.tour_value.tour_value`).
+moves; below that the belief is worth its best tour (:func:`planners.exact.tour_value.tour_value`).
 It plans for the deadline: it knows the step limit and the steps taken. A baseline users can
 run, and a yardstick for POMCP.
 """
@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from planners.belief_base import Belief, DroneObservation
+from planners.beliefs.base import Belief, DroneObservation
 from planners.drone_policy import DronePolicy
-from planners.tour_value import tour_value
+from planners.exact.tour_value import tour_value
 
 
 class Lookahead(DronePolicy):

@@ -1,0 +1,14 @@
+"""The drone policies by name: the baselines, the belief lookahead, the optimal drone, the
+recommended configuration and the registry that builds any of them (POMCP, in
+:mod:`planners.pomcp`, joins it there)."""
+
+from __future__ import annotations
+
+from planners.policies.baselines import BASELINES
+from planners.policies.lookahead import Lookahead
+from planners.policies.optimal import OptimalPolicy
+from planners.policies.recommended import Recommended, recommended_config
+from planners.policies.registry import POLICIES, make_policy, policy_parameters, register_policy
+
+__all__ = ["BASELINES", "POLICIES", "Lookahead", "OptimalPolicy", "Recommended",
+           "make_policy", "policy_parameters", "recommended_config", "register_policy"]

@@ -1,0 +1,26 @@
+"""POMCP with the paper's exploration strategies, rollout policies and beliefs: its config, the
+planner, the compiled search kernel and the beliefs it caches at tree nodes."""
+
+from __future__ import annotations
+
+from planners.pomcp.config import (
+    ENTROPIES,
+    EXPLORATION,
+    LEAVES,
+    OBJECTIVES,
+    ROLLOUT_ACTIONS,
+    ROLLOUTS,
+    POMCPConfig,
+)
+from planners.pomcp.planner import POMCPPlanner
+
+__all__ = [
+    "ENTROPIES",
+    "EXPLORATION",
+    "LEAVES",
+    "OBJECTIVES",
+    "ROLLOUTS",
+    "ROLLOUT_ACTIONS",
+    "POMCPConfig",
+    "POMCPPlanner",
+]
