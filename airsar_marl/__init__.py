@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
-from airsar_marl.env import DRONE, UNSEEN, SearchRescueEnv, env, parallel_env, responder_name
+from airsar_marl.env import (
+    DRONE,
+    UNSEEN,
+    SearchRescueEnv,
+    WorldState,
+    env,
+    parallel_env,
+    responder_name,
+)
 from airsar_marl.graphs import (
     building_grid,
     cross_grid,
@@ -28,6 +36,7 @@ __all__ = [
     "Scenario",
     "ScenarioWarning",
     "SearchRescueEnv",
+    "WorldState",
     "bfs_distances",
     "building_grid",
     "choose_targets",

@@ -15,7 +15,8 @@ a responder's is the target it believes in. Node indices map to nodes through
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import gymnasium
@@ -35,6 +36,38 @@ UNSEEN = -1
 
 def responder_name(k: int) -> str:
     return f"responder_{k}"
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """The state vector of :meth:`SearchRescueEnv.state` decoded (node indices): where the
+    drone and each responder are, the target, and the target each responder believes in.
+    Stored trajectories are lists of such vectors."""
+
+    drone: int
+    responders: tuple[int, ...]
+    target: int
+    believed: tuple[int, ...]
+
+    @classmethod
+    def decode(cls, vector: Sequence[int] | np.ndarray) -> WorldState:
+        """``[drone, responders..., target, believed targets...]`` as a state."""
+        values = [int(v) for v in vector]
+        n = (len(values) - 2) // 2
+        if len(values) < 4 or len(values) != 2 + 2 * n:
+            raise ValueError(f"a state vector is [drone, responders..., target, believed...] "
+                             f"with as many believed targets as responders, got {values}")
+        return cls(values[0], tuple(values[1:1 + n]), values[1 + n], tuple(values[2 + n:]))
+
+    def position(self, agent: str) -> int:
+        """The node index of ``drone_0`` or ``responder_r``."""
+        if agent == DRONE:
+            return self.drone
+        for r, node in enumerate(self.responders):
+            if agent == responder_name(r):
+                return node
+        raise ValueError(f"no agent {agent!r} in a state of {len(self.responders)} "
+                         "responder(s)")
 
 
 class SearchRescueEnv(ParallelEnv, EzPickle):
@@ -251,7 +284,8 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         return self._steps
 
     def state(self) -> np.ndarray:
-        """``[drone, responders..., target, believed targets...]`` as node indices."""
+        """``[drone, responders..., target, believed targets...]`` as node indices
+        (:meth:`WorldState.decode` reads it)."""
         return np.concatenate([self._positions, [self._target], self._believed]).astype(np.int64)
 
     # -- rendering ---------------------------------------------------------------------------

@@ -9,6 +9,7 @@ import it: a worker on another machine included.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.metadata
 from collections.abc import Iterator, Mapping
@@ -67,6 +68,18 @@ class Registry(Mapping[str, type[T]], Generic[T]):
             cls.name = name  # type: ignore[attr-defined]
         self._classes[name] = cls
         return cls
+
+    @contextlib.contextmanager
+    def scoped(self) -> Iterator[Registry[T]]:
+        """Within the block, registrations (by name, reference or entry point) are made as
+        usual; after it the registry holds again exactly what it held before. For tests, and
+        for trying a plugin without keeping it."""
+        saved = dict(self._classes)
+        try:
+            yield self
+        finally:
+            self._classes.clear()
+            self._classes.update(saved)
 
     # -- lookup -------------------------------------------------------------------------------
     def get_class(self, name: str) -> type[T]:

@@ -69,6 +69,10 @@ class GraphTables:
             np.zeros((0, self.n_nodes), dtype=np.int32)
         self.next_hop = np.stack([self._next_hop(d) for d in self.target_dist]) \
             if self.targets else np.zeros((0, self.n_nodes), dtype=np.int8)
+        #: node index -> the first candidate index there (see :meth:`candidate_of`)
+        self._candidate_at: dict[int, int] = {}
+        for k, t in enumerate(self.target_index):
+            self._candidate_at.setdefault(int(t), k)
         self._rows: dict[int, np.ndarray] = {int(t): row for t, row in
                                              zip(self.target_index, self.target_dist, strict=True)}
         for node in sources:
@@ -158,6 +162,24 @@ class GraphTables:
     def cost(self, a: Node, b: Node) -> int:
         """Shortest-path cost in steps between two nodes."""
         return self.distance(self.index[a], self.index[b])
+
+    def candidate_of(self, i: int) -> int:
+        """The candidate index (position in ``targets``) at node index ``i``; -1 where none
+        is."""
+        return self._candidate_at.get(int(i), -1)
+
+    def first_step(self, here: int, node: int) -> int:
+        """The first action of a shortest path from node index ``here`` to node index
+        ``node``: the first such action in action order, 0 (stay) once there or where
+        ``node`` cannot be reached."""
+        k = self.candidate_of(node)
+        if k >= 0:  # candidates have their next hops tabled
+            return int(self.next_hop[k, here])
+        dist = self.distances_from(node)
+        for a in range(1, self.n_actions):
+            if self.action_mask[here, a] and dist[self.action_next[here, a]] == dist[here] - 1:
+                return a
+        return 0
 
     def nearest_first_tour(self, start: int, candidates: Sequence[int]) -> list[int]:
         """The order (positions in ``candidates``, node indices) in which a nearest-first

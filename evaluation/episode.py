@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from airsar_marl import DRONE, Scenario, SearchRescueEnv, responder_name
+from airsar_marl import DRONE, Scenario, SearchRescueEnv, WorldState, responder_name
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from responders import ResponderModel, ResponderPolicy, from_config
 
@@ -24,7 +24,10 @@ class EpisodeResult:
         robs: steps on which the drone saw a responder before finding the target (RObs).
         total_reward: the drone's summed reward.
         trajectory: the environment state (node indices) after reset and after every step.
-        step_ms: wall-clock time of the policy's ``act`` at every step.
+        step_ms: wall-clock time the drone spent on every step: its belief update with the
+            previous step's observation and its decision.
+        played: the policy entry that decided the moves when the policy delegated them
+            (``recommended``: the configuration it chose); None otherwise.
     """
 
     seed: int
@@ -34,10 +37,11 @@ class EpisodeResult:
     total_reward: float
     trajectory: tuple[tuple[int, ...], ...]
     step_ms: tuple[float, ...]
+    played: dict | None = None
 
     @property
     def plan_ms_per_step(self) -> float:
-        """Mean wall-clock time of the policy's ``act``."""
+        """Mean wall-clock time the drone spent per step (belief update and decision)."""
         return sum(self.step_ms) / max(len(self.step_ms), 1)
 
 
@@ -104,7 +108,7 @@ class Episode:
                                    detection_prob=detection_prob)
         env_seed, responder_seed, policy_seed = _split(seed)
         self.obs, self.infos = self.env.reset(seed=env_seed)
-        true_target = self.env.tables.nodes[int(self.env.state()[1 + len(models)])]
+        true_target = self.env.tables.nodes[WorldState.decode(self.env.state()).target]
         self._rng = np.random.default_rng(responder_seed)
         self._teammates = [None if m is None else ResponderPolicy(m, scenario) for m in models]
         for r, mate in enumerate(self._teammates):
@@ -118,6 +122,7 @@ class Episode:
         self.trajectory = [tuple(int(x) for x in self.env.state())]
         self.robs, self.reward, self.success = 0, 0.0, False
         self.step_ms: list[float] = []
+        self._update_ms = 0.0  # the belief update after the last step, timed with the next
         self._drone_action: int | None = None
 
     @property
@@ -133,7 +138,8 @@ class Episode:
         if self._drone_action is None:
             start = time.perf_counter()
             self._drone_action = self.policy.act(self.obs[DRONE])
-            self.step_ms.append((time.perf_counter() - start) * 1000)
+            self.step_ms.append(self._update_ms + (time.perf_counter() - start) * 1000)
+            self._update_ms = 0.0
         return self._drone_action
 
     def step(self, human_actions: Mapping[str, int] | None = None) -> None:
@@ -154,14 +160,17 @@ class Episode:
         self.success = bool(terms[DRONE])
         self.trajectory.append(tuple(int(x) for x in self.env.state()))
         if self.policy is not None and not self.done:
-            self.policy.observe(self.obs[DRONE])  # the belief after this step, for pictures
+            start = time.perf_counter()  # the belief after this step, for pictures
+            self.policy.observe(self.obs[DRONE])
+            self._update_ms = (time.perf_counter() - start) * 1000
         if not self.success and any(v is not None for k, v in
                                     self.infos[DRONE]["sightings"].items() if k != "target"):
             self.robs += 1
 
     def result(self) -> EpisodeResult:
         return EpisodeResult(self.seed, self.success, self.env.steps, self.robs, self.reward,
-                             tuple(self.trajectory), tuple(self.step_ms))
+                             tuple(self.trajectory), tuple(self.step_ms),
+                             None if self.policy is None else self.policy.played)
 
 
 def run_episode(scenario: Scenario, policy: DronePolicy | None,
@@ -199,13 +208,12 @@ def recorded_actions(scenario: Scenario, trajectory: Sequence[Sequence[int]],
     (``env.state()``): the action that takes each agent from its node to its next (stay
     where it did not move)."""
     tb = scenario.tables
-    n_responders = (len(trajectory[0]) - 2) // 2
-    column = {DRONE: 0, **{responder_name(r): 1 + r for r in range(n_responders)}}
+    states = [WorldState.decode(s) for s in trajectory]
     out = []
-    for t, (before, after) in enumerate(itertools.pairwise(trajectory)):
+    for t, (before, after) in enumerate(itertools.pairwise(states)):
         actions = {}
         for agent in agents:
-            i, j = int(before[column[agent]]), int(after[column[agent]])
+            i, j = before.position(agent), after.position(agent)
             moves = [0] if i == j else [a for a in range(1, tb.n_actions)
                                        if tb.action_mask[i, a] and tb.action_next[i, a] == j]
             if not moves:

@@ -20,7 +20,7 @@ from typing import Any
 
 import pandas as pd
 
-from airsar_marl import Scenario
+from airsar_marl import Scenario, WorldState
 from evaluation.experiment import load_scenario
 from evaluation.store import ResultsStore
 from responders import (
@@ -62,10 +62,11 @@ def human_trajectories(store: ResultsStore, experiment: str = "play"
             continue
         scenario = load_scenario(config["scenario"])
         nodes = scenario.tables.nodes
-        slot, n = int(play["slot"]), len(config["responders"])
+        slot = int(play["slot"])
+        decoded = [WorldState.decode(s) for s in states]
         out.append(HumanTrajectory(
             play["participant"], f"{row.experiment}:{row.config_hash}:{row.trial}", scenario,
-            tuple(nodes[s[1 + slot]] for s in states), nodes[states[0][2 + n + slot]]))
+            tuple(nodes[s.responders[slot]] for s in decoded), nodes[decoded[0].believed[slot]]))
     return out
 
 

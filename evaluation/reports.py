@@ -306,8 +306,7 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFra
     steps above it with a 95% interval (1.96 standard errors; the optimum is exact, or its
     bounds are given when the time budget ran out)."""
     from evaluation.experiment import load_scenario
-    from planners.exact.solver import BeliefSolver, SolverBudgetError
-    from planners.policies.optimal import MAX_SIZE
+    from planners.exact.solver import BeliefSolver, SolverBudgetError, is_solvable
 
     columns = ["scenario", "policy", "responder", "assumed", "episodes", "steps", "optimum",
                "optimum_lower", "optimum_upper", "gap", "gap_lo", "gap_hi"]
@@ -323,7 +322,7 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFra
         spec = json.loads(world)
         sc = load_scenario(spec["scenario"])
         limit = spec["max_steps"] or sc.max_steps
-        if sc.tables.n_nodes * len(sc.targets) * limit > MAX_SIZE:
+        if not is_solvable(sc, limit):
             continue
         solver = BeliefSolver(sc, spec["responders"], sensor_range=spec["sensor_range"] or 0,
                               detection_prob=spec["detection_prob"] or 1.0, limit=limit)

@@ -31,8 +31,10 @@ from evaluation.episode import (
 )
 from evaluation.experiment import EpisodeTask, Experiment, load_scenario
 from evaluation.store import ResultsStore
+from evaluation.warmup import warm_up
 from planners.drone_policy import DronePolicy
 from planners.policies.registry import make_policy
+from planners.pomcp.config import POMCPConfig
 
 BACKENDS = ("serial", "local", "ray")
 
@@ -50,6 +52,14 @@ def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
     :func:`evaluation.episode.run_episode`, besides the scenario, policy and responders."""
     return {"assumed_models": config["assumed"], "sensor_range": config["sensor_range"],
             "detection_prob": config["detection_prob"], "max_steps": config["max_steps"]}
+
+
+def simulation_count(entry: Mapping[str, Any]) -> int | None:
+    """The simulations per step a policy entry runs: POMCP's count (its default where the
+    entry is silent); None for a time budget or another policy."""
+    if entry["name"] != "pomcp" or entry.get("time_budget_ms") is not None:
+        return None
+    return int(entry.get("simulations", POMCPConfig().simulations))
 
 
 def play_task(task: EpisodeTask,
@@ -73,20 +83,21 @@ def play_task(task: EpisodeTask,
 
 
 def run_task(task: EpisodeTask) -> dict[str, Any]:
-    """Play one episode; never raises: a failure becomes an error row with the traceback."""
+    """Play one episode; never raises: a failure becomes an error row with the traceback.
+    The kernels are compiled before the first episode a process plays (:func:`warm_up`), so
+    no episode's planning time includes compiling them."""
     row: dict[str, Any] = {"experiment": task.experiment, "config_hash": task.config_hash,
                            "trial": task.trial, "config": task.config, "seed": task.seed,
                            "version": airsar_marl.__version__}
     try:
+        warm_up()
         result = play_task(task)
-        params = task.config["policy"]
-        sims = params.get("simulations", 1000) if params["name"] == "pomcp" and \
-            params.get("time_budget_ms") is None else None
+        sims = simulation_count(result.played or task.config["policy"])
         row.update(status="ok", success=result.success, steps=result.steps, robs=result.robs,
                    total_reward=result.total_reward, plan_ms_per_step=result.plan_ms_per_step,
                    sims_per_s=(sims / result.plan_ms_per_step * 1000
                                if sims and result.plan_ms_per_step > 0 else None),
-                   trajectory=[list(s) for s in result.trajectory])
+                   trajectory=[list(s) for s in result.trajectory], played=result.played)
     except Exception:
         row.update(status="error", error=traceback.format_exc())
     return row

@@ -43,6 +43,7 @@ CREATE TABLE IF NOT EXISTS episodes (
     sims_per_s REAL,
     trajectory TEXT,
     human TEXT,
+    played TEXT,
     error TEXT,
     attempts INTEGER NOT NULL,
     finished_at REAL NOT NULL,
@@ -69,8 +70,9 @@ class ResultsStore:
             self._db.execute("PRAGMA synchronous=NORMAL")
             self._db.execute(SCHEMA)
             columns = {row[1] for row in self._db.execute("PRAGMA table_info(episodes)")}
-            if "human" not in columns:  # a store written before people could play
-                self._db.execute("ALTER TABLE episodes ADD COLUMN human TEXT")
+            for column in ("human", "played"):  # a store written before these were kept
+                if column not in columns:
+                    self._db.execute(f"ALTER TABLE episodes ADD COLUMN {column} TEXT")
         except sqlite3.DatabaseError as exc:
             raise ValueError(f"{self.path}: not a results store ({exc})") from None
 
@@ -119,13 +121,14 @@ class ResultsStore:
     def _insert(self, row: Mapping[str, Any], replace: bool) -> None:
         if row["status"] not in STATUSES:
             raise ValueError(f"row status {row['status']!r}: use one of {', '.join(STATUSES)}")
-        human = row.get("human")
+        human, played = row.get("human"), row.get("played")
         values = {
             "experiment": row["experiment"], "config_hash": row["config_hash"],
             "trial": int(row["trial"]), "status": row["status"],
             "config": json.dumps(row["config"], sort_keys=True), "seed": int(row["seed"]),
             "version": row["version"], "trajectory": json.dumps(row.get("trajectory")),
             "human": None if human is None else json.dumps(human),
+            "played": None if played is None else json.dumps(played, sort_keys=True),
             "error": row.get("error"), "attempts": int(row.get("attempts", 1)),
             "finished_at": time.time(),
             **{m: row.get(m) for m in METRICS},

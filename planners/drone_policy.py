@@ -13,8 +13,6 @@ from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-import numpy as np
-
 from airsar_marl import Scenario
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
@@ -124,20 +122,24 @@ class DronePolicy(ABC):
 
     def observe(self, observation: Any) -> None:
         """Bring the belief up to date with ``observation`` now, before the next ``act``
-        (which then does not update again): replays draw the belief after every step."""
+        (which then does not update again): replays draw the belief after every step, and
+        the evaluation times this with the next decision."""
+        self._update_belief(observation)
+        self._pending_update = False
+
+    def _update_belief(self, observation: Any) -> None:
+        """Absorb the previous action and ``observation`` into the belief, once per step."""
         if self.belief is not None and self._last_action is not None and \
                 self._pending_update:
             self.belief.update(self._last_action, observation)
-        self._pending_update = False
 
     def act(self, observation: Any) -> int:
         if self.setup is None:
             raise RuntimeError("call reset() before act()")
         tb = self.setup.scenario.tables
         obs = DroneObservation.parse(observation, len(self.setup.assumed_models), tb.n_nodes)
-        if self.belief is not None and self._last_action is not None and \
-                self._pending_update:
-            self.belief.update(self._last_action, observation)
+        self._update_belief(observation)
+        self._pending_update = False
         action = int(self._choose(obs))
         self._pending_update = True
         if not 0 <= action < tb.n_actions:
@@ -158,15 +160,50 @@ class DronePolicy(ABC):
     def _choose(self, obs: DroneObservation) -> int:
         """The action for this step (the belief, if any, is already up to date)."""
 
+    @property
+    def played(self) -> dict[str, Any] | None:
+        """The policy entry (``{"name": ..., parameters}``) that decided this episode's moves
+        when another policy did (see :class:`DelegatingPolicy`); None when this one did. The
+        evaluation stores it with the episode."""
+        return None
+
     def step_toward(self, here: int, node: int) -> int:
         """The first action of a shortest path from node index ``here`` to node index
         ``node`` (the first such action in action order; 0, stay, once there)."""
-        tb = self.setup.scenario.tables
-        candidate = np.flatnonzero(tb.target_index == node)
-        if len(candidate):  # candidates have their next hops tabled
-            return int(tb.next_hop[int(candidate[0]), here])
-        dist = tb.distances_from(node)
-        for a in range(1, tb.n_actions):
-            if tb.action_mask[here, a] and dist[tb.action_next[here, a]] == dist[here] - 1:
-                return a
-        return 0
+        return self.setup.scenario.tables.first_step(here, node)
+
+
+class DelegatingPolicy(DronePolicy):
+    """A policy that, at every reset, chooses another policy for the episode and lets it play:
+    the chosen one keeps the belief (``self.belief`` is its), updates it and decides; this one
+    counts the steps and reports the choice (:attr:`played`, and ``info["policy"]``).
+
+    Subclasses implement :meth:`_delegate`, which returns the policy entry and the policy for
+    an episode's setup (they may keep a policy between episodes: POMCP keeps its trees).
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.chosen: DronePolicy | None = None
+        self._chosen_entry: dict[str, Any] | None = None
+
+    @abstractmethod
+    def _delegate(self, setup: EpisodeSetup) -> tuple[dict[str, Any], DronePolicy]:
+        """The entry (``{"name": ..., parameters}``) and the policy to play ``setup``."""
+
+    def _make_belief(self, setup: EpisodeSetup) -> Belief | None:
+        self._chosen_entry, self.chosen = self._delegate(setup)
+        self.chosen.reset(setup)
+        return self.chosen.belief
+
+    def _update_belief(self, observation: Any) -> None:
+        self.chosen.observe(observation)  # the chosen policy updates its belief once
+
+    def _choose(self, obs: DroneObservation) -> int:
+        action = self.chosen.act(obs.vector())
+        self.info = {"policy": self._chosen_entry["name"], **self.chosen.info}
+        return action
+
+    @property
+    def played(self) -> dict[str, Any] | None:
+        return None if self._chosen_entry is None else dict(self._chosen_entry)

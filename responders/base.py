@@ -198,7 +198,7 @@ class ResponderModel(ABC):
     def _build(self, scenario: Scenario) -> CompiledModel:
         tb = scenario.tables
         n_targets, n_modes = len(scenario.targets), self.n_modes(scenario)
-        entries = n_targets * n_modes * tb.n_nodes * self._n_slots(scenario)
+        entries = n_targets * n_modes * tb.n_nodes * self.n_slots(scenario)
         if entries > MAX_TABLE_ENTRIES:
             raise ValueError(f"{self.name} on scenario {scenario.name!r} needs tables of "
                              f"{entries:,} entries ({n_targets} targets x {n_modes} modes x "
@@ -225,7 +225,9 @@ class ResponderModel(ABC):
             arr.flags.writeable = False
         return CompiledModel(self, scenario, action, next_node, next_mode, prob, cum, initial)
 
-    def _n_slots(self, scenario: Scenario) -> int:
+    def n_slots(self, scenario: Scenario) -> int:
+        """Successor slots per state the model's tables hold on ``scenario`` (checked against
+        the table size limit before they are built; a wrapping model adds its own)."""
         return scenario.tables.n_actions
 
     # -- acting ------------------------------------------------------------------------------

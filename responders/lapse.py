@@ -63,8 +63,8 @@ class Lapse(ResponderModel):
             out[w, mode] = out.get((w, mode), 0.0) + self.epsilon / len(options)
         return out
 
-    def _n_slots(self, scenario: Scenario) -> int:
-        return self.base._n_slots(scenario) + scenario.tables.n_actions
+    def n_slots(self, scenario: Scenario) -> int:
+        return self.base.n_slots(scenario) + scenario.tables.n_actions
 
     def _compile(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The base's slots, weighted 1 - epsilon, then one slot per action for the lapse."""

@@ -94,8 +94,8 @@ class Mixture(ResponderModel):
         return {(nxt, offset + m): p for (nxt, m), p in
                 self.components[t].transition(scenario, node, target, own).items()}
 
-    def _n_slots(self, scenario: Scenario) -> int:
-        return max(c._n_slots(scenario) for c in self.components)
+    def n_slots(self, scenario: Scenario) -> int:
+        return max(c.n_slots(scenario) for c in self.components)
 
     def _compile(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The components' tables side by side along the mode axis (padded to the most

@@ -47,7 +47,7 @@ class NoisyRational(ResponderModel):
     def _switches(self, scenario: Scenario) -> bool:
         return self.gamma > 0 and len(scenario.targets) > 1
 
-    def _n_slots(self, scenario: Scenario) -> int:
+    def n_slots(self, scenario: Scenario) -> int:
         choices = len(scenario.targets) if self._switches(scenario) else 1
         return choices * scenario.tables.n_actions
 

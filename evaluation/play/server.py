@@ -42,6 +42,7 @@ except ImportError as exc:  # pragma: no cover - exercised without the extra
 from evaluation.play.protocol import Move, Quit, Refused, Start, parse_message
 from evaluation.play.session import PlayedEpisode, PlaySettings
 from evaluation.store import ResultsStore
+from evaluation.warmup import warm_up
 
 #: Tabs that may play at once.
 MAX_CONNECTIONS = 64
@@ -248,7 +249,10 @@ def uvicorn_server(server: PlayServer) -> uvicorn.Server:
 
 def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = "127.0.0.1",
           port: int = 8765, open_browser: bool = True) -> None:
-    """Serve the study until interrupted; prints the address (``--port 0``: a free port)."""
+    """Serve the study until interrupted; prints the address (``--port 0``: a free port). The
+    kernels are compiled first, so no person waits for them and no stored step time holds
+    them."""
+    warm_up()
     server = PlayServer(settings, store_path, host)
     sock = listen(host, port)
     url = address(sock)

@@ -17,13 +17,14 @@ from typing import Any
 import numpy as np
 
 import airsar_marl
-from airsar_marl import DRONE, responder_name
+from airsar_marl import DRONE, WorldState, responder_name
 from airsar_marl.graphs import layout_positions
 from evaluation.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
 from evaluation.experiment import Experiment, config_hash, load_scenario
 from evaluation.play.protocol import Move, Refused, check_id
 from evaluation.runner import config_policy, episode_options
 from evaluation.store import ResultsStore
+from planners.beliefs.base import DroneObservation
 
 ROLES = ("responder", "drone")
 
@@ -129,7 +130,6 @@ class PlayedEpisode:
         self.tables = self.scenario.tables
         play = self.config["play"]
         self.agent = DRONE if play["role"] == "drone" else responder_name(play["slot"])
-        self.column = 0 if self.agent == DRONE else 1 + play["slot"]
         self.limit_s = float(play["step_time_limit_s"])
         self.lock = threading.Lock()
         self.record: dict[str, Any] = {"agent": self.agent, "actions": [], "reaction_ms": [],
@@ -201,7 +201,7 @@ class PlayedEpisode:
 
     def legal_moves(self) -> dict[str, int]:
         """The person's moves this step: action name -> the node it leads to."""
-        here = int(self.episode.env.state()[self.column])
+        here = self._state().position(self.agent)
         tb = self.tables
         return {tb.action_names[a]: int(tb.action_next[here, a]) for a in range(tb.n_actions)
                 if tb.action_mask[here, a]}
@@ -232,23 +232,31 @@ class PlayedEpisode:
     def _picture(self) -> dict[str, Any]:
         """Where everybody is, as far as the person may see: everything beside the drone,
         or what the drone's sensor shows (and where each responder was last seen)."""
-        state = [int(x) for x in self.episode.env.state()]
-        n = len(self.config["responders"])
-        picture: dict[str, Any] = {"you": self.agent, "node": state[self.column],
+        state = self._state()
+        picture: dict[str, Any] = {"you": self.agent, "node": state.position(self.agent),
                                    "belief": None}
         if self.agent == DRONE:
-            seen = [int(v) for v in self.episode.obs[DRONE]["observation"]]
-            picture["agents"] = {DRONE: state[0], **{
-                responder_name(r): (seen[1 + r] if seen[1 + r] >= 0 else None)
-                for r in range(n)}}
+            seen = self._drone_view()
+            picture["agents"] = {DRONE: state.drone, **{
+                responder_name(r): (node if node >= 0 else None)
+                for r, node in enumerate(seen.responders)}}
             picture["last_seen"] = {responder_name(r): {"node": s[0], "step": s[1]}
                                     for r, s in enumerate(self._last_seen) if s is not None}
-            picture["target"] = seen[-1] if seen[-1] >= 0 else None
+            picture["target"] = seen.target if seen.target >= 0 else None
         else:
-            picture["agents"] = {DRONE: state[0], **{responder_name(r): state[1 + r]
-                                                     for r in range(n)}}
-            picture["target"] = state[2 + n + self.config["play"]["slot"]]  # believed
+            picture["agents"] = {DRONE: state.drone, **{responder_name(r): node
+                                                        for r, node in
+                                                        enumerate(state.responders)}}
+            picture["target"] = state.believed[self.config["play"]["slot"]]
         return picture
+
+    def _state(self) -> WorldState:
+        return WorldState.decode(self.episode.env.state())
+
+    def _drone_view(self) -> DroneObservation:
+        """What the drone sees now."""
+        return DroneObservation.parse(self.episode.obs[DRONE], len(self.config["responders"]),
+                                      self.tables.n_nodes)
 
     def over_message(self) -> dict[str, Any]:
         """The end, with where everybody ended up."""
@@ -323,10 +331,9 @@ class PlayedEpisode:
         self._save()
 
     def _note_sightings(self) -> None:
-        seen = self.episode.obs[DRONE]["observation"]
-        for r in range(len(self._last_seen)):
-            if int(seen[1 + r]) >= 0:
-                self._last_seen[r] = (int(seen[1 + r]), self.step)
+        for r, node in enumerate(self._drone_view().responders):
+            if node >= 0:
+                self._last_seen[r] = (node, self.step)
 
     # -- the stored row ----------------------------------------------------------------------
     def _row(self) -> dict[str, Any]:
@@ -343,7 +350,7 @@ class PlayedEpisode:
                        success=result.success if finished else None, steps=result.steps,
                        robs=result.robs, total_reward=result.total_reward,
                        plan_ms_per_step=result.plan_ms_per_step if result.step_ms else None,
-                       trajectory=[list(s) for s in result.trajectory])
+                       trajectory=[list(s) for s in result.trajectory], played=result.played)
         return row
 
     def _save(self) -> None:

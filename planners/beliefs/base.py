@@ -44,6 +44,10 @@ class DroneObservation:
             raise ValueError(f"observation {ints} has node indices outside 0..{n_nodes - 1}")
         return cls(ints[0], tuple(ints[1:-1]), ints[-1])
 
+    def vector(self) -> np.ndarray:
+        """The observation as the environment gives it: ``[drone, responders..., target]``."""
+        return np.array([self.drone, *self.responders, self.target], dtype=np.int64)
+
 
 @dataclass(frozen=True)
 class BeliefState:

@@ -165,8 +165,7 @@ class CompleteFilter(Belief):
 
         def score(previous: int, seen: int, goal: int) -> float:
             path = [previous, seen]
-            k = int(np.flatnonzero(tb.target_index == goal)[0])
-            return float(self.recognizer.likelihoods(path)[k])
+            return float(self.recognizer.likelihoods(path)[tb.candidate_of(goal)])
         return score
 
     def _rebuild(self, seen: tuple[int, ...], predicted: list[Segments],
@@ -241,6 +240,16 @@ class CompleteFilter(Belief):
     # -- questions ---------------------------------------------------------------------------
     def target_weights(self) -> np.ndarray:
         return self.w.copy()
+
+    def fingerprint(self, decimals: int = 13) -> tuple:
+        """A key equal for equal beliefs: the drone's node, the target weights and every
+        factor, probabilities rounded to ``decimals`` (the same belief reached by different
+        histories sums in another order). Exact search memoises on it."""
+        parts: list[object] = [self.drone, np.round(self.w, decimals).tobytes()]
+        for factor in self.factors:
+            parts += [factor.offsets.tobytes(), factor.codes.tobytes(),
+                      np.round(factor.probs, decimals).tobytes()]
+        return tuple(parts)
 
     def responder_weights(self, r: int) -> np.ndarray:
         factor = self.factors[r]

@@ -28,12 +28,37 @@ import numpy as np
 
 from airsar_marl import Scenario
 from planners.beliefs.base import Belief, DroneObservation
+from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
-from planners.exact.tour_value import tour_value
+from planners.exact.tour_value import seen_target_value, tour_value
 from responders import ResponderModel
 
 #: an exact solve stops here rather than exhaust the machine (the ``optimal`` policy refuses)
 DEFAULT_NODE_BUDGET = 5_000_000
+#: scenarios larger than this (nodes x candidates x step limit) are not solved exactly
+MAX_SIZE = 50_000
+
+
+def exact_size(scenario: Scenario, limit: int | None = None) -> int:
+    """The size that decides whether a scenario is solved exactly: nodes x candidates x the
+    step limit (default: the scenario's)."""
+    limit = scenario.max_steps if limit is None else limit
+    return scenario.tables.n_nodes * len(scenario.targets) * int(limit)
+
+
+def is_solvable(scenario: Scenario, limit: int | None = None) -> bool:
+    """Whether the exact search takes on ``scenario`` (its size at most :data:`MAX_SIZE`)."""
+    return exact_size(scenario, limit) <= MAX_SIZE
+
+
+def check_solvable(scenario: Scenario, limit: int | None = None) -> None:
+    """Refuse, naming its size, a scenario too large to solve exactly (see :data:`MAX_SIZE`)."""
+    if not is_solvable(scenario, limit):
+        size = exact_size(scenario, limit)
+        limit = scenario.max_steps if limit is None else limit
+        raise ValueError(f"scenario {scenario.name!r} is too large to solve exactly "
+                         f"({scenario.tables.n_nodes} nodes x {len(scenario.targets)} "
+                         f"candidates x {limit} steps = {size:,} > {MAX_SIZE:,})")
 
 
 class SolverBudgetError(RuntimeError):
@@ -110,23 +135,17 @@ class BeliefSolver:
         return value.expected_cost, value.success_prob
 
     # -- the search --------------------------------------------------------------------------
-    def _key(self, belief: Belief, t: int, frontier: int) -> tuple:
-        """Time, frontier, drone node and the belief itself (weights and every factor, to 13
-        decimals: the same belief reached by different histories sums in another order)."""
-        parts: list[bytes] = [np.round(belief.w, 13).tobytes()]
-        for factor in belief.factors:
-            parts += [factor.offsets.tobytes(), factor.codes.tobytes(),
-                      np.round(factor.probs, 13).tobytes()]
-        return (t, frontier, belief.drone, *parts)
+    def _key(self, belief: CompleteFilter, t: int, frontier: int) -> tuple:
+        """Time, frontier and the belief's fingerprint (its drone node included)."""
+        return (t, frontier, *belief.fingerprint())
 
     def _found(self, obs: DroneObservation, t: int) -> tuple[float, float] | None:
         """When ``obs`` shows the target: the final steps (it walks straight there; the
         limit if it cannot make it) and whether that is in time. None otherwise."""
         if obs.target < 0:
             return None
-        k = int(np.flatnonzero(self.tables.target_index == obs.target)[0])
-        arrival = t + 1 + int(self.tables.target_dist[k, obs.drone])
-        return float(min(arrival, self.limit)), float(arrival <= self.limit)
+        walk = seen_target_value(self.tables, obs.drone, obs.target, t + 1, self.limit, 0.0)
+        return walk.expected_cost, walk.success_prob
 
     def bounds(self, belief: Belief, t: int, depth: int) -> Bounds:
         """Bounds on the optimal expected steps from ``belief`` after ``t`` steps, searching
@@ -186,7 +205,7 @@ class BeliefSolver:
         tour = tour_value(tb, belief.drone, belief.target_weights(), t, self.limit, 0.0)
         first = int(tb.target_index[tour.tour[0]]) if tour.tour else belief.drone
         best = Bounds(tour.expected_cost, tour.expected_cost, tour.success_prob,
-                      self._first_move(belief.drone, first))
+                      tb.first_step(belief.drone, first))
         searched = False  # whether ``best`` is a searched move's value (else the tour's)
         least_abandoned = np.inf
         tol = 1e-12
@@ -237,11 +256,6 @@ class BeliefSolver:
                 optimistic += p * bound
             moves.append((optimistic, a, parts))
         return sorted(moves, key=lambda m: (m[0], m[1]))
-
-    def _first_move(self, here: int, node: int) -> int:
-        """The first action of a shortest path toward node index ``node`` (0 once there)."""
-        candidate = np.flatnonzero(self.tables.target_index == node)
-        return int(self.tables.next_hop[int(candidate[0]), here]) if len(candidate) else 0
 
     def _count_node(self) -> None:
         """One more belief node searched: within the node budget and the deadline."""

@@ -77,6 +77,22 @@ def _exact_order(start_dist, between, weights):
     return order
 
 
+def charge(arrival: int, limit: int, failure_penalty: float) -> float:
+    """What reaching the target on step ``arrival`` costs, as ``run`` reports it: the step,
+    or the limit plus ``failure_penalty`` when it comes after the limit."""
+    return float(arrival) if arrival <= limit else float(limit + failure_penalty)
+
+
+def seen_target_value(tables, drone: int, target: int, steps_taken: int, limit: int,
+                      failure_penalty: float) -> TourValue:
+    """The value of walking from node index ``drone`` straight to the target seen at node
+    index ``target``, ``steps_taken`` steps in (a tour of one candidate that holds all the
+    weight)."""
+    k = tables.candidate_of(target)
+    arrival = steps_taken + int(tables.target_dist[k, drone])
+    return TourValue((k,), charge(arrival, limit, failure_penalty), float(arrival <= limit))
+
+
 def _greedy_order(start_dist: np.ndarray, between: np.ndarray, weights: np.ndarray
                   ) -> np.ndarray:
     order: list[int] = []
@@ -109,9 +125,6 @@ def tour_value(tables, drone: int, weights: np.ndarray, steps_taken: int, limit:
     for j in order:
         arrival += int(start_dist[j] if here < 0 else between[here, j])
         here = j
-        if arrival <= limit:
-            cost += w[j] * arrival
-            success += w[j]
-        else:
-            cost += w[j] * (limit + failure_penalty)
+        cost += w[j] * charge(arrival, limit, failure_penalty)
+        success += w[j] * (arrival <= limit)
     return TourValue(tuple(int(candidates[j]) for j in order), float(cost), float(success))

@@ -12,11 +12,9 @@ run, and a yardstick for POMCP.
 
 from __future__ import annotations
 
-import numpy as np
-
 from planners.beliefs.base import Belief, DroneObservation
 from planners.drone_policy import DronePolicy
-from planners.exact.tour_value import tour_value
+from planners.exact.tour_value import seen_target_value, tour_value
 
 
 class Lookahead(DronePolicy):
@@ -69,12 +67,9 @@ class Lookahead(DronePolicy):
             if observation.target == observation.drone:  # standing on it: found
                 total += probability * (steps_taken + 1)
             elif observation.target >= 0:  # seen within range: a shortest walk to it
-                k = int(np.flatnonzero(self.setup.scenario.tables.target_index ==
-                                       observation.target)[0])
-                arrival = steps_taken + 1 + int(self.setup.scenario.tables
-                                                .target_dist[k, observation.drone])
-                total += probability * (arrival if arrival <= self.setup.limit else
-                                        self.setup.limit + self._penalty)
+                total += probability * seen_target_value(
+                    self.setup.scenario.tables, observation.drone, observation.target,
+                    steps_taken + 1, self.setup.limit, self._penalty).expected_cost
             else:
                 total += probability * self._value(after, steps_taken + 1, depth - 1)
         return total

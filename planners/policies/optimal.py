@@ -10,11 +10,14 @@ from __future__ import annotations
 
 from planners.beliefs.base import DroneObservation
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact.solver import DEFAULT_NODE_BUDGET, BeliefSolver, SolverBudgetError
+from planners.exact.solver import (
+    DEFAULT_NODE_BUDGET,
+    BeliefSolver,
+    SolverBudgetError,
+    check_solvable,
+)
 from responders import from_config
 
-#: scenarios larger than this (nodes x candidates x step limit) are refused at once
-MAX_SIZE = 50_000
 #: the process's solvers, by scenario, assumed models, sensor, step limit and budget (each
 #: keeps its scenario, so the id in its key stays that scenario's)
 _SOLVERS: dict[tuple, BeliefSolver] = {}
@@ -22,8 +25,9 @@ _SOLVERS: dict[tuple, BeliefSolver] = {}
 
 class OptimalPolicy(DronePolicy):
     """``OptimalPolicy(node_budget=...)``: refuses, naming the scenario's size, a scenario
-    larger than :data:`MAX_SIZE` at reset, and one whose belief space needs more than
-    ``node_budget`` belief nodes to solve when it gets there."""
+    too large to solve exactly (:func:`planners.exact.solver.check_solvable`) at reset, and
+    one whose belief space needs more than ``node_budget`` belief nodes to solve when it gets
+    there."""
 
     name = "optimal"
 
@@ -38,11 +42,10 @@ class OptimalPolicy(DronePolicy):
 
     def _start(self, setup: EpisodeSetup) -> None:
         sc = setup.scenario
-        size = sc.tables.n_nodes * len(sc.targets) * setup.limit
-        if size > MAX_SIZE:
-            raise ValueError(f"policy optimal: scenario {sc.name!r} is too large to solve "
-                             f"exactly ({sc.tables.n_nodes} nodes x {len(sc.targets)} "
-                             f"candidates x {setup.limit} steps = {size:,} > {MAX_SIZE:,})")
+        try:
+            check_solvable(sc, setup.limit)
+        except ValueError as exc:
+            raise ValueError(f"policy optimal: {exc}") from None
         models = tuple(from_config(m) for m in setup.assumed_models)
         key = (id(sc), models, setup.sensor_range, setup.detection_prob, setup.limit,
                self.node_budget)

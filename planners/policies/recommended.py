@@ -15,8 +15,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from planners.beliefs.base import DroneObservation
-from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.drone_policy import DelegatingPolicy, DronePolicy, EpisodeSetup
 from planners.policies.lookahead import Lookahead
 from planners.pomcp.planner import POMCPPlanner
 
@@ -47,43 +46,16 @@ def recommended_config(setup: EpisodeSetup) -> tuple[str, dict[str, Any]]:
     return "pomcp", dict(POMCP_DEADLINE)
 
 
-class Recommended(DronePolicy):
+class Recommended(DelegatingPolicy):
     """The drone policy ``recommended``: at every reset it builds the configuration
     :func:`recommended_config` names for the episode and plays it; ``chosen`` is that policy
-    (its belief and ``info`` are this one's)."""
+    (its belief is this one's) and :attr:`played` its entry."""
 
     name = "recommended"
 
-    def __init__(self) -> None:
-        super().__init__()
-        self.chosen: DronePolicy | None = None
-        self._chosen_config: tuple[str, dict[str, Any]] | None = None
-
-    def reset(self, setup: EpisodeSetup | Any, seed: int = 0, **options: Any) -> None:
-        setup = self.episode_setup(setup, seed, **options)
-        config = recommended_config(setup)
-        if config != self._chosen_config:  # else kept: POMCP keeps its trees between episodes
-            name, params = config
-            self.chosen = Lookahead(**params) if name == "lookahead" else \
-                POMCPPlanner(**params)
-            self._chosen_config = config
-        self.chosen.reset(setup)
-        self.setup = self.chosen.setup
-        self.belief = self.chosen.belief
-        self.step = 0
-        self.info = {}
-
-    def act(self, observation: Any) -> int:
-        if self.chosen is None:
-            raise RuntimeError("call reset() before act()")
-        action = self.chosen.act(observation)
-        self.step = self.chosen.step
-        self.info = {"policy": self._chosen_config[0], **self.chosen.info}
-        return action
-
-    def observe(self, observation: Any) -> None:
-        if self.chosen is not None:
-            self.chosen.observe(observation)
-
-    def _choose(self, obs: DroneObservation) -> int:  # act() delegates; never called
-        raise AssertionError("recommended delegates act() to the policy it chose")
+    def _delegate(self, setup: EpisodeSetup) -> tuple[dict[str, Any], DronePolicy]:
+        name, params = recommended_config(setup)
+        entry = {"name": name, **params}
+        if entry == self._chosen_entry and self.chosen is not None:
+            return entry, self.chosen  # kept: POMCP keeps its trees between episodes
+        return entry, Lookahead(**params) if name == "lookahead" else POMCPPlanner(**params)

@@ -46,9 +46,9 @@ class ProtocolProbe(DronePolicy):
 
 @pytest.fixture
 def probe_registered():
-    register_policy("protocol_probe", ProtocolProbe)
-    yield
-    del POLICIES._classes["protocol_probe"]  # other tests list the built-in policies
+    with POLICIES.scoped():  # other tests list the built-in policies
+        register_policy("protocol_probe", ProtocolProbe)
+        yield
 
 
 def test_python_and_the_cli_play_the_same_episodes(tmp_path, probe_registered):

@@ -8,8 +8,8 @@ from evaluation.episode import episode_seed, run_episode
 from planners.drone_policy import EpisodeSetup
 from planners.policies.registry import make_policy
 from planners.pomcp import POMCPConfig, POMCPPlanner
-from planners.pomcp.planner import legal_action_table
 from planners.pomcp import search_kernel as sk
+from planners.pomcp.planner import legal_action_table
 
 GAMMA = 0.95
 

@@ -80,11 +80,8 @@ most_likely = crowdlab.drones:MostLikely
 @pytest.fixture(autouse=True)
 def _registries_restored():
     """What a test registers is forgotten after it (other tests list the built-in ones)."""
-    saved = [(registry, dict(registry._classes)) for registry in (responders.MODELS, POLICIES)]
-    yield
-    for registry, classes in saved:
-        registry._classes.clear()
-        registry._classes.update(classes)
+    with responders.MODELS.scoped(), POLICIES.scoped():
+        yield
 
 
 @pytest.fixture(scope="module")
