@@ -12,6 +12,7 @@ from airsar_marl.env import (
     responder_name,
 )
 from airsar_marl.graphs import (
+    CONNECTIVITIES,
     building_grid,
     cross_grid,
     expand_edge_lengths,
@@ -28,6 +29,7 @@ from airsar_marl.tables import GraphTables, bfs_distances
 __version__ = "0.1.0"
 
 __all__ = [
+    "CONNECTIVITIES",
     "DRONE",
     "PRESETS",
     "UNSEEN",

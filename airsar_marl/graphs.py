@@ -22,8 +22,12 @@ GRID_MOVES: tuple[tuple[int, int], ...] = ((-1, 0), (0, 1), (1, 0), (0, -1),
 GRID_ACTION_NAMES: tuple[str, ...] = ("stay", "N", "E", "S", "W", "NE", "SE", "SW", "NW")
 
 
+#: the grid moves a map can have: 4 (N, E, S, W; the default) or 8 (diagonals too)
+CONNECTIVITIES = (4, 8)
+
+
 def _check_connectivity(connectivity: int) -> int:
-    if connectivity not in (4, 8):
+    if connectivity not in CONNECTIVITIES:
         raise ValueError(f"connectivity must be 4 or 8, got {connectivity!r}")
     return connectivity
 

@@ -99,6 +99,12 @@ class ExperimentFile:
     detection_prob: float = Field(default=1.0, gt=0.0, le=1.0)
 
 
+_SHIPPED_DIR = resources.files("evaluation") / "experiments"
+#: the experiments shipped with the package (``airsar reproduce NAME``)
+SHIPPED = tuple(sorted(p.name.removesuffix(".yaml") for p in _SHIPPED_DIR.iterdir()
+                       if p.name.endswith(".yaml")))
+
+
 @dataclass(frozen=True)
 class EpisodeTask:
     """One episode to run: its key, seed and fully resolved configuration."""
@@ -158,13 +164,10 @@ class Experiment:
     def shipped(cls, name: str, quick: bool = False) -> Experiment:
         """One of the paper's experiments shipped with the package (``table1``, ``table2``,
         ``large``); ``quick`` runs its ``quick_trials`` instead of all trials."""
-        files = resources.files("evaluation") / "experiments"
-        available = sorted(p.name.removesuffix(".yaml") for p in files.iterdir()
-                           if p.name.endswith(".yaml"))
-        if name not in available:
+        if name not in SHIPPED:
             raise ExperimentError(name, [f"no shipped experiment {name!r}; available: "
-                                         f"{', '.join(available)}"])
-        path = files / f"{name}.yaml"
+                                         f"{', '.join(SHIPPED)}"])
+        path = _SHIPPED_DIR / f"{name}.yaml"
         data = yaml.safe_load(path.read_text())
         if quick and data.get("quick_trials"):
             data = {**data, "trials": data["quick_trials"], "name": f"{data['name']}-quick"}

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,21 +23,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from planners.pomcp import POMCPConfig
-
-ENTROPY_STRATEGIES = ("chES", "thES", "ehES", "fhES")
-Z95 = 1.96
-
-
-def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval of a success rate."""
-    if n == 0:
-        return (float("nan"), float("nan"))
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    # the interval always holds p (exactly at 0 and 1, where rounding would put it outside)
-    return (float(min(max(centre - half, 0.0), p)), float(max(min(centre + half, 1.0), p)))
+from evaluation.statistics import Z95, mean_interval, sem, wilson
+from planners.pomcp import ENTROPY_STRATEGIES, POMCPConfig
 
 
 def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
@@ -83,24 +70,12 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
     column."""
     specs = {label: json.loads(text)["policy"]
              for label, text in zip(frame["policy"], frame["config"], strict=True)}
-    pomcp = {label: dataclasses.asdict(_pomcp_config(spec)) for label, spec in specs.items()
-             if spec["name"] == "pomcp"}
+    pomcp = [dataclasses.asdict(_pomcp_config(spec)) for spec in specs.values()
+             if spec["name"] == "pomcp"]
     varying = [f.name for f in dataclasses.fields(POMCPConfig)
                if f.name not in ("exploration", "simulations", "time_budget_ms")
-               and len({repr(c[f.name]) for c in pomcp.values()}) > 1]
-    short: dict[str, str] = {}
-    for label, spec in specs.items():
-        if label not in pomcp:  # a baseline, or a policy with parameters: name them
-            short[label] = " ".join([spec["name"], *(f"{k}={_compact(v)}" for k, v in
-                                                     sorted(spec.items()) if k != "name")])
-            continue
-        cfg = pomcp[label]
-        budget = f"{cfg['time_budget_ms']:g}ms" if cfg["time_budget_ms"] is not None else \
-            str(cfg["simulations"])
-        parts = [cfg["exploration"], budget]
-        parts += [str(cfg[k]) if k in _SELF_NAMING else f"{k}={_compact(cfg[k])}"
-                  for k in varying]
-        short[label] = " ".join(parts)
+               and len({repr(c[f.name]) for c in pomcp}) > 1]
+    short = {label: entry_label(spec, varying) for label, spec in specs.items()}
     seen: dict[str, int] = {}
     for label in sorted(short):  # two configurations never share a label
         name = short[label]
@@ -108,6 +83,21 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
         if seen[name] > 1:
             short[label] = f"{name} #{seen[name]}"
     return frame["policy"].map(short)
+
+
+def entry_label(spec: Mapping[str, Any], varying: Sequence[str] = ()) -> str:
+    """One policy entry's short label: a policy's name with its parameters (``lookahead
+    depth=2``); POMCP's exploration strategy and budget (``chES 1000``, ``chES 10ms``), then
+    the POMCP parameters named in ``varying``."""
+    if spec["name"] != "pomcp":
+        return " ".join([spec["name"], *(f"{k}={_compact(v)}" for k, v in sorted(spec.items())
+                                         if k != "name")])
+    cfg = dataclasses.asdict(_pomcp_config(spec))
+    budget = f"{cfg['time_budget_ms']:g}ms" if cfg["time_budget_ms"] is not None else \
+        str(cfg["simulations"])
+    return " ".join([cfg["exploration"], budget,
+                     *(str(cfg[k]) if k in _SELF_NAMING else f"{k}={_compact(cfg[k])}"
+                       for k in varying)])
 
 
 def _compact(value: Any) -> str:
@@ -200,13 +190,12 @@ def robustness(frame: pd.DataFrame) -> pd.DataFrame:
         n = len(group)
         wins = int(group["success"].sum())
         lo, hi = wilson(wins, n)
-        steps = group["steps"].astype(float)
-        half = Z95 * steps.std(ddof=1) / np.sqrt(n) if n > 1 else np.nan
+        mean, _, half = mean_interval(group["steps"])
+        half = half if n > 1 else np.nan
         rows.append({"scenario": scenario, "policy": policy, "true": true,
                      "assumed": assumed, "episodes": n,
                      "success": wins / n, "success_lo": lo, "success_hi": hi,
-                     "steps": float(steps.mean()), "steps_lo": float(steps.mean() - half),
-                     "steps_hi": float(steps.mean() + half)})
+                     "steps": mean, "steps_lo": mean - half, "steps_hi": mean + half})
     return pd.DataFrame(rows)
 
 
@@ -273,10 +262,9 @@ def assumption_loss(frame: pd.DataFrame) -> pd.DataFrame:
             for name, sign, column in (("success", 1.0, "success"), ("steps", -1.0, "steps")):
                 diff = sign * (matched.loc[common, column].astype(float).to_numpy()
                                - mine.loc[common, column].astype(float).to_numpy())
-                half = Z95 * diff.std(ddof=1) / np.sqrt(len(diff))
-                row.update({f"{name}_loss": float(diff.mean()),
-                            f"{name}_loss_lo": float(diff.mean() - half),
-                            f"{name}_loss_hi": float(diff.mean() + half)})
+                mean, _, half = mean_interval(diff)
+                row.update({f"{name}_loss": mean, f"{name}_loss_lo": mean - half,
+                            f"{name}_loss_hi": mean + half})
             rows.append(row)
     return pd.DataFrame(rows, columns=columns)
 
@@ -334,8 +322,9 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFra
         for (policy, true, assumed), group in part.groupby(["policy", "responder",
                                                             "assumed"]):
             steps = group["steps"].astype(float)
-            half = Z95 * steps.std(ddof=1) / np.sqrt(len(steps)) if len(steps) > 1 else np.nan
-            gap = float(steps.mean() - best.value)
+            mean, _, half = mean_interval(steps)
+            half = half if len(steps) > 1 else np.nan
+            gap = float(mean - best.value)
             rows.append({"scenario": group["scenario"].iloc[0], "policy": policy,
                          "responder": true, "assumed": assumed, "episodes": len(steps),
                          "steps": float(steps.mean()), "optimum": best.value,
@@ -361,7 +350,7 @@ def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
     stats = frame.groupby(keys).agg(
         policy_label=("policy_label", "first"), episodes=("success", "size"),
         successes=("success", "sum"), steps=("steps", "mean"),
-        steps_sem=("steps", "sem")).reset_index()
+        steps_sem=("steps", sem)).reset_index()
     order = _column_order_of(frame)
     stats = stats.sort_values(["scenario", "policy_label", "responder", "assumed"],
                               key=lambda c: c.map(order) if c.name == "policy_label" else c,

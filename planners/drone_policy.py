@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 from airsar_marl import Scenario
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
-from responders import ResponderModel
+from responders import DEFAULT_MODEL, ResponderModel
 
 Node = Hashable
 
@@ -100,7 +100,7 @@ class DronePolicy(ABC):
         """The :class:`EpisodeSetup` ``reset`` receives, from either of its forms."""
         if isinstance(setup, Scenario):
             n = int(options.pop("n_responders", 1))
-            models = tuple(options.pop("assumed_models", ("goal_seeker",) * n))
+            models = tuple(options.pop("assumed_models", (DEFAULT_MODEL,) * n))
             return EpisodeSetup(setup, models, seed=seed, **options)
         if options:
             raise ValueError(f"options {sorted(options)} go with a Scenario, not an "

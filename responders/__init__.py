@@ -27,7 +27,15 @@ from responders.mixture import Mixture
 from responders.noisy_rational import NoisyRational
 from responders.policy import ResponderPolicy
 from responders.random_walk import RandomWalk
-from responders.registry import MODELS, from_config, make, model_label, parameters, register
+from responders.registry import (
+    DEFAULT_MODEL,
+    MODELS,
+    from_config,
+    make,
+    model_label,
+    parameters,
+    register,
+)
 from responders.sweeper import Sweeper
 
 #: ``gymnasium.make(GYM_ID, scenario=..., responders=...)`` builds a :class:`DroneGymEnv`.
@@ -36,6 +44,7 @@ if GYM_ID not in gymnasium.registry:
     gymnasium.register(id=GYM_ID, entry_point="responders.gym_env:DroneGymEnv")
 
 __all__ = [
+    "DEFAULT_MODEL",
     "GYM_ID",
     "MODELS",
     "CompiledModel",

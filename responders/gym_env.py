@@ -13,7 +13,7 @@ import numpy as np
 from airsar_marl import DRONE, Scenario, SearchRescueEnv, responder_name
 from responders.base import ResponderModel
 from responders.policy import ResponderPolicy
-from responders.registry import from_config
+from responders.registry import DEFAULT_MODEL, from_config
 
 ModelSpec = str | Mapping[str, object] | ResponderModel
 
@@ -38,7 +38,7 @@ class DroneGymEnv(gymnasium.Env):
         "render_fps": SearchRescueEnv.metadata["render_fps"]}
 
     def __init__(self, scenario: str | os.PathLike | Scenario | nx.Graph = "small",
-                 responders: ModelSpec | Sequence[ModelSpec] = "goal_seeker",
+                 responders: ModelSpec | Sequence[ModelSpec] = DEFAULT_MODEL,
                  n_responders: int | None = None, **env_kwargs: Any) -> None:
         if isinstance(responders, (str, Mapping, ResponderModel)):
             specs = [responders] * (1 if n_responders is None else n_responders)

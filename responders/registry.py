@@ -17,6 +17,9 @@ from responders.noisy_rational import NoisyRational
 from responders.random_walk import RandomWalk
 from responders.sweeper import Sweeper
 
+#: the paper's responder: the true and the assumed model wherever none is named
+DEFAULT_MODEL = GoalSeeker.name
+
 #: every responder model known by name (a live view: plugins join it once used)
 MODELS: Registry[ResponderModel] = Registry(
     "responder model", ResponderModel, "airsar.responders",

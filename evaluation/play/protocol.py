@@ -20,6 +20,10 @@ import json
 import re
 from dataclasses import dataclass
 
+#: Where ``airsar play`` listens unless told otherwise: only this machine.
+DEFAULT_HOST = "127.0.0.1"
+#: The port it listens on unless told otherwise.
+DEFAULT_PORT = 8765
 #: Longest message accepted (characters).
 MAX_MESSAGE = 1024
 #: Participant ids and condition names: a letter or digit, then letters, digits, ``_.-``.

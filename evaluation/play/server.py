@@ -39,7 +39,15 @@ except ImportError as exc:  # pragma: no cover - exercised without the extra
     raise ImportError(f"airsar play needs its web server ({exc.name} is missing): "
                       "pip install 'airsar-marl[play]'") from None
 
-from evaluation.play.protocol import Move, Quit, Refused, Start, parse_message
+from evaluation.play.protocol import (
+    DEFAULT_HOST,
+    DEFAULT_PORT,
+    Move,
+    Quit,
+    Refused,
+    Start,
+    parse_message,
+)
 from evaluation.play.session import PlayedEpisode, PlaySettings
 from evaluation.store import ResultsStore
 from evaluation.warmup import warm_up
@@ -59,7 +67,7 @@ class PlayServer:
     and the episodes being played."""
 
     def __init__(self, settings: PlaySettings, store_path: str | os.PathLike,
-                 host: str = "127.0.0.1") -> None:
+                 host: str = DEFAULT_HOST) -> None:
         self.settings = settings
         self.host = host
         self.base_config = settings.base_config()  # refuse a bad study before serving
@@ -247,8 +255,8 @@ def uvicorn_server(server: PlayServer) -> uvicorn.Server:
     return _StudyServer(config, server)
 
 
-def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = "127.0.0.1",
-          port: int = 8765, open_browser: bool = True) -> None:
+def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = DEFAULT_HOST,
+          port: int = DEFAULT_PORT, open_browser: bool = True) -> None:
     """Serve the study until interrupted; prints the address (``--port 0``: a free port). The
     kernels are compiled first, so no person waits for them and no stored step time holds
     them."""

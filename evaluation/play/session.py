@@ -25,6 +25,7 @@ from evaluation.play.protocol import Move, Refused, check_id
 from evaluation.runner import config_policy, episode_options
 from evaluation.store import ResultsStore
 from planners.beliefs.base import DroneObservation
+from responders import DEFAULT_MODEL
 
 ROLES = ("responder", "drone")
 
@@ -59,7 +60,7 @@ class PlaySettings:
     connectivity: int = 4
     role: str = "responder"
     policy: Mapping[str, Any] = field(default_factory=lambda: {"name": "recommended"})
-    responder: str | Mapping[str, Any] = "goal_seeker"
+    responder: str | Mapping[str, Any] = DEFAULT_MODEL
     assumed: str | Mapping[str, Any] | None = None
     n_responders: int = 1
     participant: str | None = None

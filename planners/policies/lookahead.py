@@ -16,6 +16,9 @@ from planners.beliefs.base import Belief, DroneObservation
 from planners.drone_policy import DronePolicy
 from planners.exact.tour_value import seen_target_value, tour_value
 
+#: the depths the lookahead takes (its cost grows about tenfold a move)
+DEPTHS = (1, 2, 3)
+
 
 class Lookahead(DronePolicy):
     """``Lookahead(depth=2, failure_penalty=None)``: ``depth`` moves of exact expectimax (1 to
@@ -27,8 +30,9 @@ class Lookahead(DronePolicy):
 
     def __init__(self, depth: int = 2, failure_penalty: float | None = None) -> None:
         super().__init__()
-        if isinstance(depth, bool) or not isinstance(depth, int) or not 1 <= depth <= 3:
-            raise ValueError(f"lookahead depth={depth!r}: must be an integer from 1 to 3")
+        if isinstance(depth, bool) or not isinstance(depth, int) or depth not in DEPTHS:
+            raise ValueError(f"lookahead depth={depth!r}: must be an integer from "
+                             f"{DEPTHS[0]} to {DEPTHS[-1]}")
         if failure_penalty is not None and not (isinstance(failure_penalty, int | float)
                                                 and failure_penalty >= 0):
             raise ValueError(f"lookahead failure_penalty={failure_penalty!r}: must be a "

@@ -15,6 +15,9 @@ from planners.policies.recommended import Recommended
 from planners.pomcp.config import POMCPConfig
 from planners.pomcp.planner import POMCPPlanner
 
+#: the policy a user who names none gets (``airsar run``, ``airsar play``)
+DEFAULT_POLICY = Recommended.name
+
 #: every drone policy known by name (a live view: plugins join it once used)
 POLICIES: Registry[DronePolicy] = Registry(
     "drone policy", DronePolicy, "airsar.policies",

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from planners.pomcp.config import (
     ENTROPIES,
+    ENTROPY_STRATEGIES,
     EXPLORATION,
     LEAVES,
     OBJECTIVES,
@@ -16,6 +17,7 @@ from planners.pomcp.planner import POMCPPlanner
 
 __all__ = [
     "ENTROPIES",
+    "ENTROPY_STRATEGIES",
     "EXPLORATION",
     "LEAVES",
     "OBJECTIVES",

@@ -18,6 +18,9 @@ EXPLORATION = {"dfES": sk.BONUS_NONE, "rrES": sk.BONUS_NONE, "chES": sk.BONUS_CO
 ROLLOUTS = {"rRS": sk.R_RANDOM, "stRS": sk.R_SAMPLED, "dnRS": sk.R_NEAREST,
             "snRS": sk.R_STOCH_NEAREST, "dpRS": sk.R_PROBABLE, "spRS": sk.R_SAMPLE_PROBABLE}
 ROLLOUT_ACTIONS = {"bRA": sk.A_BEST, "sRA": sk.A_STOCH}
+#: the exploration strategies that add an entropy bonus (they read ``entropy``)
+ENTROPY_STRATEGIES = tuple(name for name, bonus in EXPLORATION.items()
+                           if bonus != sk.BONUS_NONE)
 OBJECTIVES = ("discounted", "deadline")
 #: the entropies the entropy strategies read: of the target marginal, of the whole belief
 ENTROPIES = ("gH", "bH")

@@ -60,7 +60,7 @@ def test_env_demo_shows_frames_and_rejects_bad_input():
     bad = CliRunner().invoke(main, ["env", "demo", "--scenario", "nowhere"])
     assert bad.exit_code == 1 and "unknown scenario 'nowhere'" in bad.output
     bad = CliRunner().invoke(main, ["env", "demo", "--responders", "0"])
-    assert bad.exit_code == 1 and "n_responders" in bad.output
+    assert bad.exit_code == 2 and "'--responders': 0 is not in the range" in bad.output
 
 
 def test_bench_responders_and_beliefs_json():

@@ -18,11 +18,11 @@ from evaluation.reports import (
     robustness_matrix,
     table1,
     table2,
-    wilson,
     worst_case_loss,
     write_report,
 )
 from evaluation.runner import run_experiment
+from evaluation.statistics import wilson
 from evaluation.store import ResultsStore
 
 

@@ -1,0 +1,5 @@
+"""``python -m evaluation.cli``: the ``airsar`` command."""
+
+from evaluation.cli import main
+
+main()

@@ -1,0 +1,287 @@
+"""Options shared by the ``airsar`` commands, declared once, with defaults and choices read
+from the configs and tables that define them (POMCP's :class:`~planners.pomcp.POMCPConfig`,
+the beliefs, the lookahead, the episode setup), so a default lives in one place."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+import click
+import pandas as pd
+
+from airsar_marl import CONNECTIVITIES, PRESETS
+from evaluation.runner import BACKENDS
+from planners import BELIEFS, POLICIES, EpisodeSetup, belief_parameters
+from planners.policies.lookahead import DEPTHS, Lookahead
+from planners.policies.registry import DEFAULT_POLICY
+from planners.pomcp import (
+    ENTROPIES,
+    EXPLORATION,
+    LEAVES,
+    OBJECTIVES,
+    ROLLOUT_ACTIONS,
+    ROLLOUTS,
+    POMCPConfig,
+)
+from responders import DEFAULT_MODEL
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+#: POMCP's defaults, the paper's where it gives them
+POMCP_DEFAULTS = POMCPConfig()
+#: the drone's sensor and other episode defaults
+SETUP_DEFAULTS = {f.name: f.default for f in dataclasses.fields(EpisodeSetup)
+                  if f.default is not dataclasses.MISSING}
+
+
+def default_of(cls: type, name: str) -> Any:
+    """The default of field or keyword parameter ``name`` of a dataclass or a class."""
+    if dataclasses.is_dataclass(cls):
+        for f in dataclasses.fields(cls):
+            if f.name == name:
+                if f.default is not dataclasses.MISSING:
+                    return f.default
+                return f.default_factory()  # type: ignore[misc]
+    import inspect
+
+    return inspect.signature(cls.__init__).parameters[name].default
+
+
+def apply(command: F, options: Sequence[Callable[[F], F]]) -> F:
+    """Decorate ``command`` with ``options`` in the order they are listed (as in --help)."""
+    for option in reversed(options):
+        command = option(command)
+    return command
+
+
+# -- single options ---------------------------------------------------------------------------
+def json_option(what: str = "Print one JSON object.") -> Callable[[F], F]:
+    return click.option("--json", "as_json", is_flag=True, help=what)
+
+
+def scenario_option(default: str = "small") -> Callable[[F], F]:
+    return click.option("--scenario", default=default, show_default=True,
+                        help=f"A preset ({', '.join(PRESETS)}) or a map file (.map MovingAI, "
+                             "anything else ASCII).")
+
+
+def connectivity_option() -> Callable[[F], F]:
+    return click.option("--connectivity", type=click.Choice([str(c) for c in CONNECTIVITIES]),
+                        default=str(CONNECTIVITIES[0]), show_default=True,
+                        help="Grid moves: 4 (N, E, S, W) or 8 (diagonals too).")
+
+
+def seed_option(what: str = "Master seed: episode e has the seed of trial e of a sweep with "
+                            "it.") -> Callable[[F], F]:
+    return click.option("--seed", default=0, show_default=True, type=int, help=what)
+
+
+def responders_count_option(what: str = "Team size.") -> Callable[[F], F]:
+    return click.option("--responders", "n_responders", default=1, show_default=True,
+                        type=click.IntRange(min=1), help=what)
+
+
+def sensor_options(command: F) -> F:
+    """``--sensor-range`` and ``--detection-prob``, with the episode setup's defaults."""
+    return apply(command, [
+        click.option("--sensor-range", default=SETUP_DEFAULTS["sensor_range"],
+                     show_default=True, type=click.IntRange(min=0),
+                     help="The drone sees within this many hops (0: its own node)."),
+        click.option("--detection-prob", default=SETUP_DEFAULTS["detection_prob"],
+                     show_default=True, type=click.FloatRange(0.0, 1.0, min_open=True),
+                     help="Probability that the drone sees what is in range."),
+    ])
+
+
+def store_option(*, default: str | None = None, required: bool = False,
+                 what: str = "The results store (SQLite); a stopped run resumes from it."
+                 ) -> Callable[[F], F]:
+    """``--out``, the results store episodes are written to."""
+    return click.option("--out", default=default, required=required,
+                        show_default=default is not None, type=click.Path(dir_okay=False),
+                        help=what)
+
+
+def backend_options(default: str | None) -> Callable[[F], F]:
+    """``--backend``, ``--workers`` and ``--address``, the same on every command that runs
+    episodes."""
+    def wrap(command: F) -> F:
+        return apply(command, [
+            click.option("--backend", default=default, show_default=default is not None,
+                         type=click.Choice(list(BACKENDS)),
+                         help="Where episodes run" + ("" if default else
+                                                      " (default: serial, or local with "
+                                                      "--workers)") + "."),
+            click.option("--workers", default=None, type=click.IntRange(min=1),
+                         help="Local processes, or CPUs of a local Ray (default: one per "
+                              "core)."),
+            click.option("--address", default=None,
+                         help="With --backend ray: the address of an existing Ray cluster."),
+        ])
+    return wrap
+
+
+# -- the drone policy -------------------------------------------------------------------------
+#: the options that configure POMCP, by parameter name
+POMCP_OPTIONS = ("sims", "depth", "objective", "leaf", "ucb_c", "strategy", "entropy",
+                 "rollout", "rollout_action", "belief", "n_states", "time_budget_ms")
+#: the options that configure the lookahead
+LOOKAHEAD_OPTIONS = ("lookahead_depth",)
+_N_STATES = belief_parameters("aF")["n_states"]
+
+
+def _choice(names: Sequence[str], default: str, what: str | None = None
+            ) -> dict[str, Any]:
+    return {"default": default, "show_default": True, "type": click.Choice(list(names)),
+            **({"help": what} if what else {})}
+
+
+POLICY_OPTIONS: list[Callable[[F], F]] = [
+    click.option("--policy", "policy_name", default=DEFAULT_POLICY, show_default=True,
+                 help="The drone policy: recommended (the strongest configuration measured "
+                      "for the scenario), pomcp (the paper's configuration unless its options "
+                      "say otherwise), lookahead, a baseline (sweep, greedy, follow, oracle), "
+                      "optimal, a registered policy of your own or a package.module:Class "
+                      "reference. POMCP options without --policy run POMCP."),
+    click.option("--lookahead-depth", default=default_of(Lookahead, "depth"), show_default=True,
+                 type=click.IntRange(min(DEPTHS), max(DEPTHS)),
+                 help="Moves of exact expectimax, for --policy lookahead."),
+    click.option("--sims", default=POMCP_DEFAULTS.simulations, show_default=True,
+                 type=click.IntRange(min=1), help="POMCP simulations per step."),
+    click.option("--depth", default=None, type=click.IntRange(min=1),
+                 help=f"POMCP simulation depth (default: {POMCP_DEFAULTS.max_depth} for the "
+                      "discounted objective, the steps left for the deadline one)."),
+    click.option("--objective", **_choice(
+        OBJECTIVES, POMCP_DEFAULTS.objective,
+        "POMCP's objective: the paper's discounted reward, or the steps to find the target "
+        "with a failure penalty at the step limit.")),
+    click.option("--leaf", **_choice(
+        LEAVES, POMCP_DEFAULTS.leaf,
+        "How POMCP values a new leaf: a rollout, or the belief's candidate tour.")),
+    click.option("--ucb-c", default=POMCP_DEFAULTS.ucb_c, show_default=True,
+                 type=click.FloatRange(min=0),
+                 help="POMCP's UCB1 constant (about 0.1 suits --objective deadline)."),
+    click.option("--strategy", **_choice(EXPLORATION, POMCP_DEFAULTS.exploration,
+                                         "POMCP's exploration strategy.")),
+    click.option("--entropy", **_choice(ENTROPIES, POMCP_DEFAULTS.entropy,
+                                        "The entropy the entropy strategies read.")),
+    click.option("--rollout", **_choice(ROLLOUTS, POMCP_DEFAULTS.rollout,
+                                        "POMCP's rollout policy.")),
+    click.option("--rollout-action", **_choice(ROLLOUT_ACTIONS, POMCP_DEFAULTS.rollout_action,
+                                               "The rollout's action rule.")),
+    click.option("--belief", **_choice(BELIEFS, POMCP_DEFAULTS.belief, "POMCP's belief.")),
+    click.option("--n-states", default=_N_STATES, show_default=True,
+                 type=click.IntRange(min=1), help="N_s of the aF belief."),
+    click.option("--time-budget-ms", default=None, type=click.FloatRange(min=0, min_open=True),
+                 help="Plan for this long per step instead of --sims simulations."),
+]
+
+
+def policy_options(command: F) -> F:
+    """The drone policy's options (--policy, --lookahead-depth and POMCP's), the same on
+    ``run`` and ``play``; :func:`policy_entry` turns them into a policy entry."""
+    return apply(command, POLICY_OPTIONS)
+
+
+def given(*names: str) -> list[str]:
+    """Those of the current command's parameters ``names`` the user set (not defaults)."""
+    ctx = click.get_current_context()
+    return [name for name in names
+            if ctx.get_parameter_source(name) != click.core.ParameterSource.DEFAULT]
+
+
+def flags(names: Sequence[str]) -> str:
+    """Parameter names as the flags a user types."""
+    return ", ".join("--" + n.removesuffix("_name").replace("_", "-") for n in names)
+
+
+def policy_asked(policy_name: str) -> str:
+    """The policy the options ask for: POMCP options alone ask for POMCP, --lookahead-depth
+    alone for the lookahead; options of another policy than the one named are an error."""
+    options = {"pomcp": given(*POMCP_OPTIONS), "lookahead": given(*LOOKAHEAD_OPTIONS)}
+    asked = [name for name, named in options.items() if named]
+    if not given("policy_name"):
+        if len(asked) > 1:
+            raise click.UsageError(f"{flags([o for n in asked for o in options[n]])}: options "
+                                   f"of different policies ({', '.join(asked)}); name one "
+                                   "with --policy")
+        return asked[0] if asked else policy_name
+    for name in asked:
+        if name != policy_name:
+            raise click.UsageError(f"{flags(options[name])}: options of --policy {name}, not "
+                                   f"--policy {policy_name}")
+    return policy_name
+
+
+def policy_entry(options: dict[str, Any]) -> dict[str, Any]:
+    """The policy entry (``{"name": ..., parameters}``) the options of
+    :func:`policy_options` ask for: parameters that keep their defaults are left out."""
+    name = policy_asked(options["policy_name"])
+    try:
+        POLICIES.get_class(name)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--policy") from None
+    policy: dict[str, Any] = {"name": name}
+    if name == "lookahead":
+        policy["depth"] = options["lookahead_depth"]
+    if name == "pomcp":
+        objective = options["objective"]
+        depth = options["depth"]
+        if depth is None:
+            depth = None if objective == "deadline" else POMCP_DEFAULTS.max_depth
+        policy.update(simulations=options["sims"], exploration=options["strategy"],
+                      entropy=options["entropy"], rollout=options["rollout"],
+                      rollout_action=options["rollout_action"], belief=options["belief"],
+                      max_depth=depth)
+        for key, option in (("objective", "objective"), ("leaf", "leaf"),
+                            ("ucb_c", "ucb_c"), ("time_budget_ms", "time_budget_ms")):
+            if options[option] != getattr(POMCP_DEFAULTS, key):
+                policy[key] = options[option]
+        if options["belief"] == "aF":
+            policy["belief_params"] = {"n_states": options["n_states"]}
+    return policy
+
+
+# -- models and output ------------------------------------------------------------------------
+def model_spec(text: str) -> object:
+    """A model name, a JSON config object, or a ``.json`` file holding one (``airsar fit``
+    writes them)."""
+    from evaluation.experiment import read_model_file
+
+    text = text.strip()
+    if text.startswith("{"):
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"responder config {text!r} is not valid JSON: {exc}") from None
+    if text.lower().endswith(".json"):
+        return read_model_file(text)
+    return text
+
+
+def responder_option(what: str = "The responders' true model: a name, a JSON config "
+                                 "('{\"model\": \"noisy_rational\", \"beta\": 2}') or a .json "
+                                 "file.") -> Callable[[F], F]:
+    return click.option("--responder", default=DEFAULT_MODEL, show_default=True, help=what)
+
+
+def emit(rows: list[dict], as_json: bool, columns: list[str]) -> None:
+    """Rows as one JSON list, or as a table of ``columns`` (numbers with gaps printed -)."""
+    if as_json:
+        click.echo(json.dumps(rows))
+        return
+    frame = pd.DataFrame(rows, columns=columns)
+    for column in columns[1:]:  # numbers with gaps (None) become floats with NaN
+        frame[column] = pd.to_numeric(frame[column])
+    click.echo(frame.to_string(index=False, na_rep="-", float_format=lambda x: f"{x:,.3f}"))
+
+
+def echo_frame(frame: pd.DataFrame, as_json: bool, digits: int = 3) -> None:
+    """A table as JSON rows, or printed with ``digits`` decimals."""
+    if as_json:
+        click.echo(frame.to_json(orient="records"))
+    else:
+        click.echo(frame.to_string(index=False, float_format=lambda x: f"{x:.{digits}f}"))

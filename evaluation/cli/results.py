@@ -1,0 +1,63 @@
+"""``airsar report`` and ``airsar replay``: what a results store holds, as tables, plots and
+frames."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import click
+
+from evaluation.cli.options import json_option
+
+
+@click.command("report")
+@click.argument("results", type=click.Path(exists=True, dir_okay=False))
+@click.option("--experiment", default=None, help="Only this experiment of the store.")
+@click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False),
+              help="Where to write the tables (Markdown, CSV) and plots (PNG); default: "
+                   "RESULTS without its suffix, plus '-report'.")
+@click.option("--optimum", is_flag=True,
+              help="Also solve every scenario small enough (airsar solve) and give each "
+                   "configuration's gap to the optimum.")
+@json_option("Print the tables as one JSON object of record lists.")
+def report_cmd(results: str, experiment: str | None, out_dir: str | None, optimum: bool,
+               as_json: bool) -> None:
+    """Print and write the paper's Table 1 and Table 2 layouts, the robustness matrix and
+    plots for the episodes in RESULTS."""
+    from evaluation.reports import as_markdown, write_report
+    from evaluation.store import ResultsStore
+
+    try:
+        with ResultsStore(results) as store:
+            frame = store.frame(experiment)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+    if frame.empty:
+        raise click.ClickException(f"{results}: no finished episodes"
+                                   + (f" for experiment {experiment!r}" if experiment else ""))
+    target = out_dir or os.path.splitext(results)[0] + "-report"
+    tables = write_report(frame, target, optimum=optimum)
+    if as_json:
+        click.echo(json.dumps({name: json.loads(table.reset_index().to_json(orient="records"))
+                               for name, table in tables.items()}))
+    else:
+        click.echo(as_markdown(tables))
+    click.echo(f"(tables and plots written to {target}/)", err=True)
+
+
+@click.command("replay")
+@click.argument("results", type=click.Path(exists=True, dir_okay=False))
+@click.option("--episode", "key", required=True,
+              help="CONFIG_HASH:TRIAL or EXPERIMENT:CONFIG_HASH:TRIAL (columns of the store).")
+@click.option("--out", default="episode.gif", show_default=True,
+              type=click.Path(dir_okay=False), help="The GIF to write.")
+def replay_cmd(results: str, key: str, out: str) -> None:
+    """Render a stored episode frame by frame (GIF), the drone's belief as a heatmap."""
+    from evaluation.replay import replay
+
+    try:
+        info = replay(results, key, out)
+    except (ValueError, RuntimeError) as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(f"{info['episode']}: {info['frames']} frames written to {info['out']}")

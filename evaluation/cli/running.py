@@ -1,0 +1,198 @@
+"""``airsar run``, ``airsar sweep`` and ``airsar reproduce``: episodes at scale, stored as they
+finish, with a progress bar, and their summaries."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+import click
+import pandas as pd
+
+from airsar_marl import PRESETS
+from evaluation.cli.options import (
+    backend_options,
+    connectivity_option,
+    echo_frame,
+    json_option,
+    model_spec,
+    policy_entry,
+    policy_options,
+    responder_option,
+    responders_count_option,
+    scenario_option,
+    seed_option,
+    sensor_options,
+    store_option,
+)
+from evaluation.experiment import SHIPPED, Experiment, ExperimentError
+from evaluation.store import ResultsStore
+from evaluation.summary import run_summary, summarise
+
+
+@click.command("run")
+@scenario_option()
+@policy_options
+@responder_option()
+@click.option("--assumed", default=None,
+              help="The drone's assumed model: a name, a JSON config or a .json file "
+                   "(default: the true one).")
+@responders_count_option()
+@click.option("--episodes", default=100, show_default=True, type=click.IntRange(min=1))
+@seed_option()
+@sensor_options
+@connectivity_option()
+@backend_options(default=None)
+@store_option(what="Store the episodes in this results store (resumable).")
+@click.option("--name", "out_name", default=None,
+              help="The experiment name in --out (default: run).")
+@json_option("Print one JSON summary object.")
+def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: int, seed: int,
+            sensor_range: int, detection_prob: float, connectivity: str, backend: str | None,
+            workers: int | None, address: str | None, out: str | None, out_name: str | None,
+            as_json: bool, scenario: str, **planner) -> None:
+    """Evaluate one drone policy against one responder model.
+
+    With no policy named, the recommended configuration for the scenario's size runs (see the
+    README's recommended settings); POMCP options (--sims ... --time-budget-ms) ask for POMCP,
+    with the paper's configuration where they are silent, and --lookahead-depth for the
+    lookahead. Episodes run serially by default, on local processes (--workers) or on Ray
+    (--backend ray); with --out they are stored (and resumed) like a sweep's. Exits with
+    status 1 when an episode ended in error."""
+    policy = policy_entry(planner)
+    kind = "preset" if scenario in PRESETS else "map"
+    try:
+        true_spec = model_spec(responder)
+        experiment = Experiment.from_dict({
+            "name": out_name or "run", "seed": seed, "trials": episodes,
+            "scenarios": [{kind: scenario, "connectivity": int(connectivity)}],
+            "responders": [[true_spec] * n_responders],
+            "assumed": [True if assumed is None else model_spec(assumed)],
+            "policies": [policy], "sensor_range": sensor_range,
+            "detection_prob": detection_prob}, source="airsar run", base_dir=".")
+        store = ResultsStore(out or ":memory:")
+    except (ExperimentError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    if backend is None:
+        backend = "local" if workers and workers > 1 else "serial"
+    with store:
+        run_with_progress(experiment, store, backend, workers, address)
+        key = experiment.tasks()[0].config_hash  # --out may hold other runs too
+        every = store.frame(experiment.spec.name, include_errors=True)
+        every = every[every["config_hash"] == key]
+        errors = say_errors(every, out)
+    if (every["status"] == "ok").sum() == 0:
+        raise click.ClickException(f"every episode ended in error ({errors})")
+    summary = run_summary(every, experiment.configs[0], seed)
+    if as_json:
+        click.echo(json.dumps(summary))
+    else:
+        _print_run_table(summary)
+    if errors:
+        sys.exit(1)
+
+
+def _print_run_table(summary: dict) -> None:
+    from responders import model_label
+
+    lo, hi = summary["success_ci95"]
+    table = pd.DataFrame([{
+        "scenario": summary["scenario"], "policy": summary["label"],
+        "responder": model_label(summary["responder"]), "episodes": summary["episodes"],
+        "errors": summary["errors"], "success": summary["success_rate"],
+        "95% CI": f"{lo:.2f}-{hi:.2f}", "steps": summary["mean_steps"],
+        "± sem": summary["steps_sem"], "RObs": summary["robs_total"],
+        "plan ms": summary["plan_ms_per_step"]}])
+    click.echo(table.to_string(index=False, na_rep="-", float_format=lambda x: f"{x:.3f}"))
+
+
+@click.command("sweep")
+@click.argument("experiment_file", type=click.Path(dir_okay=False))
+@store_option(required=True, what="The results store (SQLite); a stopped sweep resumes from "
+                                  "it.")
+@backend_options(default="local")
+@click.option("--assumed", default=None,
+              help="Replace the file's assumed models with this one: a name, a JSON config "
+                   "or a .json file (e.g. what airsar fit wrote).")
+@json_option("Print the summary as JSON rows.")
+def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
+              address: str | None, assumed: str | None, as_json: bool) -> None:
+    """Run every episode of EXPERIMENT_FILE (YAML or TOML) not yet in --out. Exits with
+    status 1 when an episode ended in error."""
+    try:
+        overrides = None if assumed is None else {"assumed": [model_spec(assumed)]}
+        experiment = Experiment.load(experiment_file, overrides)
+        store = ResultsStore(out)
+    except (ExperimentError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    name = experiment.spec.name
+    with store:
+        counts = run_with_progress(experiment, store, backend, workers, address)
+        every = store.frame(name, include_errors=True)
+    click.echo(f"{name}: ran {counts['ok']} episode(s), {counts['error']} error(s), "
+               f"{counts['skipped']} already in {out}", err=True)
+    echo_frame(summarise(every), as_json)
+    if say_errors(every, out):
+        sys.exit(1)
+
+
+@click.command("reproduce")
+@click.argument("name", type=click.Choice(list(SHIPPED)))
+@click.option("--quick", is_flag=True, help="Fewer trials, for a first look.")
+@store_option(what="The results store (default: NAME.sqlite, or NAME-quick.sqlite).")
+@backend_options(default="local")
+def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
+                  workers: int | None, address: str | None) -> None:
+    """Run one of the shipped experiments (the paper's, and building/random64 with POMCP,
+    lookahead, sweep and oracle side by side), then print its tables. Exits with status 1
+    when an episode ended in error."""
+    from evaluation.reports import as_markdown, write_report
+
+    try:
+        experiment = Experiment.shipped(name, quick=quick)
+        store = ResultsStore(out or f"{experiment.spec.name}.sqlite")
+    except (ExperimentError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    with store:
+        run_with_progress(experiment, store, backend, workers, address)
+        frame = store.frame(experiment.spec.name)
+        errors = say_errors(store.frame(experiment.spec.name, include_errors=True), store.path)
+    tables = write_report(frame, os.path.splitext(store.path)[0] + "-report")
+    click.echo(as_markdown(tables))
+    if errors:
+        sys.exit(1)
+
+
+def run_with_progress(experiment: Experiment, store: ResultsStore, backend: str,
+                      workers: int | None, address: str | None = None) -> dict[str, int]:
+    """Run what ``store`` lacks of ``experiment`` under a progress bar with ETA (stderr)."""
+    from evaluation.runner import run_experiment
+
+    name = experiment.spec.name
+    total = len(experiment.tasks())
+    with click.progressbar(length=total, label=f"{name}: {total} episodes", file=sys.stderr,
+                           show_eta=True) as bar:
+        bar.update(len(store.finished(name)))
+        try:
+            return run_experiment(experiment, store, backend=backend, workers=workers,
+                                  address=address, on_result=lambda row: bar.update(1))
+        except ValueError as exc:
+            raise click.ClickException(str(exc)) from None
+
+
+def say_errors(every: pd.DataFrame, out: str | None) -> int:
+    """Tell (stderr) how many episodes ended in error and where their tracebacks are; returns
+    the count."""
+    failed = every[every["status"] == "error"]
+    if failed.empty:
+        return 0
+    if out and out != ":memory:":
+        click.echo(f"{len(failed)} episode(s) ended in error (after a retry); their tracebacks "
+                   f"are in {out}: rows with status 'error', e.g. "
+                   f"ResultsStore({out!r}).frame(include_errors=True)", err=True)
+    else:
+        click.echo(f"{len(failed)} episode(s) ended in error (after a retry); give --out to "
+                   "keep every traceback. The first:\n" + str(failed["error"].iloc[0]),
+                   err=True)
+    return len(failed)

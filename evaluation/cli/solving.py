@@ -1,0 +1,79 @@
+"""``airsar solve``: the certified optimum of a small scenario, or certified bounds."""
+
+from __future__ import annotations
+
+import json
+
+import click
+
+from evaluation.cli.options import (
+    connectivity_option,
+    json_option,
+    model_spec,
+    responder_option,
+    responders_count_option,
+)
+
+
+@click.command("solve")
+@click.argument("scenario")
+@connectivity_option()
+@responder_option("The responders' model (the drone assumes it): a name, a JSON config or a "
+                  ".json file.")
+@responders_count_option()
+@click.option("--time-budget", "time_budget", default=None,
+              type=click.FloatRange(min=0, min_open=True),
+              help="Seconds: half for the exact search, then certified bounds from searches "
+                   "deepened while the rest lasts.")
+@click.option("--moves", default=2, show_default=True, type=click.IntRange(0, 6),
+              help="How many of the optimal policy's first moves to print.")
+@json_option("Print value, lower, upper, success_prob, seconds, nodes as JSON.")
+def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: int,
+              time_budget: float | None, moves: int, as_json: bool) -> None:
+    """The optimal expected steps of SCENARIO (a preset or a map file), certified: exact
+    expectimax over the drone's exact belief, its responder model as the drone assumes it,
+    the sensor of range 0 and the scenario's step limit. Prints the value, the success
+    probability, the bounds (equal when solved), the work and the first optimal moves."""
+    from airsar_marl import make_scenario
+    from planners.exact import BeliefSolver, SolverBudgetError, check_solvable
+
+    try:
+        sc = make_scenario(scenario, connectivity=int(connectivity))
+        if time_budget is None:
+            try:
+                check_solvable(sc)
+            except ValueError as exc:
+                raise ValueError(f"{exc}; give --time-budget for certified bounds") from None
+        solver = BeliefSolver(sc, [model_spec(responder)] * n_responders)
+        result = solver.solve(time_budget_s=time_budget)
+    except (SolverBudgetError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    summary = {"scenario": sc.name, "value": result.value, "lower": result.lower,
+               "upper": result.upper, "exact": result.exact,
+               "success_prob": result.success_prob, "seconds": round(result.seconds, 3),
+               "nodes": result.nodes, "depth": result.depth}
+    if as_json:
+        click.echo(json.dumps(summary))
+        return
+    state = "exact" if result.exact else f"bounds from a search {result.depth} moves deep"
+    click.echo(f"{sc.name}: E[steps] {result.value:.6f} ({state}: [{result.lower:.6f}, "
+               f"{result.upper:.6f}]), P(success) {result.success_prob:.4f}, "
+               f"{result.nodes:,} belief nodes, {result.seconds:.1f} s")
+    if moves and result.exact:
+        click.echo("optimal first moves:")
+        for line in _policy_lines(solver.policy_tree(moves=moves), sc.tables, 1):
+            click.echo(line)
+
+
+def _policy_lines(tree: list, tables, indent: int) -> list[str]:
+    """A policy tree as indented lines: the move, then per observation its subtree."""
+    lines = []
+    for action, branches in tree:
+        lines.append("  " * indent + f"move {tables.action_names[action]}")
+        for obs, p, below in branches:
+            seen = ", ".join("responder at " + str(tables.nodes[n]) if n >= 0 else
+                             "responder unseen" for n in obs.responders)
+            what = "target found" if obs.target >= 0 else seen
+            lines.append("  " * (indent + 1) + f"{p:.3f}: {what}")
+            lines += _policy_lines(below, tables, indent + 2)
+    return lines

@@ -1,0 +1,85 @@
+"""What ``airsar run`` and ``airsar sweep`` print: per configuration, the episodes and errors,
+the success rate with its Wilson interval, the mean steps with its standard error, RObs and
+the planning time, from the store's frame (every status, so errors are counted)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from typing import Any
+
+import pandas as pd
+
+from evaluation.reports import entry_label
+from evaluation.statistics import mean_interval, wilson
+
+#: what identifies a configuration in a summary
+KEYS = ["scenario", "policy", "responder", "assumed", "n_responders"]
+COLUMNS = [*KEYS, "episodes", "errors", "success_rate", "mean_steps", "steps_sem",
+           "robs_total", "plan_ms_per_step"]
+
+
+def summarise(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per configuration: finished episodes, episodes that ended in error, success rate, mean
+    steps (and its standard error), RObs, planning time (metrics over finished episodes)."""
+    if frame.empty:
+        return pd.DataFrame(columns=COLUMNS)
+    rows = []
+    for key, group in frame.groupby(KEYS, sort=True):
+        finished = group[group["status"] == "ok"]
+        mean, error, _ = mean_interval(finished["steps"]) if len(finished) else \
+            (float("nan"),) * 3
+        rows.append({**dict(zip(KEYS, key, strict=True)), "episodes": len(finished),
+                     "errors": int((group["status"] == "error").sum()),
+                     "success_rate": float(finished["success"].mean()) if len(finished) else
+                     float("nan"),
+                     "mean_steps": mean, "steps_sem": error,
+                     "robs_total": int(finished["robs"].sum()),
+                     "plan_ms_per_step": float(finished["plan_ms_per_step"].mean())
+                     if len(finished) else float("nan")})
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def played_entry(frame: pd.DataFrame) -> dict[str, Any] | None:
+    """The policy entry that played a configuration's episodes when its policy delegated
+    (``recommended``: the configuration it chose), as the store recorded it."""
+    if "played" not in frame:
+        return None
+    stored = frame["played"].dropna()
+    return json.loads(stored.iloc[0]) if len(stored) else None
+
+
+def run_summary(every: pd.DataFrame, config: Mapping[str, Any], seed: int) -> dict[str, Any]:
+    """The summary of one configuration's episodes ``every`` (every status) that ``airsar
+    run`` prints: its parameters, counts, success with its 95% interval, steps with their
+    standard error (None below two episodes), RObs, planning time and simulations/s."""
+    frame = every[every["status"] == "ok"]
+    n = len(frame)
+    policy = dict(config["policy"])
+    planner = {k: v for k, v in policy.items() if k != "name"}
+    played = played_entry(frame)
+    if played is not None:
+        planner = {"chosen": played["name"], **{k: v for k, v in played.items()
+                                                if k != "name"}}
+    mean, error, _ = mean_interval(frame["steps"])
+    successes = int(frame["success"].sum())
+    return {
+        "scenario": frame["scenario"].iloc[0], "policy": policy["name"], "planner": planner,
+        "label": run_label(policy, played), "responder": config["responders"][0],
+        "assumed": config["assumed"][0], "responders": len(config["responders"]),
+        "episodes": n, "errors": int((every["status"] == "error").sum()), "seed": seed,
+        "success_rate": successes / n,
+        "success_ci95": tuple(round(x, 4) for x in wilson(successes, n)),
+        "mean_steps": mean, "steps_sem": None if n < 2 else error,
+        "robs_total": int(frame["robs"].sum()),
+        "plan_ms_per_step": float(frame["plan_ms_per_step"].mean()),
+        "sims_per_s": None if frame["sims_per_s"].isna().all() else
+        float(frame["sims_per_s"].mean()),
+    }
+
+
+def run_label(policy: Mapping[str, Any], played: Mapping[str, Any] | None = None) -> str:
+    """A policy's short label as reports give it, followed by what it chose when it
+    delegated (``recommended → lookahead depth=1``)."""
+    label = entry_label(policy)
+    return label if played is None else f"{label} → {entry_label(played)}"
