@@ -19,8 +19,8 @@ from PIL import Image
 
 from airsar_marl import Scenario, SearchRescueEnv, render
 from evaluation.experiment import EpisodeTask, load_scenario
-from evaluation.runner import play_task
 from evaluation.store import ResultsStore, policy_label, scenario_label
+from evaluation.tasks import play_task
 from planners.drone_policy import DronePolicy
 from responders import model_label
 

@@ -15,82 +15,28 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import airsar_marl
-from airsar_marl import SearchRescueEnv
-from evaluation.episode import (
-    HUMAN_POLICY,
-    EpisodeResult,
-    human_agents,
-    recorded_actions,
-    run_episode,
-)
-from evaluation.experiment import EpisodeTask, Experiment, load_scenario
+from evaluation.experiment import EpisodeTask, Experiment
 from evaluation.store import ResultsStore
-from evaluation.warmup import warm_up
-from planners.drone_policy import DronePolicy
-from planners.policies.registry import make_policy
-from planners.pomcp.config import POMCPConfig
+from evaluation.tasks import play_task, simulation_count, warm_up
 
 BACKENDS = ("serial", "local", "ray")
 
 
-def config_policy(config: Mapping[str, Any]) -> DronePolicy | None:
-    """The drone policy a configuration names (None where a person flies the drone)."""
-    entry = config["policy"]
-    if entry == HUMAN_POLICY:
-        return None
-    return make_policy(entry["name"], **{k: v for k, v in entry.items() if k != "name"})
-
-
-def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
-    """A configuration's options of :class:`evaluation.episode.Episode` and
-    :func:`evaluation.episode.run_episode`, besides the scenario, policy and responders."""
-    return {"assumed_models": config["assumed"], "sensor_range": config["sensor_range"],
-            "detection_prob": config["detection_prob"], "max_steps": config["max_steps"]}
-
-
-def simulation_count(entry: Mapping[str, Any]) -> int | None:
-    """The simulations per step a policy entry runs: POMCP's count (its default where the
-    entry is silent); None for a time budget or another policy."""
-    if entry["name"] != "pomcp" or entry.get("time_budget_ms") is not None:
-        return None
-    return int(entry.get("simulations", POMCPConfig().simulations))
-
-
-def play_task(task: EpisodeTask,
-              on_step: Callable[[SearchRescueEnv, DronePolicy | None], None] | None = None,
-              recorded: Sequence[Sequence[int]] | None = None) -> EpisodeResult:
-    """Play the episode a task names, as its configuration says (``on_step`` as in
-    :func:`evaluation.episode.run_episode`). An episode a person played needs its stored
-    trajectory (``recorded``): the person's moves are read off it."""
-    config = task.config
-    scenario = load_scenario(config["scenario"])
-    policy = config_policy(config)
-    humans = human_agents(config["responders"], policy)
-    human_actions = None
-    if humans:
-        if recorded is None:
-            raise ValueError(f"episode {task.experiment}:{task.config_hash}:{task.trial} was "
-                             "played by a person: give its stored trajectory")
-        human_actions = recorded_actions(scenario, recorded, humans)
-    return run_episode(scenario, policy, config["responders"], seed=task.seed,
-                       on_step=on_step, human_actions=human_actions, **episode_options(config))
-
-
 def run_task(task: EpisodeTask) -> dict[str, Any]:
     """Play one episode; never raises: a failure becomes an error row with the traceback.
-    The kernels are compiled before the first episode a process plays (:func:`warm_up`), so
-    no episode's planning time includes compiling them."""
+    A configuration is warmed up before its first episode in a process (:func:`warm_up`), so
+    no episode's planning time includes compiling the kernels."""
     row: dict[str, Any] = {"experiment": task.experiment, "config_hash": task.config_hash,
                            "trial": task.trial, "config": task.config, "seed": task.seed,
                            "version": airsar_marl.__version__}
     try:
-        warm_up()
+        warm_up(task.config)
         result = play_task(task)
         sims = simulation_count(result.played or task.config["policy"])
         row.update(status="ok", success=result.success, steps=result.steps, robs=result.robs,

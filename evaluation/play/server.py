@@ -50,7 +50,6 @@ from evaluation.play.protocol import (
 )
 from evaluation.play.session import PlayedEpisode, PlaySettings
 from evaluation.store import ResultsStore
-from evaluation.warmup import warm_up
 
 #: Tabs that may play at once.
 MAX_CONNECTIONS = 64
@@ -257,10 +256,7 @@ def uvicorn_server(server: PlayServer) -> uvicorn.Server:
 
 def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = DEFAULT_HOST,
           port: int = DEFAULT_PORT, open_browser: bool = True) -> None:
-    """Serve the study until interrupted; prints the address (``--port 0``: a free port). The
-    kernels are compiled first, so no person waits for them and no stored step time holds
-    them."""
-    warm_up()
+    """Serve the study until interrupted; prints the address (``--port 0``: a free port)."""
     server = PlayServer(settings, store_path, host)
     sock = listen(host, port)
     url = address(sock)

@@ -22,8 +22,8 @@ from airsar_marl.graphs import layout_positions
 from evaluation.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
 from evaluation.experiment import Experiment, config_hash, load_scenario
 from evaluation.play.protocol import Move, Refused, check_id
-from evaluation.runner import config_policy, episode_options
 from evaluation.store import ResultsStore
+from evaluation.tasks import config_policy, episode_options
 from planners.beliefs.base import DroneObservation
 from responders import DEFAULT_MODEL
 

@@ -125,12 +125,15 @@ def pick_rollout_target(policy, drone, k, visited, target_dist, rng, node_w, lea
 
 
 @njit(cache=True)
-def tour_leaf_value(node_w, leaf, drone, visited, target_dist, target_index, left, discount,
+def greedy_tour_return(node_w, leaf, drone, visited, target_dist, target_index, left, discount,
                     step_reward, find_reward, fail_reward):
     """A leaf's value without a rollout: the return of touring the candidates with weight in
     ``node_w[leaf]`` from ``drone``, the next one always the one with the most weight per step
-    of travel, with ``left`` steps to go; each candidate's share is what the simulation would
-    have earned finding the target there (or failing at the horizon)."""
+    of travel (ties to the lower candidate index), with ``left`` steps to go; each
+    candidate's share is what the simulation would have earned finding the target there (or
+    failing at the horizon). Greedy only, and a discounted return, so that a leaf costs
+    microseconds: :func:`planners.exact.tour_value.tour_value` is the exact tour (up to 8
+    candidates) in expected steps, for the lookahead and the solver."""
     n_targets = target_dist.shape[0]
     total_w = 0.0
     for g in range(n_targets):
@@ -287,7 +290,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 in_tree = False
                 here = -1  # chES: the rollout's belief is the leaf's, in the tree's pool
                 if leaf_tour:  # the leaf's value from its belief, no rollout
-                    tail = tour_leaf_value(node_w, h, drone, visited, target_dist,
+                    tail = greedy_tour_return(node_w, h, drone, visited, target_dist,
                                            target_index, max_depth - depth, discount,
                                            step_reward, find_reward, fail_reward)
                     hit_target = True  # the value holds the horizon's cost already

@@ -151,16 +151,16 @@ def test_bench_maps_json():
 
 
 def _greedy_explodes(monkeypatch):
-    from evaluation import runner
+    from evaluation import tasks
 
-    real = runner.run_episode
+    real = tasks.run_episode
 
     def flaky(scenario, policy, *args, seed, **kwargs):
         if policy.name == "greedy" and (seed // 7) % 2:
             raise RuntimeError("greedy exploded")
         return real(scenario, policy, *args, seed=seed, **kwargs)
 
-    monkeypatch.setattr(runner, "run_episode", flaky)
+    monkeypatch.setattr(tasks, "run_episode", flaky)
 
 
 def test_run_and_sweep_exit_nonzero_on_episode_errors(tmp_path, monkeypatch):

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from evaluation import runner
+from evaluation import tasks
 from evaluation.experiment import Experiment, ExperimentError
 from evaluation.runner import run_experiment
 from evaluation.store import ResultsStore
@@ -197,16 +197,17 @@ def test_a_second_run_only_runs_what_is_missing(tmp_path):
 
 
 def test_failures_are_recorded_retried_once_and_the_sweep_goes_on(tmp_path, monkeypatch):
-    real = runner.run_episode
+    real = tasks.run_episode
     calls = []
 
     def flaky(scenario, policy, *args, seed, **kwargs):
-        calls.append(seed)
+        if kwargs["max_steps"] != tasks.WARM_UP_STEPS:  # a configuration's warm-up aside
+            calls.append(seed)
         if policy.name == "greedy":
             raise RuntimeError("greedy exploded")
         return real(scenario, policy, *args, seed=seed, **kwargs)
 
-    monkeypatch.setattr(runner, "run_episode", flaky)
+    monkeypatch.setattr(tasks, "run_episode", flaky)
     exp = Experiment.from_dict({**BASE, "policies": ["sweep", "greedy"]})
     with ResultsStore(tmp_path / "r.sqlite") as store:
         counts = run_experiment(exp, store, backend="serial")

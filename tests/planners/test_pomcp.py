@@ -395,7 +395,7 @@ def test_a_tour_leaf_is_the_return_of_the_most_weight_per_step_tour():
     weights = np.array([0.55, 0.25, 0.15, 0.05])
     node_w = weights[None, :]
     for left, penalty in ((16, 16.0), (9, 5.0), (5, 3.0)):
-        got = sk.tour_leaf_value(node_w, 0, drone, np.uint64(0), tb.target_dist,
+        got = sk.greedy_tour_return(node_w, 0, drone, np.uint64(0), tb.target_dist,
                                  tb.target_index, left, 1.0, -1.0, 0.0, -penalty)
 
         def charged(order, left=left, penalty=penalty):
@@ -417,6 +417,6 @@ def test_a_tour_leaf_is_the_return_of_the_most_weight_per_step_tour():
         assert -got >= best - 1e-9  # never better than the best tour
         assert tour_value(tb, drone, weights, 0, left, penalty).expected_cost >= best - 1e-9
     # a discounted objective: each candidate's share earns discount ** (arrival - 1)
-    value = sk.tour_leaf_value(node_w, 0, drone, np.uint64(0b1110), tb.target_dist,
+    value = sk.greedy_tour_return(node_w, 0, drone, np.uint64(0b1110), tb.target_dist,
                                tb.target_index, 14, 0.95, 0.0, 1.0, 0.0)
     assert value == pytest.approx(0.95 ** (tb.target_dist[0, drone] - 1))

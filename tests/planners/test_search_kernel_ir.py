@@ -23,7 +23,7 @@ from planners.pomcp import search_kernel as sk
 #: helpers whose own work dwarfs a call: a goal change, a new node's belief or weights, chES's
 #: belief update in a rollout step, an sRA move
 ONCE_PER_ROLLOUT = ("pick_rollout_target", "expand_belief", "update_into", "weights_into",
-                    "stochastic_move", "tour_leaf_value")
+                    "stochastic_move", "greedy_tour_return")
 
 # The shape of what numba emits, by hand: a loop whose body increments and decrements a
 # reference count (an inlined array helper), or does so around a call, or not at all.
