@@ -14,7 +14,7 @@ three quarters of the time. Helpers on the per-step path therefore take and retu
 (the random generator's state is a local ``uint64``). Helpers that take arrays are called where
 their own work dwarfs the call: picking a rollout target (when the goal changes), a new tree
 node's belief, chES's belief update at each rollout step, and an ``sRA`` move.
-``tests/planners/test_search_kernel_ir.py`` checks the compiled loop for reference counting.
+``tests/planners/pomcp/test_search_kernel_ir.py`` checks the compiled loop for reference counting.
 """
 
 from __future__ import annotations

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from click.testing import CliRunner
 
 from evaluation.cli import main
@@ -63,6 +64,7 @@ def test_env_demo_shows_frames_and_rejects_bad_input():
     assert bad.exit_code == 2 and "'--responders': 0 is not in the range" in bad.output
 
 
+@pytest.mark.slow
 def test_bench_responders_and_beliefs_json():
     rows = json.loads(run("bench", "responders", "--scenario", "small", "--repeats", "1",
                           "--json").output)
@@ -132,6 +134,7 @@ def test_sweep_end_to_end(tmp_path):
     assert failed.exit_code == 1 and "unknown preset 'smal'" in failed.output
 
 
+@pytest.mark.slow
 def test_bench_sweep_and_planner_on_tiny_budgets():
     rows = json.loads(run("bench", "sweep", "--episodes", "4", "--sims", "5", "--json").stdout)
     assert [r["episodes"] for r in rows] == [4, 4] and rows[1]["speedup"] > 0
@@ -145,6 +148,7 @@ def test_bench_sweep_and_planner_on_tiny_budgets():
     assert all(r["steps_per_sim"] >= 1 for r in rows)
 
 
+@pytest.mark.slow
 def test_bench_maps_json():
     rows = json.loads(run("bench", "maps", "small", "--repeats", "1", "--json").output)
     assert rows[0]["case"] == "small" and rows[0]["nodes"] == 25
@@ -202,6 +206,7 @@ def test_run_takes_the_sweep_backends():
     assert bad.exit_code == 2 and "'cloud' is not one of" in bad.output
 
 
+@pytest.mark.slow
 def test_bench_pomdp_py_plays_the_same_model():
     import pytest
     pytest.importorskip("pomdp_py", reason="pomdp_py is not installed (extra 'compare')")

@@ -175,6 +175,7 @@ def test_serial_and_two_processes_give_identical_rows(tmp_path):
     assert frames[0][cols].equals(frames[1][cols])
 
 
+@pytest.mark.slow
 def test_ray_local_gives_the_same_rows_as_serial(tmp_path):
     pytest.importorskip("ray", reason="Ray is not installed (pip install 'airsar-marl[ray]')")
     exp = Experiment.from_dict({**SMALL_SWEEP, "trials": 2})

@@ -52,6 +52,7 @@ def fresh_install(tmp_path_factory) -> Path:
     return env_dir
 
 
+@pytest.mark.slow
 def test_a_wheel_installed_in_a_fresh_venv_imports_from_outside_the_checkout(fresh_install,
                                                                            tmp_path):
     python = fresh_install / "bin" / "python"
@@ -70,6 +71,7 @@ def test_a_wheel_installed_in_a_fresh_venv_imports_from_outside_the_checkout(fre
     assert found["page"] == ["index.html", "play.css", "play.js"]  # and the play page
 
 
+@pytest.mark.slow
 def test_the_installed_command_runs_a_real_evaluation(fresh_install, tmp_path):
     airsar = fresh_install / "bin" / "airsar"
     result = subprocess.run([str(airsar), "run", "--policy", "sweep", "--episodes", "4",

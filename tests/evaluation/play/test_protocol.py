@@ -269,6 +269,7 @@ def test_the_command_refuses_what_cannot_run(tmp_path):
         assert result.exit_code != 0 and reason in result.output, (args, result.output)
 
 
+@pytest.mark.slow
 def test_bench_play_prints_what_a_person_waits_for():
     result = CliRunner().invoke(main, ["bench", "play", "--episodes", "1", "--json"])
     assert result.exit_code == 0, result.output

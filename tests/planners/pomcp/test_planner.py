@@ -163,11 +163,19 @@ def test_no_crash_when_the_responder_is_not_as_assumed(rollout, belief):
 
 
 def test_time_budget_mode():
+    """Simulations run in batches of 32 until the budget has passed. The first decision of a
+    process may compile the kernels, so it is made on a count first; a loaded machine slows
+    a batch, but one batch of ``small`` taking 200 ms would be a thousand times its cost."""
     sc = make_scenario("small")
-    planner = POMCPPlanner(time_budget_ms=20.0)
+    start = np.array([sc.tables.index[(2, 2)], -1, -1])
+    warm = POMCPPlanner(simulations=32)
+    warm.reset(EpisodeSetup(sc, ("goal_seeker",), seed=0))
+    warm.act(start)
+    planner = POMCPPlanner(time_budget_ms=200.0)
     planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=0))
-    planner.act(np.array([sc.tables.index[(2, 2)], -1, -1]))
-    assert planner.info["simulations"] > 32 and planner.info["ms"] >= 20.0
+    planner.act(start)
+    done = planner.info["simulations"]
+    assert planner.info["ms"] >= 200.0 and done % 32 == 0 and done > 32
 
 
 def test_pomcp_beats_random_on_small():

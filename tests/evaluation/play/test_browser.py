@@ -16,6 +16,8 @@ from airsar_marl import make_scenario
 from evaluation.store import ResultsStore
 from play_server import chromium, play_server
 
+pytestmark = pytest.mark.slow
+
 #: Chromium as the machine's closed network needs it (no background connections, no sandbox
 #: for root), headless.
 FLAGS = ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
