@@ -1,6 +1,6 @@
-"""The documentation site (``pip install -e '.[docs]'``, which ``[dev]`` includes) builds strictly: every page in the navigation, every link between
-pages, every API page rendered from the docstrings, and the command-line reference generated
-from the commands themselves."""
+"""The documentation site (``pip install -e '.[docs]'``, which ``[dev]`` includes) builds
+strictly: every page in the navigation, every link between pages, every API page rendered from
+the docstrings, and the command-line reference generated from the commands themselves."""
 
 from __future__ import annotations
 
