@@ -25,6 +25,7 @@ from airsar_marl import (
     responder_name,
     scenario_from_graph,
 )
+from planners.pomcp import EXPLORATION
 
 
 @dataclass(frozen=True)
@@ -188,7 +189,7 @@ def _planner_decisions(scenario, config: dict, n_responders: int, episodes: int,
                              seed=episode_seed(seed, e),
                              max_steps=min(max_decisions, scenario.max_steps))
         times += result.step_ms
-    return times, steps, sum(tree.nbytes() for tree in planner._trees)
+    return times, steps, planner.tree_nbytes()
 
 
 #: The planner benchmark's cases: (label, scenario, responders, POMCP parameters)
@@ -199,7 +200,7 @@ PLANNER_CASES = [
      dict(simulations=1000, max_depth=40, rollout="dpRS", belief="cF")),
     *[(f"building 100 sims {strategy}/dpRS/bRA/aF", "building", 1,
        dict(simulations=100, max_depth=60, exploration=strategy, rollout="dpRS", belief="aF"))
-      for strategy in ("dfES", "rrES", "chES", "thES", "ehES", "fhES")],
+      for strategy in EXPLORATION],
     *[(f"random64 1000 sims d200 stRS/bRA/cF, {n} resp.", "random64", n,
        dict(simulations=1000, max_depth=200, rollout="stRS", belief="cF")) for n in (1, 3)],
 ]

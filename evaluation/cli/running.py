@@ -54,10 +54,10 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
             as_json: bool, scenario: str, **planner) -> None:
     """Evaluate one drone policy against one responder model.
 
-    With no policy named, the recommended configuration for the scenario's size runs (see the
-    README's recommended settings); POMCP options (--sims ... --time-budget-ms) ask for POMCP,
-    with the paper's configuration where they are silent, and --lookahead-depth for the
-    lookahead. Episodes run serially by default, on local processes (--workers) or on Ray
+    With no policy named, the recommended configuration for the scenario's size runs (see
+    the documentation's recommended drone); POMCP options (--sims ... --time-budget-ms) ask
+    for POMCP, with the paper's configuration where they are silent, and --lookahead-depth for
+    the lookahead. Episodes run serially by default, on local processes (--workers) or on Ray
     (--backend ray); with --out they are stored (and resumed) like a sweep's. Exits with
     status 1 when an episode ended in error."""
     policy = policy_entry(planner)

@@ -3,7 +3,7 @@ episode starts, so that a user who names no planner gets the best drone we know 
 10 ms per decision on a 2-core machine.
 
 What was measured (the paper's responder as the true and the assumed model, fresh seeds; the
-README's table of recommended settings has the figures): the exact lookahead one move deep,
+documentation's benchmarks page has the figures): the exact lookahead one move deep,
 whose leaves are the best candidate tour, matched or beat POMCP with the deadline objective and
 tour leaves at an 8 ms budget on ``small``, ``large``, ``building`` and ``random64``; deeper
 lookahead did not pay. Its cost grows with the observations a move can bring (each responder

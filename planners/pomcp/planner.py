@@ -168,6 +168,18 @@ class POMCPPlanner(DronePolicy):
         self._trees: tuple[_Tree, _Tree] | None = None
         self._tree_shape: tuple | None = None
 
+    @property
+    def tree(self) -> _Tree:
+        """The search tree of the last decision (its root is the belief it decided from), for
+        inspection: visit counts, values and children in preallocated arrays."""
+        if self._trees is None:
+            raise RuntimeError("call reset() before asking for the tree")
+        return self._trees[0]
+
+    def tree_nbytes(self) -> int:
+        """Bytes held by the planner's trees (it keeps two: the one searched and a spare)."""
+        return 0 if self._trees is None else sum(tree.nbytes() for tree in self._trees)
+
     def _adjust(self, setup: EpisodeSetup) -> EpisodeSetup:
         models = self.config.assumed_models
         if models is None:

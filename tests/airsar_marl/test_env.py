@@ -7,6 +7,8 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from pettingzoo.test import (
     api_test,
     max_cycles_test,
@@ -19,7 +21,7 @@ from pettingzoo.test import (
 from pettingzoo.utils.conversions import parallel_to_aec
 
 import airsar_marl
-from airsar_marl import DRONE, UNSEEN, make_scenario, parallel_env
+from airsar_marl import DRONE, UNSEEN, WorldState, make_scenario, parallel_env
 
 CASES = [("small", 1), ("small", 3), ("building", 1), ("building", 3), ("cross", 2)]
 
@@ -306,3 +308,33 @@ def test_env_pickles():
     env.reset(seed=3)
     clone = pickle.loads(pickle.dumps(env))
     assert clone.n_responders == 2 and clone.scenario.name == "building"
+
+
+@given(st.lists(st.integers(0, 10_000), min_size=1, max_size=5), st.integers(0, 10_000),
+       st.data())
+def test_world_state_decodes_what_state_encodes(responders, target, data):
+    believed = data.draw(st.lists(st.integers(0, 10_000), min_size=len(responders),
+                                  max_size=len(responders)))
+    drone = data.draw(st.integers(0, 10_000))
+    state = WorldState.decode(np.array([drone, *responders, target, *believed]))
+    assert (state.drone, state.responders, state.target, state.believed) == \
+        (drone, tuple(responders), target, tuple(believed))
+    assert state.position(DRONE) == drone
+    assert [state.position(f"responder_{r}") for r in range(len(responders))] == responders
+
+
+@pytest.mark.parametrize("vector", [[], [1, 2], [1, 2, 3], [1, 2, 3, 4, 5]])
+def test_world_state_refuses_a_vector_of_the_wrong_length(vector):
+    with pytest.raises(ValueError, match="state vector"):
+        WorldState.decode(vector)
+
+
+def test_world_state_of_a_real_episode():
+    env = parallel_env(scenario="building", n_responders=2)
+    env.reset(seed=3)
+    state = WorldState.decode(env.state())
+    tb = env.tables
+    assert tb.nodes[state.drone] == env.scenario.drone_start
+    assert tb.nodes[state.target] in env.scenario.targets
+    with pytest.raises(ValueError, match="no agent 'responder_2'"):
+        state.position("responder_2")

@@ -233,3 +233,21 @@ def test_a_broken_entry_point_is_named_when_asked_for(tmp_path):
             responders.make("goal_seekr")  # another name: the broken one is passed over
     finally:
         sys.path.remove(str(tmp_path))
+
+
+def test_a_scoped_registry_forgets_what_was_registered_inside_it():
+    from planners.policies.baselines import Sweep
+
+    class Twin(Sweep):
+        name = ""
+
+    before = dict(POLICIES)
+    with POLICIES.scoped():
+        POLICIES.register("twin", Twin)
+        assert POLICIES.get_class("twin") is Twin
+        POLICIES.get_class("planners.policies.baselines:GreedyNearest")  # by reference too
+    assert dict(POLICIES) == before and "twin" not in POLICIES
+    with pytest.raises(RuntimeError), POLICIES.scoped():  # restored when the block fails too
+        POLICIES.register("twin", Twin)
+        raise RuntimeError
+    assert "twin" not in POLICIES

@@ -85,3 +85,26 @@ def test_large_map_tables_are_o_targets_times_nodes(maps_dir):
     assert tb.n_nodes == 28178
     assert tb.target_dist.shape == (12, tb.n_nodes)
     assert tb.nbytes() < 64 * 2**20  # all-pairs would need 28178**2 * 4 bytes = 3 GiB
+
+
+@pytest.mark.parametrize("name", ["small", "building"])
+def test_candidate_of_names_each_candidate_and_nothing_else(name):
+    tb = make_scenario(name).tables
+    for i in range(tb.n_nodes):
+        where = [k for k, t in enumerate(tb.target_index) if t == i]
+        assert tb.candidate_of(i) == (where[0] if where else -1)
+
+
+@pytest.mark.parametrize("name", ["small", "building"])
+def test_first_step_is_the_first_action_that_gets_closer(name):
+    sc = make_scenario(name)
+    tb = sc.tables
+    goals = [int(tb.target_index[0]), tb.index[sc.drone_start], tb.n_nodes // 2]
+    for goal in goals:  # a candidate (tabled next hops) and two other nodes (BFS)
+        dist = nx.single_source_shortest_path_length(sc.graph, tb.nodes[goal])
+        for here in range(tb.n_nodes):
+            a = tb.first_step(here, goal)
+            d = dist[tb.nodes[here]]
+            closer = [b for b in range(1, tb.n_actions) if tb.action_mask[here, b]
+                      and dist[tb.nodes[tb.action_next[here, b]]] == d - 1]
+            assert a == (closer[0] if d > 0 else 0)

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import json
 
+import click
 import pytest
 from click.testing import CliRunner
 
@@ -239,3 +240,43 @@ def test_run_without_a_policy_plays_the_recommended_one():
                            "options of different policies (pomcp, lookahead)")):
         bad = CliRunner().invoke(main, ["run", *args])
         assert bad.exit_code == 2 and message in bad.output, bad.output
+
+
+def test_policy_option_defaults_are_the_configs_defaults():
+    """Each default lives in one place: the command line reads POMCP's, the beliefs', the
+    lookahead's and the sensor's from the configs that define them."""
+    from evaluation.cli.options import POMCP_DEFAULTS, policy_options, sensor_options
+    from planners import belief_parameters
+    from planners.policies.lookahead import Lookahead
+    from planners.pomcp import EXPLORATION, ROLLOUTS, POMCPConfig
+
+    @click.command()
+    @policy_options
+    @sensor_options
+    def probe(**options):
+        pass
+
+    defaults = {p.name: p.default for p in probe.params}
+    choices = {p.name: list(p.type.choices) for p in probe.params
+               if isinstance(p.type, click.Choice)}
+    config = POMCPConfig()
+    assert config == POMCP_DEFAULTS
+    assert (defaults["sims"], defaults["ucb_c"], defaults["strategy"], defaults["rollout"],
+            defaults["belief"], defaults["objective"], defaults["leaf"]) == \
+        (config.simulations, config.ucb_c, config.exploration, config.rollout, config.belief,
+         config.objective, config.leaf)
+    assert defaults["n_states"] == belief_parameters("aF")["n_states"]
+    assert defaults["lookahead_depth"] == Lookahead().depth
+    assert choices["strategy"] == list(EXPLORATION) and choices["rollout"] == list(ROLLOUTS)
+    assert (defaults["sensor_range"], defaults["detection_prob"]) == (0, 1.0)
+
+
+def test_run_records_what_recommended_played(tmp_path):
+    from evaluation.store import ResultsStore
+
+    out = tmp_path / "r.sqlite"
+    summary = json.loads(run("run", "--episodes", "2", "--out", str(out), "--json").stdout)
+    assert summary["planner"] == {"chosen": "lookahead", "depth": 1}
+    assert summary["label"] == "recommended → lookahead depth=1"
+    frame = ResultsStore(out).frame()
+    assert [json.loads(p) for p in frame["played"]] == [{"name": "lookahead", "depth": 1}] * 2

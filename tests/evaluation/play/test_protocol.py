@@ -194,7 +194,7 @@ def _bot_episode(ws, model, scenario, rng, use_nodes: bool) -> int:
     """Play one episode as ``model`` would; returns the steps played."""
     compiled = model.compile(scenario)
     _, state = _start(ws)
-    k = int(np.flatnonzero(scenario.tables.target_index == state["target"])[0])
+    k = scenario.tables.candidate_of(state["target"])
     steps = 0
     while state["type"] == "state":
         action, node, _ = compiled.sample(k, 0, state["node"], float(rng.random()))

@@ -216,7 +216,7 @@ def _simulated_people(tmp_path, model, episodes: int, seed: int):
     rng = np.random.default_rng(seed)
     for e in range(episodes):
         episode, _ = _played(tmp_path, settings, f"P{e % 2}", store)
-        k = int(np.flatnonzero(scenario.tables.target_index == episode.view()["target"])[0])
+        k = scenario.tables.candidate_of(episode.view()["target"])
 
         def choose(view, k=k):
             action, _, _ = compiled.sample(k, 0, view["node"], float(rng.random()))
@@ -253,7 +253,7 @@ def test_a_model_that_cannot_explain_a_step_scores_minus_infinity(tmp_path):
     def choose(view):
         if view["node"] == view["target"]:
             return next(a for a in sorted(view["moves"]) if a != "stay")
-        k = int(np.flatnonzero(tb.target_index == view["target"])[0])
+        k = tb.candidate_of(view["target"])
         return tb.action_names[int(tb.next_hop[k, view["node"]])]
     _play_out(episode, choose)
     table, _ = fit_table(human_trajectories(store), ["goal_seeker", "random_walk"])

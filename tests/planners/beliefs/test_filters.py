@@ -13,6 +13,7 @@ import planners
 import responders
 from airsar_marl import (
     DRONE,
+    WorldState,
     make_scenario,
     parallel_env,
     random_rooms_grid,
@@ -272,10 +273,10 @@ def test_every_belief_stays_a_distribution_containing_the_truth(seed, model, n, 
                 assert np.all(rw >= 0) and rw.sum() == pytest.approx(1.0), name
             assert belief.entropy("gH") >= 0 and belief.entropy("bH") >= belief.entropy("gH") - 1e-9
         exact = beliefs["cF"]
-        true_target = int(np.flatnonzero(sc.tables.target_index == state[1 + n])[0])
-        assert exact.target_weights()[true_target] > 0
+        world = WorldState.decode(state)
+        assert exact.target_weights()[sc.tables.candidate_of(world.target)] > 0
         for r in range(n):
-            assert exact.responder_weights(r)[state[1 + r]] > 0
+            assert exact.responder_weights(r)[world.responders[r]] > 0
 
 
 def test_sample_follows_the_belief():
@@ -376,3 +377,25 @@ def test_outcomes_of_a_factored_filter_equal_updating_by_each(belief_name, team,
             for r in range(team):
                 assert np.array_equal(a.responder_weights(r), b.responder_weights(r))
             assert a.drone_path == b.drone_path and a.sightings == b.sightings
+
+
+def test_the_fingerprint_tells_beliefs_apart_and_equal_ones_alike():
+    """Equal beliefs share a fingerprint, whatever rounding their sums carry; a different
+    drone node, weight or factor changes it."""
+    sc = make_scenario("small")
+    tb = sc.tables
+    start = make_belief("cF", sc, ["goal_seeker"])
+    east = tb.step(start.drone, 2)
+    after = start.copy().update(2, np.array([east, -1, -1]))
+    again = start.copy().update(2, np.array([east, -1, -1]))
+    assert after.fingerprint() == again.fingerprint() == after.copy().fingerprint()
+    assert after.fingerprint() != start.fingerprint()
+    rounded = after.copy()
+    rounded.w = after.w * (1 + 1e-15)  # the same belief summed in another order
+    assert rounded.fingerprint() == after.fingerprint()
+    moved = after.copy()
+    moved.w = np.array([0.7, 0.1, 0.1, 0.1])
+    assert moved.fingerprint() != after.fingerprint()
+    elsewhere = after.copy()
+    elsewhere.drone = start.drone
+    assert elsewhere.fingerprint() != after.fingerprint()

@@ -13,6 +13,7 @@ from airsar_marl import Scenario, square_grid
 from evaluation.episode import run_episodes
 from planners import make_policy
 from planners.exact.solver import BeliefSolver
+from planners.exact.tour_value import seen_target_value
 
 
 def corridor(length=5, drone=2, limit=6):
@@ -46,9 +47,9 @@ def enumerate_policies(solver: BeliefSolver) -> float:
             # every choice of a sub-policy per observation: their values combine by weight
             per_outcome = []
             for obs, p, _ in outcomes:
-                found = solver._found(obs, t)
-                per_outcome.append((p, [found[0]] if found is not None else
-                                    values((*history, (a, obs)))))
+                per_outcome.append((p, [seen_target_value(
+                    tb, obs.drone, obs.target, t + 1, solver.limit, 0.0).expected_cost]
+                    if obs.target >= 0 else values((*history, (a, obs)))))
             totals = [0.0]
             for p, choices in per_outcome:
                 totals = [s + p * v for s in totals for v in choices]

@@ -11,7 +11,7 @@ import responders
 from airsar_marl import Scenario, make_scenario, square_grid
 from evaluation.episode import run_episode
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact.tour_value import tour_value
+from planners.exact.tour_value import seen_target_value, tour_value
 from planners.policies.lookahead import Lookahead
 from planners.policies.registry import make_policy
 
@@ -157,3 +157,16 @@ def test_lookahead_parameters():
         make_policy("lookahead", failure_penalty=-1)
     with pytest.raises(ValueError, match="has no parameter 'simulations'"):
         make_policy("lookahead", simulations=3)
+
+
+@pytest.mark.parametrize(("steps_taken", "limit", "penalty"), [(0, 16, 16.0), (12, 16, 16.0),
+                                                               (12, 16, 0.0)])
+def test_walking_to_a_seen_target_is_a_tour_of_that_one_candidate(steps_taken, limit, penalty):
+    tb = make_scenario("small").tables
+    for k, target in enumerate(tb.target_index):
+        for drone in range(tb.n_nodes):
+            walk = seen_target_value(tb, drone, int(target), steps_taken, limit, penalty)
+            alone = tour_value(tb, drone, np.eye(len(tb.target_index))[k], steps_taken, limit,
+                               penalty)
+            assert (walk.tour, walk.expected_cost, walk.success_prob) == \
+                (alone.tour, alone.expected_cost, alone.success_prob)

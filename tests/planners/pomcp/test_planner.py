@@ -134,9 +134,9 @@ def test_subtree_reuse_keeps_the_right_child():
     action = planner.act(np.array([tb.index[(2, 2)], -1, -1]))
     here = tb.step(tb.index[(2, 2)], action)
     code = int(sk.observation_code(np.array([-1]), -1))
-    child = planner._trees[0].child(action, code)
+    child = planner.tree.child(action, code)
     assert child > 0
-    expected = int(planner._trees[0].h_visits[child])
+    expected = int(planner.tree.h_visits[child])
     planner.act(np.array([here, -1, -1]))
     assert planner.info["reused_visits"] == expected > 0
     assert planner.info["simulations"] == 2000
@@ -254,7 +254,7 @@ def test_entropy_bonus_once_the_tree_is_grown(exploration, per_visit, first_visi
 
 
 def _check_children(planner, tb, root):
-    tree = planner._trees[0]
+    tree = planner.tree
     checked = 0
     for action in range(tb.n_actions):
         drone = tb.step(root, action)
@@ -319,7 +319,7 @@ def test_lazy_node_weights_equal_the_full_update(scenario):
     for _ in range(3):  # grow and reuse the tree a few times
         action = planner.act(np.array([here, -1, -1]))
         here = tb.step(here, action)
-    tree, tables = planner._trees[0], planner._tables
+    tree, tables = planner.tree, planner._tables
     n_targets, n_resp = len(sc.targets), 1
     out_w, out_koff = np.zeros(n_targets), np.zeros((n_resp, n_targets + 1), dtype=np.int64)
     out_start, used = np.zeros(n_resp, dtype=np.int64), np.zeros(1, dtype=np.int64)
