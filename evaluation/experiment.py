@@ -95,8 +95,8 @@ class ExperimentFile:
     assumed: list[bool | ModelSpec] = Field(default_factory=lambda: [True], min_length=1)
     max_steps: int | None = Field(default=None, ge=1)
     quick_trials: int | None = Field(default=None, ge=1)
-    sensor_range: int = Field(default=0, ge=0)
-    detection_prob: float = Field(default=1.0, gt=0.0, le=1.0)
+    sensor_range: int = Field(default=EpisodeSetup.sensor_range, ge=0)
+    detection_prob: float = Field(default=EpisodeSetup.detection_prob, gt=0.0, le=1.0)
 
 
 _SHIPPED_DIR = resources.files("evaluation") / "experiments"

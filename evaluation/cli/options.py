@@ -5,6 +5,7 @@ the beliefs, the lookahead, the episode setup), so a default lives in one place.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
@@ -32,9 +33,6 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 #: POMCP's defaults, the paper's where it gives them
 POMCP_DEFAULTS = POMCPConfig()
-#: the drone's sensor and other episode defaults
-SETUP_DEFAULTS = {f.name: f.default for f in dataclasses.fields(EpisodeSetup)
-                  if f.default is not dataclasses.MISSING}
 
 
 def default_of(cls: type, name: str) -> Any:
@@ -45,8 +43,6 @@ def default_of(cls: type, name: str) -> Any:
                 if f.default is not dataclasses.MISSING:
                     return f.default
                 return f.default_factory()  # type: ignore[misc]
-    import inspect
-
     return inspect.signature(cls.__init__).parameters[name].default
 
 
@@ -87,10 +83,10 @@ def responders_count_option(what: str = "Team size.") -> Callable[[F], F]:
 def sensor_options(command: F) -> F:
     """``--sensor-range`` and ``--detection-prob``, with the episode setup's defaults."""
     return apply(command, [
-        click.option("--sensor-range", default=SETUP_DEFAULTS["sensor_range"],
+        click.option("--sensor-range", default=default_of(EpisodeSetup, "sensor_range"),
                      show_default=True, type=click.IntRange(min=0),
                      help="The drone sees within this many hops (0: its own node)."),
-        click.option("--detection-prob", default=SETUP_DEFAULTS["detection_prob"],
+        click.option("--detection-prob", default=default_of(EpisodeSetup, "detection_prob"),
                      show_default=True, type=click.FloatRange(0.0, 1.0, min_open=True),
                      help="Probability that the drone sees what is in range."),
     ])

@@ -16,6 +16,7 @@ from evaluation.cli.options import (
     responders_count_option,
     scenario_option,
     seed_option,
+    sensor_options,
 )
 
 
@@ -66,13 +67,14 @@ def env_group() -> None:
 @responders_count_option()
 @click.option("--episodes", default=1, show_default=True, type=click.IntRange(min=1))
 @seed_option("Master seed of the episodes and the random moves.")
-@click.option("--sensor-range", default=0, show_default=True, type=click.IntRange(min=0))
+@sensor_options
 @connectivity_option()
 @click.option("--show/--no-show", default=None,
               help="Print every frame (default: only for a single episode).")
 @json_option("Print the summary as one JSON object.")
 def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_range: int,
-             connectivity: str, show: bool | None, as_json: bool) -> None:
+             detection_prob: float, connectivity: str, show: bool | None,
+             as_json: bool) -> None:
     """Play episodes with every agent taking uniformly random legal moves.
 
     The random drone is a floor for every planner: its success rate and steps are what a policy
@@ -81,7 +83,7 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
     try:
         sc = make_scenario(scenario, connectivity=int(connectivity))
         env = parallel_env(scenario=sc, n_responders=n_responders, sensor_range=sensor_range,
-                           render_mode="ansi")
+                           detection_prob=detection_prob, render_mode="ansi")
     except (ValueError, MapError) as exc:
         raise click.ClickException(str(exc)) from None
     show = episodes == 1 if show is None else show

@@ -25,6 +25,7 @@ from evaluation.play.protocol import Move, Refused, check_id
 from evaluation.store import ResultsStore
 from evaluation.tasks import config_policy, episode_options
 from planners.beliefs.base import DroneObservation
+from planners.drone_policy import EpisodeSetup
 from responders import DEFAULT_MODEL
 
 ROLES = ("responder", "drone")
@@ -69,8 +70,8 @@ class PlaySettings:
     experiment: str = "play"
     step_time_limit_s: float = 30.0
     drone_intent: bool = True
-    sensor_range: int = 0
-    detection_prob: float = 1.0
+    sensor_range: int = EpisodeSetup.sensor_range
+    detection_prob: float = EpisodeSetup.detection_prob
     max_steps: int | None = None
 
     def __post_init__(self) -> None:
