@@ -22,7 +22,13 @@ from airsar_marl.graphs import (
     square_grid,
 )
 from airsar_marl.maps import MapError, load_map, parse_ascii, parse_movingai
-from airsar_marl.presets import PRESETS, choose_targets, make_scenario, scenario_from_graph
+from airsar_marl.presets import (
+    PRESETS,
+    choose_targets,
+    make_scenario,
+    resolve_scenario,
+    scenario_from_graph,
+)
 from airsar_marl.scenario import Scenario, ScenarioWarning
 from airsar_marl.tables import GraphTables, bfs_distances
 
@@ -53,6 +59,7 @@ __all__ = [
     "parse_movingai",
     "prepare_graph",
     "random_rooms_grid",
+    "resolve_scenario",
     "responder_name",
     "scenario_from_graph",
     "square_grid",

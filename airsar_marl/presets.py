@@ -8,9 +8,11 @@ which it used.
 
 from __future__ import annotations
 
+import difflib
 import itertools
 import os
 from collections.abc import Callable, Hashable, Sequence
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
@@ -204,6 +206,29 @@ def scenario_from_graph(
                     targets=tuple(targets), max_steps=max_steps, name=name, **fields)
 
 
+def resolve_scenario(spec: str | os.PathLike, base_dir: str | os.PathLike | None = None
+                     ) -> tuple[str, str]:
+    """What a scenario name means: ``("preset", name)``, or ``("map", path)`` for a map file
+    (relative to ``base_dir`` when given). Every command and experiment file asks here, so a
+    name that is neither gets one message: the presets, the closest one, and where no map file
+    was found."""
+    text = os.fspath(spec)
+    if text in PRESETS:
+        return "preset", text
+    path = Path(text) if base_dir is None or os.path.isabs(text) else Path(base_dir) / text
+    if path.is_file():
+        return "map", str(path.resolve() if base_dir is not None else path)
+    raise ValueError(unknown_scenario(text, path))
+
+
+def unknown_scenario(text: str, path: str | os.PathLike | None = None) -> str:
+    """The message for a scenario name that is neither a preset nor a map file."""
+    close = difflib.get_close_matches(text, list(PRESETS), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    where = f" and no map file at {os.fspath(path)!r}" if path is not None else ""
+    return f"unknown scenario {text!r}{hint}: not a preset ({', '.join(PRESETS)}){where}"
+
+
 def make_scenario(spec: str | os.PathLike | Scenario | nx.Graph = "small",
                   **kwargs: object) -> Scenario:
     """A scenario from a preset name, a map file path, a networkx graph, or a Scenario.
@@ -217,15 +242,13 @@ def make_scenario(spec: str | os.PathLike | Scenario | nx.Graph = "small",
         return spec
     if isinstance(spec, nx.Graph):
         return scenario_from_graph(spec, **kwargs)
-    if isinstance(spec, str) and spec in PRESETS:
+    kind, name = resolve_scenario(spec)
+    if kind == "preset":
         try:
-            return PRESETS[spec](**kwargs)
+            return PRESETS[name](**kwargs)
         except TypeError as exc:
-            raise ValueError(f"preset {spec!r}: {exc}") from None
-    path = os.fspath(spec)
-    if not os.path.exists(path) and os.sep not in path and "." not in path:
-        raise ValueError(f"unknown scenario {spec!r}: not a preset ({', '.join(PRESETS)}) and "
-                         "not a map file")
+            raise ValueError(f"preset {name!r}: {exc}") from None
+    path = name
     connectivity = int(kwargs.pop("connectivity", 4))  # type: ignore[call-overload]
     graph = load_map(path, connectivity=connectivity)
     kwargs.setdefault("name", os.path.splitext(os.path.basename(path))[0])

@@ -38,7 +38,8 @@ from pydantic import ConfigDict, Field, ValidationError
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 import responders
-from airsar_marl import PRESETS, Scenario, ScenarioWarning, make_scenario
+from airsar_marl import PRESETS, Scenario, ScenarioWarning, make_scenario, resolve_scenario
+from airsar_marl.presets import unknown_scenario
 from evaluation.episode import episode_seed
 from planners.drone_policy import EpisodeSetup
 from planners.policies.registry import make_policy
@@ -291,26 +292,30 @@ def _read_model_files(data: Mapping[str, Any], base_dir: Path, problems: list[st
     return out
 
 
+def scenario_entry(name: str, **options: Any) -> dict[str, Any]:
+    """The experiment entry of a scenario named on the command line (a preset or a map file,
+    resolved as every command resolves it) with its options, e.g. ``connectivity``."""
+    kind, resolved = resolve_scenario(name)
+    return {kind: resolved, **options}
+
+
 def resolve_scenario_entry(entry: str | Mapping[str, Any], base_dir: Path) -> dict[str, Any]:
     """A scenario entry as ``{"preset": name, ...options}`` or ``{"map": absolute path,
     ...options}``; raises ValueError for an unknown preset or a missing map file."""
     if isinstance(entry, str):
-        entry = {"preset": entry} if entry in PRESETS or not (
-            entry.endswith(".map") or os.sep in entry) else {"map": entry}
+        kind, name = resolve_scenario(entry, base_dir)
+        return {kind: name}
     spec = dict(entry)
     if ("preset" in spec) == ("map" in spec):
         raise ValueError("give exactly one of 'preset' or 'map'")
     if "preset" in spec:
         if spec["preset"] not in PRESETS:
-            raise ValueError(f"unknown preset {spec['preset']!r}; allowed: "
-                             f"{', '.join(PRESETS)}")
+            raise ValueError(unknown_scenario(str(spec["preset"])))
     else:
-        path = Path(spec["map"])
-        if not path.is_absolute():
-            path = (base_dir / path).resolve()
+        path = base_dir / spec["map"]
         if not path.is_file():
-            raise ValueError(f"map file {str(path)!r} does not exist")
-        spec["map"] = str(path)
+            raise ValueError(f"map file {str(path.resolve())!r} does not exist")
+        spec["map"] = str(path.resolve())
     return spec
 
 

@@ -10,7 +10,6 @@ import sys
 import click
 import pandas as pd
 
-from airsar_marl import PRESETS
 from evaluation.cli.options import (
     backend_options,
     connectivity_option,
@@ -26,7 +25,7 @@ from evaluation.cli.options import (
     sensor_options,
     store_option,
 )
-from evaluation.experiment import SHIPPED, Experiment, ExperimentError
+from evaluation.experiment import SHIPPED, Experiment, ExperimentError, scenario_entry
 from evaluation.store import ResultsStore
 from evaluation.summary import run_summary, summarise
 
@@ -61,12 +60,11 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
     (--backend ray); with --out they are stored (and resumed) like a sweep's. Exits with
     status 1 when an episode ended in error."""
     policy = policy_entry(planner)
-    kind = "preset" if scenario in PRESETS else "map"
     try:
         true_spec = model_spec(responder)
         experiment = Experiment.from_dict({
             "name": out_name or "run", "seed": seed, "trials": episodes,
-            "scenarios": [{kind: scenario, "connectivity": int(connectivity)}],
+            "scenarios": [scenario_entry(scenario, connectivity=int(connectivity))],
             "responders": [[true_spec] * n_responders],
             "assumed": [True if assumed is None else model_spec(assumed)],
             "policies": [policy], "sensor_range": sensor_range,

@@ -20,7 +20,7 @@ import airsar_marl
 from airsar_marl import DRONE, WorldState, responder_name
 from airsar_marl.graphs import layout_positions
 from evaluation.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
-from evaluation.experiment import Experiment, config_hash, load_scenario
+from evaluation.experiment import Experiment, config_hash, load_scenario, scenario_entry
 from evaluation.play.protocol import Move, Refused, check_id
 from evaluation.store import ResultsStore
 from evaluation.tasks import config_policy, episode_options
@@ -91,10 +91,9 @@ class PlaySettings:
     def base_config(self) -> dict[str, Any]:
         """The episodes' configuration without the participant, validated as an experiment's
         (every model compiled, the drone's policy reset on the scenario)."""
-        kind = "preset" if self.scenario in airsar_marl.PRESETS else "map"
         experiment = Experiment.from_dict({
             "name": self.experiment, "seed": self.seed, "trials": 1,
-            "scenarios": [{kind: self.scenario, "connectivity": self.connectivity}],
+            "scenarios": [scenario_entry(self.scenario, connectivity=self.connectivity)],
             "responders": [[self.responder] * self.n_responders],
             "assumed": [True if self.assumed is None else self.assumed],
             # a drone the person flies has no policy; the placeholder only passes validation

@@ -132,7 +132,8 @@ def test_sweep_end_to_end(tmp_path):
     bad.write_text("name: cli\nscenarios: [smal]\nresponders: [goal_seeker]\n"
                    "policies: [sweep]\n")
     failed = CliRunner().invoke(main, ["sweep", str(bad), "--out", str(out)])
-    assert failed.exit_code == 1 and "unknown preset 'smal'" in failed.output
+    assert failed.exit_code == 1
+    assert "unknown scenario 'smal' (did you mean 'small'?)" in failed.output
 
 
 @pytest.mark.slow
@@ -280,3 +281,18 @@ def test_run_records_what_recommended_played(tmp_path):
     assert summary["label"] == "recommended → lookahead depth=1"
     frame = ResultsStore(out).frame()
     assert [json.loads(p) for p in frame["played"]] == [{"name": "lookahead", "depth": 1}] * 2
+
+
+def test_one_message_for_an_unknown_scenario_everywhere(tmp_path):
+    from airsar_marl.presets import unknown_scenario
+
+    said = unknown_scenario("smal")  # the presets and the closest one, before the path
+    experiment = tmp_path / "x.yaml"
+    experiment.write_text("name: x\nscenarios: [smal]\nresponders: [goal_seeker]\n"
+                          "policies: [sweep]\n")
+    for args in (["run", "--scenario", "smal"], ["env", "demo", "--scenario", "smal"],
+                 ["solve", "smal"], ["play", "--scenario", "smal", "--no-browser"],
+                 ["sweep", str(experiment), "--out", str(tmp_path / "x.sqlite")]):
+        result = CliRunner().invoke(main, args)
+        assert result.exit_code == 1 and said in result.output, (args, result.output)
+        assert "did you mean 'small'?" in result.output and "Traceback" not in result.output

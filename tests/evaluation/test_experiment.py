@@ -39,7 +39,8 @@ def problems(**changes) -> list[str]:
     ({"trials": 0}, "trials = 0: Input should be greater than or equal to 1"),
     ({"colour": "red"}, "colour: unknown key"),
     ({"policies": None}, "policies: required key is missing"),
-    ({"scenarios": ["smal"]}, "scenarios[0] = 'smal': unknown preset 'smal'"),
+    ({"scenarios": ["smal"]},
+     "scenarios[0] = 'smal': unknown scenario 'smal' (did you mean 'small'?)"),
     ({"scenarios": [{"map": "nowhere.map"}]}, "does not exist"),
     ({"scenarios": [{"preset": "small", "map": "x.map"}]}, "exactly one of 'preset' or 'map'"),
     ({"responders": ["goal_seekr"]}, "responders[0] = 'goal_seekr': unknown responder model"),
@@ -66,7 +67,7 @@ def test_all_problems_are_reported_at_once():
                      policies=[{"name": "pomcp", "simulations": 10, "explorationn": "chES"}])
     assert len(found) == 4, found
     assert found[0].startswith("trials = -2")
-    assert found[1].startswith("scenarios[0] = 'smal': unknown preset")
+    assert found[1].startswith("scenarios[0] = 'smal': unknown scenario")
     assert found[2].startswith("responders[0] = 'flyer': unknown responder model")
     assert found[3].startswith("policies[0] = ") and "no parameter 'explorationn'" in found[3]
     found = problems(scenarios=["smal"], responders=["flyer"], policies=["nope"])
