@@ -28,6 +28,8 @@ class EpisodeResult:
             previous step's observation and its decision.
         played: the policy entry that decided the moves when the policy delegated them
             (``recommended``: the configuration it chose); None otherwise.
+        replay: what a replay needs beyond the seed (POMCP with a time budget: each
+            decision's simulation count); None when the seed replays the episode.
     """
 
     seed: int
@@ -38,6 +40,7 @@ class EpisodeResult:
     trajectory: tuple[tuple[int, ...], ...]
     step_ms: tuple[float, ...]
     played: dict | None = None
+    replay: dict | None = None
 
     @property
     def plan_ms_per_step(self) -> float:
@@ -170,7 +173,8 @@ class Episode:
     def result(self) -> EpisodeResult:
         return EpisodeResult(self.seed, self.success, self.env.steps, self.robs, self.reward,
                              tuple(self.trajectory), tuple(self.step_ms),
-                             None if self.policy is None else self.policy.played)
+                             None if self.policy is None else self.policy.played,
+                             None if self.policy is None else self.policy.replay_record())
 
 
 def run_episode(scenario: Scenario, policy: DronePolicy | None,

@@ -108,13 +108,16 @@ SHIPPED = tuple(sorted(p.name.removesuffix(".yaml") for p in _SHIPPED_DIR.iterdi
 
 @dataclass(frozen=True)
 class EpisodeTask:
-    """One episode to run: its key, seed and fully resolved configuration."""
+    """One episode to run: its key, seed and fully resolved configuration; to run a stored
+    episode again, also what its seed does not give (``replay``: what the clock decided, as
+    the store kept it)."""
 
     experiment: str
     config_hash: str
     trial: int
     seed: int
     config: dict[str, Any]
+    replay: dict[str, Any] | None = None
 
 
 def config_hash(config: Mapping[str, Any]) -> str:

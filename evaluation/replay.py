@@ -40,22 +40,30 @@ def belief_heatmap(policy: DronePolicy | None, n_nodes: int) -> np.ndarray | Non
 
 
 def find_task(store: ResultsStore, key: str) -> tuple[EpisodeTask, list[list[int]]]:
-    """The stored episode named ``EXPERIMENT:CONFIG_HASH:TRIAL`` or ``CONFIG_HASH:TRIAL``
-    (finished, or abandoned by the person playing it), and its stored trajectory."""
+    """The stored episode named ``ID:TRIAL`` or ``EXPERIMENT:ID:TRIAL`` (finished, or
+    abandoned by the person playing it), and its stored trajectory. ``ID`` is the
+    configuration's hash or its start (the ``id`` column of ``run``, ``sweep`` and reports),
+    as long as one configuration has it."""
     parts = key.split(":")
-    if len(parts) not in (2, 3) or not parts[-1].isdigit():
-        raise ValueError(f"episode key {key!r}: use CONFIG_HASH:TRIAL or "
-                         "EXPERIMENT:CONFIG_HASH:TRIAL")
+    if len(parts) not in (2, 3) or not parts[-1].isdigit() or not parts[-2]:
+        raise ValueError(f"episode key {key!r}: use ID:TRIAL or EXPERIMENT:ID:TRIAL (ID: the "
+                         "id column of run, sweep and report, or a config hash)")
     frame = store.frame(parts[0] if len(parts) == 3 else None, statuses=("ok", "abandoned"))
-    rows = frame[(frame["config_hash"] == parts[-2]) & (frame["trial"] == int(parts[-1]))]
+    rows = frame[frame["config_hash"].str.startswith(parts[-2]) &
+                 (frame["trial"] == int(parts[-1]))]
     if rows.empty:
         raise ValueError(f"no stored episode {key!r} (finished or abandoned) in {store.path}")
+    if rows["config_hash"].nunique() > 1:
+        raise ValueError(f"id {parts[-2]!r} starts several configurations' hashes "
+                         f"({', '.join(sorted(rows['config_hash'].unique()))}); give more of it")
     if len(rows) > 1:
         raise ValueError(f"episode {key!r} is in several experiments "
                          f"({', '.join(rows['experiment'])}); prefix the experiment name")
     row = rows.iloc[0]
+    replay = row.get("replay")
     task = EpisodeTask(row["experiment"], row["config_hash"], int(row["trial"]),
-                       int(row["seed"]), json.loads(row["config"]))
+                       int(row["seed"]), json.loads(row["config"]),
+                       json.loads(replay) if isinstance(replay, str) else None)
     return task, json.loads(row["trajectory"])
 
 
@@ -143,6 +151,10 @@ def replay_frames(task: EpisodeTask, stored: list[list[int]] | None = None) -> l
     finally:
         drawer.close()
     if stored is not None and [list(s) for s in result.trajectory] != stored:
+        if task.replay is None and result.replay is not None:
+            raise RuntimeError("the replay differs from the stored episode: the clock decided "
+                               "parts of it (a time budget) and the store holds no record of "
+                               "them (it was written before such records were kept)")
         raise RuntimeError("the replay differs from the stored episode: the library version "
                            "or the configuration's meaning has changed since it was stored")
     return frames

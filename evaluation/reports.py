@@ -343,10 +343,10 @@ def robustness_matrix(rows: pd.DataFrame, scenario: str, policy: str,
 
 def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
     """One row per configuration (scenario, policy, true and assumed models): a short
-    ``label``, episodes, success rate with its Wilson interval, mean steps with a 95% interval,
-    and the full policy configuration."""
+    ``label``, its ``id`` (which ``replay ID:TRIAL`` takes), episodes, success rate with its
+    Wilson interval, mean steps with a 95% interval, and the full policy configuration."""
     frame = with_policy_columns(frame)
-    keys = ["scenario", "policy", "responder", "assumed"]
+    keys = ["scenario", "policy", "responder", "assumed", "id"]
     stats = frame.groupby(keys).agg(
         policy_label=("policy_label", "first"), episodes=("success", "size"),
         successes=("success", "sum"), steps=("steps", "mean"),

@@ -43,7 +43,8 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
                    total_reward=result.total_reward, plan_ms_per_step=result.plan_ms_per_step,
                    sims_per_s=(sims / result.plan_ms_per_step * 1000
                                if sims and result.plan_ms_per_step > 0 else None),
-                   trajectory=[list(s) for s in result.trajectory], played=result.played)
+                   trajectory=[list(s) for s in result.trajectory], played=result.played,
+                   replay=result.replay)
     except Exception:
         row.update(status="error", error=traceback.format_exc())
     return row

@@ -44,6 +44,7 @@ CREATE TABLE IF NOT EXISTS episodes (
     trajectory TEXT,
     human TEXT,
     played TEXT,
+    replay TEXT,
     error TEXT,
     attempts INTEGER NOT NULL,
     finished_at REAL NOT NULL,
@@ -70,7 +71,7 @@ class ResultsStore:
             self._db.execute("PRAGMA synchronous=NORMAL")
             self._db.execute(SCHEMA)
             columns = {row[1] for row in self._db.execute("PRAGMA table_info(episodes)")}
-            for column in ("human", "played"):  # a store written before these were kept
+            for column in ("human", "played", "replay"):  # stores from before they were kept
                 if column not in columns:
                     self._db.execute(f"ALTER TABLE episodes ADD COLUMN {column} TEXT")
         except sqlite3.DatabaseError as exc:
@@ -121,7 +122,7 @@ class ResultsStore:
     def _insert(self, row: Mapping[str, Any], replace: bool) -> None:
         if row["status"] not in STATUSES:
             raise ValueError(f"row status {row['status']!r}: use one of {', '.join(STATUSES)}")
-        human, played = row.get("human"), row.get("played")
+        human, played, replay = row.get("human"), row.get("played"), row.get("replay")
         values = {
             "experiment": row["experiment"], "config_hash": row["config_hash"],
             "trial": int(row["trial"]), "status": row["status"],
@@ -129,6 +130,7 @@ class ResultsStore:
             "version": row["version"], "trajectory": json.dumps(row.get("trajectory")),
             "human": None if human is None else json.dumps(human),
             "played": None if played is None else json.dumps(played, sort_keys=True),
+            "replay": None if replay is None else json.dumps(replay),
             "error": row.get("error"), "attempts": int(row.get("attempts", 1)),
             "finished_at": time.time(),
             **{m: row.get(m) for m in METRICS},
@@ -167,6 +169,7 @@ class ResultsStore:
                               for c in configs]
         frame["assumed"] = ["+".join(model_label(m) for m in c["assumed"]) for c in configs]
         frame["n_responders"] = [len(c["responders"]) for c in configs]
+        frame["id"] = [short_id(h) for h in frame["config_hash"]]
         for field in PLAY_FIELDS:
             frame[field] = [c.get("play", {}).get(field) for c in configs]
         frame["success"] = frame["success"].astype("boolean")
@@ -192,6 +195,15 @@ class ResultsStore:
         rows = self._db.execute("SELECT status, COUNT(*) FROM episodes WHERE experiment = ? "
                                 "GROUP BY status", (experiment,))
         return {status: int(n) for status, n in rows}
+
+
+#: how many characters of a configuration's hash name it in tables (``replay ID:TRIAL``)
+ID_LENGTH = 8
+
+
+def short_id(config_hash: str) -> str:
+    """A configuration's short id: the start of its hash, which ``replay`` takes."""
+    return config_hash[:ID_LENGTH]
 
 
 def scenario_label(spec: Mapping[str, Any]) -> str:

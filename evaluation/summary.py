@@ -13,8 +13,8 @@ import pandas as pd
 from evaluation.reports import entry_label
 from evaluation.statistics import mean_interval, wilson
 
-#: what identifies a configuration in a summary
-KEYS = ["scenario", "policy", "responder", "assumed", "n_responders"]
+#: what identifies a configuration in a summary (``id``: its short id, which ``replay`` takes)
+KEYS = ["id", "scenario", "policy", "responder", "assumed", "n_responders"]
 COLUMNS = [*KEYS, "episodes", "errors", "success_rate", "mean_steps", "steps_sem",
            "robs_total", "plan_ms_per_step"]
 
@@ -64,7 +64,8 @@ def run_summary(every: pd.DataFrame, config: Mapping[str, Any], seed: int) -> di
     mean, error, _ = mean_interval(frame["steps"])
     successes = int(frame["success"].sum())
     return {
-        "scenario": frame["scenario"].iloc[0], "policy": policy["name"], "planner": planner,
+        "id": frame["id"].iloc[0], "scenario": frame["scenario"].iloc[0],
+        "policy": policy["name"], "planner": planner,
         "label": run_label(policy, played), "responder": config["responders"][0],
         "assumed": config["assumed"][0], "responders": len(config["responders"]),
         "episodes": n, "errors": int((every["status"] == "error").sum()), "seed": seed,

@@ -62,6 +62,8 @@ def play_task(task: EpisodeTask,
     config = task.config
     scenario = load_scenario(config["scenario"])
     policy = config_policy(config)
+    if policy is not None:
+        policy.replay_with(task.replay)
     humans = human_agents(config["responders"], policy)
     human_actions = None
     if humans:

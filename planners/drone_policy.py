@@ -167,6 +167,18 @@ class DronePolicy(ABC):
         evaluation stores it with the episode."""
         return None
 
+    def replay_record(self) -> dict[str, Any] | None:
+        """What a replay of this episode needs beyond its seed: whatever the clock decided
+        (POMCP with a time budget: each decision's simulation count); None when the seed alone
+        replays it. The evaluation stores it with the episode."""
+        return None
+
+    def replay_with(self, record: dict[str, Any] | None) -> None:
+        """Decide the next episode as the one ``record`` (a :meth:`replay_record`) came from;
+        call before ``reset``."""
+        if record:
+            raise ValueError(f"policy {self.name!r} keeps no replay record, got {record!r}")
+
     def step_toward(self, here: int, node: int) -> int:
         """The first action of a shortest path from node index ``here`` to node index
         ``node`` (the first such action in action order; 0, stay, once there)."""
@@ -186,6 +198,7 @@ class DelegatingPolicy(DronePolicy):
         super().__init__()
         self.chosen: DronePolicy | None = None
         self._chosen_entry: dict[str, Any] | None = None
+        self._replay: dict[str, Any] | None = None
 
     @abstractmethod
     def _delegate(self, setup: EpisodeSetup) -> tuple[dict[str, Any], DronePolicy]:
@@ -193,6 +206,8 @@ class DelegatingPolicy(DronePolicy):
 
     def _make_belief(self, setup: EpisodeSetup) -> Belief | None:
         self._chosen_entry, self.chosen = self._delegate(setup)
+        self.chosen.replay_with(self._replay)
+        self._replay = None
         self.chosen.reset(setup)
         return self.chosen.belief
 
@@ -207,3 +222,9 @@ class DelegatingPolicy(DronePolicy):
     @property
     def played(self) -> dict[str, Any] | None:
         return None if self._chosen_entry is None else dict(self._chosen_entry)
+
+    def replay_record(self) -> dict[str, Any] | None:
+        return None if self.chosen is None else self.chosen.replay_record()
+
+    def replay_with(self, record: dict[str, Any] | None) -> None:
+        self._replay = record  # handed to the policy the next reset chooses

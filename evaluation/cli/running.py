@@ -96,8 +96,9 @@ def _print_run_table(summary: dict) -> None:
 
     lo, hi = summary["success_ci95"]
     table = pd.DataFrame([{
-        "scenario": summary["scenario"], "policy": summary["label"],
-        "responder": model_label(summary["responder"]), "episodes": summary["episodes"],
+        "id": summary["id"], "scenario": summary["scenario"], "policy": summary["label"],
+        "responder": model_label(summary["responder"]),
+        "assumed": model_label(summary["assumed"]), "episodes": summary["episodes"],
         "errors": summary["errors"], "success": summary["success_rate"],
         "95% CI": f"{lo:.2f}-{hi:.2f}", "steps": summary["mean_steps"],
         "± sem": summary["steps_sem"], "RObs": summary["robs_total"],

@@ -351,7 +351,8 @@ class PlayedEpisode:
                        success=result.success if finished else None, steps=result.steps,
                        robs=result.robs, total_reward=result.total_reward,
                        plan_ms_per_step=result.plan_ms_per_step if result.step_ms else None,
-                       trajectory=[list(s) for s in result.trajectory], played=result.played)
+                       trajectory=[list(s) for s in result.trajectory], played=result.played,
+                       replay=result.replay)
         return row
 
     def _save(self) -> None:

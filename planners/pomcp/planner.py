@@ -167,6 +167,9 @@ class POMCPPlanner(DronePolicy):
         self.config = POMCPConfig(**values)
         self._trees: tuple[_Tree, _Tree] | None = None
         self._tree_shape: tuple | None = None
+        self._counts: list[int] = []  # this episode's simulations per decision
+        self._schedule: list[int] | None = None  # a replayed episode's, decision by decision
+        self._next_schedule: list[int] | None = None
 
     @property
     def tree(self) -> _Tree:
@@ -179,6 +182,24 @@ class POMCPPlanner(DronePolicy):
     def tree_nbytes(self) -> int:
         """Bytes held by the planner's trees (it keeps two: the one searched and a spare)."""
         return 0 if self._trees is None else sum(tree.nbytes() for tree in self._trees)
+
+    def replay_record(self) -> dict[str, Any] | None:
+        """With a time budget, the simulations each decision ran (the clock decided them);
+        None otherwise (the seed replays the episode)."""
+        if self.config.time_budget_ms is None:
+            return None
+        return {"simulations": list(self._counts)}
+
+    def replay_with(self, record: dict[str, Any] | None) -> None:
+        if record is None:
+            return
+        counts = record.get("simulations") if isinstance(record, dict) else None
+        if self.config.time_budget_ms is None or set(record) != {"simulations"} or \
+                not isinstance(counts, list) or \
+                not all(isinstance(n, int) and n >= 0 for n in counts):
+            raise ValueError(f"POMCP replays a time-budgeted episode from "
+                             f"{{'simulations': [count per decision]}}, got {record!r}")
+        self._next_schedule = counts
 
     def _adjust(self, setup: EpisodeSetup) -> EpisodeSetup:
         models = self.config.assumed_models
@@ -195,6 +216,8 @@ class POMCPPlanner(DronePolicy):
                            detection_prob=setup.detection_prob, **self.config.belief_params)
 
     def _start(self, setup: EpisodeSetup) -> None:
+        self._counts = []
+        self._schedule, self._next_schedule = self._next_schedule, None
         tb = setup.scenario.tables
         if len(setup.scenario.targets) > 64:
             raise ValueError(f"POMCP handles at most 64 candidate targets, scenario "
@@ -289,10 +312,11 @@ class POMCPPlanner(DronePolicy):
         rollout = ROLLOUTS[cfg.rollout]
         bonus = cfg.responder_reward if cfg.exploration == "rrES" else 0.0
         depth, discount, rewards = self._objective()
+        budget = self._simulation_budget()
         done = 0
         tree.counters[3] = 0
         while True:
-            todo = cfg.simulations - done if cfg.time_budget_ms is None else 32
+            todo = budget - done if budget is not None else 32
             status = sk.search(
                 todo, obs.drone, np.uint64(visited), targets, codes, done, *tree.arrays(),
                 tree.counters, depth, discount, cfg.ucb_c, rollout,
@@ -314,9 +338,10 @@ class POMCPPlanner(DronePolicy):
             if status == 2:
                 tree.grow_pool()
                 continue
-            if cfg.time_budget_ms is None or \
+            if budget is not None or \
                     (time.perf_counter() - start) * 1000 >= cfg.time_budget_ms:
                 break
+        self._counts.append(done)
         action = self._best_action(tree, obs.drone)
         first = int(tree.h_first_q[0])
         n_actions = tree.n_actions
@@ -329,6 +354,16 @@ class POMCPPlanner(DronePolicy):
             "ms": (time.perf_counter() - start) * 1000,
         }
         return action
+
+    def _simulation_budget(self) -> int | None:
+        """This decision's simulation count: the configured one, a replayed episode's, or
+        None when the clock decides (in batches of 32 until the time budget has passed)."""
+        if self._schedule is None:
+            return self.config.simulations if self.config.time_budget_ms is None else None
+        if self.step >= len(self._schedule):
+            raise ValueError(f"the replay record holds {len(self._schedule)} decisions; the "
+                             f"episode asks for decision {self.step + 1}")
+        return self._schedule[self.step]
 
     def _objective(self) -> tuple[int, float, tuple[float, float, float]]:
         """This decision's simulation depth, discount and (step, find, fail) rewards."""
