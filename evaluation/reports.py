@@ -3,8 +3,12 @@
 the matched drone and its worst case, the information use of each configuration (how much of
 the sweep-to-oracle gap it closes), and plots.
 
-Every figure is computed from the stored episodes; intervals are 95%: Wilson for success rates,
-1.96 standard errors for mean steps.
+Every figure is computed from the stored episodes, per true and assumed model (nothing is
+pooled across them); each configuration has one short label everywhere, which
+``configurations.csv`` maps to its full configuration. Intervals are 95%: Wilson for success
+rates, Student's t for mean steps, a paired percentile bootstrap for differences (so a
+difference of success rates stays in [-1, 1]). Sections without content are left out, and the
+report says which and why.
 """
 
 from __future__ import annotations
@@ -23,7 +27,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from evaluation.statistics import Z95, mean_interval, sem, wilson
+from evaluation.statistics import bootstrap_interval, mean_interval, wilson
+from planners.policies.registry import POLICIES
 from planners.pomcp import ENTROPY_STRATEGIES, POMCPConfig
 
 
@@ -35,7 +40,7 @@ def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for text in out["config"]:
         policy = json.loads(text)["policy"]
-        row: dict[str, Any] = {"policy_name": policy["name"]}
+        row: dict[str, Any] = {"policy_name": policy["name"], **_policy_flags(policy["name"])}
         if policy["name"] == "pomcp":
             cfg = _pomcp_config(policy)
             row.update(simulations=cfg.simulations, exploration=cfg.exploration,
@@ -51,6 +56,17 @@ def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
     out = pd.concat([out, extra], axis=1)
     out["policy_label"] = policy_labels(out)
     return out
+
+
+def _policy_flags(name: str) -> dict[str, bool]:
+    """Whether a policy is privileged (told what a real drone is not) and whether it reads its
+    assumed models; a person flying the drone is neither."""
+    try:
+        cls = POLICIES.get_class(name)
+    except ValueError:
+        return {"privileged": False, "uses_assumed_models": False}
+    return {"privileged": bool(cls.privileged),
+            "uses_assumed_models": bool(cls.uses_assumed_models)}
 
 
 def _pomcp_config(policy: Mapping[str, Any]) -> POMCPConfig:
@@ -109,22 +125,30 @@ def _compact(value: Any) -> str:
 
 
 def table1(frame: pd.DataFrame) -> pd.DataFrame:
-    """The paper's Table 1 layout: per scenario the rows Success, Steps, RObs and Episodes
-    (columns ``scenario`` and ``metric``), one column per drone policy (labelled by
+    """The paper's Table 1 layout: per scenario and pair of true and assumed models the rows
+    Success, Steps (mean), RObs (total) and Episodes (columns ``scenario``, ``responder``,
+    ``assumed`` and ``metric``), one column per drone policy (labelled by
     :func:`policy_labels`), POMCP by budget then in the paper's strategy order, baselines
-    last. Episodes of every responder and assumed model in ``frame`` are pooled."""
+    last. A policy that assumes nothing (the sweep, the oracle) plays the same episodes under
+    every assumed model, and shows in each."""
     frame = with_policy_columns(frame)
     order = _column_order_of(frame)
     labels = sorted(order, key=order.get)
     rows = []
-    for scenario, part in frame.groupby("scenario", sort=True):
-        columns = {label: _table1_column(group)
-                   for label, group in part.groupby("policy_label")}
-        for metric in ("Success", "Steps", "RObs", "Episodes"):
-            rows.append({"scenario": scenario, "metric": metric,
-                         **{label: columns[label][metric] if label in columns else None
-                            for label in labels}})
-    return pd.DataFrame(rows, columns=["scenario", "metric", *labels], dtype=object)
+    for (scenario, true), part in frame.groupby(["scenario", "responder"], sort=True):
+        assuming = part[part["uses_assumed_models"]]
+        models = sorted(assuming["assumed"].unique()) or sorted(part["assumed"].unique())
+        for assumed in models:
+            chosen = part[(part["assumed"] == assumed) | ~part["uses_assumed_models"]]
+            columns = {label: _table1_column(group)
+                       for label, group in chosen.groupby("policy_label")}
+            for metric in TABLE1_METRICS:
+                rows.append({"scenario": scenario, "responder": true, "assumed": assumed,
+                             "metric": metric,
+                             **{label: columns[label][metric] if label in columns else None
+                                for label in labels}})
+    return pd.DataFrame(rows, columns=["scenario", "responder", "assumed", "metric", *labels],
+                        dtype=object)
 
 
 def _column_order_of(frame: pd.DataFrame) -> dict[str, tuple]:
@@ -139,64 +163,91 @@ def _column_order_of(frame: pd.DataFrame) -> dict[str, tuple]:
     return keys
 
 
+#: Table 1's rows per scenario and models, with their units
+TABLE1_METRICS = ("Success", "Steps (mean)", "RObs (total)", "Episodes")
+
+
 def _table1_column(group: pd.DataFrame) -> dict[str, float | int]:
-    return {"Success": float(group["success"].mean()), "Steps": float(group["steps"].mean()),
-            "RObs": int(group["robs"].sum()), "Episodes": len(group)}
+    group = group.drop_duplicates("seed")  # a policy that assumes nothing shows once per seed
+    return {"Success": float(group["success"].mean()),
+            "Steps (mean)": float(group["steps"].mean()),
+            "RObs (total)": int(group["robs"].sum()), "Episodes": len(group)}
 
 
 TABLE2_COLUMNS = ["Scenario", "Approx", "Belief", "Rollout Pol", "Rollout Act",
-                  "Expl Strategy", "H", "Sims", "steps", "time", "reward", "reward/time",
-                  "episodes", "responder", "assumed", "policy"]
+                  "Expl Strategy", "H", "Budget", "Sims (mean)", "steps (total)",
+                  "time (s, total)", "reward (total)", "reward/time (1/s)", "steps (mean)",
+                  "ms per step", "episodes", "responder", "assumed", "policy"]
 
 
 def table2(frame: pd.DataFrame) -> pd.DataFrame:
-    """The paper's Table 2 layout, one row per POMCP configuration (every parameter, the
-    budget included, and per true and assumed model: nothing is pooled), best reward first:
-    Approx (aF), Rollout Pol, Rollout Act, Expl Strategy, H, Sims, steps (summed), time
-    (planning seconds, summed), reward (summed), reward/time."""
+    """The paper's Table 2 layout, one row per POMCP configuration and pair of models (nothing
+    is pooled), best reward first. The paper's totals over the episodes (steps, planning
+    seconds, reward, reward per planning second) stand beside the means that compare with
+    Table 1 and ``plan_ms_per_step`` (steps per episode, ms per step); ``Budget`` is the
+    simulation count or the time budget, and ``Sims (mean)`` what a step ran on average (the
+    store's replay records give it for a time budget)."""
     frame = with_policy_columns(frame)
     pomcp = frame[frame["policy_name"] == "pomcp"].copy()
     if pomcp.empty:
         return pd.DataFrame(columns=TABLE2_COLUMNS)
     pomcp["seconds"] = pomcp["plan_ms_per_step"] * pomcp["steps"] / 1000
     rows = []
-    for (scenario, true, assumed, policy), group in pomcp.groupby(
-            ["scenario", "responder", "assumed", "policy"]):
+    for (scenario, true, assumed, label), group in pomcp.groupby(
+            ["scenario", "responder", "assumed", "policy_label"]):
         first = group.iloc[0]
         seconds = float(group["seconds"].sum())
         reward = float(group["total_reward"].sum())
+        steps = int(group["steps"].sum())
         spec = json.loads(first["config"])["policy"]
+        budget_ms = spec.get("time_budget_ms")
         rows.append({"Scenario": scenario, "Approx": first["belief"] == "aF",
                      "Belief": first["belief"], "Rollout Pol": first["rollout"],
                      "Rollout Act": first["rollout_action"],
                      "Expl Strategy": first["exploration"], "H": first["entropy"],
-                     "Sims": "-" if spec.get("time_budget_ms") is not None else
-                     int(first["simulations"]),
-                     "steps": int(group["steps"].sum()), "time": round(seconds, 3),
-                     "reward": reward,
-                     "reward/time": round(reward / seconds, 3) if seconds > 0 else np.nan,
+                     "Budget": f"{budget_ms:g} ms" if budget_ms is not None else
+                     f"{int(first['simulations'])} sims",
+                     "Sims (mean)": _mean_simulations(group, int(first["simulations"]),
+                                                      budget_ms),
+                     "steps (total)": steps, "time (s, total)": round(seconds, 3),
+                     "reward (total)": reward,
+                     "reward/time (1/s)": round(reward / seconds, 3) if seconds > 0 else np.nan,
+                     "steps (mean)": steps / len(group),
+                     "ms per step": 1000 * seconds / steps if steps else np.nan,
                      "episodes": len(group), "responder": true, "assumed": assumed,
-                     "policy": policy})
+                     "policy": label})
     return pd.DataFrame(rows, columns=TABLE2_COLUMNS).sort_values(
-        ["reward", "reward/time"], ascending=False, ignore_index=True)
+        ["reward (total)", "reward/time (1/s)"], ascending=False, ignore_index=True)
+
+
+def _mean_simulations(group: pd.DataFrame, simulations: int, budget_ms: float | None
+                      ) -> float:
+    """Simulations per step: the count, or under a time budget the recorded ones."""
+    if budget_ms is None:
+        return float(simulations)
+    counts = [n for text in group.get("replay", pd.Series(dtype=object)).dropna()
+              for n in json.loads(text).get("simulations", [])]
+    return float(np.mean(counts)) if counts else np.nan
 
 
 def robustness(frame: pd.DataFrame) -> pd.DataFrame:
     """One row per (policy, true responder model, assumed model): episodes, success rate with
-    its Wilson interval, mean steps with a 95% interval."""
+    its Wilson interval, mean steps with a 95% t interval. Policies by their short labels."""
+    frame = with_policy_columns(frame)
     rows = []
-    keys = ["scenario", "policy", "responder", "assumed"]
+    keys = ["scenario", "policy_label", "responder", "assumed"]
     for (scenario, policy, true, assumed), group in frame.groupby(keys):
         n = len(group)
         wins = int(group["success"].sum())
         lo, hi = wilson(wins, n)
         mean, _, half = mean_interval(group["steps"])
-        half = half if n > 1 else np.nan
         rows.append({"scenario": scenario, "policy": policy, "true": true,
                      "assumed": assumed, "episodes": n,
                      "success": wins / n, "success_lo": lo, "success_hi": hi,
                      "steps": mean, "steps_lo": mean - half, "steps_hi": mean + half})
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=["scenario", "policy", "true", "assumed", "episodes",
+                                       "success", "success_lo", "success_hi", "steps",
+                                       "steps_lo", "steps_hi"])
 
 
 def information_use(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0) -> pd.DataFrame:
@@ -208,15 +259,16 @@ def information_use(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0) -
     below 0 worse than the sweep."""
     columns = ["scenario", "policy", "responder", "assumed", "episodes", "information_use",
                "lo", "hi"]
+    frame = with_policy_columns(frame)
     rng = np.random.default_rng(seed)
     rows = []
     for (scenario, true), part in frame.groupby(["scenario", "responder"], sort=True):
-        reference = {name: part[part["policy"] == name].drop_duplicates("seed")
+        reference = {name: part[part["policy_name"] == name].drop_duplicates("seed")
                      .set_index("seed")["steps"].astype(float) for name in ("sweep", "oracle")}
         if reference["sweep"].empty or reference["oracle"].empty:
             continue
-        for (policy, assumed), group in part.groupby(["policy", "assumed"], sort=True):
-            if policy in ("sweep", "oracle"):
+        for (policy, assumed), group in part.groupby(["policy_label", "assumed"], sort=True):
+            if group["policy_name"].iloc[0] == "sweep" or group["privileged"].iloc[0]:
                 continue
             steps = group.drop_duplicates("seed").set_index("seed")["steps"].astype(float)
             common = steps.index.intersection(reference["sweep"].index) \
@@ -239,20 +291,29 @@ def information_use(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0) -
     return pd.DataFrame(rows, columns=columns)
 
 
-def assumption_loss(frame: pd.DataFrame) -> pd.DataFrame:
-    """What a wrong assumption costs: for each (scenario, policy, true model, assumed model),
-    the matched drone's (assumed = true) success minus this one's, and this one's steps minus
-    the matched one's, on the same episodes (paired by seed), each with a 95% interval (1.96
-    standard errors of the paired differences). Positive is a loss."""
+def assumption_loss(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0
+                    ) -> pd.DataFrame:
+    """What a wrong assumption costs: for each (scenario, policy, true model, assumed model)
+    with the assumed model not the true one, the matched drone's (assumed = true) success
+    minus this one's, and this one's steps minus the matched one's, on the same episodes
+    (paired by seed), each with a 95% paired bootstrap interval (seeded). Positive is a loss.
+    Policies that assume nothing (the sweep, the oracle) are left out: no assumption of theirs
+    can be wrong."""
     columns = ["scenario", "policy", "true", "assumed", "episodes", "success_loss",
                "success_loss_lo", "success_loss_hi", "steps_loss", "steps_loss_lo",
                "steps_loss_hi"]
+    frame = with_policy_columns(frame)
+    frame = frame[frame["uses_assumed_models"].astype(bool)]
+    rng = np.random.default_rng(seed)
     rows = []
-    for (scenario, policy, true), part in frame.groupby(["scenario", "policy", "responder"]):
+    for (scenario, policy, true), part in frame.groupby(["scenario", "policy_label",
+                                                        "responder"]):
         matched = part[part["assumed"] == true].drop_duplicates("seed").set_index("seed")
         if matched.empty:
             continue
         for assumed, group in part.groupby("assumed"):
+            if assumed == true:
+                continue
             mine = group.drop_duplicates("seed").set_index("seed")
             common = mine.index.intersection(matched.index)
             if len(common) < 2:
@@ -262,9 +323,9 @@ def assumption_loss(frame: pd.DataFrame) -> pd.DataFrame:
             for name, sign, column in (("success", 1.0, "success"), ("steps", -1.0, "steps")):
                 diff = sign * (matched.loc[common, column].astype(float).to_numpy()
                                - mine.loc[common, column].astype(float).to_numpy())
-                mean, _, half = mean_interval(diff)
-                row.update({f"{name}_loss": mean, f"{name}_loss_lo": mean - half,
-                            f"{name}_loss_hi": mean + half})
+                lo, hi = bootstrap_interval(diff, rng, resamples)
+                row.update({f"{name}_loss": float(diff.mean()), f"{name}_loss_lo": lo,
+                            f"{name}_loss_hi": hi})
             rows.append(row)
     return pd.DataFrame(rows, columns=columns)
 
@@ -291,13 +352,16 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFra
     """How far each configuration is from the best possible drone: for every world in the
     store small enough to solve (scenario, true responders as the drone's assumed models,
     sensor, step limit), the certified optimum of E[steps], and each configuration's mean
-    steps above it with a 95% interval (1.96 standard errors; the optimum is exact, or its
-    bounds are given when the time budget ran out)."""
+    steps above it with a 95% t interval (the optimum is exact, or its bounds are given when
+    the time budget ran out). Privileged baselines (the oracle, told the target) are left
+    out: the optimum is for a drone that is not told it."""
     from evaluation.experiment import load_scenario
     from planners.exact.solver import BeliefSolver, SolverBudgetError, is_solvable
 
     columns = ["scenario", "policy", "responder", "assumed", "episodes", "steps", "optimum",
                "optimum_lower", "optimum_upper", "gap", "gap_lo", "gap_hi"]
+    frame = with_policy_columns(frame)
+    frame = frame[~frame["privileged"].astype(bool)]
     rows = []
     worlds: dict[str, Any] = {}
     for text in frame["config"].unique():
@@ -319,11 +383,10 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFra
         except SolverBudgetError:
             continue
         part = frame[frame["config"].isin(texts)]
-        for (policy, true, assumed), group in part.groupby(["policy", "responder",
+        for (policy, true, assumed), group in part.groupby(["policy_label", "responder",
                                                             "assumed"]):
             steps = group["steps"].astype(float)
             mean, _, half = mean_interval(steps)
-            half = half if len(steps) > 1 else np.nan
             gap = float(mean - best.value)
             rows.append({"scenario": group["scenario"].iloc[0], "policy": policy,
                          "responder": true, "assumed": assumed, "episodes": len(steps),
@@ -350,7 +413,7 @@ def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
     stats = frame.groupby(keys).agg(
         policy_label=("policy_label", "first"), episodes=("success", "size"),
         successes=("success", "sum"), steps=("steps", "mean"),
-        steps_sem=("steps", sem)).reset_index()
+        steps_half95=("steps", lambda x: mean_interval(x)[2])).reset_index()
     order = _column_order_of(frame)
     stats = stats.sort_values(["scenario", "policy_label", "responder", "assumed"],
                               key=lambda c: c.map(order) if c.name == "policy_label" else c,
@@ -361,7 +424,7 @@ def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
                                                      strict=True)]
     stats["success_lo"] = [lo for lo, _ in bounds]
     stats["success_hi"] = [hi for _, hi in bounds]
-    stats["steps_half95"] = Z95 * stats["steps_sem"].fillna(0.0)
+    stats["steps_half95"] = stats["steps_half95"].fillna(0.0)
     label = stats["policy_label"].astype(str)
     if stats["scenario"].nunique() > 1:  # scenario and models are named only where they vary
         label = stats["scenario"].astype(str) + " | " + label
@@ -417,8 +480,10 @@ def plot_robustness(rows: pd.DataFrame, scenario: str, policy: str,
 
 def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
                  optimum: bool = False) -> dict[str, Any]:
-    """Write every table (Markdown and CSV) and plot (PNG) to ``out_dir``; returns the
-    tables. With ``optimum``, the gap of each configuration to the solved optimum too."""
+    """Write every table with content (Markdown and CSV), the legend of the labels
+    (``configurations.csv``) and the plots (PNG) to ``out_dir``; returns every table, empty
+    ones included (:func:`as_markdown` says why they are empty). With ``optimum``, the gap of
+    each configuration to the solved optimum too."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tables: dict[str, pd.DataFrame] = {"table1": table1(frame), "table2": table2(frame),
@@ -429,34 +494,81 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
     if optimum:
         tables["optimum_gap"] = optimum_gap(frame)
     for name, table in tables.items():
-        table.to_csv(out / f"{name}.csv", index=False)
-        (out / f"{name}.md").write_text(markdown_table(table) + "\n")
+        if not table.empty:
+            table.to_csv(out / f"{name}.csv", index=False)
+            (out / f"{name}.md").write_text(markdown_table(table) + "\n")
     if not frame.empty:
         stats = plot_configurations(frame, out / "configurations.png")
         stats.to_csv(out / "configurations.csv", index=False)
-        pairs = tables["robustness"][["scenario", "policy"]].drop_duplicates()
-        for scenario, policy in pairs.itertuples(index=False):
-            safe = "".join(c if c.isalnum() else "_" for c in f"{scenario}_{policy}")[:80]
-            plot_robustness(tables["robustness"], scenario, policy,
-                            out / f"robustness_{safe}.png")
+        rows = tables["robustness"]
+        for (scenario, policy), part in rows.groupby(["scenario", "policy"]):
+            if part["true"].nunique() > 1 or part["assumed"].nunique() > 1:  # a matrix
+                plot_robustness(rows, scenario, policy,
+                                out / f"robustness_{_file_name(scenario, policy)}.png")
     return tables
 
 
+def _file_name(*parts: str) -> str:
+    """A file name from labels: letters, digits and ``-``, each part kept whole."""
+    return "_".join("".join(c if c.isalnum() or c in "-." else "-" for c in part).strip("-")
+                    for part in parts)
+
+
+#: the report's sections, and why one is left out when it has nothing to show
+SECTIONS = {
+    "table1": ("Table 1 layout: success, steps, RObs (per true and assumed model)",
+               "no finished episodes"),
+    "table2": ("Table 2 layout: POMCP configurations (the paper's totals, and the means)",
+               "no POMCP configuration in the store"),
+    "robustness": ("Robustness: true model x assumed model (95% Wilson and t intervals)",
+                   "no finished episodes"),
+    "information_use": ("Information use: (sweep - policy) / (sweep - oracle) steps, paired "
+                        "episodes, 95% bootstrap interval",
+                        "it needs the sweep, the oracle and a policy beside them on the same "
+                        "episodes"),
+    "assumption_loss": ("What a wrong assumption costs: the matched drone's success minus this "
+                        "one's, this one's steps minus the matched one's (paired, 95% "
+                        "bootstrap intervals)",
+                        "no drone assumed a model other than the true one beside a matched "
+                        "drone (the sweep and the oracle assume nothing)"),
+    "worst_case_loss": ("Each assumed model's worst case over the true models",
+                        "no wrong assumption was measured"),
+    "optimum_gap": ("Mean steps above the certified optimum (95% t intervals; privileged "
+                    "baselines such as the oracle are left out)",
+                    "no world in the store is small enough to solve"),
+}
+
+
 def as_markdown(tables: Mapping[str, pd.DataFrame]) -> str:
-    parts = []
-    titles = {"table1": "Table 1 layout: success, steps, RObs",
-              "table2": "Table 2 layout: POMCP configurations",
-              "robustness": "Robustness: true model x assumed model",
-              "information_use": "Information use: (sweep - policy) / (sweep - oracle) steps, "
-                                 "paired episodes, 95% bootstrap interval",
-              "assumption_loss": "What a wrong assumption costs: the matched drone's success "
-                                 "minus this one's, this one's steps minus the matched one's "
-                                 "(paired, 95% intervals)",
-              "worst_case_loss": "Each assumed model's worst case over the true models",
-              "optimum_gap": "Mean steps above the certified optimum (95% intervals)"}
+    """The tables with content as Markdown sections; then which sections were left out and
+    why, and what the episodes per configuration can tell apart."""
+    parts, left_out = [], []
     for name, table in tables.items():
-        parts.append(f"## {titles.get(name, name)}\n\n{markdown_table(table)}\n")
+        title, why = SECTIONS.get(name, (name, "empty"))
+        if table.empty:
+            left_out.append(f"- {title.split(':')[0]}: {why}")
+            continue
+        parts.append(f"## {title}\n\n{markdown_table(table)}\n")
+    if left_out:
+        parts.append("## Left out\n\n" + "\n".join(left_out) + "\n")
+    resolution = _resolution(tables.get("robustness"))
+    if resolution:
+        parts.append("## What these episodes can tell apart\n\n" + resolution + "\n")
     return "\n".join(parts)
+
+
+def _resolution(rows: pd.DataFrame | None) -> str:
+    """Per scenario, the fewest episodes of a configuration and the half-width of a success
+    rate's interval at 0.5 with so many: configurations closer than that are not ranked."""
+    if rows is None or rows.empty:
+        return ""
+    lines = []
+    for scenario, part in rows.groupby("scenario"):
+        n = int(part["episodes"].min())
+        lo, hi = wilson(n // 2, n) if n else (0.0, 1.0)
+        lines.append(f"- {scenario}: at least {n} episode(s) per configuration; success rates "
+                     f"closer than ±{(hi - lo) / 2:.2f} cannot be told apart at 95%")
+    return "\n".join(lines)
 
 
 def markdown_table(table: pd.DataFrame) -> str:

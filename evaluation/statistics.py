@@ -1,11 +1,14 @@
 """The interval formulas every table uses: one definition each, so a success rate or a mean
-carries the same interval in a run's summary, a sweep's and a report."""
+carries the same interval in a run's summary, a sweep's and a report. Wilson for proportions,
+Student's t for means, a percentile bootstrap for paired differences (which keeps a difference
+of proportions inside [-1, 1])."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.stats import t as t_dist
 
 #: the normal quantile of a two-sided 95% interval
 Z95 = 1.96
@@ -29,10 +32,25 @@ def sem(values: Sequence[float] | np.ndarray) -> float:
     return float(x.std(ddof=1) / np.sqrt(len(x))) if len(x) > 1 else float("nan")
 
 
-def mean_interval(values: Sequence[float] | np.ndarray, z: float = Z95
+def mean_interval(values: Sequence[float] | np.ndarray, level: float = 0.95
                   ) -> tuple[float, float, float]:
-    """The mean, its standard error and the half-width of its normal interval (``z``
-    standard errors; 0 below two values)."""
+    """The mean, its standard error and the half-width of its Student-t interval at
+    ``level`` (NaN below two values)."""
     x = np.asarray(values, dtype=float)
     error = sem(x)
-    return float(x.mean()), error, 0.0 if np.isnan(error) else z * error
+    if len(x) < 2:
+        return float(x.mean()) if len(x) else float("nan"), error, float("nan")
+    return float(x.mean()), error, float(t_dist.ppf(0.5 + level / 2, len(x) - 1) * error)
+
+
+def bootstrap_interval(values: Sequence[float] | np.ndarray, rng: np.random.Generator,
+                       resamples: int = 2000, level: float = 0.95) -> tuple[float, float]:
+    """A percentile bootstrap interval of the mean of ``values`` (paired differences, say):
+    it lies within the values' range, so a difference of two proportions stays in [-1, 1].
+    NaN below two values."""
+    x = np.asarray(values, dtype=float)
+    if len(x) < 2:
+        return (float("nan"), float("nan"))
+    means = x[rng.integers(0, len(x), size=(resamples, len(x)))].mean(axis=1)
+    lo, hi = np.percentile(means, [50 * (1 - level), 50 * (1 + level)])
+    return (float(lo), float(hi))

@@ -73,6 +73,12 @@ class DronePolicy(ABC):
     name: ClassVar[str] = ""
     #: Whether the policy is told the true target (only the oracle baseline is).
     needs_true_target: ClassVar[bool] = False
+    #: Whether it is told something a real drone is not (the oracle: the target): a yardstick,
+    #: never ranked against the optimum.
+    privileged: ClassVar[bool] = False
+    #: Whether it reads the responders through its assumed models (the sweep does not): what
+    #: a wrong assumption costs is measured only for those that do.
+    uses_assumed_models: ClassVar[bool] = True
 
     def __init__(self) -> None:
         self.setup: EpisodeSetup | None = None

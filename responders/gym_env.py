@@ -18,6 +18,10 @@ from responders.registry import DEFAULT_MODEL, from_config
 ModelSpec = str | Mapping[str, object] | ResponderModel
 
 
+#: the info key under which the environment puts what the drone is not told
+PRIVILEGED = "privileged"
+
+
 class DroneGymEnv(gymnasium.Env):
     """The search for one drone policy: every responder of the team acts by its model.
 
@@ -30,7 +34,8 @@ class DroneGymEnv(gymnasium.Env):
             ``end_on_responder_find``, passed to the environment.
 
     Observation and action spaces are the drone's. ``reset(seed=s)`` fixes the environment and
-    the responders' draws alike.
+    the responders' draws alike. ``info`` is the drone's; the responders' true positions are
+    under ``info["privileged"]`` (for diagnostics, never for a learning agent to read).
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -79,8 +84,11 @@ class DroneGymEnv(gymnasium.Env):
                 self._info(infos))
 
     def _info(self, infos: dict) -> dict:
+        """The drone's info, and under ``privileged`` what the drone cannot see (every
+        responder's true position), for diagnostics: a learning agent must not read it."""
         info = dict(infos[DRONE])
-        info["responders"] = {name: infos[name]["position"] for name in infos if name != DRONE}
+        info[PRIVILEGED] = {"responders": {name: infos[name]["position"] for name in infos
+                                           if name != DRONE}}
         return info
 
     def render(self):

@@ -84,11 +84,15 @@ class Lapse(ResponderModel):
 
 
 def lapse_from_config(config: Mapping[str, Any], make_model) -> Lapse:
-    """A lapse model from ``{"model": "lapse", "base": model, "epsilon": e}``; ``make_model``
-    builds the base from its config."""
+    """A lapse model from ``{"model": "lapse", "base": model, "epsilon": e}`` (each with
+    :class:`Lapse`'s default where it is left out: the paper's goal seeker, 0.05);
+    ``make_model`` builds the base from its config."""
     extra = sorted(set(config) - {"model", "base", "epsilon"})
     if extra:
         raise ValueError(f"a lapse config has 'base' and 'epsilon', not {extra}")
-    if "base" not in config:
-        raise ValueError("a lapse config needs its 'base' model")
-    return Lapse(make_model(config["base"]), config.get("epsilon", 0.05))
+    params: dict[str, Any] = {}
+    if "base" in config:
+        params["base"] = make_model(config["base"])
+    if "epsilon" in config:
+        params["epsilon"] = config["epsilon"]
+    return Lapse(**params)

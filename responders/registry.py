@@ -67,7 +67,9 @@ def from_config(config: Mapping[str, object] | str | ResponderModel) -> Responde
     if isinstance(config, ResponderModel):
         return config
     if isinstance(config, str):
-        return mixture_from_config(config, from_config) if "|" in config else make(config)
+        if "|" in config:
+            return mixture_from_config(config, from_config)
+        return Lapse() if config == Lapse.name else make(config)
     if isinstance(config, Mapping) and ("mixture" in config or
                                         config.get("model") == Mixture.name):
         return mixture_from_config(config, from_config)
@@ -88,6 +90,6 @@ def model_label(config: Mapping[str, object]) -> str:
         return "|".join(model_label(p) if isinstance(p, Mapping) else str(p)
                         for p in parts)  # type: ignore[union-attr]
     if config.get("model") == Lapse.name:
-        base = config.get("base")
+        base = config.get("base", Lapse().base.config())
         return f"lapse({model_label(base) if isinstance(base, Mapping) else base})"
     return str(config["model"])

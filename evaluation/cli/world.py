@@ -31,7 +31,9 @@ def maps() -> None:
 @click.option("--full/--summary", default=None,
               help="Print the whole map (default: only when it is at most 120 columns wide).")
 def maps_show(path: str, connectivity: str, full: bool | None) -> None:
-    """Load and validate PATH, then print its size, components and rooms, and the map."""
+    """Load and validate PATH, then print its size, its components, the rooms it labels (map
+    files label none: scenarios on them spread their candidates over the map), and the
+    map."""
     start = time.perf_counter()
     try:
         graph = load_map(path, connectivity=int(connectivity))
@@ -40,12 +42,17 @@ def maps_show(path: str, connectivity: str, full: bool | None) -> None:
     elapsed = time.perf_counter() - start
     rows, cols = graph.graph["shape"]
     components = sorted((len(c) for c in nx.connected_components(graph)), reverse=True)
-    rooms = {r for _, r in graph.nodes(data="room") if r is not None}
+    rooms: dict[object, int] = {}
+    for _, room in graph.nodes(data="room"):
+        if room is not None:
+            rooms[room] = rooms.get(room, 0) + 1
     click.echo(f"{path}: {rows} rows x {cols} columns, {graph.number_of_nodes()} passable cells, "
                f"{graph.number_of_edges()} edges ({connectivity}-connected), "
                f"loaded in {elapsed * 1000:.1f} ms")
-    click.echo(f"components: {len(components)} (largest {components[0]} cells)"
-               + (f"; rooms: {len(rooms)}" if rooms else ""))
+    click.echo(f"components: {len(components)} (largest {components[0]} cells)")
+    click.echo(f"rooms: {len(rooms)} (" + ", ".join(f"{r}: {n} cells" for r, n in
+                                                  sorted(rooms.items(), key=str)) + ")"
+               if rooms else "rooms: none labelled")
     markers = graph.graph.get("markers") or {}
     for role, nodes in markers.items():
         if nodes:
@@ -86,7 +93,7 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
                            detection_prob=detection_prob, render_mode="ansi")
     except (ValueError, MapError) as exc:
         raise click.ClickException(str(exc)) from None
-    show = episodes == 1 if show is None else show
+    show = episodes == 1 and not as_json if show is None else show
     seeds = np.random.SeedSequence(seed).spawn(episodes)
     found, steps, sightings = [], [], 0
     start = time.perf_counter()

@@ -14,6 +14,7 @@ class Sweep(DronePolicy):
     skips only candidates it has already stood on. It reads nothing from the responders."""
 
     name = "sweep"
+    uses_assumed_models = False
 
     def _make_belief(self, setup: EpisodeSetup) -> None:
         return None
@@ -71,6 +72,8 @@ class Oracle(DronePolicy):
 
     name = "oracle"
     needs_true_target = True
+    privileged = True
+    uses_assumed_models = False
 
     def _make_belief(self, setup: EpisodeSetup) -> None:
         if setup.true_target is None:

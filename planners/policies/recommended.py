@@ -24,8 +24,10 @@ from planners.pomcp.planner import POMCPPlanner
 #: what 7 ms allowed on random64 with three responders, whose node beliefs are large)
 POMCP_DEADLINE: dict[str, Any] = {"objective": "deadline", "leaf": "tour", "ucb_c": 0.1,
                                   "max_depth": None, "simulations": 100}
-#: the lookahead's limit: observations a move can bring (its cost grows with them; with three
-#: responders, 8, it took about 6 ms a decision on random64, with four 10 on building)
+#: the lookahead's limit: observations a move can bring (its cost grows with them). Per step,
+#: belief update included (2026-12-16): three responders (8) 3.8 ms on random64; four (16) 5.4
+#: on building and 6.8 on random64, five (32) 10.3 on building. Four would fit the budget, and
+#: matched POMCP there on 20-30 episodes, too few to move the limit on
 MAX_OUTCOMES = 8
 
 

@@ -49,43 +49,59 @@ def test_wilson_interval():
 
 
 def test_table1_layout_and_values(fixture_store):
+    """One block per true and assumed model, nothing pooled: the store holds goal seekers
+    assumed as such, and random walkers assumed as random walkers or as goal seekers."""
     _, frame = fixture_store
     table = table1(frame)
-    assert list(table.columns) == ["scenario", "metric", "chES 40 cF", "dfES 40 aF", "oracle",
-                                   "sweep"]
-    assert list(table["metric"]) == ["Success", "Steps", "RObs", "Episodes"]
-    rows = table.set_index("metric")
-    oracle = frame[frame["policy"] == "oracle"]
-    assert rows.loc["Steps", "oracle"] == pytest.approx(oracle["steps"].mean())
-    assert rows.loc["Success", "oracle"] == 1.0
-    sweep = frame[frame["policy"] == "sweep"]
-    assert rows.loc["RObs", "sweep"] == sweep["robs"].sum()
-    # goal_seeker assumed for a goal_seeker is "assumed: true" again: 3 configurations, not 4
-    assert rows.loc["Episodes", "sweep"] == len(sweep) == 6 * 3
-    counts = rows.loc[["RObs", "Episodes"], list(table.columns[2:])].to_numpy().ravel()
+    assert list(table.columns) == ["scenario", "responder", "assumed", "metric", "chES 40 cF",
+                                   "dfES 40 aF", "oracle", "sweep"]
+    blocks = table[["responder", "assumed"]].drop_duplicates().values.tolist()
+    assert blocks == [["goal_seeker", "goal_seeker"], ["random_walk", "goal_seeker"],
+                      ["random_walk", "random_walk"]]
+    assert list(table["metric"][:4]) == ["Success", "Steps (mean)", "RObs (total)", "Episodes"]
+    block = table[(table["responder"] == "random_walk") & (table["assumed"] == "goal_seeker")]
+    rows = block.set_index("metric")
+    chosen = frame[(frame["responder"] == "random_walk") & (frame["assumed"] == "goal_seeker")]
+    ches = chosen[chosen["policy"].str.contains("chES")]
+    assert rows.loc["Steps (mean)", "chES 40 cF"] == pytest.approx(ches["steps"].mean())
+    assert rows.loc["Episodes", "chES 40 cF"] == len(ches) == 6
+    # the sweep assumes nothing: its 6 episodes on random walkers show in both blocks, once
+    sweep = frame[(frame["policy"] == "sweep") & (frame["responder"] == "random_walk")]
+    assert rows.loc["Episodes", "sweep"] == sweep["seed"].nunique() == 6
+    assert rows.loc["RObs (total)", "sweep"] == \
+        sweep.drop_duplicates("seed")["robs"].sum()
+    oracle = table[table["metric"] == "Success"]["oracle"]
+    assert set(oracle) == {1.0}
+    counts = rows.loc[["RObs (total)", "Episodes"], list(table.columns[4:])].to_numpy().ravel()
     assert all(isinstance(v, int) for v in counts)
     text = markdown_table(table)
-    assert "('small'" not in text and "| small      | Episodes |" in text
-    assert "| 18 " in text and "18.000" not in text  # counts print as integers
+    assert "('small'" not in text and "| Episodes " in text
+    assert "| 6 " in text and "6.000" not in text  # counts print as integers
 
 
 def test_table2_layout_and_values(fixture_store):
     _, frame = fixture_store
     table = table2(frame)
-    assert list(table.columns[:10]) == ["Scenario", "Approx", "Belief", "Rollout Pol",
-                                        "Rollout Act", "Expl Strategy", "H", "Sims", "steps",
-                                        "time"]
+    assert list(table.columns[:15]) == [
+        "Scenario", "Approx", "Belief", "Rollout Pol", "Rollout Act", "Expl Strategy", "H",
+        "Budget", "Sims (mean)", "steps (total)", "time (s, total)", "reward (total)",
+        "reward/time (1/s)", "steps (mean)", "ms per step"]
     assert set(table["Expl Strategy"]) == {"chES", "dfES"}
     approx = table[table["Approx"]]
     assert set(approx["Belief"]) == {"aF"} and set(approx["H"]) == {"-"}
     assert set(table[table["Expl Strategy"] == "chES"]["H"]) == {"gH"}
+    assert set(table["Budget"]) == {"40 sims"} and set(table["Sims (mean)"]) == {40.0}
+    labels = dict(zip(policy_labels(frame), frame["policy"], strict=True))
     for _, row in table.iterrows():  # one row per configuration and pair of models
-        part = frame[(frame["policy"] == row["policy"]) & (frame["responder"] ==
+        part = frame[(frame["policy"] == labels[row["policy"]]) & (frame["responder"] ==
                      row["responder"]) & (frame["assumed"] == row["assumed"])]
         assert row["episodes"] == len(part) == 6
-        assert row["steps"] == part["steps"].sum()
-        assert row["reward"] == part["total_reward"].sum()
-    assert list(table["reward"]) == sorted(table["reward"], reverse=True)
+        assert row["steps (total)"] == part["steps"].sum()
+        assert row["steps (mean)"] == pytest.approx(part["steps"].mean())
+        assert row["reward (total)"] == part["total_reward"].sum()
+        planning_ms = (part["plan_ms_per_step"] * part["steps"]).sum()
+        assert row["ms per step"] == pytest.approx(planning_ms / part["steps"].sum())
+    assert list(table["reward (total)"]) == sorted(table["reward (total)"], reverse=True)
 
 
 def test_budgets_are_never_pooled_and_labels_are_brief():
@@ -96,20 +112,26 @@ def test_budgets_are_never_pooled_and_labels_are_brief():
     for sims in (100, 1000):
         for trial in range(3):
             policy = {"name": "pomcp", "simulations": sims, "exploration": "chES"}
-            rows.append({**base, "trial": trial, "steps": 5 + sims // 100,
+            rows.append({**base, "trial": trial, "seed": trial, "steps": 5 + sims // 100,
                          "policy": f"pomcp(exploration=chES,simulations={sims})",
                          "config": json.dumps({"policy": policy})})
-    rows.append({**base, "trial": 0, "policy": "pomcp(exploration=dfES,rollout=dpRS)",
+    rows.append({**base, "trial": 0, "seed": 0, "policy": "pomcp(exploration=dfES,rollout=dpRS)",
                  "config": json.dumps({"policy": {"name": "pomcp", "exploration": "dfES",
                                                   "rollout": "dpRS"}})})
+    budgeted = {"name": "pomcp", "exploration": "dfES", "time_budget_ms": 8.0}
+    rows.append({**base, "trial": 0, "seed": 0, "policy": "pomcp(time_budget_ms=8)",
+                 "replay": json.dumps({"simulations": [300, 500]}),
+                 "config": json.dumps({"policy": budgeted})})
     frame = pd.DataFrame(rows)
     table = table2(frame)
-    assert sorted(table["Sims"]) == [100, 1000, 1000] and set(table["episodes"]) == {1, 3}
-    assert sorted(table["steps"]) == [5, 18, 45]
+    assert sorted(table["Budget"]) == ["100 sims", "1000 sims", "1000 sims", "8 ms"]
+    assert set(table["episodes"]) == {1, 3}
+    assert sorted(table["steps (total)"]) == [5, 5, 18, 45]
+    assert table.set_index("Budget").loc["8 ms", "Sims (mean)"] == 400.0
     labels = set(policy_labels(frame))
-    assert labels == {"chES 100 rRS", "chES 1000 rRS", "dfES 1000 dpRS"}
-    assert list(table1(frame).columns[2:]) == ["chES 1000 rRS", "dfES 1000 dpRS",
-                                               "chES 100 rRS"]
+    assert labels == {"chES 100 rRS", "chES 1000 rRS", "dfES 1000 dpRS", "dfES 8ms rRS"}
+    assert list(table1(frame).columns[4:]) == ["chES 1000 rRS", "dfES 1000 dpRS",
+                                               "dfES 8ms rRS", "chES 100 rRS"]
 
 
 def test_robustness_matrix(fixture_store):
@@ -237,9 +259,11 @@ def test_information_use_is_the_share_of_the_sweep_to_oracle_gap_on_paired_episo
                          "policy": policy, "seed": seed, "steps": steps})
     rows.append({"scenario": "s", "responder": "goal_seeker", "assumed": "goal_seeker",
                  "policy": "pomcp", "seed": 99, "steps": 1})  # no sweep on this episode
+    for row in rows:
+        row["config"] = json.dumps({"policy": {"name": row["policy"]}})
     table = information_use(pd.DataFrame(rows))
     (row,) = table.itertuples()
-    assert row.policy == "pomcp" and row.episodes == 6
+    assert row.policy == "dfES 1000" and row.episodes == 6  # POMCP's label
     assert row.information_use == pytest.approx((10 - 6) / (10 - 4))
     assert 0.5 - 1e-12 <= row.lo <= row.information_use <= row.hi <= 5 / 6 + 1e-12
     assert information_use(pd.DataFrame(rows)).equals(table)  # a seeded bootstrap
@@ -248,21 +272,22 @@ def test_information_use_is_the_share_of_the_sweep_to_oracle_gap_on_paired_episo
 def test_information_use_on_a_store(fixture_store):
     _, frame = fixture_store
     table = information_use(frame)
-    assert set(table["policy"]) == {"pomcp(exploration=chES,simulations=40)",
-                                    "pomcp(belief=aF,exploration=dfES,simulations=40)"}
-    row = table[(table["responder"] == "goal_seeker") &
-                table["policy"].str.contains("chES")].iloc[0]
+    assert set(table["policy"]) == {"chES 40 cF", "dfES 40 aF"}  # the labels of Table 1
+    row = table[(table["responder"] == "goal_seeker") & (table["policy"] == "chES 40 cF")]
+    row = row.iloc[0]
     part = frame[frame["responder"] == "goal_seeker"]
+    full = "pomcp(exploration=chES,simulations=40)"
     mean = {p: part[part["policy"] == p].drop_duplicates("seed")["steps"].mean()
-            for p in ("sweep", "oracle", row["policy"])}
+            for p in ("sweep", "oracle", full)}
     assert row["information_use"] == pytest.approx(
-        (mean["sweep"] - mean[row["policy"]]) / (mean["sweep"] - mean["oracle"]))
+        (mean["sweep"] - mean[full]) / (mean["sweep"] - mean["oracle"]))
     assert row["lo"] <= row["information_use"] <= row["hi"]
 
 
 def test_assumption_loss_against_the_matched_drone_and_its_worst_case():
     """Two true models, three assumed (the two and a mixture), four paired episodes each: the
-    losses are the mean paired differences, with 1.96 standard errors of them."""
+    losses are the mean paired differences, with paired bootstrap intervals inside [-1, 1];
+    the matched pairs (no loss by definition) and policies that assume nothing are left out."""
     rows = []
     outcomes = {  # (true, assumed): (success per seed, steps per seed)
         ("a", "a"): ([1, 1, 1, 1], [10, 12, 14, 16]),
@@ -272,22 +297,25 @@ def test_assumption_loss_against_the_matched_drone_and_its_worst_case():
         ("b", "a"): ([0, 1, 0, 1], [20, 9, 20, 11]),
         ("b", "a|b"): ([1, 1, 0, 1], [8, 10, 20, 9]),
     }
-    for (true, assumed), (wins, steps) in outcomes.items():
-        for seed, (w, n) in enumerate(zip(wins, steps, strict=True)):
-            rows.append({"scenario": "s", "policy": "p", "responder": true,
-                         "assumed": assumed, "seed": seed, "success": w, "steps": n})
-    losses = assumption_loss(pd.DataFrame(rows)).set_index(["true", "assumed"])
-    diff = np.array([0, 1, 0, 1], dtype=float)
+    for policy in ("greedy", "sweep"):
+        for (true, assumed), (wins, steps) in outcomes.items():
+            for seed, (w, n) in enumerate(zip(wins, steps, strict=True)):
+                rows.append({"scenario": "s", "policy": policy, "responder": true,
+                             "assumed": assumed, "seed": seed, "success": w, "steps": n,
+                             "config": json.dumps({"policy": {"name": policy}})})
+    losses = assumption_loss(pd.DataFrame(rows))
+    assert set(losses["policy"]) == {"greedy"}  # the sweep assumes nothing
+    losses = losses.set_index(["true", "assumed"])
+    assert ("a", "a") not in losses.index and ("b", "b") not in losses.index
     row = losses.loc[("a", "b")]
     assert row["success_loss"] == pytest.approx(0.5)
-    assert row["success_loss_hi"] - row["success_loss"] == \
-        pytest.approx(1.96 * diff.std(ddof=1) / 2)
+    assert 0.0 <= row["success_loss_lo"] <= 0.5 <= row["success_loss_hi"] <= 1.0
     assert row["steps_loss"] == pytest.approx(np.mean([2, 8, 0, 4]))
-    assert losses.loc[("b", "b"), "success_loss"] == 0.0
     assert losses.loc[("b", "a|b"), "steps_loss"] == pytest.approx(0.25)
+    assert (losses["success_loss_lo"] >= -1).all() and (losses["success_loss_hi"] <= 1).all()
     worst = worst_case_loss(losses.reset_index()).set_index("assumed")
     assert worst.loc["a|b", "worst_success_loss"] == pytest.approx(0.25)
     assert worst.loc["a|b", "worst_for"] == "a"
     assert worst.loc["a", "worst_success_loss"] == pytest.approx(0.25)  # under true b
     assert worst.loc["b", "worst_success_loss"] == pytest.approx(0.5)
-    assert list(worst["true_models"]) == [2, 2, 2]
+    assert worst["true_models"].to_dict() == {"a": 1, "a|b": 2, "b": 1}

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from evaluation.statistics import Z95, mean_interval, sem, wilson
+from evaluation.statistics import Z95, bootstrap_interval, mean_interval, sem, wilson
 
 
 def test_sem_and_the_interval_by_hand():
@@ -17,9 +17,25 @@ def test_sem_and_the_interval_by_hand():
     mean = 11.0
     sd = math.sqrt(sum((v - mean) ** 2 for v in values) / 3)
     assert sem(values) == pytest.approx(sd / 2)
-    assert mean_interval(values) == pytest.approx((mean, sd / 2, Z95 * sd / 2))
-    assert math.isnan(sem([4.0])) and mean_interval([4.0]) == (4.0, pytest.approx(math.nan,
-                                                                                nan_ok=True), 0.0)
+    t3 = 3.182446305284263  # Student's t, 3 degrees of freedom, 97.5%
+    assert mean_interval(values) == pytest.approx((mean, sd / 2, t3 * sd / 2))
+    one = mean_interval([4.0])
+    assert one[0] == 4.0 and math.isnan(one[1]) and math.isnan(one[2])
+
+
+@given(st.lists(st.sampled_from([-1.0, 0.0, 1.0]), min_size=2, max_size=40),
+       st.integers(0, 2**32 - 1))
+def test_a_bootstrap_interval_of_paired_differences_stays_in_their_range(diffs, seed):
+    lo, hi = bootstrap_interval(diffs, np.random.default_rng(seed), resamples=200)
+    assert min(diffs) <= lo <= hi <= max(diffs)
+
+
+def test_the_bootstrap_interval_covers_like_the_t_interval_on_a_large_sample():
+    x = np.random.default_rng(0).normal(10.0, 2.0, size=400)
+    mean, _, half = mean_interval(x)
+    lo, hi = bootstrap_interval(x, np.random.default_rng(1))
+    assert lo == pytest.approx(mean - half, abs=0.05) and hi == pytest.approx(mean + half,
+                                                                               abs=0.05)
 
 
 @given(st.integers(0, 200), st.integers(1, 200))

@@ -43,7 +43,7 @@ def test_every_model_drives_the_building_scenario():
                 action = int(rng.choice(np.flatnonzero(obs["action_mask"])))
                 obs, _reward, terminated, truncated, info = env.step(action)
                 done = terminated or truncated
-            assert set(info["responders"]) == {"responder_0", "responder_1"}
+            assert set(info["privileged"]["responders"]) == {"responder_0", "responder_1"}
 
 
 def test_episodes_repeat_under_a_seed():
@@ -53,7 +53,7 @@ def test_episodes_repeat_under_a_seed():
         trace = []
         for _ in range(30):
             _obs, *_rest, info = env.step(0)
-            trace.append(tuple(sorted(info["responders"].items())))
+            trace.append(tuple(sorted(info["privileged"]["responders"].items())))
         return trace
     assert run(4) == run(4)
     assert run(4) != run(5)

@@ -47,8 +47,10 @@ def test_configs_round_trip_and_bad_ones_are_refused():
     assert responders.from_config(model.config()) == model
     assert responders.model_label(model.config()) == "lapse(lazy)"
     assert model.fit_params == ("epsilon", "base.p_direct")
-    with pytest.raises(ValueError, match="needs its 'base'"):
-        responders.from_config({"model": "lapse", "epsilon": 0.1})
+    # by name, with the documented defaults: the paper's goal seeker, epsilon 0.05
+    assert responders.from_config("lapse") == Lapse(responders.make("goal_seeker"), 0.05)
+    assert responders.from_config({"model": "lapse", "epsilon": 0.1}) == \
+        Lapse(responders.make("goal_seeker"), 0.1)
     with pytest.raises(ValueError, match="not \\['beta'\\]"):
         responders.from_config({"model": "lapse", "base": "lazy", "beta": 1})
     with pytest.raises(ValueError, match="epsilon"):

@@ -254,7 +254,7 @@ def test_the_command_refuses_what_cannot_run(tmp_path):
                          (["--role", "drone", "--sims", "10"], "--sims: the person flies"),
                          (["--responder", "nobody"], "unknown responder model 'nobody'"),
                          (["--assumed", str(tmp_path / "none.json")], "does not exist"),
-                         (["--scenario", "nowhere.map"], "does not exist")):
+                         (["--scenario", "nowhere.map"], "no map file at")):
         result = runner.invoke(main, ["play", "--no-browser", "--out", out, *args])
         assert result.exit_code != 0 and reason in result.output, (args, result.output)
     with socket.socket() as taken:
