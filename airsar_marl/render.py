@@ -126,9 +126,12 @@ class Renderer:
             block[:border], block[-border:] = colour, colour
             block[:, :border], block[:, -border:] = colour, colour
         inset = cell // 5
-        for i, colour in [*((p, RESPONDER) for p in responders), (drone, DRONE)]:
+        inner = cell - 2 * inset
+        for i, colour, slot, sharing in _placed(drone, responders):
             r, c = self.cells[i] * cell
-            img[r + inset:r + cell - inset, c + inset:c + cell - inset] = colour
+            width = max(inner // sharing, 1)  # agents on one cell side by side, in strips
+            left = c + inset + min(slot * width, inner - width)
+            img[r + inset:r + cell - inset, left:left + width] = colour
         return img
 
     def _graph_image(self, colours: np.ndarray, frames: list, drone: int,
@@ -149,7 +152,27 @@ class Renderer:
         for i in range(self.tables.n_nodes):
             r, c = pts[i]
             img[r - 2:r + 3, c - 2:c + 3] = colours[i]
-        for i, colour in [*((p, RESPONDER) for p in responders), (drone, DRONE)]:
+        for i, colour, slot, sharing in _placed(drone, responders):
             r, c = pts[i]
-            img[r - 4:r + 5, c - 4:c + 5] = colour
+            if sharing == 1:
+                img[r - 4:r + 5, c - 4:c + 5] = colour
+            else:  # side by side, smaller, centred on the node
+                left = c - 3 * sharing + 6 * slot
+                img[max(r - 3, 0):r + 4, max(left, 0):left + 5] = colour
         return img
+
+
+def _placed(drone: int, responders: Sequence[int]) -> list[tuple[int, np.ndarray, int, int]]:
+    """Every agent to draw as (node index, colour, its place among the agents on that node,
+    how many share it): agents on one node are drawn side by side, none hidden."""
+    agents = [*((int(p), RESPONDER) for p in responders), (int(drone), DRONE)]
+    count: dict[int, int] = {}
+    for node, _ in agents:
+        count[node] = count.get(node, 0) + 1
+    seen: dict[int, int] = {}
+    placed = []
+    for node, colour in agents:
+        slot = seen.get(node, 0)
+        seen[node] = slot + 1
+        placed.append((node, colour, slot, count[node]))
+    return placed

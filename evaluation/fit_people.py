@@ -70,6 +70,14 @@ def human_trajectories(store: ResultsStore, experiment: str = "play"
     return out
 
 
+def _estimate(name: str, value: float, stderr: float) -> str:
+    """A fitted parameter with its standard error, or, where the likelihood does not pin it
+    down (an infinite or undefined error), said in words."""
+    if math.isfinite(stderr):
+        return f"{name}={value:.3f}±{stderr:.3f}"
+    return f"{name}={value:.3f} (not identified by these trajectories)"
+
+
 def fit_table(trajectories: Sequence[HumanTrajectory],
               models: Sequence[str | dict | ResponderModel],
               criterion: str = "aic") -> tuple[pd.DataFrame, list[dict[str, Any]]]:
@@ -94,7 +102,7 @@ def fit_table(trajectories: Sequence[HumanTrajectory],
         rows.append({
             "model": model_label(model.config()), "trajectories": len(trajectories),
             "steps": result.n_steps, "log_lik": ll, "k": k,
-            "params": ", ".join(f"{p}={v:.3f}±{result.stderr[p]:.3f}"
+            "params": ", ".join(_estimate(p, v, result.stderr[p])
                                 for p, v in result.params.items()) or "-",
             "aic": 2 * k - 2 * ll, "bic": k * math.log(n) - 2 * ll,
             "impossible": impossible})

@@ -17,9 +17,10 @@ import numpy as np
 from matplotlib.patches import Patch
 from PIL import Image
 
-from airsar_marl import Scenario, SearchRescueEnv, render
+from airsar_marl import Scenario, SearchRescueEnv, WorldState, render
 from evaluation.experiment import EpisodeTask, load_scenario
-from evaluation.store import ResultsStore, policy_label, scenario_label
+from evaluation.reports import entry_label
+from evaluation.store import ResultsStore, scenario_label, short_id
 from evaluation.tasks import play_task
 from planners.drone_policy import DronePolicy
 from responders import model_label
@@ -91,6 +92,7 @@ class FrameDrawer:
         self.bar_axes.tick_params(axis="x", labelsize=7)
         self.no_belief = self.bar_axes.text(0.5, 0.5, "", ha="center", va="center",
                                             transform=self.bar_axes.transAxes, fontsize=8)
+        title = "\n".join(textwrap.fill(line, 110) for line in title.split("\n"))
         self.figure.suptitle(title, fontsize=8, y=0.985, va="top")
         self.step_text = self.figure.text(0.03, 0.83, "", fontsize=9, weight="bold")
         legend = [Patch(color=_rgb(render.DRONE), label="drone"),
@@ -116,12 +118,21 @@ class FrameDrawer:
         self.no_belief.set_text("" if weights is not None else
                                 "a person flew the drone" if policy is None else
                                 "this policy keeps no belief")
-        self.step_text.set_text(f"step {env.steps} / {env.max_cycles}")
+        self.step_text.set_text(f"step {env.steps} / {env.max_cycles}" + _outcome(env))
         self.figure.canvas.draw()
         return np.asarray(self.figure.canvas.buffer_rgba())[..., :3].copy()
 
     def close(self) -> None:
         plt.close(self.figure)
+
+
+def _outcome(env: SearchRescueEnv) -> str:
+    """How the episode ended, on its last frame (nothing before)."""
+    if env.agents:
+        return ""
+    state = WorldState.decode(env.state())
+    return ": the drone found the survivor" if state.drone == state.target else \
+        ": the survivor was not found within the step limit"
 
 
 def _rgb(colour: np.ndarray) -> tuple[float, ...]:
@@ -133,10 +144,11 @@ def episode_title(task: EpisodeTask) -> str:
     config = task.config
     true = "+".join(model_label(m) for m in config["responders"])
     assumed = "+".join(model_label(m) for m in config["assumed"])
-    policy = textwrap.shorten(policy_label(config["policy"]), width=90, placeholder="...")
+    policy = entry_label(config["policy"])
     play = config.get("play")
     who = f" | {play['role']} played by {play['participant']}" if play else ""
-    return (f"{scenario_label(config['scenario'])} | {policy}{who}\n"
+    return (f"{scenario_label(config['scenario'])} | {policy} (id {short_id(task.config_hash)})"
+            f"{who}\n"
             f"responders {true}, drone assumes {assumed} | seed {task.seed} "
             f"(trial {task.trial})")
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -429,53 +430,129 @@ def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
     if stats["scenario"].nunique() > 1:  # scenario and models are named only where they vary
         label = stats["scenario"].astype(str) + " | " + label
     if stats["responder"].nunique() > 1 or stats["assumed"].nunique() > 1:
-        models = [true if true == assumed else f"{true}→{assumed}"
+        models = [short_model(true) if true == assumed else
+                  f"{short_model(true)}→{short_model(assumed)}"
                   for true, assumed in zip(stats["responder"], stats["assumed"], strict=True)]
         label = label + " | " + pd.Series(models, index=stats.index)
+    repeated = label.duplicated(keep=False)  # configurations alike but for what is not shown
+    label = label.where(~repeated, label + " [" + stats["id"] + "]")
     stats.insert(0, "label", label)
     return stats.drop(columns="policy_label")
 
 
-def plot_configurations(frame: pd.DataFrame, path: str | os.PathLike) -> pd.DataFrame:
-    """Success rate and mean steps per configuration, with 95% error bars, each bar labelled
-    briefly (``chES 1000``); returns the statistics, full configurations included, that
-    :func:`write_report` writes beside the plot as ``configurations.csv``."""
+#: bars in one configurations plot at most: beyond, the best by success, then steps
+MAX_BARS = 20
+#: characters of a label on one line of a plot
+LABEL_WIDTH = 34
+
+
+def short_model(label: str) -> str:
+    """A model label short enough for a plot: a mixture's components by their initials
+    (``goal_seeker|lazy|noisy_rational`` is ``gs|lazy|nr``); the tables keep the full one."""
+    if "|" not in label or len(label) <= LABEL_WIDTH // 2:
+        return label
+    return "|".join(part if len(part) <= 5 else "".join(w[0] for w in part.split("_"))
+                    for part in label.split("|"))
+
+
+def plot_configurations(frame: pd.DataFrame, out_dir: str | os.PathLike) -> pd.DataFrame:
+    """Success rate and mean steps per configuration, with 95% error bars, one plot per
+    scenario (``configurations.png``, or ``configurations_<scenario>.png`` for several), each
+    bar labelled briefly (``chES 1000``); beyond :data:`MAX_BARS` configurations, the best
+    ones, the title saying how many of how many. Returns the statistics of every
+    configuration, full configurations included, that :func:`write_report` writes beside the
+    plots as ``configurations.csv``."""
     stats = configuration_stats(frame)
-    rate = stats["success"]
-    fig, axes = plt.subplots(1, 2, figsize=(9, 0.3 * len(stats) + 1.4), sharey=True)
-    y = np.arange(len(stats))
-    axes[0].barh(y, rate, xerr=[rate - stats["success_lo"], stats["success_hi"] - rate],
+    scenarios = list(dict.fromkeys(stats["scenario"]))
+    for scenario in scenarios:
+        part = stats[stats["scenario"] == scenario]
+        name = "configurations" if len(scenarios) == 1 else \
+            f"configurations_{_file_name(scenario)}"
+        fig = configurations_figure(part, scenario)
+        fig.savefig(Path(out_dir) / f"{name}.png", dpi=120)
+        plt.close(fig)
+    return stats
+
+
+def configurations_figure(stats: pd.DataFrame, scenario: str) -> plt.Figure:
+    """The figure of :func:`plot_configurations` for one scenario's configurations."""
+    shown = stats
+    title = f"{scenario}: {len(stats)} configuration(s)"
+    if len(stats) > MAX_BARS:
+        shown = stats.sort_values(["success", "steps"], ascending=[False, True]) \
+            .head(MAX_BARS)
+        title = (f"{scenario}: the best {MAX_BARS} of {len(stats)} configurations by success, "
+                 "then steps (every one in configurations.csv)")
+    labels = [textwrap.fill(label.removeprefix(f"{scenario} | "), LABEL_WIDTH)
+              for label in shown["label"]]
+    lines = sum(label.count("\n") + 1 for label in labels)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 0.2 * lines + 0.15 * len(shown) + 1.8),
+                             sharey=True)
+    y = np.arange(len(shown))
+    rate = shown["success"]
+    axes[0].barh(y, rate, xerr=[rate - shown["success_lo"], shown["success_hi"] - rate],
                  color="tab:green", capsize=3)
     axes[0].set_xlim(0, 1)
     axes[0].set_xlabel("success rate (95% Wilson)")
-    axes[1].barh(y, stats["steps"], xerr=stats["steps_half95"], color="tab:blue", capsize=3)
-    axes[1].set_xlabel("mean steps (95%)")
-    axes[0].set_yticks(y, stats["label"], fontsize=8)
+    axes[1].barh(y, shown["steps"], xerr=shown["steps_half95"], color="tab:blue", capsize=3)
+    axes[1].set_xlim(left=0)  # steps are never negative, whatever a wide interval says
+    axes[1].set_xlabel("mean steps (95% t)")
+    axes[0].set_yticks(y, labels, fontsize=8)
     axes[0].invert_yaxis()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return stats
+    for ax in axes:
+        ax.tick_params(axis="x", labelsize=8)
+    fig.suptitle(textwrap.fill(title, 100), fontsize=9)
+    fig.tight_layout(w_pad=2.5)
+    return fig
+
+
+def _wrap_model(label: str, width: int) -> str:
+    """A model label on lines of at most ``width`` characters, broken after a ``|``."""
+    lines = [""]
+    for part in label.replace("|", "|\0").split("\0"):
+        if lines[-1] and len(lines[-1]) + len(part) > width:
+            lines.append("")
+        lines[-1] += part
+    return "\n".join(lines)
 
 
 def plot_robustness(rows: pd.DataFrame, scenario: str, policy: str,
                     path: str | os.PathLike) -> None:
     """The robustness matrix of one policy on one scenario as a heatmap of success rates."""
-    matrix = robustness_matrix(rows, scenario, policy)
-    fig, ax = plt.subplots(figsize=(1.6 * matrix.shape[1] + 2, 1.0 * matrix.shape[0] + 1.5))
-    image = ax.imshow(matrix.to_numpy(dtype=float), vmin=0, vmax=1, cmap="viridis")
-    ax.set_xticks(range(matrix.shape[1]), matrix.columns, rotation=30, ha="right")
-    ax.set_yticks(range(matrix.shape[0]), matrix.index)
-    for (i, j), v in np.ndenumerate(matrix.to_numpy(dtype=float)):
-        if np.isfinite(v):
-            ax.text(j, i, f"{v:.2f}", ha="center", va="center", color="w" if v < 0.6 else "k")
-    ax.set_xlabel("drone's assumed model")
-    ax.set_ylabel("true responder model")
-    ax.set_title(f"success on {scenario}: {policy}", fontsize=8)
-    fig.colorbar(image, ax=ax)
-    fig.tight_layout()
+    fig = robustness_figure(rows, scenario, policy)
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def robustness_figure(rows: pd.DataFrame, scenario: str, policy: str) -> plt.Figure:
+    """The heatmap of :func:`plot_robustness`: mixtures by their components' initials, with
+    a key beneath when any label was shortened."""
+    matrix = robustness_matrix(rows, scenario, policy)
+    columns = [short_model(c) for c in matrix.columns]
+    index = [short_model(i) for i in matrix.index]
+    key = sorted({f"{short_model(m)} = {m}" for m in (*matrix.columns, *matrix.index)
+                  if short_model(m) != m})
+    width = 0.85 * matrix.shape[1] + 4.0  # square cells, and room for labels and the bar
+    height = 0.85 * matrix.shape[0] + 2.6 + 0.2 * len(key)
+    fig, ax = plt.subplots(figsize=(width, height))
+    image = ax.imshow(matrix.to_numpy(dtype=float), vmin=0, vmax=1, cmap="viridis")
+    ax.set_xticks(range(matrix.shape[1]), [_wrap_model(c, 14) for c in columns],
+                  rotation=30, ha="right", fontsize=8)
+    ax.set_yticks(range(matrix.shape[0]), [_wrap_model(i, 18) for i in index], fontsize=8)
+    for (i, j), v in np.ndenumerate(matrix.to_numpy(dtype=float)):
+        if np.isfinite(v):
+            ax.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=8,
+                    color="w" if v < 0.6 else "k")
+    ax.set_xlabel("drone's assumed model", fontsize=8)
+    ax.set_ylabel("true responder model", fontsize=8)
+    ax.set_title(textwrap.fill(f"success on {scenario}: {policy}", int(width * 9)),
+                 fontsize=9)
+    fig.colorbar(image, ax=ax)
+    if key:
+        fig.text(0.01, 0.01, textwrap.fill("; ".join(key), int(width * 12)), fontsize=7,
+                 va="bottom")
+    fig.tight_layout(rect=(0, 0.03 + 0.04 * len(key), 1, 1))
+    return fig
 
 
 def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
@@ -498,7 +575,7 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
             table.to_csv(out / f"{name}.csv", index=False)
             (out / f"{name}.md").write_text(markdown_table(table) + "\n")
     if not frame.empty:
-        stats = plot_configurations(frame, out / "configurations.png")
+        stats = plot_configurations(frame, out)
         stats.to_csv(out / "configurations.csv", index=False)
         rows = tables["robustness"]
         for (scenario, policy), part in rows.groupby(["scenario", "policy"]):

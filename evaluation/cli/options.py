@@ -7,7 +7,9 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import json
+import os
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, TypeVar
 
 import click
@@ -92,13 +94,64 @@ def sensor_options(command: F) -> F:
     ])
 
 
+def writable_file(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    """Refuse, before any work, an output file that cannot be written (its folder missing or
+    read-only, or a folder in its place)."""
+    if value is None or value == ":memory:":
+        return value
+    path = Path(value)
+    if path.is_dir():
+        raise click.BadParameter(f"{value} is a folder, not a file", ctx, param)
+    _check_folder(path.parent, value, ctx, param)
+    existed = path.exists()
+    try:  # what the file system says, whatever the permission bits claim (root, /proc)
+        with open(path, "a"):
+            pass
+    except OSError as exc:
+        raise click.BadParameter(f"cannot write {value}: {exc.strerror}", ctx, param) from None
+    if not existed:
+        path.unlink()
+    return value
+
+
+def writable_folder(ctx: click.Context, param: click.Parameter, value: str | None
+                    ) -> str | None:
+    """Refuse, before any work, an output folder that cannot be made or written."""
+    if value is None:
+        return value
+    path = Path(value)
+    if path.exists() and not path.is_dir():
+        raise click.BadParameter(f"{value} is a file, not a folder", ctx, param)
+    _check_folder(path if path.is_dir() else path.parent, value, ctx, param)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".airsar-write-check"
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        raise click.BadParameter(f"cannot write into {value}: {exc.strerror}", ctx,
+                                 param) from None
+    return value
+
+
+def _check_folder(folder: Path, value: str, ctx: click.Context,
+                  param: click.Parameter) -> None:
+    folder = folder if str(folder) else Path(".")
+    if not folder.is_dir():
+        raise click.BadParameter(f"cannot write {value}: the folder {folder} does not exist",
+                                 ctx, param)
+    if not os.access(folder, os.W_OK):
+        raise click.BadParameter(f"cannot write {value}: the folder {folder} is read-only",
+                                 ctx, param)
+
+
 def store_option(*, default: str | None = None, required: bool = False,
                  what: str = "The results store (SQLite); a stopped run resumes from it."
                  ) -> Callable[[F], F]:
     """``--out``, the results store episodes are written to."""
     return click.option("--out", default=default, required=required,
                         show_default=default is not None, type=click.Path(dir_okay=False),
-                        help=what)
+                        callback=writable_file, help=what)
 
 
 def backend_options(default: str | None) -> Callable[[F], F]:

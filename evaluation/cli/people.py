@@ -25,6 +25,7 @@ from evaluation.cli.options import (
     seed_option,
     sensor_options,
     store_option,
+    writable_file,
 )
 from evaluation.fit_people import CRITERIA, DEFAULT_MODELS
 from evaluation.play.protocol import DEFAULT_HOST, DEFAULT_PORT
@@ -114,7 +115,7 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
 @click.option("--criterion", default=CRITERIA[0], show_default=True,
               type=click.Choice(CRITERIA), help="What ranks the models.")
 @click.option("--out", default="fitted.json", show_default=True,
-              type=click.Path(dir_okay=False),
+              type=click.Path(dir_okay=False), callback=writable_file,
               help="Where the best model's config goes (--assumed takes it); with "
                    "--per-participant each person's best also goes to OUT with the id "
                    "before the suffix (fitted.P01.json).")

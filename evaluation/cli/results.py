@@ -8,13 +8,14 @@ import os
 
 import click
 
-from evaluation.cli.options import json_option
+from evaluation.cli.options import json_option, writable_file, writable_folder
 
 
 @click.command("report")
 @click.argument("results", type=click.Path(exists=True, dir_okay=False))
 @click.option("--experiment", default=None, help="Only this experiment of the store.")
 @click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False),
+              callback=writable_folder,
               help="Where to write the tables (Markdown, CSV) and plots (PNG); default: "
                    "RESULTS without its suffix, plus '-report'.")
 @click.option("--optimum", is_flag=True,
@@ -51,7 +52,7 @@ def report_cmd(results: str, experiment: str | None, out_dir: str | None, optimu
 @click.option("--episode", "key", required=True,
               help="CONFIG_HASH:TRIAL or EXPERIMENT:CONFIG_HASH:TRIAL (columns of the store).")
 @click.option("--out", default="episode.gif", show_default=True,
-              type=click.Path(dir_okay=False), help="The GIF to write.")
+              type=click.Path(dir_okay=False), callback=writable_file, help="The GIF to write.")
 def replay_cmd(results: str, key: str, out: str) -> None:
     """Render a stored episode frame by frame (GIF), the drone's belief as a heatmap."""
     from evaluation.replay import replay

@@ -296,3 +296,21 @@ def test_one_message_for_an_unknown_scenario_everywhere(tmp_path):
         result = CliRunner().invoke(main, args)
         assert result.exit_code == 1 and said in result.output, (args, result.output)
         assert "did you mean 'small'?" in result.output and "Traceback" not in result.output
+
+
+def test_outputs_that_cannot_be_written_are_refused_in_one_line_before_any_work(tmp_path):
+    store = tmp_path / "r.sqlite"
+    run("run", "--policy", "sweep", "--episodes", "1", "--out", str(store))
+    missing = tmp_path / "missing" / "x"
+    cases = (["replay", str(store), "--episode", "x:0", "--out", f"{missing}.gif"],
+             ["report", str(store), "--out", str(tmp_path / "r.sqlite" / "sub")],
+             ["fit", str(store), "--out", f"{missing}.json"],
+             ["run", "--episodes", "1", "--out", f"{missing}.sqlite"],
+             ["sweep", "nothing.yaml", "--out", f"{missing}.sqlite"],
+             ["run", "--episodes", "1", "--out", str(tmp_path)])
+    for args in cases:
+        result = CliRunner().invoke(main, args)
+        assert result.exit_code == 2 and "Invalid value for '--out'" in result.output, args
+        assert "Traceback" not in result.output and result.output.count("Error") == 1
+    assert not (tmp_path / "missing").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.sqlite"]  # nothing left behind
