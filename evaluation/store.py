@@ -24,6 +24,7 @@ from typing import Any
 
 import pandas as pd
 
+from airsar_marl import CONNECTIVITIES
 from responders import model_label
 
 SCHEMA = """
@@ -207,9 +208,11 @@ def short_id(config_hash: str) -> str:
 
 
 def scenario_label(spec: Mapping[str, Any]) -> str:
-    """A scenario entry as a label: ``small``, ``small(connectivity=8)``, ``den520d(targets=6)``."""
+    """A scenario entry as a label: ``small`` (with the default connectivity, however the
+    entry says it), ``small(connectivity=8)``, ``den520d(targets=6)``."""
     base = spec.get("preset") or os.path.splitext(os.path.basename(spec["map"]))[0]
-    extra = ",".join(f"{k}={v}" for k, v in sorted(spec.items()) if k not in ("preset", "map"))
+    extra = ",".join(f"{k}={v}" for k, v in sorted(spec.items()) if k not in ("preset", "map")
+                     and not (k == "connectivity" and v == CONNECTIVITIES[0]))  # the default
     return f"{base}({extra})" if extra else base
 
 
