@@ -412,7 +412,8 @@ def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
     frame = with_policy_columns(frame)
     keys = ["scenario", "policy", "responder", "assumed", "id"]
     stats = frame.groupby(keys).agg(
-        policy_label=("policy_label", "first"), episodes=("success", "size"),
+        policy_label=("policy_label", "first"), privileged=("privileged", "first"),
+        episodes=("success", "size"),
         successes=("success", "sum"), steps=("steps", "mean"),
         steps_half95=("steps", lambda x: mean_interval(x)[2])).reset_index()
     order = _column_order_of(frame)
@@ -577,6 +578,8 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
     if not frame.empty:
         stats = plot_configurations(frame, out)
         stats.to_csv(out / "configurations.csv", index=False)
+        tables["configurations"] = stats[["label", "id", "policy", "privileged", "responder",
+                                          "assumed", "episodes"]]
         rows = tables["robustness"]
         for (scenario, policy), part in rows.groupby(["scenario", "policy"]):
             if part["true"].nunique() > 1 or part["assumed"].nunique() > 1:  # a matrix
@@ -597,7 +600,8 @@ SECTIONS = {
                "no finished episodes"),
     "table2": ("Table 2 layout: POMCP configurations (the paper's totals, and the means)",
                "no POMCP configuration in the store"),
-    "robustness": ("Robustness: true model x assumed model (95% Wilson and t intervals)",
+    "robustness": ("Robustness: true model x assumed model; success rate and mean steps "
+                   "(95% Wilson and t intervals)",
                    "no finished episodes"),
     "information_use": ("Information use: (sweep - policy) / (sweep - oracle) steps, paired "
                         "episodes, 95% bootstrap interval",
@@ -613,6 +617,9 @@ SECTIONS = {
     "optimum_gap": ("Mean steps above the certified optimum (95% t intervals; privileged "
                     "baselines such as the oracle are left out)",
                     "no world in the store is small enough to solve"),
+    "configurations": ("Configurations: each label, its id (replay ID:TRIAL) and its full "
+                       "configuration; privileged ones are told what a real drone is not",
+                       "no finished episodes"),
 }
 
 

@@ -31,6 +31,7 @@ def test_maps_show(tmp_path):
     assert "2 rows x 3 columns, 5 passable cells" in result.output
     assert "...\n.#." in result.output
     assert "drone markers: [(0, 0)]" in result.output
+    assert "rooms: none labelled" in result.output  # a map file labels no rooms
 
 
 def test_maps_show_reports_bad_maps(tmp_path):
@@ -47,6 +48,8 @@ def test_maps_show_shared_map(maps_dir):
 
 
 def test_env_demo_json_is_a_real_summary():
+    one = run("env", "demo", "--json")  # one episode: no frames before the JSON
+    assert json.loads(one.output)["episodes"] == 1
     result = run("env", "demo", "--episodes", "40", "--seed", "3", "--json")
     summary = json.loads(result.output)
     assert summary["episodes"] == 40 and 0.0 <= summary["success_rate"] <= 1.0
@@ -314,3 +317,11 @@ def test_outputs_that_cannot_be_written_are_refused_in_one_line_before_any_work(
         assert "Traceback" not in result.output and result.output.count("Error") == 1
     assert not (tmp_path / "missing").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.sqlite"]  # nothing left behind
+
+
+def test_run_names_the_assumed_model_in_its_table():
+    result = run("run", "--policy", "greedy", "--episodes", "2", "--responder", "lazy",
+                 "--assumed", "goal_seeker")
+    header, row = result.output.strip().splitlines()[-2:]
+    assert header.split()[:5] == ["id", "scenario", "policy", "responder", "assumed"]
+    assert row.split()[3:5] == ["lazy", "goal_seeker"]

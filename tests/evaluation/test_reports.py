@@ -10,6 +10,7 @@ from click.testing import CliRunner
 from evaluation.cli import main
 from evaluation.experiment import Experiment
 from evaluation.reports import (
+    as_markdown,
     assumption_loss,
     information_use,
     markdown_table,
@@ -319,3 +320,22 @@ def test_assumption_loss_against_the_matched_drone_and_its_worst_case():
     assert worst.loc["a", "worst_success_loss"] == pytest.approx(0.25)  # under true b
     assert worst.loc["b", "worst_success_loss"] == pytest.approx(0.5)
     assert worst["true_models"].to_dict() == {"a": 1, "a|b": 2, "b": 1}
+
+
+def test_sections_without_content_are_left_out_saying_why(tmp_path):
+    """Only baselines and matched models: no Table 2, no assumption costs; the report names
+    what it left out and what its episodes can tell apart."""
+    exp = Experiment.from_dict({"name": "plain", "seed": 2, "trials": 3, "scenarios": ["small"],
+                                "responders": ["goal_seeker"], "policies": ["sweep", "greedy"]})
+    with ResultsStore(tmp_path / "p.sqlite") as store:
+        run_experiment(exp, store, backend="serial")
+        frame = store.frame()
+    tables = write_report(frame, tmp_path / "report")
+    text = as_markdown(tables)
+    assert "## Table 2" not in text and "## What a wrong assumption costs" not in text
+    assert "- Table 2 layout: no POMCP configuration in the store" in text
+    assert "- What a wrong assumption costs: no drone assumed a model other than" in text
+    assert "small: at least 3 episode(s) per configuration" in text
+    assert not (tmp_path / "report" / "table2.md").exists()
+    assert "| greedy " in text and "## Configurations" in text  # the legend, with the ids
+    assert frame["id"].iloc[0] in text
