@@ -222,12 +222,13 @@ def test_replay_frames_carry_title_step_legend_and_belief_bars(fixture_store):
         return int(np.all(np.abs(right.astype(int) - render.HEAT) <= 2, axis=2).sum())
 
     with ResultsStore(path) as store:
-        for policy, has_belief in (("sweep", False), ("pomcp(exploration=chES,simulations=40)",
-                                                        True)):
+        for policy, label, has_belief in (
+                ("sweep", "sweep", False),
+                ("pomcp(exploration=chES,simulations=40)", "chES 40", True)):
             row = frame[(frame["policy"] == policy) & (frame["responder"] == "goal_seeker")]
             task, _ = find_task(store, f"{row['config_hash'].iloc[0]}:0")
-            title = episode_title(task)
-            assert title.startswith(f"small | {policy}")
+            title = episode_title(task)  # the configuration's label and its id
+            assert title.startswith(f"small | {label} (id {row['id'].iloc[0]})")
             assert "responders goal_seeker, drone assumes goal_seeker" in title
             assert f"seed {task.seed}" in title
             frames = replay_frames(task)
