@@ -27,16 +27,16 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for key, group in frame.groupby(KEYS, sort=True):
         finished = group[group["status"] == "ok"]
-        mean, error, _ = mean_interval(finished["steps"]) if len(finished) else \
-            (float("nan"),) * 3
+        none = finished.empty  # every episode of the configuration ended in error
+        mean, error, _ = mean_interval(finished["steps"])
         rows.append({**dict(zip(KEYS, key, strict=True)), "episodes": len(finished),
                      "errors": int((group["status"] == "error").sum()),
-                     "success_rate": float(finished["success"].mean()) if len(finished) else
-                     float("nan"),
+                     "success_rate": float("nan") if none else
+                     float(finished["success"].mean()),
                      "mean_steps": mean, "steps_sem": error,
                      "robs_total": int(finished["robs"].sum()),
-                     "plan_ms_per_step": float(finished["plan_ms_per_step"].mean())
-                     if len(finished) else float("nan")})
+                     "plan_ms_per_step": float("nan") if none else
+                     float(finished["plan_ms_per_step"].mean())})
     return pd.DataFrame(rows, columns=COLUMNS)
 
 

@@ -175,7 +175,7 @@ def test_report_cli(fixture_store, tmp_path):
                                         "--json"])
     tables = json.loads(as_json.stdout)
     assert set(tables) == {"table1", "table2", "robustness", "information_use",
-                           "assumption_loss", "worst_case_loss"}
+                           "assumption_loss", "worst_case_loss", "configurations"}
     empty = CliRunner().invoke(main, ["report", str(path), "--experiment", "nothing"])
     assert empty.exit_code == 1 and "no finished episodes" in empty.output
 
