@@ -123,6 +123,7 @@ class Episode:
                                       true_target if policy.needs_true_target else None,
                                       max_steps=self.env.max_cycles))
         self.trajectory = [tuple(int(x) for x in self.env.state())]
+        self._tell_cells()
         self.robs, self.reward, self.success = 0, 0.0, False
         self.step_ms: list[float] = []
         self._update_ms = 0.0  # the belief update after the last step, timed with the next
@@ -163,12 +164,19 @@ class Episode:
         self.success = bool(terms[DRONE])
         self.trajectory.append(tuple(int(x) for x in self.env.state()))
         if self.policy is not None and not self.done:
+            self._tell_cells()
             start = time.perf_counter()  # the belief after this step, for pictures
             self.policy.observe(self.obs[DRONE])
             self._update_ms = (time.perf_counter() - start) * 1000
         if not self.success and any(v is not None for k, v in
                                     self.infos[DRONE]["sightings"].items() if k != "target"):
             self.robs += 1
+
+    def _tell_cells(self) -> None:
+        """The informed control's privileged channel: the responders' true cells, to the one
+        kind of policy that is told them."""
+        if self.policy is not None and self.policy.needs_responder_cells:
+            self.policy.tell(WorldState.decode(self.env.state()).responders)
 
     def result(self) -> EpisodeResult:
         return EpisodeResult(self.seed, self.success, self.env.steps, self.robs, self.reward,

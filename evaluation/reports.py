@@ -257,15 +257,18 @@ def information_use(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0) -
     (sweep steps - oracle steps), on the same episodes (paired by seed within a scenario and
     true model), with a 95% percentile interval from ``resamples`` paired bootstrap samples
     (seeded: the same store gives the same interval). 1 is the oracle's steps, 0 the sweep's,
-    below 0 worse than the sweep."""
+    below 0 worse than the sweep. Where the store holds the informed control (told the
+    responders' cells), ``watching_use`` is the same share of the sweep-to-informed gap: how
+    much of the value of watching the drone collects."""
     columns = ["scenario", "policy", "responder", "assumed", "episodes", "information_use",
-               "lo", "hi"]
+               "lo", "hi", "watching_use", "watching_lo", "watching_hi"]
     frame = with_policy_columns(frame)
     rng = np.random.default_rng(seed)
     rows = []
     for (scenario, true), part in frame.groupby(["scenario", "responder"], sort=True):
         reference = {name: part[part["policy_name"] == name].drop_duplicates("seed")
-                     .set_index("seed")["steps"].astype(float) for name in ("sweep", "oracle")}
+                     .set_index("seed")["steps"].astype(float)
+                     for name in ("sweep", "oracle", "informed")}
         if reference["sweep"].empty or reference["oracle"].empty:
             continue
         for (policy, assumed), group in part.groupby(["policy_label", "assumed"], sort=True):
@@ -276,20 +279,32 @@ def information_use(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0) -
                 .intersection(reference["oracle"].index)
             if len(common) < 2:
                 continue
-            mine = steps[common].to_numpy()
-            sweep = reference["sweep"][common].to_numpy()
-            oracle = reference["oracle"][common].to_numpy()
             picks = rng.integers(0, len(common), size=(resamples, len(common)))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                value = (sweep.mean() - mine.mean()) / (sweep.mean() - oracle.mean())
-                boot = (sweep[picks].mean(1) - mine[picks].mean(1)) / \
-                    (sweep[picks].mean(1) - oracle[picks].mean(1))
-            boot = boot[np.isfinite(boot)]
-            lo, hi = (np.percentile(boot, [2.5, 97.5]) if len(boot) else (np.nan, np.nan))
-            rows.append({"scenario": scenario, "policy": policy, "responder": true,
-                         "assumed": assumed, "episodes": len(common),
-                         "information_use": float(value), "lo": float(lo), "hi": float(hi)})
+            sweep, mine = reference["sweep"][common].to_numpy(), steps[common].to_numpy()
+            row = {"scenario": scenario, "policy": policy, "responder": true,
+                   "assumed": assumed, "episodes": len(common)}
+            row["information_use"], row["lo"], row["hi"] = _gap_share(
+                sweep, mine, reference["oracle"][common].to_numpy(), picks)
+            informed = reference["informed"]
+            value = lo = hi = np.nan
+            if common.isin(informed.index).all():
+                value, lo, hi = _gap_share(sweep, mine, informed[common].to_numpy(), picks)
+            row.update(watching_use=value, watching_lo=lo, watching_hi=hi)
+            rows.append(row)
     return pd.DataFrame(rows, columns=columns)
+
+
+def _gap_share(sweep: np.ndarray, mine: np.ndarray, best: np.ndarray, picks: np.ndarray
+               ) -> tuple[float, float, float]:
+    """(sweep - mine) / (sweep - best) in mean steps, with the percentile interval of the
+    paired bootstrap samples ``picks``."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        value = (sweep.mean() - mine.mean()) / (sweep.mean() - best.mean())
+        boot = (sweep[picks].mean(1) - mine[picks].mean(1)) / \
+            (sweep[picks].mean(1) - best[picks].mean(1))
+    boot = boot[np.isfinite(boot)]
+    lo, hi = np.percentile(boot, [2.5, 97.5]) if len(boot) else (np.nan, np.nan)
+    return float(value), float(lo), float(hi)
 
 
 def assumption_loss(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0
@@ -603,8 +618,9 @@ SECTIONS = {
     "robustness": ("Robustness: true model x assumed model; success rate and mean steps "
                    "(95% Wilson and t intervals)",
                    "no finished episodes"),
-    "information_use": ("Information use: (sweep - policy) / (sweep - oracle) steps, paired "
-                        "episodes, 95% bootstrap interval",
+    "information_use": ("Information use: (sweep - policy) / (sweep - oracle) steps, and "
+                        "watching use: the same over (sweep - informed), paired episodes, 95% "
+                        "bootstrap intervals",
                         "it needs the sweep, the oracle and a policy beside them on the same "
                         "episodes"),
     "assumption_loss": ("What a wrong assumption costs: the matched drone's success minus this "

@@ -73,6 +73,9 @@ class DronePolicy(ABC):
     name: ClassVar[str] = ""
     #: Whether the policy is told the true target (only the oracle baseline is).
     needs_true_target: ClassVar[bool] = False
+    #: Whether the policy is told every responder's cell each step, through :meth:`tell`
+    #: (only the informed control is; no other policy can read it).
+    needs_responder_cells: ClassVar[bool] = False
     #: Whether it is told something a real drone is not (the oracle: the target): a yardstick,
     #: never ranked against the optimum.
     privileged: ClassVar[bool] = False
@@ -184,6 +187,12 @@ class DronePolicy(ABC):
         call before ``reset``."""
         if record:
             raise ValueError(f"policy {self.name!r} keeps no replay record, got {record!r}")
+
+    def tell(self, responder_cells: tuple[int, ...]) -> None:
+        """The privileged channel: every responder's node index now (after the last step),
+        given before the belief update with this step's observation, only to a policy whose
+        :attr:`needs_responder_cells` is set."""
+        raise RuntimeError(f"policy {self.name!r} is not told the responders' cells")
 
     def step_toward(self, here: int, node: int) -> int:
         """The first action of a shortest path from node index ``here`` to node index

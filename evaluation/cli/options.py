@@ -192,7 +192,9 @@ POLICY_OPTIONS: list[Callable[[F], F]] = [
     click.option("--policy", "policy_name", default=DEFAULT_POLICY, show_default=True,
                  help="The drone policy: recommended (the strongest configuration measured "
                       "for the scenario), pomcp (the paper's configuration unless its options "
-                      "say otherwise), lookahead, a baseline (sweep, greedy, follow, oracle), "
+                      "say otherwise), lookahead, a baseline (sweep, greedy, follow, and the "
+                      "privileged oracle and informed, told the target or the responders' "
+                      "cells), "
                       "optimal, a registered policy of your own or a package.module:Class "
                       "reference. POMCP options without --policy run POMCP."),
     click.option("--lookahead-depth", default=default_of(Lookahead, "depth"), show_default=True,

@@ -7,6 +7,7 @@ import numpy as np
 
 from planners.beliefs.base import DroneObservation
 from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.policies.lookahead import Lookahead
 
 
 class Sweep(DronePolicy):
@@ -85,5 +86,36 @@ class Oracle(DronePolicy):
         return self.step_toward(obs.drone, sc.tables.index[self.setup.true_target])
 
 
+class Informed(Lookahead):
+    """The informed control: told every responder's cell each step (a privileged channel, as
+    the oracle is told the target), it updates its exact belief as if it saw the responders
+    wherever they are, and plays the lookahead one move deep on it (``depth``). The gap between
+    the sweep and it is what watching the responders is worth to a drone that sees them all
+    the time; a real drone collects some of it."""
+
+    name = "informed"
+    privileged = True
+    needs_responder_cells = True
+
+    def __init__(self, depth: int = 1, failure_penalty: float | None = None) -> None:
+        super().__init__(depth=depth, failure_penalty=failure_penalty)
+        self._cells: tuple[int, ...] | None = None
+
+    def _start(self, setup: EpisodeSetup) -> None:
+        self._cells = None
+
+    def tell(self, responder_cells: tuple[int, ...]) -> None:
+        self._cells = tuple(int(c) for c in responder_cells)
+
+    def _update_belief(self, observation) -> None:
+        if self._cells is not None:  # the sensor's view, with every responder seen
+            vector = np.array(observation["observation"] if isinstance(observation, dict)
+                              else observation, dtype=np.int64)
+            vector[1:1 + len(self._cells)] = self._cells
+            observation = vector
+        super()._update_belief(observation)
+
+
 BASELINES: dict[str, type[DronePolicy]] = {cls.name: cls for cls in
-                                           (Sweep, GreedyNearest, FollowResponder, Oracle)}
+                                           (Sweep, GreedyNearest, FollowResponder, Oracle,
+                                            Informed)}

@@ -1,14 +1,17 @@
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 import pytest
 
 import responders
-from airsar_marl import DRONE, make_scenario, parallel_env
+from airsar_marl import DRONE, WorldState, make_scenario, parallel_env
 from evaluation.episode import episode_seed, run_episode
+from planners import make_belief
 from planners.drone_policy import EpisodeSetup
+from planners.policies.baselines import Informed
 from planners.policies.registry import make_policy
 from responders import ResponderPolicy
 
@@ -118,3 +121,53 @@ def test_observe_updates_the_belief_once():
     assert policy.belief.steps == 1
     policy.act(np.array([there, -1, -1]))  # nor does the act that follows
     assert policy.belief.steps == 1
+
+
+class _Recording(Informed):
+    """The informed control, keeping what it was told."""
+
+    def _start(self, setup):
+        super()._start(setup)
+        self.told = []
+
+    def tell(self, responder_cells):
+        self.told.append(tuple(responder_cells))
+        super().tell(responder_cells)
+
+
+def test_the_informed_control_is_told_the_true_cells_and_nothing_else():
+    sc = make_scenario("building")
+    policy = _Recording()
+    result = run_episode(sc, policy, ["goal_seeker", "lazy"], seed=episode_seed(3, 0))
+    states = [WorldState.decode(s) for s in result.trajectory]
+    assert policy.told == [s.responders for s in states[:result.steps]]  # each step, true
+    # its belief is the exact filter fed the sensor's view with every responder seen
+    belief = make_belief("cF", sc, ["goal_seeker", "lazy"])
+    for before, after in itertools.pairwise(states[:-1]):  # the last state has no act
+        action = next(a for a in range(sc.tables.n_actions)
+                      if sc.tables.step(before.drone, a) == after.drone)
+        target = after.target if after.drone == after.target else -1
+        belief.update(action, np.array([after.drone, *after.responders, target]))
+    assert np.allclose(belief.target_weights(), policy.belief.target_weights())
+
+
+@pytest.mark.parametrize("name", ["recommended", "pomcp", "lookahead", "sweep", "greedy",
+                                  "follow", "oracle"])
+def test_no_other_policy_is_told_the_cells(name):
+    """Every other policy keeps the base class's channel, which refuses to be told."""
+    policy = make_policy(name, **({"simulations": 20} if name == "pomcp" else {}))
+    assert not policy.needs_responder_cells
+    with pytest.raises(RuntimeError, match="is not told"):
+        policy.tell((0,))
+    run_episode(make_scenario("small"), policy, ["goal_seeker"], seed=1)  # never told
+
+
+def test_the_informed_control_finds_the_survivor_sooner_than_the_default_drone():
+    sc = make_scenario("building")
+    seeds = [episode_seed(11, e) for e in range(60)]
+    informed = np.array([run_episode(sc, make_policy("informed"), ["goal_seeker"],
+                                     seed=s).steps for s in seeds], dtype=float)
+    default = np.array([run_episode(sc, make_policy("recommended"), ["goal_seeker"],
+                                    seed=s).steps for s in seeds], dtype=float)
+    diff = default - informed
+    assert diff.mean() > 3 * diff.std(ddof=1) / np.sqrt(len(diff))  # paired, 3 SE
