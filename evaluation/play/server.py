@@ -256,7 +256,9 @@ def uvicorn_server(server: PlayServer) -> uvicorn.Server:
 
 def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = DEFAULT_HOST,
           port: int = DEFAULT_PORT, open_browser: bool = True) -> None:
-    """Serve the study until interrupted; prints the address (``--port 0``: a free port)."""
+    """Serve the study until interrupted; prints the address (``--port 0``: a free port) once
+    the live drone is warmed up (its kernels compiled: see :meth:`PlaySettings.warm_up`)."""
+    settings.warm_up()
     server = PlayServer(settings, store_path, host)
     sock = listen(host, port)
     url = address(sock)

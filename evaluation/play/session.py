@@ -23,7 +23,7 @@ from evaluation.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
 from evaluation.experiment import Experiment, config_hash, load_scenario, scenario_entry
 from evaluation.play.protocol import Move, Refused, check_id
 from evaluation.store import ResultsStore
-from evaluation.tasks import config_policy, episode_options
+from evaluation.tasks import config_policy, episode_options, warm_up
 from planners.beliefs.base import DroneObservation
 from planners.drone_policy import EpisodeSetup
 from responders import DEFAULT_MODEL
@@ -110,6 +110,16 @@ class PlaySettings:
                           "step_time_limit_s": float(self.step_time_limit_s),
                           "drone_intent": bool(self.drone_intent and self.role == "responder")}
         return config
+
+    def warm_up(self) -> float:
+        """Play the live drone's configuration for a couple of untimed steps (a simulated
+        responder in the person's place), so that nobody waits for the kernels to compile
+        and no stored step time holds them; returns the seconds it took."""
+        if self.role != "responder":
+            return 0.0
+        config = self.base_config()
+        config["responders"] = [config["assumed"][0], *config["responders"][1:]]
+        return warm_up(config)
 
 
 class PlayedEpisode:
