@@ -200,19 +200,15 @@ class Experiment:
             raise ExperimentError(source, problems)
         return cls(spec, source, Path(base_dir))
 
-    def scenario_spec(self, entry: str | Mapping[str, Any]) -> dict[str, Any]:
-        """A scenario entry resolved to ``{"preset": ...}`` or ``{"map": absolute path}``
-        with its options; raises ValueError for unknown presets and missing map files."""
-        return resolve_scenario_entry(entry, self.base_dir)
-
     # -- expansion ---------------------------------------------------------------------------
     @cached_property
     def configs(self) -> list[dict[str, Any]]:
         """Every configuration (without the trial), in a fixed order."""
         out = []
         spec = self.spec
-        for scenario in spec.scenarios:
-            scenario_spec = self.scenario_spec(scenario)
+        specs = [resolved for scenario in spec.scenarios
+                 for resolved in resolve_scenario_entries(scenario, self.base_dir)]
+        for scenario_spec in specs:
             for entry in spec.responders:
                 teams = [list(entry)] if isinstance(entry, list) else \
                     [[entry] * n for n in spec.n_responders]
@@ -295,6 +291,37 @@ def _read_model_files(data: Mapping[str, Any], base_dir: Path, problems: list[st
     return out
 
 
+#: the environment variable naming the folder of the MovingAI benchmark maps
+MAPS_ENV = "AIRSAR_MAPS"
+
+
+def benchmark_maps_dir() -> Path:
+    """Where the third-party benchmark maps are: ``$AIRSAR_MAPS``, or ``../shared/maps`` from
+    here (beside a checkout). They are not part of the package."""
+    return Path(os.environ.get(MAPS_ENV, os.path.join("..", "shared", "maps")))
+
+
+def resolve_scenario_entries(entry: str | Mapping[str, Any], base_dir: Path
+                             ) -> list[dict[str, Any]]:
+    """A scenario entry resolved, as :func:`resolve_scenario_entry` does; ``{"benchmark":
+    PATTERN, ...options}`` gives every benchmark map whose path under
+    :func:`benchmark_maps_dir` matches the glob ``PATTERN`` (``"**/*.map"``: all), each with
+    the options, so an experiment runs on whatever maps the folder holds."""
+    if not (isinstance(entry, Mapping) and "benchmark" in entry):
+        return [resolve_scenario_entry(entry, base_dir)]
+    options = {k: v for k, v in entry.items() if k != "benchmark"}
+    folder = benchmark_maps_dir()
+    if not folder.is_dir():
+        raise ValueError(f"benchmark maps not found at {str(folder.resolve())!r}: set "
+                         f"{MAPS_ENV} to the folder of the MovingAI maps")
+    found = sorted(folder.glob(str(entry["benchmark"])))
+    found = [p for p in found if p.is_file()]
+    if not found:
+        raise ValueError(f"no benchmark map matches {entry['benchmark']!r} in "
+                         f"{str(folder.resolve())!r}")
+    return [{"map": str(p.resolve()), **options} for p in found]
+
+
 def scenario_entry(name: str, **options: Any) -> dict[str, Any]:
     """The experiment entry of a scenario named on the command line (a preset or a map file,
     resolved as every command resolves it) with its options, e.g. ``connectivity``."""
@@ -363,16 +390,16 @@ class _MeaningCheck:
                 continue
             where = f"scenarios[{i}] = {entry!r}"
             try:
-                spec = resolve_scenario_entry(entry, self.base_dir)
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always", ScenarioWarning)
-                    scenario = load_scenario(spec)
-                for warning in caught:
-                    warnings.warn(f"{where}: {warning.message}", ScenarioWarning, stacklevel=4)
+                for spec in resolve_scenario_entries(entry, self.base_dir):
+                    with warnings.catch_warnings(record=True) as caught:
+                        warnings.simplefilter("always", ScenarioWarning)
+                        scenario = load_scenario(spec)
+                    for warning in caught:
+                        warnings.warn(f"{where}: {warning.message}", ScenarioWarning,
+                                      stacklevel=4)
+                    loaded.append((f"scenarios[{i}]", scenario))
             except Exception as exc:  # a map that does not parse, a bad option, ...
                 self.found.append(f"{where}: {_message(exc)}")
-                continue
-            loaded.append((f"scenarios[{i}]", scenario))
         return loaded
 
     def _compile(self, where: str, spec: Any, scenarios: list[tuple[str, Scenario]]

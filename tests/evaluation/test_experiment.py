@@ -12,9 +12,10 @@ import pytest
 import yaml
 
 from evaluation import tasks
-from evaluation.experiment import Experiment, ExperimentError
+from evaluation.experiment import MAPS_ENV, SHIPPED, Experiment, ExperimentError
 from evaluation.runner import run_experiment
 from evaluation.store import ResultsStore
+from shared_data import MAPS_DIR, MISSING
 
 BASE = {
     "name": "t",
@@ -327,9 +328,27 @@ def test_local_workers_exit_when_their_parent_is_killed(tmp_path):
     assert not left, f"workers {left} outlived their killed parent"
 
 
-@pytest.mark.parametrize("name", ["table1", "table2", "large", "robustness", "building",
-                                  "random64"])
-def test_every_shipped_experiment_is_valid(name):
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_experiment_is_valid(name, monkeypatch):
+    if name == "maps":  # it reads the third-party benchmark maps
+        if not MAPS_DIR.is_dir():
+            pytest.skip(MISSING)
+        monkeypatch.setenv(MAPS_ENV, str(MAPS_DIR))
     for quick in (False, True):
         exp = Experiment.shipped(name, quick=quick)
         assert exp.tasks() and len({t.config_hash for t in exp.tasks()}) == len(exp.configs)
+
+
+def test_a_benchmark_entry_runs_on_every_map_the_folder_holds(tmp_path, monkeypatch, maps_dir):
+    monkeypatch.setenv(MAPS_ENV, str(maps_dir))
+    exp = Experiment.from_dict({**BASE, "scenarios": [{"benchmark": "room/*.map",
+                                                       "targets": 3}],
+                                "policies": ["sweep"]})
+    maps = sorted((maps_dir / "room").glob("*.map"))
+    assert [c["scenario"] for c in exp.configs] == [{"map": str(m.resolve()), "targets": 3}
+                                                    for m in maps]
+    with pytest.raises(ExperimentError, match=r"no benchmark map matches 'nowhere/\*\.map'"):
+        Experiment.from_dict({**BASE, "scenarios": [{"benchmark": "nowhere/*.map"}]})
+    monkeypatch.setenv(MAPS_ENV, str(tmp_path / "absent"))
+    with pytest.raises(ExperimentError, match=r"benchmark maps not found at .*set AIRSAR_MAPS"):
+        Experiment.from_dict({**BASE, "scenarios": [{"benchmark": "**/*.map"}]})
