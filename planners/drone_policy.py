@@ -147,8 +147,7 @@ class DronePolicy(ABC):
             raise RuntimeError("call reset() before act()")
         tb = self.setup.scenario.tables
         obs = DroneObservation.parse(observation, len(self.setup.assumed_models), tb.n_nodes)
-        self._update_belief(observation)
-        self._pending_update = False
+        self.observe(observation)  # a no-op when observe() already ran for this step
         action = int(self._choose(obs))
         self._pending_update = True
         if not 0 <= action < tb.n_actions:

@@ -136,7 +136,6 @@ def writable_folder(ctx: click.Context, param: click.Parameter, value: str | Non
 
 def _check_folder(folder: Path, value: str, ctx: click.Context,
                   param: click.Parameter) -> None:
-    folder = folder if str(folder) else Path(".")
     if not folder.is_dir():
         raise click.BadParameter(f"cannot write {value}: the folder {folder} does not exist",
                                  ctx, param)

@@ -48,7 +48,7 @@ from evaluation.play.protocol import (
     Start,
     parse_message,
 )
-from evaluation.play.session import PlayedEpisode, PlaySettings
+from evaluation.play.session import PlayedEpisode, PlaySettings, warm_up_drone
 from evaluation.store import ResultsStore
 
 #: Tabs that may play at once.
@@ -257,9 +257,9 @@ def uvicorn_server(server: PlayServer) -> uvicorn.Server:
 def serve(settings: PlaySettings, store_path: str | os.PathLike, host: str = DEFAULT_HOST,
           port: int = DEFAULT_PORT, open_browser: bool = True) -> None:
     """Serve the study until interrupted; prints the address (``--port 0``: a free port) once
-    the live drone is warmed up (its kernels compiled: see :meth:`PlaySettings.warm_up`)."""
-    settings.warm_up()
+    the live drone is warmed up (its kernels compiled: see :func:`warm_up_drone`)."""
     server = PlayServer(settings, store_path, host)
+    warm_up_drone(server.base_config)
     sock = listen(host, port)
     url = address(sock)
     print(f"airsar play: serving {url} ({settings.role}, scenario {settings.scenario}, "

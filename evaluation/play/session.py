@@ -111,15 +111,19 @@ class PlaySettings:
                           "drone_intent": bool(self.drone_intent and self.role == "responder")}
         return config
 
-    def warm_up(self) -> float:
-        """Play the live drone's configuration for a couple of untimed steps (a simulated
-        responder in the person's place), so that nobody waits for the kernels to compile
-        and no stored step time holds them; returns the seconds it took."""
-        if self.role != "responder":
-            return 0.0
-        config = self.base_config()
-        config["responders"] = [config["assumed"][0], *config["responders"][1:]]
-        return warm_up(config)
+
+
+def warm_up_drone(base_config: Mapping[str, Any]) -> float:
+    """Play a study's live drone (its :meth:`PlaySettings.base_config`) for a couple of
+    untimed steps, a simulated responder in the person's place, so that nobody waits for the
+    kernels to compile and no stored step time holds them; returns the seconds it took (0
+    when a person flies the drone)."""
+    if base_config["play"]["role"] != "responder":
+        return 0.0
+    slot = base_config["play"]["slot"]
+    responders = list(base_config["responders"])
+    responders[slot] = base_config["assumed"][slot]
+    return warm_up({**base_config, "responders": responders})
 
 
 class PlayedEpisode:

@@ -1,7 +1,10 @@
 """The baselines every planner is compared with: the candidate sweep, greedy nearest
-candidate, following the responder, and the oracle that knows the target."""
+candidate, following the responder, and two privileged yardsticks: the oracle that knows the
+target and the informed control that is told the responders' cells."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -109,10 +112,9 @@ class Informed(Lookahead):
 
     def _update_belief(self, observation) -> None:
         if self._cells is not None:  # the sensor's view, with every responder seen
-            vector = np.array(observation["observation"] if isinstance(observation, dict)
-                              else observation, dtype=np.int64)
-            vector[1:1 + len(self._cells)] = self._cells
-            observation = vector
+            seen = DroneObservation.parse(observation, len(self._cells),
+                                          self.setup.scenario.tables.n_nodes)
+            observation = dataclasses.replace(seen, responders=self._cells).vector()
         super()._update_belief(observation)
 
 
