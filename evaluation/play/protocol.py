@@ -80,7 +80,7 @@ def parse_message(text: object) -> Message:
     if not isinstance(data, dict):
         raise Refused("a message must be a JSON object with a 'type'")
     kind = data.get("type")
-    if kind not in _FIELDS:
+    if not isinstance(kind, str) or kind not in _FIELDS:  # a list or object is no type name
         raise Refused(f"unknown message type {kind!r}; allowed: {', '.join(_FIELDS)}")
     unknown = sorted(set(data) - _FIELDS[kind])
     if unknown:

@@ -10,7 +10,7 @@ import sqlite3
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import responders
@@ -176,6 +176,7 @@ def test_a_store_from_before_people_played_opens(tmp_path):
                               lambda inner: st.lists(inner, max_size=4)
                               | st.dictionaries(st.text(max_size=10), inner, max_size=4),
                               max_leaves=10).map(json.dumps)))
+@example('{"type": []}')  # a type that is no name (it once crashed the parser)
 def test_any_message_is_parsed_or_refused(text):
     try:
         message = parse_message(text)
