@@ -67,6 +67,8 @@ class GraphTables:
         self.target_dist = np.stack([bfs_distances(self.neighbors, int(t))
                                      for t in self.target_index]) if self.targets else \
             np.zeros((0, self.n_nodes), dtype=np.int32)
+        #: steps between every two candidates, ``[k, j]``
+        self.candidate_dist = np.ascontiguousarray(self.target_dist[:, self.target_index])
         self.next_hop = np.stack([self._next_hop(d) for d in self.target_dist]) \
             if self.targets else np.zeros((0, self.n_nodes), dtype=np.int8)
         #: node index -> the first candidate index there (see :meth:`candidate_of`)
@@ -79,7 +81,8 @@ class GraphTables:
             i = self.index[node]
             if i not in self._rows:
                 self._rows[i] = bfs_distances(self.neighbors, i)
-        for arr in (self.target_index, self.target_dist, self.next_hop, *self._rows.values()):
+        for arr in (self.target_index, self.target_dist, self.candidate_dist, self.next_hop,
+                    *self._rows.values()):
             arr.flags.writeable = False
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         self._cache_size = cache_size

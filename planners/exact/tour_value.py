@@ -93,17 +93,78 @@ def seen_target_value(tables, drone: int, target: int, steps_taken: int, limit: 
     return TourValue((k,), charge(arrival, limit, failure_penalty), float(arrival <= limit))
 
 
-def _greedy_order(start_dist: np.ndarray, between: np.ndarray, weights: np.ndarray
-                  ) -> np.ndarray:
-    order: list[int] = []
-    left = set(range(len(weights)))
-    dist = start_dist.astype(float)
-    while left:
-        j = max(left, key=lambda c: (weights[c] / max(dist[c], 1.0), -dist[c], -c))
-        order.append(j)
-        left.remove(j)
-        dist = between[j].astype(float)
-    return np.array(order, dtype=np.int64)
+@njit(cache=True)
+def _greedy_order(start_dist, between, weights):
+    """Next, the candidate with the most weight per step of travel (ties: the nearer, then
+    the lower index)."""
+    n = weights.shape[0]
+    order = np.empty(n, dtype=np.int64)
+    left = np.ones(n, dtype=np.bool_)
+    here = -1
+    for position in range(n):
+        best = -1
+        best_ratio = 0.0
+        best_dist = 0
+        for j in range(n):
+            if not left[j]:
+                continue
+            dist = start_dist[j] if here < 0 else between[here, j]
+            ratio = weights[j] / max(dist, 1)
+            if best < 0 or ratio > best_ratio or (ratio == best_ratio and dist < best_dist):
+                best, best_ratio, best_dist = j, ratio, dist
+        order[position] = best
+        left[best] = False
+        here = best
+    return order
+
+
+@njit(cache=True)
+def tour_charge(weights, start_dist, cand_dist, steps_taken, limit, failure_penalty, order_out):
+    """The compiled tour value: candidates ``k`` with ``weights[k] > 0`` (normalised here),
+    ``start_dist[k]`` steps from the drone and ``cand_dist[k, j]`` steps apart, toured in the
+    best order (exact up to ``EXACT_CANDIDATES``, greedy beyond) from ``steps_taken`` steps
+    in. Writes the tour (candidate indices) into ``order_out`` and returns its length, the
+    expected charge and the probability of arriving within ``limit``."""
+    n_all = weights.shape[0]
+    n = 0
+    total = 0.0
+    for k in range(n_all):
+        if weights[k] > 0:
+            n += 1
+            total += weights[k]
+    if n == 0:
+        return 0, float(limit + failure_penalty), 0.0
+    candidates = np.empty(n, dtype=np.int64)
+    w = np.empty(n)
+    start = np.empty(n, dtype=np.int64)
+    between = np.empty((n, n), dtype=np.int64)
+    j = 0
+    for k in range(n_all):
+        if weights[k] > 0:
+            candidates[j] = k
+            w[j] = weights[k] / total
+            start[j] = start_dist[k]
+            j += 1
+    for a in range(n):
+        for b in range(n):
+            between[a, b] = cand_dist[candidates[a], candidates[b]]
+    order = _exact_order(start, between, w) if n <= EXACT_CANDIDATES else \
+        _greedy_order(start, between, w)
+    arrival = steps_taken
+    here = -1
+    cost = 0.0
+    success = 0.0
+    for position in range(n):
+        j = order[position]
+        arrival += start[j] if here < 0 else between[here, j]
+        here = j
+        if arrival <= limit:
+            cost += w[j] * arrival
+            success += w[j]
+        else:
+            cost += w[j] * (limit + failure_penalty)
+        order_out[position] = candidates[j]
+    return n, cost, success
 
 
 def tour_value(tables, drone: int, weights: np.ndarray, steps_taken: int, limit: int,
@@ -111,20 +172,10 @@ def tour_value(tables, drone: int, weights: np.ndarray, steps_taken: int, limit:
     """The value of touring the candidates from node index ``drone`` with target weights
     ``weights`` (one per candidate; candidates without weight are skipped), ``steps_taken``
     steps into an episode of ``limit`` steps."""
-    weights = np.asarray(weights, dtype=float)
-    candidates = np.flatnonzero(weights > 0)
-    if len(candidates) == 0:
-        return TourValue((), float(limit + failure_penalty), 0.0)
-    w = weights[candidates] / weights[candidates].sum()
-    start_dist = tables.target_dist[candidates, drone].astype(np.int64)
-    between = tables.target_dist[np.ix_(candidates, tables.target_index[candidates])] \
-        .astype(np.int64)
-    order = _exact_order(start_dist, between, w) if len(candidates) <= EXACT_CANDIDATES \
-        else _greedy_order(start_dist, between, w)
-    arrival, here, cost, success = steps_taken, -1, 0.0, 0.0
-    for j in order:
-        arrival += int(start_dist[j] if here < 0 else between[here, j])
-        here = j
-        cost += w[j] * charge(arrival, limit, failure_penalty)
-        success += w[j] * (arrival <= limit)
-    return TourValue(tuple(int(candidates[j]) for j in order), float(cost), float(success))
+    weights = np.asarray(weights, dtype=np.float64)
+    order = np.empty(len(weights), dtype=np.int64)
+    n, cost, success = tour_charge(weights, tables.target_dist[:, drone],
+                                   tables.candidate_dist, int(steps_taken), int(limit),
+                                   float(failure_penalty), order)
+    return TourValue(tuple(int(k) for k in order[:n]), float(cost), float(success))
+

@@ -12,6 +12,7 @@ from planners.policies.baselines import BASELINES
 from planners.policies.lookahead import Lookahead
 from planners.policies.optimal import OptimalPolicy
 from planners.policies.recommended import Recommended
+from planners.policies.watch import Watch
 from planners.pomcp.config import POMCPConfig
 from planners.pomcp.planner import POMCPPlanner
 
@@ -22,7 +23,7 @@ DEFAULT_POLICY = Recommended.name
 POLICIES: Registry[DronePolicy] = Registry(
     "drone policy", DronePolicy, "airsar.policies",
     {"recommended": Recommended, "pomcp": POMCPPlanner, "lookahead": Lookahead,
-     "optimal": OptimalPolicy, **BASELINES})
+     "watch": Watch, "optimal": OptimalPolicy, **BASELINES})
 
 
 def register_policy(name: str, cls: type[DronePolicy]) -> type[DronePolicy]:

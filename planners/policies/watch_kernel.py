@@ -1,0 +1,289 @@
+"""The compiled inner loop of the ``watch`` planner: the exact value of walking a fixed path
+and stopping to tour, over every observation the path can bring.
+
+The belief is the exact filter's: target weights ``w`` and, per responder, a factor of state
+codes and probabilities per target (responder state ``c = (b * M + m) * N + i``, as in
+:mod:`planners.beliefs.kernels`). A walk ends at the first step on which the drone sees
+anything (a responder or the target): the drone then tours from its posterior (or walks to the
+target it saw). While it sees nothing the belief is carried forward exactly, conditioned on
+seeing nothing, and the value of stopping to tour is known at every step; the path is worth
+its best stopping step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from planners.exact.tour_value import tour_charge
+
+
+@njit(cache=True)
+def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mode_t, n_nodes,
+                    n_modes, p_detect, view_pos, n_views, scratch, seen_mass, frozen, floor,
+                    reach, budget):
+    """One responder's factor one step on, its mass not seen kept (unnormalised: each
+    target's states hold what is left of its probability); ``seen_mass[k, v]`` receives the
+    mass seen at the drone's ``v``-th view node (``view_pos[j]``: that position of node ``j``,
+    -1 out of view). States that can no longer be seen are not moved on: their mass joins
+    ``frozen[k]``. Those are the states at nodes more than ``budget`` steps from the path's
+    last cell (``reach[i]``: node ``i``'s distance, -1 beyond the search), which is exact, and
+    those under ``floor`` times their target's mass, which changes the value by less than
+    ``floor`` times the states dropped."""
+    n_targets = offsets.shape[0] - 1
+    n_slots = prob_t.shape[3]
+    size = (offsets[n_targets] - offsets[0]) * n_slots
+    touched = np.empty(size, dtype=np.int64)
+    out_offsets = np.zeros(n_targets + 1, dtype=np.int64)
+    out_codes = np.empty(size, dtype=np.int64)
+    out_probs = np.empty(size, dtype=np.float64)
+    n_out = 0
+    for k in range(n_targets):
+        out_offsets[k] = n_out
+        for v in range(n_views):
+            seen_mass[k, v] = 0.0
+        if not active[k]:
+            continue
+        total = frozen[k]
+        for e in range(offsets[k], offsets[k + 1]):
+            total += probs[e]
+        count = 0
+        for e in range(offsets[k], offsets[k + 1]):
+            c = codes[e]
+            p = probs[e]
+            i = c % n_nodes
+            if p < floor * total or reach[i] < 0 or reach[i] > budget:
+                frozen[k] += p
+                continue
+            bm = c // n_nodes
+            m = bm % n_modes
+            b = bm // n_modes
+            for s in range(n_slots):
+                q = prob_t[b, m, i, s]
+                if q == 0.0:
+                    continue
+                j = next_node_t[b, m, i, s]
+                mass = p * q
+                v = view_pos[j]
+                if v >= 0:
+                    seen_mass[k, v] += mass * p_detect
+                    mass *= 1.0 - p_detect
+                    if mass == 0.0:
+                        continue
+                nc = (b * n_modes + next_mode_t[b, m, i, s]) * n_nodes + j
+                if scratch[nc] == 0.0:
+                    touched[count] = nc
+                    count += 1
+                scratch[nc] += mass
+        keys = np.sort(touched[:count])
+        for e in range(count):
+            nc = keys[e]
+            out_codes[n_out] = nc
+            out_probs[n_out] = scratch[nc]
+            n_out += 1
+            scratch[nc] = 0.0
+    out_offsets[n_targets] = n_out
+    return out_offsets, out_codes[:n_out].copy(), out_probs[:n_out].copy()
+
+
+@njit(cache=True)
+def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n_modes,
+               n_nodes, path, view_start, view_nodes, p_detect, sensor_range, target_index,
+               target_dist, cand_dist, steps_taken, limit, failure_penalty, floor, reach,
+               scratch, view_pos):
+    """The expected cost of walking ``path`` (the drone's node after each step) and then
+    touring, for the best stopping step: returns that cost and the step (1..len(path)).
+
+    Responder ``r``'s factor is ``codes0/probs0[offsets0[r, k]:offsets0[r, k + 1]]`` for
+    target ``k``; its tables are ``prob_t[r]`` and the like. The drone's view after step ``t``
+    is ``view_nodes[view_start[t]:view_start[t + 1]]`` (``sensor_range`` hops around it);
+    ``reach`` holds each node's distance from the path's last cell (-1: farther than the
+    path is long). States that can no longer be seen are not moved on (see
+    :func:`_predict_unseen`). ``scratch`` (zeros, one responder's state space) and
+    ``view_pos`` (-1 for every node) are returned as they came.
+    """
+    n_resp = offsets0.shape[0]
+    n_targets = w0.shape[0]
+    w = w0.copy()
+    factor_offsets = [offsets0[r].copy() for r in range(n_resp)]
+    factor_codes = [codes0[:1].copy() for r in range(n_resp)]
+    factor_probs = [probs0[:1].copy() for r in range(n_resp)]
+    for r in range(n_resp):  # each responder's factor, with offsets from 0
+        lo = offsets0[r, 0]
+        hi = offsets0[r, n_targets]
+        factor_codes[r] = codes0[lo:hi].copy()
+        factor_probs[r] = probs0[lo:hi].copy()
+        factor_offsets[r] -= lo
+    order = np.empty(n_targets, dtype=np.int64)
+    max_views = 0
+    for t in range(path.shape[0]):
+        max_views = max(max_views, view_start[t + 1] - view_start[t])
+    seen_mass = np.zeros((n_resp, n_targets, max_views))
+    z_unseen = np.zeros((n_resp, n_targets))
+    frozen = np.zeros((n_resp, n_targets))
+    mass = np.ones((n_resp, n_targets))  # each factor's probability left, per target
+    detected = np.zeros(n_targets)
+    u = np.zeros(n_targets)
+    choice = np.zeros(n_resp, dtype=np.int64)
+    quiet = 1.0  # P(nothing seen so far)
+    ended = 0.0  # expected cost of the walks that ended on a sighting, times their probability
+    best = np.inf
+    best_step = 0
+    for t in range(path.shape[0]):
+        drone = path[t]
+        now = steps_taken + t + 1
+        n_views = view_start[t + 1] - view_start[t]
+        for v in range(n_views):
+            view_pos[view_nodes[view_start[t] + v]] = v
+        active = w > 0
+        for r in range(n_resp):
+            off, cod, prb = _predict_unseen(
+                factor_offsets[r], factor_codes[r], factor_probs[r], active, prob_t[r],
+                next_node_t[r], next_mode_t[r], n_nodes, n_modes[r], p_detect, view_pos,
+                n_views, scratch, seen_mass[r], frozen[r], floor, reach,
+                path.shape[0] - t + sensor_range)
+            factor_offsets[r], factor_codes[r], factor_probs[r] = off, cod, prb
+            for k in range(n_targets):  # as probabilities given the target, so far unseen
+                if not active[k]:
+                    continue
+                left = frozen[r, k]
+                for e in range(off[k], off[k + 1]):
+                    left += prb[e]
+                z_unseen[r, k] = left / mass[r, k]
+                for v in range(n_views):
+                    seen_mass[r, k, v] /= mass[r, k]
+                mass[r, k] = left
+        for k in range(n_targets):
+            detected[k] = p_detect if view_pos[target_index[k]] >= 0 else 0.0
+        for v in range(n_views):
+            view_pos[view_nodes[view_start[t] + v]] = -1
+        step_cost = 0.0
+        for k in range(n_targets):  # the target seen: walk to it
+            if w[k] > 0 and detected[k] > 0:
+                arrival = now + target_dist[k, drone]
+                charged = arrival if arrival <= limit else limit + failure_penalty
+                step_cost += w[k] * detected[k] * charged
+        # a responder seen (any sighting but "none"): tour from the posterior
+        for r in range(n_resp):
+            choice[r] = 0
+        while True:
+            r = 0
+            while r < n_resp:  # next combination: per responder, unseen (0) or view v + 1
+                choice[r] += 1
+                if choice[r] <= n_views:
+                    break
+                choice[r] = 0
+                r += 1
+            if r == n_resp:
+                break
+            total = 0.0
+            for k in range(n_targets):
+                value = w[k] * (1.0 - detected[k])
+                for q in range(n_resp):
+                    value *= z_unseen[q, k] if choice[q] == 0 else seen_mass[q, k, choice[q] - 1]
+                u[k] = value
+                total += value
+            if total > 0.0:
+                _, cost, _ = tour_charge(u, target_dist[:, drone], cand_dist, now, limit,
+                                         failure_penalty, order)
+                step_cost += total * cost
+        ended += quiet * step_cost
+        total = 0.0
+        for k in range(n_targets):  # nothing seen: the belief goes on
+            value = w[k] * (1.0 - detected[k])
+            for q in range(n_resp):
+                value *= z_unseen[q, k]
+            w[k] = value
+            total += value
+        quiet *= total
+        if quiet <= 0.0:
+            if ended < best:
+                best, best_step = ended, t + 1
+            break
+        for k in range(n_targets):
+            w[k] /= total
+        _, cost, _ = tour_charge(w, target_dist[:, drone], cand_dist, now, limit,
+                                 failure_penalty, order)
+        stop = ended + quiet * cost
+        if stop < best:
+            best, best_step = stop, t + 1
+    return best, best_step
+
+
+@njit(cache=True)
+def _bounded_bfs(neighbors, source, radius, dist, visited):
+    """Hop distances from ``source`` up to ``radius`` into ``dist`` (which must hold -1
+    everywhere); ``visited`` receives the nodes reached, nearest first. Returns their count
+    (reset ``dist`` at those nodes to use it again)."""
+    dist[source] = 0
+    visited[0] = source
+    count = 1
+    head = 0
+    while head < count:
+        node = visited[head]
+        head += 1
+        if dist[node] >= radius:
+            continue
+        for slot in range(neighbors.shape[1]):
+            nxt = neighbors[node, slot]
+            if nxt >= 0 and dist[nxt] < 0:
+                dist[nxt] = dist[node] + 1
+                visited[count] = nxt
+                count += 1
+    return count
+
+
+@njit(cache=True)
+def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_modes,
+                neighbors, dist_drone, cells, wait, steps_left, sensor_range, p_detect,
+                target_index, target_dist, cand_dist, steps_taken, limit, failure_penalty,
+                floor, scratch, view_pos, dist_buffer, visited):
+    """Every walk's value (:func:`path_value`) and best stopping step: the walk to
+    ``cells[p]`` along a shortest path from the drone (``dist_drone``: each node's distance
+    from it), then waiting there, ``wait`` steps beyond the first at most, ``steps_left`` in
+    all at most. A cell the drone cannot reach in time is worth ``inf``. ``dist_buffer`` (-1
+    for every node) and ``visited`` (a node's worth) are scratch, returned as they came."""
+    n_nodes = neighbors.shape[0]
+    values = np.full(cells.shape[0], np.inf)
+    stops = np.zeros(cells.shape[0], dtype=np.int64)
+    for p in range(cells.shape[0]):
+        cell = cells[p]
+        d = dist_drone[cell]
+        if d < 0 or d >= steps_left:
+            continue
+        length = min(steps_left, max(d, 1) + wait)
+        path = np.full(length, cell, dtype=np.int64)
+        node = cell
+        for t in range(d - 1, 0, -1):  # a shortest path, walked back from the cell
+            for slot in range(neighbors.shape[1]):
+                prev = neighbors[node, slot]
+                if prev >= 0 and dist_drone[prev] == dist_drone[node] - 1:
+                    node = prev
+                    break
+            path[t - 1] = node
+        view_start = np.zeros(length + 1, dtype=np.int64)
+        view_nodes = np.empty(0, dtype=np.int64)
+        if sensor_range == 0:
+            view_nodes = path.copy()
+            for t in range(length):
+                view_start[t + 1] = t + 1
+        else:
+            parts = []
+            for t in range(length):
+                count = _bounded_bfs(neighbors, path[t], sensor_range, dist_buffer, visited)
+                parts.append(np.sort(visited[:count]))
+                for e in range(count):
+                    dist_buffer[visited[e]] = -1
+                view_start[t + 1] = view_start[t] + count
+            view_nodes = np.empty(view_start[length], dtype=np.int64)
+            for t in range(length):
+                view_nodes[view_start[t]:view_start[t + 1]] = parts[t]
+        count = _bounded_bfs(neighbors, cell, length + sensor_range, dist_buffer, visited)
+        values[p], stops[p] = path_value(
+            w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_modes, n_nodes, path,
+            view_start, view_nodes, p_detect, sensor_range, target_index, target_dist,
+            cand_dist, steps_taken, limit, failure_penalty, floor, dist_buffer, scratch,
+            view_pos)
+        for e in range(count):
+            dist_buffer[visited[e]] = -1
+    return values, stops
