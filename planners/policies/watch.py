@@ -62,6 +62,7 @@ class Watch(DronePolicy):
         self._view_pos = np.full(fm.n_nodes, -1, dtype=np.int64)
         self._dist_buffer = np.full(fm.n_nodes, -1, dtype=np.int64)
         self._visited = np.zeros(fm.n_nodes, dtype=np.int64)
+        self._plan = -1
 
     def _choose(self, obs: DroneObservation) -> int:
         tb = self.setup.scenario.tables
@@ -80,6 +81,7 @@ class Watch(DronePolicy):
             best = int(np.argmin(values))
             best_value, best_cell, best_stop = float(values[best]), int(cells[best]), \
                 int(stops[best])
+        self._plan = best_cell
         self.info = {"plan": best_cell, "stop": best_stop, "value": best_value,
                      "tour_value": tour.expected_cost}
         if best_cell < 0:
@@ -94,6 +96,8 @@ class Watch(DronePolicy):
         tb = self.setup.scenario.tables
         here = belief.drone
         cells = dict.fromkeys([here, *(int(j) for j in tb.neighbors[here] if j >= 0)])
+        if self._plan >= 0:  # the walk chosen last step stays on offer, so plans only improve
+            cells[self._plan] = None
         active = np.flatnonzero(belief.w > 0)
         for factor in belief.factors:
             for k in active:
@@ -124,7 +128,7 @@ class Watch(DronePolicy):
         prob, next_node, next_mode, n_modes = self._tables
         return walks_value(
             belief.w, offsets, codes, probs, prob, next_node, next_mode, n_modes, tb.neighbors,
-            tb.distances_from(belief.drone), cells, self.wait, self.setup.limit - self.step,
+            belief.drone, tb.distances_from(belief.drone), cells, self.wait, self.setup.limit - self.step,
             fm.sensor_range, fm.detection_prob, tb.target_index, tb.target_dist,
             tb.candidate_dist, self.step, self.setup.limit, self._penalty, self.floor,
             self._scratch, self._view_pos, self._dist_buffer, self._visited)

@@ -235,13 +235,14 @@ def _bounded_bfs(neighbors, source, radius, dist, visited):
 
 @njit(cache=True)
 def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_modes,
-                neighbors, dist_drone, cells, wait, steps_left, sensor_range, p_detect,
+                neighbors, drone, dist_drone, cells, wait, steps_left, sensor_range, p_detect,
                 target_index, target_dist, cand_dist, steps_taken, limit, failure_penalty,
                 floor, scratch, view_pos, dist_buffer, visited):
     """Every walk's value (:func:`path_value`) and best stopping step: the walk to
-    ``cells[p]`` along a shortest path from the drone (``dist_drone``: each node's distance
-    from it), then waiting there, ``wait`` steps beyond the first at most, ``steps_left`` in
-    all at most. A cell the drone cannot reach in time is worth ``inf``. ``dist_buffer`` (-1
+    ``cells[p]`` from the drone's node ``drone`` along the shortest path whose every move is
+    the first closer one in move order (as the drone's policies walk; ``neighbors`` is in
+    move order, ``dist_drone`` each node's distance from the drone), then waiting there,
+    ``wait`` steps beyond the first at most, ``steps_left`` in all at most. A cell the drone cannot reach in time is worth ``inf``. ``dist_buffer`` (-1
     for every node) and ``visited`` (a node's worth) are scratch, returned as they came."""
     n_nodes = neighbors.shape[0]
     values = np.full(cells.shape[0], np.inf)
@@ -252,15 +253,16 @@ def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_mo
         if d < 0 or d >= steps_left:
             continue
         length = min(steps_left, max(d, 1) + wait)
+        count = _bounded_bfs(neighbors, cell, length + sensor_range, dist_buffer, visited)
         path = np.full(length, cell, dtype=np.int64)
-        node = cell
-        for t in range(d - 1, 0, -1):  # a shortest path, walked back from the cell
+        node = drone
+        for t in range(d):  # the first move in move order that gets closer, as the drone's
             for slot in range(neighbors.shape[1]):
-                prev = neighbors[node, slot]
-                if prev >= 0 and dist_drone[prev] == dist_drone[node] - 1:
-                    node = prev
+                nxt = neighbors[node, slot]
+                if nxt >= 0 and 0 <= dist_buffer[nxt] < dist_buffer[node]:
+                    node = nxt
                     break
-            path[t - 1] = node
+            path[t] = node
         view_start = np.zeros(length + 1, dtype=np.int64)
         view_nodes = np.empty(0, dtype=np.int64)
         if sensor_range == 0:
@@ -268,17 +270,18 @@ def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_mo
             for t in range(length):
                 view_start[t + 1] = t + 1
         else:
+            ball = np.full(n_nodes, -1, dtype=np.int64)
+            around = np.empty(n_nodes, dtype=np.int64)
             parts = []
             for t in range(length):
-                count = _bounded_bfs(neighbors, path[t], sensor_range, dist_buffer, visited)
-                parts.append(np.sort(visited[:count]))
-                for e in range(count):
-                    dist_buffer[visited[e]] = -1
-                view_start[t + 1] = view_start[t] + count
+                seen = _bounded_bfs(neighbors, path[t], sensor_range, ball, around)
+                parts.append(np.sort(around[:seen]))
+                for e in range(seen):
+                    ball[around[e]] = -1
+                view_start[t + 1] = view_start[t] + seen
             view_nodes = np.empty(view_start[length], dtype=np.int64)
             for t in range(length):
                 view_nodes[view_start[t]:view_start[t + 1]] = parts[t]
-        count = _bounded_bfs(neighbors, cell, length + sensor_range, dist_buffer, visited)
         values[p], stops[p] = path_value(
             w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_modes, n_nodes, path,
             view_start, view_nodes, p_detect, sensor_range, target_index, target_dist,
