@@ -19,11 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from airsar_marl import bfs_distances
 from planners.beliefs.base import DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact.tour_value import tour_value
-from planners.policies.watch_kernel import walks_value
+from planners.policies.watch_kernel import path_value, walks_value
 
 
 class Watch(DronePolicy):
@@ -35,8 +36,9 @@ class Watch(DronePolicy):
 
     name = "watch"
 
-    def __init__(self, route_cells: int = 8, wait: int = 16,
-                 failure_penalty: float | None = None, floor: float = 1e-5) -> None:
+    def __init__(self, route_cells: int = 24, wait: int = 16,
+                 sources: int = 1, failure_penalty: float | None = None,
+                 floor: float = 1e-5) -> None:
         super().__init__()
         for param, value in (("route_cells", route_cells), ("wait", wait)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
@@ -48,6 +50,7 @@ class Watch(DronePolicy):
         self.wait = wait
         self.failure_penalty = failure_penalty
         self.floor = floor
+        self.sources = sources
 
     @property
     def _penalty(self) -> float:
@@ -62,7 +65,9 @@ class Watch(DronePolicy):
         self._view_pos = np.full(fm.n_nodes, -1, dtype=np.int64)
         self._dist_buffer = np.full(fm.n_nodes, -1, dtype=np.int64)
         self._visited = np.zeros(fm.n_nodes, dtype=np.int64)
-        self._plan = -1
+        self._plan, self._plan_wait = -1, 0
+        self._speeds = [responder_speed(fm, r) for r in range(fm.n_responders)]
+        self._offsets = route_offsets(self.route_cells)
 
     def _choose(self, obs: DroneObservation) -> int:
         tb = self.setup.scenario.tables
@@ -75,12 +80,15 @@ class Watch(DronePolicy):
         limit, penalty = self.setup.limit, self._penalty
         tour = tour_value(tb, obs.drone, belief.target_weights(), self.step, limit, penalty)
         best_value, best_cell, best_stop = tour.expected_cost, -1, 0
-        cells = np.array(self.watch_cells(belief), dtype=np.int64)
-        values, stops = self.walk_values(belief, cells)
+        offer = self.watch_cells(belief)
+        cells = np.fromiter(offer, dtype=np.int64, count=len(offer))
+        waits = np.fromiter(offer.values(), dtype=np.int64, count=len(offer))
+        values, stops = self.walk_values(belief, cells, waits)
         if len(cells) and values.min() < best_value - 1e-9:
             best = int(np.argmin(values))
             best_value, best_cell, best_stop = float(values[best]), int(cells[best]), \
                 int(stops[best])
+            self._plan_wait = int(waits[best])
         self._plan = best_cell
         self.info = {"plan": best_cell, "stop": best_stop, "value": best_value,
                      "tour_value": tour.expected_cost}
@@ -89,46 +97,116 @@ class Watch(DronePolicy):
                 if tour.tour else 0
         return self.step_toward(obs.drone, best_cell)
 
-    def watch_cells(self, belief: CompleteFilter) -> list[int]:
-        """The cells worth walking to and waiting at: the drone's own and its neighbours', and
-        for each responder and candidate still possible, the responder's most probable node
-        under that candidate and the next ``route_cells`` cells of its shortest route there."""
+    def watch_cells(self, belief: CompleteFilter) -> dict[int, int]:
+        """The cells worth walking to and waiting at, with how long to wait there at most:
+        the drone's own and its neighbours' (``wait``), the last chosen one, and for each
+        responder and candidate still possible, the cells of its shortest route there from
+        where it most probably is (its next few, then ever sparser up to ``route_cells``
+        ahead), each for as long as the responder takes to get there (``wait`` at least)."""
         tb = self.setup.scenario.tables
         here = belief.drone
-        cells = dict.fromkeys([here, *(int(j) for j in tb.neighbors[here] if j >= 0)])
+        cells = dict.fromkeys([here, *(int(j) for j in tb.neighbors[here] if j >= 0)],
+                              self.wait)
         if self._plan >= 0:  # the walk chosen last step stays on offer, so plans only improve
-            cells[self._plan] = None
+            cells[self._plan] = max(self._plan_wait, cells.get(self._plan, 0))
         active = np.flatnonzero(belief.w > 0)
-        for factor in belief.factors:
+        for factor, speed in zip(belief.factors, self._speeds, strict=True):
             for k in active:
                 codes, probs = factor.segment(int(k))
-                if len(codes) == 0:
-                    continue
-                node = int(codes[int(np.argmax(probs))] % tb.n_nodes)
-                cells[node] = None
-                for _ in range(self.route_cells):
-                    action = int(tb.next_hop[k, node])
-                    if action == 0:
-                        break
-                    node = int(tb.action_next[node, action])
-                    cells[node] = None
-        return list(cells)
+                for e in np.argsort(-probs, kind="stable")[:self.sources]:
+                    node = int(codes[e] % tb.n_nodes)
+                    for ahead in range(self.route_cells + 1):
+                        if ahead in self._offsets:
+                            wait = max(self.wait, int(np.ceil(ahead / speed)) + 2)
+                            cells[node] = max(wait, cells.get(node, 0))
+                        action = int(tb.next_hop[k, node])
+                        if action == 0:
+                            break
+                        node = int(tb.action_next[node, action])
+        return cells
 
-    def walk_values(self, belief: CompleteFilter, cells: np.ndarray
+    def walk_values(self, belief: CompleteFilter, cells: np.ndarray, waits: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
         """Each walk's expected cost (walking to ``cells[p]`` from the drone's node, waiting
-        there and touring, at its best stopping step; ``inf`` where it cannot be reached in
-        time) and that step."""
+        there ``waits[p]`` steps at most and touring, at its best stopping step; ``inf`` where
+        it cannot be reached in time) and that step."""
         fm = belief.fm
         tb = fm.tables
-        base = np.cumsum([0, *(len(f.codes) for f in belief.factors[:-1])])
-        offsets = np.stack([f.offsets + b for f, b in zip(belief.factors, base, strict=True)])
-        codes = np.concatenate([f.codes for f in belief.factors])
-        probs = np.concatenate([f.probs for f in belief.factors])
         prob, next_node, next_mode, n_modes = self._tables
         return walks_value(
-            belief.w, offsets, codes, probs, prob, next_node, next_mode, n_modes, tb.neighbors,
-            belief.drone, tb.distances_from(belief.drone), cells, self.wait, self.setup.limit - self.step,
-            fm.sensor_range, fm.detection_prob, tb.target_index, tb.target_dist,
-            tb.candidate_dist, self.step, self.setup.limit, self._penalty, self.floor,
-            self._scratch, self._view_pos, self._dist_buffer, self._visited)
+            belief.w, *_flat_factors(belief), prob, next_node, next_mode, n_modes, tb.neighbors,
+            belief.drone, tb.distances_from(belief.drone), cells, waits,
+            self.setup.limit - self.step, fm.sensor_range, fm.detection_prob, tb.target_index,
+            tb.target_dist, tb.candidate_dist, self.step, self.setup.limit, self._penalty,
+            self.floor, self._scratch, self._view_pos, self._dist_buffer, self._visited)
+
+    def walk(self, belief: CompleteFilter, cell: int, wait: int) -> np.ndarray:
+        """The walk :meth:`walk_values` values for ``cell``: the drone's node after each step,
+        along the shortest path it would take, then waiting at ``cell`` (``wait`` steps
+        beyond the first at most)."""
+        tb = self.setup.scenario.tables
+        here, path = belief.drone, []
+        length = min(self.setup.limit - self.step, max(tb.distance(here, cell), 1) + wait)
+        while len(path) < length:
+            here = tb.step(here, self.step_toward(here, cell))
+            path.append(here)
+        return np.array(path, dtype=np.int64)
+
+    def walk_events(self, belief: CompleteFilter, path: np.ndarray
+                    ) -> tuple[float, int, np.ndarray]:
+        """Walking ``path`` from ``belief``: its value at the best stopping step, that step,
+        and the probability that the walk ends on each step (the drone first sees a
+        responder or the target then; last, that it sees nothing all along)."""
+        fm = belief.fm
+        tb = fm.tables
+        views = [sorted(tb.ball(int(node), fm.sensor_range)) for node in path]
+        view_start = np.cumsum([0, *(len(v) for v in views)])
+        view_nodes = np.array([j for v in views for j in v], dtype=np.int64)
+        reach = bfs_distances(tb.neighbors, int(path[-1])).astype(np.int64)
+        events = np.zeros(len(path) + 1)
+        prob, next_node, next_mode, n_modes = self._tables
+        value, stop = path_value(
+            belief.w, *_flat_factors(belief), prob, next_node, next_mode, n_modes, tb.n_nodes,
+            path, view_start, view_nodes, fm.detection_prob, fm.sensor_range, tb.target_index,
+            tb.target_dist, tb.candidate_dist, self.step, self.setup.limit, self._penalty,
+            self.floor, reach, self._scratch, self._view_pos, events)
+        return float(value), int(stop), events
+
+
+def _flat_factors(belief: CompleteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The belief's responder factors as the kernels take them: offsets ``[r, k]`` into one
+    array of codes and one of probabilities."""
+    base = np.cumsum([0, *(len(f.codes) for f in belief.factors[:-1])])
+    offsets = np.stack([f.offsets + b for f, b in zip(belief.factors, base, strict=True)])
+    codes = np.concatenate([f.codes for f in belief.factors])
+    probs = np.concatenate([f.probs for f in belief.factors])
+    return offsets, codes, probs
+
+
+def route_offsets(route_cells: int) -> frozenset[int]:
+    """How far along a route the watch cells lie: 0 to 4, then about a third further each
+    time, up to ``route_cells``."""
+    offsets, ahead = set(range(min(route_cells, 4) + 1)), 4
+    while ahead < route_cells:
+        ahead = min(route_cells, max(ahead + 1, round(ahead * 4 / 3)))
+        offsets.add(ahead)
+    return frozenset(offsets)
+
+
+def responder_speed(fm, r: int) -> float:
+    """How many steps closer to its believed target responder ``r`` gets per step, on
+    average over where it may start, under its assumed model (at least 0.05): how long the
+    drone must wait for it to come."""
+    tb = fm.tables
+    compiled = fm.compiled[r]
+    segments = fm.initial_segments(r)
+    progress, total = 0.0, 0.0
+    for seg in segments:
+        for code, p in seg.items():
+            believed, mode, node = fm.decode(r, code)
+            goal = tb.target_dist[believed]
+            nxt = compiled.next_node[believed, mode, node]
+            gain = goal[node] - goal[nxt]
+            progress += p * float((compiled.prob[believed, mode, node] * gain).sum())
+            total += p
+    return max(0.05, progress / total) if total > 0 else 1.0

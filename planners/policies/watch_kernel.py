@@ -90,7 +90,7 @@ def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mod
 def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n_modes,
                n_nodes, path, view_start, view_nodes, p_detect, sensor_range, target_index,
                target_dist, cand_dist, steps_taken, limit, failure_penalty, floor, reach,
-               scratch, view_pos):
+               scratch, view_pos, events):
     """The expected cost of walking ``path`` (the drone's node after each step) and then
     touring, for the best stopping step: returns that cost and the step (1..len(path)).
 
@@ -100,7 +100,9 @@ def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n
     ``reach`` holds each node's distance from the path's last cell (-1: farther than the
     path is long). States that can no longer be seen are not moved on (see
     :func:`_predict_unseen`). ``scratch`` (zeros, one responder's state space) and
-    ``view_pos`` (-1 for every node) are returned as they came.
+    ``view_pos`` (-1 for every node) are returned as they came. ``events[t]`` receives the
+    probability that the walk ends on step ``t + 1`` (the drone sees something first then)
+    and ``events[len(path)]`` that it sees nothing.
     """
     n_resp = offsets0.shape[0]
     n_targets = w0.shape[0]
@@ -129,6 +131,7 @@ def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n
     ended = 0.0  # expected cost of the walks that ended on a sighting, times their probability
     best = np.inf
     best_step = 0
+    events[:] = 0.0
     for t in range(path.shape[0]):
         drone = path[t]
         now = steps_taken + t + 1
@@ -195,7 +198,9 @@ def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n
                 value *= z_unseen[q, k]
             w[k] = value
             total += value
+        events[t] = quiet * (1.0 - total)
         quiet *= total
+        events[path.shape[0]] = quiet
         if quiet <= 0.0:
             if ended < best:
                 best, best_step = ended, t + 1
@@ -235,15 +240,16 @@ def _bounded_bfs(neighbors, source, radius, dist, visited):
 
 @njit(cache=True)
 def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_modes,
-                neighbors, drone, dist_drone, cells, wait, steps_left, sensor_range, p_detect,
+                neighbors, drone, dist_drone, cells, waits, steps_left, sensor_range, p_detect,
                 target_index, target_dist, cand_dist, steps_taken, limit, failure_penalty,
                 floor, scratch, view_pos, dist_buffer, visited):
     """Every walk's value (:func:`path_value`) and best stopping step: the walk to
     ``cells[p]`` from the drone's node ``drone`` along the shortest path whose every move is
     the first closer one in move order (as the drone's policies walk; ``neighbors`` is in
     move order, ``dist_drone`` each node's distance from the drone), then waiting there,
-    ``wait`` steps beyond the first at most, ``steps_left`` in all at most. A cell the drone cannot reach in time is worth ``inf``. ``dist_buffer`` (-1
-    for every node) and ``visited`` (a node's worth) are scratch, returned as they came."""
+    ``waits[p]`` steps beyond the first at most, ``steps_left`` in all at most. A cell the drone
+    cannot reach in time is worth ``inf``. ``dist_buffer`` (-1 for every node) and
+    ``visited`` (a node's worth) are scratch, returned as they came."""
     n_nodes = neighbors.shape[0]
     values = np.full(cells.shape[0], np.inf)
     stops = np.zeros(cells.shape[0], dtype=np.int64)
@@ -252,7 +258,7 @@ def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_mo
         d = dist_drone[cell]
         if d < 0 or d >= steps_left:
             continue
-        length = min(steps_left, max(d, 1) + wait)
+        length = min(steps_left, max(d, 1) + waits[p])
         count = _bounded_bfs(neighbors, cell, length + sensor_range, dist_buffer, visited)
         path = np.full(length, cell, dtype=np.int64)
         node = drone
@@ -286,7 +292,7 @@ def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_mo
             w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_modes, n_nodes, path,
             view_start, view_nodes, p_detect, sensor_range, target_index, target_dist,
             cand_dist, steps_taken, limit, failure_penalty, floor, dist_buffer, scratch,
-            view_pos)
+            view_pos, np.empty(length + 1))
         for e in range(count):
             dist_buffer[visited[e]] = -1
     return values, stops
