@@ -148,8 +148,12 @@ def tour_charge(weights, start_dist, cand_dist, steps_taken, limit, failure_pena
     for a in range(n):
         for b in range(n):
             between[a, b] = cand_dist[candidates[a], candidates[b]]
-    order = _exact_order(start, between, w) if n <= EXACT_CANDIDATES else \
-        _greedy_order(start, between, w)
+    # the order from weights rounded to 12 decimals, so that weights equal but for rounding
+    # (the same belief reached by two computations) tie exactly and give the same tour
+    rounded = np.empty(n)
+    np.round(w, 12, rounded)
+    order = _exact_order(start, between, rounded) if n <= EXACT_CANDIDATES else \
+        _greedy_order(start, between, rounded)
     arrival = steps_taken
     here = -1
     cost = 0.0

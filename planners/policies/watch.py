@@ -40,12 +40,15 @@ class Watch(DronePolicy):
                  sources: int = 1, failure_penalty: float | None = None,
                  floor: float = 1e-5) -> None:
         super().__init__()
-        for param, value in (("route_cells", route_cells), ("wait", wait)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ValueError(f"watch {param}={value!r}: must be an integer >= 0")
+        for param, value, least in (("route_cells", route_cells, 0), ("wait", wait, 0),
+                                    ("sources", sources, 1)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise ValueError(f"watch {param}={value!r}: must be an integer >= {least}")
         if failure_penalty is not None and not (isinstance(failure_penalty, int | float)
                                                 and failure_penalty >= 0):
             raise ValueError(f"watch failure_penalty={failure_penalty!r}: must be a number >= 0")
+        if not (isinstance(floor, int | float) and 0 <= floor < 1):
+            raise ValueError(f"watch floor={floor!r}: must be a number in [0, 1)")
         self.route_cells = route_cells
         self.wait = wait
         self.failure_penalty = failure_penalty

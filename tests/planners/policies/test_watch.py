@@ -1,0 +1,117 @@
+"""The ``watch`` planner: its walks' outcome probabilities and values against enumeration with
+the exact filter, and the choice to wait where waiting decides the goal."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from airsar_marl import Scenario, make_scenario
+from evaluation.episode import run_episode
+from planners.exact.tour_value import seen_target_value, tour_value
+from planners.policies.registry import make_policy
+from planners.policies.watch import Watch, route_offsets
+
+
+def move(tb, here: int, there: int) -> int:
+    return next(a for a in range(tb.n_actions)
+                if tb.action_mask[here, a] and tb.action_next[here, a] == there)
+
+
+def enumerate_walk(policy: Watch, path: np.ndarray) -> tuple[list[float], float, float]:
+    """Walking ``path`` with the filter itself: the probability that the walk ends (something
+    seen first) on each step and that it never does, and the walk's value at its best stopping
+    step (after a sighting, the tour from the filter's posterior; the target seen, straight
+    to it)."""
+    tb = policy.setup.scenario.tables
+    limit, penalty, steps = policy.setup.limit, policy._penalty, policy.step
+    quiet, quiet_prob, ended, events, best = policy.belief.copy(), 1.0, 0.0, [], np.inf
+    for t, node in enumerate(path):
+        now = steps + t + 1
+        outcomes = quiet.outcomes(move(tb, quiet.drone, int(node)))
+        assert sum(p for _, p, _ in outcomes) == pytest.approx(1.0)
+        nothing = [(p, after) for obs, p, after in outcomes
+                   if obs.target < 0 and all(r < 0 for r in obs.responders)]
+        for obs, p, after in outcomes:
+            if obs.target >= 0:
+                ended += quiet_prob * p * seen_target_value(tb, obs.drone, obs.target, now,
+                                                            limit, penalty).expected_cost
+            elif any(r >= 0 for r in obs.responders):
+                ended += quiet_prob * p * tour_value(tb, obs.drone, after.target_weights(), now,
+                                                     limit, penalty).expected_cost
+        p_nothing = nothing[0][0] if nothing else 0.0
+        events.append(quiet_prob * (1.0 - p_nothing))
+        quiet_prob *= p_nothing
+        if not nothing:
+            best = min(best, ended)
+            break
+        quiet = nothing[0][1]
+        best = min(best, ended + quiet_prob * tour_value(
+            tb, quiet.drone, quiet.target_weights(), now, limit, penalty).expected_cost)
+    return events, quiet_prob, best
+
+
+@pytest.mark.parametrize(("scenario", "responders", "steps_in"),
+                         [("small", 1, 0), ("small", 2, 3), ("cross", 1, 2)])
+def test_walk_outcomes_sum_to_one_and_equal_enumeration(scenario, responders, steps_in):
+    sc = make_scenario(scenario)
+    tb = sc.tables
+    policy = Watch(floor=0.0)  # no state dropped: exact
+    policy.reset(sc, seed=5, n_responders=responders)
+    here = tb.index[sc.drone_start]
+    for _ in range(steps_in):  # a few steps seeing nothing, so the belief is not the prior
+        here = tb.step(here, policy.act(np.array([here] + [-1] * responders + [-1])))
+    policy.observe(np.array([here] + [-1] * responders + [-1]))
+    for cell in list(policy.watch_cells(policy.belief))[:6]:
+        path = policy.walk(policy.belief, cell, 6)
+        value, stop, events = policy.walk_events(policy.belief, path)
+        expected_events, never, expected_value = enumerate_walk(policy, path)
+        assert events.sum() == pytest.approx(1.0)
+        assert events[:len(expected_events)] == pytest.approx(expected_events, abs=1e-12)
+        assert events[-1] == pytest.approx(never, abs=1e-12)
+        assert value == pytest.approx(expected_value, rel=1e-9)
+        assert 1 <= stop <= len(path)
+        # and the kernel that values every walk at once walks the same path
+        values, _ = policy.walk_values(policy.belief, np.array([cell]), np.array([6]))
+        assert values[0] == pytest.approx(value, rel=1e-12)
+        assert all(tb.distance(int(a), int(b)) <= 1 for a, b in zip(path, path[1:]))
+
+
+def fork(branch: int = 15, stem: int = 3) -> Scenario:
+    """A T: the drone at the fork, the responder down the stem, a candidate at the end of each
+    of two long branches. Where the responder turns decides the goal."""
+    g = nx.Graph()
+    g.add_edges_from(nx.utils.pairwise(["F", *(f"s{i}" for i in range(1, stem + 1))]))
+    for side in "ab":
+        g.add_edges_from(nx.utils.pairwise(["F", *(f"{side}{i}" for i in range(1, branch + 1))]))
+    return Scenario(g, "F", (f"s{stem - 1}",), (f"a{branch}", f"b{branch}"), 3 * branch + 4,
+                    name="fork")
+
+
+def test_on_a_fork_the_planner_waits_where_the_responder_shows_its_goal():
+    sc = fork()
+    tb = sc.tables
+    policy = Watch()
+    policy.reset(sc, seed=0)
+    first = policy.act(np.array([tb.index["F"], -1, -1]))
+    # it does not start down a branch to tour: it steps to a branch's first cell to wait
+    assert policy.info["plan"] in (tb.index["a1"], tb.index["b1"])
+    assert policy.info["value"] < policy.info["tour_value"] - 1.0
+    here = tb.step(tb.index["F"], first)
+    assert here == policy.info["plan"]
+    assert policy.act(np.array([here, -1, -1])) == 0  # and there it waits
+    # over whole episodes, waiting beats touring: fewer steps than the lookahead's tour leaves
+    watch = [run_episode(sc, Watch(), ["goal_seeker"], seed=s).steps for s in range(40)]
+    tour = [run_episode(sc, make_policy("sweep"), ["goal_seeker"], seed=s).steps
+            for s in range(40)]
+    assert np.mean(watch) < np.mean(tour) - 3
+
+
+def test_route_offsets_and_parameters():
+    assert sorted(route_offsets(8)) == [0, 1, 2, 3, 4, 5, 7, 8]
+    assert sorted(route_offsets(2)) == [0, 1, 2]
+    for bad in ({"route_cells": -1}, {"wait": 1.5}, {"failure_penalty": -2}, {"sources": 0},
+                {"floor": 1.0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            Watch(**bad)
