@@ -226,6 +226,47 @@ def bench_planner(episodes: int = 30, max_decisions: int = 30) -> list[dict[str,
     return rows
 
 
+#: The drone-policy cases of the planner benchmark: (policy entry, scenario). Map files are
+#: benchmark maps, relative to :func:`evaluation.experiment.benchmark_maps_dir` (ht_chantry:
+#: 7,461 cells; the warehouse: 5,699).
+DRONE_CASES = [
+    *[({"name": "recommended"}, name) for name in ("small", "large", "building", "random64")],
+    *[({"name": "watch"}, name) for name in ("small", "large", "building", "random64")],
+    *[({"name": policy}, path) for policy in ("recommended", "watch")
+      for path in ("dao2-buildings/ht_chantry.map", "warehouse/warehouse-10-20-10-2-1.map")],
+]
+
+
+def bench_drones(episodes: int = 3, max_decisions: int = 100) -> tuple[list[dict[str, object]],
+                                                                       list[str]]:
+    """Median and 90th percentile ms per step of each drone-policy case (the belief update and
+    the decision), after one untimed episode; and the cases skipped (maps not found)."""
+    from evaluation.episode import episode_seed, run_episode
+    from evaluation.experiment import benchmark_maps_dir, load_scenario, scenario_entry
+
+    rows, skipped = [], []
+    for entry, spec in DRONE_CASES:
+        path = benchmark_maps_dir() / spec
+        if spec.endswith(".map") and not path.is_file():
+            skipped.append(f"{entry['name']} on {spec}: no map at {path}")
+            continue
+        scenario = load_scenario(scenario_entry(str(path) if spec.endswith(".map") else spec))
+        params = {k: v for k, v in entry.items() if k != "name"}
+        policy = planners.make_policy(entry["name"], **params)
+        limit = min(max_decisions, scenario.max_steps)
+        run_episode(scenario, policy, ["goal_seeker"], seed=1, max_steps=min(limit, 3))
+        times: list[float] = []
+        for e in range(episodes):
+            times += run_episode(scenario, policy, ["goal_seeker"], seed=episode_seed(0, e),
+                                 max_steps=limit).step_ms
+        rows.append({"case": f"{entry['name']} on {Path(spec).stem}",
+                     "nodes": scenario.tables.n_nodes,
+                     "median_ms": round(statistics.median(times), 2),
+                     "p90_ms": round(float(np.percentile(times, 90)), 2),
+                     "steps": len(times)})
+    return rows, skipped
+
+
 def compile_times() -> dict[str, float]:
     """Seconds to the first POMCP decision in a fresh process: with an empty numba cache
     (cold) and with the cache that run leaves (warm)."""

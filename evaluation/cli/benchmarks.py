@@ -75,12 +75,18 @@ def bench_beliefs_cmd(episodes: int, steps: int, as_json: bool) -> None:
 @click.option("--decisions", default=30, show_default=True, type=click.IntRange(min=1),
               help="At most this many decisions per episode are timed.")
 @click.option("--no-compile", is_flag=True, help="Skip the cold/warm compile measurement.")
+@click.option("--drone-steps", default=100, show_default=True, type=click.IntRange(min=1),
+              help="Steps timed per episode of the drone policies (three episodes each): on "
+                   "big maps the belief grows for a while.")
 @json_option(_JSON)
-def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, as_json: bool) -> None:
+def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, drone_steps: int,
+                      as_json: bool) -> None:
     """POMCP's time per step (medians): the drone's belief update with the last observation
     and its decision, as run and sweeps store it; simulations/s end to end; and, on lines
-    of their own, the first decision of a fresh process (compiling the kernels)."""
-    from evaluation.bench import bench_planner, compile_times
+    of their own, the first decision of a fresh process (compiling the kernels). Then the
+    default drone's and the watch planner's time per step, on the presets and on two
+    benchmark maps of 5,000-10,000 cells (skipped where the maps are not found)."""
+    from evaluation.bench import bench_drones, bench_planner, compile_times
 
     rows = bench_planner(episodes, decisions)
     if not no_compile:
@@ -88,12 +94,20 @@ def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, as_json: 
         for cache in ("cold", "warm"):
             rows.append({"case": f"first decision, {cache} numba cache",
                          "ms_per_decision": times[cache] * 1000, "decisions": 1})
-    emit(rows, as_json, ["case", "ms_per_decision", "sims_per_s", "ns_per_step",
-                         "steps_per_sim", "decisions", "tree_mib"])
-    if not as_json:
-        click.echo("(medians over every timed step, the kernels compiled beforehand; a step "
-                   "is the belief update and the decision; ns_per_step: that time per "
-                   "simulated step, tree and rollout)")
+    drones, skipped = bench_drones(min(episodes, 3), drone_steps)
+    for line in skipped:
+        click.echo(f"skipped: {line}", err=True)
+    if as_json:
+        emit(rows + drones, True, [])
+        return
+    emit(rows, False, ["case", "ms_per_decision", "sims_per_s", "ns_per_step",
+                       "steps_per_sim", "decisions", "tree_mib"])
+    click.echo("(medians over every timed step, the kernels compiled beforehand; a step "
+               "is the belief update and the decision; ns_per_step: that time per "
+               "simulated step, tree and rollout)\n")
+    emit(drones, False, ["case", "nodes", "median_ms", "p90_ms", "steps"])
+    click.echo("(drone policies: ms per step, belief update and decision, over up to "
+               f"{drone_steps} steps of {min(episodes, 3)} episodes each)")
 
 
 @bench.command("pomdp-py")

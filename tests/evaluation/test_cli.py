@@ -144,11 +144,16 @@ def test_bench_sweep_and_planner_on_tiny_budgets():
     rows = json.loads(run("bench", "sweep", "--episodes", "4", "--sims", "5", "--json").stdout)
     assert [r["episodes"] for r in rows] == [4, 4] and rows[1]["speedup"] > 0
     rows = json.loads(run("bench", "planner", "--episodes", "1", "--decisions", "1",
-                          "--no-compile", "--json").stdout)
+                          "--drone-steps", "2", "--no-compile", "--json").stdout)
     assert {"case", "sims_per_s", "ms_per_decision", "ns_per_step", "steps_per_sim"} <= \
         set(rows[0])
-    from evaluation.bench import PLANNER_CASES
+    from evaluation.bench import DRONE_CASES, PLANNER_CASES
+    drones = [r for r in rows if "median_ms" in r]
+    rows = [r for r in rows if "median_ms" not in r]
     assert [r["case"] for r in rows] == [case[0] for case in PLANNER_CASES]
+    # the drone policies: every preset case, and the map cases where the maps are
+    assert len(drones) >= sum(not spec.endswith(".map") for _, spec in DRONE_CASES)
+    assert all(r["median_ms"] > 0 and 0 < r["steps"] <= 2 * 3 for r in drones)
     assert all(r["ms_per_decision"] > 0 and r["ns_per_step"] > 0 for r in rows)
     assert all(r["steps_per_sim"] >= 1 for r in rows)
 
