@@ -1,5 +1,5 @@
-"""The drone policies by name: the baselines, the belief lookahead, the optimal drone, the
-recommended configuration and the registry that builds any of them (POMCP, in
+"""The drone policies by name: the baselines, the belief lookahead, the watch planner, the
+optimal drone, the recommended configuration and the registry that builds any of them (POMCP, in
 :mod:`planners.pomcp`, joins it there)."""
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ from planners.policies.lookahead import Lookahead
 from planners.policies.optimal import OptimalPolicy
 from planners.policies.recommended import Recommended, recommended_config
 from planners.policies.registry import POLICIES, make_policy, policy_parameters, register_policy
+from planners.policies.watch import Watch
 
 __all__ = ["BASELINES", "POLICIES", "Lookahead", "OptimalPolicy", "Recommended",
-           "make_policy", "policy_parameters", "recommended_config", "register_policy"]
+           "Watch", "make_policy", "policy_parameters", "recommended_config", "register_policy"]

@@ -1,6 +1,13 @@
 """``recommended``: the strongest configuration measured for a scenario's size, chosen when the
 episode starts, so that a user who names no planner gets the best drone we know within about
-10 ms per decision on a 2-core machine.
+10 ms per decision on a 2-core machine (20 on maps of thousands of cells).
+
+On real maps (the MovingAI benchmark maps: hundreds to tens of thousands of cells, four
+candidates, one responder, the range-0 sensor) the lookahead one move deep plays the blind
+sweep move for move: a sighting there is worth walking several steps for, which no one-move
+plan sees. There it is the ``watch`` planner, which plans walks to the responder's routes and
+waits there; on the presets, whose candidates are many and close, the lookahead matched or beat
+it (``large``: 22.4 steps against 26.5, 100 episodes).
 
 What was measured (the paper's responder as the true and the assumed model, fresh seeds; the
 documentation's benchmarks page has the figures): the exact lookahead one move deep,
@@ -17,6 +24,7 @@ from typing import Any
 
 from planners.drone_policy import DelegatingPolicy, DronePolicy, EpisodeSetup
 from planners.policies.lookahead import Lookahead
+from planners.policies.watch import Watch
 from planners.pomcp.planner import POMCPPlanner
 
 #: the POMCP configuration for teams and sensors the lookahead cannot afford: a simulation
@@ -29,6 +37,11 @@ POMCP_DEADLINE: dict[str, Any] = {"objective": "deadline", "leaf": "tour", "ucb_
 #: on building and 6.8 on random64, five (32) 10.3 on building. Four would fit the budget, and
 #: matched POMCP there on 20-30 episodes, too few to move the limit on
 MAX_OUTCOMES = 8
+#: the watch planner's ground: at least this many cells ...
+WATCH_MIN_NODES = 500
+#: ... and at most this many candidates (its tours are exact over orders, and the presets with
+#: more, random64's ten among them, did better with the lookahead)
+WATCH_MAX_CANDIDATES = 6
 
 
 def move_outcomes(n_responders: int, visible_nodes: int) -> int:
@@ -43,6 +56,9 @@ def recommended_config(setup: EpisodeSetup) -> tuple[str, dict[str, Any]]:
     visible = 1
     if setup.sensor_range > 0:  # the widest view any node gives
         visible = max(len(tb.ball(i, setup.sensor_range)) for i in range(tb.n_nodes))
+    if len(setup.assumed_models) == 1 and setup.sensor_range == 0 and \
+            tb.n_nodes >= WATCH_MIN_NODES and len(tb.target_index) <= WATCH_MAX_CANDIDATES:
+        return "watch", {}
     if move_outcomes(len(setup.assumed_models), visible) <= MAX_OUTCOMES:
         return "lookahead", {"depth": 1}
     return "pomcp", dict(POMCP_DEADLINE)
@@ -60,4 +76,4 @@ class Recommended(DelegatingPolicy):
         entry = {"name": name, **params}
         if entry == self._chosen_entry and self.chosen is not None:
             return entry, self.chosen  # kept: POMCP keeps its trees between episodes
-        return entry, Lookahead(**params) if name == "lookahead" else POMCPPlanner(**params)
+        return entry, {"lookahead": Lookahead, "watch": Watch}.get(name, POMCPPlanner)(**params)

@@ -50,3 +50,22 @@ def test_the_chosen_policy_is_kept_between_episodes_of_one_kind():
     assert isinstance(policy.chosen, POMCPPlanner)
     with pytest.raises(RuntimeError, match="reset"):
         make_policy("recommended").act([0, -1, -1])
+
+
+def test_on_a_big_map_with_few_candidates_it_plays_the_watch_planner():
+    from airsar_marl import scenario_from_graph, square_grid
+    from planners.policies.recommended import WATCH_MAX_CANDIDATES, WATCH_MIN_NODES
+
+    grid = square_grid(23)  # 529 cells
+    assert grid.number_of_nodes() >= WATCH_MIN_NODES
+    few = scenario_from_graph(grid, targets=4, seed=1)
+    many = scenario_from_graph(grid, targets=WATCH_MAX_CANDIDATES + 1, seed=1)
+    assert recommended_config(EpisodeSetup(few, ("goal_seeker",)))[0] == "watch"
+    assert recommended_config(EpisodeSetup(many, ("goal_seeker",)))[0] == "lookahead"
+    # a team, or a sensor that sees further, keeps the rules measured for them
+    assert recommended_config(EpisodeSetup(few, ("goal_seeker",) * 2))[0] == "lookahead"
+    assert recommended_config(EpisodeSetup(few, ("goal_seeker",), sensor_range=1))[0] == \
+        "lookahead"
+    policy = make_policy("recommended")
+    result = run_episode(few, policy, ["goal_seeker"], seed=3)
+    assert result.played == {"name": "watch"} and policy.chosen.name == "watch"

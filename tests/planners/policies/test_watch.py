@@ -3,6 +3,8 @@ the exact filter, and the choice to wait where waiting decides the goal."""
 
 from __future__ import annotations
 
+import itertools
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -75,7 +77,7 @@ def test_walk_outcomes_sum_to_one_and_equal_enumeration(scenario, responders, st
         # and the kernel that values every walk at once walks the same path
         values, _ = policy.walk_values(policy.belief, np.array([cell]), np.array([6]))
         assert values[0] == pytest.approx(value, rel=1e-12)
-        assert all(tb.distance(int(a), int(b)) <= 1 for a, b in zip(path, path[1:]))
+        assert all(tb.distance(int(a), int(b)) <= 1 for a, b in itertools.pairwise(path))
 
 
 def fork(branch: int = 15, stem: int = 3) -> Scenario:
