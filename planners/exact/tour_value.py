@@ -77,6 +77,14 @@ def _exact_order(start_dist, between, weights):
     return order
 
 
+def check_failure_penalty(owner: str, failure_penalty: float | None) -> None:
+    """Refuse a failure penalty that is not ``None`` (the policy's default) or a number >= 0,
+    naming the policy ``owner``."""
+    if failure_penalty is not None and not (isinstance(failure_penalty, int | float)
+                                            and failure_penalty >= 0):
+        raise ValueError(f"{owner} failure_penalty={failure_penalty!r}: must be a number >= 0")
+
+
 def charge(arrival: int, limit: int, failure_penalty: float) -> float:
     """What reaching the target on step ``arrival`` costs, as ``run`` reports it: the step,
     or the limit plus ``failure_penalty`` when it comes after the limit."""

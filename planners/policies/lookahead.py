@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from planners.beliefs.base import Belief, DroneObservation
 from planners.drone_policy import DronePolicy
-from planners.exact.tour_value import seen_target_value, tour_value
+from planners.exact.tour_value import check_failure_penalty, seen_target_value, tour_value
 
 #: the depths the lookahead takes (its cost grows about tenfold a move)
 DEPTHS = (1, 2, 3)
@@ -33,10 +33,7 @@ class Lookahead(DronePolicy):
         if isinstance(depth, bool) or not isinstance(depth, int) or depth not in DEPTHS:
             raise ValueError(f"lookahead depth={depth!r}: must be an integer from "
                              f"{DEPTHS[0]} to {DEPTHS[-1]}")
-        if failure_penalty is not None and not (isinstance(failure_penalty, int | float)
-                                                and failure_penalty >= 0):
-            raise ValueError(f"lookahead failure_penalty={failure_penalty!r}: must be a "
-                             "number >= 0")
+        check_failure_penalty("lookahead", failure_penalty)
         self.depth = depth
         self.failure_penalty = failure_penalty
 

@@ -23,16 +23,19 @@ from airsar_marl import bfs_distances
 from planners.beliefs.base import DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact.tour_value import tour_value
+from planners.exact.tour_value import check_failure_penalty, tour_value
 from planners.policies.watch_kernel import path_value, walks_value
 
 
 class Watch(DronePolicy):
-    """``Watch(route_cells=8, wait=16, failure_penalty=None)``: walks to the cells up to
-    ``route_cells`` steps along each responder's likely route to each candidate, each followed
-    by up to ``wait`` steps of waiting there; ``failure_penalty`` is added to the step limit
-    for an episode that fails (default: the step limit). After each ``act``, ``info`` holds the
-    chosen cell (``plan``, -1 for touring now), its value and the tour's."""
+    """``Watch(route_cells=24, wait=16, sources=1, failure_penalty=None, floor=1e-5)``:
+    walks to the cells up to ``route_cells`` steps along each responder's likely route to each
+    candidate, from its ``sources`` most probable nodes, each followed by waiting there for as
+    long as the responder takes to arrive (``wait`` steps at least); ``failure_penalty`` is
+    added to the step limit for an episode that fails (default: the step limit); states under
+    ``floor`` of their candidate's probability are not carried along a walk. After each
+    ``act``, ``info`` holds the chosen cell (``plan``, -1 for touring now), its stopping step,
+    its value and the tour's."""
 
     name = "watch"
 
@@ -44,9 +47,7 @@ class Watch(DronePolicy):
                                     ("sources", sources, 1)):
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
                 raise ValueError(f"watch {param}={value!r}: must be an integer >= {least}")
-        if failure_penalty is not None and not (isinstance(failure_penalty, int | float)
-                                                and failure_penalty >= 0):
-            raise ValueError(f"watch failure_penalty={failure_penalty!r}: must be a number >= 0")
+        check_failure_penalty("watch", failure_penalty)
         if not (isinstance(floor, int | float) and 0 <= floor < 1):
             raise ValueError(f"watch floor={floor!r}: must be a number in [0, 1)")
         self.route_cells = route_cells
