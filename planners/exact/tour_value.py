@@ -85,6 +85,11 @@ def check_failure_penalty(owner: str, failure_penalty: float | None) -> None:
         raise ValueError(f"{owner} failure_penalty={failure_penalty!r}: must be a number >= 0")
 
 
+def penalty_or_limit(failure_penalty: float | None, limit: int) -> float:
+    """The failure penalty in force: the one given, or (``None``) the step limit."""
+    return float(limit if failure_penalty is None else failure_penalty)
+
+
 def charge(arrival: int, limit: int, failure_penalty: float) -> float:
     """What reaching the target on step ``arrival`` costs, as ``run`` reports it: the step,
     or the limit plus ``failure_penalty`` when it comes after the limit."""

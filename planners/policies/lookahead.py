@@ -14,7 +14,12 @@ from __future__ import annotations
 
 from planners.beliefs.base import Belief, DroneObservation
 from planners.drone_policy import DronePolicy
-from planners.exact.tour_value import check_failure_penalty, seen_target_value, tour_value
+from planners.exact.tour_value import (
+    check_failure_penalty,
+    penalty_or_limit,
+    seen_target_value,
+    tour_value,
+)
 
 #: the depths the lookahead takes (its cost grows about tenfold a move)
 DEPTHS = (1, 2, 3)
@@ -39,7 +44,7 @@ class Lookahead(DronePolicy):
 
     @property
     def _penalty(self) -> float:
-        return float(self.setup.limit if self.failure_penalty is None else self.failure_penalty)
+        return penalty_or_limit(self.failure_penalty, self.setup.limit)
 
     def _choose(self, obs: DroneObservation) -> int:
         costs = self.action_costs(self.belief, self.step, self.depth)

@@ -253,6 +253,8 @@ def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_mo
     n_nodes = neighbors.shape[0]
     values = np.full(cells.shape[0], np.inf)
     stops = np.zeros(cells.shape[0], dtype=np.int64)
+    ball = np.full(n_nodes if sensor_range > 0 else 0, -1, dtype=np.int64)  # the views' BFS
+    around = np.empty(n_nodes if sensor_range > 0 else 0, dtype=np.int64)
     for p in range(cells.shape[0]):
         cell = cells[p]
         d = dist_drone[cell]
@@ -276,8 +278,6 @@ def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_mo
             for t in range(length):
                 view_start[t + 1] = t + 1
         else:
-            ball = np.full(n_nodes, -1, dtype=np.int64)
-            around = np.empty(n_nodes, dtype=np.int64)
             parts = []
             for t in range(length):
                 seen = _bounded_bfs(neighbors, path[t], sensor_range, ball, around)
