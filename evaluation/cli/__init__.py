@@ -1,5 +1,5 @@
 """The ``airsar`` command line: one module per command group (the world, running episodes,
-results, the solver, people, benchmarks) and one of the options they share."""
+results, the solver, training, people, benchmarks) and one of the options they share."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import click
 
 import airsar_marl
 from evaluation.cli.benchmarks import bench
+from evaluation.cli.learning import train_cmd
 from evaluation.cli.people import fit_cmd, play_cmd
 from evaluation.cli.results import replay_cmd, report_cmd
 from evaluation.cli.running import reproduce_cmd, run_cmd, sweep_cmd
@@ -21,7 +22,7 @@ def main() -> None:
 
 
 for _command in (maps, env_group, run_cmd, sweep_cmd, reproduce_cmd, report_cmd, replay_cmd,
-                 solve_cmd, play_cmd, fit_cmd, bench):
+                 solve_cmd, train_cmd, play_cmd, fit_cmd, bench):
     main.add_command(_command)
 
 __all__ = ["main"]

@@ -178,6 +178,8 @@ POMCP_OPTIONS = ("sims", "depth", "objective", "leaf", "ucb_c", "strategy", "ent
                  "rollout", "rollout_action", "belief", "n_states", "time_budget_ms")
 #: the options that configure the lookahead
 LOOKAHEAD_OPTIONS = ("lookahead_depth",)
+#: the options that configure the learned drone
+LEARNED_OPTIONS = ("model",)
 _N_STATES = belief_parameters("aF")["n_states"]
 
 
@@ -191,11 +193,15 @@ POLICY_OPTIONS: list[Callable[[F], F]] = [
     click.option("--policy", "policy_name", default=DEFAULT_POLICY, show_default=True,
                  help="The drone policy: recommended (the strongest configuration measured "
                       "for the scenario), pomcp (the paper's configuration unless its options "
-                      "say otherwise), lookahead, a baseline (sweep, greedy, follow, and the "
+                      "say otherwise), lookahead, watch, learned (a trained drone, --model), "
+                      "a baseline (sweep, greedy, follow, and the "
                       "privileged oracle and informed, told the target or the responders' "
                       "cells), "
                       "optimal, a registered policy of your own or a package.module:Class "
                       "reference. POMCP options without --policy run POMCP."),
+    click.option("--model", "model", default=None, type=click.Path(file_okay=False),
+                 help="For --policy learned: the trained drone's folder (airsar train --out; "
+                      "default: the model shipped for the preset)."),
     click.option("--lookahead-depth", default=default_of(Lookahead, "depth"), show_default=True,
                  type=click.IntRange(min(DEPTHS), max(DEPTHS)),
                  help="Moves of exact expectimax, for --policy lookahead."),
@@ -250,8 +256,10 @@ def flags(names: Sequence[str]) -> str:
 
 def policy_asked(policy_name: str) -> str:
     """The policy the options ask for: POMCP options alone ask for POMCP, --lookahead-depth
-    alone for the lookahead; options of another policy than the one named are an error."""
-    options = {"pomcp": given(*POMCP_OPTIONS), "lookahead": given(*LOOKAHEAD_OPTIONS)}
+    alone for the lookahead, --model alone for the learned drone; options of another policy
+    than the one named are an error."""
+    options = {"pomcp": given(*POMCP_OPTIONS), "lookahead": given(*LOOKAHEAD_OPTIONS),
+               "learned": given(*LEARNED_OPTIONS)}
     asked = [name for name, named in options.items() if named]
     if not given("policy_name"):
         if len(asked) > 1:
@@ -277,6 +285,8 @@ def policy_entry(options: dict[str, Any]) -> dict[str, Any]:
     policy: dict[str, Any] = {"name": name}
     if name == "lookahead":
         policy["depth"] = options["lookahead_depth"]
+    if name == "learned" and options["model"] is not None:
+        policy["path"] = str(Path(options["model"]).resolve())
     if name == "pomcp":
         objective = options["objective"]
         depth = options["depth"]

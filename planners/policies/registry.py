@@ -8,6 +8,7 @@ import inspect
 
 from airsar_marl.plugins import Registry
 from planners.drone_policy import DronePolicy
+from planners.learned.policy import LearnedDrone
 from planners.policies.baselines import BASELINES
 from planners.policies.lookahead import Lookahead
 from planners.policies.optimal import OptimalPolicy
@@ -23,7 +24,7 @@ DEFAULT_POLICY = Recommended.name
 POLICIES: Registry[DronePolicy] = Registry(
     "drone policy", DronePolicy, "airsar.policies",
     {"recommended": Recommended, "pomcp": POMCPPlanner, "lookahead": Lookahead,
-     "watch": Watch, "optimal": OptimalPolicy, **BASELINES})
+     "watch": Watch, "optimal": OptimalPolicy, "learned": LearnedDrone, **BASELINES})
 
 
 def register_policy(name: str, cls: type[DronePolicy]) -> type[DronePolicy]:

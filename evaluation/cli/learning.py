@@ -1,0 +1,84 @@
+"""``airsar train``: a learned drone trained on the environment (the ``learn`` extra)."""
+
+from __future__ import annotations
+
+import click
+
+from evaluation.cli.options import (
+    default_of,
+    model_spec,
+    responders_count_option,
+    scenario_option,
+    seed_option,
+    sensor_options,
+    writable_folder,
+)
+from evaluation.training import TrainConfig
+from planners.learned import FEATURE_SETS
+
+
+def _default(name: str):
+    return default_of(TrainConfig, name)
+
+
+@click.command("train")
+@scenario_option()
+@click.option("--responder", "responders", multiple=True,
+              help="The responders' true model in training: a name, a mixture "
+                   "(goal_seeker|lazy|noisy_rational: a type drawn per episode), a JSON config "
+                   "or a .json file; repeat for one per responder (default: "
+                   f"{_default('responders')[0]}).")
+@click.option("--assumed", multiple=True,
+              help="The model(s) the drone's filter assumes (default: the true ones).")
+@responders_count_option()
+@seed_option("The first seed: --seeds N trains seeds SEED..SEED+N-1 (same seed, same model).")
+@click.option("--seeds", default=_default("seeds"), show_default=True,
+              type=click.IntRange(min=1), help="How many seeds to train (curves with spread).")
+@click.option("--out", required=True, type=click.Path(file_okay=False),
+              callback=writable_folder, help="The model folder to write.")
+@click.option("--timesteps", default=_default("timesteps"), show_default=True,
+              type=click.IntRange(min=1), help="Environment steps per seed.")
+@click.option("--features", default=_default("features"), show_default=True,
+              type=click.Choice(list(FEATURE_SETS)), help="What the drone sees of its belief.")
+@click.option("--belief", default=_default("belief"), show_default=True,
+              type=click.Choice(["cF", "aF"]), help="The drone's filter (aF on big maps).")
+@click.option("--envs", "n_envs", default=_default("n_envs"), show_default=True,
+              type=click.IntRange(min=1),
+              help="Environments stepped side by side, each in its own process.")
+@click.option("--shaping", default=_default("shaping"), show_default=True,
+              type=click.FloatRange(min=0),
+              help="Weight of the reward's shaping term (the belief's tour, potential-based).")
+@click.option("--eval-every", default=_default("eval_every"), show_default=True,
+              type=click.IntRange(min=1),
+              help="Timesteps between evaluations (a checkpoint and a point of the curves).")
+@click.option("--eval-episodes", default=_default("eval_episodes"), show_default=True,
+              type=click.IntRange(min=1), help="Episodes per evaluation.")
+@click.option("--progress/--no-progress", default=True, show_default=True,
+              help="A progress bar.")
+@sensor_options
+def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ...],
+              n_responders: int, seed: int, seeds: int, out: str, timesteps: int,
+              features: str, belief: str, n_envs: int, shaping: float, eval_every: int,
+              eval_episodes: int, progress: bool, sensor_range: int,
+              detection_prob: float) -> None:
+    """Train a learned drone (MaskablePPO on the features of its belief) and write into
+    --out the model, its full configuration, checkpoints and learning curves (curves.csv,
+    TensorBoard logs, curves.png against the sweep and the recommended drone on the same
+    evaluation episodes). Play it with airsar run --policy learned --model OUT."""
+    from evaluation.training import train
+
+    try:
+        config = TrainConfig(
+            scenario=scenario,
+            responders=tuple(model_spec(r) for r in responders) or _default("responders"),
+            n_responders=n_responders,
+            assumed=tuple(model_spec(a) for a in assumed) or None, features=features,
+            belief=belief, sensor_range=sensor_range, detection_prob=detection_prob,
+            timesteps=timesteps, seed=seed, seeds=seeds, n_envs=n_envs, shaping=shaping,
+            eval_every=eval_every, eval_episodes=eval_episodes)
+        curves = train(config, out, progress=progress, say=click.echo)
+    except (ValueError, ImportError) as exc:
+        raise click.ClickException(str(exc)) from None
+    last = curves.groupby("seed").tail(1)
+    click.echo(f"wrote {out}: final success {last['success'].mean():.2f}, "
+               f"{last['steps'].mean():.2f} steps (mean over {len(last)} seed(s))")

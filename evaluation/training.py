@@ -1,0 +1,290 @@
+"""Training a learned drone (``airsar train``): sb3-contrib's ``MaskablePPO`` on the drone's
+environment seen through its belief (:class:`planners.learned.BeliefFeatureEnv`), with
+learning curves measured on the same evaluation episodes as the sweep and the recommended drone.
+
+The output folder is a model folder (:class:`planners.learned.ModelFolder`): ``model.zip``
+and ``config.json`` of the first seed; each further seed's under ``seeds/seed-N``; every
+seed's checkpoints under ``checkpoints/T`` (loadable model folders too); ``curves.csv`` (one row
+per seed and evaluation), TensorBoard logs under ``tensorboard`` and ``curves.png``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from evaluation.episode import run_episodes
+from planners.learned import (
+    CONFIG_FILE,
+    FEATURE_SETS,
+    LEARN_EXTRA,
+    MODEL_FILE,
+    BeliefFeatureEnv,
+    LearnedDrone,
+    episode_signature,
+)
+from planners.policies.registry import make_policy
+from responders import DEFAULT_MODEL, DroneGymEnv
+from responders.registry import from_config
+
+#: the evaluation episodes of a training run take master seed EVAL_SEED + the run's seed (the
+#: training environments take the seed itself, so the two never share an episode)
+EVAL_SEED = 1_000_000
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How a learned drone is trained; every default is the one ``airsar train`` uses.
+
+    Attributes:
+        scenario: a preset or a map file.
+        responders: the responders' true model specs in training (one for the team, or one per
+            responder; a mixture such as ``goal_seeker|lazy|noisy_rational`` draws a type per
+            episode).
+        n_responders: team size when one spec is given.
+        assumed: the models the drone's filter assumes (default: the true ones).
+        features: the feature set (``belief`` or ``onehot``).
+        belief: ``cF``, or ``aF`` on big maps.
+        sensor_range, detection_prob: the drone's sensor.
+        timesteps: environment steps per seed.
+        seed: the first seed; ``seeds`` seeds are trained, ``seed``, ``seed + 1``, ...
+        n_envs: environments stepped side by side (in their own processes when more than 1).
+        shaping, gamma: the reward's shaping weight and the discount (see
+            :class:`BeliefFeatureEnv`).
+        learning_rate, n_steps, batch_size, n_epochs, ent_coef, net_arch: PPO's
+            (``n_steps`` per environment per update).
+        eval_every: timesteps between evaluations (a point of the curves and a checkpoint).
+        eval_episodes: evaluation episodes per point.
+        failure_penalty: steps charged beyond the limit for a failed search (default: the
+            limit).
+    """
+
+    scenario: str = "small"
+    responders: tuple[Any, ...] = (DEFAULT_MODEL,)
+    n_responders: int = 1
+    assumed: tuple[Any, ...] | None = None
+    features: str = "belief"
+    belief: str = "cF"
+    sensor_range: int = 0
+    detection_prob: float = 1.0
+    timesteps: int = 60_000
+    seed: int = 0
+    seeds: int = 1
+    n_envs: int = 2
+    shaping: float = 0.0
+    gamma: float = 0.99
+    learning_rate: float = 3e-4
+    n_steps: int = 2048
+    batch_size: int = 64
+    n_epochs: int = 10
+    ent_coef: float = 0.0
+    net_arch: tuple[int, ...] = (128, 128)
+    eval_every: int = 10_000
+    eval_episodes: int = 100
+    failure_penalty: float | None = None
+
+    def __post_init__(self) -> None:
+        positive = ("n_responders", "timesteps", "seeds", "n_envs", "n_steps", "batch_size",
+                    "n_epochs", "eval_every", "eval_episodes")
+        for name in positive:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"train {name}={value!r}: must be an integer >= 1")
+        if self.features not in FEATURE_SETS:
+            raise ValueError(f"train features={self.features!r}: choose one of "
+                             f"{', '.join(FEATURE_SETS)}")
+        if self.belief not in ("cF", "aF"):
+            raise ValueError(f"train belief={self.belief!r}: cF or aF")
+        if not self.responders:
+            raise ValueError("train responders: give at least one responder model")
+        if len(self.responders) not in (1, self.n_responders):
+            raise ValueError(f"train responders: {len(self.responders)} models for a team of "
+                             f"{self.n_responders}")
+        for name, low, high in (("gamma", 0.0, 1.0), ("learning_rate", 0.0, 1.0)):
+            value = getattr(self, name)
+            if not low < value <= high:
+                raise ValueError(f"train {name}={value!r}: must be in ({low}, {high}]")
+        if self.shaping < 0 or self.ent_coef < 0:
+            raise ValueError("train shaping and ent_coef must be >= 0")
+        if not self.net_arch or any(int(h) < 1 for h in self.net_arch):
+            raise ValueError(f"train net_arch={self.net_arch!r}: layer sizes >= 1")
+        for spec in (*self.responders, *(self.assumed or ())):
+            from_config(spec)  # an unknown model is refused here, not in a worker
+
+    @property
+    def team(self) -> list[Any]:
+        """The true model spec of each responder."""
+        return list(self.responders) * (self.n_responders // len(self.responders))
+
+    @property
+    def assumed_team(self) -> list[Any]:
+        """The model spec the drone's filter assumes for each responder."""
+        if self.assumed is None:
+            return self.team
+        return list(self.assumed) * (self.n_responders // len(self.assumed))
+
+    def make_env(self, **env_kwargs: Any) -> BeliefFeatureEnv:
+        """One training environment."""
+        inner = DroneGymEnv(self.scenario, self.team, sensor_range=self.sensor_range,
+                            detection_prob=self.detection_prob, **env_kwargs)
+        return BeliefFeatureEnv(inner, self.features, self.assumed_team, self.belief,
+                                self.shaping, self.gamma, self.failure_penalty)
+
+
+def train(config: TrainConfig, out: str | Path, progress: bool = False,
+          say: Callable[[str], None] = print) -> pd.DataFrame:
+    """Train ``config.seeds`` drones into ``out`` and return the learning curves (also in
+    ``out/curves.csv``; the plot in ``out/curves.png``)."""
+    try:
+        import torch
+        from sb3_contrib import MaskablePPO
+        from stable_baselines3.common.callbacks import BaseCallback
+        from stable_baselines3.common.env_util import make_vec_env
+        from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    except ImportError:
+        raise ImportError(f"airsar train needs Stable-Baselines3, sb3-contrib and torch: "
+                          f"{LEARN_EXTRA}") from None
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)  # the same arithmetic on every machine: same seed, same model
+    probe = config.make_env()
+    scenario, limit = probe.scenario, probe.limit
+    signature = episode_signature(scenario, config.n_responders, config.sensor_range,
+                                  config.detection_prob, config.features)
+    references = reference_steps(config, scenario)
+    say("reference drones on the evaluation episodes: " +
+        ", ".join(f"{k} {v['success']:.2f} / {v['steps']:.2f} steps" for k, v in
+                  references.items()))
+    rows: list[dict[str, Any]] = []
+
+    def write_folder(folder: Path, model: Any, extra: dict[str, Any]) -> None:
+        folder.mkdir(parents=True, exist_ok=True)
+        model.save(folder / MODEL_FILE)
+        (folder / CONFIG_FILE).write_text(json.dumps({
+            "trained_for": signature, "assumed": config.assumed_team,
+            "features": config.features, "belief": config.belief,
+            "failure_penalty": config.failure_penalty,
+            "training": _jsonable(dataclasses.asdict(config)), **extra}, indent=2))
+
+    class Evaluate(BaseCallback):
+        """Every ``eval_every`` steps: a checkpoint, and its success and steps."""
+
+        def __init__(self, seed: int, started: float) -> None:
+            super().__init__()
+            self.seed, self.started, self.next_at = seed, started, config.eval_every
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next_at:
+                self.next_at += config.eval_every
+                self.point()
+            return True
+
+        def point(self) -> dict[str, Any]:
+            folder = out / "checkpoints" / f"seed-{self.seed}" / str(self.num_timesteps)
+            write_folder(folder, self.model, {"timesteps": self.num_timesteps,
+                                              "seed": self.seed})
+            row = {"seed": self.seed, "timesteps": self.num_timesteps,
+                   "wall_s": round(time.perf_counter() - self.started, 1),
+                   **evaluate(config, LearnedDrone(str(folder)), scenario)}
+            rows.append(row)
+            pd.DataFrame(rows).to_csv(out / "curves.csv", index=False)
+            for key in ("success", "steps"):
+                self.logger.record(f"eval/{key}", row[key])
+            say(f"seed {self.seed}, {self.num_timesteps:,} steps ({row['wall_s']:.0f} s): "
+                f"success {row['success']:.2f}, {row['steps']:.2f} steps")
+            return row
+
+    for i in range(config.seeds):
+        seed = config.seed + i
+        started = time.perf_counter()
+        vec_cls = SubprocVecEnv if config.n_envs > 1 else DummyVecEnv
+        envs = make_vec_env(config.make_env, n_envs=config.n_envs, seed=seed,
+                            vec_env_cls=vec_cls)
+        try:
+            model = MaskablePPO(
+                "MlpPolicy", envs, learning_rate=config.learning_rate, n_steps=config.n_steps,
+                batch_size=config.batch_size, n_epochs=config.n_epochs, gamma=config.gamma,
+                ent_coef=config.ent_coef, seed=seed, device="cpu",
+                policy_kwargs={"net_arch": list(config.net_arch)},
+                tensorboard_log=str(out / "tensorboard"), verbose=0)
+            callback = Evaluate(seed, started)
+            model.learn(config.timesteps, callback=callback, progress_bar=progress,
+                        tb_log_name=f"seed-{seed}")
+            final = callback.point() if not rows or rows[-1]["timesteps"] != \
+                model.num_timesteps or rows[-1]["seed"] != seed else rows[-1]
+        finally:
+            envs.close()
+        folder = out if i == 0 else out / "seeds" / f"seed-{seed}"
+        write_folder(folder, model, {"timesteps": model.num_timesteps, "seed": seed,
+                                     "wall_s": round(time.perf_counter() - started, 1),
+                                     "evaluation": {"success": final["success"],
+                                                    "steps": final["steps"],
+                                                    "episodes": config.eval_episodes},
+                                     "references": references, "limit": limit})
+    curves = pd.DataFrame(rows)
+    plot_curves(curves, references, out / "curves.png", scenario.name)
+    return curves
+
+
+def evaluate(config: TrainConfig, policy: Any, scenario: Any) -> dict[str, float]:
+    """Success rate and mean steps of ``policy`` on the training run's evaluation episodes."""
+    results = run_episodes(scenario, policy, config.team, config.eval_episodes,
+                           seed=EVAL_SEED + config.seed, assumed_models=config.assumed_team,
+                           sensor_range=config.sensor_range,
+                           detection_prob=config.detection_prob)
+    steps = np.array([r.steps for r in results], dtype=np.float64)
+    return {"success": round(float(np.mean([r.success for r in results])), 4),
+            "steps": round(float(steps.mean()), 3),
+            "steps_se": round(float(steps.std(ddof=1) / np.sqrt(len(steps))), 3)
+            if len(steps) > 1 else 0.0}
+
+
+def reference_steps(config: TrainConfig, scenario: Any) -> dict[str, dict[str, float]]:
+    """The sweep's and the recommended drone's figures on the evaluation episodes."""
+    return {name: evaluate(config, make_policy(name), scenario)
+            for name in ("sweep", "recommended")}
+
+
+def plot_curves(curves: pd.DataFrame, references: dict[str, dict[str, float]], path: Path,
+                title: str, optimum: float | None = None) -> None:
+    """Success and mean steps against timesteps (each seed, and their mean), with the
+    reference drones (and the optimum, where known) as lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, key in zip(axes, ("success", "steps"), strict=True):
+        for seed, part in curves.groupby("seed"):
+            ax.plot(part["timesteps"], part[key], alpha=0.35, marker=".", label=f"seed {seed}")
+        mean = curves.groupby("timesteps")[key].mean()
+        ax.plot(mean.index, mean.values, color="black", label="mean over seeds")
+        for (name, figures), style in zip(references.items(), ("--", ":"), strict=False):
+            ax.axhline(figures[key], linestyle=style, color="grey", label=name)
+        if key == "steps" and optimum is not None:
+            ax.axhline(optimum, linestyle="-.", color="green", label="optimum")
+        ax.set_xlabel("timesteps")
+        ax.set_ylabel("success rate" if key == "success" else "mean steps")
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=7)
+    fig.suptitle(f"learned drone on {title}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, tuple | list):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    return value

@@ -1,0 +1,38 @@
+"""The learned drone: the drone's belief as features for reinforcement learning
+(:class:`BeliefFeatures`, and :class:`BeliefFeatureEnv`, a Gymnasium wrapper any RL library can
+train on), trained drones on disk (:class:`ModelFolder`) and the ``learned`` policy that plays
+one. Training itself (``airsar train``) is in :mod:`evaluation.training`; Stable-Baselines3,
+sb3-contrib and torch come with the ``learn`` extra."""
+
+from __future__ import annotations
+
+from planners.learned.features import FEATURE_SETS, ONEHOT_MAX_NODES, BeliefFeatures
+from planners.learned.model import (
+    CONFIG_FILE,
+    LEARN_EXTRA,
+    MODEL_FILE,
+    SHIPPED_MODELS,
+    ModelFolder,
+    episode_signature,
+    mismatch,
+    scenario_signature,
+)
+from planners.learned.policy import LearnedDrone, action_probabilities
+from planners.learned.wrapper import BeliefFeatureEnv
+
+__all__ = [
+    "CONFIG_FILE",
+    "FEATURE_SETS",
+    "LEARN_EXTRA",
+    "MODEL_FILE",
+    "ONEHOT_MAX_NODES",
+    "SHIPPED_MODELS",
+    "BeliefFeatureEnv",
+    "BeliefFeatures",
+    "LearnedDrone",
+    "ModelFolder",
+    "action_probabilities",
+    "episode_signature",
+    "mismatch",
+    "scenario_signature",
+]

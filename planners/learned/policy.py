@@ -1,0 +1,91 @@
+"""``learned``: a drone policy trained by reinforcement learning (``airsar train``), playing
+from the features of its own belief as it saw them in training."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from planners.beliefs.base import Belief, DroneObservation
+from planners.beliefs.registry import make_belief
+from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.learned.features import BeliefFeatures
+from planners.learned.model import ModelFolder, episode_signature, mismatch
+
+
+class LearnedDrone(DronePolicy):
+    """``LearnedDrone(path=None, deterministic=True)``: the trained drone in folder ``path``
+    (``airsar train --out``), or the one shipped for the episode's preset when ``path`` is
+    None. It keeps the filter it was trained with (the responder models it assumed then,
+    whatever the episode says) and plays its network's most probable move, or, with
+    ``deterministic=False``, a move drawn from the network's distribution with the episode's
+    seed. A model trained for another scenario, team, sensor or feature set is refused."""
+
+    name = "learned"
+
+    def __init__(self, path: str | None = None, deterministic: bool = True) -> None:
+        super().__init__()
+        if path is not None and not isinstance(path, str):
+            raise ValueError(f"learned path={path!r}: must be a folder path (a string)")
+        if not isinstance(deterministic, bool):
+            raise ValueError(f"learned deterministic={deterministic!r}: must be true or false")
+        self.path = path
+        self.deterministic = deterministic
+        self.folder: ModelFolder | None = ModelFolder.open(path) if path is not None else None
+        self._networks: dict[str, Any] = {}
+        self._folder_now: ModelFolder | None = None
+        self._rng = np.random.default_rng(0)
+
+    def _adjust(self, setup: EpisodeSetup) -> EpisodeSetup:
+        folder = self.folder or ModelFolder.shipped(setup.scenario.name)
+        config = folder.config
+        wanted = episode_signature(setup.scenario, len(setup.assumed_models),
+                                   setup.sensor_range, setup.detection_prob,
+                                   config["features"])
+        why = mismatch(config["trained_for"], wanted)
+        if why is not None:
+            raise ValueError(f"learned drone {folder.path}: {why}")
+        self._folder_now = folder
+        return dataclasses.replace(setup, assumed_models=tuple(config["assumed"]))
+
+    def _make_belief(self, setup: EpisodeSetup) -> Belief:
+        return make_belief(self._folder_now.config.get("belief", "cF"), setup.scenario,
+                           list(setup.assumed_models), sensor_range=setup.sensor_range,
+                           detection_prob=setup.detection_prob)
+
+    def _start(self, setup: EpisodeSetup) -> None:
+        folder = self._folder_now
+        key = str(folder.path)
+        if key not in self._networks:
+            self._networks[key] = folder.load()
+        self._network = self._networks[key]
+        self._features = BeliefFeatures(setup.scenario, len(setup.assumed_models),
+                                        folder.config["features"], setup.limit,
+                                        folder.config.get("failure_penalty"))
+        self._rng = np.random.default_rng(setup.seed)
+
+    def _choose(self, obs: DroneObservation) -> int:
+        features = self._features(self.belief, self.step, obs.responders)
+        mask = self.setup.scenario.tables.action_mask[obs.drone].astype(bool)
+        probs = action_probabilities(self._network, features, mask)
+        if self.deterministic:
+            action = int(np.argmax(probs))
+        else:
+            action = int(self._rng.choice(len(probs), p=probs))
+        self.info = {"p_action": round(float(probs[action]), 3)}
+        return action
+
+
+def action_probabilities(network: Any, features: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The masked policy network's move probabilities for one feature vector."""
+    import torch
+
+    policy = network.policy
+    with torch.no_grad():
+        tensor = torch.as_tensor(features[None, :], dtype=torch.float32)
+        distribution = policy.get_distribution(tensor, action_masks=mask[None, :])
+        probs = distribution.distribution.probs[0].numpy().astype(np.float64)
+    probs[~mask] = 0.0
+    return probs / probs.sum()

@@ -1,0 +1,128 @@
+"""Training a learned drone (tiny budgets): it learns, the same seed gives the same model, a
+saved model plays the same episodes again, and what it cannot play is refused."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+pytest.importorskip("sb3_contrib", reason="the learn extra (stable-baselines3, sb3-contrib)")
+
+from airsar_marl import make_scenario
+from evaluation.cli import main
+from evaluation.episode import run_episodes
+from evaluation.training import TrainConfig, evaluate, train
+from planners import DronePolicy
+from planners.learned import LearnedDrone, ModelFolder
+
+TINY = {"timesteps": 6144, "n_steps": 512, "batch_size": 64, "eval_every": 6144,
+        "eval_episodes": 40, "n_envs": 1}
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    out = tmp_path_factory.mktemp("learned")
+    curves = train(TrainConfig(**TINY), out, say=lambda _: None)
+    return out, curves
+
+
+class RandomMoves(DronePolicy):
+    """Uniform over the moves that have an edge, from the episode's seed."""
+
+    name = "random_moves"
+
+    def _start(self, setup):
+        self.rng = np.random.default_rng(setup.seed)
+
+    def _choose(self, obs):
+        mask = self.setup.scenario.tables.action_mask[obs.drone]
+        return int(self.rng.choice(np.flatnonzero(mask)))
+
+
+def test_a_tiny_training_run_beats_random_moves(trained):
+    out, curves = trained
+    config = TrainConfig(**{**TINY, "eval_episodes": 200})
+    scenario = make_scenario("small")
+    learned = evaluate(config, LearnedDrone(str(out)), scenario)
+    random = evaluate(config, RandomMoves(), scenario)
+    # success rates over 200 paired episodes: a difference beyond 3 standard errors of it
+    se = np.sqrt((learned["success"] * (1 - learned["success"]) +
+                  random["success"] * (1 - random["success"])) / 200)
+    assert learned["success"] - random["success"] > 3 * max(se, 0.02)
+
+
+def test_the_folder_holds_model_config_and_curves(trained):
+    out, curves = trained
+    for name in ("model.zip", "config.json", "curves.csv", "curves.png"):
+        assert (out / name).is_file()
+    assert any((out / "tensorboard").iterdir())
+    config = json.loads((out / "config.json").read_text())
+    assert config["trained_for"]["scenario"]["name"] == "small"
+    assert config["training"]["timesteps"] == TINY["timesteps"]
+    assert set(config["references"]) == {"sweep", "recommended"}
+    assert list(curves.columns[:3]) == ["seed", "timesteps", "wall_s"]
+    checkpoint = out / "checkpoints" / "seed-0" / str(int(curves["timesteps"].iloc[0]))
+    ModelFolder.open(checkpoint)  # each checkpoint is a model folder too
+
+
+def test_a_saved_model_replays_its_episodes(trained):
+    out, _ = trained
+    scenario = make_scenario("small")
+    config = json.loads((out / "config.json").read_text())
+    runs = [run_episodes(scenario, LearnedDrone(str(out)), ["goal_seeker"], 20, seed=5)
+            for _ in range(2)]
+    assert [r.trajectory for r in runs[0]] == [r.trajectory for r in runs[1]]
+    again = evaluate(TrainConfig(**TINY), LearnedDrone(str(out)), scenario)
+    assert again["success"] == config["evaluation"]["success"]
+    assert again["steps"] == config["evaluation"]["steps"]
+
+
+def test_same_seed_same_model(tmp_path):
+    import torch
+
+    small = {**TINY, "timesteps": 1024, "n_steps": 256, "eval_every": 1024,
+             "eval_episodes": 5}
+    params = []
+    for name in ("a", "b"):
+        train(TrainConfig(**small), tmp_path / name, say=lambda _: None)
+        network = ModelFolder.open(tmp_path / name).load()
+        params.append(torch.cat([p.flatten() for p in network.policy.parameters()]))
+    assert torch.equal(params[0], params[1])
+
+
+def test_refusals(trained, tmp_path):
+    out, _ = trained
+    drone = LearnedDrone(str(out))
+    with pytest.raises(ValueError, match="trained for scenario 'small'.*not 'large'"):
+        drone.reset(make_scenario("large"))
+    with pytest.raises(ValueError, match="team of 1, not 2"):
+        drone.reset(make_scenario("small"), n_responders=2)
+    with pytest.raises(ValueError, match="no model folder"):
+        LearnedDrone(str(tmp_path / "nowhere"))
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="has no model.zip"):
+        LearnedDrone(str(tmp_path / "empty"))
+    with pytest.raises(ValueError, match="no model is shipped for scenario 'large'"):
+        LearnedDrone().reset(make_scenario("large"))
+    with pytest.raises(ValueError, match="timesteps"):
+        TrainConfig(timesteps=0)
+    with pytest.raises(ValueError, match="features"):
+        TrainConfig(features="pixels")
+
+
+def test_cli_trains_and_runs_the_learned_drone(trained, tmp_path):
+    out, _ = trained
+    result = CliRunner().invoke(main, ["run", "--policy", "learned", "--model", str(out),
+                                       "--episodes", "3", "--json"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["episodes"] == 3
+    wrong = CliRunner().invoke(main, ["run", "--policy", "sweep", "--model", str(out)])
+    assert wrong.exit_code != 0 and "--model: options of --policy learned" in wrong.output
+    trained_here = CliRunner().invoke(main, [
+        "train", "--out", str(tmp_path / "m"), "--timesteps", "256", "--eval-every", "256",
+        "--eval-episodes", "3", "--envs", "1", "--no-progress"])
+    assert trained_here.exit_code == 0, trained_here.output
+    assert "wrote" in trained_here.output and (tmp_path / "m" / "model.zip").is_file()
