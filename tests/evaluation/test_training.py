@@ -43,7 +43,7 @@ class RandomMoves(DronePolicy):
 
 
 def test_a_tiny_training_run_beats_random_moves(trained):
-    out, curves = trained
+    out, _ = trained
     config = TrainConfig(**{**TINY, "eval_episodes": 200})
     scenario = make_scenario("small")
     learned = evaluate(config, LearnedDrone(str(out)), scenario)
@@ -96,14 +96,14 @@ def test_same_seed_same_model(tmp_path):
 def test_refusals(trained, tmp_path):
     out, _ = trained
     drone = LearnedDrone(str(out))
-    with pytest.raises(ValueError, match="trained for scenario 'small'.*not 'large'"):
+    with pytest.raises(ValueError, match=r"trained for scenario 'small'.*not 'large'"):
         drone.reset(make_scenario("large"))
     with pytest.raises(ValueError, match="team of 1, not 2"):
         drone.reset(make_scenario("small"), n_responders=2)
     with pytest.raises(ValueError, match="no model folder"):
         LearnedDrone(str(tmp_path / "nowhere"))
     (tmp_path / "empty").mkdir()
-    with pytest.raises(ValueError, match="has no model.zip"):
+    with pytest.raises(ValueError, match=r"has no model\.zip"):
         LearnedDrone(str(tmp_path / "empty"))
     with pytest.raises(ValueError, match="no model is shipped for scenario 'large'"):
         LearnedDrone().reset(make_scenario("large"))

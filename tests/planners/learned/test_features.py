@@ -52,7 +52,7 @@ def test_wrapper_features_equal_the_filter_along_an_episode(scenario_name):
         assert env.observation_space.contains(features)
         mask = env.action_masks()
         action = int(rng.choice(np.flatnonzero(mask)))
-        features, reward, term, trunc, info = env.step(action)
+        features, _, term, trunc, _ = env.step(action)
         mirror.update(action, env.last_observation)
         if term or trunc:
             break
