@@ -44,6 +44,7 @@ nav:
       - A sweep on Ray: how-to/ray-sweep.md
       - A user study with airsar play: how-to/user-study.md
       - Fitting people: how-to/fitting-people.md
+      - A learned drone: how-to/learned-drone.md
   - Benchmarks: benchmarks.md
   - Command line: cli.md
   - API reference:

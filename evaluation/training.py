@@ -65,6 +65,8 @@ class TrainConfig:
         eval_episodes: evaluation episodes per point.
         failure_penalty: steps charged beyond the limit for a failed search (default: the
             limit).
+        optimum_budget_s: seconds for the certified optimum drawn on the plot, on scenarios
+            small enough to solve (0: none).
     """
 
     scenario: str = "small"
@@ -90,6 +92,7 @@ class TrainConfig:
     eval_every: int = 10_000
     eval_episodes: int = 100
     failure_penalty: float | None = None
+    optimum_budget_s: float = 60.0
 
     def __post_init__(self) -> None:
         positive = ("n_responders", "timesteps", "seeds", "n_envs", "n_steps", "batch_size",
@@ -112,8 +115,8 @@ class TrainConfig:
             value = getattr(self, name)
             if not low < value <= high:
                 raise ValueError(f"train {name}={value!r}: must be in ({low}, {high}]")
-        if self.shaping < 0 or self.ent_coef < 0:
-            raise ValueError("train shaping and ent_coef must be >= 0")
+        if self.shaping < 0 or self.ent_coef < 0 or self.optimum_budget_s < 0:
+            raise ValueError("train shaping, ent_coef and optimum_budget_s must be >= 0")
         if not self.net_arch or any(int(h) < 1 for h in self.net_arch):
             raise ValueError(f"train net_arch={self.net_arch!r}: layer sizes >= 1")
         for spec in (*self.responders, *(self.assumed or ())):
@@ -175,16 +178,21 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
             "training": _jsonable(dataclasses.asdict(config)), **extra}, indent=2))
 
     class Evaluate(BaseCallback):
-        """Every ``eval_every`` steps: a checkpoint, and its success and steps."""
+        """Every ``eval_every`` steps: a checkpoint, and its success and steps. Taken when a
+        rollout starts, after the update that the steps so far paid for (a point taken in the
+        middle of a rollout would grade a model one update older than its step count)."""
 
         def __init__(self, seed: int, started: float) -> None:
             super().__init__()
             self.seed, self.started, self.next_at = seed, started, config.eval_every
 
-        def _on_step(self) -> bool:
+        def _on_rollout_start(self) -> None:
             if self.num_timesteps >= self.next_at:
-                self.next_at += config.eval_every
+                while self.next_at <= self.num_timesteps:
+                    self.next_at += config.eval_every
                 self.point()
+
+        def _on_step(self) -> bool:
             return True
 
         def point(self) -> dict[str, Any]:
@@ -218,8 +226,7 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
             callback = Evaluate(seed, started)
             model.learn(config.timesteps, callback=callback, progress_bar=progress,
                         tb_log_name=f"seed-{seed}")
-            final = callback.point() if not rows or rows[-1]["timesteps"] != \
-                model.num_timesteps or rows[-1]["seed"] != seed else rows[-1]
+            final = callback.point()  # no rollout starts after the last update
         finally:
             envs.close()
         folder = out if i == 0 else out / "seeds" / f"seed-{seed}"
@@ -230,8 +237,22 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
                                                     "episodes": config.eval_episodes},
                                      "references": references, "limit": limit})
     curves = pd.DataFrame(rows)
-    plot_curves(curves, references, out / "curves.png", scenario.name)
+    plot_curves(curves, references, out / "curves.png", scenario.name,
+                optimum(config, scenario))
     return curves
+
+
+def optimum(config: TrainConfig, scenario: Any) -> float | None:
+    """The certified optimum of the training scenario under the assumed models, where it is
+    small enough to solve within ``optimum_budget_s`` (None otherwise)."""
+    from planners.exact import BeliefSolver, is_solvable
+
+    if config.optimum_budget_s <= 0 or not is_solvable(scenario):
+        return None
+    solver = BeliefSolver(scenario, config.assumed_team, sensor_range=config.sensor_range,
+                          detection_prob=config.detection_prob)
+    result = solver.solve(time_budget_s=config.optimum_budget_s)
+    return result.value if result.exact else None
 
 
 def evaluate(config: TrainConfig, policy: Any, scenario: Any) -> dict[str, float]:

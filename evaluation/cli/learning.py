@@ -53,13 +53,17 @@ def _default(name: str):
               help="Timesteps between evaluations (a checkpoint and a point of the curves).")
 @click.option("--eval-episodes", default=_default("eval_episodes"), show_default=True,
               type=click.IntRange(min=1), help="Episodes per evaluation.")
+@click.option("--optimum-budget", "optimum_budget_s", default=_default("optimum_budget_s"),
+              show_default=True, type=click.FloatRange(min=0),
+              help="Seconds for the certified optimum on the plot, where the scenario is small "
+                   "enough to solve (0: none).")
 @click.option("--progress/--no-progress", default=True, show_default=True,
               help="A progress bar.")
 @sensor_options
 def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ...],
               n_responders: int, seed: int, seeds: int, out: str, timesteps: int,
               features: str, belief: str, n_envs: int, shaping: float, eval_every: int,
-              eval_episodes: int, progress: bool, sensor_range: int,
+              eval_episodes: int, optimum_budget_s: float, progress: bool, sensor_range: int,
               detection_prob: float) -> None:
     """Train a learned drone (MaskablePPO on the features of its belief) and write into
     --out the model, its full configuration, checkpoints and learning curves (curves.csv,
@@ -75,7 +79,8 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
             assumed=tuple(model_spec(a) for a in assumed) or None, features=features,
             belief=belief, sensor_range=sensor_range, detection_prob=detection_prob,
             timesteps=timesteps, seed=seed, seeds=seeds, n_envs=n_envs, shaping=shaping,
-            eval_every=eval_every, eval_episodes=eval_episodes)
+            eval_every=eval_every, eval_episodes=eval_episodes,
+            optimum_budget_s=optimum_budget_s)
         curves = train(config, out, progress=progress, say=click.echo)
     except (ValueError, ImportError) as exc:
         raise click.ClickException(str(exc)) from None

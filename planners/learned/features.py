@@ -5,11 +5,12 @@ Two feature sets:
 
 - ``belief`` (the default): where the probable candidates are from here. The target marginal;
   per candidate, its distance from the drone and whether it can still be reached in time; per
-  action, the probability mass of the candidates it is a first shortest step toward and
-  whether it is the first step of the belief's candidate tour; the tour's expected steps left
-  and the steps left; per responder, whether it is seen now, the probability that it is on the
-  drone's node and on each node one move away, and its expected distance from the drone; the
-  drone's position (one-hot on scenarios of at most ``ONEHOT_MAX_NODES`` nodes, its grid
+  action, the probability mass of the candidates it is a first shortest step toward, whether
+  it is the first step of the belief's candidate tour, and its expected cost (a move, then
+  the tour, over every observation it can bring) above the best move's; the tour's expected
+  steps left and the steps left; per responder, whether it is seen now, the probability that
+  it is on the drone's node and on each node one move away, and its expected distance from the
+  drone; the drone's position (one-hot on scenarios of at most ``ONEHOT_MAX_NODES`` nodes, its grid
   coordinates on grids).
 - ``onehot``: the drone's node one-hot, the target marginal and the fraction of the step limit
   used (enough on ``small``, not on a floor plan).
@@ -27,6 +28,7 @@ import numpy as np
 
 from airsar_marl import Scenario
 from planners.beliefs.exact_filter import CompleteFilter
+from planners.exact.expectimax import move_costs
 from planners.exact.tour_value import penalty_or_limit, tour_value
 
 #: scenarios up to this many nodes get the drone's node one-hot in the ``belief`` features
@@ -108,7 +110,8 @@ class BeliefFeatures:
         coords = _grid_coordinates(self.scenario)
         names = [f"w[{k}]" for k in k_range] + [f"dist[{k}]" for k in k_range] + \
             [f"reachable[{k}]" for k in k_range] + [f"toward[{a}]" for a in a_range] + \
-            [f"tour_step[{a}]" for a in a_range] + ["tour_left", "steps_left"]
+            [f"tour_step[{a}]" for a in a_range] + [f"move_cost[{a}]" for a in a_range] + \
+            ["tour_left", "steps_left"]
         for r in range(self.n_responders):
             names += [f"r{r}.seen", f"r{r}.here", *(f"r{r}.next[{a}]" for a in a_range),
                       f"r{r}.dist"]
@@ -129,8 +132,13 @@ class BeliefFeatures:
             tour_step = np.zeros(tb.n_actions)
             if tour.tour:
                 tour_step[tb.first_step(drone, int(tb.target_index[tour.tour[0]]))] = 1.0
+            move_cost = np.ones(tb.n_actions)  # a move without an edge: the worst
+            costs = move_costs(tb, belief, steps_taken, limit, self.failure_penalty, 1)
+            best = min(costs.values())
+            for a, cost in costs.items():
+                move_cost[a] = min((cost - best) / limit, 1.0)
             parts = [w, np.minimum(dist / limit, 1.0), (dist <= left).astype(np.float64),
-                     toward, tour_step,
+                     toward, tour_step, move_cost,
                      [min((tour.expected_cost - steps_taken) / limit, 1.0), left / limit]]
             moves, movable = tb.action_next[drone], tb.action_mask[drone]
             from_drone = tb.distances_from(drone)

@@ -5,7 +5,7 @@ At each decision every legal move is scored by the expected number of steps unti
 stands on the target (a failure costs the step limit plus a penalty): the belief is branched
 on every observation the move can bring (the target here or not; each responder seen, at each
 node in sensor range, or not), each with the probability the belief gives it, to ``depth``
-moves; below that the belief is worth its best tour (:func:`planners.exact.tour_value.tour_value`).
+moves; below that the belief is worth its best tour (:mod:`planners.exact.expectimax`).
 It plans for the deadline: it knows the step limit and the steps taken. A baseline users can
 run, and a yardstick for POMCP.
 """
@@ -14,12 +14,8 @@ from __future__ import annotations
 
 from planners.beliefs.base import Belief, DroneObservation
 from planners.drone_policy import DronePolicy
-from planners.exact.tour_value import (
-    check_failure_penalty,
-    penalty_or_limit,
-    seen_target_value,
-    tour_value,
-)
+from planners.exact.expectimax import move_costs
+from planners.exact.tour_value import check_failure_penalty, penalty_or_limit
 
 #: the depths the lookahead takes (its cost grows about tenfold a move)
 DEPTHS = (1, 2, 3)
@@ -53,29 +49,5 @@ class Lookahead(DronePolicy):
 
     def action_costs(self, belief: Belief, steps_taken: int, depth: int) -> dict[int, float]:
         """Every legal move's expected cost from ``belief``, ``steps_taken`` steps in."""
-        tb = self.setup.scenario.tables
-        return {a: self._move_cost(belief, a, steps_taken, depth)
-                for a in range(tb.n_actions) if tb.action_mask[belief.drone, a]}
-
-    def _value(self, belief: Belief, steps_taken: int, depth: int) -> float:
-        limit = self.setup.limit
-        if steps_taken >= limit:
-            return limit + self._penalty
-        if depth == 0:
-            return tour_value(self.setup.scenario.tables, belief.drone,
-                              belief.target_weights(), steps_taken, limit,
-                              self._penalty).expected_cost
-        return min(self.action_costs(belief, steps_taken, depth).values())
-
-    def _move_cost(self, belief: Belief, action: int, steps_taken: int, depth: int) -> float:
-        total = 0.0
-        for observation, probability, after in belief.outcomes(action):
-            if observation.target == observation.drone:  # standing on it: found
-                total += probability * (steps_taken + 1)
-            elif observation.target >= 0:  # seen within range: a shortest walk to it
-                total += probability * seen_target_value(
-                    self.setup.scenario.tables, observation.drone, observation.target,
-                    steps_taken + 1, self.setup.limit, self._penalty).expected_cost
-            else:
-                total += probability * self._value(after, steps_taken + 1, depth - 1)
-        return total
+        return move_costs(self.setup.scenario.tables, belief, steps_taken, self.setup.limit,
+                          self._penalty, depth)

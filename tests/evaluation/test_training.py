@@ -19,7 +19,7 @@ from planners import DronePolicy
 from planners.learned import LearnedDrone, ModelFolder
 
 TINY = {"timesteps": 6144, "n_steps": 512, "batch_size": 64, "eval_every": 6144,
-        "eval_episodes": 40, "n_envs": 1}
+        "eval_episodes": 40, "n_envs": 1, "optimum_budget_s": 0.0}
 
 
 @pytest.fixture(scope="module")
@@ -123,6 +123,7 @@ def test_cli_trains_and_runs_the_learned_drone(trained, tmp_path):
     assert wrong.exit_code != 0 and "--model: options of --policy learned" in wrong.output
     trained_here = CliRunner().invoke(main, [
         "train", "--out", str(tmp_path / "m"), "--timesteps", "256", "--eval-every", "256",
-        "--eval-episodes", "3", "--envs", "1", "--no-progress"])
+        "--eval-episodes", "3", "--envs", "1", "--optimum-budget", "0",
+        "--no-progress"])
     assert trained_here.exit_code == 0, trained_here.output
     assert "wrote" in trained_here.output and (tmp_path / "m" / "model.zip").is_file()

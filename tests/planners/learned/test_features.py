@@ -130,3 +130,18 @@ def test_mismatch_names_what_differs():
         base, episode_signature(small, 1, 0, 1.0, "onehot"))
     eight = episode_signature(make_scenario("small", connectivity=8), 1, 0, 1.0, "belief")
     assert "the same name but another world" in mismatch(base, eight)
+
+
+def test_move_costs_are_the_lookaheads_above_its_best_move():
+    from planners import make_policy
+
+    sc = make_scenario("building")
+    lookahead = make_policy("lookahead", depth=1)
+    lookahead.reset(sc)
+    feats = BeliefFeatures(sc, 1)
+    f = _named(feats, feats(lookahead.belief, 0))
+    costs = lookahead.action_costs(lookahead.belief, 0, 1)
+    best = min(costs.values())
+    for a in range(sc.tables.n_actions):
+        expected = min((costs[a] - best) / sc.max_steps, 1) if a in costs else 1.0
+        assert f[f"move_cost[{a}]"] == pytest.approx(expected, abs=1e-6)
