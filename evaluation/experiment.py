@@ -84,6 +84,14 @@ class ExperimentFile:
         max_steps: step limit (default: each scenario's).
         quick_trials: trials for a first look (``airsar reproduce --quick``).
         sensor_range, detection_prob: the drone's sensor.
+        train: how the experiment trains the learned drones it names as ``{name: learned,
+            trained: true}`` (``airsar train``'s settings, the fields of
+            :class:`evaluation.training.TrainConfig`; the scenario, team, sensor and models
+            come from each configuration: the drone is trained with its assumed models as the
+            true ones).
+        quick_train: what ``--quick`` changes in ``train`` (e.g. fewer timesteps).
+        optimum: whether ``airsar reproduce``'s report grades each configuration against the
+            certified optimum (on the worlds small enough to solve).
     """
 
     name: str = Field(min_length=1)
@@ -98,6 +106,9 @@ class ExperimentFile:
     quick_trials: int | None = Field(default=None, ge=1)
     sensor_range: int = Field(default=EpisodeSetup.sensor_range, ge=0)
     detection_prob: float = Field(default=EpisodeSetup.detection_prob, gt=0.0, le=1.0)
+    train: dict[str, Any] = Field(default_factory=dict)
+    quick_train: dict[str, Any] = Field(default_factory=dict)
+    optimum: bool = False
 
 
 _SHIPPED_DIR = resources.files("evaluation") / "experiments"
@@ -130,10 +141,17 @@ class Experiment:
     """A validated experiment. Build with :meth:`load` (a file), :meth:`shipped` or
     :meth:`from_dict`; each refuses an experiment that cannot run, naming every problem."""
 
-    def __init__(self, spec: ExperimentFile, source: str, base_dir: Path) -> None:
+    def __init__(self, spec: ExperimentFile, source: str, base_dir: Path,
+                 models_dir: str | os.PathLike | None = None) -> None:
         self.spec = spec
         self.source = source
         self.base_dir = base_dir
+        #: where the learned drones the experiment trains are kept, one folder each
+        self.models_dir = Path(models_dir or f"{spec.name}-models").resolve()
+
+    def with_models_dir(self, models_dir: str | os.PathLike) -> Experiment:
+        """The same experiment, its trained drones kept under ``models_dir``."""
+        return Experiment(self.spec, self.source, self.base_dir, models_dir)
 
     # -- loading -----------------------------------------------------------------------------
     @classmethod
@@ -175,6 +193,8 @@ class Experiment:
         data = yaml.safe_load(path.read_text())
         if quick and data.get("quick_trials"):
             data = {**data, "trials": data["quick_trials"], "name": f"{data['name']}-quick"}
+        if quick and data.get("quick_train"):
+            data = {**data, "train": {**data.get("train", {}), **data["quick_train"]}}
         return cls.from_dict(data, source=f"{name}.yaml (shipped)", base_dir=".")
 
     @classmethod
@@ -219,6 +239,9 @@ class Experiment:
                             [responders.from_config(assumed).config()] * len(team)
                         for policy in spec.policies:
                             name, params = _policy_parts(policy)
+                            if is_trained_entry(policy):
+                                params = {**params, "path": str(self.trained_folder(
+                                    scenario_spec, drone_models))}
                             config = {
                                 "scenario": scenario_spec, "responders": true,
                                 "assumed": drone_models, "policy": {"name": name, **params},
@@ -229,6 +252,31 @@ class Experiment:
                             if config not in out:  # e.g. assumed: [true, <the true model>]
                                 out.append(config)
         return out
+
+    def training_settings(self, scenario_spec: Mapping[str, Any], assumed: Sequence[Any]
+                          ) -> dict[str, Any]:
+        """The :class:`evaluation.training.TrainConfig` fields of the learned drone trained
+        for one world: the experiment's ``train`` settings, and the world's scenario, sensor
+        and the drone's assumed models as the true ones in training."""
+        return {**self.spec.train, "scenario": dict(scenario_spec),
+                "responders": list(assumed), "n_responders": len(assumed),
+                "sensor_range": self.spec.sensor_range,
+                "detection_prob": self.spec.detection_prob}
+
+    def trained_folder(self, scenario_spec: Mapping[str, Any], assumed: Sequence[Any]) -> Path:
+        """The model folder of the learned drone trained for one world: named by a hash of
+        its training settings, so a changed setting trains a new drone."""
+        return self.models_dir / config_hash(self.training_settings(scenario_spec, assumed))
+
+    def trainings(self) -> list[tuple[Path, dict[str, Any]]]:
+        """Each learned drone the experiment trains: its folder and training settings."""
+        out: dict[Path, dict[str, Any]] = {}
+        for config in self.configs:
+            policy = config["policy"]
+            if is_trained_entry(policy):
+                folder = Path(policy["path"])
+                out[folder] = self.training_settings(config["scenario"], config["assumed"])
+        return list(out.items())
 
     def tasks(self) -> list[EpisodeTask]:
         """Every episode of the experiment.
@@ -464,6 +512,9 @@ class _MeaningCheck:
                 continue
             name, params = _policy_parts(entry)
             where = f"policies[{i}] = {entry!r}"
+            if is_trained_entry(entry):  # trained before the episodes run
+                self._trained(where, params)
+                continue
             try:
                 policy = make_policy(name, **params)
             except (ValueError, TypeError) as exc:
@@ -482,6 +533,36 @@ class _MeaningCheck:
                 else:
                     continue
                 break
+
+
+    def _trained(self, where: str, params: Mapping[str, Any]) -> None:
+        """A learned drone the experiment trains: its entry and the ``train`` settings."""
+        from evaluation.training import TrainConfig
+
+        if params.get("trained") is not True:
+            self.found.append(f"{where}: trained must be true (or give a path instead)")
+        other = sorted(set(params) - {"trained", "deterministic"})
+        if other:
+            self.found.append(f"{where}: {', '.join(other)} cannot go with trained: true "
+                              "(training settings go under train:)")
+        settings = {**self.data.get("train", {}), **self.data.get("quick_train", {})} \
+            if isinstance(self.data.get("train", {}), Mapping) and \
+            isinstance(self.data.get("quick_train", {}), Mapping) else {}
+        fixed = sorted(set(settings) & {"scenario", "responders", "n_responders",
+                                        "assumed", "sensor_range", "detection_prob"})
+        if fixed:
+            self.found.append(f"train: {', '.join(fixed)} come from each configuration, not "
+                              "from train:")
+            return
+        try:
+            TrainConfig(**settings)
+        except (ValueError, TypeError) as exc:
+            self.found.append(f"train = {settings!r}: {exc}")
+
+
+def is_trained_entry(entry: Any) -> bool:
+    """Whether a policy entry names a learned drone the experiment trains."""
+    return isinstance(entry, Mapping) and entry.get("name") == "learned" and "trained" in entry
 
 
 def _message(exc: BaseException) -> str:

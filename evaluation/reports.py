@@ -83,8 +83,9 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
     parameters, e.g. ``lookahead depth=2``); for POMCP its
     exploration strategy and budget (``chES 1000``, or ``chES 10ms`` with a time budget), then
     whatever else differs between the POMCP configurations in ``frame`` (``dfES 1000 dpRS
-    aF``, ``dfES 1000 max_depth=20``). The full configuration stays in the ``policy``
-    column."""
+    aF``, ``dfES 1000 max_depth=20``); the drones an experiment trained share ``learned
+    (trained)``, as a planner's configurations share a label across assumed models. The full
+    configuration stays in the ``policy`` column."""
     specs = {label: json.loads(text)["policy"]
              for label, text in zip(frame["policy"], frame["config"], strict=True)}
     pomcp = [dataclasses.asdict(_pomcp_config(spec)) for spec in specs.values()
@@ -94,7 +95,9 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
                and len({repr(c[f.name]) for c in pomcp}) > 1]
     short = {label: entry_label(spec, varying) for label, spec in specs.items()}
     seen: dict[str, int] = {}
-    for label in sorted(short):  # two configurations never share a label
+    for label in sorted(short):  # two configurations never share a label ...
+        if specs[label].get("trained"):
+            continue  # ... but the drones an experiment trained, one per assumed model
         name = short[label]
         seen[name] = seen.get(name, 0) + 1
         if seen[name] > 1:
@@ -106,6 +109,9 @@ def entry_label(spec: Mapping[str, Any], varying: Sequence[str] = ()) -> str:
     """One policy entry's short label: a policy's name with its parameters (``lookahead
     depth=2``); POMCP's exploration strategy and budget (``chES 1000``, ``chES 10ms``), then
     the POMCP parameters named in ``varying``."""
+    if spec.get("trained"):  # a drone the experiment trained: its folder is no parameter
+        spec = {**{k: v for k, v in spec.items() if k not in ("path", "trained")},
+                "name": f"{spec['name']} (trained)"}
     if spec["name"] != "pomcp":
         return " ".join([spec["name"], *(f"{k}={_compact(v)}" for k, v in sorted(spec.items())
                                          if k != "name")])

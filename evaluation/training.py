@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from evaluation.episode import run_episodes
+from evaluation.store import scenario_label
 from planners.learned import (
     CONFIG_FILE,
     FEATURE_SETS,
@@ -33,7 +34,7 @@ from planners.learned import (
 )
 from planners.policies.registry import make_policy
 from responders import DEFAULT_MODEL, DroneGymEnv
-from responders.registry import from_config
+from responders.registry import from_config, model_label
 
 #: the evaluation episodes of a training run take master seed EVAL_SEED + the run's seed (the
 #: training environments take the seed itself, so the two never share an episode)
@@ -45,7 +46,8 @@ class TrainConfig:
     """How a learned drone is trained; every default is the one ``airsar train`` uses.
 
     Attributes:
-        scenario: a preset or a map file.
+        scenario: a preset or a map file, or an experiment's scenario entry
+            (``{"preset": "small", "connectivity": 8}``).
         responders: the responders' true model specs in training (one for the team, or one per
             responder; a mixture such as ``goal_seeker|lazy|noisy_rational`` draws a type per
             episode).
@@ -67,9 +69,13 @@ class TrainConfig:
             limit).
         optimum_budget_s: seconds for the certified optimum drawn on the plot, on scenarios
             small enough to solve (0: none).
+        imitate: a planner (a registered name, e.g. ``recommended``) whose moves the network
+            copies first (behaviour cloning on ``imitation_episodes`` of its episodes,
+            ``imitation_epochs`` passes; :mod:`evaluation.imitation`), before PPO goes on
+            from there; None: PPO from a random network.
     """
 
-    scenario: str = "small"
+    scenario: str | dict[str, Any] = "small"
     responders: tuple[Any, ...] = (DEFAULT_MODEL,)
     n_responders: int = 1
     assumed: tuple[Any, ...] | None = None
@@ -93,10 +99,26 @@ class TrainConfig:
     eval_episodes: int = 100
     failure_penalty: float | None = None
     optimum_budget_s: float = 60.0
+    imitate: str | None = None
+    imitation_episodes: int = 300
+    imitation_epochs: int = 20
 
     def __post_init__(self) -> None:
+        for name in ("responders", "assumed", "net_arch"):  # lists from JSON or YAML
+            value = getattr(self, name)
+            if isinstance(value, list):
+                object.__setattr__(self, name, tuple(value))
+        if isinstance(self.scenario, dict):
+            from evaluation.experiment import resolve_scenario_entry
+
+            object.__setattr__(self, "scenario", resolve_scenario_entry(self.scenario,
+                                                                        Path(".")))
+        elif not isinstance(self.scenario, str):
+            raise ValueError(f"train scenario={self.scenario!r}: a preset, a map file or an "
+                             "experiment's scenario entry")
         positive = ("n_responders", "timesteps", "seeds", "n_envs", "n_steps", "batch_size",
-                    "n_epochs", "eval_every", "eval_episodes")
+                    "n_epochs", "eval_every", "eval_episodes", "imitation_episodes",
+                    "imitation_epochs")
         for name in positive:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -119,6 +141,8 @@ class TrainConfig:
             raise ValueError("train shaping, ent_coef and optimum_budget_s must be >= 0")
         if not self.net_arch or any(int(h) < 1 for h in self.net_arch):
             raise ValueError(f"train net_arch={self.net_arch!r}: layer sizes >= 1")
+        if self.imitate is not None:
+            make_policy(self.imitate)  # an unknown teacher is refused here
         for spec in (*self.responders, *(self.assumed or ())):
             from_config(spec)  # an unknown model is refused here, not in a worker
 
@@ -136,7 +160,12 @@ class TrainConfig:
 
     def make_env(self, **env_kwargs: Any) -> BeliefFeatureEnv:
         """One training environment."""
-        inner = DroneGymEnv(self.scenario, self.team, sensor_range=self.sensor_range,
+        scenario = self.scenario
+        if isinstance(scenario, dict):
+            from evaluation.experiment import load_scenario
+
+            scenario = load_scenario(scenario)
+        inner = DroneGymEnv(scenario, self.team, sensor_range=self.sensor_range,
                             detection_prob=self.detection_prob, **env_kwargs)
         return BeliefFeatureEnv(inner, self.features, self.assumed_team, self.belief,
                                 self.shaping, self.gamma, self.failure_penalty)
@@ -195,7 +224,7 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
         def _on_step(self) -> bool:
             return True
 
-        def point(self) -> dict[str, Any]:
+        def point(self, log: bool = True) -> dict[str, Any]:
             folder = out / "checkpoints" / f"seed-{self.seed}" / str(self.num_timesteps)
             write_folder(folder, self.model, {"timesteps": self.num_timesteps,
                                               "seed": self.seed})
@@ -204,7 +233,7 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
                    **evaluate(config, LearnedDrone(str(folder)), scenario)}
             rows.append(row)
             pd.DataFrame(rows).to_csv(out / "curves.csv", index=False)
-            for key in ("success", "steps"):
+            for key in ("success", "steps") if log else ():
                 self.logger.record(f"eval/{key}", row[key])
             say(f"seed {self.seed}, {self.num_timesteps:,} steps ({row['wall_s']:.0f} s): "
                 f"success {row['success']:.2f}, {row['steps']:.2f} steps")
@@ -224,6 +253,17 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
                 policy_kwargs={"net_arch": list(config.net_arch)},
                 tensorboard_log=str(out / "tensorboard"), verbose=0)
             callback = Evaluate(seed, started)
+            if config.imitate is not None:
+                from evaluation.imitation import clone, demonstrations
+
+                data = demonstrations(config.make_env(), config.imitate,
+                                      config.imitation_episodes, seed, config.gamma)
+                fit = clone(model, data, config.imitation_epochs, seed)
+                say(f"seed {seed}: copied {config.imitate} on {fit['steps']:,} steps of "
+                    f"{config.imitation_episodes} episodes (its move "
+                    f"{100 * fit['agreement']:.0f}% of the time)")
+                callback.init_callback(model)
+                callback.point(log=False)  # the curves start from the copy
             model.learn(config.timesteps, callback=callback, progress_bar=progress,
                         tb_log_name=f"seed-{seed}")
             final = callback.point()  # no rollout starts after the last update
@@ -240,6 +280,29 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
     plot_curves(curves, references, out / "curves.png", scenario.name,
                 optimum(config, scenario))
     return curves
+
+
+def train_experiment_drones(experiment: Any, progress: bool = False,
+                            say: Callable[[str], None] = print) -> int:
+    """Train the learned drones an experiment names as ``{name: learned, trained: true}``
+    that its models folder lacks (a stopped run trains only what is missing); returns how
+    many were trained. A folder trained with other settings is refused, not overwritten."""
+    trained = 0
+    for folder, settings in experiment.trainings():
+        config = TrainConfig(**settings)
+        if (folder / MODEL_FILE).is_file() and (folder / CONFIG_FILE).is_file():
+            kept = json.loads((folder / CONFIG_FILE).read_text()).get("training")
+            if kept != _jsonable(dataclasses.asdict(config)):
+                raise ValueError(f"{folder} holds a drone trained with other settings: "
+                                 "remove it, or keep the experiment's models elsewhere")
+            continue
+        scenario = scenario_label(config.scenario) if isinstance(config.scenario, dict) \
+            else config.scenario
+        models = ", ".join(model_label(from_config(m).config()) for m in config.responders)
+        say(f"training the learned drone for {scenario} assuming {models} into {folder}")
+        train(config, folder, progress=progress, say=say)
+        trained += 1
+    return trained
 
 
 def optimum(config: TrainConfig, scenario: Any) -> float | None:

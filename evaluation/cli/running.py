@@ -123,6 +123,7 @@ def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
         overrides = None if assumed is None else {"assumed": [model_spec(assumed)]}
         experiment = Experiment.load(experiment_file, overrides)
         store = ResultsStore(out)
+        experiment = experiment.with_models_dir(models_dir(store.path, experiment))
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
     name = experiment.spec.name
@@ -151,13 +152,15 @@ def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
     try:
         experiment = Experiment.shipped(name, quick=quick)
         store = ResultsStore(out or f"{experiment.spec.name}.sqlite")
+        experiment = experiment.with_models_dir(models_dir(store.path, experiment))
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
     with store:
         run_with_progress(experiment, store, backend, workers, address)
         frame = store.frame(experiment.spec.name)
         errors = say_errors(store.frame(experiment.spec.name, include_errors=True), store.path)
-    tables = write_report(frame, os.path.splitext(store.path)[0] + "-report")
+    tables = write_report(frame, os.path.splitext(store.path)[0] + "-report",
+                          optimum=experiment.spec.optimum)
     click.echo(as_markdown(tables))
     if errors:
         sys.exit(1)
@@ -165,9 +168,18 @@ def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
 
 def run_with_progress(experiment: Experiment, store: ResultsStore, backend: str,
                       workers: int | None, address: str | None = None) -> dict[str, int]:
-    """Run what ``store`` lacks of ``experiment`` under a progress bar with ETA (stderr)."""
+    """Run what ``store`` lacks of ``experiment`` under a progress bar with ETA (stderr),
+    after training the learned drones it trains and does not have yet."""
     from evaluation.runner import run_experiment
 
+    if experiment.trainings():
+        from evaluation.training import train_experiment_drones
+
+        try:
+            train_experiment_drones(experiment, progress=True,
+                                    say=lambda line: click.echo(line, err=True))
+        except (ValueError, ImportError) as exc:
+            raise click.ClickException(str(exc)) from None
     name = experiment.spec.name
     total = len(experiment.tasks())
     with click.progressbar(length=total, label=f"{name}: {total} episodes", file=sys.stderr,
@@ -178,6 +190,14 @@ def run_with_progress(experiment: Experiment, store: ResultsStore, backend: str,
                                   address=address, on_result=lambda row: bar.update(1))
         except ValueError as exc:
             raise click.ClickException(str(exc)) from None
+
+
+def models_dir(store_path: str, experiment: Experiment) -> str:
+    """Where an experiment's trained drones are kept: beside its store (``NAME-models``
+    for ``NAME.sqlite``)."""
+    if store_path == ":memory:":
+        return f"{experiment.spec.name}-models"
+    return os.path.splitext(store_path)[0] + "-models"
 
 
 def say_errors(every: pd.DataFrame, out: str | None) -> int:

@@ -21,18 +21,27 @@ class LearnedDrone(DronePolicy):
     None. It keeps the filter it was trained with (the responder models it assumed then,
     whatever the episode says) and plays its network's most probable move, or, with
     ``deterministic=False``, a move drawn from the network's distribution with the episode's
-    seed. A model trained for another scenario, team, sensor or feature set is refused."""
+    seed. A model trained for another scenario, team, sensor or feature set is refused.
+    ``trained`` marks the drone an experiment trained for the configuration it plays
+    (``{name: learned, trained: true}`` in an experiment file; ``path`` is then its folder):
+    reports give every such drone one label, so a drone trained on one model is compared with
+    the one trained on another."""
 
     name = "learned"
 
-    def __init__(self, path: str | None = None, deterministic: bool = True) -> None:
+    def __init__(self, path: str | None = None, deterministic: bool = True,
+                 trained: bool = False) -> None:
         super().__init__()
         if path is not None and not isinstance(path, str):
             raise ValueError(f"learned path={path!r}: must be a folder path (a string)")
+        if not isinstance(trained, bool) or (trained and path is None):
+            raise ValueError(f"learned trained={trained!r}: true only with the path of the "
+                             "drone an experiment trained")
         if not isinstance(deterministic, bool):
             raise ValueError(f"learned deterministic={deterministic!r}: must be true or false")
         self.path = path
         self.deterministic = deterministic
+        self.trained = trained
         self.folder: ModelFolder | None = ModelFolder.open(path) if path is not None else None
         self._networks: dict[str, Any] = {}
         self._folder_now: ModelFolder | None = None
