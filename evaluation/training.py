@@ -25,6 +25,8 @@ from evaluation.episode import run_episodes
 from evaluation.store import scenario_label
 from planners.learned import (
     CONFIG_FILE,
+    DEFAULT_GAMMA,
+    DEFAULT_SHAPING,
     FEATURE_SETS,
     LEARN_EXTRA,
     MODEL_FILE,
@@ -87,8 +89,8 @@ class TrainConfig:
     seed: int = 0
     seeds: int = 1
     n_envs: int = 2
-    shaping: float = 0.0
-    gamma: float = 0.99
+    shaping: float = DEFAULT_SHAPING
+    gamma: float = DEFAULT_GAMMA
     learning_rate: float = 3e-4
     n_steps: int = 2048
     batch_size: int = 64
@@ -200,6 +202,7 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
     def write_folder(folder: Path, model: Any, extra: dict[str, Any]) -> None:
         folder.mkdir(parents=True, exist_ok=True)
         model.save(folder / MODEL_FILE)
+        drop_optimizer_state(folder / MODEL_FILE)
         (folder / CONFIG_FILE).write_text(json.dumps({
             "trained_for": signature, "assumed": config.assumed_team,
             "features": config.features, "belief": config.belief,
@@ -280,6 +283,29 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
     plot_curves(curves, references, out / "curves.png", scenario.name,
                 optimum(config, scenario))
     return curves
+
+
+def drop_optimizer_state(path: Path) -> None:
+    """Empty the optimiser's moment estimates in a saved model (two thirds of its size): a
+    model folder holds a drone to play, and the network loads as before."""
+    import io
+    import zipfile
+
+    import torch
+
+    entry = "policy.optimizer.pth"
+    with zipfile.ZipFile(path) as archive:
+        files = {name: archive.read(name) for name in archive.namelist()}
+    if entry not in files:
+        return
+    state = torch.load(io.BytesIO(files[entry]), map_location="cpu", weights_only=False)
+    state["state"] = {}
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    files[entry] = buffer.getvalue()
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in files.items():
+            archive.writestr(name, data)
 
 
 def train_experiment_drones(experiment: Any, progress: bool = False,

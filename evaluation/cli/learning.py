@@ -57,14 +57,24 @@ def _default(name: str):
               show_default=True, type=click.FloatRange(min=0),
               help="Seconds for the certified optimum on the plot, where the scenario is small "
                    "enough to solve (0: none).")
+@click.option("--imitate", default=None, metavar="POLICY",
+              help="A planner whose moves the network copies first (behaviour cloning, e.g. "
+                   "recommended), before PPO goes on from there (default: none, PPO from a "
+                   "random network).")
+@click.option("--imitation-episodes", default=_default("imitation_episodes"),
+              show_default=True, type=click.IntRange(min=1),
+              help="The planner's episodes to copy.")
+@click.option("--learning-rate", default=_default("learning_rate"), show_default=True,
+              type=click.FloatRange(min=0, min_open=True, max=1), help="PPO's step size.")
 @click.option("--progress/--no-progress", default=True, show_default=True,
               help="A progress bar.")
 @sensor_options
 def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ...],
               n_responders: int, seed: int, seeds: int, out: str, timesteps: int,
               features: str, belief: str, n_envs: int, shaping: float, eval_every: int,
-              eval_episodes: int, optimum_budget_s: float, progress: bool, sensor_range: int,
-              detection_prob: float) -> None:
+              eval_episodes: int, optimum_budget_s: float, imitate: str | None,
+              imitation_episodes: int, learning_rate: float, progress: bool,
+              sensor_range: int, detection_prob: float) -> None:
     """Train a learned drone (MaskablePPO on the features of its belief) and write into
     --out the model, its full configuration, checkpoints and learning curves (curves.csv,
     TensorBoard logs, curves.png against the sweep and the recommended drone on the same
@@ -80,7 +90,8 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
             belief=belief, sensor_range=sensor_range, detection_prob=detection_prob,
             timesteps=timesteps, seed=seed, seeds=seeds, n_envs=n_envs, shaping=shaping,
             eval_every=eval_every, eval_episodes=eval_episodes,
-            optimum_budget_s=optimum_budget_s)
+            optimum_budget_s=optimum_budget_s, imitate=imitate,
+            imitation_episodes=imitation_episodes, learning_rate=learning_rate)
         curves = train(config, out, progress=progress, say=click.echo)
     except (ValueError, ImportError) as exc:
         raise click.ClickException(str(exc)) from None

@@ -20,6 +20,9 @@ policies:
   - {name: pomcp, objective: deadline, leaf: tour, ucb_c: 0.1, max_depth: null, simulations: 300}
   - sweep
   - oracle
-train: {timesteps: 60000}
-quick_train: {timesteps: 20000, eval_every: 10000, eval_episodes: 40, optimum_budget_s: 0}
+# the shipped small drone's recipe (about 5 minutes a drone on 2 cores): a copy of the
+# recommended drone's moves, then PPO
+train: {timesteps: 100000, imitate: recommended, imitation_episodes: 200, eval_every: 25000}
+quick_train: {timesteps: 8192, imitation_episodes: 100, eval_every: 8192, eval_episodes: 40,
+              optimum_budget_s: 0}
 optimum: true

@@ -18,10 +18,12 @@ from planners.learned.model import (
     scenario_signature,
 )
 from planners.learned.policy import LearnedDrone, action_probabilities
-from planners.learned.wrapper import BeliefFeatureEnv
+from planners.learned.wrapper import DEFAULT_GAMMA, DEFAULT_SHAPING, BeliefFeatureEnv
 
 __all__ = [
     "CONFIG_FILE",
+    "DEFAULT_GAMMA",
+    "DEFAULT_SHAPING",
     "FEATURE_SETS",
     "LEARN_EXTRA",
     "MODEL_FILE",

@@ -4,7 +4,7 @@ from the features of its own belief as it saw them in training."""
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -68,8 +68,9 @@ class LearnedDrone(DronePolicy):
         folder = self._folder_now
         key = str(folder.path)
         if key not in self._networks:
-            self._networks[key] = folder.load()
-        self._network = self._networks[key]
+            network = folder.load()
+            self._networks[key] = (network, MoveNetwork.of(network))
+        self._network, self._moves = self._networks[key]
         self._features = BeliefFeatures(setup.scenario, len(setup.assumed_models),
                                         folder.config["features"], setup.limit,
                                         folder.config.get("failure_penalty"))
@@ -78,13 +79,58 @@ class LearnedDrone(DronePolicy):
     def _choose(self, obs: DroneObservation) -> int:
         features = self._features(self.belief, self.step, obs.responders)
         mask = self.setup.scenario.tables.action_mask[obs.drone].astype(bool)
-        probs = action_probabilities(self._network, features, mask)
+        probs = self._moves.probabilities(features, mask) if self._moves is not None \
+            else action_probabilities(self._network, features, mask)
         if self.deterministic:
             action = int(np.argmax(probs))
         else:
             action = int(self._rng.choice(len(probs), p=probs))
         self.info = {"p_action": round(float(probs[action]), 3)}
         return action
+
+
+class MoveNetwork:
+    """The policy network's move layers as numpy arrays: a decision's forward pass without
+    torch's per-call overhead (0.44 ms a call on ``building``, against microseconds here).
+    Built only for the multilayer perceptron ``airsar train`` writes (linear layers with tanh
+    or ReLU between them); any other network plays through torch."""
+
+    _ACTIVATIONS: ClassVar[dict[str, Any]] = {"Tanh": np.tanh,
+                                              "ReLU": lambda x: np.maximum(x, 0.0)}
+
+    def __init__(self, layers: list[tuple[np.ndarray, np.ndarray, Any]]) -> None:
+        self.layers = layers
+
+    @classmethod
+    def of(cls, network: Any) -> MoveNetwork | None:
+        """The numpy copy of ``network``'s policy, or None where it is not such a network."""
+        policy = network.policy
+        if type(policy.features_extractor).__name__ != "FlattenExtractor":
+            return None
+        modules = [*policy.mlp_extractor.policy_net, policy.action_net]
+        layers: list[tuple[np.ndarray, np.ndarray, Any]] = []
+        for module in modules:
+            kind = type(module).__name__
+            if kind == "Linear":
+                layers.append((module.weight.detach().numpy().astype(np.float64).T,
+                               module.bias.detach().numpy().astype(np.float64), None))
+            elif kind in cls._ACTIVATIONS and layers and layers[-1][2] is None:
+                weight, bias, _ = layers[-1]
+                layers[-1] = (weight, bias, cls._ACTIVATIONS[kind])
+            else:
+                return None
+        return cls(layers)
+
+    def probabilities(self, features: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """The masked move distribution for one feature vector."""
+        x = features.astype(np.float64)
+        for weight, bias, activation in self.layers:
+            x = x @ weight + bias
+            if activation is not None:
+                x = activation(x)
+        logits = np.where(mask, x, -np.inf)
+        probs = np.exp(logits - logits[mask].max())
+        return probs / probs.sum()
 
 
 def action_probabilities(network: Any, features: np.ndarray, mask: np.ndarray) -> np.ndarray:

@@ -1,6 +1,6 @@
 """The drone's Gymnasium environment seen through its belief: a wrapper that keeps the drone's
 exact filter up to date and gives its features (:mod:`planners.learned.features`) as the
-observation, with a step-cost reward (and, by default, a shaping term from the belief's
+observation, with a step-cost reward (and, if asked, a shaping term from the belief's
 candidate tour) so a learning agent is scored as the planners are: by the steps to find the
 survivor, a failure charged as the planners charge it.
 """
@@ -19,6 +19,9 @@ from planners.beliefs.registry import make_belief
 from planners.learned.features import BeliefFeatures
 from responders.gym_env import DroneGymEnv, ModelSpec
 
+#: the reward's shaping weight and the learner's discount, unless told otherwise
+DEFAULT_SHAPING, DEFAULT_GAMMA = 0.0, 0.99
+
 
 class BeliefFeatureEnv(gymnasium.Wrapper):
     """A :class:`responders.DroneGymEnv` whose observation is the feature vector of the
@@ -30,7 +33,8 @@ class BeliefFeatureEnv(gymnasium.Wrapper):
         assumed: the responder models the drone's filter assumes, one spec for the team or one
             per responder (default: the environment's true models).
         belief: ``cF`` (the exact filter, default) or ``aF`` (truncated, for big maps).
-        shaping: weight of the potential-based term ``gamma * phi(s') - phi(s)``, where
+        shaping: weight (default 0: none) of the potential-based term
+            ``gamma * phi(s') - phi(s)``, where
             ``phi`` is minus the expected steps left of the belief's candidate tour: it rewards
             moves that shorten the expected search, and leaves the best policy unchanged.
         gamma: the learner's discount, which the shaping term must use.
@@ -44,7 +48,7 @@ class BeliefFeatureEnv(gymnasium.Wrapper):
 
     def __init__(self, env: DroneGymEnv, feature_set: str = "belief",
                  assumed: ModelSpec | Sequence[ModelSpec] | None = None, belief: str = "cF",
-                 shaping: float = 1.0, gamma: float = 0.99,
+                 shaping: float = DEFAULT_SHAPING, gamma: float = DEFAULT_GAMMA,
                  failure_penalty: float | None = None) -> None:
         super().__init__(env)
         if belief not in ("cF", "aF"):

@@ -120,3 +120,27 @@ def test_imitation_copies_the_teacher_and_its_returns_add_up():
     model = MaskablePPO("MlpPolicy", env, seed=0, device="cpu")
     fit = clone(model, data, epochs=30, seed=0)
     assert fit["steps"] == n and fit["agreement"] >= 0.9
+
+
+def test_reproduce_learned_trains_one_drone_per_assumed_model(tmp_path):
+    quick = Experiment.shipped("learned", quick=True).with_models_dir(tmp_path)
+    full = Experiment.shipped("learned").with_models_dir(tmp_path)
+    models = sorted(s["responders"][0]["model"] for _, s in quick.trainings())
+    assert models == ["goal_seeker", "lazy", "mixture", "noisy_rational"]
+    assert {s["timesteps"] for _, s in quick.trainings()} == {8192}
+    assert {s["timesteps"] for _, s in full.trainings()} == {100000}
+    assert full.spec.optimum and quick.spec.trials < full.spec.trials
+    names = {c["policy"]["name"] for c in full.configs}
+    assert names == {"learned", "recommended", "pomcp", "sweep", "oracle"}
+
+
+def test_training_with_imitation_starts_its_curves_from_the_copy(tmp_path):
+    from evaluation.training import train
+
+    config = TrainConfig(**{**TINY_TRAIN, "eval_episodes": 10}, imitate="recommended",
+                         imitation_episodes=20)
+    curves = train(config, tmp_path / "m", say=lambda _: None)
+    first = curves.iloc[0]
+    assert first["timesteps"] == 0
+    assert first["success"] == 1.0  # the copy of the recommended drone, on small
+    assert ModelFolder.open(tmp_path / "m").config["training"]["imitate"] == "recommended"

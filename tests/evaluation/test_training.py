@@ -17,6 +17,7 @@ from evaluation.episode import run_episodes
 from evaluation.training import TrainConfig, evaluate, train
 from planners import DronePolicy
 from planners.learned import LearnedDrone, ModelFolder
+from planners.policies.registry import make_policy
 
 TINY = {"timesteps": 6144, "n_steps": 512, "batch_size": 64, "eval_every": 6144,
         "eval_episodes": 40, "n_envs": 1, "optimum_budget_s": 0.0}
@@ -127,3 +128,38 @@ def test_cli_trains_and_runs_the_learned_drone(trained, tmp_path):
         "--no-progress"])
     assert trained_here.exit_code == 0, trained_here.output
     assert "wrote" in trained_here.output and (tmp_path / "m" / "model.zip").is_file()
+
+
+def test_the_shipped_models_play_and_beat_the_sweep():
+    from planners.learned import SHIPPED_MODELS
+
+    assert sorted(p.name for p in SHIPPED_MODELS.iterdir() if p.is_dir()) == ["building",
+                                                                              "small"]
+    small = run_episodes(make_scenario("small"), LearnedDrone(), ["goal_seeker"], 20, seed=3)
+    assert all(r.success for r in small)
+    building = make_scenario("building")
+    n = 60
+    learned = run_episodes(building, LearnedDrone(), ["goal_seeker"], n, seed=3)
+    sweep = run_episodes(building, make_policy("sweep"), ["goal_seeker"], n, seed=3)
+    wins = [np.mean([r.success for r in runs]) for runs in (learned, sweep)]
+    # measured 0.84 against 0.46 (300 episodes); 3 standard errors of the difference
+    se = np.sqrt(sum(p * (1 - p) for p in wins) / n)
+    assert wins[0] - wins[1] > 3 * se
+
+
+def test_the_numpy_forward_pass_equals_torch():
+    from planners.learned import BeliefFeatureEnv, action_probabilities
+    from planners.learned.policy import MoveNetwork
+    from responders import DroneGymEnv
+
+    network = ModelFolder.shipped("building").load()
+    moves = MoveNetwork.of(network)
+    assert moves is not None
+    env = BeliefFeatureEnv(DroneGymEnv("building", "goal_seeker"))
+    features, _ = env.reset(seed=1)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        mask = env.action_masks()
+        torch_probs = action_probabilities(network, features, mask)
+        assert np.allclose(moves.probabilities(features, mask), torch_probs, atol=1e-5)
+        features, *_ = env.step(int(rng.choice(np.flatnonzero(mask))))
