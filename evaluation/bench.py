@@ -227,7 +227,7 @@ def bench_planner(episodes: int = 30, max_decisions: int = 30) -> list[dict[str,
 
 
 #: The drone-policy cases of the planner benchmark: (policy entry, scenario). Map files are
-#: benchmark maps, relative to :func:`evaluation.experiment.benchmark_maps_dir` (ht_chantry:
+#: benchmark maps, relative to :func:`evaluation.scenarios.benchmark_maps_dir` (ht_chantry:
 #: 7,461 cells; the warehouse: 5,699).
 DRONE_CASES = [
     *[({"name": "recommended"}, name) for name in ("small", "large", "building", "random64")],
@@ -242,7 +242,7 @@ def bench_drones(episodes: int = 3, max_decisions: int = 100) -> tuple[list[dict
     """Median and 90th percentile ms per step of each drone-policy case (the belief update and
     the decision), after one untimed episode; and the cases skipped (maps not found)."""
     from evaluation.episode import episode_seed, run_episode
-    from evaluation.experiment import benchmark_maps_dir, load_scenario, scenario_entry
+    from evaluation.scenarios import benchmark_maps_dir, load_scenario, scenario_entry
 
     rows, skipped = [], []
     for entry, spec in DRONE_CASES:

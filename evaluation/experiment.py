@@ -38,9 +38,10 @@ from pydantic import ConfigDict, Field, ValidationError
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 import responders
-from airsar_marl import PRESETS, Scenario, ScenarioWarning, make_scenario, resolve_scenario
-from airsar_marl.presets import unknown_scenario
+from airsar_marl import Scenario, ScenarioWarning
 from evaluation.episode import episode_seed
+from evaluation.scenarios import load_scenario, resolve_scenario_entries
+from evaluation.training import TrainConfig
 from planners.drone_policy import EpisodeSetup
 from planners.policies.registry import make_policy
 
@@ -339,79 +340,6 @@ def _read_model_files(data: Mapping[str, Any], base_dir: Path, problems: list[st
     return out
 
 
-#: the environment variable naming the folder of the MovingAI benchmark maps
-MAPS_ENV = "AIRSAR_MAPS"
-
-
-def benchmark_maps_dir() -> Path:
-    """Where the third-party benchmark maps are: ``$AIRSAR_MAPS``, or ``../shared/maps`` from
-    here (beside a checkout). They are not part of the package."""
-    return Path(os.environ.get(MAPS_ENV, os.path.join("..", "shared", "maps")))
-
-
-def resolve_scenario_entries(entry: str | Mapping[str, Any], base_dir: Path
-                             ) -> list[dict[str, Any]]:
-    """A scenario entry resolved, as :func:`resolve_scenario_entry` does; ``{"benchmark":
-    PATTERN, ...options}`` gives every benchmark map whose path under
-    :func:`benchmark_maps_dir` matches the glob ``PATTERN`` (``"**/*.map"``: all), each with
-    the options, so an experiment runs on whatever maps the folder holds."""
-    if not (isinstance(entry, Mapping) and "benchmark" in entry):
-        return [resolve_scenario_entry(entry, base_dir)]
-    options = {k: v for k, v in entry.items() if k != "benchmark"}
-    folder = benchmark_maps_dir()
-    if not folder.is_dir():
-        raise ValueError(f"benchmark maps not found at {str(folder.resolve())!r}: set "
-                         f"{MAPS_ENV} to the folder of the MovingAI maps")
-    found = sorted(folder.glob(str(entry["benchmark"])))
-    found = [p for p in found if p.is_file()]
-    if not found:
-        raise ValueError(f"no benchmark map matches {entry['benchmark']!r} in "
-                         f"{str(folder.resolve())!r}")
-    return [{"map": str(p.resolve()), **options} for p in found]
-
-
-def scenario_entry(name: str, **options: Any) -> dict[str, Any]:
-    """The experiment entry of a scenario named on the command line (a preset or a map file,
-    resolved as every command resolves it) with its options, e.g. ``connectivity``."""
-    kind, resolved = resolve_scenario(name)
-    return {kind: resolved, **options}
-
-
-def resolve_scenario_entry(entry: str | Mapping[str, Any], base_dir: Path) -> dict[str, Any]:
-    """A scenario entry as ``{"preset": name, ...options}`` or ``{"map": absolute path,
-    ...options}``; raises ValueError for an unknown preset or a missing map file."""
-    if isinstance(entry, str):
-        kind, name = resolve_scenario(entry, base_dir)
-        return {kind: name}
-    spec = dict(entry)
-    if ("preset" in spec) == ("map" in spec):
-        raise ValueError("give exactly one of 'preset' or 'map'")
-    if "preset" in spec:
-        if spec["preset"] not in PRESETS:
-            raise ValueError(unknown_scenario(str(spec["preset"])))
-    else:
-        path = base_dir / spec["map"]
-        if not path.is_file():
-            raise ValueError(f"map file {str(path.resolve())!r} does not exist")
-        spec["map"] = str(path.resolve())
-    return spec
-
-
-_scenario_cache: dict[str, Scenario] = {}
-
-
-def load_scenario(spec: Mapping[str, Any]) -> Scenario:
-    """The scenario of a resolved entry, built once per process: validation builds it, and
-    runners (forked workers included) reuse it with its graph tables."""
-    key = json.dumps(spec, sort_keys=True)
-    if key not in _scenario_cache:
-        options = {k: v for k, v in spec.items() if k not in ("preset", "map")}
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ScenarioWarning)  # reported once, by validation
-            _scenario_cache[key] = make_scenario(spec.get("preset") or spec["map"], **options)
-    return _scenario_cache[key]
-
-
 class _MeaningCheck:
     """What the schema cannot see, checked on the raw file so that it runs beside the schema
     check: entries of the wrong type are the schema's to report and are passed over here."""
@@ -537,8 +465,6 @@ class _MeaningCheck:
 
     def _trained(self, where: str, params: Mapping[str, Any]) -> None:
         """A learned drone the experiment trains: its entry and the ``train`` settings."""
-        from evaluation.training import TrainConfig
-
         if params.get("trained") is not True:
             self.found.append(f"{where}: trained must be true (or give a path instead)")
         other = sorted(set(params) - {"trained", "deterministic"})

@@ -21,7 +21,7 @@ from typing import Any
 import pandas as pd
 
 from airsar_marl import Scenario, WorldState
-from evaluation.experiment import load_scenario
+from evaluation.scenarios import load_scenario
 from evaluation.store import ResultsStore
 from responders import (
     Lapse,

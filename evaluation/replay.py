@@ -18,8 +18,9 @@ from matplotlib.patches import Patch
 from PIL import Image
 
 from airsar_marl import Scenario, SearchRescueEnv, WorldState, render
-from evaluation.experiment import EpisodeTask, load_scenario
+from evaluation.experiment import EpisodeTask
 from evaluation.reports import entry_label
+from evaluation.scenarios import load_scenario
 from evaluation.store import ResultsStore, scenario_label, short_id
 from evaluation.tasks import play_task
 from planners.drone_policy import DronePolicy

@@ -377,7 +377,7 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFra
     steps above it with a 95% t interval (the optimum is exact, or its bounds are given when
     the time budget ran out). Privileged baselines (the oracle, told the target) are left
     out: the optimum is for a drone that is not told it."""
-    from evaluation.experiment import load_scenario
+    from evaluation.scenarios import load_scenario
     from planners.exact.solver import BeliefSolver, SolverBudgetError, is_solvable
 
     columns = ["scenario", "policy", "responder", "assumed", "episodes", "steps", "optimum",

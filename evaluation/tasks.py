@@ -24,7 +24,8 @@ from evaluation.episode import (
     recorded_actions,
     run_episode,
 )
-from evaluation.experiment import EpisodeTask, config_hash, load_scenario
+from evaluation.experiment import EpisodeTask, config_hash
+from evaluation.scenarios import load_scenario
 from planners.drone_policy import DronePolicy
 from planners.policies.registry import make_policy
 from planners.pomcp.config import POMCPConfig

@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from evaluation.episode import run_episodes
+from evaluation.scenarios import load_scenario, resolve_scenario_entry
 from evaluation.store import scenario_label
 from planners.learned import (
     CONFIG_FILE,
@@ -111,8 +112,6 @@ class TrainConfig:
             if isinstance(value, list):
                 object.__setattr__(self, name, tuple(value))
         if isinstance(self.scenario, dict):
-            from evaluation.experiment import resolve_scenario_entry
-
             object.__setattr__(self, "scenario", resolve_scenario_entry(self.scenario,
                                                                         Path(".")))
         elif not isinstance(self.scenario, str):
@@ -164,8 +163,6 @@ class TrainConfig:
         """One training environment."""
         scenario = self.scenario
         if isinstance(scenario, dict):
-            from evaluation.experiment import load_scenario
-
             scenario = load_scenario(scenario)
         inner = DroneGymEnv(scenario, self.team, sensor_range=self.sensor_range,
                             detection_prob=self.detection_prob, **env_kwargs)

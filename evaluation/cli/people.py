@@ -8,6 +8,7 @@ import os
 import click
 
 from evaluation.cli.options import (
+    LEARNED_OPTIONS,
     LOOKAHEAD_OPTIONS,
     POMCP_OPTIONS,
     connectivity_option,
@@ -80,7 +81,7 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
     """Serve a study in the browser: a person plays a responder (or the drone) while the
     drone plans live; every episode goes to --out, finished or abandoned. Several people
     can play at once, each in their own tab. Needs pip install 'airsar-marl[play]'."""
-    named = given("policy_name", *LOOKAHEAD_OPTIONS, *POMCP_OPTIONS)
+    named = given("policy_name", *LOOKAHEAD_OPTIONS, *POMCP_OPTIONS, *LEARNED_OPTIONS)
     if role == "drone" and named:
         raise click.UsageError(f"{flags(named)}: the person flies the drone with --role drone")
     try:

@@ -25,7 +25,8 @@ from evaluation.cli.options import (
     sensor_options,
     store_option,
 )
-from evaluation.experiment import SHIPPED, Experiment, ExperimentError, scenario_entry
+from evaluation.experiment import SHIPPED, Experiment, ExperimentError
+from evaluation.scenarios import scenario_entry
 from evaluation.store import ResultsStore
 from evaluation.summary import run_summary, summarise
 

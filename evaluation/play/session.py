@@ -20,8 +20,9 @@ import airsar_marl
 from airsar_marl import DRONE, WorldState, responder_name
 from airsar_marl.graphs import layout_positions
 from evaluation.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
-from evaluation.experiment import Experiment, config_hash, load_scenario, scenario_entry
+from evaluation.experiment import Experiment, config_hash
 from evaluation.play.protocol import Move, Refused, check_id
+from evaluation.scenarios import load_scenario, scenario_entry
 from evaluation.store import ResultsStore
 from evaluation.tasks import config_policy, episode_options, warm_up
 from planners.beliefs.base import DroneObservation

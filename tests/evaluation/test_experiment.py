@@ -12,8 +12,9 @@ import pytest
 import yaml
 
 from evaluation import tasks
-from evaluation.experiment import MAPS_ENV, SHIPPED, Experiment, ExperimentError
+from evaluation.experiment import SHIPPED, Experiment, ExperimentError
 from evaluation.runner import run_experiment
+from evaluation.scenarios import MAPS_ENV
 from evaluation.store import ResultsStore
 from shared_data import MAPS_DIR, MISSING
 

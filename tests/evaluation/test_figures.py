@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from evaluation.experiment import Experiment, load_scenario
+from evaluation.experiment import Experiment
 from evaluation.replay import FrameDrawer, episode_title, find_task
 from evaluation.reports import (
     MAX_BARS,
@@ -23,6 +23,7 @@ from evaluation.reports import (
     write_report,
 )
 from evaluation.runner import run_experiment
+from evaluation.scenarios import load_scenario
 from evaluation.store import ResultsStore
 from evaluation.tasks import play_task
 from figures import outside, overlapping_texts, pixel_size

@@ -163,3 +163,22 @@ def test_the_numpy_forward_pass_equals_torch():
         torch_probs = action_probabilities(network, features, mask)
         assert np.allclose(moves.probabilities(features, mask), torch_probs, atol=1e-5)
         features, *_ = env.step(int(rng.choice(np.flatnonzero(mask))))
+
+
+def test_a_person_plays_beside_the_learned_drone_and_the_episode_replays(tmp_path):
+    from evaluation.play.protocol import Move
+    from evaluation.play.session import PlayedEpisode, PlaySettings
+    from evaluation.replay import find_task, replay_frames
+    from evaluation.store import ResultsStore
+
+    settings = PlaySettings(scenario="building", policy={"name": "learned"})
+    store = ResultsStore(tmp_path / "p.sqlite")
+    episode = PlayedEpisode(settings, settings.base_config(), "P01", store)
+    rng = np.random.default_rng(0)
+    while not episode.done:
+        view = episode.view()
+        moves = sorted(view["moves"])
+        episode.move(Move(view["step"], action=moves[int(rng.integers(len(moves)))]))
+    task, stored = find_task(store, episode.episode_key)
+    assert task.config["policy"] == {"name": "learned"}
+    assert len(replay_frames(task, stored)) == len(stored)  # raises if it plays otherwise

@@ -17,7 +17,7 @@ from click.testing import CliRunner
 import responders
 from evaluation.cli import main
 from evaluation.episode import episode_seed
-from evaluation.experiment import load_scenario
+from evaluation.scenarios import load_scenario
 from evaluation.store import ResultsStore
 from play_server import need_web_extra, play_server, recv, socket_url
 
