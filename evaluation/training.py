@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -264,8 +265,10 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
                     f"{100 * fit['agreement']:.0f}% of the time)")
                 callback.init_callback(model)
                 callback.point(log=False)  # the curves start from the copy
-            model.learn(config.timesteps, callback=callback, progress_bar=progress,
-                        tb_log_name=f"seed-{seed}")
+            with warnings.catch_warnings():  # SB3's bar is tqdm's rich one, marked alpha
+                warnings.filterwarnings("ignore", message="rich is experimental")
+                model.learn(config.timesteps, callback=callback, progress_bar=progress,
+                            tb_log_name=f"seed-{seed}")
             final = callback.point()  # no rollout starts after the last update
         finally:
             envs.close()
