@@ -142,11 +142,11 @@ class BeliefFeatures:
                      [min((tour.expected_cost - steps_taken) / limit, 1.0), left / limit]]
             moves, movable = tb.action_next[drone], tb.action_mask[drone]
             from_drone = tb.distances_from(drone)
+            reach = np.where(from_drone >= 0, np.minimum(from_drone / limit, 1.0), 1.0)
             for r in range(self.n_responders):
                 where = belief.responder_weights(r)
                 total = where.sum()
                 where = where / total if total > 0 else where
-                reach = np.where(from_drone >= 0, np.minimum(from_drone / limit, 1.0), 1.0)
                 parts += [[1.0 if seen[r] >= 0 else 0.0, where[drone]], where[moves] * movable,
                           [float(where @ reach)]]
             if coords is not None:
