@@ -1,0 +1,38 @@
+"""Without the ``learn`` extra everything else imports and runs, and the learned drone says
+what to install."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+BLOCKED = """
+import sys
+
+class Blocked:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("torch", "stable_baselines3", "sb3_contrib"):
+            raise ImportError(f"{name} is not installed")
+
+sys.meta_path.insert(0, Blocked())
+"""
+
+
+def test_the_learned_drone_without_the_extra_names_what_to_install():
+    code = BLOCKED + """
+from airsar_marl import make_scenario
+from evaluation.episode import run_episodes
+from evaluation.experiment import Experiment
+from planners import make_policy
+from planners.learned import LearnedDrone
+
+assert len(Experiment.shipped("learned", quick=True).tasks()) > 0
+run_episodes(make_scenario("small"), make_policy("sweep"), ["goal_seeker"], 1)
+try:
+    LearnedDrone().reset(make_scenario("small"))
+except ImportError as exc:
+    print(exc)
+"""
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True)
+    assert "pip install 'airsar-marl[learn]'" in result.stdout
