@@ -27,9 +27,11 @@ def need_web_extra() -> None:
 
 
 @contextlib.contextmanager
-def play_server(store: Path, *args: str, timeout_s: float = 60.0) -> Iterator[str]:
+def play_server(store: Path, *args: str, timeout_s: float = 240.0) -> Iterator[str]:
     """``airsar play --port 0 --no-browser --out STORE ARGS``; yields its address and stops
-    it with Ctrl-C (SIGINT) at the end, as a person would."""
+    it with Ctrl-C (SIGINT) at the end, as a person would. The server checks its drone before
+    it serves, so on a clean checkout it first compiles the planner's kernels: measured 58 s
+    on 2 cores for POMCP on building (4 s once they are cached), hence the generous wait."""
     need_web_extra()
     log = store.with_suffix(".log")
     with open(log, "w") as out:
