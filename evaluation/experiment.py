@@ -138,6 +138,13 @@ def config_hash(config: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+#: the training settings of a learned drone an experiment trains that come from each
+#: configuration (:meth:`Experiment.training_settings`), never from its ``train:`` (the
+#: assumed models are the true ones in training, so ``assumed`` is not given at all)
+PER_CONFIGURATION = ("scenario", "responders", "n_responders", "assumed", "sensor_range",
+                     "detection_prob")
+
+
 class Experiment:
     """A validated experiment. Build with :meth:`load` (a file), :meth:`shipped` or
     :meth:`from_dict`; each refuses an experiment that cannot run, naming every problem."""
@@ -474,8 +481,7 @@ class _MeaningCheck:
         settings = {**self.data.get("train", {}), **self.data.get("quick_train", {})} \
             if isinstance(self.data.get("train", {}), Mapping) and \
             isinstance(self.data.get("quick_train", {}), Mapping) else {}
-        fixed = sorted(set(settings) & {"scenario", "responders", "n_responders",
-                                        "assumed", "sensor_range", "detection_prob"})
+        fixed = sorted(set(settings) & set(PER_CONFIGURATION))
         if fixed:
             self.found.append(f"train: {', '.join(fixed)} come from each configuration, not "
                               "from train:")
