@@ -1,0 +1,643 @@
+"""Compiled kernels of the bound search over the drone's exact beliefs: a graph of belief
+nodes held in flat arrays, grown by expanding a node (every legal move, every observation it
+can bring) and tightened by backing bounds up from children. Plain arrays in, plain arrays
+out; the Python class in :mod:`planners.exact.compiled_solver` allocates the arrays, grows
+them and reads the result.
+
+A child is kept lazily, as its parent's outcome row: probability and the bounds of a leaf
+(which need only its target weights). It becomes a node (its responders' states computed
+again from the parent's, stored, and looked up in the hash table, so that equal beliefs
+reached by different histories are one node) only when a search goes into it. Most children
+are never entered, so the graph holds beliefs only for the nodes searched.
+
+The problem is a tuple of read-only arrays (built by
+:func:`planners.exact.compiled_solver.problem_arrays`); the graph a tuple of arrays it fills:
+
+- ``node_int[n]``: the columns named below (time, drone node, first action row or -1 when not
+  expanded, action rows, best move, the tour's first move, hash), then each responder's first
+  row in the state arena;
+- ``node_real[n]``: lower bound, upper bound, success probability of the upper bound's policy,
+  the best tour's cost and success;
+- ``node_w[n]``: the target weights; ``node_off[n, r]``: responder ``r``'s segment offsets;
+- ``state_code``, ``state_prob``: the state arena (stored nodes' factors, one after another);
+- ``act_int[a]``: move, first outcome row, outcome rows; ``act_real[a]``: the expected cost
+  and success of the outcomes that end the episode (target seen, or the step limit);
+- ``out_child``, ``out_real``: the outcomes that go on: their node (-1: not yet one), and
+  probability, lower and upper bound, success (the leaf's, until it is a node);
+- ``table``: open-addressing hash table of node ids + 1 (0: empty); ``counts``: nodes,
+  states, action rows, outcome rows in use.
+
+A belief is stored canonically: a responder's segment is empty where the target's weight is
+0, so that equal beliefs are equal arrays. Two beliefs are the same node when time, drone
+node, offsets and codes are equal and every probability agrees within
+:data:`SAME_PROBABILITY`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from planners.exact.tour_value import tour_charge
+
+#: probabilities that differ by no more than this are one (sums in another order)
+SAME_PROBABILITY = 1e-12
+#: the scale at which probabilities are rounded for hashing
+HASH_SCALE = 1e12
+
+# kernel statuses
+CLOSED, WORKING, NODES_FULL, STATES_FULL, ACTIONS_FULL, OUTCOMES_FULL = 0, 1, 2, 3, 4, 5
+
+# columns of node_int and node_real
+T, DRONE, FIRST_ACT, N_ACT, BEST, TOUR_MOVE, HASH, SEG = 0, 1, 2, 3, 4, 5, 6, 7
+LOWER, UPPER, SUCCESS, TOUR_COST, TOUR_SUCCESS = 0, 1, 2, 3, 4
+# columns of out_real
+PROB = 0
+
+
+@njit(cache=True)
+def _mix(h, x):
+    """One word into a 64-bit FNV-style hash."""
+    h ^= x
+    h *= 1099511628211
+    h ^= h >> 29
+    return h
+
+
+@njit(cache=True)
+def belief_hash(t, drone, w, off, codes, probs):
+    """The hash of a canonical belief: ``off[r]`` delimits responder ``r``'s states in
+    ``codes``/``probs`` (its segments, offsets from 0 within it, then by target)."""
+    h = np.int64(-3750763034362895579)
+    h = _mix(h, np.int64(t))
+    h = _mix(h, np.int64(drone))
+    for k in range(w.shape[0]):
+        h = _mix(h, np.int64(np.round(w[k] * HASH_SCALE)))
+    for r in range(off.shape[0]):
+        for k in range(off.shape[1]):
+            h = _mix(h, off[r, k])
+    for e in range(codes.shape[0]):
+        h = _mix(h, codes[e])
+        h = _mix(h, np.int64(np.round(probs[e] * HASH_SCALE)))
+    return h
+
+
+@njit(cache=True)
+def _same(graph, n, t, drone, w, off, codes, probs):
+    """Whether stored node ``n`` holds this belief."""
+    node_int, _, node_w, node_off, state_code, state_prob = graph[:6]
+    if node_int[n, T] != t or node_int[n, DRONE] != drone:
+        return False
+    for k in range(w.shape[0]):
+        if abs(node_w[n, k] - w[k]) > SAME_PROBABILITY:
+            return False
+    e = 0
+    for r in range(off.shape[0]):
+        for k in range(off.shape[1]):
+            if node_off[n, r, k] != off[r, k]:
+                return False
+        start = node_int[n, SEG + r]
+        for j in range(off[r, off.shape[1] - 1]):
+            if state_code[start + j] != codes[e] or \
+                    abs(state_prob[start + j] - probs[e]) > SAME_PROBABILITY:
+                return False
+            e += 1
+    return True
+
+
+@njit(cache=True)
+def find_node(graph, t, drone, w, off, codes, probs, h):
+    """The stored node holding this belief (hash ``h``), or -1, and the table slot where it
+    is or would go."""
+    table = graph[10]
+    mask = table.shape[0] - 1
+    slot = h & mask
+    while table[slot] != 0:
+        n = table[slot] - 1
+        if graph[0][n, HASH] == h and _same(graph, n, t, drone, w, off, codes, probs):
+            return n, slot
+        slot = (slot + 1) & mask
+    return -1, slot
+
+
+@njit(cache=True)
+def rehash(graph):
+    """Refill the hash table (after it was replaced by a larger one) with the nodes."""
+    node_int, table, counts = graph[0], graph[10], graph[11]
+    table[:] = 0
+    mask = table.shape[0] - 1
+    for n in range(counts[0]):
+        slot = node_int[n, HASH] & mask
+        while table[slot] != 0:
+            slot = (slot + 1) & mask
+        table[slot] = n + 1
+
+
+@njit(cache=True)
+def leaf_bounds(problem, t, drone, w, order):
+    """A belief's bounds before it is expanded: below, every target found by a shortest path
+    (the drone told the target); above, the best candidate tour (a policy the drone can
+    follow). Returns lower, tour cost, tour success and the tour's first move."""
+    limit = problem[0][0]
+    target_dist_t, candidate_dist, next_hop = problem[3], problem[4], problem[5]
+    lower = 0.0
+    for k in range(w.shape[0]):
+        if w[k] > 0:
+            lower += w[k] * min(t + target_dist_t[drone, k], limit)
+    n, cost, success = tour_charge(w, target_dist_t[drone], candidate_dist, t, limit, 0.0,
+                                   order)
+    first = next_hop[order[0], drone] if n > 0 else 0
+    return lower, cost, success, first
+
+
+@njit(cache=True)
+def add_node(problem, graph, t, drone, w, off, codes, probs):
+    """The node of this belief (``codes``/``probs`` may be at the state arena's end already):
+    found, or added with the bounds of a leaf (a belief at the step limit is exact). Returns
+    its id, or -(status) when an array is full."""
+    node_int, node_real, node_w, node_off, state_code, state_prob = graph[:6]
+    table, counts = graph[10], graph[11]
+    h = belief_hash(t, drone, w, off, codes, probs)
+    n, slot = find_node(graph, t, drone, w, off, codes, probs, h)
+    if n >= 0:
+        return n
+    n = counts[0]
+    if n >= node_int.shape[0] or 2 * (n + 1) > table.shape[0]:
+        return -NODES_FULL
+    if counts[1] + codes.shape[0] > state_code.shape[0]:
+        return -STATES_FULL
+    limit = problem[0][0]
+    node_int[n, T] = t
+    node_int[n, DRONE] = drone
+    node_int[n, FIRST_ACT] = -1
+    node_int[n, N_ACT] = 0
+    node_int[n, HASH] = h
+    node_w[n] = w
+    node_off[n] = off
+    e = counts[1]
+    for r in range(off.shape[0]):
+        node_int[n, SEG + r] = e
+        e += off[r, off.shape[1] - 1]
+    state_code[counts[1]:e] = codes  # a no-op where the caller wrote them in place
+    state_prob[counts[1]:e] = probs
+    counts[1] = e
+    if t >= limit:
+        lower, cost, success, first = float(limit), float(limit), 0.0, 0
+    else:
+        order = np.empty(w.shape[0], dtype=np.int64)
+        lower, cost, success, first = leaf_bounds(problem, t, drone, w, order)
+    node_int[n, BEST] = first
+    node_int[n, TOUR_MOVE] = first
+    node_real[n, LOWER] = min(lower, cost)
+    node_real[n, UPPER] = cost
+    node_real[n, SUCCESS] = success
+    node_real[n, TOUR_COST] = cost
+    node_real[n, TOUR_SUCCESS] = success
+    table[slot] = n + 1
+    counts[0] = n + 1
+    return n
+
+
+@njit(cache=True)
+def _sort_in_place(keys, lo, hi):
+    """Sort ``keys[lo:hi]`` where it is (insertion sort for the short runs of a segment)."""
+    if hi - lo > 32:
+        keys[lo:hi].sort()
+        return
+    for i in range(lo + 1, hi):
+        key = keys[i]
+        j = i - 1
+        while j >= lo and keys[j] > key:
+            keys[j + 1] = keys[j]
+            j -= 1
+        keys[j + 1] = key
+
+
+@njit(cache=True)
+def predict_views(offsets, codes, probs, weights, prob_t, next_node_t, next_mode_t, n_nodes,
+                  n_modes, view_nodes, p_detect, in_range, scratch):
+    """One responder's factor predicted one step by its model, once, then weighted by each
+    thing the drone may see of it: view 0 unseen, view ``v`` seen at ``view_nodes[v - 1]``;
+    targets without weight are skipped. ``scratch`` is a zeroed buffer of size B*M*N,
+    returned zeroed. Returns the states of view ``v`` and target ``k`` as
+    ``codes[off[v, k]:off[v, k + 1]]`` (normalised), and each view's likelihood per target
+    ``z[v, k]`` (0: impossible)."""
+    n_targets = offsets.shape[0] - 1
+    n_slots = prob_t.shape[3]
+    n_views = 1 + view_nodes.shape[0]
+    touched = np.empty(codes.shape[0] * n_slots, dtype=np.int64)
+    pred_off = np.zeros(n_targets + 1, dtype=np.int64)
+    pred_mass = np.empty(codes.shape[0] * n_slots)
+    count = 0
+    for k in range(n_targets):
+        pred_off[k] = count
+        if not weights[k] > 0:
+            continue
+        first = count
+        for e in range(offsets[k], offsets[k + 1]):
+            c = codes[e]
+            p = probs[e]
+            i = c % n_nodes
+            bm = c // n_nodes
+            m = bm % n_modes
+            b = bm // n_modes
+            for s in range(n_slots):
+                q = prob_t[b, m, i, s]
+                if q == 0.0:
+                    continue
+                nc = (b * n_modes + next_mode_t[b, m, i, s]) * n_nodes + next_node_t[b, m, i, s]
+                if scratch[nc] == 0.0:
+                    touched[count] = nc
+                    count += 1
+                scratch[nc] += p * q
+        _sort_in_place(touched, first, count)
+        for e in range(first, count):
+            pred_mass[e] = scratch[touched[e]]
+            scratch[touched[e]] = 0.0
+    pred_off[n_targets] = count
+    out_codes = np.empty(2 * count + 1, dtype=np.int64)
+    out_probs = np.empty(2 * count + 1)
+    off = np.zeros((n_views, n_targets + 1), dtype=np.int64)
+    z = np.zeros((n_views, n_targets))
+    n_out = 0
+    for v in range(n_views):
+        seen = -1 if v == 0 else view_nodes[v - 1]
+        for k in range(n_targets):
+            off[v, k] = n_out
+            total = 0.0
+            for e in range(pred_off[k], pred_off[k + 1]):
+                j = touched[e] % n_nodes
+                if seen >= 0:
+                    like = p_detect if j == seen else 0.0
+                elif in_range[j]:
+                    like = 1.0 - p_detect
+                else:
+                    like = 1.0
+                mass = pred_mass[e] * like
+                if mass == 0.0:
+                    continue
+                out_codes[n_out] = touched[e]
+                out_probs[n_out] = mass
+                n_out += 1
+                total += mass
+            z[v, k] = total
+            for e in range(off[v, k], n_out):
+                out_probs[e] /= total
+        off[v, n_targets] = n_out
+    return off, out_codes, out_probs, z
+
+
+@njit(cache=True)
+def predict_move(problem, graph, n, d2, in_range, scratch):
+    """Each responder's factor of stored node ``n`` predicted for the drone at ``d2`` and
+    weighted by each thing seen of it (see :func:`predict_views`), and the number of views;
+    ``in_range`` is set to ``d2``'s sensor range (the caller clears it)."""
+    n_nodes = problem[0][2]
+    ball_start, ball_nodes = problem[8], problem[9]
+    prob_t, next_node_t, next_mode_t, n_modes = problem[10], problem[11], problem[12], \
+        problem[13]
+    p_detect = problem[14][0]
+    node_int, node_w, node_off, state_code, state_prob = graph[0], graph[2], graph[3], \
+        graph[4], graph[5]
+    n_targets = node_w.shape[1]
+    lo, hi = ball_start[d2], ball_start[d2 + 1]
+    view_nodes = ball_nodes[lo:hi]
+    for j in range(lo, hi):
+        in_range[ball_nodes[j]] = True
+    offs = []
+    codes = []
+    probs = []
+    zs = []
+    for r in range(node_off.shape[1]):
+        start = node_int[n, SEG + r]
+        size = node_off[n, r, n_targets]
+        o, c, p, z = predict_views(node_off[n, r], state_code[start:start + size],
+                                   state_prob[start:start + size], node_w[n], prob_t[r],
+                                   next_node_t[r], next_mode_t[r], n_nodes, n_modes[r],
+                                   view_nodes, p_detect, in_range, scratch)
+        offs.append(o)
+        codes.append(c)
+        probs.append(p)
+        zs.append(z)
+    return offs, codes, probs, zs, 1 + hi - lo
+
+
+@njit(cache=True)
+def write_child(graph, offs, codes, probs, combo, n_views, child_w, child_off):
+    """The states of the child seen as view combination ``combo`` (responder ``r``'s view is
+    its digit base ``n_views``), written at the arena's end with their offsets into
+    ``child_off``. Returns the end row, or -1 when the arena is full."""
+    state_code, state_prob, counts = graph[4], graph[5], graph[11]
+    n_targets = child_w.shape[0]
+    size = 0
+    rest = combo
+    for r in range(len(offs)):
+        v = rest % n_views
+        rest //= n_views
+        o = offs[r]
+        child_off[r, 0] = 0
+        for k in range(n_targets):
+            keep = o[v, k + 1] - o[v, k] if child_w[k] > 0 else 0
+            child_off[r, k + 1] = child_off[r, k] + keep
+        size += child_off[r, n_targets]
+    e = counts[1]
+    if e + size > state_code.shape[0]:
+        return -1
+    rest = combo
+    for r in range(len(offs)):
+        v = rest % n_views
+        rest //= n_views
+        o, c, p = offs[r], codes[r], probs[r]
+        for k in range(n_targets):
+            if child_w[k] > 0:
+                for j in range(o[v, k], o[v, k + 1]):
+                    state_code[e] = c[j]
+                    state_prob[e] = p[j]
+                    e += 1
+    return e
+
+
+@njit(cache=True)
+def move_outcomes(problem, t, d2, w, zs, n_views, in_range, combos, totals, weights):
+    """What a move to ``d2`` can show, from target weights ``w`` and each responder's view
+    likelihoods ``zs``: the outcomes that go on, in a fixed order, as their view combination
+    (responder ``r``'s view is its digit base ``n_views``), probability and target weights
+    (into ``combos``, ``totals``, ``weights``); returns how many, and the expected cost and
+    success of the outcomes that end the episode (the target seen, or the step limit)."""
+    limit = problem[0][0]
+    target_dist_t, target_index, candidate_of = problem[3], problem[6], problem[7]
+    ball_start, ball_nodes = problem[8], problem[9]
+    p_detect = problem[14][0]
+    n_targets = w.shape[0]
+    n_resp = len(zs)
+    lo, hi = ball_start[d2], ball_start[d2 + 1]
+    tl = np.empty(n_targets)
+    child_w = np.empty(n_targets)
+    found_cost = 0.0
+    found_success = 0.0
+    n_out = 0
+    # what is seen of the target: nothing (-1), or a candidate in range
+    for tv in range(-1, hi - lo):
+        seen_target = -1 if tv < 0 else ball_nodes[lo + tv]
+        if seen_target >= 0 and candidate_of[seen_target] < 0:
+            continue
+        for k in range(n_targets):
+            if seen_target >= 0:
+                tl[k] = p_detect if target_index[k] == seen_target else 0.0
+            else:
+                tl[k] = 1.0 - p_detect if in_range[target_index[k]] else 1.0
+        for combo in range(n_views ** n_resp):
+            rest = combo
+            for k in range(n_targets):
+                child_w[k] = 1.0
+            for r in range(n_resp):
+                v = rest % n_views
+                rest //= n_views
+                for k in range(n_targets):
+                    child_w[k] *= zs[r][v, k]
+            total = 0.0
+            for k in range(n_targets):
+                child_w[k] = w[k] * tl[k] * child_w[k]
+                total += child_w[k]
+            if not (total > 0.0 and np.isfinite(total)):
+                continue
+            if seen_target >= 0:
+                arrival = t + 1 + target_dist_t[d2, candidate_of[seen_target]]
+                found_cost += total * min(arrival, limit)
+                if arrival <= limit:
+                    found_success += total
+            elif t + 1 >= limit:
+                found_cost += total * limit
+            else:
+                combos[n_out] = combo
+                totals[n_out] = total
+                for k in range(n_targets):
+                    weights[n_out, k] = child_w[k] / total
+                n_out += 1
+    return n_out, found_cost, found_success
+
+
+@njit(cache=True)
+def _outcome_buffers(problem, n_views, n_resp, n_targets):
+    """Room for every outcome of one move."""
+    size = (n_views ** n_resp) * (1 + n_views)
+    return np.empty(size, dtype=np.int64), np.empty(size), np.empty((size, n_targets))
+
+
+@njit(cache=True)
+def expand(problem, graph, n):
+    """Every legal move of node ``n`` with every observation it can bring under the belief:
+    the outcomes that end the episode summed into the move's row, the others as outcome rows
+    with the bounds of a leaf. Returns WORKING, or the status of the array that is full
+    (nothing of ``n`` is kept)."""
+    action_next, action_mask = problem[1], problem[2]
+    ball_start, ball_nodes = problem[8], problem[9]
+    n_actions, n_nodes = problem[0][1], problem[0][2]
+    node_int, node_w = graph[0], graph[2]
+    act_int, act_real, out_child, out_real, _, counts = graph[6:]
+    n_targets = node_w.shape[1]
+    t = node_int[n, T]
+    drone = node_int[n, DRONE]
+    w = node_w[n].copy()
+    first_act, first_out = counts[2], counts[3]
+    in_range = np.zeros(n_nodes, dtype=np.bool_)
+    scratch = np.zeros(problem[10].shape[1] * problem[10].shape[2] * n_nodes)
+    order = np.empty(n_targets, dtype=np.int64)
+    for a in range(n_actions):
+        if a > 0 and not action_mask[drone, a]:
+            continue
+        d2 = action_next[drone, a]
+        _, _, _, zs, n_views = predict_move(problem, graph, n, d2, in_range, scratch)
+        combos, totals, weights = _outcome_buffers(problem, n_views, len(zs), n_targets)
+        n_out, found_cost, found_success = move_outcomes(problem, t, d2, w, zs, n_views,
+                                                         in_range, combos, totals, weights)
+        for j in range(ball_start[d2], ball_start[d2 + 1]):
+            in_range[ball_nodes[j]] = False
+        row = counts[2]
+        if row >= act_int.shape[0] or counts[3] + n_out > out_child.shape[0]:
+            counts[2], counts[3] = first_act, first_out
+            return ACTIONS_FULL if row >= act_int.shape[0] else OUTCOMES_FULL
+        for i in range(n_out):
+            lower, cost, success, _ = leaf_bounds(problem, t + 1, d2, weights[i], order)
+            j = counts[3] + i
+            out_child[j] = -1
+            out_real[j, PROB] = totals[i]
+            out_real[j, 1 + LOWER] = min(lower, cost)
+            out_real[j, 1 + UPPER] = cost
+            out_real[j, 1 + SUCCESS] = success
+        act_int[row, 0] = a
+        act_int[row, 1] = counts[3]
+        act_int[row, 2] = n_out
+        act_real[row, 0] = found_cost
+        act_real[row, 1] = found_success
+        counts[2] = row + 1
+        counts[3] += n_out
+    node_int[n, FIRST_ACT] = first_act
+    node_int[n, N_ACT] = counts[2] - first_act
+    return WORKING
+
+
+@njit(cache=True)
+def materialize(problem, graph, n, row, j):
+    """Outcome row ``j`` (of node ``n``'s action row ``row``) as a node: the child's states
+    computed again from ``n``'s, then found or added. Returns its id, or -(status) when an
+    array is full."""
+    node_int, node_w = graph[0], graph[2]
+    act_int, out_child = graph[6], graph[8]
+    if out_child[j] >= 0:
+        return out_child[j]
+    n_targets = node_w.shape[1]
+    n_nodes = problem[0][2]
+    t = node_int[n, T]
+    d2 = problem[1][node_int[n, DRONE], act_int[row, 0]]
+    in_range = np.zeros(n_nodes, dtype=np.bool_)
+    scratch = np.zeros(problem[10].shape[1] * problem[10].shape[2] * n_nodes)
+    offs, codes, probs, zs, n_views = predict_move(problem, graph, n, d2, in_range, scratch)
+    combos, totals, weights = _outcome_buffers(problem, n_views, len(zs), n_targets)
+    move_outcomes(problem, t, d2, node_w[n], zs, n_views, in_range, combos, totals, weights)
+    i = j - act_int[row, 1]
+    w = weights[i].copy()
+    child_off = np.zeros((len(offs), n_targets + 1), dtype=np.int64)
+    start = graph[11][1]
+    end = write_child(graph, offs, codes, probs, combos[i], n_views, w, child_off)
+    if end < 0:
+        return -STATES_FULL
+    child = add_node(problem, graph, t + 1, d2, w, child_off, graph[4][start:end],
+                     graph[5][start:end])
+    if child >= 0:
+        out_child[j] = child
+    return child
+
+
+@njit(cache=True)
+def child_bounds(graph, j):
+    """Outcome row ``j``'s lower bound, upper bound and success: its node's, or the leaf's."""
+    c = graph[8][j]
+    if c >= 0:
+        node_real = graph[1]
+        return node_real[c, LOWER], node_real[c, UPPER], node_real[c, SUCCESS]
+    out_real = graph[9]
+    return out_real[j, 1 + LOWER], out_real[j, 1 + UPPER], out_real[j, 1 + SUCCESS]
+
+
+@njit(cache=True)
+def move_values(graph, row):
+    """Action row ``row``'s expected cost below (its children's lower bounds) and above
+    (their upper bounds), and the success probability of the upper bounds' policies."""
+    act_int, act_real, out_real = graph[6], graph[7], graph[9]
+    lo = hi = act_real[row, 0]
+    success = act_real[row, 1]
+    for j in range(act_int[row, 1], act_int[row, 1] + act_int[row, 2]):
+        p = out_real[j, PROB]
+        c_lo, c_hi, c_success = child_bounds(graph, j)
+        lo += p * c_lo
+        hi += p * c_hi
+        success += p * c_success
+    return lo, hi, success
+
+
+@njit(cache=True)
+def backup(graph, n):
+    """Node ``n``'s bounds from its moves' (expanded nodes): below, the least move's lower
+    bound; above, the best of its tour and its moves' upper bounds, with that policy's
+    success and first move. Returns the row of the move to explore (least lower bound, then
+    least upper bound)."""
+    node_int, node_real, act_int = graph[0], graph[1], graph[6]
+    best_lo = np.inf
+    best_lo_hi = np.inf
+    explore = -1
+    best_hi = node_real[n, TOUR_COST]
+    success = node_real[n, TOUR_SUCCESS]
+    best_move = node_int[n, TOUR_MOVE]
+    tour_best = True
+    for row in range(node_int[n, FIRST_ACT], node_int[n, FIRST_ACT] + node_int[n, N_ACT]):
+        lo, hi, s = move_values(graph, row)
+        if lo < best_lo - 1e-15 or (lo <= best_lo + 1e-15 and hi < best_lo_hi):
+            best_lo, best_lo_hi, explore = lo, hi, row
+        # a searched move is preferred to the tour when they tie
+        if hi < best_hi - 1e-15 or (tour_best and hi <= best_hi + 1e-12):
+            best_hi, success, best_move, tour_best = hi, s, act_int[row, 0], False
+    node_real[n, LOWER] = min(best_lo, best_hi)
+    node_real[n, UPPER] = best_hi
+    node_real[n, SUCCESS] = success
+    node_int[n, BEST] = best_move
+    return explore
+
+
+@njit(cache=True)
+def run_trials(problem, graph, root, max_trials, tol, path):
+    """Trials from ``root`` (heuristic search value iteration): go down by the move of least
+    lower bound and the outcome of largest probability-weighted gap (among those whose gap
+    exceeds ``tol``), expanding what is not expanded, until a node within ``tol``; then back
+    the bounds up the path. Stops when the root is within ``tol``, after ``max_trials``, or
+    when an array is full. ``path`` holds at least the step limit + 1 node ids. Returns the
+    status and the trials run."""
+    node_int, node_real = graph[0], graph[1]
+    act_int, out_real = graph[6], graph[9]
+    limit = problem[0][0]
+    trials = 0
+    status = WORKING
+    while trials < max_trials:
+        if node_real[root, UPPER] - node_real[root, LOWER] <= tol:
+            return CLOSED, trials
+        depth = 0
+        n = root
+        while True:
+            path[depth] = n
+            depth += 1
+            if node_int[n, T] >= limit:
+                break
+            if node_int[n, FIRST_ACT] < 0:
+                status = expand(problem, graph, n)
+                if status != WORKING:
+                    break
+            row = backup(graph, n)
+            if node_real[n, UPPER] - node_real[n, LOWER] <= tol or row < 0:
+                break
+            chosen = -1
+            weight = 0.0
+            for j in range(act_int[row, 1], act_int[row, 1] + act_int[row, 2]):
+                lo, hi, _ = child_bounds(graph, j)
+                if hi - lo > tol and out_real[j, PROB] * (hi - lo) > weight:
+                    chosen, weight = j, out_real[j, PROB] * (hi - lo)
+            if chosen < 0:
+                break
+            child = materialize(problem, graph, n, row, chosen)
+            if child < 0:
+                status = -child
+                break
+            n = child
+        for i in range(depth - 1, -1, -1):
+            if node_int[path[i], FIRST_ACT] >= 0:
+                backup(graph, path[i])
+        if status != WORKING:
+            return status, trials
+        trials += 1
+    return WORKING, trials
+
+
+@njit(cache=True)
+def expand_to_depth(problem, graph, root, depth):
+    """Expand every node reachable from ``root`` (added first, at time 0) before time
+    ``depth``, breadth first, then back bounds up from the deepest: the search limited to
+    ``depth`` moves with every move searched. Resumable after an array was full."""
+    node_int, act_int, counts = graph[0], graph[6], graph[11]
+    n = root
+    while n < counts[0]:
+        if node_int[n, T] < depth:
+            if node_int[n, FIRST_ACT] < 0:
+                status = expand(problem, graph, n)
+                if status != WORKING:
+                    return status
+            if node_int[n, T] + 1 < depth:
+                first = node_int[n, FIRST_ACT]
+                for row in range(first, first + node_int[n, N_ACT]):
+                    for j in range(act_int[row, 1], act_int[row, 1] + act_int[row, 2]):
+                        child = materialize(problem, graph, n, row, j)
+                        if child < 0:
+                            return -child
+        n += 1
+    for n in range(counts[0] - 1, root - 1, -1):
+        if node_int[n, FIRST_ACT] >= 0:
+            backup(graph, n)
+    return CLOSED

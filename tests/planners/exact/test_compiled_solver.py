@@ -1,0 +1,185 @@
+"""The compiled bound search against the Python reference solver and against brute force on
+tiny scenarios: the same optimum (one and two responders, wider sensors, missed detections),
+the same bounds at every depth of the depth-limited search, and bounds that bracket the
+optimum at every point of an interrupted search."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from airsar_marl import Scenario, square_grid
+from planners.exact import graph_kernels as gk
+from planners.exact.compiled_solver import CompiledSolver
+from planners.exact.solver import BeliefSolver, SolverBudgetError
+from planners.exact.tour_value import seen_target_value, tour_value
+
+
+def corridor(length=5, drone=2, limit=6):
+    """Targets at both ends, the drone in the middle, a responder beside it."""
+    return Scenario(square_grid(1, length), (0, drone), ((0, drone + 1),),
+                    ((0, 0), (0, length - 1)), limit, name=f"corridor{length}")
+
+
+def grid3(limit=5, responders=((1, 0),)):
+    """A 3x3 grid: candidates at three corners, the drone in the centre."""
+    return Scenario(square_grid(3, 3), (1, 1), responders, ((0, 0), (0, 2), (2, 2)), limit,
+                    name="grid3")
+
+
+def grid4(limit=7):
+    """A 4x4 grid with four candidates and a responder that starts at one of two nodes."""
+    return Scenario(square_grid(4, 4), (1, 1), ((2, 1), (1, 2)),
+                    ((0, 0), (0, 3), (3, 0), (3, 3)), limit, name="grid4")
+
+
+CASES = [
+    (corridor(limit=6), ["goal_seeker"], {}),
+    (corridor(limit=6), ["random_walk"], {}),
+    (grid3(limit=6), ["goal_seeker"], {}),
+    (grid3(limit=6), [{"model": "goal_seeker", "p_still": 0.0}], {}),
+    (grid3(limit=5), ["goal_seeker", "random_walk"], {}),
+    (grid3(limit=5), ["goal_seeker"], {"sensor_range": 1}),
+    (grid3(limit=6), ["goal_seeker"], {"detection_prob": 0.7}),
+    (grid4(limit=7), ["goal_seeker"], {}),
+]
+
+
+def brute_bounds(belief, t: int, depth: int, tables, limit: int, memo: dict | None = None
+                 ) -> tuple[float, float]:
+    """The depth-limited search by plain recursion over ``Belief.outcomes``, every move
+    (equal beliefs, by the filter's own fingerprint, computed once): below, a leaf's targets
+    found by shortest paths; above, the best of the tour and the moves searched."""
+    memo = {} if memo is None else memo
+    key = (t, depth, belief.fingerprint())
+    if key in memo:
+        return memo[key]
+    if t >= limit:
+        return float(limit), float(limit)
+    weights = belief.target_weights()
+    dist = tables.target_dist[:, belief.drone]
+    lower = float(np.sum(weights * np.minimum(t + dist, limit)))
+    tour = tour_value(tables, belief.drone, weights, t, limit, 0.0).expected_cost
+    if depth == 0:
+        memo[key] = min(lower, tour), tour
+        return memo[key]
+    best_lo, best_hi = np.inf, tour
+    for a in range(tables.n_actions):
+        if a and not tables.action_mask[belief.drone, a]:
+            continue
+        lo = hi = 0.0
+        for obs, p, after in belief.outcomes(a):
+            if obs.target >= 0:
+                cost = seen_target_value(tables, obs.drone, obs.target, t + 1, limit,
+                                         0.0).expected_cost
+                lo, hi = lo + p * cost, hi + p * cost
+            else:
+                child_lo, child_hi = brute_bounds(after, t + 1, depth - 1, tables, limit,
+                                                  memo)
+                lo, hi = lo + p * child_lo, hi + p * child_hi
+        best_lo, best_hi = min(best_lo, lo), min(best_hi, hi)
+    memo[key] = min(best_lo, best_hi), best_hi
+    return memo[key]
+
+
+@pytest.mark.parametrize(("scenario", "models", "sensor"), CASES)
+def test_the_compiled_optimum_is_the_reference_solvers(scenario, models, sensor):
+    reference = BeliefSolver(scenario, models, **sensor).solve()
+    compiled = CompiledSolver(scenario, models, **sensor).solve()
+    assert reference.exact and compiled.exact
+    assert compiled.value == pytest.approx(reference.value, abs=1e-9)
+    assert compiled.success_prob == pytest.approx(reference.success_prob, abs=1e-9)
+
+
+@pytest.mark.parametrize(("scenario", "models", "sensor"), [
+    (corridor(limit=6), ["goal_seeker"], {}), (corridor(limit=6), ["random_walk"], {}),
+    (grid3(limit=5), ["goal_seeker"], {}), (grid3(limit=4), ["goal_seeker", "random_walk"], {}),
+    (grid3(limit=5), ["goal_seeker"], {"sensor_range": 1})])
+def test_depth_limited_bounds_equal_brute_force_at_every_depth(scenario, models, sensor):
+    exact = BeliefSolver(scenario, models, **sensor).solve().value
+    root = CompiledSolver(scenario, models, **sensor).root
+    memo: dict = {}
+    for depth in range(scenario.max_steps + 1):
+        lower, upper = brute_bounds(root, 0, depth, scenario.tables, scenario.max_steps, memo)
+        result = CompiledSolver(scenario, models, **sensor).solve(depth=depth)
+        assert result.lower == pytest.approx(lower, abs=1e-9)
+        assert result.upper == pytest.approx(upper, abs=1e-9)
+        assert result.lower <= exact + 1e-9 <= result.upper + 2e-9
+    assert result.exact and result.value == pytest.approx(exact, abs=1e-9)
+
+
+@pytest.mark.parametrize(("scenario", "models", "sensor"), CASES)
+def test_every_interrupted_search_brackets_the_optimum(scenario, models, sensor):
+    """One trial at a time: the lower bound only rises, the upper only falls, and both
+    bracket the optimum throughout."""
+    exact = BeliefSolver(scenario, models, **sensor).solve().value
+    solver = CompiledSolver(scenario, models, **sensor)
+    graph = solver._arrays.as_tuple()
+    previous = (-np.inf, np.inf)
+    for _ in range(10_000):
+        status, _ = gk.run_trials(solver.problem, graph, solver.root_node, 1,
+                                  solver.tolerance, solver._path)
+        lower, upper, _, _ = solver.bounds_of(solver.root_node)
+        assert lower <= exact + 1e-9 <= upper + 2e-9
+        assert lower >= previous[0] - 1e-12 and upper <= previous[1] + 1e-12
+        previous = (lower, upper)
+        if status == gk.CLOSED:
+            break
+        assert status == gk.WORKING  # the tiny graph fits its first arrays
+    assert status == gk.CLOSED and upper == pytest.approx(exact, abs=1e-9)
+
+
+def test_the_graph_grows_and_the_hash_table_keeps_every_belief():
+    """Started with room for a handful of nodes, the search grows every array (the hash
+    table rebuilt each time) and finds the same optimum."""
+    scenario = grid4(limit=7)
+    roomy = CompiledSolver(scenario, ["goal_seeker"])
+    expected = roomy.solve()
+    tight = CompiledSolver(scenario, ["goal_seeker"])
+    from planners.exact.compiled_solver import _Arrays
+
+    tight._arrays = _Arrays.empty(len(scenario.targets), 1, nodes=4)
+    tight.root_node = tight.node_of(tight.root, 0)
+    result = tight.solve()
+    assert result.exact and result.value == pytest.approx(expected.value, abs=1e-12)
+    assert tight._arrays.node_int.shape[0] > 4
+    # every belief stored is found again by its hash
+    for n in range(tight.nodes):
+        a = tight._arrays
+        start, size = a.node_int[n, gk.SEG], a.node_off[n, 0, -1]
+        found, _ = gk.find_node(a.as_tuple(), a.node_int[n, gk.T], a.node_int[n, gk.DRONE],
+                                a.node_w[n], a.node_off[n], a.state_code[start:start + size],
+                                a.state_prob[start:start + size], a.node_int[n, gk.HASH])
+        assert found == n
+
+
+def test_a_time_budget_gives_certified_bounds_and_budgets_refuse():
+    scenario = grid4(limit=12)
+    exact = CompiledSolver(scenario, ["goal_seeker"]).solve()
+    quick = CompiledSolver(scenario, ["goal_seeker"]).solve(time_budget_s=1e-6)
+    assert quick.lower <= exact.value + 1e-9 <= quick.upper + 2e-9
+    with pytest.raises(SolverBudgetError, match="more than 3 belief nodes"):
+        CompiledSolver(scenario, ["goal_seeker"], node_budget=3).solve()
+    with pytest.raises(ValueError, match="memory_gib must be > 0"):
+        CompiledSolver(scenario, ["goal_seeker"], memory_gib=0)
+
+
+def test_the_best_action_is_an_optimal_move_from_any_belief():
+    """From the start and from a belief one observation in, the move the compiled solver
+    gives is worth the optimum (the reference solver's value of that move)."""
+    scenario = grid3(limit=6)
+    reference = BeliefSolver(scenario, ["goal_seeker"])
+    compiled = CompiledSolver(scenario, ["goal_seeker"])
+    for belief, t in [(compiled.root, 0),
+                      *((after, 1) for obs, _, after in compiled.root.outcomes(1)
+                        if obs.target < 0)]:
+        best = reference.exact(belief, t).upper
+        action = compiled.best_action(belief, t)
+        value = 0.0
+        for obs, p, after in belief.outcomes(action):
+            if obs.target >= 0:
+                value += p * seen_target_value(scenario.tables, obs.drone, obs.target, t + 1,
+                                               scenario.max_steps, 0.0).expected_cost
+            else:
+                value += p * reference.exact(after, t + 1).upper
+        assert value == pytest.approx(best, abs=1e-9)
