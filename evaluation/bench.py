@@ -339,27 +339,33 @@ def bench_pomdp_py(episodes: int = 3, max_decisions: int = 16) -> list[dict[str,
     return rows
 
 
-#: the solver benchmark's cases: (label, connectivity, the goal seeker's p_still, time budget s)
-SOLVER_CASES = [("small 4-connected, p_still 0.5", 4, 0.5, 300.0),
-                ("small 4-connected, p_still 0", 4, 0.0, 300.0),
-                ("small 4-connected, p_still 0.8", 4, 0.8, 300.0),
-                ("small 8-connected, p_still 0.5", 8, 0.5, 600.0)]
+#: the solver benchmark's cases: (label, scenario, connectivity, the goal seeker's p_still,
+#: time budget s)
+SOLVER_CASES = [("small 4-connected, p_still 0.5", "small", 4, 0.5, 300.0),
+                ("small 4-connected, p_still 0", "small", 4, 0.0, 300.0),
+                ("small 4-connected, p_still 0.8", "small", 4, 0.8, 300.0),
+                ("small 8-connected, p_still 0.5", "small", 8, 0.5, 600.0),
+                ("building, p_still 0.5", "building", 4, 0.5, 600.0),
+                ("large, p_still 0.5", "large", 4, 0.5, 600.0)]
 
 
 def bench_solver(cases: list[str] | None = None) -> list[dict[str, object]]:
-    """The exact solver on ``small``: value, bounds, success, nodes and seconds per case
-    (``cases``: labels to run, default all)."""
-    from planners.exact.solver import BeliefSolver
+    """The compiled bound search: value, certified bounds and their gap (relative to the
+    upper bound too), success, belief nodes and seconds per case (``cases``: labels to run,
+    default all); the exact cases stop when solved, the others at their budget."""
+    from planners.exact import CompiledSolver
 
     rows = []
-    for label, connectivity, p_still, budget in SOLVER_CASES:
+    for label, scenario, connectivity, p_still, budget in SOLVER_CASES:
         if cases is not None and label not in cases:
             continue
-        sc = make_scenario("small", connectivity=connectivity)
-        solver = BeliefSolver(sc, [{"model": "goal_seeker", "p_still": p_still}])
+        sc = make_scenario(scenario, connectivity=connectivity)
+        solver = CompiledSolver(sc, [{"model": "goal_seeker", "p_still": p_still}],
+                                memory_gib=16.0)
         result = solver.solve(time_budget_s=budget)
         rows.append({"case": label, "value": result.value, "lower": result.lower,
                      "upper": result.upper, "gap": result.upper - result.lower,
+                     "relative_gap": (result.upper - result.lower) / result.upper,
                      "success_prob": result.success_prob, "exact": result.exact,
                      "nodes": result.nodes, "seconds": round(result.seconds, 2),
                      "budget_s": budget})

@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from evaluation.statistics import bootstrap_interval, mean_interval, wilson
+from planners.exact.compiled_solver import GRADING_BUDGET_S
 from planners.policies.registry import POLICIES
 from planners.pomcp import ENTROPY_STRATEGIES, POMCPConfig
 
@@ -370,18 +371,21 @@ def worst_case_loss(losses: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=columns)
 
 
-def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFrame:
+def optimum_gap(frame: pd.DataFrame, time_budget_s: float = GRADING_BUDGET_S) -> pd.DataFrame:
     """How far each configuration is from the best possible drone: for every world in the
-    store small enough to solve (scenario, true responders as the drone's assumed models,
-    sensor, step limit), the certified optimum of E[steps], and each configuration's mean
-    steps above it with a 95% t interval (the optimum is exact, or its bounds are given when
-    the time budget ran out). Privileged baselines (the oracle, told the target) are left
-    out: the optimum is for a drone that is not told it."""
+    store (scenario, true responders as the drone's assumed models, sensor, step limit), the
+    certified bounds on the optimum of E[steps] that :class:`planners.exact.CompiledSolver`
+    finds within ``time_budget_s`` (equal where it is solved: then ``optimum`` is the value),
+    and each configuration's mean steps above the lower bound with a 95% t interval: what it
+    may lose against the optimum at most (``gap``), and at least (``gap_to_upper``, above the
+    upper bound; negative when the bounds are apart). Privileged baselines (the oracle, told
+    the target) are left out: the optimum is for a drone that is not told it."""
     from evaluation.scenarios import load_scenario
-    from planners.exact.solver import BeliefSolver, SolverBudgetError, is_solvable
+    from planners.exact import CompiledSolver, SolverBudgetError
 
-    columns = ["scenario", "policy", "responder", "assumed", "episodes", "steps", "optimum",
-               "optimum_lower", "optimum_upper", "gap", "gap_lo", "gap_hi"]
+    columns = ["scenario", "policy", "responder", "assumed", "episodes", "steps", "exact",
+               "optimum", "optimum_lower", "optimum_upper", "gap", "gap_lo", "gap_hi",
+               "gap_to_upper", "solve_seconds"]
     frame = with_policy_columns(frame)
     frame = frame[~frame["privileged"].astype(bool)]
     rows = []
@@ -396,11 +400,10 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFra
         spec = json.loads(world)
         sc = load_scenario(spec["scenario"])
         limit = spec["max_steps"] or sc.max_steps
-        if not is_solvable(sc, limit):
-            continue
-        solver = BeliefSolver(sc, spec["responders"], sensor_range=spec["sensor_range"] or 0,
-                              detection_prob=spec["detection_prob"] or 1.0, limit=limit)
         try:
+            solver = CompiledSolver(sc, spec["responders"],
+                                    sensor_range=spec["sensor_range"] or 0,
+                                    detection_prob=spec["detection_prob"] or 1.0, limit=limit)
             best = solver.solve(time_budget_s=time_budget_s)
         except SolverBudgetError:
             continue
@@ -409,12 +412,15 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = 300.0) -> pd.DataFra
                                                             "assumed"]):
             steps = group["steps"].astype(float)
             mean, _, half = mean_interval(steps)
-            gap = float(mean - best.value)
+            gap = float(mean - best.lower)
             rows.append({"scenario": group["scenario"].iloc[0], "policy": policy,
                          "responder": true, "assumed": assumed, "episodes": len(steps),
-                         "steps": float(steps.mean()), "optimum": best.value,
+                         "steps": float(steps.mean()), "exact": best.exact,
+                         "optimum": best.value if best.exact else float("nan"),
                          "optimum_lower": best.lower, "optimum_upper": best.upper,
-                         "gap": gap, "gap_lo": gap - half, "gap_hi": gap + half})
+                         "gap": gap, "gap_lo": gap - half, "gap_hi": gap + half,
+                         "gap_to_upper": float(mean - best.upper),
+                         "solve_seconds": round(best.seconds, 1)})
     return pd.DataFrame(rows, columns=columns)
 
 
@@ -578,11 +584,13 @@ def robustness_figure(rows: pd.DataFrame, scenario: str, policy: str) -> plt.Fig
 
 
 def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
-                 optimum: bool = False) -> dict[str, Any]:
+                 optimum: bool = False, optimum_budget_s: float = GRADING_BUDGET_S
+                 ) -> dict[str, Any]:
     """Write every table with content (Markdown and CSV), the legend of the labels
     (``configurations.csv``) and the plots (PNG) to ``out_dir``; returns every table, empty
-    ones included (:func:`as_markdown` says why they are empty). With ``optimum``, the gap of
-    each configuration to the solved optimum too."""
+    ones included (:func:`as_markdown` says why they are empty). With ``optimum``, each
+    configuration graded against the certified bounds on the optimum too (each world given
+    ``optimum_budget_s`` seconds)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tables: dict[str, pd.DataFrame] = {"table1": table1(frame), "table2": table2(frame),
@@ -591,7 +599,7 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
     tables["assumption_loss"] = assumption_loss(frame)
     tables["worst_case_loss"] = worst_case_loss(tables["assumption_loss"])
     if optimum:
-        tables["optimum_gap"] = optimum_gap(frame)
+        tables["optimum_gap"] = optimum_gap(frame, optimum_budget_s)
     for name, table in tables.items():
         if not table.empty:
             table.to_csv(out / f"{name}.csv", index=False)
@@ -636,9 +644,10 @@ SECTIONS = {
                         "drone (the sweep and the oracle assume nothing)"),
     "worst_case_loss": ("Each assumed model's worst case over the true models",
                         "no wrong assumption was measured"),
-    "optimum_gap": ("Mean steps above the certified optimum (95% t intervals; privileged "
-                    "baselines such as the oracle are left out)",
-                    "no world in the store is small enough to solve"),
+    "optimum_gap": ("Mean steps above the certified lower bound on the optimum (the optimum "
+                    "itself where it is solved; 95% t intervals); gap_to_upper: above the "
+                    "upper bound. Privileged baselines such as the oracle are left out",
+                    "no world in the store could be bounded within the solver's budgets"),
     "configurations": ("Configurations: each label, its id (replay ID:TRIAL) and its full "
                        "configuration; privileged ones are told what a real drone is not",
                        "no finished episodes"),

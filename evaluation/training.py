@@ -334,11 +334,11 @@ def train_experiment_drones(experiment: Any, progress: bool = False,
 def optimum(config: TrainConfig, scenario: Any) -> float | None:
     """The certified optimum of the training scenario under the assumed models, where it is
     small enough to solve within ``optimum_budget_s`` (None otherwise)."""
-    from planners.exact import BeliefSolver, is_solvable
+    from planners.exact import CompiledSolver, is_solvable
 
     if config.optimum_budget_s <= 0 or not is_solvable(scenario):
         return None
-    solver = BeliefSolver(scenario, config.assumed_team, sensor_range=config.sensor_range,
+    solver = CompiledSolver(scenario, config.assumed_team, sensor_range=config.sensor_range,
                           detection_prob=config.detection_prob)
     result = solver.solve(time_budget_s=config.optimum_budget_s)
     return result.value if result.exact else None

@@ -146,8 +146,9 @@ def bench_play_cmd(episodes: int, as_json: bool) -> None:
               help="Only this case (repeatable); default: every case.")
 @json_option(_JSON)
 def bench_solver_cmd(cases: tuple[str, ...], as_json: bool) -> None:
-    """The exact solver on small: 4-connected with the goal seeker's p_still 0.5, 0 and 0.8
-    (5 minutes each at most), 8-connected (10 minutes): value, bounds, nodes, seconds."""
+    """The compiled bound search: small 4-connected with the goal seeker's p_still 0.5, 0
+    and 0.8 (5 minutes each at most), small 8-connected, building and large (10 minutes
+    each at most): value, certified bounds, their gap, nodes, seconds."""
     from evaluation.bench import SOLVER_CASES, bench_solver
 
     known = [c[0] for c in SOLVER_CASES]
@@ -156,8 +157,8 @@ def bench_solver_cmd(cases: tuple[str, ...], as_json: bool) -> None:
         raise click.BadParameter(f"unknown case {unknown[0]!r}; cases: {'; '.join(known)}",
                                  param_hint="--case")
     emit(bench_solver(list(cases) or None), as_json,
-         ["case", "value", "lower", "upper", "gap", "success_prob", "nodes", "seconds",
-          "budget_s"])
+         ["case", "value", "lower", "upper", "gap", "relative_gap", "success_prob", "nodes",
+          "seconds", "budget_s"])
 
 
 @bench.command("sweep")

@@ -9,6 +9,7 @@ import os
 import click
 
 from evaluation.cli.options import json_option, writable_file, writable_folder
+from planners.exact.compiled_solver import GRADING_BUDGET_S
 
 
 @click.command("report")
@@ -19,11 +20,15 @@ from evaluation.cli.options import json_option, writable_file, writable_folder
               help="Where to write the tables (Markdown, CSV) and plots (PNG); default: "
                    "RESULTS without its suffix, plus '-report'.")
 @click.option("--optimum", is_flag=True,
-              help="Also solve every scenario small enough (airsar solve) and give each "
-                   "configuration's gap to the optimum.")
+              help="Also bound the optimum of every world in the store (airsar solve) and "
+                   "grade each configuration against it: steps above the certified lower "
+                   "bound (the optimum, where it is solved).")
+@click.option("--optimum-budget", "optimum_budget_s", default=GRADING_BUDGET_S,
+              show_default=True, type=click.FloatRange(min=0, min_open=True),
+              help="Seconds of the solver for each world.")
 @json_option("Print the tables as one JSON object of record lists.")
 def report_cmd(results: str, experiment: str | None, out_dir: str | None, optimum: bool,
-               as_json: bool) -> None:
+               optimum_budget_s: float, as_json: bool) -> None:
     """Print and write the paper's Table 1 and Table 2 layouts, the robustness matrix and
     plots for the episodes in RESULTS."""
     from evaluation.reports import as_markdown, write_report
@@ -38,7 +43,7 @@ def report_cmd(results: str, experiment: str | None, out_dir: str | None, optimu
         raise click.ClickException(f"{results}: no finished episodes"
                                    + (f" for experiment {experiment!r}" if experiment else ""))
     target = out_dir or os.path.splitext(results)[0] + "-report"
-    tables = write_report(frame, target, optimum=optimum)
+    tables = write_report(frame, target, optimum=optimum, optimum_budget_s=optimum_budget_s)
     if as_json:
         click.echo(json.dumps({name: json.loads(table.reset_index().to_json(orient="records"))
                                for name, table in tables.items()}))

@@ -1,4 +1,4 @@
-"""``airsar solve``: the certified optimum of a small scenario, or certified bounds."""
+"""``airsar solve``: the certified optimum of a scenario, or certified bounds on it."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from evaluation.cli.options import (
     responder_option,
     responders_count_option,
 )
+from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB
 
 
 @click.command("solve")
@@ -23,19 +24,24 @@ from evaluation.cli.options import (
 @responders_count_option()
 @click.option("--time-budget", "time_budget", default=None,
               type=click.FloatRange(min=0, min_open=True),
-              help="Seconds: half for the exact search, then certified bounds from searches "
-                   "deepened while the rest lasts.")
+              help="Seconds: the search stops then with certified bounds (any scenario); "
+                   "without it, only scenarios small enough are taken, and solved exactly.")
+@click.option("--memory", "memory_gib", default=DEFAULT_MEMORY_GIB, show_default=True,
+              type=click.FloatRange(min=0, min_open=True),
+              help="GiB the belief graph may hold; the search stops with its bounds there.")
 @click.option("--moves", default=2, show_default=True, type=click.IntRange(0, 6),
               help="How many of the optimal policy's first moves to print.")
 @json_option("Print value, lower, upper, success_prob, seconds, nodes as JSON.")
 def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: int,
-              time_budget: float | None, moves: int, as_json: bool) -> None:
-    """The optimal expected steps of SCENARIO (a preset or a map file), certified: exact
-    expectimax over the drone's exact belief, its responder model as the drone assumes it,
-    the sensor of range 0 and the scenario's step limit. Prints the value, the success
-    probability, the bounds (equal when solved), the work and the first optimal moves."""
+              time_budget: float | None, memory_gib: float, moves: int, as_json: bool) -> None:
+    """The optimal expected steps of SCENARIO (a preset or a map file), certified: a search
+    over the drone's exact beliefs (its responder model as the drone assumes it, the sensor
+    of range 0, the scenario's step limit) that keeps a lower bound (the target revealed at
+    the search's frontier) and an upper bound (the best policy found) and runs until they
+    meet or the budget is spent. Prints the value, the success probability, the bounds
+    (equal when solved), the work and the first optimal moves."""
     from airsar_marl import make_scenario
-    from planners.exact import BeliefSolver, SolverBudgetError, check_solvable
+    from planners.exact import CompiledSolver, SolverBudgetError, check_solvable
 
     try:
         sc = make_scenario(scenario, connectivity=int(connectivity))
@@ -44,7 +50,8 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
                 check_solvable(sc)
             except ValueError as exc:
                 raise ValueError(f"{exc}; give --time-budget for certified bounds") from None
-        solver = BeliefSolver(sc, [model_spec(responder)] * n_responders)
+        solver = CompiledSolver(sc, [model_spec(responder)] * n_responders,
+                                memory_gib=memory_gib)
         result = solver.solve(time_budget_s=time_budget)
     except (SolverBudgetError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
@@ -55,7 +62,8 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
     if as_json:
         click.echo(json.dumps(summary))
         return
-    state = "exact" if result.exact else f"bounds from a search {result.depth} moves deep"
+    state = "exact" if result.exact else \
+        f"certified bounds, the search {result.depth} moves deep at most"
     click.echo(f"{sc.name}: E[steps] {result.value:.6f} ({state}: [{result.lower:.6f}, "
                f"{result.upper:.6f}]), P(success) {result.success_prob:.4f}, "
                f"{result.nodes:,} belief nodes, {result.seconds:.1f} s")

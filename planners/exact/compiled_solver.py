@@ -26,15 +26,15 @@ from planners.beliefs.base import Belief, DroneObservation, FilterModel
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
 from planners.exact import graph_kernels as gk
-from planners.exact.solver import SolverBudgetError, SolveResult
+from planners.exact.solver import DEFAULT_NODE_BUDGET, SolverBudgetError, SolveResult
 from responders import ResponderModel
 
 #: a node whose bounds are this close is solved (the root's is the result's precision)
 DEFAULT_TOLERANCE = 1e-10
 #: the graph grows until its arrays hold this many GiB, then the search stops
 DEFAULT_MEMORY_GIB = 4.0
-#: a search stops at this many belief nodes (the ``optimal`` policy's guard)
-DEFAULT_NODE_BUDGET = 50_000_000
+#: seconds the bounds of one world get when a report grades configurations against them
+GRADING_BUDGET_S = 60.0
 #: a batch of trials between checks of the clock, in seconds
 BATCH_SECONDS = 0.25
 

@@ -33,8 +33,9 @@ from planners.beliefs.registry import make_belief
 from planners.exact.tour_value import seen_target_value, tour_value
 from responders import ResponderModel
 
-#: an exact solve stops here rather than exhaust the machine (the ``optimal`` policy refuses)
-DEFAULT_NODE_BUDGET = 5_000_000
+#: a solve stops at this many belief nodes rather than exhaust the machine (the ``optimal``
+#: policy then refuses)
+DEFAULT_NODE_BUDGET = 20_000_000
 #: scenarios larger than this (nodes x candidates x step limit) are not solved exactly
 MAX_SIZE = 50_000
 

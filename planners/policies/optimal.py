@@ -1,26 +1,22 @@
 """``optimal``: the drone that plays the exact solver's policy, for small scenarios.
 
 Each decision is the solver's best move from the drone's own belief (the exact filter, updated
-as the solver's beliefs are, so the memo is shared): what it has not solved yet it solves then.
-One solver serves every episode of the same kind in a process (evaluation builds a policy per
-episode), so later episodes reuse the memo.
+as the solver's beliefs are, so it is found in the solver's belief graph): what it has not
+solved yet it solves then. One solver serves every episode of the same kind in a process
+(evaluation builds a policy per episode), so later episodes reuse its graph.
 """
 
 from __future__ import annotations
 
 from planners.beliefs.base import DroneObservation
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact.solver import (
-    DEFAULT_NODE_BUDGET,
-    BeliefSolver,
-    SolverBudgetError,
-    check_solvable,
-)
+from planners.exact.compiled_solver import CompiledSolver
+from planners.exact.solver import DEFAULT_NODE_BUDGET, SolverBudgetError, check_solvable
 from responders import from_config
 
 #: the process's solvers, by scenario, assumed models, sensor, step limit and budget (each
 #: keeps its scenario, so the id in its key stays that scenario's)
-_SOLVERS: dict[tuple, BeliefSolver] = {}
+_SOLVERS: dict[tuple, CompiledSolver] = {}
 
 
 class OptimalPolicy(DronePolicy):
@@ -38,7 +34,7 @@ class OptimalPolicy(DronePolicy):
             raise ValueError(f"optimal node_budget={node_budget!r}: must be a positive "
                              "integer")
         self.node_budget = node_budget
-        self.solver: BeliefSolver | None = None
+        self.solver: CompiledSolver | None = None
 
     def _start(self, setup: EpisodeSetup) -> None:
         sc = setup.scenario
@@ -51,9 +47,9 @@ class OptimalPolicy(DronePolicy):
                self.node_budget)
         solver = _SOLVERS.get(key)
         if solver is None or solver.scenario is not sc:
-            solver = BeliefSolver(sc, models, sensor_range=setup.sensor_range,
-                                  detection_prob=setup.detection_prob, limit=setup.limit,
-                                  node_budget=self.node_budget)
+            solver = CompiledSolver(sc, models, sensor_range=setup.sensor_range,
+                                    detection_prob=setup.detection_prob, limit=setup.limit,
+                                    node_budget=self.node_budget)
             _SOLVERS[key] = solver
         self.solver = solver
 

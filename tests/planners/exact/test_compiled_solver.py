@@ -183,3 +183,46 @@ def test_the_best_action_is_an_optimal_move_from_any_belief():
             else:
                 value += p * reference.exact(after, t + 1).upper
         assert value == pytest.approx(best, abs=1e-9)
+
+
+def test_solve_gives_certified_bounds_for_a_scenario_too_large_to_solve():
+    import json
+
+    from click.testing import CliRunner
+
+    from airsar_marl import make_scenario
+    from evaluation.cli import main
+
+    out = CliRunner().invoke(main, ["solve", "building", "--time-budget", "2", "--json"])
+    summary = json.loads(out.stdout)
+    assert not summary["exact"] and summary["lower"] < summary["value"] < summary["upper"]
+    sc = make_scenario("building")
+    root = CompiledSolver(sc, ["goal_seeker"]).root
+    drone = sc.tables.index[sc.drone_start]
+    told = float(np.sum(root.target_weights() * np.minimum(sc.tables.target_dist[:, drone],
+                                                           sc.max_steps)))
+    tour = tour_value(sc.tables, drone, root.target_weights(), 0, sc.max_steps, 0.0)
+    assert told <= summary["lower"] and summary["upper"] <= tour.expected_cost + 1e-9
+
+
+def test_reports_grade_configurations_against_bounds_where_the_optimum_is_not_solved(
+        tmp_path):
+    from evaluation.experiment import Experiment
+    from evaluation.reports import optimum_gap
+    from evaluation.runner import run_experiment
+    from evaluation.store import ResultsStore
+
+    exp = Experiment.from_dict({"name": "bounds", "seed": 0, "trials": 6,
+                                "scenarios": ["building"], "responders": ["goal_seeker"],
+                                "policies": ["sweep"]}, base_dir=str(tmp_path))
+    with ResultsStore(tmp_path / "s.sqlite") as store:
+        run_experiment(exp, store, backend="serial")
+        frame = store.frame()
+    gaps = optimum_gap(frame, time_budget_s=1.0)
+    row = gaps.iloc[0]
+    mean = frame["steps"].mean()
+    assert not row["exact"] and np.isnan(row["optimum"])
+    assert row["optimum_lower"] < row["optimum_upper"]
+    assert row["gap"] == pytest.approx(mean - row["optimum_lower"])
+    assert row["gap_to_upper"] == pytest.approx(mean - row["optimum_upper"])
+    assert row["gap_lo"] < row["gap"] < row["gap_hi"]

@@ -108,7 +108,7 @@ def test_the_optimal_policy_plays_its_value():
     episodes = 400
     policy = make_policy("optimal")
     played = run_episodes(scenario, policy, ["goal_seeker"], episodes, seed=1)
-    assert policy.solver.exact(policy.solver.root, 0).upper == pytest.approx(result.value)
+    assert policy.solver.solve().value == pytest.approx(result.value)
     steps = np.array([r.steps for r in played], dtype=float)
     tolerance = 4 * steps.std(ddof=1) / np.sqrt(episodes)  # 4 standard errors
     assert abs(steps.mean() - result.value) < tolerance
