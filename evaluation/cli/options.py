@@ -175,7 +175,8 @@ def backend_options(default: str | None) -> Callable[[F], F]:
 # -- the drone policy -------------------------------------------------------------------------
 #: the options that configure POMCP, by parameter name
 POMCP_OPTIONS = ("sims", "depth", "objective", "leaf", "ucb_c", "strategy", "entropy",
-                 "rollout", "rollout_action", "belief", "n_states", "time_budget_ms")
+                 "rollout", "rollout_action", "belief", "n_states", "node_belief_tolerance",
+                 "time_budget_ms")
 #: the options that configure the lookahead
 LOOKAHEAD_OPTIONS = ("lookahead_depth",)
 #: the options that configure the learned drone
@@ -231,6 +232,10 @@ POLICY_OPTIONS: list[Callable[[F], F]] = [
     click.option("--belief", **_choice(BELIEFS, POMCP_DEFAULTS.belief, "POMCP's belief.")),
     click.option("--n-states", default=_N_STATES, show_default=True,
                  type=click.IntRange(min=1), help="N_s of the aF belief."),
+    click.option("--node-belief-tolerance", default=POMCP_DEFAULTS.node_belief_tolerance,
+                 show_default=True, type=click.FloatRange(0.0, 1.0, max_open=True),
+                 help="Tree nodes' beliefs drop predicted states under this fraction of "
+                      "their target's mass (0: exact; the drone's own belief stays exact)."),
     click.option("--time-budget-ms", default=None, type=click.FloatRange(min=0, min_open=True),
                  help="Plan for this long per step instead of --sims simulations."),
 ]
@@ -297,7 +302,8 @@ def policy_entry(options: dict[str, Any]) -> dict[str, Any]:
                       rollout_action=options["rollout_action"], belief=options["belief"],
                       max_depth=depth)
         for key, option in (("objective", "objective"), ("leaf", "leaf"),
-                            ("ucb_c", "ucb_c"), ("time_budget_ms", "time_budget_ms")):
+                            ("ucb_c", "ucb_c"), ("time_budget_ms", "time_budget_ms"),
+                            ("node_belief_tolerance", "node_belief_tolerance")):
             if options[option] != getattr(POMCP_DEFAULTS, key):
                 policy[key] = options[option]
         if options["belief"] == "aF":

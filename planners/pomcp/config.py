@@ -49,6 +49,10 @@ class POMCPConfig:
         rollout_action: ``bRA`` (best move) or ``sRA`` (stochastic, by 1/distance).
         belief: ``cF``, ``aF`` or ``particles``.
         belief_params: the belief's own parameters, e.g. ``{"n_states": 20}``.
+        node_belief_tolerance: tree nodes' beliefs (not the drone's own, which stays exact)
+            drop the predicted states that hold less than this fraction of their target's
+            mass, the rest renormalised: most predicted states are that improbable, and the
+            node beliefs shrink by half (0: exact; 1e-4).
         time_budget_ms: if set, simulate for this long per step instead of a count.
         root_samples: states drawn from the belief per step (cycled through by simulations).
         assumed_models: the drone's responder models (names or config dicts, one per
@@ -78,6 +82,7 @@ class POMCPConfig:
     rollout_action: str = "bRA"
     belief: str = "cF"
     belief_params: dict[str, Any] = field(default_factory=dict)
+    node_belief_tolerance: float = 1e-4
     time_budget_ms: float | None = None
     root_samples: int = 1024
     assumed_models: tuple[str | dict, ...] | None = None
@@ -133,6 +138,10 @@ class POMCPConfig:
         if self.tree_beliefs and self.belief == "particles":
             fail("belief", self.belief, f"{self.exploration}/{self.rollout} read the belief at "
                  "tree nodes, which needs a filter: cF or aF")
+        tolerance = self.node_belief_tolerance
+        if isinstance(tolerance, bool) or not isinstance(tolerance, int | float) or \
+                not 0.0 <= tolerance < 1.0:
+            fail("node_belief_tolerance", tolerance, "must be a number in [0, 1)")
         if self.time_budget_ms is not None and not self.time_budget_ms > 0:
             fail("time_budget_ms", self.time_budget_ms, "must be positive")
         if self.root_samples < 1:

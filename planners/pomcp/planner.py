@@ -323,9 +323,9 @@ class POMCPPlanner(DronePolicy):
                 ROLLOUT_ACTIONS[cfg.rollout_action], bonus, *rewards, cfg.leaf == "tour",
                 EXPLORATION[cfg.exploration],
                 0 if cfg.entropy == "gH" else 1, cfg.entropy_weight, cfg.n_states,
-                *tree.belief_arrays(), tree.pool_used, self._reserve, self._scratch,
-                self._in_range, self._touched, self._work, *self._rollout_beliefs,
-                rng_state=self._rng_state, **self._tables)
+                float(cfg.node_belief_tolerance), *tree.belief_arrays(), tree.pool_used,
+                self._reserve, self._scratch, self._in_range, self._touched, self._work,
+                *self._rollout_beliefs, rng_state=self._rng_state, **self._tables)
             done = int(tree.counters[2])
             if status == 1:  # the tree is full: start afresh rather than stop planning
                 steps = int(tree.counters[3])

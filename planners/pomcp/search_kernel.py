@@ -208,7 +208,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            max_depth, discount, ucb_c, rollout_policy, rollout_act, observe_bonus,
            step_reward, find_reward, fail_reward, leaf_tour, bonus_mode, entropy_kind,
            entropy_weight,
-           n_states,
+           n_states, drop_below,
            node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full, node_step,
            pred_w, pred_start, pred_koff, pool_used, pool_reserve, scratch, in_range, touched,
            work,
@@ -392,7 +392,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                             drone, seen, target_seen, target_index, prob2, next_node2,
                             next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes,
                             p_detect,
-                            n_states, want_bh, scratch, in_range, touched, work,
+                            n_states, 0.0, want_bh, scratch, in_range, touched, work,
                             roll_w[there], roll_koff[there], roll_start[there], roll_codes,
                             roll_probs, roll_used)
                     else:
@@ -400,7 +400,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                             roll_w[here], roll_koff[here], roll_start[here], roll_codes,
                             roll_probs, drone, seen, target_seen, target_index, prob2,
                             next_node2, next_mode2, mode_stride, n_nodes, n_modes, ball_start,
-                            ball_nodes, p_detect, n_states, want_bh, scratch, in_range,
+                            ball_nodes, p_detect, n_states, 0.0, want_bh, scratch, in_range,
                             touched, work, roll_w[there], roll_koff[there], roll_start[there],
                             roll_codes, roll_probs, roll_used)
                     here = there
@@ -448,7 +448,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                         expand_belief(node_step[h, 0], h, node_step[h, 1], node_step[h, 3:],
                                       node_step[h, 2], target_index, prob2, next_node2,
                                       next_mode2, mode_stride, n_nodes, n_modes, ball_start,
-                                      ball_nodes, p_detect, n_states, want_bh, scratch,
+                                      ball_nodes, p_detect, n_states, drop_below, want_bh,
+                                      scratch,
                                       in_range, touched, work, node_w, node_h, node_start,
                                       node_koff, node_full, pred_w, pred_start, pred_koff,
                                       pool_codes, pool_probs, pool_used)
@@ -467,7 +468,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 elif use_beliefs:
                     expand_belief(h, child, drone, seen, target_seen, target_index, prob2,
                                   next_node2, next_mode2, mode_stride, n_nodes, n_modes,
-                                  ball_start, ball_nodes, p_detect, n_states, want_bh, scratch,
+                                  ball_start, ball_nodes, p_detect, n_states, drop_below,
+                                  want_bh, scratch,
                                   in_range, touched, work, node_w, node_h, node_start,
                                   node_koff, node_full, pred_w, pred_start, pred_koff,
                                   pool_codes, pool_probs, pool_used)

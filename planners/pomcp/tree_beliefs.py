@@ -38,20 +38,21 @@ def _div(c, n, inv_n):
 @njit(cache=True)
 def expand_belief(parent, child, drone, seen, target_seen, target_index, prob2, next_node2,
                   next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
-                  n_states, want_bh, scratch, in_range, touched, work, node_w, node_h,
-                  node_start, node_koff, node_full, pred_w, pred_start, pred_koff, pool_codes,
-                  pool_probs, pool_used):
+                  n_states, drop_below, want_bh, scratch, in_range, touched, work, node_w,
+                  node_h, node_start, node_koff, node_full, pred_w, pred_start, pred_koff,
+                  pool_codes, pool_probs, pool_used):
     """A new tree node's belief: its parent's, predicted one step, weighted by the step's
     observation, normalised (and truncated), appended to the pool with its entropies. The
     parent's prediction is the same for every action and observation, so it is computed
-    once, at the parent's first such child, and kept in the pool (``node_full`` bit 2).
-    aF's truncation keeps its most probable states, which rounding may reorder where two tie:
-    there the update is the filter's own, in one pass, so the tree keeps what the drone would."""
+    once, at the parent's first such child, and kept in the pool (``node_full`` bit 2); it
+    drops the states under ``drop_below`` of their target's mass (0: none). aF's truncation
+    keeps its most probable states, which rounding may reorder where two tie: there the
+    update is the filter's own, in one pass, so the tree keeps what the drone would."""
     if n_states > 0:
         gh, bh = update_into(
             node_w[parent], node_koff[parent], node_start[parent], pool_codes, pool_probs,
             drone, seen, target_seen, target_index, prob2, next_node2, next_mode2,
-            mode_stride, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states,
+            mode_stride, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states, 0.0,
             want_bh, scratch, in_range, touched, work, node_w[child], node_koff[child],
             node_start[child], pool_codes, pool_probs, pool_used)
         node_h[child, 0] = gh
@@ -60,8 +61,9 @@ def expand_belief(parent, child, drone, seen, target_seen, target_index, prob2, 
     if not node_full[parent] & 2:
         predict_into(node_w[parent], node_koff[parent], node_start[parent], pool_codes,
                      pool_probs, target_index, prob2, next_node2, next_mode2, mode_stride,
-                     n_nodes, n_modes, scratch, in_range, touched, work, pred_w[parent],
-                     pred_koff[parent], pred_start[parent], pool_codes, pool_probs, pool_used)
+                     n_nodes, n_modes, drop_below, scratch, in_range, touched, work,
+                     pred_w[parent], pred_koff[parent], pred_start[parent], pool_codes,
+                     pool_probs, pool_used)
         node_full[parent] |= 2
     gh, bh = observe_into(
         pred_w[parent], pred_koff[parent], pred_start[parent], pool_codes, pool_probs, drone,
@@ -129,17 +131,18 @@ def _observe_target(out_w, target_seen, target_index, in_range, p_detect):
 
 @njit(cache=True)
 def predict_into(w, koff, start, codes, probs, target_index, prob2, next_node2, next_mode2,
-                 mode_stride, n_nodes, n_modes, scratch, in_range, touched, work, out_w,
-                 out_koff, out_start, out_codes, out_probs, out_used):
+                 mode_stride, n_nodes, n_modes, drop_below, scratch, in_range, touched, work,
+                 out_w, out_koff, out_start, out_codes, out_probs, out_used):
     """A belief's prediction one step on, before any observation, appended to the pool at
-    ``out_used[0]`` (layout as ``update_into``'s): the update of a sensor that sees nothing."""
+    ``out_used[0]`` (layout as ``update_into``'s): the update of a sensor that sees nothing,
+    without the states under ``drop_below`` of their target's mass."""
     blind_start = np.zeros(2, dtype=np.int64)
     blind_nodes = np.empty(0, dtype=np.int64)
     unseen = np.full(koff.shape[0], -1, dtype=np.int64)
     update_into(w, koff, start, codes, probs, 0, unseen, -1, target_index, prob2, next_node2,
                 next_mode2, mode_stride, n_nodes, n_modes, blind_start, blind_nodes, 1.0, 0,
-                False, scratch, in_range, touched, work, out_w, out_koff, out_start,
-                out_codes, out_probs, out_used)
+                drop_below, False, scratch, in_range, touched, work, out_w, out_koff,
+                out_start, out_codes, out_probs, out_used)
 
 
 @njit(cache=True)
@@ -176,15 +179,17 @@ def observe_into(w, koff, start, codes, probs, drone, seen, target_seen, target_
 @njit(cache=True)
 def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_index, prob2,
                 next_node2, next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes,
-                p_detect, n_states, want_bh, scratch, in_range, touched, work, out_w, out_koff,
-                out_start, out_codes, out_probs, out_used):
+                p_detect, n_states, drop_below, want_bh, scratch, in_range, touched, work,
+                out_w, out_koff, out_start, out_codes, out_probs, out_used):
     """One filter update, allocation-free: the belief ``w`` with, for responder ``r``, target
     ``k``'s states at ``codes/probs[start[r] + koff[r, k] : start[r] + koff[r, k + 1]]``, is
     predicted, weighted by the observation, normalised and (``n_states`` > 0) truncated; the
     result is appended to ``out_codes/out_probs`` at ``out_used[0]``, its layout written to
     ``out_w``, ``out_koff`` and ``out_start``. As in the drone's own filter, an observation the
     belief calls impossible falls back to prediction alone, and the entropies (gH, and bH when
-    ``want_bh``, else 0) are taken before truncation. ``scratch[r]`` is a zeroed buffer of
+    ``want_bh``, else 0) are taken before truncation. States under ``drop_below`` of their
+    target's mass are dropped and the rest renormalised (0: none; the target's likelihood is
+    the whole mass's). ``scratch[r]`` is a zeroed buffer of
     one responder's codes (left zeroed); ``touched`` and ``work`` hold as many codes. The
     responders' transition tables are flattened to rows ``r * rows + (b * mode_stride + m) * N
     + i`` (``rows`` per responder) of successor slots.
@@ -270,11 +275,18 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                 z = 0.0
                 for e in range(count):
                     z += scratch[r, touched[e]]
+                floor = drop_below * z
+                kept = z
+                if floor > 0.0:
+                    kept = 0.0
+                    for e in range(count):
+                        if scratch[r, touched[e]] >= floor:
+                            kept += scratch[r, touched[e]]
                 for e in range(count):
                     c = touched[e]
-                    if z > 0.0:
+                    if z > 0.0 and scratch[r, c] >= floor:
                         out_codes[at] = c
-                        out_probs[at] = scratch[r, c] / z
+                        out_probs[at] = scratch[r, c] / kept
                         at += 1
                     scratch[r, c] = 0.0
                 out_w[k] *= z

@@ -277,7 +277,8 @@ def test_tree_node_beliefs_equal_the_filters(belief):
     sc = make_scenario("small")
     tb = sc.tables
     planner = POMCPPlanner(simulations=400, exploration="thES", entropy="bH", belief=belief,
-                           belief_params={"n_states": 6} if belief == "aF" else {})
+                           belief_params={"n_states": 6} if belief == "aF" else {},
+                           node_belief_tolerance=0.0)
     planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=2))
     root = tb.index[(2, 2)]
     action = planner.act(np.array([root, -1, -1]))
@@ -287,6 +288,67 @@ def test_tree_node_beliefs_equal_the_filters(belief):
     planner.act(np.array([here, -1, -1]))
     assert planner.info["reused_visits"] > 0
     assert _check_children(planner, tb, here) >= 3
+
+
+@pytest.mark.parametrize("scenario", ["small", "large"])
+def test_node_beliefs_drop_the_improbable_predicted_states(scenario):
+    """With a tolerance, a tree node's belief is its parent's exact prediction without the
+    states under the tolerance of their target's mass (renormalised), then weighted by the
+    observation: computed here from the filter's own prediction kernel."""
+    from planners.beliefs import kernels
+
+    tolerance = 0.02
+    sc = make_scenario(scenario)
+    tb = sc.tables
+    planner = POMCPPlanner(simulations=300, exploration="thES", node_belief_tolerance=tolerance)
+    planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=2))
+    root = tb.index[sc.drone_start]
+    planner.act(np.array([root, -1, -1]))
+    belief, tree = planner.belief, planner.tree
+    fm, factor = belief.fm, belief.factors[0]
+    c = fm.compiled[0]
+    off, codes, probs, _ = kernels.predict_observe(
+        factor.offsets, factor.codes, factor.probs, belief.w > 0, c.prob, c.next_node,
+        c.next_mode, fm.n_nodes, c.n_modes, -1, 1.0, np.zeros(fm.n_nodes, dtype=bool),
+        fm.scratch[0])
+    kept = np.zeros(len(codes), dtype=bool)
+    for k in range(len(sc.targets)):
+        segment = slice(off[k], off[k + 1])
+        kept[segment] = probs[segment] >= tolerance
+    dropped = 0
+    checked = 0
+    for action in range(tb.n_actions):
+        drone = tb.step(root, action)
+        for seen in (-1, drone):
+            child = tree.child(action, int(sk.observation_code(np.array([seen]), -1)))
+            if child < 0:
+                continue
+            weights = np.zeros(len(sc.targets))
+            states = []
+            for k in range(len(sc.targets)):
+                segment = np.arange(off[k], off[k + 1])
+                segment = segment[kept[segment]]
+                p = probs[segment] / probs[segment].sum() if len(segment) else probs[segment]
+                at = codes[segment] % fm.n_nodes == drone
+                like = np.where(at, 1.0, 0.0) if seen >= 0 else np.where(at, 0.0, 1.0)
+                mass = p * like
+                target_here = tb.target_index[k] == drone
+                weights[k] = belief.w[k] * mass.sum() * (0.0 if target_here else 1.0)
+                if mass.sum() > 0:
+                    states.append((codes[segment][mass > 0], mass[mass > 0] / mass.sum()))
+                dropped += int(np.count_nonzero(~kept[off[k]:off[k + 1]]))
+            np.testing.assert_allclose(tree.node_w[child], weights / weights.sum(), atol=1e-12)
+            start, koff = int(tree.node_start[child, 0]), tree.node_koff[child, 0]
+            got = [(tree.pool_codes[start + koff[k]:start + koff[k + 1]],
+                    tree.pool_probs[start + koff[k]:start + koff[k + 1]])
+                   for k in range(len(sc.targets)) if koff[k + 1] > koff[k]]
+            assert len(got) == len(states)
+            for (got_codes, got_probs), (want_codes, want_probs) in zip(got, states,
+                                                                        strict=True):
+                assert np.array_equal(got_codes, want_codes)
+                np.testing.assert_allclose(got_probs, want_probs, atol=1e-12)
+            checked += 1
+    assert checked >= 3 and dropped > 0
 
 
 def test_reset_from_a_scenario_and_planner_assumed_models():
@@ -308,12 +370,13 @@ def test_lazy_node_weights_equal_the_full_update(scenario):
     """With cF, a range-0 sensor and a configuration that reads only target weights at new
     nodes (dpRS here), a new node gets its weights alone and its whole belief once it has a
     child: the weights are the full update's up to rounding, and every node with a child has
-    its whole belief."""
+    its whole belief (exact node beliefs: no state dropped)."""
     from planners.pomcp import tree_beliefs as tbf
 
     sc = make_scenario(scenario)
     tb = sc.tables
-    planner = POMCPPlanner(simulations=300, max_depth=20, rollout="dpRS")
+    planner = POMCPPlanner(simulations=300, max_depth=20, rollout="dpRS",
+                           node_belief_tolerance=0.0)
     planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=4))
     here = tb.index[sc.drone_start]
     for _ in range(3):  # grow and reuse the tree a few times
@@ -340,7 +403,7 @@ def test_lazy_node_weights_equal_the_full_update(scenario):
                         tables["target_index"], tables["prob2"], tables["next_node2"],
                         tables["next_mode2"], tables["mode_stride"], tables["n_nodes"],
                         tables["n_modes"], tables["ball_start"], tables["ball_nodes"], 1.0, 0,
-                        False, planner._scratch.copy(), planner._in_range.copy(),
+                        0.0, False, planner._scratch.copy(), planner._in_range.copy(),
                         planner._touched.copy(), planner._work.copy(), out_w, out_koff[0:1],
                         out_start, out_codes, out_probs, used)
         np.testing.assert_allclose(tree.node_w[h], out_w, rtol=1e-12, atol=1e-15)

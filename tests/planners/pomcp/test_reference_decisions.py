@@ -11,8 +11,9 @@ re-record it. The two cases marked ``recorded_with`` were re-recorded where roun
 between equally probable candidates, so the episode itself changes: when new tree nodes of cF
 beliefs with a range-0 sensor began to get their target weights alone (from the complement of
 the drone's cell's mass), and (``large``) when children began to share their parent's
-prediction. ``test_pomcp.py``'s ``test_lazy_node_weights_equal_the_full_update`` checks both
-against the one-pass update.
+prediction. ``test_planner.py``'s ``test_lazy_node_weights_equal_the_full_update`` checks both
+against the one-pass update. The reference kernel kept every state of a node's belief, so
+the planner here does too (``node_belief_tolerance=0``).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ CASES = json.loads((Path(__file__).parent / "data" / "pomcp_reference.json").rea
     + ("-sensor" if c["sensor"] else "") for c in CASES])
 def test_decisions_equal_the_reference_kernel(case):
     scenario = make_scenario(case["scenario"], **case["options"])
-    planner = POMCPPlanner(**case["config"])
+    planner = POMCPPlanner(**{"node_belief_tolerance": 0.0, **case["config"]})
     decisions = []
 
     def record(env, policy):
