@@ -1,4 +1,6 @@
-"""The certified optimum of a small scenario: exact expectimax over the drone's beliefs.
+"""The reference solver: exact expectimax over the drone's beliefs, in plain Python, for small
+scenarios. :class:`planners.exact.compiled_solver.CompiledSolver` is the one the command line,
+the reports and the ``optimal`` drone use; this one is what it is tested against.
 
 The objective is the one ``airsar run`` reports: the expected number of steps until the drone
 stands on the target, counting the step limit when it does not get there in time. Beliefs are
