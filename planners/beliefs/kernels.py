@@ -14,6 +14,28 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
+def decode_state(c, n_nodes, n_modes):
+    """A responder state code's believed target, mode and node."""
+    bm = c // n_nodes
+    return bm // n_modes, bm % n_modes, c - bm * n_nodes
+
+
+@njit(cache=True)
+def sort_in_place(keys, lo, hi):
+    """Sort ``keys[lo:hi]`` where it is (by insertion for the short runs of one segment)."""
+    if hi - lo > 32:
+        keys[lo:hi].sort()
+        return
+    for i in range(lo + 1, hi):
+        key = keys[i]
+        j = i - 1
+        while j >= lo and keys[j] > key:
+            keys[j + 1] = keys[j]
+            j -= 1
+        keys[j + 1] = key
+
+
+@njit(cache=True, inline="always")
 def sample_slot(cum, prob, u):
     """The successor slot chosen by uniform ``u`` from one state's cumulative row (slots with
     probability 0, padding included, are never chosen)."""
@@ -51,12 +73,8 @@ def predict_observe(offsets, codes, probs, active, prob_t, next_node_t, next_mod
             continue
         count = 0
         for e in range(offsets[k], offsets[k + 1]):
-            c = codes[e]
             p = probs[e]
-            i = c % n_nodes
-            bm = c // n_nodes
-            m = bm % n_modes
-            b = bm // n_modes
+            b, m, i = decode_state(codes[e], n_nodes, n_modes)
             for s in range(n_slots):
                 q = prob_t[b, m, i, s]
                 if q == 0.0:
@@ -78,7 +96,8 @@ def predict_observe(offsets, codes, probs, active, prob_t, next_node_t, next_mod
                     touched[count] = nc
                     count += 1
                 scratch[nc] += mass
-        keys = np.sort(touched[:count])
+        sort_in_place(touched, 0, count)
+        keys = touched
         total = 0.0
         for e in range(count):
             total += scratch[keys[e]]

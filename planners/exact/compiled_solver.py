@@ -26,7 +26,12 @@ from planners.beliefs.base import Belief, DroneObservation, FilterModel
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
 from planners.exact import graph_kernels as gk
-from planners.exact.solver import DEFAULT_NODE_BUDGET, SolverBudgetError, SolveResult
+from planners.exact.solver import (
+    DEFAULT_NODE_BUDGET,
+    SolverBudgetError,
+    SolveResult,
+    policy_tree,
+)
 from responders import ResponderModel
 
 #: a node whose bounds are this close is solved (the root's is the result's precision)
@@ -286,14 +291,7 @@ class CompiledSolver:
 
     def policy_tree(self, belief: Belief | None = None, t: int = 0, moves: int = 2
                     ) -> list[tuple[int, list[tuple[DroneObservation, float, list]]]]:
-        """The optimal policy's first ``moves`` moves: the move, then per observation (with
-        its probability) the subtree below it."""
-        belief = self.root if belief is None else belief
-        if moves == 0 or t >= self.limit:
-            return []
-        action = self.best_action(belief, t)
-        branches = []
-        for obs, p, after in belief.outcomes(action):
-            below = [] if obs.target >= 0 else self.policy_tree(after, t + 1, moves - 1)
-            branches.append((obs, p, below))
-        return [(action, branches)]
+        """The optimal policy's first ``moves`` moves (see
+        :func:`planners.exact.solver.policy_tree`)."""
+        return policy_tree(self.best_action, self.root if belief is None else belief, t,
+                           moves, self.limit)

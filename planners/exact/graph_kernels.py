@@ -38,6 +38,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from planners.beliefs.kernels import decode_state, sort_in_place
 from planners.exact.tour_value import tour_charge
 
 #: probabilities that differ by no more than this are one (sums in another order)
@@ -199,21 +200,6 @@ def add_node(problem, graph, t, drone, w, off, codes, probs):
 
 
 @njit(cache=True)
-def _sort_in_place(keys, lo, hi):
-    """Sort ``keys[lo:hi]`` where it is (insertion sort for the short runs of a segment)."""
-    if hi - lo > 32:
-        keys[lo:hi].sort()
-        return
-    for i in range(lo + 1, hi):
-        key = keys[i]
-        j = i - 1
-        while j >= lo and keys[j] > key:
-            keys[j + 1] = keys[j]
-            j -= 1
-        keys[j + 1] = key
-
-
-@njit(cache=True)
 def predict_views(offsets, codes, probs, weights, prob_t, next_node_t, next_mode_t, n_nodes,
                   n_modes, view_nodes, p_detect, in_range, scratch):
     """One responder's factor predicted one step by its model, once, then weighted by each
@@ -221,7 +207,8 @@ def predict_views(offsets, codes, probs, weights, prob_t, next_node_t, next_mode
     targets without weight are skipped. ``scratch`` is a zeroed buffer of size B*M*N,
     returned zeroed. Returns the states of view ``v`` and target ``k`` as
     ``codes[off[v, k]:off[v, k + 1]]`` (normalised), and each view's likelihood per target
-    ``z[v, k]`` (0: impossible)."""
+    ``z[v, k]`` (0: impossible). (The filter's ``predict_observe`` does prediction and one
+    observation in one pass; a move's every view from one prediction is cheaper here.)"""
     n_targets = offsets.shape[0] - 1
     n_slots = prob_t.shape[3]
     n_views = 1 + view_nodes.shape[0]
@@ -235,12 +222,8 @@ def predict_views(offsets, codes, probs, weights, prob_t, next_node_t, next_mode
             continue
         first = count
         for e in range(offsets[k], offsets[k + 1]):
-            c = codes[e]
             p = probs[e]
-            i = c % n_nodes
-            bm = c // n_nodes
-            m = bm % n_modes
-            b = bm // n_modes
+            b, m, i = decode_state(codes[e], n_nodes, n_modes)
             for s in range(n_slots):
                 q = prob_t[b, m, i, s]
                 if q == 0.0:
@@ -250,7 +233,7 @@ def predict_views(offsets, codes, probs, weights, prob_t, next_node_t, next_mode
                     touched[count] = nc
                     count += 1
                 scratch[nc] += p * q
-        _sort_in_place(touched, first, count)
+        sort_in_place(touched, first, count)
         for e in range(first, count):
             pred_mass[e] = scratch[touched[e]]
             scratch[touched[e]] = 0.0

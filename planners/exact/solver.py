@@ -23,7 +23,7 @@ frontier, so it returns a lower and an upper bound on the optimum, deepened whil
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -323,15 +323,22 @@ class BeliefSolver:
 
     def policy_tree(self, belief: Belief | None = None, t: int = 0, moves: int = 2
                     ) -> list[tuple[int, list[tuple[DroneObservation, float, list]]]]:
-        """The optimal policy's first ``moves`` moves: the move, then per observation (with
-        its probability) the subtree below it."""
-        belief = self.root if belief is None else belief
-        if moves == 0 or t >= self.limit:
-            return []
-        action = self.best_action(belief, t)
-        branches = []
-        for obs, p, after in belief.outcomes(action):
-            below = [] if self._found(obs, t) is not None else \
-                self.policy_tree(after, t + 1, moves - 1)
-            branches.append((obs, p, below))
-        return [(action, branches)]
+        """The optimal policy's first ``moves`` moves (see :func:`policy_tree`)."""
+        return policy_tree(self.best_action, self.root if belief is None else belief, t,
+                           moves, self.limit)
+
+
+def policy_tree(best_action: Callable[[Belief, int], int], belief: Belief, t: int, moves: int,
+                limit: int) -> list[tuple[int, list[tuple[DroneObservation, float, list]]]]:
+    """A policy's first ``moves`` moves from ``belief`` after ``t`` steps, as ``best_action``
+    chooses them: the move, then per observation (with its probability) the subtree below it
+    (none where the target is seen)."""
+    if moves == 0 or t >= limit:
+        return []
+    action = best_action(belief, t)
+    branches = []
+    for obs, p, after in belief.outcomes(action):
+        below = [] if obs.target >= 0 else \
+            policy_tree(best_action, after, t + 1, moves - 1, limit)
+        branches.append((obs, p, below))
+    return [(action, branches)]

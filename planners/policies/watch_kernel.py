@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from planners.beliefs.kernels import decode_state
 from planners.exact.tour_value import tour_charge
 
 
@@ -49,15 +50,11 @@ def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mod
             total += probs[e]
         count = 0
         for e in range(offsets[k], offsets[k + 1]):
-            c = codes[e]
             p = probs[e]
-            i = c % n_nodes
+            b, m, i = decode_state(codes[e], n_nodes, n_modes)
             if p < floor * total or reach[i] < 0 or reach[i] > budget:
                 frozen[k] += p
                 continue
-            bm = c // n_nodes
-            m = bm % n_modes
-            b = bm // n_modes
             for s in range(n_slots):
                 q = prob_t[b, m, i, s]
                 if q == 0.0:

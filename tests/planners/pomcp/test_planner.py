@@ -253,22 +253,28 @@ def test_entropy_bonus_once_the_tree_is_grown(exploration, per_visit, first_visi
     assert planner.info["root_values"][2] == pytest.approx(expected, abs=1e-12)
 
 
-def _check_children(planner, tb, root):
-    tree = planner.tree
-    checked = 0
+def _root_children(planner, tb, root):
+    """Each child of the tree's root: the move, where it takes the drone, what was seen of
+    the one responder there (-1: nothing) and the child's node."""
     for action in range(tb.n_actions):
         drone = tb.step(root, action)
         for seen in (-1, drone):
-            child = tree.child(action, int(sk.observation_code(np.array([seen]), -1)))
-            if child < 0:
-                continue
-            reference = planner.belief.copy().update(action, np.array([drone, seen, -1]))
-            if reference.rebuilds > planner.belief.rebuilds:
-                continue  # the real filter rebuilt (aF); the tree falls back to prediction
-            assert np.allclose(tree.node_w[child], reference.target_weights())
-            assert tree.node_h[child, 1] == pytest.approx(reference.entropy("bH"))
-            assert tree.node_h[child, 0] == pytest.approx(reference.entropy("gH"))
-            checked += 1
+            child = planner.tree.child(action, int(sk.observation_code(np.array([seen]), -1)))
+            if child >= 0:
+                yield action, drone, seen, child
+
+
+def _check_children(planner, tb, root):
+    tree = planner.tree
+    checked = 0
+    for action, drone, seen, child in _root_children(planner, tb, root):
+        reference = planner.belief.copy().update(action, np.array([drone, seen, -1]))
+        if reference.rebuilds > planner.belief.rebuilds:
+            continue  # the real filter rebuilt (aF); the tree falls back to prediction
+        assert np.allclose(tree.node_w[child], reference.target_weights())
+        assert tree.node_h[child, 1] == pytest.approx(reference.entropy("bH"))
+        assert tree.node_h[child, 0] == pytest.approx(reference.entropy("gH"))
+        checked += 1
     return checked
 
 
@@ -317,37 +323,32 @@ def test_node_beliefs_drop_the_improbable_predicted_states(scenario):
         kept[segment] = probs[segment] >= tolerance
     dropped = 0
     checked = 0
-    for action in range(tb.n_actions):
-        drone = tb.step(root, action)
-        for seen in (-1, drone):
-            child = tree.child(action, int(sk.observation_code(np.array([seen]), -1)))
-            if child < 0:
-                continue
-            weights = np.zeros(len(sc.targets))
-            states = []
-            for k in range(len(sc.targets)):
-                segment = np.arange(off[k], off[k + 1])
-                segment = segment[kept[segment]]
-                p = probs[segment] / probs[segment].sum() if len(segment) else probs[segment]
-                at = codes[segment] % fm.n_nodes == drone
-                like = np.where(at, 1.0, 0.0) if seen >= 0 else np.where(at, 0.0, 1.0)
-                mass = p * like
-                target_here = tb.target_index[k] == drone
-                weights[k] = belief.w[k] * mass.sum() * (0.0 if target_here else 1.0)
-                if mass.sum() > 0:
-                    states.append((codes[segment][mass > 0], mass[mass > 0] / mass.sum()))
-                dropped += int(np.count_nonzero(~kept[off[k]:off[k + 1]]))
-            np.testing.assert_allclose(tree.node_w[child], weights / weights.sum(), atol=1e-12)
-            start, koff = int(tree.node_start[child, 0]), tree.node_koff[child, 0]
-            got = [(tree.pool_codes[start + koff[k]:start + koff[k + 1]],
-                    tree.pool_probs[start + koff[k]:start + koff[k + 1]])
-                   for k in range(len(sc.targets)) if koff[k + 1] > koff[k]]
-            assert len(got) == len(states)
-            for (got_codes, got_probs), (want_codes, want_probs) in zip(got, states,
-                                                                        strict=True):
-                assert np.array_equal(got_codes, want_codes)
-                np.testing.assert_allclose(got_probs, want_probs, atol=1e-12)
-            checked += 1
+    for _, drone, seen, child in _root_children(planner, tb, root):
+        weights = np.zeros(len(sc.targets))
+        states = []
+        for k in range(len(sc.targets)):
+            segment = np.arange(off[k], off[k + 1])
+            segment = segment[kept[segment]]
+            p = probs[segment] / probs[segment].sum() if len(segment) else probs[segment]
+            at = codes[segment] % fm.n_nodes == drone
+            like = np.where(at, 1.0, 0.0) if seen >= 0 else np.where(at, 0.0, 1.0)
+            mass = p * like
+            target_here = tb.target_index[k] == drone
+            weights[k] = belief.w[k] * mass.sum() * (0.0 if target_here else 1.0)
+            if mass.sum() > 0:
+                states.append((codes[segment][mass > 0], mass[mass > 0] / mass.sum()))
+            dropped += int(np.count_nonzero(~kept[off[k]:off[k + 1]]))
+        np.testing.assert_allclose(tree.node_w[child], weights / weights.sum(), atol=1e-12)
+        start, koff = int(tree.node_start[child, 0]), tree.node_koff[child, 0]
+        got = [(tree.pool_codes[start + koff[k]:start + koff[k + 1]],
+                tree.pool_probs[start + koff[k]:start + koff[k + 1]])
+               for k in range(len(sc.targets)) if koff[k + 1] > koff[k]]
+        assert len(got) == len(states)
+        for (got_codes, got_probs), (want_codes, want_probs) in zip(got, states,
+                                                                    strict=True):
+            assert np.array_equal(got_codes, want_codes)
+            np.testing.assert_allclose(got_probs, want_probs, atol=1e-12)
+        checked += 1
     assert checked >= 3 and dropped > 0
 
 
