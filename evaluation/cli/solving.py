@@ -58,7 +58,7 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
     summary = {"scenario": sc.name, "value": result.value, "lower": result.lower,
                "upper": result.upper, "exact": result.exact,
                "success_prob": result.success_prob, "seconds": round(result.seconds, 3),
-               "nodes": result.nodes, "depth": result.depth}
+               "nodes": result.nodes, "depth": result.depth, "stopped": result.stopped}
     if as_json:
         click.echo(json.dumps(summary))
         return
@@ -67,6 +67,8 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
     click.echo(f"{sc.name}: E[steps] {result.value:.6f} ({state}: [{result.lower:.6f}, "
                f"{result.upper:.6f}]), P(success) {result.success_prob:.4f}, "
                f"{result.nodes:,} belief nodes, {result.seconds:.1f} s")
+    if result.stopped:
+        click.echo(f"stopped early: {result.stopped}")
     if moves and result.exact:
         click.echo("optimal first moves:")
         for line in _policy_lines(solver.policy_tree(moves=moves), sc.tables, 1):

@@ -195,7 +195,7 @@ class CompiledSolver:
         if self._arrays.nbytes() > self.memory_bytes:
             raise SolverBudgetError(
                 f"scenario {self.scenario.name!r}: the belief graph outgrew its memory budget "
-                f"({self.memory_bytes / 2 ** 30:.1f} GiB at {self.nodes:,} belief nodes)")
+                f"({self.memory_bytes / 2 ** 30:.3g} GiB at {self.nodes:,} belief nodes)")
 
     def node_of(self, belief: CompleteFilter, t: int) -> int:
         """The graph node of ``belief`` after ``t`` steps (added if it is new)."""
@@ -250,14 +250,16 @@ class CompiledSolver:
         search limited to ``depth`` moves with every move searched (for tests and for the
         reference solver's depth-limited bounds)."""
         start = time.perf_counter()
+        stopped = ""
         if depth is not None:
             self._search_to_depth(int(depth))
         else:
             try:
                 self.search(self.root_node, time_budget_s)
-            except SolverBudgetError:
+            except SolverBudgetError as exc:
                 if time_budget_s is None:
                     raise
+                stopped = str(exc)
         lower, upper, success, _ = self.bounds_of(self.root_node)
         exact = upper - lower <= 1e-9
         a = self._arrays
@@ -266,7 +268,7 @@ class CompiledSolver:
             else 0
         return SolveResult(upper if exact else (lower + upper) / 2, lower, upper, success,
                            self.limit if exact else deepest, self.nodes,
-                           time.perf_counter() - start)
+                           time.perf_counter() - start, stopped)
 
     def _search_to_depth(self, depth: int) -> None:
         """A fresh graph searched ``depth`` moves deep, every move."""

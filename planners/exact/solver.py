@@ -89,9 +89,10 @@ class Bounds:
 
 @dataclass
 class SolveResult:
-    """What :meth:`BeliefSolver.solve` found: the value (exact when ``lower == upper``), the
-    probability of success under the optimal policy, the search depth the bounds come from,
-    nodes expanded and seconds."""
+    """What a solver found: the value (exact when ``lower == upper``), the probability of
+    success under the best policy found, the search depth the bounds come from, nodes
+    expanded, seconds, and why the search stopped short where it did (empty: solved, or the
+    time budget spent)."""
 
     value: float
     lower: float
@@ -100,6 +101,7 @@ class SolveResult:
     depth: int
     nodes: int
     seconds: float
+    stopped: str = ""
     exact: bool = field(init=False)
 
     def __post_init__(self) -> None:
