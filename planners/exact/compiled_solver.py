@@ -102,7 +102,7 @@ class _Arrays:
 
     @classmethod
     def empty(cls, n_targets: int, n_responders: int, nodes: int = 1 << 12) -> _Arrays:
-        table = 1 << int(np.ceil(np.log2(4 * nodes)))
+        table = cls._table_size(nodes)
         return cls(np.empty((nodes, gk.SEG + n_responders), dtype=np.int64),
                    np.empty((nodes, 5)), np.empty((nodes, n_targets)),
                    np.empty((nodes, n_responders, n_targets + 1), dtype=np.int64),
@@ -119,24 +119,46 @@ class _Arrays:
     def nbytes(self) -> int:
         return sum(a.nbytes for a in self.as_tuple())
 
+    def _new_rows(self, status: int, name: str, max_nodes: int) -> int:
+        rows = 2 * getattr(self, name).shape[0]
+        return min(rows, max_nodes) if status == gk.NODES_FULL else rows
+
+    @staticmethod
+    def _table_size(nodes: int) -> int:
+        """The hash table for ``nodes`` nodes: a power of two at least four times as many."""
+        return 1 << int(np.ceil(np.log2(4 * nodes)))
+
+    def nbytes_after_growth(self, status: int, max_nodes: int) -> int:
+        """What :meth:`grow` would make the arrays hold, in bytes."""
+        total = self.nbytes()
+        for name in _GROWN[status]:
+            old = getattr(self, name)
+            total += (self._new_rows(status, name, max_nodes) - old.shape[0]) * \
+                old[:1].nbytes
+        if status == gk.NODES_FULL:
+            total += 8 * self._table_size(self._new_rows(status, "node_int", max_nodes)) - \
+                self.table.nbytes
+        return total
+
     def grow(self, status: int, max_nodes: int) -> None:
         """Double the arrays the status names as full, nodes to at most ``max_nodes`` (the
         hash table with them, a power of two at least four times their number)."""
-        groups = {gk.NODES_FULL: ("node_int", "node_real", "node_w", "node_off"),
-                  gk.STATES_FULL: ("state_code", "state_prob"),
-                  gk.ACTIONS_FULL: ("act_int", "act_real"),
-                  gk.OUTCOMES_FULL: ("out_child", "out_real")}
-        for name in groups[status]:
+        for name in _GROWN[status]:
             old = getattr(self, name)
-            rows = 2 * old.shape[0] if status != gk.NODES_FULL else \
-                min(2 * old.shape[0], max_nodes)
-            new = np.empty((rows, *old.shape[1:]), dtype=old.dtype)
+            new = np.empty((self._new_rows(status, name, max_nodes), *old.shape[1:]),
+                           dtype=old.dtype)
             new[:old.shape[0]] = old
             setattr(self, name, new)
         if status == gk.NODES_FULL:
-            size = 1 << int(np.ceil(np.log2(4 * self.node_int.shape[0])))
-            self.table = np.zeros(size, dtype=np.int64)
+            self.table = np.zeros(self._table_size(self.node_int.shape[0]), dtype=np.int64)
             gk.rehash(self.as_tuple())
+
+
+#: the arrays each kernel status names as full
+_GROWN = {gk.NODES_FULL: ("node_int", "node_real", "node_w", "node_off"),
+          gk.STATES_FULL: ("state_code", "state_prob"),
+          gk.ACTIONS_FULL: ("act_int", "act_real"),
+          gk.OUTCOMES_FULL: ("out_child", "out_real")}
 
 
 class CompiledSolver:
@@ -191,11 +213,11 @@ class CompiledSolver:
                 f"scenario {self.scenario.name!r}: more than {self.node_budget:,} belief nodes "
                 f"({self.tables.n_nodes} nodes, {len(self.scenario.targets)} candidates, "
                 f"{self.limit} steps)")
-        self._arrays.grow(status, self.node_budget + 1)
-        if self._arrays.nbytes() > self.memory_bytes:
+        if self._arrays.nbytes_after_growth(status, self.node_budget + 1) > self.memory_bytes:
             raise SolverBudgetError(
                 f"scenario {self.scenario.name!r}: the belief graph outgrew its memory budget "
                 f"({self.memory_bytes / 2 ** 30:.3g} GiB at {self.nodes:,} belief nodes)")
+        self._arrays.grow(status, self.node_budget + 1)
 
     def node_of(self, belief: CompleteFilter, t: int) -> int:
         """The graph node of ``belief`` after ``t`` steps (added if it is new)."""
