@@ -352,7 +352,8 @@ SOLVER_CASES = [("small 4-connected, p_still 0.5", "small", 4, 0.5, 300.0),
 def bench_solver(cases: list[str] | None = None) -> list[dict[str, object]]:
     """The compiled bound search: value, certified bounds and their gap (relative to the
     upper bound too), success, belief nodes and seconds per case (``cases``: labels to run,
-    default all); the exact cases stop when solved, the others at their budget."""
+    default all); the exact cases stop when solved, the others at their budget, or earlier
+    where the graph reaches the 16 GiB it is given (``stopped`` says so)."""
     from planners.exact import CompiledSolver
 
     rows = []
@@ -368,7 +369,7 @@ def bench_solver(cases: list[str] | None = None) -> list[dict[str, object]]:
                      "relative_gap": (result.upper - result.lower) / result.upper,
                      "success_prob": result.success_prob, "exact": result.exact,
                      "nodes": result.nodes, "seconds": round(result.seconds, 2),
-                     "budget_s": budget})
+                     "budget_s": budget, "stopped": result.stopped})
     return rows
 
 
