@@ -12,6 +12,7 @@ from evaluation.cli.options import (
     model_spec,
     responder_option,
     responders_count_option,
+    sensor_options,
 )
 from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB
 
@@ -22,6 +23,7 @@ from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB
 @responder_option("The responders' model (the drone assumes it): a name, a JSON config or a "
                   ".json file.")
 @responders_count_option()
+@sensor_options
 @click.option("--time-budget", "time_budget", default=None,
               type=click.FloatRange(min=0, min_open=True),
               help="Seconds: the search stops then with certified bounds (any scenario); "
@@ -33,10 +35,11 @@ from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB
               help="How many of the optimal policy's first moves to print.")
 @json_option("Print value, lower, upper, success_prob, seconds, nodes as JSON.")
 def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: int,
-              time_budget: float | None, memory_gib: float, moves: int, as_json: bool) -> None:
+              sensor_range: int, detection_prob: float, time_budget: float | None,
+              memory_gib: float, moves: int, as_json: bool) -> None:
     """The optimal expected steps of SCENARIO (a preset or a map file), certified: a search
-    over the drone's exact beliefs (its responder model as the drone assumes it, the sensor
-    of range 0, the scenario's step limit) that keeps a lower bound (the target revealed at
+    over the drone's exact beliefs (its responder model as the drone assumes it, its sensor,
+    the scenario's step limit) that keeps a lower bound (the target revealed at
     the search's frontier) and an upper bound (the best policy found) and runs until they
     meet or the budget is spent. Prints the value, the success probability, the bounds
     (equal when solved), the work and the first optimal moves."""
@@ -51,6 +54,7 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
             except ValueError as exc:
                 raise ValueError(f"{exc}; give --time-budget for certified bounds") from None
         solver = CompiledSolver(sc, [model_spec(responder)] * n_responders,
+                                sensor_range=sensor_range, detection_prob=detection_prob,
                                 memory_gib=memory_gib)
         result = solver.solve(time_budget_s=time_budget)
     except (SolverBudgetError, ValueError) as exc:
@@ -69,6 +73,10 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
                f"{result.nodes:,} belief nodes, {result.seconds:.1f} s")
     if result.stopped:
         click.echo(f"stopped early: {result.stopped}")
+    if detection_prob < 1:
+        click.echo("note: with --detection-prob below 1 the search, like the drone's filter, "
+                   "lets the drone stand on the target unseen, where an episode ends: the "
+                   "upper bound holds for episodes, the lower bound for that model")
     if moves and result.exact:
         click.echo("optimal first moves:")
         for line in _policy_lines(solver.policy_tree(moves=moves), sc.tables, 1):

@@ -230,3 +230,20 @@ def test_reports_grade_configurations_against_bounds_where_the_optimum_is_not_so
     assert row["gap"] == pytest.approx(mean - row["optimum_lower"])
     assert row["gap_to_upper"] == pytest.approx(mean - row["optimum_upper"])
     assert row["gap_lo"] < row["gap"] < row["gap_hi"]
+
+
+def test_solve_takes_the_sensor_on_the_command_line(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from airsar_marl import make_scenario
+    from evaluation.cli import main
+
+    path = tmp_path / "corridor.txt"
+    path.write_text("T..DR..T\n")
+    for flags, sensor in ((["--sensor-range", "1"], {"sensor_range": 1}),
+                          (["--detection-prob", "0.8"], {"detection_prob": 0.8})):
+        out = CliRunner().invoke(main, ["solve", str(path), "--json", *flags])
+        expected = BeliefSolver(make_scenario(str(path)), ["goal_seeker"], **sensor).solve()
+        assert json.loads(out.stdout)["value"] == pytest.approx(expected.value, abs=1e-9)
