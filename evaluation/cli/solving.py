@@ -73,10 +73,6 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
                f"{result.nodes:,} belief nodes, {result.seconds:.1f} s")
     if result.stopped:
         click.echo(f"stopped early: {result.stopped}")
-    if detection_prob < 1:
-        click.echo("note: with --detection-prob below 1 the search, like the drone's filter, "
-                   "lets the drone stand on the target unseen, where an episode ends: the "
-                   "upper bound holds for episodes, the lower bound for that model")
     if moves and result.exact:
         click.echo("optimal first moves:")
         for line in _policy_lines(solver.policy_tree(moves=moves), sc.tables, 1):

@@ -135,11 +135,16 @@ class FilterModel:
         return believed, mode, node
 
     def target_likelihood(self, drone: int, seen_target: int) -> np.ndarray:
-        """P(the drone's target observation | target k), for every k."""
+        """P(the drone's target observation | target k), for every k. Standing on the target
+        ends the episode, seen or not: the target "seen" at the drone's own node has
+        likelihood 1 there, and a step that goes on rules the drone's node out (below a
+        detection probability of 1 too)."""
         targets = self.tables.target_index
         if seen_target >= 0:
-            return np.where(targets == seen_target, self.detection_prob, 0.0)
-        return np.where(self.in_range(drone)[targets], 1.0 - self.detection_prob, 1.0)
+            found = 1.0 if seen_target == drone else self.detection_prob
+            return np.where(targets == seen_target, found, 0.0)
+        likelihood = np.where(self.in_range(drone)[targets], 1.0 - self.detection_prob, 1.0)
+        return np.where(targets == drone, 0.0, likelihood)
 
     def initial_segments(self, r: int, start_weights: dict[int, float] | None = None
                          ) -> list[dict[int, float]]:

@@ -166,12 +166,7 @@ class CompiledSolver:
     (one per responder), its sensor and the step limit (default: the scenario's): the same
     objective and beliefs as :class:`planners.exact.solver.BeliefSolver`, which it is tested
     against. ``memory_gib`` and ``node_budget`` bound the graph; ``tolerance`` is how close
-    bounds must be for a node to count as solved.
-
-    With ``detection_prob`` below 1 the model is the drone filter's, in which the drone may
-    stand on the target without seeing it and go on; an episode ends there. A policy does no
-    worse in episodes than in that model, so the upper bound holds for episodes; the lower
-    bound is that model's. With 1 (the default) the two are the same."""
+    bounds must be for a node to count as solved."""
 
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict], *,
                  sensor_range: int = 0, detection_prob: float = 1.0, limit: int | None = None,

@@ -364,9 +364,12 @@ def move_outcomes(problem, t, d2, w, zs, n_views, in_range, combos, totals, weig
         seen_target = -1 if tv < 0 else ball_nodes[lo + tv]
         if seen_target >= 0 and candidate_of[seen_target] < 0:
             continue
-        for k in range(n_targets):
+        for k in range(n_targets):  # standing on the target ends the episode, seen or not
             if seen_target >= 0:
-                tl[k] = p_detect if target_index[k] == seen_target else 0.0
+                found = 1.0 if seen_target == d2 else p_detect
+                tl[k] = found if target_index[k] == seen_target else 0.0
+            elif target_index[k] == d2:
+                tl[k] = 0.0
             else:
                 tl[k] = 1.0 - p_detect if in_range[target_index[k]] else 1.0
         for combo in range(n_views ** n_resp):

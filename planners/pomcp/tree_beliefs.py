@@ -119,12 +119,16 @@ def _reweigh(w, koff, start, codes, probs, seen, n_nodes, in_range, p_detect, ou
 
 
 @njit(cache=True, inline="always")
-def _observe_target(out_w, target_seen, target_index, in_range, p_detect):
-    """The target weights times the likelihood of what the drone saw of the target."""
+def _observe_target(out_w, drone, target_seen, target_index, in_range, p_detect):
+    """The target weights times the likelihood of what the drone saw of the target (standing
+    on it ends the episode, seen or not: see ``FilterModel.target_likelihood``)."""
     for k in range(out_w.shape[0]):
         t = target_index[k]
         if target_seen >= 0:
-            out_w[k] *= p_detect if t == target_seen else 0.0
+            out_w[k] *= (1.0 if target_seen == drone else p_detect) if t == target_seen \
+                else 0.0
+        elif t == drone:
+            out_w[k] *= 0.0
         elif in_range[t]:
             out_w[k] *= 1.0 - p_detect
 
@@ -134,12 +138,13 @@ def predict_into(w, koff, start, codes, probs, target_index, prob2, next_node2, 
                  mode_stride, n_nodes, n_modes, drop_below, scratch, in_range, touched, work,
                  out_w, out_koff, out_start, out_codes, out_probs, out_used):
     """A belief's prediction one step on, before any observation, appended to the pool at
-    ``out_used[0]`` (layout as ``update_into``'s): the update of a sensor that sees nothing,
-    without the states under ``drop_below`` of their target's mass."""
+    ``out_used[0]`` (layout as ``update_into``'s): the update of a sensor that sees nothing
+    from nowhere (drone -1, so no node is ruled out), without the states under
+    ``drop_below`` of their target's mass."""
     blind_start = np.zeros(2, dtype=np.int64)
     blind_nodes = np.empty(0, dtype=np.int64)
     unseen = np.full(koff.shape[0], -1, dtype=np.int64)
-    update_into(w, koff, start, codes, probs, 0, unseen, -1, target_index, prob2, next_node2,
+    update_into(w, koff, start, codes, probs, -1, unseen, -1, target_index, prob2, next_node2,
                 next_mode2, mode_stride, n_nodes, n_modes, blind_start, blind_nodes, 1.0, 0,
                 drop_below, False, scratch, in_range, touched, work, out_w, out_koff,
                 out_start, out_codes, out_probs, out_used)
@@ -156,7 +161,7 @@ def observe_into(w, koff, start, codes, probs, drone, seen, target_seen, target_
     base = out_used[0]
     at = _reweigh(w, koff, start, codes, probs, seen, n_nodes, in_range, p_detect, out_w,
                   out_koff, out_start, out_codes, out_probs, base)
-    _observe_target(out_w, target_seen, target_index, in_range, p_detect)
+    _observe_target(out_w, drone, target_seen, target_index, in_range, p_detect)
     total = out_w.sum()
     for e in range(ball_start[drone], ball_start[drone + 1]):
         in_range[ball_nodes[e]] = False
@@ -292,7 +297,7 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                 out_w[k] *= z
             out_koff[r, n_targets] = at - out_start[r]
         if evidence:
-            _observe_target(out_w, target_seen, target_index, in_range, p_detect)
+            _observe_target(out_w, drone, target_seen, target_index, in_range, p_detect)
         total = out_w.sum()
         if total > 0.0:
             break
@@ -473,9 +478,9 @@ def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, target_
                 z *= 1.0 - p_detect * mass
         t = target_index[k]
         if target_seen >= 0:
-            z *= p_detect if t == target_seen else 0.0
+            z *= (1.0 if target_seen == drone else p_detect) if t == target_seen else 0.0
         elif t == drone:
-            z *= 1.0 - p_detect
+            z *= 0.0
         out_w[k] = z
         total += z
     if total > 0.0:

@@ -18,6 +18,14 @@ def _obs_likelihood(tb, drone, node, seen, sensor_range, p_detect):
     return 1.0 - p_detect if in_range else 1.0
 
 
+def _target_likelihood(tb, drone, node, seen, sensor_range, p_detect):
+    """As ``_obs_likelihood`` for the target, which ends the episode when the drone stands on
+    it, seen or not: a step that goes on rules the drone's node out."""
+    if node == drone:
+        return 1.0 if seen == node else 0.0
+    return _obs_likelihood(tb, drone, node, seen, sensor_range, p_detect)
+
+
 def brute_force_posterior(scenario, models, observations, sensor_range=0, p_detect=1.0):
     """P(target k, final responder (node, mode)s | observations) by enumerating every joint
     history. ``observations`` are the drone's observation vectors after each step."""
@@ -49,8 +57,8 @@ def brute_force_posterior(scenario, models, observations, sensor_range=0, p_dete
             frontier = [(states, weight)]
             for obs in observations:
                 drone, seen, seen_target = obs[0], obs[1:-1], obs[-1]
-                lt = _obs_likelihood(tb, drone, tb.target_index[k], seen_target,
-                                     sensor_range, p_detect)
+                lt = _target_likelihood(tb, drone, tb.target_index[k], seen_target,
+                                        sensor_range, p_detect)
                 nxt = []
                 for states_now, w in frontier:
                     per_r = [step(r, n, target, m) for r, (n, m) in enumerate(states_now)]

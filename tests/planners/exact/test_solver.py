@@ -101,13 +101,20 @@ def test_bounds_bracket_the_optimum_at_every_depth(depth):
     assert bounds.lower <= exact + 1e-9 <= bounds.upper + 2e-9
 
 
-def test_the_optimal_policy_plays_its_value():
-    scenario = corridor(limit=6)
-    solver = BeliefSolver(scenario, ["goal_seeker"])
+@pytest.mark.parametrize("detection_prob", [1.0, 0.6])
+def test_the_optimal_policy_plays_its_value(detection_prob):
+    """In episodes, the solved policy's mean steps and success are the solved ones; with a
+    detection probability below 1 too (standing on the target ends the episode, seen or not,
+    and the solver's beliefs know it)."""
+    scenario = grid3(limit=6) if detection_prob < 1 else corridor(limit=6)
+    solver = BeliefSolver(scenario, ["goal_seeker"], sensor_range=1 if detection_prob < 1 else 0,
+                          detection_prob=detection_prob)
     result = solver.solve()
     episodes = 400
     policy = make_policy("optimal")
-    played = run_episodes(scenario, policy, ["goal_seeker"], episodes, seed=1)
+    played = run_episodes(scenario, policy, ["goal_seeker"], episodes, seed=1,
+                          sensor_range=1 if detection_prob < 1 else 0,
+                          detection_prob=detection_prob)
     assert policy.solver.solve().value == pytest.approx(result.value)
     steps = np.array([r.steps for r in played], dtype=float)
     tolerance = 4 * steps.std(ddof=1) / np.sqrt(episodes)  # 4 standard errors
