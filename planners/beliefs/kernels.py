@@ -20,6 +20,22 @@ def decode_state(c, n_nodes, n_modes):
     return bm // n_modes, bm % n_modes, c - bm * n_nodes
 
 
+@njit(cache=True, inline="always")
+def target_likelihood(node, drone, seen_target, in_range, p_detect):
+    """P(what the drone at ``drone`` saw of the target, ``seen_target`` (-1: nothing) | the
+    target at ``node``, in sensor range or not). Standing on the target ends the episode,
+    seen or not: seen at the drone's own node it has likelihood 1, and a step that goes on
+    rules the drone's node out. (``FilterModel.target_likelihood`` is this, for every
+    candidate at once.)"""
+    if seen_target >= 0:
+        if node != seen_target:
+            return 0.0
+        return 1.0 if seen_target == drone else p_detect
+    if node == drone:
+        return 0.0
+    return 1.0 - p_detect if in_range else 1.0
+
+
 @njit(cache=True)
 def sort_in_place(keys, lo, hi):
     """Sort ``keys[lo:hi]`` where it is (by insertion for the short runs of one segment)."""

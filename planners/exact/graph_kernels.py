@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.beliefs.kernels import decode_state, sort_in_place
+from planners.beliefs.kernels import decode_state, sort_in_place, target_likelihood
 from planners.exact.tour_value import tour_charge
 
 #: probabilities that differ by no more than this are one (sums in another order)
@@ -138,8 +138,11 @@ def rehash(graph):
 def leaf_bounds(problem, t, drone, w, order):
     """A belief's bounds before it is expanded: below, every target found by a shortest path
     (the drone told the target); above, the best candidate tour (a policy the drone can
-    follow). Returns lower, tour cost, tour success and the tour's first move."""
+    follow); at the step limit, the limit. Returns lower, upper (the tour's cost), the tour's
+    success and first move."""
     limit = problem[0][0]
+    if t >= limit:
+        return float(limit), float(limit), 0.0, 0
     target_dist_t, candidate_dist, next_hop = problem[3], problem[4], problem[5]
     lower = 0.0
     for k in range(w.shape[0]):
@@ -148,7 +151,7 @@ def leaf_bounds(problem, t, drone, w, order):
     n, cost, success = tour_charge(w, target_dist_t[drone], candidate_dist, t, limit, 0.0,
                                    order)
     first = next_hop[order[0], drone] if n > 0 else 0
-    return lower, cost, success, first
+    return min(lower, cost), cost, success, first
 
 
 @njit(cache=True)
@@ -167,7 +170,6 @@ def add_node(problem, graph, t, drone, w, off, codes, probs):
         return -NODES_FULL
     if counts[1] + codes.shape[0] > state_code.shape[0]:
         return -STATES_FULL
-    limit = problem[0][0]
     node_int[n, T] = t
     node_int[n, DRONE] = drone
     node_int[n, FIRST_ACT] = -1
@@ -182,14 +184,11 @@ def add_node(problem, graph, t, drone, w, off, codes, probs):
     state_code[counts[1]:e] = codes  # a no-op where the caller wrote them in place
     state_prob[counts[1]:e] = probs
     counts[1] = e
-    if t >= limit:
-        lower, cost, success, first = float(limit), float(limit), 0.0, 0
-    else:
-        order = np.empty(w.shape[0], dtype=np.int64)
-        lower, cost, success, first = leaf_bounds(problem, t, drone, w, order)
+    lower, cost, success, first = leaf_bounds(problem, t, drone, w,
+                                              np.empty(w.shape[0], dtype=np.int64))
     node_int[n, BEST] = first
     node_int[n, TOUR_MOVE] = first
-    node_real[n, LOWER] = min(lower, cost)
+    node_real[n, LOWER] = lower
     node_real[n, UPPER] = cost
     node_real[n, SUCCESS] = success
     node_real[n, TOUR_COST] = cost
@@ -364,14 +363,9 @@ def move_outcomes(problem, t, d2, w, zs, n_views, in_range, combos, totals, weig
         seen_target = -1 if tv < 0 else ball_nodes[lo + tv]
         if seen_target >= 0 and candidate_of[seen_target] < 0:
             continue
-        for k in range(n_targets):  # standing on the target ends the episode, seen or not
-            if seen_target >= 0:
-                found = 1.0 if seen_target == d2 else p_detect
-                tl[k] = found if target_index[k] == seen_target else 0.0
-            elif target_index[k] == d2:
-                tl[k] = 0.0
-            else:
-                tl[k] = 1.0 - p_detect if in_range[target_index[k]] else 1.0
+        for k in range(n_targets):
+            tl[k] = target_likelihood(target_index[k], d2, seen_target,
+                                      in_range[target_index[k]], p_detect)
         for combo in range(n_views ** n_resp):
             rest = combo
             for k in range(n_targets):
@@ -404,7 +398,7 @@ def move_outcomes(problem, t, d2, w, zs, n_views, in_range, combos, totals, weig
 
 
 @njit(cache=True)
-def _outcome_buffers(problem, n_views, n_resp, n_targets):
+def _outcome_buffers(n_views, n_resp, n_targets):
     """Room for every outcome of one move."""
     size = (n_views ** n_resp) * (1 + n_views)
     return np.empty(size, dtype=np.int64), np.empty(size), np.empty((size, n_targets))
@@ -434,7 +428,7 @@ def expand(problem, graph, n):
             continue
         d2 = action_next[drone, a]
         _, _, _, zs, n_views = predict_move(problem, graph, n, d2, in_range, scratch)
-        combos, totals, weights = _outcome_buffers(problem, n_views, len(zs), n_targets)
+        combos, totals, weights = _outcome_buffers(n_views, len(zs), n_targets)
         n_out, found_cost, found_success = move_outcomes(problem, t, d2, w, zs, n_views,
                                                          in_range, combos, totals, weights)
         for j in range(ball_start[d2], ball_start[d2 + 1]):
@@ -448,7 +442,7 @@ def expand(problem, graph, n):
             j = counts[3] + i
             out_child[j] = -1
             out_real[j, PROB] = totals[i]
-            out_real[j, 1 + LOWER] = min(lower, cost)
+            out_real[j, 1 + LOWER] = lower
             out_real[j, 1 + UPPER] = cost
             out_real[j, 1 + SUCCESS] = success
         act_int[row, 0] = a
@@ -479,7 +473,7 @@ def materialize(problem, graph, n, row, j):
     in_range = np.zeros(n_nodes, dtype=np.bool_)
     scratch = np.zeros(problem[10].shape[1] * problem[10].shape[2] * n_nodes)
     offs, codes, probs, zs, n_views = predict_move(problem, graph, n, d2, in_range, scratch)
-    combos, totals, weights = _outcome_buffers(problem, n_views, len(zs), n_targets)
+    combos, totals, weights = _outcome_buffers(n_views, len(zs), n_targets)
     move_outcomes(problem, t, d2, node_w[n], zs, n_views, in_range, combos, totals, weights)
     i = j - act_int[row, 1]
     w = weights[i].copy()

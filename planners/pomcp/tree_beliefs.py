@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from planners.beliefs.kernels import target_likelihood
+
 
 @njit(cache=True)
 def entropy_of(p):
@@ -120,17 +122,10 @@ def _reweigh(w, koff, start, codes, probs, seen, n_nodes, in_range, p_detect, ou
 
 @njit(cache=True, inline="always")
 def _observe_target(out_w, drone, target_seen, target_index, in_range, p_detect):
-    """The target weights times the likelihood of what the drone saw of the target (standing
-    on it ends the episode, seen or not: see ``FilterModel.target_likelihood``)."""
+    """The target weights times the likelihood of what the drone saw of the target."""
     for k in range(out_w.shape[0]):
         t = target_index[k]
-        if target_seen >= 0:
-            out_w[k] *= (1.0 if target_seen == drone else p_detect) if t == target_seen \
-                else 0.0
-        elif t == drone:
-            out_w[k] *= 0.0
-        elif in_range[t]:
-            out_w[k] *= 1.0 - p_detect
+        out_w[k] *= target_likelihood(t, drone, target_seen, in_range[t], p_detect)
 
 
 @njit(cache=True)
@@ -194,8 +189,8 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
     belief calls impossible falls back to prediction alone, and the entropies (gH, and bH when
     ``want_bh``, else 0) are taken before truncation. States under ``drop_below`` of their
     target's mass are dropped and the rest renormalised (0: none; the target's likelihood is
-    the whole mass's). ``scratch[r]`` is a zeroed buffer of
-    one responder's codes (left zeroed); ``touched`` and ``work`` hold as many codes. The
+    the whole mass's). ``scratch[r]`` is a zeroed buffer of one responder's codes (left
+    zeroed); ``touched`` and ``work`` hold as many codes. The
     responders' transition tables are flattened to rows ``r * rows + (b * mode_stride + m) * N
     + i`` (``rows`` per responder) of successor slots.
 
@@ -476,11 +471,7 @@ def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, target_
                 z *= p_detect * mass
             else:
                 z *= 1.0 - p_detect * mass
-        t = target_index[k]
-        if target_seen >= 0:
-            z *= (1.0 if target_seen == drone else p_detect) if t == target_seen else 0.0
-        elif t == drone:
-            z *= 0.0
+        z *= target_likelihood(target_index[k], drone, target_seen, False, p_detect)
         out_w[k] = z
         total += z
     if total > 0.0:
