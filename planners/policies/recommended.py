@@ -28,8 +28,10 @@ from planners.policies.watch import Watch
 from planners.pomcp.planner import POMCPPlanner
 
 #: the POMCP configuration for teams and sensors the lookahead cannot afford: a simulation
-#: count, not a time budget, so that a seed gives the same episode on any machine (100 is
-#: what 7 ms allowed on random64 with three responders, whose node beliefs are large)
+#: count, not a time budget, so that a seed gives the same episode on any machine (100 took
+#: 7 ms a step on random64 with three responders while node beliefs were exact, and 1.5 ms
+#: with the default node-belief tolerance; 400, at 3.9 ms with four responders, did not play
+#: better there on 20 episodes)
 POMCP_DEADLINE: dict[str, Any] = {"objective": "deadline", "leaf": "tour", "ucb_c": 0.1,
                                   "max_depth": None, "simulations": 100}
 #: the lookahead's limit: observations a move can bring (its cost grows with them). Per step,
