@@ -66,11 +66,16 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
     if as_json:
         click.echo(json.dumps(summary))
         return
-    state = "exact" if result.exact else \
-        f"certified bounds, the search {result.depth} moves deep at most"
-    click.echo(f"{sc.name}: E[steps] {result.value:.6f} ({state}: [{result.lower:.6f}, "
-               f"{result.upper:.6f}]), P(success) {result.success_prob:.4f}, "
-               f"{result.nodes:,} belief nodes, {result.seconds:.1f} s")
+    work = f"{result.nodes:,} belief nodes, {result.seconds:.1f} s"
+    if result.exact:
+        click.echo(f"{sc.name}: E[steps] {result.value:.6f} (exact), P(success) "
+                   f"{result.success_prob:.4f}, {work}")
+    else:  # the midpoint is no policy's value: say the interval and the policy behind its top
+        gap = (result.upper - result.lower) / result.upper
+        click.echo(f"{sc.name}: optimal E[steps] in [{result.lower:.6f}, {result.upper:.6f}] "
+                   f"({gap:.0%} apart; certified, the search {result.depth} moves deep at "
+                   f"most); the best policy found: E[steps] {result.upper:.6f}, P(success) "
+                   f"{result.success_prob:.4f}; {work}")
     if result.stopped:
         click.echo(f"stopped early: {result.stopped}")
     if moves and result.exact:

@@ -206,6 +206,8 @@ def test_solve_gives_certified_bounds_for_a_scenario_too_large_to_solve():
     small = CliRunner().invoke(main, ["solve", "building", "--time-budget", "60", "--memory",
                                       "0.02"])
     assert small.exit_code == 0 and "stopped early" in small.output
+    assert "building: optimal E[steps] in [" in small.output  # an interval, not a midpoint
+    assert "the best policy found: E[steps]" in small.output
     assert "outgrew its memory budget (0.02 GiB" in small.output
 
 
