@@ -40,8 +40,10 @@ DEFAULT_TOLERANCE = 1e-10
 DEFAULT_MEMORY_GIB = 4.0
 #: seconds the bounds of one world get when a report grades configurations against them
 GRADING_BUDGET_S = 60.0
-#: a batch of trials between checks of the clock, in seconds
+#: a batch of trials (and of node expansions) between checks of the clock, in seconds
 BATCH_SECONDS = 0.25
+#: ... grown at most this much from one batch to the next (later beliefs can be larger)
+MAX_BATCH_GROWTH = 8.0
 
 
 def problem_arrays(fm: FilterModel, limit: int) -> tuple:
@@ -240,21 +242,22 @@ class CompiledSolver:
         """Trials from ``node`` until its bounds meet (True) or ``time_budget_s`` is spent
         (False). Raises :class:`SolverBudgetError` when the graph outgrows its budgets."""
         start = time.perf_counter()
-        batch = 16
+        batch = 1  # trials and expansions per call: scaled to BATCH_SECONDS as they are timed
         stalled = 0
         try:
             while True:
                 before = (self.nodes, *self.bounds_of(node)[:2])
                 began = time.perf_counter()
-                status, _ = gk.run_trials(self.problem, self._arrays.as_tuple(), node, batch,
-                                          self.tolerance, self._path)
+                status, _, _ = gk.run_trials(self.problem, self._arrays.as_tuple(), node,
+                                             batch, batch, self.tolerance, self._path)
                 if status == gk.CLOSED:
                     return True
                 if status != gk.WORKING:
                     self._grow(status)
                     continue
                 took = time.perf_counter() - began
-                batch = int(min(max(batch * BATCH_SECONDS / max(took, 1e-6), 1), 1 << 20))
+                scale = min(BATCH_SECONDS / max(took, 1e-6), MAX_BATCH_GROWTH)
+                batch = int(min(max(batch * scale, 1), 1 << 20))
                 stalled = stalled + 1 if (self.nodes, *self.bounds_of(node)[:2]) == before \
                     else 0
                 if stalled >= 3:  # no node and no bound moved: what is left is rounding

@@ -545,21 +545,23 @@ def backup(graph, n):
 
 
 @njit(cache=True)
-def run_trials(problem, graph, root, max_trials, tol, path):
+def run_trials(problem, graph, root, max_trials, max_expansions, tol, path):
     """Trials from ``root`` (heuristic search value iteration): go down by the move of least
     lower bound and the outcome of largest probability-weighted gap (among those whose gap
     exceeds ``tol``), expanding what is not expanded, until a node within ``tol``; then back
-    the bounds up the path. Stops when the root is within ``tol``, after ``max_trials``, or
-    when an array is full. ``path`` holds at least the step limit + 1 node ids. Returns the
-    status and the trials run."""
+    the bounds up the path. Stops when the root is within ``tol``, after ``max_trials``, once
+    ``max_expansions`` nodes were expanded (in the middle of a trial, whose path is backed up:
+    on big maps one trial can take minutes), or when an array is full. ``path`` holds at least
+    the step limit + 1 node ids. Returns the status, the trials begun and the nodes expanded."""
     node_int, node_real = graph[0], graph[1]
     act_int, out_real = graph[6], graph[9]
     limit = problem[0][0]
     trials = 0
+    expanded = 0
     status = WORKING
-    while trials < max_trials:
+    while trials < max_trials and expanded < max_expansions:
         if node_real[root, UPPER] - node_real[root, LOWER] <= tol:
-            return CLOSED, trials
+            return CLOSED, trials, expanded
         depth = 0
         n = root
         while True:
@@ -568,9 +570,12 @@ def run_trials(problem, graph, root, max_trials, tol, path):
             if node_int[n, T] >= limit:
                 break
             if node_int[n, FIRST_ACT] < 0:
+                if expanded >= max_expansions:
+                    break
                 status = expand(problem, graph, n)
                 if status != WORKING:
                     break
+                expanded += 1
             row = backup(graph, n)
             if node_real[n, UPPER] - node_real[n, LOWER] <= tol or row < 0:
                 break
@@ -591,9 +596,9 @@ def run_trials(problem, graph, root, max_trials, tol, path):
             if node_int[path[i], FIRST_ACT] >= 0:
                 backup(graph, path[i])
         if status != WORKING:
-            return status, trials
+            return status, trials, expanded
         trials += 1
-    return WORKING, trials
+    return WORKING, trials, expanded
 
 
 @njit(cache=True)

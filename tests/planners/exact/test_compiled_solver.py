@@ -110,15 +110,19 @@ def test_depth_limited_bounds_equal_brute_force_at_every_depth(scenario, models,
 
 @pytest.mark.parametrize(("scenario", "models", "sensor"), CASES)
 def test_every_interrupted_search_brackets_the_optimum(scenario, models, sensor):
-    """One trial at a time: the lower bound only rises, the upper only falls, and both
-    bracket the optimum throughout."""
+    """One trial at a time, or one expansion at a time (stopped in the middle of a trial):
+    the lower bound only rises, the upper only falls, and both bracket the optimum
+    throughout."""
     exact = BeliefSolver(scenario, models, **sensor).solve().value
     solver = CompiledSolver(scenario, models, **sensor)
     graph = solver._arrays.as_tuple()
     previous = (-np.inf, np.inf)
-    for _ in range(10_000):
-        status, _ = gk.run_trials(solver.problem, graph, solver.root_node, 1,
-                                  solver.tolerance, solver._path)
+    for call in range(20_000):
+        trials, expansions = (1, 1 << 30) if call % 2 else (1 << 30, 1)
+        before = solver.expanded
+        status, _, expanded = gk.run_trials(solver.problem, graph, solver.root_node, trials,
+                                            expansions, solver.tolerance, solver._path)
+        assert expanded == solver.expanded - before and expanded <= expansions
         lower, upper, _, _ = solver.bounds_of(solver.root_node)
         assert lower <= exact + 1e-9 <= upper + 2e-9
         assert lower >= previous[0] - 1e-12 and upper <= previous[1] + 1e-12
