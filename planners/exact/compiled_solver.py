@@ -246,7 +246,7 @@ class CompiledSolver:
         stalled = 0
         try:
             while True:
-                before = (self.nodes, *self.bounds_of(node)[:2])
+                before = self._progress(node)
                 began = time.perf_counter()
                 status, _, _ = gk.run_trials(self.problem, self._arrays.as_tuple(), node,
                                              batch, batch, self.tolerance, self._path)
@@ -258,15 +258,20 @@ class CompiledSolver:
                 took = time.perf_counter() - began
                 scale = min(BATCH_SECONDS / max(took, 1e-6), MAX_BATCH_GROWTH)
                 batch = int(min(max(batch * scale, 1), 1 << 20))
-                stalled = stalled + 1 if (self.nodes, *self.bounds_of(node)[:2]) == before \
-                    else 0
-                if stalled >= 3:  # no node and no bound moved: what is left is rounding
+                stalled = stalled + 1 if self._progress(node) == before else 0
+                if stalled >= 3:  # nothing grew and no bound moved: what is left is rounding
                     return False
                 if time_budget_s is not None and \
                         time.perf_counter() - start >= time_budget_s:
                     return False
         finally:
             self.seconds += time.perf_counter() - start
+
+    def _progress(self, node: int) -> tuple:
+        """What a batch of trials changes when it does anything: the nodes, the expansions
+        (action rows) and ``node``'s bounds."""
+        counts = self._arrays.counts
+        return (int(counts[0]), int(counts[2]), *self.bounds_of(node)[:2])
 
     def solve(self, time_budget_s: float | None = None, depth: int | None = None
               ) -> SolveResult:
