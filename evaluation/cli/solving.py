@@ -30,7 +30,8 @@ from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB
                    "without it, only scenarios small enough are taken, and solved exactly.")
 @click.option("--memory", "memory_gib", default=DEFAULT_MEMORY_GIB, show_default=True,
               type=click.FloatRange(min=0, min_open=True),
-              help="GiB the belief graph may hold; the search stops with its bounds there.")
+              help="GiB the belief graph may hold, growing included; the search stops with its "
+                   "bounds there.")
 @click.option("--moves", default=2, show_default=True, type=click.IntRange(0, 6),
               help="How many of the optimal policy's first moves to print.")
 @json_option("Print value, lower, upper, success_prob, seconds, nodes as JSON.")

@@ -36,7 +36,8 @@ from responders import ResponderModel
 
 #: a node whose bounds are this close is solved (the root's is the result's precision)
 DEFAULT_TOLERANCE = 1e-10
-#: the graph grows until its arrays hold this many GiB, then the search stops
+#: the graph grows while its arrays, as they grow, hold at most this many GiB; then the
+#: search stops
 DEFAULT_MEMORY_GIB = 4.0
 #: seconds the bounds of one world get when a report grades configurations against them
 GRADING_BUDGET_S = 60.0
@@ -44,6 +45,8 @@ GRADING_BUDGET_S = 60.0
 BATCH_SECONDS = 0.25
 #: ... grown at most this much from one batch to the next (later beliefs can be larger)
 MAX_BATCH_GROWTH = 8.0
+#: how much a full array of the graph grows: the first factor that fits the memory budget
+GROWTH_FACTORS = (2.0, 1.5, 1.25, 1.125, 1.0625)
 
 
 def problem_arrays(fm: FilterModel, limit: int) -> tuple:
@@ -121,8 +124,9 @@ class _Arrays:
     def nbytes(self) -> int:
         return sum(a.nbytes for a in self.as_tuple())
 
-    def _new_rows(self, status: int, name: str, max_nodes: int) -> int:
-        rows = 2 * getattr(self, name).shape[0]
+    def _new_rows(self, status: int, name: str, max_nodes: int, factor: float = 2.0) -> int:
+        old = getattr(self, name).shape[0]
+        rows = max(int(old * factor), old + 1)
         return min(rows, max_nodes) if status == gk.NODES_FULL else rows
 
     @staticmethod
@@ -130,24 +134,42 @@ class _Arrays:
         """The hash table for ``nodes`` nodes: a power of two at least four times as many."""
         return 1 << int(np.ceil(np.log2(4 * nodes)))
 
-    def nbytes_after_growth(self, status: int, max_nodes: int) -> int:
-        """What :meth:`grow` would make the arrays hold, in bytes."""
+    def nbytes_after_growth(self, status: int, max_nodes: int, factor: float = 2.0) -> int:
+        """What :meth:`grow` with ``factor`` would make the arrays hold, in bytes."""
         total = self.nbytes()
         for name in _GROWN[status]:
             old = getattr(self, name)
-            total += (self._new_rows(status, name, max_nodes) - old.shape[0]) * \
+            total += (self._new_rows(status, name, max_nodes, factor) - old.shape[0]) * \
                 old[:1].nbytes
         if status == gk.NODES_FULL:
-            total += 8 * self._table_size(self._new_rows(status, "node_int", max_nodes)) - \
-                self.table.nbytes
+            total += 8 * self._table_size(
+                self._new_rows(status, "node_int", max_nodes, factor)) - self.table.nbytes
         return total
 
-    def grow(self, status: int, max_nodes: int) -> None:
-        """Double the arrays the status names as full, nodes to at most ``max_nodes`` (the
-        hash table with them, a power of two at least four times their number)."""
+    def peak_nbytes_of_growth(self, status: int, max_nodes: int, factor: float = 2.0) -> int:
+        """The most the arrays hold while :meth:`grow` runs: all of them grown, plus the old
+        copy of the largest it replaces (each array is copied into its new one in turn)."""
+        replaced = [getattr(self, name).nbytes for name in _GROWN[status]]
+        if status == gk.NODES_FULL:
+            replaced.append(self.table.nbytes)
+        return self.nbytes_after_growth(status, max_nodes, factor) + max(replaced)
+
+    def growth_within(self, status: int, max_nodes: int, max_bytes: int) -> float | None:
+        """The largest of :data:`GROWTH_FACTORS` whose growth stays within ``max_bytes`` at
+        its peak (None: not even the least): doubling while there is room, then what fits, so
+        a search uses its memory budget instead of stopping up to half short of it."""
+        for factor in GROWTH_FACTORS:
+            if self.peak_nbytes_of_growth(status, max_nodes, factor) <= max_bytes:
+                return factor
+        return None
+
+    def grow(self, status: int, max_nodes: int, factor: float = 2.0) -> None:
+        """Grow the arrays the status names as full ``factor``-fold, nodes to at most
+        ``max_nodes`` (the hash table with them, a power of two at least four times their
+        number)."""
         for name in _GROWN[status]:
             old = getattr(self, name)
-            new = np.empty((self._new_rows(status, name, max_nodes), *old.shape[1:]),
+            new = np.empty((self._new_rows(status, name, max_nodes, factor), *old.shape[1:]),
                            dtype=old.dtype)
             new[:old.shape[0]] = old
             setattr(self, name, new)
@@ -215,11 +237,12 @@ class CompiledSolver:
                 f"scenario {self.scenario.name!r}: more than {self.node_budget:,} belief nodes "
                 f"({self.tables.n_nodes} nodes, {len(self.scenario.targets)} candidates, "
                 f"{self.limit} steps)")
-        if self._arrays.nbytes_after_growth(status, self.node_budget + 1) > self.memory_bytes:
+        factor = self._arrays.growth_within(status, self.node_budget + 1, self.memory_bytes)
+        if factor is None:
             raise SolverBudgetError(
                 f"scenario {self.scenario.name!r}: the belief graph outgrew its memory budget "
                 f"({self.memory_bytes / 2 ** 30:.3g} GiB at {self.nodes:,} belief nodes)")
-        self._arrays.grow(status, self.node_budget + 1)
+        self._arrays.grow(status, self.node_budget + 1, factor)
 
     def node_of(self, belief: CompleteFilter, t: int) -> int:
         """The graph node of ``belief`` after ``t`` steps (added if it is new)."""

@@ -157,6 +157,45 @@ def test_the_graph_grows_and_the_hash_table_keeps_every_belief():
         assert found == n
 
 
+def test_a_memory_budget_bounds_the_graph_while_it_grows_and_is_used_to_the_end(monkeypatch):
+    """Every growth stays within the budget with the array it replaces still held (the
+    sizes predicted are the sizes made), and growth slows down near the budget instead of
+    stopping short of it. The last growth refused needed ``held + f * grown`` bytes at its
+    peak, ``f`` the least factor and ``grown <= held``, so the graph holds over
+    ``budget / (1 + f)``; doubling alone promises no more than ``budget / 3``."""
+    from planners.exact.compiled_solver import GROWTH_FACTORS, _Arrays
+
+    budget_gib = 0.01
+    budget = int(budget_gib * 2 ** 30)
+    factors = []
+    real_grow = _Arrays.grow
+
+    def checked_grow(arrays, status, max_nodes, factor=2.0):
+        predicted = arrays.nbytes_after_growth(status, max_nodes, factor)
+        peak = arrays.peak_nbytes_of_growth(status, max_nodes, factor)
+        replaced = max(getattr(arrays, name).nbytes for name in _grown_names(status))
+        real_grow(arrays, status, max_nodes, factor)
+        assert arrays.nbytes() == predicted
+        assert peak == predicted + replaced <= budget
+        factors.append(factor)
+
+    monkeypatch.setattr(_Arrays, "grow", checked_grow)
+    from airsar_marl import make_scenario
+
+    solver = CompiledSolver(make_scenario("building"), ["goal_seeker"], memory_gib=budget_gib)
+    result = solver.solve(time_budget_s=120)
+    assert "outgrew its memory budget" in result.stopped
+    assert solver._arrays.nbytes() > budget / (1 + GROWTH_FACTORS[-1])
+    assert factors[0] == 2.0 and any(f < 2.0 for f in factors)
+    assert set(factors) <= set(GROWTH_FACTORS)
+
+
+def _grown_names(status):
+    from planners.exact.compiled_solver import _GROWN
+
+    return (*_GROWN[status], *(("table",) if status == gk.NODES_FULL else ()))
+
+
 def test_a_time_budget_gives_certified_bounds_and_budgets_refuse():
     scenario = grid4(limit=12)
     exact = CompiledSolver(scenario, ["goal_seeker"]).solve()
