@@ -88,6 +88,17 @@ def canonical(belief: CompleteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarra
             np.concatenate(probs).astype(np.float64))
 
 
+def _allocate(shape: tuple[int, ...], dtype: type, zero: bool = False) -> np.ndarray:
+    """An array of the graph, from numba's allocator (see :func:`graph_kernels.empty_ints`:
+    with numpy's, huge pages took 1.5 s of system time on 4-connected ``small``, where the
+    whole search takes 3)."""
+    size = int(np.prod(shape))
+    flat = gk.empty_ints(size) if np.dtype(dtype) == np.int64 else gk.empty_reals(size)
+    if zero:
+        flat[:] = 0
+    return flat.reshape(shape)
+
+
 @dataclass
 class _Arrays:
     """The graph's arrays, grown by doubling (see :mod:`graph_kernels` for their layout)."""
@@ -108,13 +119,13 @@ class _Arrays:
     @classmethod
     def empty(cls, n_targets: int, n_responders: int, nodes: int = 1 << 12) -> _Arrays:
         table = cls._table_size(nodes)
-        return cls(np.empty((nodes, gk.SEG + n_responders), dtype=np.int64),
-                   np.empty((nodes, 5)), np.empty((nodes, n_targets)),
-                   np.empty((nodes, n_responders, n_targets + 1), dtype=np.int64),
-                   np.empty(nodes * 16, dtype=np.int64), np.empty(nodes * 16),
-                   np.empty((nodes * 4, 3), dtype=np.int64), np.empty((nodes * 4, 2)),
-                   np.empty(nodes * 8, dtype=np.int64), np.empty((nodes * 8, 4)),
-                   np.zeros(table, dtype=np.int64), np.zeros(4, dtype=np.int64))
+        return cls(_allocate((nodes, gk.SEG + n_responders), np.int64),
+                   _allocate((nodes, 5), np.float64), _allocate((nodes, n_targets), np.float64),
+                   _allocate((nodes, n_responders, n_targets + 1), np.int64),
+                   _allocate((nodes * 16,), np.int64), _allocate((nodes * 16,), np.float64),
+                   _allocate((nodes * 4, 3), np.int64), _allocate((nodes * 4, 2), np.float64),
+                   _allocate((nodes * 8,), np.int64), _allocate((nodes * 8, 4), np.float64),
+                   _allocate((table,), np.int64, zero=True), np.zeros(4, dtype=np.int64))
 
     def as_tuple(self) -> tuple:
         return (self.node_int, self.node_real, self.node_w, self.node_off, self.state_code,
@@ -169,12 +180,13 @@ class _Arrays:
         number)."""
         for name in _GROWN[status]:
             old = getattr(self, name)
-            new = np.empty((self._new_rows(status, name, max_nodes, factor), *old.shape[1:]),
-                           dtype=old.dtype)
+            new = _allocate((self._new_rows(status, name, max_nodes, factor), *old.shape[1:]),
+                            old.dtype)
             new[:old.shape[0]] = old
             setattr(self, name, new)
         if status == gk.NODES_FULL:
-            self.table = np.zeros(self._table_size(self.node_int.shape[0]), dtype=np.int64)
+            self.table = _allocate((self._table_size(self.node_int.shape[0]),), np.int64,
+                                   zero=True)
             gk.rehash(self.as_tuple())
 
 

@@ -57,6 +57,20 @@ PROB = 0
 
 
 @njit(cache=True)
+def empty_ints(size):
+    """``size`` uninitialised int64s from numba's allocator, not numpy's: numpy asks for
+    transparent huge pages for arrays of 4 MB and more, and on a virtual machine that can
+    cost more system time than the whole search (see :func:`empty_reals`)."""
+    return np.empty(size, dtype=np.int64)
+
+
+@njit(cache=True)
+def empty_reals(size):
+    """``size`` uninitialised float64s from numba's allocator (see :func:`empty_ints`)."""
+    return np.empty(size)
+
+
+@njit(cache=True)
 def _mix(h, x):
     """One word into a 64-bit FNV-style hash."""
     h ^= x
@@ -199,18 +213,16 @@ def add_node(problem, graph, t, drone, w, off, codes, probs):
 
 
 @njit(cache=True)
-def predict_views(offsets, codes, probs, weights, prob_t, next_node_t, next_mode_t, n_nodes,
-                  n_modes, view_nodes, p_detect, in_range, scratch):
-    """One responder's factor predicted one step by its model, once, then weighted by each
-    thing the drone may see of it: view 0 unseen, view ``v`` seen at ``view_nodes[v - 1]``;
-    targets without weight are skipped. ``scratch`` is a zeroed buffer of size B*M*N,
-    returned zeroed. Returns the states of view ``v`` and target ``k`` as
-    ``codes[off[v, k]:off[v, k + 1]]`` (normalised), and each view's likelihood per target
-    ``z[v, k]`` (0: impossible). (The filter's ``predict_observe`` does prediction and one
-    observation in one pass; a move's every view from one prediction is cheaper here.)"""
+def predict_factor(offsets, codes, probs, weights, prob_t, next_node_t, next_mode_t, n_nodes,
+                   n_modes, scratch):
+    """One responder's factor predicted one step by its model; targets without weight are
+    skipped. ``scratch`` is a zeroed buffer of size B*M*N, returned zeroed. Returns the
+    predicted states of target ``k`` as ``codes[off[k]:off[k + 1]]`` (sorted) with their
+    probabilities. The prediction does not depend on the drone's move, so a node's moves
+    share it. (The filter's ``predict_observe`` does prediction and one observation in one
+    pass; a move's every view from one prediction is cheaper here.)"""
     n_targets = offsets.shape[0] - 1
     n_slots = prob_t.shape[3]
-    n_views = 1 + view_nodes.shape[0]
     touched = np.empty(codes.shape[0] * n_slots, dtype=np.int64)
     pred_off = np.zeros(n_targets + 1, dtype=np.int64)
     pred_mass = np.empty(codes.shape[0] * n_slots)
@@ -237,6 +249,18 @@ def predict_views(offsets, codes, probs, weights, prob_t, next_node_t, next_mode
             pred_mass[e] = scratch[touched[e]]
             scratch[touched[e]] = 0.0
     pred_off[n_targets] = count
+    return pred_off, touched[:count], pred_mass[:count]
+
+
+@njit(cache=True)
+def split_views(pred_off, pred_codes, pred_mass, n_nodes, view_nodes, p_detect, in_range):
+    """A predicted factor weighted by each thing the drone may see of the responder: view 0
+    unseen, view ``v`` seen at ``view_nodes[v - 1]``. Returns the states of view ``v`` and
+    target ``k`` as ``codes[off[v, k]:off[v, k + 1]]`` (normalised), and each view's
+    likelihood per target ``z[v, k]`` (0: impossible)."""
+    n_targets = pred_off.shape[0] - 1
+    n_views = 1 + view_nodes.shape[0]
+    count = pred_codes.shape[0]
     out_codes = np.empty(2 * count + 1, dtype=np.int64)
     out_probs = np.empty(2 * count + 1)
     off = np.zeros((n_views, n_targets + 1), dtype=np.int64)
@@ -248,7 +272,7 @@ def predict_views(offsets, codes, probs, weights, prob_t, next_node_t, next_mode
             off[v, k] = n_out
             total = 0.0
             for e in range(pred_off[k], pred_off[k + 1]):
-                j = touched[e] % n_nodes
+                j = pred_codes[e] % n_nodes
                 if seen >= 0:
                     like = p_detect if j == seen else 0.0
                 elif in_range[j]:
@@ -258,7 +282,7 @@ def predict_views(offsets, codes, probs, weights, prob_t, next_node_t, next_mode
                 mass = pred_mass[e] * like
                 if mass == 0.0:
                     continue
-                out_codes[n_out] = touched[e]
+                out_codes[n_out] = pred_codes[e]
                 out_probs[n_out] = mass
                 n_out += 1
                 total += mass
@@ -270,18 +294,34 @@ def predict_views(offsets, codes, probs, weights, prob_t, next_node_t, next_mode
 
 
 @njit(cache=True)
-def predict_move(problem, graph, n, d2, in_range, scratch):
-    """Each responder's factor of stored node ``n`` predicted for the drone at ``d2`` and
-    weighted by each thing seen of it (see :func:`predict_views`), and the number of views;
-    ``in_range`` is set to ``d2``'s sensor range (the caller clears it)."""
+def predict_node(problem, graph, n, scratch):
+    """Each responder's factor of stored node ``n`` predicted one step (see
+    :func:`predict_factor`): a list of (offsets, codes, probabilities)."""
     n_nodes = problem[0][2]
-    ball_start, ball_nodes = problem[8], problem[9]
     prob_t, next_node_t, next_mode_t, n_modes = problem[10], problem[11], problem[12], \
         problem[13]
-    p_detect = problem[14][0]
     node_int, node_w, node_off, state_code, state_prob = graph[0], graph[2], graph[3], \
         graph[4], graph[5]
     n_targets = node_w.shape[1]
+    predicted = []
+    for r in range(node_off.shape[1]):
+        start = node_int[n, SEG + r]
+        size = node_off[n, r, n_targets]
+        predicted.append(predict_factor(node_off[n, r], state_code[start:start + size],
+                                        state_prob[start:start + size], node_w[n], prob_t[r],
+                                        next_node_t[r], next_mode_t[r], n_nodes, n_modes[r],
+                                        scratch))
+    return predicted
+
+
+@njit(cache=True)
+def views_of_move(problem, predicted, d2, in_range):
+    """The predicted factors (:func:`predict_node`) weighted by each thing seen of them from
+    ``d2`` (see :func:`split_views`), and the number of views; ``in_range`` is set to
+    ``d2``'s sensor range (the caller clears it)."""
+    n_nodes = problem[0][2]
+    ball_start, ball_nodes = problem[8], problem[9]
+    p_detect = problem[14][0]
     lo, hi = ball_start[d2], ball_start[d2 + 1]
     view_nodes = ball_nodes[lo:hi]
     for j in range(lo, hi):
@@ -290,13 +330,9 @@ def predict_move(problem, graph, n, d2, in_range, scratch):
     codes = []
     probs = []
     zs = []
-    for r in range(node_off.shape[1]):
-        start = node_int[n, SEG + r]
-        size = node_off[n, r, n_targets]
-        o, c, p, z = predict_views(node_off[n, r], state_code[start:start + size],
-                                   state_prob[start:start + size], node_w[n], prob_t[r],
-                                   next_node_t[r], next_mode_t[r], n_nodes, n_modes[r],
-                                   view_nodes, p_detect, in_range, scratch)
+    for pred_off, pred_codes, pred_mass in predicted:
+        o, c, p, z = split_views(pred_off, pred_codes, pred_mass, n_nodes, view_nodes,
+                                 p_detect, in_range)
         offs.append(o)
         codes.append(c)
         probs.append(p)
@@ -423,11 +459,12 @@ def expand(problem, graph, n):
     in_range = np.zeros(n_nodes, dtype=np.bool_)
     scratch = np.zeros(problem[10].shape[1] * problem[10].shape[2] * n_nodes)
     order = np.empty(n_targets, dtype=np.int64)
+    predicted = predict_node(problem, graph, n, scratch)
     for a in range(n_actions):
         if a > 0 and not action_mask[drone, a]:
             continue
         d2 = action_next[drone, a]
-        _, _, _, zs, n_views = predict_move(problem, graph, n, d2, in_range, scratch)
+        _, _, _, zs, n_views = views_of_move(problem, predicted, d2, in_range)
         combos, totals, weights = _outcome_buffers(n_views, len(zs), n_targets)
         n_out, found_cost, found_success = move_outcomes(problem, t, d2, w, zs, n_views,
                                                          in_range, combos, totals, weights)
@@ -472,7 +509,8 @@ def materialize(problem, graph, n, row, j):
     d2 = problem[1][node_int[n, DRONE], act_int[row, 0]]
     in_range = np.zeros(n_nodes, dtype=np.bool_)
     scratch = np.zeros(problem[10].shape[1] * problem[10].shape[2] * n_nodes)
-    offs, codes, probs, zs, n_views = predict_move(problem, graph, n, d2, in_range, scratch)
+    offs, codes, probs, zs, n_views = views_of_move(
+        problem, predict_node(problem, graph, n, scratch), d2, in_range)
     combos, totals, weights = _outcome_buffers(n_views, len(zs), n_targets)
     move_outcomes(problem, t, d2, node_w[n], zs, n_views, in_range, combos, totals, weights)
     i = j - act_int[row, 1]
@@ -489,7 +527,7 @@ def materialize(problem, graph, n, row, j):
     return child
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def child_bounds(graph, j):
     """Outcome row ``j``'s lower bound, upper bound and success: its node's, or the leaf's."""
     c = graph[8][j]
@@ -500,7 +538,7 @@ def child_bounds(graph, j):
     return out_real[j, 1 + LOWER], out_real[j, 1 + UPPER], out_real[j, 1 + SUCCESS]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def move_values(graph, row):
     """Action row ``row``'s expected cost below (its children's lower bounds) and above
     (their upper bounds), and the success probability of the upper bounds' policies."""
