@@ -253,44 +253,32 @@ def predict_factor(offsets, codes, probs, weights, prob_t, next_node_t, next_mod
 
 
 @njit(cache=True)
-def split_views(pred_off, pred_codes, pred_mass, n_nodes, view_nodes, p_detect, in_range):
-    """A predicted factor weighted by each thing the drone may see of the responder: view 0
-    unseen, view ``v`` seen at ``view_nodes[v - 1]``. Returns the states of view ``v`` and
-    target ``k`` as ``codes[off[v, k]:off[v, k + 1]]`` (normalised), and each view's
-    likelihood per target ``z[v, k]`` (0: impossible)."""
+def view_likelihood(node, seen, in_range, p_detect):
+    """The probability that the drone sees what it sees (``seen``: the node where it sees the
+    responder, or -1 when it sees none) of a responder at ``node`` (``in_range``: whether
+    ``node`` is within its sensor range)."""
+    if seen >= 0:
+        return p_detect if node == seen else 0.0
+    return 1.0 - p_detect if in_range else 1.0
+
+
+@njit(cache=True)
+def view_likelihoods(pred_off, pred_codes, pred_mass, n_nodes, view_nodes, p_detect, in_range):
+    """How likely each thing the drone may see of a responder is, given its predicted factor
+    and the target: ``z[v, k]`` for view 0 unseen and view ``v`` seen at
+    ``view_nodes[v - 1]`` (0: impossible)."""
     n_targets = pred_off.shape[0] - 1
     n_views = 1 + view_nodes.shape[0]
-    count = pred_codes.shape[0]
-    out_codes = np.empty(2 * count + 1, dtype=np.int64)
-    out_probs = np.empty(2 * count + 1)
-    off = np.zeros((n_views, n_targets + 1), dtype=np.int64)
     z = np.zeros((n_views, n_targets))
-    n_out = 0
     for v in range(n_views):
         seen = -1 if v == 0 else view_nodes[v - 1]
         for k in range(n_targets):
-            off[v, k] = n_out
             total = 0.0
             for e in range(pred_off[k], pred_off[k + 1]):
                 j = pred_codes[e] % n_nodes
-                if seen >= 0:
-                    like = p_detect if j == seen else 0.0
-                elif in_range[j]:
-                    like = 1.0 - p_detect
-                else:
-                    like = 1.0
-                mass = pred_mass[e] * like
-                if mass == 0.0:
-                    continue
-                out_codes[n_out] = pred_codes[e]
-                out_probs[n_out] = mass
-                n_out += 1
-                total += mass
+                total += pred_mass[e] * view_likelihood(j, seen, in_range[j], p_detect)
             z[v, k] = total
-            for e in range(off[v, k], n_out):
-                out_probs[e] /= total
-        off[v, n_targets] = n_out
-    return off, out_codes, out_probs, z
+    return z
 
 
 @njit(cache=True)
@@ -316,9 +304,9 @@ def predict_node(problem, graph, n, scratch):
 
 @njit(cache=True)
 def views_of_move(problem, predicted, d2, in_range):
-    """The predicted factors (:func:`predict_node`) weighted by each thing seen of them from
-    ``d2`` (see :func:`split_views`), and the number of views; ``in_range`` is set to
-    ``d2``'s sensor range (the caller clears it)."""
+    """Each predicted factor's view likelihoods from ``d2`` (see :func:`view_likelihoods`),
+    and the number of views; ``in_range`` is set to ``d2``'s sensor range (the caller clears
+    it)."""
     n_nodes = problem[0][2]
     ball_start, ball_nodes = problem[8], problem[9]
     p_detect = problem[14][0]
@@ -326,52 +314,49 @@ def views_of_move(problem, predicted, d2, in_range):
     view_nodes = ball_nodes[lo:hi]
     for j in range(lo, hi):
         in_range[ball_nodes[j]] = True
-    offs = []
-    codes = []
-    probs = []
     zs = []
     for pred_off, pred_codes, pred_mass in predicted:
-        o, c, p, z = split_views(pred_off, pred_codes, pred_mass, n_nodes, view_nodes,
-                                 p_detect, in_range)
-        offs.append(o)
-        codes.append(c)
-        probs.append(p)
-        zs.append(z)
-    return offs, codes, probs, zs, 1 + hi - lo
+        zs.append(view_likelihoods(pred_off, pred_codes, pred_mass, n_nodes, view_nodes,
+                                   p_detect, in_range))
+    return zs, 1 + hi - lo
 
 
 @njit(cache=True)
-def write_child(graph, offs, codes, probs, combo, n_views, child_w, child_off):
-    """The states of the child seen as view combination ``combo`` (responder ``r``'s view is
-    its digit base ``n_views``), written at the arena's end with their offsets into
+def write_child(problem, graph, predicted, zs, d2, in_range, combo, n_views, child_w,
+                child_off):
+    """The states of the child seen from ``d2`` as view combination ``combo`` (responder
+    ``r``'s view is its digit base ``n_views``): the predicted factors weighted by what is
+    seen and normalised per target, written at the arena's end with their offsets into
     ``child_off``. Returns the end row, or -1 when the arena is full."""
+    n_nodes = problem[0][2]
+    ball_start, ball_nodes = problem[8], problem[9]
+    p_detect = problem[14][0]
     state_code, state_prob, counts = graph[4], graph[5], graph[11]
     n_targets = child_w.shape[0]
-    size = 0
+    e = counts[1]
     rest = combo
-    for r in range(len(offs)):
+    for r in range(len(predicted)):
         v = rest % n_views
         rest //= n_views
-        o = offs[r]
+        seen = -1 if v == 0 else ball_nodes[ball_start[d2] + v - 1]
+        pred_off, pred_codes, pred_mass = predicted[r]
+        z = zs[r]
         child_off[r, 0] = 0
         for k in range(n_targets):
-            keep = o[v, k + 1] - o[v, k] if child_w[k] > 0 else 0
-            child_off[r, k + 1] = child_off[r, k] + keep
-        size += child_off[r, n_targets]
-    e = counts[1]
-    if e + size > state_code.shape[0]:
-        return -1
-    rest = combo
-    for r in range(len(offs)):
-        v = rest % n_views
-        rest //= n_views
-        o, c, p = offs[r], codes[r], probs[r]
-        for k in range(n_targets):
+            kept = 0
             if child_w[k] > 0:
-                for j in range(o[v, k], o[v, k + 1]):
-                    state_code[e] = c[j]
-                    state_prob[e] = p[j]
+                for i in range(pred_off[k], pred_off[k + 1]):
+                    j = pred_codes[i] % n_nodes
+                    mass = pred_mass[i] * view_likelihood(j, seen, in_range[j], p_detect)
+                    if mass == 0.0:
+                        continue
+                    if e >= state_code.shape[0]:
+                        return -1
+                    state_code[e] = pred_codes[i]
+                    state_prob[e] = mass / z[v, k]
                     e += 1
+                    kept += 1
+            child_off[r, k + 1] = child_off[r, k] + kept
     return e
 
 
@@ -464,7 +449,7 @@ def expand(problem, graph, n):
         if a > 0 and not action_mask[drone, a]:
             continue
         d2 = action_next[drone, a]
-        _, _, _, zs, n_views = views_of_move(problem, predicted, d2, in_range)
+        zs, n_views = views_of_move(problem, predicted, d2, in_range)
         combos, totals, weights = _outcome_buffers(n_views, len(zs), n_targets)
         n_out, found_cost, found_success = move_outcomes(problem, t, d2, w, zs, n_views,
                                                          in_range, combos, totals, weights)
@@ -509,15 +494,16 @@ def materialize(problem, graph, n, row, j):
     d2 = problem[1][node_int[n, DRONE], act_int[row, 0]]
     in_range = np.zeros(n_nodes, dtype=np.bool_)
     scratch = np.zeros(problem[10].shape[1] * problem[10].shape[2] * n_nodes)
-    offs, codes, probs, zs, n_views = views_of_move(
-        problem, predict_node(problem, graph, n, scratch), d2, in_range)
+    predicted = predict_node(problem, graph, n, scratch)
+    zs, n_views = views_of_move(problem, predicted, d2, in_range)
     combos, totals, weights = _outcome_buffers(n_views, len(zs), n_targets)
     move_outcomes(problem, t, d2, node_w[n], zs, n_views, in_range, combos, totals, weights)
     i = j - act_int[row, 1]
     w = weights[i].copy()
-    child_off = np.zeros((len(offs), n_targets + 1), dtype=np.int64)
+    child_off = np.zeros((len(zs), n_targets + 1), dtype=np.int64)
     start = graph[11][1]
-    end = write_child(graph, offs, codes, probs, combos[i], n_views, w, child_off)
+    end = write_child(problem, graph, predicted, zs, d2, in_range, combos[i], n_views, w,
+                      child_off)
     if end < 0:
         return -STATES_FULL
     child = add_node(problem, graph, t + 1, d2, w, child_off, graph[4][start:end],
