@@ -514,26 +514,23 @@ def materialize(problem, graph, n, row, j):
 
 
 @njit(cache=True, inline='always')
-def child_bounds(graph, j):
+def child_bounds(out_child, node_real, out_real, j):
     """Outcome row ``j``'s lower bound, upper bound and success: its node's, or the leaf's."""
-    c = graph[8][j]
+    c = out_child[j]
     if c >= 0:
-        node_real = graph[1]
         return node_real[c, LOWER], node_real[c, UPPER], node_real[c, SUCCESS]
-    out_real = graph[9]
     return out_real[j, 1 + LOWER], out_real[j, 1 + UPPER], out_real[j, 1 + SUCCESS]
 
 
 @njit(cache=True, inline='always')
-def move_values(graph, row):
+def move_values(act_int, act_real, out_child, node_real, out_real, row):
     """Action row ``row``'s expected cost below (its children's lower bounds) and above
     (their upper bounds), and the success probability of the upper bounds' policies."""
-    act_int, act_real, out_real = graph[6], graph[7], graph[9]
     lo = hi = act_real[row, 0]
     success = act_real[row, 1]
     for j in range(act_int[row, 1], act_int[row, 1] + act_int[row, 2]):
         p = out_real[j, PROB]
-        c_lo, c_hi, c_success = child_bounds(graph, j)
+        c_lo, c_hi, c_success = child_bounds(out_child, node_real, out_real, j)
         lo += p * c_lo
         hi += p * c_hi
         success += p * c_success
@@ -546,7 +543,8 @@ def backup(graph, n):
     bound; above, the best of its tour and its moves' upper bounds, with that policy's
     success and first move. Returns the row of the move to explore (least lower bound, then
     least upper bound)."""
-    node_int, node_real, act_int = graph[0], graph[1], graph[6]
+    node_int, node_real, act_int, act_real, out_child, out_real = graph[0], graph[1], \
+        graph[6], graph[7], graph[8], graph[9]
     best_lo = np.inf
     best_lo_hi = np.inf
     explore = -1
@@ -555,7 +553,7 @@ def backup(graph, n):
     best_move = node_int[n, TOUR_MOVE]
     tour_best = True
     for row in range(node_int[n, FIRST_ACT], node_int[n, FIRST_ACT] + node_int[n, N_ACT]):
-        lo, hi, s = move_values(graph, row)
+        lo, hi, s = move_values(act_int, act_real, out_child, node_real, out_real, row)
         if lo < best_lo - 1e-15 or (lo <= best_lo + 1e-15 and hi < best_lo_hi):
             best_lo, best_lo_hi, explore = lo, hi, row
         # a searched move is preferred to the tour when they tie
@@ -578,7 +576,7 @@ def run_trials(problem, graph, root, max_trials, max_expansions, tol, path):
     on big maps one trial can take minutes), or when an array is full. ``path`` holds at least
     the step limit + 1 node ids. Returns the status, the trials begun and the nodes expanded."""
     node_int, node_real = graph[0], graph[1]
-    act_int, out_real = graph[6], graph[9]
+    act_int, out_child, out_real = graph[6], graph[8], graph[9]
     limit = problem[0][0]
     trials = 0
     expanded = 0
@@ -606,7 +604,7 @@ def run_trials(problem, graph, root, max_trials, max_expansions, tol, path):
             chosen = -1
             weight = 0.0
             for j in range(act_int[row, 1], act_int[row, 1] + act_int[row, 2]):
-                lo, hi, _ = child_bounds(graph, j)
+                lo, hi, _ = child_bounds(out_child, node_real, out_real, j)
                 if hi - lo > tol and out_real[j, PROB] * (hi - lo) > weight:
                     chosen, weight = j, out_real[j, PROB] * (hi - lo)
             if chosen < 0:
