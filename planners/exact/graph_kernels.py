@@ -513,49 +513,45 @@ def materialize(problem, graph, n, row, j):
     return child
 
 
-@njit(cache=True, inline='always')
-def child_bounds(out_child, node_real, out_real, j):
-    """Outcome row ``j``'s lower bound, upper bound and success: its node's, or the leaf's."""
-    c = out_child[j]
-    if c >= 0:
-        return node_real[c, LOWER], node_real[c, UPPER], node_real[c, SUCCESS]
-    return out_real[j, 1 + LOWER], out_real[j, 1 + UPPER], out_real[j, 1 + SUCCESS]
-
-
-@njit(cache=True, inline='always')
-def move_values(act_int, act_real, out_child, node_real, out_real, row):
-    """Action row ``row``'s expected cost below (its children's lower bounds) and above
-    (their upper bounds), and the success probability of the upper bounds' policies."""
-    lo = hi = act_real[row, 0]
-    success = act_real[row, 1]
-    for j in range(act_int[row, 1], act_int[row, 1] + act_int[row, 2]):
-        p = out_real[j, PROB]
-        c_lo, c_hi, c_success = child_bounds(out_child, node_real, out_real, j)
-        lo += p * c_lo
-        hi += p * c_hi
-        success += p * c_success
-    return lo, hi, success
-
-
 @njit(cache=True)
-def backup(graph, n):
+def backup(graph, n, tol):
     """Node ``n``'s bounds from its moves' (expanded nodes): below, the least move's lower
     bound; above, the best of its tour and its moves' upper bounds, with that policy's
     success and first move. Returns the row of the move to explore (least lower bound, then
-    least upper bound)."""
+    least upper bound) and its outcome of largest probability-weighted gap among those whose
+    gap exceeds ``tol`` (-1: none). (One loop with the arrays at hand: a helper taking
+    arrays would pay an atomic reference count per array at every outcome, which was most
+    of this function's time.)"""
     node_int, node_real, act_int, act_real, out_child, out_real = graph[0], graph[1], \
         graph[6], graph[7], graph[8], graph[9]
     best_lo = np.inf
     best_lo_hi = np.inf
     explore = -1
+    widest = -1
     best_hi = node_real[n, TOUR_COST]
     success = node_real[n, TOUR_SUCCESS]
     best_move = node_int[n, TOUR_MOVE]
     tour_best = True
     for row in range(node_int[n, FIRST_ACT], node_int[n, FIRST_ACT] + node_int[n, N_ACT]):
-        lo, hi, s = move_values(act_int, act_real, out_child, node_real, out_real, row)
+        lo = hi = act_real[row, 0]
+        s = act_real[row, 1]
+        row_widest = -1
+        weight = 0.0
+        for j in range(act_int[row, 1], act_int[row, 1] + act_int[row, 2]):
+            p = out_real[j, PROB]
+            c = out_child[j]
+            if c >= 0:
+                c_lo, c_hi, c_s = node_real[c, LOWER], node_real[c, UPPER], node_real[c, SUCCESS]
+            else:
+                c_lo, c_hi, c_s = out_real[j, 1 + LOWER], out_real[j, 1 + UPPER], \
+                    out_real[j, 1 + SUCCESS]
+            lo += p * c_lo
+            hi += p * c_hi
+            s += p * c_s
+            if c_hi - c_lo > tol and p * (c_hi - c_lo) > weight:
+                row_widest, weight = j, p * (c_hi - c_lo)
         if lo < best_lo - 1e-15 or (lo <= best_lo + 1e-15 and hi < best_lo_hi):
-            best_lo, best_lo_hi, explore = lo, hi, row
+            best_lo, best_lo_hi, explore, widest = lo, hi, row, row_widest
         # a searched move is preferred to the tour when they tie
         if hi < best_hi - 1e-15 or (tour_best and hi <= best_hi + 1e-12):
             best_hi, success, best_move, tour_best = hi, s, act_int[row, 0], False
@@ -563,7 +559,7 @@ def backup(graph, n):
     node_real[n, UPPER] = best_hi
     node_real[n, SUCCESS] = success
     node_int[n, BEST] = best_move
-    return explore
+    return explore, widest
 
 
 @njit(cache=True)
@@ -576,7 +572,6 @@ def run_trials(problem, graph, root, max_trials, max_expansions, tol, path):
     on big maps one trial can take minutes), or when an array is full. ``path`` holds at least
     the step limit + 1 node ids. Returns the status, the trials begun and the nodes expanded."""
     node_int, node_real = graph[0], graph[1]
-    act_int, out_child, out_real = graph[6], graph[8], graph[9]
     limit = problem[0][0]
     trials = 0
     expanded = 0
@@ -598,16 +593,8 @@ def run_trials(problem, graph, root, max_trials, max_expansions, tol, path):
                 if status != WORKING:
                     break
                 expanded += 1
-            row = backup(graph, n)
-            if node_real[n, UPPER] - node_real[n, LOWER] <= tol or row < 0:
-                break
-            chosen = -1
-            weight = 0.0
-            for j in range(act_int[row, 1], act_int[row, 1] + act_int[row, 2]):
-                lo, hi, _ = child_bounds(out_child, node_real, out_real, j)
-                if hi - lo > tol and out_real[j, PROB] * (hi - lo) > weight:
-                    chosen, weight = j, out_real[j, PROB] * (hi - lo)
-            if chosen < 0:
+            row, chosen = backup(graph, n, tol)
+            if node_real[n, UPPER] - node_real[n, LOWER] <= tol or row < 0 or chosen < 0:
                 break
             child = materialize(problem, graph, n, row, chosen)
             if child < 0:
@@ -616,7 +603,7 @@ def run_trials(problem, graph, root, max_trials, max_expansions, tol, path):
             n = child
         for i in range(depth - 1, -1, -1):
             if node_int[path[i], FIRST_ACT] >= 0:
-                backup(graph, path[i])
+                backup(graph, path[i], 0.0)
         if status != WORKING:
             return status, trials, expanded
         trials += 1
@@ -646,5 +633,5 @@ def expand_to_depth(problem, graph, root, depth):
         n += 1
     for n in range(counts[0] - 1, root - 1, -1):
         if node_int[n, FIRST_ACT] >= 0:
-            backup(graph, n)
+            backup(graph, n, 0.0)
     return CLOSED
