@@ -90,8 +90,8 @@ def canonical(belief: CompleteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 def _allocate(shape: tuple[int, ...], dtype: type, zero: bool = False) -> np.ndarray:
     """An array of the graph, from numba's allocator (see :func:`graph_kernels.empty_ints`:
-    with numpy's, huge pages took 1.5 s of system time on 4-connected ``small``, where the
-    whole search takes 3)."""
+    with numpy's, huge pages took 1.5 s of system time in a 4-connected ``small`` search of
+    6 s; 0.3 s without them)."""
     size = int(np.prod(shape))
     flat = gk.empty_ints(size) if np.dtype(dtype) == np.int64 else gk.empty_reals(size)
     if zero:
