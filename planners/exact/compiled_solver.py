@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from airsar_marl import Scenario
+from airsar_marl import Scenario, square_grid
 from planners.beliefs.base import Belief, DroneObservation, FilterModel
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
@@ -86,6 +86,22 @@ def canonical(belief: CompleteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarra
             probs.append(p)
     return (w, off, np.concatenate(codes).astype(np.int64),
             np.concatenate(probs).astype(np.float64))
+
+
+_compiled = False
+
+
+def compile_kernels() -> None:
+    """Compile the search's kernels (or load them from numba's cache) on a tiny scenario,
+    once a process: so that a solve's seconds are the search's, not a first run's compiling
+    (13 s on this project's machine with an empty cache)."""
+    global _compiled
+    if _compiled:
+        return
+    _compiled = True
+    corridor = Scenario(square_grid(1, 4), (0, 1), ((0, 2),), ((0, 0), (0, 3)), 4,
+                        name="warm-up")
+    CompiledSolver(corridor, ["goal_seeker"]).solve()
 
 
 def _allocate(shape: tuple[int, ...], dtype: type, zero: bool = False) -> np.ndarray:
@@ -210,6 +226,7 @@ class CompiledSolver:
                  tolerance: float = DEFAULT_TOLERANCE) -> None:
         if not memory_gib > 0:
             raise ValueError(f"memory_gib must be > 0, got {memory_gib!r}")
+        compile_kernels()
         self.scenario = scenario
         self.tables = scenario.tables
         self.limit = int(scenario.max_steps if limit is None else limit)

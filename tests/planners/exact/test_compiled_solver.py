@@ -292,3 +292,23 @@ def test_solve_takes_the_sensor_on_the_command_line(tmp_path):
         out = CliRunner().invoke(main, ["solve", str(path), "--json", *flags])
         expected = BeliefSolver(make_scenario(str(path)), ["goal_seeker"], **sensor).solve()
         assert json.loads(out.stdout)["value"] == pytest.approx(expected.value, abs=1e-9)
+
+
+def test_the_search_is_compiled_once_before_any_solve_is_timed(monkeypatch):
+    """The first solver of a process compiles the kernels on a tiny warm-up scenario (so
+    a solve's seconds never include compiling); later ones do not again."""
+    import planners.exact.compiled_solver as cs
+
+    monkeypatch.setattr(cs, "_compiled", False)
+    solved = []
+    real_solve = cs.CompiledSolver.solve
+
+    def recorded(self, *args, **kwargs):
+        solved.append(self.scenario.name)
+        return real_solve(self, *args, **kwargs)
+
+    monkeypatch.setattr(cs.CompiledSolver, "solve", recorded)
+    cs.CompiledSolver(grid3(), ["goal_seeker"])
+    cs.CompiledSolver(grid3(), ["goal_seeker"]).solve()
+    assert solved == ["warm-up", "grid3"]
+    assert gk.run_trials.signatures and gk.add_node.signatures
