@@ -94,7 +94,7 @@ _compiled = False
 def compile_kernels() -> None:
     """Compile the search's kernels (or load them from numba's cache) on a tiny scenario,
     once a process: so that a solve's seconds are the search's, not a first run's compiling
-    (13 s on this project's machine with an empty cache)."""
+    (21 s on this project's machine with an empty cache, 0.08 s with it)."""
     global _compiled
     if _compiled:
         return
