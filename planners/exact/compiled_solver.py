@@ -109,7 +109,8 @@ def _allocate(shape: tuple[int, ...], dtype: type, zero: bool = False) -> np.nda
     with numpy's, huge pages took 1.5 s of system time in a 4-connected ``small`` search of
     6 s; 0.3 s without them)."""
     size = int(np.prod(shape))
-    flat = gk.empty_ints(size) if np.dtype(dtype) == np.int64 else gk.empty_reals(size)
+    allocate = {np.dtype(np.int64): gk.empty_ints, np.dtype(np.float64): gk.empty_reals}
+    flat = allocate[np.dtype(dtype)](size)
     if zero:
         flat[:] = 0
     return flat.reshape(shape)
@@ -117,7 +118,8 @@ def _allocate(shape: tuple[int, ...], dtype: type, zero: bool = False) -> np.nda
 
 @dataclass
 class _Arrays:
-    """The graph's arrays, grown by doubling (see :mod:`graph_kernels` for their layout)."""
+    """The graph's arrays, grown by doubling, and by less near the memory budget (see
+    :mod:`graph_kernels` for their layout)."""
 
     node_int: np.ndarray
     node_real: np.ndarray
