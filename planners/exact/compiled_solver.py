@@ -203,9 +203,8 @@ class _Arrays:
             new[:old.shape[0]] = old
             setattr(self, name, new)
         if status == gk.NODES_FULL:
-            self.table = _allocate((self._table_size(self.node_int.shape[0]),), np.int64,
-                                   zero=True)
-            gk.rehash(self.as_tuple())
+            self.table = _allocate((self._table_size(self.node_int.shape[0]),), np.int64)
+            gk.rehash(self.as_tuple())  # (which clears the table first)
 
 
 #: the arrays each kernel status names as full
