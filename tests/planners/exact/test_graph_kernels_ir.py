@@ -3,7 +3,7 @@
 A trial visits a node per step (its bounds backed up on the way down and again on the way
 up) and expands one only now and then. numba counts a reference for every array handed to
 a helper, at every call, atomically; when ``backup`` read each outcome's bounds through such
-a helper, three quarters of its time went there (1.7 us a call on 4-connected ``small``,
+a helper, nearly all of its time went there (1.7 us a call on 4-connected ``small``,
 0.09 us without). The trial loop may count references only around the calls that do a
 node's worth of work (expanding one, making an outcome a node).
 """
