@@ -36,6 +36,15 @@ def target_likelihood(node, drone, seen_target, in_range, p_detect):
     return 1.0 - p_detect if in_range else 1.0
 
 
+@njit(cache=True, inline="always")
+def responder_likelihood(node, seen, in_range, p_detect):
+    """P(what the drone saw of a responder, ``seen`` (the node where it saw it, -1:
+    nothing) | the responder at ``node``, in sensor range or not)."""
+    if seen >= 0:
+        return p_detect if node == seen else 0.0
+    return 1.0 - p_detect if in_range else 1.0
+
+
 @njit(cache=True)
 def sort_in_place(keys, lo, hi):
     """Sort ``keys[lo:hi]`` where it is (by insertion for the short runs of one segment)."""
@@ -96,15 +105,7 @@ def predict_observe(offsets, codes, probs, active, prob_t, next_node_t, next_mod
                 if q == 0.0:
                     continue
                 j = next_node_t[b, m, i, s]
-                if seen_node >= 0:
-                    if j != seen_node:
-                        continue
-                    like = p_detect
-                elif in_range[j]:
-                    like = 1.0 - p_detect
-                else:
-                    like = 1.0
-                mass = p * q * like
+                mass = p * q * responder_likelihood(j, seen_node, in_range[j], p_detect)
                 if mass == 0.0:
                     continue
                 nc = (b * n_modes + next_mode_t[b, m, i, s]) * n_nodes + j
@@ -151,10 +152,7 @@ def sample_particles(codes, uniforms, cum_tables, prob_tables, next_node_tables,
             s = sample_slot(cum_tables[r, b, m, i], prob_tables[r, b, m, i], uniforms[p, r])
             j = next_node_tables[r, b, m, i, s]
             new_codes[p, r] = (b * n_modes[r] + next_mode_tables[r, b, m, i, s]) * n_nodes + j
-            if seen[r] >= 0:
-                weights[p] *= p_detect if j == seen[r] else 0.0
-            elif in_range[j]:
-                weights[p] *= 1.0 - p_detect
+            weights[p] *= responder_likelihood(j, seen[r], in_range[j], p_detect)
     return new_codes, weights
 
 

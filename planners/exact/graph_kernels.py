@@ -38,7 +38,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.beliefs.kernels import decode_state, sort_in_place, target_likelihood
+from planners.beliefs.kernels import (
+    decode_state,
+    responder_likelihood,
+    sort_in_place,
+    target_likelihood,
+)
 from planners.exact.tour_value import tour_charge
 
 #: probabilities that differ by no more than this are one (sums in another order)
@@ -253,16 +258,6 @@ def predict_factor(offsets, codes, probs, weights, prob_t, next_node_t, next_mod
 
 
 @njit(cache=True)
-def view_likelihood(node, seen, in_range, p_detect):
-    """The probability that the drone sees what it sees (``seen``: the node where it sees the
-    responder, or -1 when it sees none) of a responder at ``node`` (``in_range``: whether
-    ``node`` is within its sensor range)."""
-    if seen >= 0:
-        return p_detect if node == seen else 0.0
-    return 1.0 - p_detect if in_range else 1.0
-
-
-@njit(cache=True)
 def view_likelihoods(pred_off, pred_codes, pred_mass, n_nodes, view_nodes, p_detect, in_range):
     """How likely each thing the drone may see of a responder is, given its predicted factor
     and the target: ``z[v, k]`` for view 0 unseen and view ``v`` seen at
@@ -276,7 +271,7 @@ def view_likelihoods(pred_off, pred_codes, pred_mass, n_nodes, view_nodes, p_det
             total = 0.0
             for e in range(pred_off[k], pred_off[k + 1]):
                 j = pred_codes[e] % n_nodes
-                total += pred_mass[e] * view_likelihood(j, seen, in_range[j], p_detect)
+                total += pred_mass[e] * responder_likelihood(j, seen, in_range[j], p_detect)
             z[v, k] = total
     return z
 
@@ -347,7 +342,7 @@ def write_child(problem, graph, predicted, zs, d2, in_range, combo, n_views, chi
             if child_w[k] > 0:
                 for i in range(pred_off[k], pred_off[k + 1]):
                     j = pred_codes[i] % n_nodes
-                    mass = pred_mass[i] * view_likelihood(j, seen, in_range[j], p_detect)
+                    mass = pred_mass[i] * responder_likelihood(j, seen, in_range[j], p_detect)
                     if mass == 0.0:
                         continue
                     if e >= state_code.shape[0]:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.beliefs.kernels import target_likelihood
+from planners.beliefs.kernels import responder_likelihood, target_likelihood
 
 
 @njit(cache=True)
@@ -238,15 +238,8 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                         if q == 0.0:
                             continue
                         j = next_node2[row, s]
-                        if seen_r >= 0:
-                            if j != seen_r:
-                                continue
-                            like = p_detect
-                        elif evidence and in_range[j]:
-                            like = 1.0 - p_detect
-                        else:
-                            like = 1.0
-                        mass = p * q * like
+                        mass = p * q * responder_likelihood(j, seen_r, evidence and in_range[j],
+                                                            p_detect)
                         if mass == 0.0:
                             continue
                         nc = (b * modes + next_mode2[row, s]) * n_nodes + j
