@@ -34,7 +34,8 @@ from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB
                    "bounds there.")
 @click.option("--moves", default=2, show_default=True, type=click.IntRange(0, 6),
               help="How many of the optimal policy's first moves to print.")
-@json_option("Print value, lower, upper, success_prob, seconds, nodes as JSON.")
+@json_option("Print value (null unless solved), lower, upper, success_prob, seconds, nodes as "
+             "JSON.")
 def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: int,
               sensor_range: int, detection_prob: float, time_budget: float | None,
               memory_gib: float, moves: int, as_json: bool) -> None:

@@ -349,7 +349,7 @@ class CompiledSolver:
         expanded = a.node_int[:a.counts[0], gk.FIRST_ACT] >= 0
         deepest = int(a.node_int[:a.counts[0], gk.T][expanded].max()) + 1 if expanded.any() \
             else 0
-        return SolveResult(upper if exact else (lower + upper) / 2, lower, upper, success,
+        return SolveResult(lower, upper, success,
                            self.limit if exact else deepest, self.nodes,
                            time.perf_counter() - start, stopped)
 

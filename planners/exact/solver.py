@@ -89,12 +89,11 @@ class Bounds:
 
 @dataclass
 class SolveResult:
-    """What a solver found: the value (exact when ``lower == upper``), the probability of
-    success under the best policy found, the search depth the bounds come from, nodes
-    expanded, seconds, and why the search stopped short where it did (empty: solved, or the
-    time budget spent)."""
+    """What a solver found: the bounds on the optimal expected steps (equal when solved), the
+    probability of success under the best policy found, the search depth the bounds come
+    from, nodes expanded, seconds, and why the search stopped short where it did (empty:
+    solved, or the time budget spent)."""
 
-    value: float
     lower: float
     upper: float
     success_prob: float
@@ -106,6 +105,12 @@ class SolveResult:
 
     def __post_init__(self) -> None:
         self.exact = self.upper - self.lower <= 1e-9
+
+    @property
+    def value(self) -> float | None:
+        """The optimum when solved; None otherwise, since no point inside the bounds is any
+        policy's value."""
+        return self.upper if self.exact else None
 
 
 class BeliefSolver:
@@ -284,7 +289,7 @@ class BeliefSolver:
             self._deadline = None if time_budget_s is None else start + time_budget_s / 2
             try:
                 best = self.exact(self.root, 0)
-                return SolveResult(best.upper, best.lower, best.upper, best.success_prob,
+                return SolveResult(best.lower, best.upper, best.success_prob,
                                    self.limit, self.nodes, time.perf_counter() - start)
             except (SolverTimeout, SolverBudgetError):
                 if time_budget_s is None:
@@ -315,8 +320,7 @@ class BeliefSolver:
         finally:
             self._memo = memo
             self._deadline = None
-        value = result.upper if result.exact else (result.lower + result.upper) / 2
-        return SolveResult(value, result.lower, result.upper, result.success_prob, done,
+        return SolveResult(result.lower, result.upper, result.success_prob, done,
                            self.nodes, time.perf_counter() - start)
 
     def best_action(self, belief: Belief, t: int) -> int:

@@ -238,7 +238,8 @@ def test_solve_gives_certified_bounds_for_a_scenario_too_large_to_solve():
 
     out = CliRunner().invoke(main, ["solve", "building", "--time-budget", "2", "--json"])
     summary = json.loads(out.stdout)
-    assert not summary["exact"] and summary["lower"] < summary["value"] < summary["upper"]
+    assert not summary["exact"] and summary["value"] is None
+    assert summary["lower"] < summary["upper"]
     sc = make_scenario("building")
     root = CompiledSolver(sc, ["goal_seeker"]).root
     drone = sc.tables.index[sc.drone_start]
