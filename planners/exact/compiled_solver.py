@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -26,6 +25,7 @@ from planners.beliefs.base import Belief, DroneObservation, FilterModel
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
 from planners.exact import graph_kernels as gk
+from planners.exact.graph_arrays import GraphArrays
 from planners.exact.solver import (
     DEFAULT_NODE_BUDGET,
     SolverBudgetError,
@@ -45,8 +45,6 @@ GRADING_BUDGET_S = 60.0
 BATCH_SECONDS = 0.25
 #: ... grown at most this much from one batch to the next (later beliefs can be larger)
 MAX_BATCH_GROWTH = 8.0
-#: how much a full array of the graph grows: the first factor that fits the memory budget
-GROWTH_FACTORS = (2.0, 1.5, 1.25, 1.125, 1.0625)
 
 
 def problem_arrays(fm: FilterModel, limit: int) -> tuple:
@@ -104,116 +102,6 @@ def compile_kernels() -> None:
     CompiledSolver(corridor, ["goal_seeker"]).solve()
 
 
-def _allocate(shape: tuple[int, ...], dtype: type, zero: bool = False) -> np.ndarray:
-    """An array of the graph, from numba's allocator (see :func:`graph_kernels.empty_ints`:
-    with numpy's, huge pages took 1.5 s of system time in a 4-connected ``small`` search of
-    6 s; 0.3 s without them)."""
-    size = int(np.prod(shape))
-    allocate = {np.dtype(np.int64): gk.empty_ints, np.dtype(np.float64): gk.empty_reals}
-    flat = allocate[np.dtype(dtype)](size)
-    if zero:
-        flat[:] = 0
-    return flat.reshape(shape)
-
-
-@dataclass
-class _Arrays:
-    """The graph's arrays, grown by doubling, and by less near the memory budget (see
-    :mod:`graph_kernels` for their layout)."""
-
-    node_int: np.ndarray
-    node_real: np.ndarray
-    node_w: np.ndarray
-    node_off: np.ndarray
-    state_code: np.ndarray
-    state_prob: np.ndarray
-    act_int: np.ndarray
-    act_real: np.ndarray
-    out_child: np.ndarray
-    out_real: np.ndarray
-    table: np.ndarray
-    counts: np.ndarray
-
-    @classmethod
-    def empty(cls, n_targets: int, n_responders: int, nodes: int = 1 << 12) -> _Arrays:
-        table = cls._table_size(nodes)
-        return cls(_allocate((nodes, gk.SEG + n_responders), np.int64),
-                   _allocate((nodes, 5), np.float64), _allocate((nodes, n_targets), np.float64),
-                   _allocate((nodes, n_responders, n_targets + 1), np.int64),
-                   _allocate((nodes * 16,), np.int64), _allocate((nodes * 16,), np.float64),
-                   _allocate((nodes * 4, 3), np.int64), _allocate((nodes * 4, 2), np.float64),
-                   _allocate((nodes * 8,), np.int64), _allocate((nodes * 8, 4), np.float64),
-                   _allocate((table,), np.int64, zero=True), np.zeros(4, dtype=np.int64))
-
-    def as_tuple(self) -> tuple:
-        return (self.node_int, self.node_real, self.node_w, self.node_off, self.state_code,
-                self.state_prob, self.act_int, self.act_real, self.out_child, self.out_real,
-                self.table, self.counts)
-
-    def nbytes(self) -> int:
-        return sum(a.nbytes for a in self.as_tuple())
-
-    def _new_rows(self, status: int, name: str, max_nodes: int, factor: float = 2.0) -> int:
-        old = getattr(self, name).shape[0]
-        rows = max(int(old * factor), old + 1)
-        return min(rows, max_nodes) if status == gk.NODES_FULL else rows
-
-    @staticmethod
-    def _table_size(nodes: int) -> int:
-        """The hash table for ``nodes`` nodes: a power of two at least four times as many."""
-        return 1 << int(np.ceil(np.log2(4 * nodes)))
-
-    def nbytes_after_growth(self, status: int, max_nodes: int, factor: float = 2.0) -> int:
-        """What :meth:`grow` with ``factor`` would make the arrays hold, in bytes."""
-        total = self.nbytes()
-        for name in _GROWN[status]:
-            old = getattr(self, name)
-            total += (self._new_rows(status, name, max_nodes, factor) - old.shape[0]) * \
-                old[:1].nbytes
-        if status == gk.NODES_FULL:
-            total += 8 * self._table_size(
-                self._new_rows(status, "node_int", max_nodes, factor)) - self.table.nbytes
-        return total
-
-    def peak_nbytes_of_growth(self, status: int, max_nodes: int, factor: float = 2.0) -> int:
-        """The most the arrays hold while :meth:`grow` runs: all of them grown, plus the old
-        copy of the largest it replaces (each array is copied into its new one in turn)."""
-        replaced = [getattr(self, name).nbytes for name in _GROWN[status]]
-        if status == gk.NODES_FULL:
-            replaced.append(self.table.nbytes)
-        return self.nbytes_after_growth(status, max_nodes, factor) + max(replaced)
-
-    def growth_within(self, status: int, max_nodes: int, max_bytes: int) -> float | None:
-        """The largest of :data:`GROWTH_FACTORS` whose growth stays within ``max_bytes`` at
-        its peak (None: not even the least): doubling while there is room, then what fits, so
-        a search uses its memory budget instead of stopping up to half short of it."""
-        for factor in GROWTH_FACTORS:
-            if self.peak_nbytes_of_growth(status, max_nodes, factor) <= max_bytes:
-                return factor
-        return None
-
-    def grow(self, status: int, max_nodes: int, factor: float = 2.0) -> None:
-        """Grow the arrays the status names as full ``factor``-fold, nodes to at most
-        ``max_nodes`` (the hash table with them, a power of two at least four times their
-        number)."""
-        for name in _GROWN[status]:
-            old = getattr(self, name)
-            new = _allocate((self._new_rows(status, name, max_nodes, factor), *old.shape[1:]),
-                            old.dtype)
-            new[:old.shape[0]] = old
-            setattr(self, name, new)
-        if status == gk.NODES_FULL:
-            self.table = _allocate((self._table_size(self.node_int.shape[0]),), np.int64)
-            gk.rehash(self.as_tuple())  # (which clears the table first)
-
-
-#: the arrays each kernel status names as full
-_GROWN = {gk.NODES_FULL: ("node_int", "node_real", "node_w", "node_off"),
-          gk.STATES_FULL: ("state_code", "state_prob"),
-          gk.ACTIONS_FULL: ("act_int", "act_real"),
-          gk.OUTCOMES_FULL: ("out_child", "out_real")}
-
-
 class CompiledSolver:
     """Bounds on the optimal expected steps of ``scenario`` with the drone assuming ``models``
     (one per responder), its sensor and the step limit (default: the scenario's): the same
@@ -245,8 +133,8 @@ class CompiledSolver:
         self.root_node = self.node_of(self.root, 0)
 
     # -- the graph ---------------------------------------------------------------------------
-    def _empty_graph(self) -> _Arrays:
-        return _Arrays.empty(len(self.scenario.targets), self.root.fm.n_responders,
+    def _empty_graph(self) -> GraphArrays:
+        return GraphArrays.empty(len(self.scenario.targets), self.root.fm.n_responders,
                              nodes=min(1 << 12, self.node_budget + 1))
 
     @property

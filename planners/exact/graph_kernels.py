@@ -1,8 +1,8 @@
 """Compiled kernels of the bound search over the drone's exact beliefs: a graph of belief
 nodes held in flat arrays, grown by expanding a node (every legal move, every observation it
 can bring) and tightened by backing bounds up from children. Plain arrays in, plain arrays
-out; the Python class in :mod:`planners.exact.compiled_solver` allocates the arrays, grows
-them and reads the result.
+out; :mod:`planners.exact.graph_arrays` holds and grows the arrays, and
+:mod:`planners.exact.compiled_solver` drives the kernels and reads the result.
 
 A child is kept lazily, as its parent's outcome row: probability and the bounds of a leaf
 (which need only its target weights). It becomes a node (its responders' states computed
@@ -59,20 +59,6 @@ T, DRONE, FIRST_ACT, N_ACT, BEST, TOUR_MOVE, HASH, SEG = 0, 1, 2, 3, 4, 5, 6, 7
 LOWER, UPPER, SUCCESS, TOUR_COST, TOUR_SUCCESS = 0, 1, 2, 3, 4
 # columns of out_real
 PROB = 0
-
-
-@njit(cache=True)
-def empty_ints(size):
-    """``size`` uninitialised int64s from numba's allocator, not numpy's: numpy asks for
-    transparent huge pages for arrays of 4 MB and more, and on a virtual machine that can
-    cost more system time than the whole search (see :func:`empty_reals`)."""
-    return np.empty(size, dtype=np.int64)
-
-
-@njit(cache=True)
-def empty_reals(size):
-    """``size`` uninitialised float64s from numba's allocator (see :func:`empty_ints`)."""
-    return np.empty(size)
 
 
 @njit(cache=True)

@@ -133,16 +133,20 @@ def test_every_interrupted_search_brackets_the_optimum(scenario, models, sensor)
     assert status == gk.CLOSED and upper == pytest.approx(exact, abs=1e-9)
 
 
-def test_the_graph_grows_and_the_hash_table_keeps_every_belief():
+@pytest.mark.parametrize("in_place", [True, False], ids=["remapped", "copied"])
+def test_the_graph_grows_and_the_hash_table_keeps_every_belief(monkeypatch, in_place):
     """Started with room for a handful of nodes, the search grows every array (the hash
-    table rebuilt each time) and finds the same optimum."""
+    table rebuilt each time) and finds the same optimum, whether the arrays grow in place
+    or by a copy."""
+    from planners.exact import graph_arrays
+    from planners.exact.graph_arrays import GraphArrays
+
+    monkeypatch.setattr(graph_arrays, "GROWS_IN_PLACE", in_place)
     scenario = grid4(limit=7)
     roomy = CompiledSolver(scenario, ["goal_seeker"])
     expected = roomy.solve()
     tight = CompiledSolver(scenario, ["goal_seeker"])
-    from planners.exact.compiled_solver import _Arrays
-
-    tight._arrays = _Arrays.empty(len(scenario.targets), 1, nodes=4)
+    tight._arrays = GraphArrays.empty(len(scenario.targets), 1, nodes=4)
     tight.root_node = tight.node_of(tight.root, 0)
     result = tight.solve()
     assert result.exact and result.value == pytest.approx(expected.value, abs=1e-12)
@@ -157,18 +161,24 @@ def test_the_graph_grows_and_the_hash_table_keeps_every_belief():
         assert found == n
 
 
-def test_a_memory_budget_bounds_the_graph_while_it_grows_and_is_used_to_the_end(monkeypatch):
-    """Every growth stays within the budget with the array it replaces still held (the
-    sizes predicted are the sizes made), and growth slows down near the budget instead of
-    stopping short of it. The last growth refused needed ``held + f * grown`` bytes at its
-    peak, ``f`` the least factor and ``grown <= held``, so the graph holds over
-    ``budget / (1 + f)``; doubling alone promises no more than ``budget / 3``."""
-    from planners.exact.compiled_solver import GROWTH_FACTORS, _Arrays
+@pytest.mark.parametrize("in_place", [True, False], ids=["remapped", "copied"])
+def test_a_memory_budget_bounds_the_graph_while_it_grows_and_is_used_to_the_end(monkeypatch,
+                                                                               in_place):
+    """Every growth stays within the budget at its peak (the sizes predicted are the sizes
+    made): the grown arrays where they grow in place, and with the array being replaced
+    still held where they are copied. Growth slows down near the budget instead of stopping
+    short of it. The last growth refused needed ``held + (f - 1) * grown`` bytes in place
+    (``held + f * grown`` copied), ``f`` the least factor and ``grown <= held``, so the graph
+    holds over ``budget / f`` (``budget / (1 + f)``); doubling alone, copied, promises no
+    more than ``budget / 3``."""
+    from planners.exact import graph_arrays
+    from planners.exact.graph_arrays import GROWTH_FACTORS, GraphArrays
 
+    monkeypatch.setattr(graph_arrays, "GROWS_IN_PLACE", in_place)
     budget_gib = 0.01
     budget = int(budget_gib * 2 ** 30)
     factors = []
-    real_grow = _Arrays.grow
+    real_grow = GraphArrays.grow
 
     def checked_grow(arrays, status, max_nodes, factor=2.0):
         predicted = arrays.nbytes_after_growth(status, max_nodes, factor)
@@ -176,24 +186,25 @@ def test_a_memory_budget_bounds_the_graph_while_it_grows_and_is_used_to_the_end(
         replaced = max(getattr(arrays, name).nbytes for name in _grown_names(status))
         real_grow(arrays, status, max_nodes, factor)
         assert arrays.nbytes() == predicted
-        assert peak == predicted + replaced <= budget
+        assert peak == (predicted if in_place else predicted + replaced) <= budget
         factors.append(factor)
 
-    monkeypatch.setattr(_Arrays, "grow", checked_grow)
+    monkeypatch.setattr(GraphArrays, "grow", checked_grow)
     from airsar_marl import make_scenario
 
     solver = CompiledSolver(make_scenario("building"), ["goal_seeker"], memory_gib=budget_gib)
     result = solver.solve(time_budget_s=120)
     assert "outgrew its memory budget" in result.stopped
-    assert solver._arrays.nbytes() > budget / (1 + GROWTH_FACTORS[-1])
+    least = GROWTH_FACTORS[-1]
+    assert solver._arrays.nbytes() > budget / (least if in_place else 1 + least)
     assert factors[0] == 2.0 and any(f < 2.0 for f in factors)
     assert set(factors) <= set(GROWTH_FACTORS)
 
 
 def _grown_names(status):
-    from planners.exact.compiled_solver import _GROWN
+    from planners.exact.graph_arrays import GROWN
 
-    return (*_GROWN[status], *(("table",) if status == gk.NODES_FULL else ()))
+    return (*GROWN[status], *(("table",) if status == gk.NODES_FULL else ()))
 
 
 def test_a_time_budget_gives_certified_bounds_and_budgets_refuse():
