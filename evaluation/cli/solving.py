@@ -74,9 +74,10 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
                    f"{result.success_prob:.4f}, {work}")
     else:  # the midpoint is no policy's value: say the interval and the policy behind its top
         gap = (result.upper - result.lower) / result.upper
+        digits = 0 if gap >= 0.01 else 2  # (a gap under 1% is not "0% apart")
         click.echo(f"{sc.name}: optimal E[steps] in [{result.lower:.6f}, {result.upper:.6f}] "
-                   f"({gap:.0%} apart; certified, the search {result.depth} moves deep at "
-                   f"most); the best policy found: E[steps] {result.upper:.6f}, P(success) "
+                   f"({gap:.{digits}%} apart; certified, the search {result.depth} moves deep "
+                   f"at most); the best policy found: E[steps] {result.upper:.6f}, P(success) "
                    f"{result.success_prob:.4f}; {work}")
     if result.stopped:
         click.echo(f"stopped early: {result.stopped}")

@@ -160,7 +160,11 @@ class CompiledSolver:
             raise SolverBudgetError(
                 f"scenario {self.scenario.name!r}: the belief graph outgrew its memory budget "
                 f"({self.memory_bytes / 2 ** 30:.3g} GiB at {self.nodes:,} belief nodes)")
-        self._arrays.grow(status, self.node_budget + 1, factor)
+        try:
+            self._arrays.grow(status, self.node_budget + 1, factor)
+        except MemoryError as exc:
+            raise SolverBudgetError(f"scenario {self.scenario.name!r}: {exc} at "
+                                    f"{self.nodes:,} belief nodes") from None
 
     def node_of(self, belief: CompleteFilter, t: int) -> int:
         """The graph node of ``belief`` after ``t`` steps (added if it is new)."""

@@ -137,26 +137,49 @@ class GraphArrays:
     def grow(self, status: int, max_nodes: int, factor: float = 2.0) -> None:
         """Grow the arrays the status names as full ``factor``-fold, nodes to at most
         ``max_nodes`` (the hash table with them, a power of two at least four times their
-        number, refilled)."""
-        for name in GROWN[status]:
-            self._resize(name, self._new_rows(status, name, max_nodes, factor))
+        number, refilled). Raises :class:`MemoryError`, every array as it was, when the
+        machine refuses the memory: grown alone, an array would let the kernels write past
+        the end of its neighbours."""
+        rows = {name: self._new_rows(status, name, max_nodes, factor)
+                for name in GROWN[status]}
         if status == gk.NODES_FULL:
-            self._resize("table", self._table_size(self.node_int.shape[0]))
+            rows["table"] = self._table_size(rows["node_int"])
+        held = {name: getattr(self, name).shape[0] for name in rows}
+        try:
+            for name in rows:
+                self._set_rows(name, rows[name])
+        except (OSError, MemoryError) as exc:
+            for name in rows:
+                self._set_rows(name, held[name])
+            wanted = self.nbytes_after_growth(status, max_nodes, factor) / 2 ** 30
+            raise MemoryError(f"the machine refused the {wanted:.3g} GiB the belief graph "
+                              f"grew to") from exc
+        if status == gk.NODES_FULL:
             gk.rehash(self.as_tuple())  # (which clears the table first)
 
-    def _resize(self, name: str, rows: int) -> None:
-        """Array ``name`` with ``rows`` rows, the rows it held kept (new memory is zero)."""
+    def _set_rows(self, name: str, rows: int) -> None:
+        """Array ``name`` with ``rows`` rows, the rows it held kept (new memory is zero), its
+        mapping enlarged if it is too small; unchanged if that fails."""
         old = getattr(self, name)
-        shape, dtype = (rows, *old.shape[1:]), old.dtype
-        nbytes = int(np.prod(shape)) * dtype.itemsize
+        shape, dtype = old.shape, old.dtype
         setattr(self, name, None)
         del old  # the mapping's only view: it can now be resized under it
-        memory = self.memory[name]
-        if GROWS_IN_PLACE:
-            memory.resize(nbytes)
-        else:
-            larger = _mapping(nbytes)
-            np.frombuffer(larger, np.uint8, count=len(memory))[:] = np.frombuffer(memory,
-                                                                                np.uint8)
-            memory = self.memory[name] = larger  # the old mapping is freed with its last view
-        setattr(self, name, _view(memory, shape, dtype))
+        try:
+            nbytes = rows * int(np.prod(shape[1:])) * dtype.itemsize
+            if nbytes > len(self.memory[name]):  # (back to fewer rows never asks for memory)
+                _enlarge(self.memory, name, nbytes)
+            shape = (rows, *shape[1:])
+        finally:
+            setattr(self, name, _view(self.memory[name], shape, dtype))
+
+
+def _enlarge(memory: dict[str, mmap.mmap], name: str, nbytes: int) -> None:
+    """Mapping ``name`` of ``memory`` enlarged to ``nbytes``: remapped where the platform can
+    (:data:`GROWS_IN_PLACE`), else copied into a new one."""
+    old = memory[name]
+    if GROWS_IN_PLACE:
+        old.resize(nbytes)
+        return
+    larger = _mapping(nbytes)
+    np.frombuffer(larger, np.uint8, count=len(old))[:] = np.frombuffer(old, np.uint8)
+    memory[name] = larger  # the old mapping is freed with its last view

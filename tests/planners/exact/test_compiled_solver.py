@@ -201,6 +201,41 @@ def test_a_memory_budget_bounds_the_graph_while_it_grows_and_is_used_to_the_end(
     assert set(factors) <= set(GROWTH_FACTORS)
 
 
+def test_memory_the_machine_refuses_stops_the_search_with_its_bounds_and_arrays_intact(
+        monkeypatch):
+    """A growth the machine refuses halfway (the first node array enlarged, the second not)
+    leaves every array as it was, so the kernels never see arrays of different lengths, and
+    the search stops there with certified bounds that say why."""
+    from planners.exact import graph_arrays
+    from planners.exact.graph_arrays import GraphArrays
+
+    scenario = grid4(limit=7)
+    exact = CompiledSolver(scenario, ["goal_seeker"]).solve()
+    solver = CompiledSolver(scenario, ["goal_seeker"])
+    solver._arrays = GraphArrays.empty(len(scenario.targets), 1, nodes=4)
+    solver.root_node = solver.node_of(solver.root, 0)
+    before = {name: np.array(getattr(solver._arrays, name)) for name in _grown_names(
+        gk.NODES_FULL)}
+    calls = []
+    real_enlarge = graph_arrays._enlarge
+
+    def refused_after_one(memory, name, nbytes):
+        calls.append(name)
+        if len(calls) > 1:
+            raise OSError(12, "Cannot allocate memory")
+        real_enlarge(memory, name, nbytes)
+
+    monkeypatch.setattr(graph_arrays, "_enlarge", refused_after_one)
+    with pytest.raises(MemoryError, match="the machine refused the"):
+        solver._arrays.grow(gk.NODES_FULL, solver.node_budget + 1)
+    for name, array in before.items():
+        assert np.array_equal(getattr(solver._arrays, name), array)
+    calls.clear()
+    result = solver.solve(time_budget_s=60)
+    assert "the machine refused the" in result.stopped and "belief nodes" in result.stopped
+    assert result.lower - 1e-9 <= exact.value <= result.upper + 1e-9
+
+
 def _grown_names(status):
     from planners.exact.graph_arrays import GROWN
 
