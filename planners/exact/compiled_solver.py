@@ -135,7 +135,7 @@ class CompiledSolver:
     # -- the graph ---------------------------------------------------------------------------
     def _empty_graph(self) -> GraphArrays:
         return GraphArrays.empty(len(self.scenario.targets), self.root.fm.n_responders,
-                             nodes=min(1 << 12, self.node_budget + 1))
+                                 nodes=min(1 << 12, self.node_budget + 1))
 
     @property
     def nodes(self) -> int:
