@@ -32,6 +32,7 @@ from planners.exact.solver import (
     SolveResult,
     policy_tree,
 )
+from planners.exact.symmetry import Symmetries, scenario_symmetries
 from responders import ResponderModel
 
 #: a node whose bounds are this close is solved (the root's is the result's precision)
@@ -47,7 +48,7 @@ BATCH_SECONDS = 0.25
 MAX_BATCH_GROWTH = 8.0
 
 
-def problem_arrays(fm: FilterModel, limit: int) -> tuple:
+def problem_arrays(fm: FilterModel, limit: int, symmetries: Symmetries) -> tuple:
     """The read-only arrays the kernels take, in the order :mod:`graph_kernels` reads them."""
     tb = fm.tables
     stacked = fm.stacked
@@ -66,7 +67,7 @@ def problem_arrays(fm: FilterModel, limit: int) -> tuple:
             candidate_of,
             ball_start.astype(as_int), ball_nodes.astype(as_int),
             stacked["prob"], stacked["next_node"], stacked["next_mode"], stacked["n_modes"],
-            np.array([fm.detection_prob]))
+            np.array([fm.detection_prob]), symmetries.nodes, symmetries.targets)
 
 
 def canonical(belief: CompleteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -107,12 +108,14 @@ class CompiledSolver:
     (one per responder), its sensor and the step limit (default: the scenario's): the same
     objective and beliefs as :class:`planners.exact.solver.BeliefSolver`, which it is tested
     against. ``memory_gib`` and ``node_budget`` bound the graph; ``tolerance`` is how close
-    bounds must be for a node to count as solved."""
+    bounds must be for a node to count as solved. With ``symmetric`` (the default) a belief
+    and its images under the scenario's symmetries (:mod:`planners.exact.symmetry`) are one
+    node."""
 
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict], *,
                  sensor_range: int = 0, detection_prob: float = 1.0, limit: int | None = None,
                  memory_gib: float = DEFAULT_MEMORY_GIB, node_budget: int = DEFAULT_NODE_BUDGET,
-                 tolerance: float = DEFAULT_TOLERANCE) -> None:
+                 tolerance: float = DEFAULT_TOLERANCE, symmetric: bool = True) -> None:
         if not memory_gib > 0:
             raise ValueError(f"memory_gib must be > 0, got {memory_gib!r}")
         compile_kernels()
@@ -123,7 +126,8 @@ class CompiledSolver:
             raise ValueError(f"the step limit must be at least 1, got {self.limit}")
         self.root = make_belief("cF", scenario, list(models), sensor_range=sensor_range,
                                 detection_prob=detection_prob)
-        self.problem = problem_arrays(self.root.fm, self.limit)
+        self.symmetries = scenario_symmetries(self.root, identity_only=not symmetric)
+        self.problem = problem_arrays(self.root.fm, self.limit, self.symmetries)
         self.memory_bytes = int(memory_gib * 2 ** 30)
         self.node_budget = node_budget
         self.tolerance = tolerance
@@ -167,14 +171,22 @@ class CompiledSolver:
                                     f"{self.nodes:,} belief nodes") from None
 
     def node_of(self, belief: CompleteFilter, t: int) -> int:
-        """The graph node of ``belief`` after ``t`` steps (added if it is new)."""
-        w, off, codes, probs = canonical(belief)
+        """The graph node of ``belief`` after ``t`` steps (added if it is new; it may hold
+        the belief's image under a symmetry, see :meth:`symmetry_of`)."""
         while True:
+            w, off, codes, probs = canonical(belief)  # (afresh: the kernel maps them)
             n = gk.add_node(self.problem, self._arrays.as_tuple(), int(t), int(belief.drone),
                             w, off, codes, probs)
             if n >= 0:
                 return int(n)
             self._grow(-n)
+
+    def symmetry_of(self, belief: CompleteFilter, t: int) -> int:
+        """The symmetry (a row of :attr:`symmetries`) whose image of ``belief`` its node
+        holds."""
+        w, off, codes, probs = canonical(belief)
+        return int(gk.canonical_symmetry(self.problem, int(t), int(belief.drone), w, off,
+                                         codes, probs)[0])
 
     def bounds_of(self, n: int) -> tuple[float, float, float, int]:
         """Node ``n``'s lower bound, upper bound, the upper bound's success and first move."""
@@ -258,13 +270,15 @@ class CompiledSolver:
 
     # -- the policy --------------------------------------------------------------------------
     def best_action(self, belief: Belief, t: int) -> int:
-        """The optimal move from ``belief`` after ``t`` steps (solved now if not yet)."""
+        """The optimal move from ``belief`` after ``t`` steps (solved now if not yet): its
+        node's, mapped back from the image the node holds."""
         n = self.node_of(belief, t)
         lower, upper, _, action = self.bounds_of(n)
         if upper - lower > self.tolerance:
             self.search(n)
             action = self.bounds_of(n)[3]
-        return action
+        moves = self.symmetries.moves[self.symmetry_of(belief, t)]
+        return int(np.flatnonzero(moves == action)[0])
 
     def policy_tree(self, belief: Belief | None = None, t: int = 0, moves: int = 2
                     ) -> list[tuple[int, list[tuple[DroneObservation, float, list]]]]:

@@ -28,8 +28,10 @@ The problem is a tuple of read-only arrays (built by
   states, action rows, outcome rows in use.
 
 A belief is stored canonically: a responder's segment is empty where the target's weight is
-0, so that equal beliefs are equal arrays. Two beliefs are the same node when time, drone
-node, offsets and codes are equal and every probability agrees within
+0, so that equal beliefs are equal arrays, and it is stored as its image of least hash under
+the scenario's symmetries (the problem's last two arrays: per symmetry, each node's and each
+candidate's image), so that mirror images are one node. Two beliefs are the same node when
+time, drone node, offsets and codes are equal and every probability agrees within
 :data:`SAME_PROBABILITY`.
 """
 
@@ -160,13 +162,81 @@ def leaf_bounds(problem, t, drone, w, order):
 
 
 @njit(cache=True)
+def mirror_belief(problem, g, w, off, codes, probs, w_out, off_out, codes_out, probs_out):
+    """The belief's image under the scenario's symmetry ``g`` (a row of ``problem``'s
+    symmetry maps): target ``k``'s weight and segment become target ``g(k)``'s, every state's
+    believed target and node theirs under ``g``, each segment sorted again."""
+    n_nodes = problem[0][2]
+    node_map, target_map, n_modes = problem[15][g], problem[16][g], problem[13]
+    n_targets = w.shape[0]
+    for k in range(n_targets):
+        w_out[target_map[k]] = w[k]
+    for r in range(off.shape[0]):
+        for k in range(n_targets):  # the image's segment lengths, then its offsets
+            off_out[r, target_map[k] + 1] = off[r, k + 1] - off[r, k]
+        off_out[r, 0] = 0
+        for k in range(n_targets):
+            off_out[r, k + 1] += off_out[r, k]
+        start = 0
+        for q in range(r):
+            start += off[q, n_targets]
+        for k in range(n_targets):
+            lo = start + off_out[r, target_map[k]]
+            for e in range(off[r, k], off[r, k + 1]):
+                b, m, i = decode_state(codes[start + e], n_nodes, n_modes[r])
+                codes_out[lo + e - off[r, k]] = (target_map[b] * n_modes[r] + m) * n_nodes + \
+                    node_map[i]
+                probs_out[lo + e - off[r, k]] = probs[start + e]
+        for k in range(n_targets):
+            lo, hi = start + off_out[r, k], start + off_out[r, k + 1]
+            order = np.argsort(codes_out[lo:hi])
+            sorted_codes = codes_out[lo:hi][order]
+            sorted_probs = probs_out[lo:hi][order]
+            codes_out[lo:hi] = sorted_codes
+            probs_out[lo:hi] = sorted_probs
+    return node_map
+
+
+@njit(cache=True)
+def canonical_symmetry(problem, t, drone, w, off, codes, probs):
+    """The symmetry of the scenario whose image of this belief the graph stores, and that
+    image's hash: the image of least hash (the first of them; symmetry 0 is the identity).
+    Equal beliefs, and a belief and its images, thus become one node, whose value they
+    share."""
+    n_symmetries = problem[15].shape[0]
+    best, best_hash = 0, belief_hash(t, drone, w, off, codes, probs)
+    if n_symmetries == 1:
+        return best, best_hash
+    w_g, off_g = np.empty_like(w), np.empty_like(off)
+    codes_g, probs_g = np.empty_like(codes), np.empty_like(probs)
+    for g in range(1, n_symmetries):
+        node_map = mirror_belief(problem, g, w, off, codes, probs, w_g, off_g, codes_g,
+                                 probs_g)
+        h = belief_hash(t, node_map[drone], w_g, off_g, codes_g, probs_g)
+        if h < best_hash:
+            best, best_hash = g, h
+    return best, best_hash
+
+
+@njit(cache=True)
 def add_node(problem, graph, t, drone, w, off, codes, probs):
     """The node of this belief (``codes``/``probs`` may be at the state arena's end already):
-    found, or added with the bounds of a leaf (a belief at the step limit is exact). Returns
-    its id, or -(status) when an array is full."""
+    found, or added with the bounds of a leaf (a belief at the step limit is exact), as its
+    image under :func:`canonical_symmetry` (written over the arguments). Returns its id, or
+    -(status) when an array is full."""
     node_int, node_real, node_w, node_off, state_code, state_prob = graph[:6]
     table, counts = graph[10], graph[11]
-    h = belief_hash(t, drone, w, off, codes, probs)
+    g, h = canonical_symmetry(problem, t, drone, w, off, codes, probs)
+    if g != 0:
+        w_g, off_g = np.empty_like(w), np.empty_like(off)
+        codes_g, probs_g = np.empty_like(codes), np.empty_like(probs)
+        node_map = mirror_belief(problem, g, w, off, codes, probs, w_g, off_g, codes_g,
+                                 probs_g)
+        drone = node_map[drone]
+        w[:] = w_g
+        off[:] = off_g
+        codes[:] = codes_g
+        probs[:] = probs_g
     n, slot = find_node(graph, t, drone, w, off, codes, probs, h)
     if n >= 0:
         return n
