@@ -13,6 +13,7 @@ from planners.exact import graph_kernels as gk
 from planners.exact.compiled_solver import CompiledSolver
 from planners.exact.solver import BeliefSolver, SolverBudgetError
 from planners.exact.tour_value import seen_target_value, tour_value
+from solver_cases import grid4, move_value
 
 
 def corridor(length=5, drone=2, limit=6):
@@ -25,12 +26,6 @@ def grid3(limit=5, responders=((1, 0),)):
     """A 3x3 grid: candidates at three corners, the drone in the centre."""
     return Scenario(square_grid(3, 3), (1, 1), responders, ((0, 0), (0, 2), (2, 2)), limit,
                     name="grid3")
-
-
-def grid4(limit=7):
-    """A 4x4 grid with four candidates and a responder that starts at one of two nodes."""
-    return Scenario(square_grid(4, 4), (1, 1), ((2, 1), (1, 2)),
-                    ((0, 0), (0, 3), (3, 0), (3, 3)), limit, name="grid4")
 
 
 CASES = [
@@ -264,14 +259,7 @@ def test_the_best_action_is_an_optimal_move_from_any_belief():
                         if obs.target < 0)]:
         best = reference.exact(belief, t).upper
         action = compiled.best_action(belief, t)
-        value = 0.0
-        for obs, p, after in belief.outcomes(action):
-            if obs.target >= 0:
-                value += p * seen_target_value(scenario.tables, obs.drone, obs.target, t + 1,
-                                               scenario.max_steps, 0.0).expected_cost
-            else:
-                value += p * reference.exact(after, t + 1).upper
-        assert value == pytest.approx(best, abs=1e-9)
+        assert move_value(reference, belief, t, action) == pytest.approx(best, abs=1e-9)
 
 
 def test_solve_gives_certified_bounds_for_a_scenario_too_large_to_solve():

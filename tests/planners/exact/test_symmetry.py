@@ -7,26 +7,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from airsar_marl import Scenario, make_scenario, square_grid
+from airsar_marl import Scenario, make_scenario
 from planners.beliefs.registry import make_belief
 from planners.exact import graph_kernels as gk
 from planners.exact.compiled_solver import CompiledSolver, canonical
 from planners.exact.solver import BeliefSolver
 from planners.exact.symmetry import scenario_symmetries
-from planners.exact.tour_value import seen_target_value
+from solver_cases import grid4, move_value
 
 STAY, N, E, S, W = range(5)
 
 
 def symmetries(scenario, models=("goal_seeker",), **sensor):
     return scenario_symmetries(make_belief("cF", scenario, list(models), **sensor))
-
-
-def grid4(limit=7):
-    """A 4x4 grid, symmetric about its diagonal: the drone on it, the responder at one of
-    two mirrored nodes, a candidate in each corner."""
-    return Scenario(square_grid(4, 4), (1, 1), ((2, 1), (1, 2)),
-                    ((0, 0), (0, 3), (3, 0), (3, 3)), limit, name="grid4")
 
 
 def test_the_symmetries_found_are_the_scenarios():
@@ -110,12 +103,5 @@ def test_the_best_move_from_a_belief_whose_image_is_stored_is_optimal():
         mapped += solver.symmetry_of(belief, t) != 0
         best = reference.exact(belief, t).upper
         action = solver.best_action(belief, t)
-        value = 0.0
-        for obs, p, after in belief.outcomes(action):
-            if obs.target >= 0:
-                value += p * seen_target_value(scenario.tables, obs.drone, obs.target, t + 1,
-                                               scenario.max_steps, 0.0).expected_cost
-            else:
-                value += p * reference.exact(after, t + 1).upper
-        assert value == pytest.approx(best, abs=1e-9)
+        assert move_value(reference, belief, t, action) == pytest.approx(best, abs=1e-9)
     assert 0 < mapped < len(beliefs)
