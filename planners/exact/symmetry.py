@@ -61,7 +61,7 @@ def _grid_maps(nodes: list) -> list[dict]:
 def _moves_map(action_next: np.ndarray, mask: np.ndarray, node_map: np.ndarray
                ) -> np.ndarray | None:
     """Per drone move, the move that takes each node's image where the move takes the node
-    (None: no such move for some move)."""
+    (None: no such move for some move, or two moves with one image)."""
     n_actions = action_next.shape[1]
     moves = np.full(n_actions, -1, dtype=np.int64)
     for a in range(n_actions):
@@ -73,7 +73,7 @@ def _moves_map(action_next: np.ndarray, mask: np.ndarray, node_map: np.ndarray
                 break
         if moves[a] < 0:
             return None
-    return moves
+    return moves if len(set(moves.tolist())) == n_actions else None  # (a permutation)
 
 
 def _keeps_model(fm: FilterModel, node_map: np.ndarray, target_map: np.ndarray) -> bool:
