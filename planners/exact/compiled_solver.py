@@ -185,8 +185,8 @@ class CompiledSolver:
         """The symmetry (a row of :attr:`symmetries`) whose image of ``belief`` its node
         holds."""
         w, off, codes, probs = canonical(belief)
-        return int(gk.canonical_symmetry(self.problem, int(t), int(belief.drone), w, off,
-                                         codes, probs)[0])
+        return int(gk.canonicalize(self.problem, int(t), int(belief.drone), w, off, codes,
+                                   probs)[0])
 
     def bounds_of(self, n: int) -> tuple[float, float, float, int]:
         """Node ``n``'s lower bound, upper bound, the upper bound's success and first move."""
@@ -248,14 +248,15 @@ class CompiledSolver:
                     raise
                 stopped = str(exc)
         lower, upper, success, _ = self.bounds_of(self.root_node)
-        exact = upper - lower <= 1e-9
         a = self._arrays
         expanded = a.node_int[:a.counts[0], gk.FIRST_ACT] >= 0
         deepest = int(a.node_int[:a.counts[0], gk.T][expanded].max()) + 1 if expanded.any() \
             else 0
-        return SolveResult(lower, upper, success,
-                           self.limit if exact else deepest, self.nodes,
-                           time.perf_counter() - start, stopped)
+        result = SolveResult(lower, upper, success, deepest, self.nodes,
+                             time.perf_counter() - start, stopped)
+        if result.exact:  # the bounds come from the whole horizon
+            result.depth = self.limit
+        return result
 
     def _search_to_depth(self, depth: int) -> None:
         """A fresh graph searched ``depth`` moves deep, every move."""

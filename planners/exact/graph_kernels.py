@@ -171,15 +171,13 @@ def mirror_belief(problem, g, w, off, codes, probs, w_out, off_out, codes_out, p
     n_targets = w.shape[0]
     for k in range(n_targets):
         w_out[target_map[k]] = w[k]
+    start = 0  # responder r's first state
     for r in range(off.shape[0]):
         for k in range(n_targets):  # the image's segment lengths, then its offsets
             off_out[r, target_map[k] + 1] = off[r, k + 1] - off[r, k]
         off_out[r, 0] = 0
         for k in range(n_targets):
             off_out[r, k + 1] += off_out[r, k]
-        start = 0
-        for q in range(r):
-            start += off[q, n_targets]
         for k in range(n_targets):
             lo = start + off_out[r, target_map[k]]
             for e in range(off[r, k], off[r, k + 1]):
@@ -194,49 +192,51 @@ def mirror_belief(problem, g, w, off, codes, probs, w_out, off_out, codes_out, p
             sorted_probs = probs_out[lo:hi][order]
             codes_out[lo:hi] = sorted_codes
             probs_out[lo:hi] = sorted_probs
+        start += off[r, n_targets]
     return node_map
 
 
 @njit(cache=True)
-def canonical_symmetry(problem, t, drone, w, off, codes, probs):
-    """The symmetry of the scenario whose image of this belief the graph stores, and that
-    image's hash: the image of least hash (the first of them; symmetry 0 is the identity).
-    Equal beliefs, and a belief and its images, thus become one node, whose value they
-    share."""
+def canonicalize(problem, t, drone, w, off, codes, probs):
+    """The belief as the graph stores it: its image of least hash under the scenario's
+    symmetries (the first of them; symmetry 0 is the identity), written over the arguments.
+    Equal beliefs, and a belief and its images, thus become one node, whose value they share.
+    Returns the symmetry, the image's drone node and its hash."""
     n_symmetries = problem[15].shape[0]
-    best, best_hash = 0, belief_hash(t, drone, w, off, codes, probs)
+    best, best_drone, best_hash = 0, drone, belief_hash(t, drone, w, off, codes, probs)
     if n_symmetries == 1:
-        return best, best_hash
-    w_g, off_g = np.empty_like(w), np.empty_like(off)
+        return best, best_drone, best_hash
+    w_g, off_g = np.empty_like(w), np.empty_like(off)  # the image being tried
     codes_g, probs_g = np.empty_like(codes), np.empty_like(probs)
+    w_b, off_b = np.empty_like(w), np.empty_like(off)  # the least so far
+    codes_b, probs_b = np.empty_like(codes), np.empty_like(probs)
     for g in range(1, n_symmetries):
         node_map = mirror_belief(problem, g, w, off, codes, probs, w_g, off_g, codes_g,
                                  probs_g)
         h = belief_hash(t, node_map[drone], w_g, off_g, codes_g, probs_g)
         if h < best_hash:
-            best, best_hash = g, h
-    return best, best_hash
+            best, best_drone, best_hash = g, node_map[drone], h
+            w_g, w_b = w_b, w_g
+            off_g, off_b = off_b, off_g
+            codes_g, codes_b = codes_b, codes_g
+            probs_g, probs_b = probs_b, probs_g
+    if best != 0:
+        w[:] = w_b
+        off[:] = off_b
+        codes[:] = codes_b
+        probs[:] = probs_b
+    return best, best_drone, best_hash
 
 
 @njit(cache=True)
 def add_node(problem, graph, t, drone, w, off, codes, probs):
     """The node of this belief (``codes``/``probs`` may be at the state arena's end already):
-    found, or added with the bounds of a leaf (a belief at the step limit is exact), as its
-    image under :func:`canonical_symmetry` (written over the arguments). Returns its id, or
-    -(status) when an array is full."""
+    found, or added with the bounds of a leaf (a belief at the step limit is exact), as
+    :func:`canonicalize` writes it over the arguments. Returns its id, or -(status) when an
+    array is full."""
     node_int, node_real, node_w, node_off, state_code, state_prob = graph[:6]
     table, counts = graph[10], graph[11]
-    g, h = canonical_symmetry(problem, t, drone, w, off, codes, probs)
-    if g != 0:
-        w_g, off_g = np.empty_like(w), np.empty_like(off)
-        codes_g, probs_g = np.empty_like(codes), np.empty_like(probs)
-        node_map = mirror_belief(problem, g, w, off, codes, probs, w_g, off_g, codes_g,
-                                 probs_g)
-        drone = node_map[drone]
-        w[:] = w_g
-        off[:] = off_g
-        codes[:] = codes_g
-        probs[:] = probs_g
+    _, drone, h = canonicalize(problem, t, drone, w, off, codes, probs)
     n, slot = find_node(graph, t, drone, w, off, codes, probs, h)
     if n >= 0:
         return n

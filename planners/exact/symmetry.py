@@ -16,6 +16,7 @@ import numpy as np
 
 from planners.beliefs.base import FilterModel
 from planners.beliefs.exact_filter import CompleteFilter
+from planners.beliefs.kernels import decode_state
 
 
 @dataclass(frozen=True)
@@ -124,7 +125,7 @@ def _keeps_start(root: CompleteFilter, node_map: np.ndarray, target_map: np.ndar
             states.update({(k, int(c)): float(p) for c, p in zip(codes, probs, strict=True)})
         image = {}
         for (k, c), p in states.items():
-            b, m, i = (c // n_nodes) // n_modes, (c // n_nodes) % n_modes, c % n_nodes
+            b, m, i = decode_state(c, n_nodes, n_modes)
             image[(int(target_map[k]), int((target_map[b] * n_modes + m) * n_nodes +
                                            node_map[i]))] = p
         if image.keys() != states.keys() or any(abs(p - states[key]) > 1e-12
