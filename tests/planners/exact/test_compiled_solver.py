@@ -1,12 +1,17 @@
 """The compiled bound search against the Python reference solver and against brute force on
 tiny scenarios: the same optimum (one and two responders, wider sensors, missed detections),
 the same bounds at every depth of the depth-limited search, and bounds that bracket the
-optimum at every point of an interrupted search."""
+optimum at every point of an interrupted search; and on random scenarios (graphs with holes,
+either connectivity, every responder model, sensors) the same optimum as the reference with
+and without mirror images merged."""
 
 from __future__ import annotations
 
+import networkx as nx
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from airsar_marl import Scenario, square_grid
 from planners.exact import graph_kernels as gk
@@ -38,6 +43,44 @@ CASES = [
     (grid3(limit=6), ["goal_seeker"], {"detection_prob": 0.7}),
     (grid4(limit=7), ["goal_seeker"], {}),
 ]
+
+
+#: the models random scenarios draw from (the sweeper and the misinformed responder alone:
+#: beside a second responder the reference solver takes tens of seconds)
+RANDOM_MODELS = ("goal_seeker", "random_walk", "noisy_rational", "lazy", "hesitant")
+LONE_MODELS = ("sweeper", "misinformed")
+
+
+@st.composite
+def random_scenarios(draw):
+    """A 2-4 by 2-4 grid, either connectivity, with cells removed where it stays connected;
+    the drone on its own cell, 2-4 candidates on others and 1-2 responder starts among them; a
+    step limit of 3-6;
+    one responder of any model or two of the cheaper ones; the sensor's range and detection
+    probability (a wider or missing sensor with a step limit of 3-4: the reference solver's
+    beliefs grow fast with it)."""
+    rows, cols = draw(st.integers(2, 4)), draw(st.integers(2, 4))
+    graph = square_grid(rows, cols, connectivity=draw(st.sampled_from([4, 8])))
+    for cell in draw(st.lists(st.sampled_from(sorted(graph.nodes)), max_size=3, unique=True)):
+        smaller = graph.copy()
+        smaller.remove_node(cell)
+        if smaller.number_of_nodes() >= 4 and nx.is_connected(smaller):
+            graph = smaller
+    cells = draw(st.permutations(sorted(graph.nodes)))
+    n_targets = draw(st.integers(2, min(4, len(cells) - 1)))
+    n_starts = draw(st.integers(1, 2))
+    starts = tuple(draw(st.lists(st.sampled_from(cells[1:]), min_size=n_starts,
+                                 max_size=n_starts, unique=True)))
+    sensor = {"sensor_range": draw(st.sampled_from([0, 0, 1])),
+              "detection_prob": draw(st.sampled_from([1.0, 1.0, 0.7]))}
+    plain = sensor == {"sensor_range": 0, "detection_prob": 1.0}
+    scenario = Scenario(graph, cells[0], starts, tuple(cells[1:1 + n_targets]),
+                        draw(st.integers(3, 6 if plain else 4)), name="random")
+    if draw(st.booleans()):
+        models = [draw(st.sampled_from(RANDOM_MODELS + LONE_MODELS))]
+    else:
+        models = list(draw(st.lists(st.sampled_from(RANDOM_MODELS), min_size=2, max_size=2)))
+    return scenario, models, sensor
 
 
 def brute_bounds(belief, t: int, depth: int, tables, limit: int, memo: dict | None = None
@@ -84,6 +127,17 @@ def test_the_compiled_optimum_is_the_reference_solvers(scenario, models, sensor)
     assert reference.exact and compiled.exact
     assert compiled.value == pytest.approx(reference.value, abs=1e-9)
     assert compiled.success_prob == pytest.approx(reference.success_prob, abs=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(random_scenarios())
+def test_on_random_scenarios_the_compiled_optimum_is_the_reference_solvers(case):
+    scenario, models, sensor = case
+    reference = BeliefSolver(scenario, models, **sensor).solve()
+    for symmetric in (True, False):
+        compiled = CompiledSolver(scenario, models, symmetric=symmetric, **sensor).solve()
+        assert compiled.exact  # (not the success: a find on the last step ties a failure)
+        assert compiled.value == pytest.approx(reference.value, abs=1e-9)
 
 
 @pytest.mark.parametrize(("scenario", "models", "sensor"), [
