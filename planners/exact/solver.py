@@ -92,7 +92,9 @@ class SolveResult:
     """What a solver found: the bounds on the optimal expected steps (equal when solved), the
     probability of success under the best policy found, the search depth the bounds come
     from, nodes expanded, seconds, and why the search stopped short where it did (empty:
-    solved, or the time budget spent)."""
+    solved, or the time budget spent). A find on the last step counts as many steps as a
+    failure, so optimal policies can differ in success: the one given is the kept policy's,
+    and two solvers can keep different ones."""
 
     lower: float
     upper: float
