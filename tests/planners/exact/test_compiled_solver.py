@@ -1,16 +1,16 @@
 """The compiled bound search against the Python reference solver and against brute force on
 tiny scenarios: the same optimum (one and two responders, wider sensors, missed detections),
 the same bounds at every depth of the depth-limited search, and bounds that bracket the
-optimum at every point of an interrupted search; and on random scenarios (graphs with holes,
-either connectivity, every responder model, sensors) the same optimum as the reference with
-and without mirror images merged."""
+optimum at every point of an interrupted search; and on random scenarios (grids with holes,
+grids with mirrors, either connectivity, every responder model, sensors) the same optimum as
+the reference, with mirror images merged and without."""
 
 from __future__ import annotations
 
 import networkx as nx
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from airsar_marl import Scenario, square_grid
@@ -51,31 +51,66 @@ RANDOM_MODELS = ("goal_seeker", "random_walk", "noisy_rational", "lazy", "hesita
 LONE_MODELS = ("sweeper", "misinformed")
 
 
+def square_maps(n: int) -> list:
+    """The mirrors and rotations of an n x n grid other than the identity, as maps of (row,
+    column)."""
+    m = n - 1
+    return [lambda r, c: (c, r), lambda r, c: (m - r, c), lambda r, c: (r, m - c),
+            lambda r, c: (m - c, m - r), lambda r, c: (m - r, m - c), lambda r, c: (c, m - r),
+            lambda r, c: (m - c, r)]
+
+
+def orbit(cell, maps) -> set:
+    """``cell`` and every image of it under ``maps``, applied again and again."""
+    out = {cell}
+    while True:
+        grown = out | {f(*x) for x in out for f in maps}
+        if grown == out:
+            return out
+        out = grown
+
+
 @st.composite
 def random_scenarios(draw):
-    """A 2-4 by 2-4 grid, either connectivity, with cells removed where it stays connected;
-    the drone on its own cell, 2-4 candidates on others and 1-2 responder starts among them; a
-    step limit of 3-6;
-    one responder of any model or two of the cheaper ones; the sensor's range and detection
-    probability (a wider or missing sensor with a step limit of 3-4: the reference solver's
-    beliefs grow fast with it)."""
-    rows, cols = draw(st.integers(2, 4)), draw(st.integers(2, 4))
-    graph = square_grid(rows, cols, connectivity=draw(st.sampled_from([4, 8])))
-    for cell in draw(st.lists(st.sampled_from(sorted(graph.nodes)), max_size=3, unique=True)):
-        smaller = graph.copy()
-        smaller.remove_node(cell)
-        if smaller.number_of_nodes() >= 4 and nx.is_connected(smaller):
-            graph = smaller
-    cells = draw(st.permutations(sorted(graph.nodes)))
-    n_targets = draw(st.integers(2, min(4, len(cells) - 1)))
-    n_starts = draw(st.integers(1, 2))
-    starts = tuple(draw(st.lists(st.sampled_from(cells[1:]), min_size=n_starts,
-                                 max_size=n_starts, unique=True)))
+    """Either a 2-4 by 2-4 grid with up to three cells removed where it stays connected, the
+    drone, 2-4 candidates and 1-2 responder starts on random cells; or a 3x3 or 4x4 grid
+    mapped onto itself by some of its mirrors and rotations, with the drone on a cell they
+    fix and the candidates and starts whole orbits. Either connectivity; a step limit of 3-6
+    (3-4 with a wider or missing sensor: the reference solver's beliefs grow fast with it);
+    one responder of any model or two of the cheaper ones."""
+    connectivity = draw(st.sampled_from([4, 8]))
+    if draw(st.booleans()):
+        rows, cols = draw(st.integers(2, 4)), draw(st.integers(2, 4))
+        graph = square_grid(rows, cols, connectivity=connectivity)
+        for cell in draw(st.lists(st.sampled_from(sorted(graph.nodes)), max_size=3,
+                                  unique=True)):
+            smaller = graph.copy()
+            smaller.remove_node(cell)
+            if smaller.number_of_nodes() >= 4 and nx.is_connected(smaller):
+                graph = smaller
+        cells = draw(st.permutations(sorted(graph.nodes)))
+        drone = cells[0]
+        targets = tuple(cells[1:1 + draw(st.integers(2, min(4, len(cells) - 1)))])
+        n_starts = draw(st.integers(1, 2))
+        starts = tuple(draw(st.lists(st.sampled_from(cells[1:]), min_size=n_starts,
+                                     max_size=n_starts, unique=True)))
+    else:
+        size = draw(st.integers(3, 4))
+        graph = square_grid(size, size, connectivity=connectivity)
+        maps = draw(st.lists(st.sampled_from(square_maps(size)), min_size=1, max_size=2))
+        cells = sorted(graph.nodes)
+        fixed = [x for x in cells if orbit(x, maps) == {x}]
+        assume(fixed)
+        drone = draw(st.sampled_from(fixed))
+        others = [x for x in cells if x != drone]
+        targets = tuple(sorted(orbit(draw(st.sampled_from(others)), maps)))
+        starts = tuple(sorted(orbit(draw(st.sampled_from(others)), maps)))
+        assume(2 <= len(targets) <= 4 and len(starts) <= 4)
     sensor = {"sensor_range": draw(st.sampled_from([0, 0, 1])),
               "detection_prob": draw(st.sampled_from([1.0, 1.0, 0.7]))}
     plain = sensor == {"sensor_range": 0, "detection_prob": 1.0}
-    scenario = Scenario(graph, cells[0], starts, tuple(cells[1:1 + n_targets]),
-                        draw(st.integers(3, 6 if plain else 4)), name="random")
+    scenario = Scenario(graph, drone, starts, targets, draw(st.integers(3, 6 if plain else 4)),
+                        name="random")
     if draw(st.booleans()):
         models = [draw(st.sampled_from(RANDOM_MODELS + LONE_MODELS))]
     else:
