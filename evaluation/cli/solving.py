@@ -79,8 +79,10 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
                    f"({gap:.{digits}%} apart; certified, the search {result.depth} moves deep "
                    f"at most); the best policy found: E[steps] {result.upper:.6f}, P(success) "
                    f"{result.success_prob:.4f}; {work}")
-    if result.stopped:
-        click.echo(f"stopped early: {result.stopped}")
+    if result.stopped:  # a budget the graph outgrew, before the time budget was spent
+        left = f", after {result.seconds:.1f} s of the {time_budget:g} s budget" \
+            if time_budget is not None else ""
+        click.echo(f"stopped early{left}: {result.stopped}")
     if moves and result.exact:
         click.echo("optimal first moves:")
         for line in _policy_lines(solver.policy_tree(moves=moves), sc.tables, 1):

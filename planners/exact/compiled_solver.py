@@ -163,7 +163,8 @@ class CompiledSolver:
         if factor is None:
             raise SolverBudgetError(
                 f"scenario {self.scenario.name!r}: the belief graph outgrew its memory budget "
-                f"({self.memory_bytes / 2 ** 30:.3g} GiB at {self.nodes:,} belief nodes)")
+                f"({self.memory_bytes / 2 ** 30:.3g} GiB at {self.nodes:,} belief nodes; a "
+                "larger one searches on)")
         try:
             self._arrays.grow(status, self.node_budget + 1, factor)
         except MemoryError as exc:

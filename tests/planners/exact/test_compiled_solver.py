@@ -376,6 +376,7 @@ def test_solve_gives_certified_bounds_for_a_scenario_too_large_to_solve():
     assert "building: optimal E[steps] in [" in small.output  # an interval, not a midpoint
     assert "the best policy found: E[steps]" in small.output
     assert "outgrew its memory budget (0.02 GiB" in small.output
+    assert "s of the 60 s budget" in small.output and "a larger one searches on" in small.output
 
 
 def test_reports_grade_configurations_against_bounds_where_the_optimum_is_not_solved(
