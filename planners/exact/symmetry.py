@@ -146,10 +146,10 @@ def scenario_symmetries(root: CompleteFilter, identity_only: bool = False) -> Sy
     kept = [identity]
     nodes = [tb.nodes[i] for i in range(tb.n_nodes)]
     drone = int(root.drone)
+    target_of = {int(t): k for k, t in enumerate(tb.target_index)}
     if not identity_only and fm.stacked["prob"].shape[1] == n_targets:  # (candidates only)
         for image in _grid_maps(nodes)[1:]:
             node_map = np.array([tb.index[image[n]] for n in nodes], dtype=np.int64)
-            target_of = {int(t): k for k, t in enumerate(tb.target_index)}
             if any(int(node_map[t]) not in target_of for t in tb.target_index):
                 continue
             target_map = np.array([target_of[int(node_map[t])] for t in tb.target_index],
