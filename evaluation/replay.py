@@ -19,7 +19,7 @@ from PIL import Image
 
 from airsar_marl import Scenario, SearchRescueEnv, WorldState, render
 from evaluation.experiment import EpisodeTask
-from evaluation.reports import entry_label
+from evaluation.policy_labels import entry_label
 from evaluation.scenarios import load_scenario
 from evaluation.store import ResultsStore, scenario_label, short_id
 from evaluation.tasks import play_task

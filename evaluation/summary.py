@@ -10,7 +10,7 @@ from typing import Any
 
 import pandas as pd
 
-from evaluation.reports import entry_label
+from evaluation.policy_labels import entry_label
 from evaluation.statistics import mean_interval, wilson
 
 #: what identifies a configuration in a summary (``id``: its short id, which ``replay`` takes)

@@ -8,6 +8,7 @@ the new observation, and expose it (``policy.belief``) for rendering.
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
 from collections.abc import Hashable
 from dataclasses import dataclass
@@ -192,6 +193,24 @@ class DronePolicy(ABC):
         given before the belief update with this step's observation, only to a policy whose
         :attr:`needs_responder_cells` is set."""
         raise RuntimeError(f"policy {self.name!r} is not told the responders' cells")
+
+    def fork(self) -> DronePolicy:
+        """A copy that plays on from here independently of this one, as the same policy
+        would after the same history (an exact evaluation follows a policy down every
+        history the episode can take, forking it where they part). What the episode changes
+        is copied; what the policy only reads is shared: the setup with its scenario, the
+        belief's filter model, and whatever :meth:`_shared` names."""
+        if self.setup is None:
+            raise RuntimeError("call reset() before fork()")
+        shared = [self.setup, self.setup.scenario, *self._shared()]
+        if self.belief is not None:
+            shared.append(self.belief.fm)
+        return copy.deepcopy(self, {id(obj): obj for obj in shared})
+
+    def _shared(self) -> tuple[Any, ...]:
+        """What :meth:`fork` shares rather than copies, beyond the setup and the belief's
+        filter model: large objects the policy reads and never changes during an episode."""
+        return ()
 
     def step_toward(self, here: int, node: int) -> int:
         """The first action of a shortest path from node index ``here`` to node index

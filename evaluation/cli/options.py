@@ -328,6 +328,21 @@ def model_spec(text: str) -> object:
     return text
 
 
+def policy_spec(text: str) -> dict[str, Any]:
+    """A drone policy entry: a policy name, or a JSON object with its ``name`` and
+    parameters."""
+    text = text.strip()
+    if not text.startswith("{"):
+        return {"name": text}
+    try:
+        entry = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"policy entry {text!r} is not valid JSON: {exc}") from None
+    if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+        raise ValueError(f"policy entry {text!r} must be a JSON object with a \"name\"")
+    return entry
+
+
 def responder_option(what: str = "The responders' true model: a name, a JSON config "
                                  "('{\"model\": \"noisy_rational\", \"beta\": 2}') or a .json "
                                  "file.") -> Callable[[F], F]:

@@ -2,18 +2,23 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import click
 
+from evaluation.certified_bounds import BoundsConfig, certified_bounds
 from evaluation.cli.options import (
     connectivity_option,
+    default_of,
     json_option,
     model_spec,
+    policy_spec,
     responder_option,
     responders_count_option,
     sensor_options,
 )
+from evaluation.policy_labels import entry_label
 from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB
 
 
@@ -32,39 +37,55 @@ from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB
               type=click.FloatRange(min=0, min_open=True),
               help="GiB the belief graph may hold, growing included; the search stops with its "
                    "bounds there.")
+@click.option("--bound-policy", "bound_policies", multiple=True,
+              help="A drone policy whose exact value bounds the optimum from above, in the "
+                   "time the search leaves (a name or a JSON policy entry, '{\"name\": "
+                   "\"lookahead\", \"depth\": 2}'; repeat for more; default: "
+                   + ", ".join(entry_label(e) for e in BoundsConfig().policies) + ").")
+@click.option("--policy-share", default=default_of(BoundsConfig, "policy_share"),
+              show_default=True, type=click.FloatRange(0, 1, max_open=True),
+              help="With --time-budget: the share of it kept for the --bound-policy "
+                   "policies.")
 @click.option("--moves", default=2, show_default=True, type=click.IntRange(0, 6),
               help="How many of the optimal policy's first moves to print.")
-@json_option("Print value (null unless solved), lower, upper, success_prob, seconds, nodes as "
-             "JSON.")
+@json_option("Print value (null unless solved), lower, upper, upper_from, success_prob, "
+             "seconds, nodes and each bound policy's bound as JSON.")
 def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: int,
               sensor_range: int, detection_prob: float, time_budget: float | None,
-              memory_gib: float, moves: int, as_json: bool) -> None:
+              memory_gib: float, bound_policies: tuple[str, ...], policy_share: float,
+              moves: int, as_json: bool) -> None:
     """The optimal expected steps of SCENARIO (a preset or a map file), certified: a search
     over the drone's exact beliefs (its responder model as the drone assumes it, its sensor,
-    the scenario's step limit) that keeps a lower bound (the target revealed at
-    the search's frontier) and an upper bound (the best policy found) and runs until they
-    meet or the budget is spent. Prints the value, the success probability, the bounds
-    (equal when solved), the work and the first optimal moves."""
+    the scenario's step limit) that keeps a lower bound (the target revealed at the search's
+    frontier) and an upper bound (the best policy found) and runs until they meet or the
+    budget is spent; stopped short, the exact values of the bound policies (the drone's
+    best planners) may lower the upper bound. Prints the value, the success probability,
+    the bounds (equal when solved), the work and the first optimal moves."""
     from airsar_marl import make_scenario
-    from planners.exact import CompiledSolver, SolverBudgetError, check_solvable
+    from planners.exact import SolverBudgetError, check_solvable
 
     try:
+        config = BoundsConfig(tuple(policy_spec(text) for text in bound_policies)
+                              if bound_policies else BoundsConfig().policies, policy_share)
         sc = make_scenario(scenario, connectivity=int(connectivity))
         if time_budget is None:
             try:
                 check_solvable(sc)
             except ValueError as exc:
                 raise ValueError(f"{exc}; give --time-budget for certified bounds") from None
-        solver = CompiledSolver(sc, [model_spec(responder)] * n_responders,
-                                sensor_range=sensor_range, detection_prob=detection_prob,
-                                memory_gib=memory_gib)
-        result = solver.solve(time_budget_s=time_budget)
+        bounds = certified_bounds(sc, [model_spec(responder)] * n_responders,
+                                  sensor_range=sensor_range, detection_prob=detection_prob,
+                                  time_budget_s=time_budget, memory_gib=memory_gib,
+                                  config=config)
     except (SolverBudgetError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
+    result = bounds.result
     summary = {"scenario": sc.name, "value": result.value, "lower": result.lower,
-               "upper": result.upper, "exact": result.exact,
+               "upper": result.upper, "upper_from": bounds.upper_from, "exact": result.exact,
                "success_prob": result.success_prob, "seconds": round(result.seconds, 3),
-               "nodes": result.nodes, "depth": result.depth, "stopped": result.stopped}
+               "nodes": result.nodes, "depth": result.depth, "stopped": result.stopped,
+               "policies": [dataclasses.asdict(b) for b in bounds.policies],
+               "refused": list(bounds.refused)}
     if as_json:
         click.echo(json.dumps(summary))
         return
@@ -75,17 +96,24 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
     else:  # the midpoint is no policy's value: say the interval and the policy behind its top
         gap = (result.upper - result.lower) / result.upper
         digits = 0 if gap >= 0.01 else 2  # (a gap under 1% is not "0% apart")
+        by = "the search's" if bounds.upper_from == "search" else bounds.upper_from
         click.echo(f"{sc.name}: optimal E[steps] in [{result.lower:.6f}, {result.upper:.6f}] "
                    f"({gap:.{digits}%} apart; certified, the search {result.depth} moves deep "
-                   f"at most); the best policy found: E[steps] {result.upper:.6f}, P(success) "
-                   f"{result.success_prob:.4f}; {work}")
+                   f"at most); the best policy found ({by}): E[steps] {result.upper:.6f}, "
+                   f"P(success) {result.success_prob:.4f}; {work}")
+        for b in bounds.policies:
+            click.echo(f"  {b.label}: E[steps] {b.upper:.6f} at most, played exactly on "
+                       f"{b.histories:,} histories (the tour on the rest: probability "
+                       f"{b.open_prob:.2g}), {b.seconds:.1f} s")
+        for why in bounds.refused:
+            click.echo(f"  no bound from {why}")
     if result.stopped:  # a budget the graph outgrew, before the time budget was spent
-        left = f", after {result.seconds:.1f} s of the {time_budget:g} s budget" \
+        left = f", after {bounds.search_seconds:.1f} s of the {time_budget:g} s budget" \
             if time_budget is not None else ""
         click.echo(f"stopped early{left}: {result.stopped}")
     if moves and result.exact:
         click.echo("optimal first moves:")
-        for line in _policy_lines(solver.policy_tree(moves=moves), sc.tables, 1):
+        for line in _policy_lines(bounds.solver.policy_tree(moves=moves), sc.tables, 1):
             click.echo(line)
 
 

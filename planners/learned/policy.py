@@ -76,6 +76,9 @@ class LearnedDrone(DronePolicy):
                                         folder.config.get("failure_penalty"))
         self._rng = np.random.default_rng(setup.seed)
 
+    def _shared(self) -> tuple:
+        return (self.folder, self._folder_now, self._networks, self._features)
+
     def _choose(self, obs: DroneObservation) -> int:
         features = self._features(self.belief, self.step, obs.responders)
         mask = self.setup.scenario.tables.action_mask[obs.drone].astype(bool)

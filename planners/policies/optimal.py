@@ -53,6 +53,9 @@ class OptimalPolicy(DronePolicy):
             _SOLVERS[key] = solver
         self.solver = solver
 
+    def _shared(self) -> tuple:
+        return (self.solver,)
+
     def _choose(self, obs: DroneObservation) -> int:
         try:
             action = self.solver.best_action(self.belief, self.step)

@@ -73,6 +73,9 @@ class Watch(DronePolicy):
         self._speeds = [responder_speed(fm, r) for r in range(fm.n_responders)]
         self._offsets = route_offsets(self.route_cells)
 
+    def _shared(self) -> tuple:
+        return (self._tables,)
+
     def _choose(self, obs: DroneObservation) -> int:
         tb = self.setup.scenario.tables
         if obs.target >= 0:  # seen within sensor range: go there

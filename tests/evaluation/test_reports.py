@@ -9,12 +9,12 @@ from click.testing import CliRunner
 
 from evaluation.cli import main
 from evaluation.experiment import Experiment
+from evaluation.policy_labels import policy_labels
 from evaluation.reports import (
     as_markdown,
     assumption_loss,
     information_use,
     markdown_table,
-    policy_labels,
     robustness,
     robustness_matrix,
     table1,

@@ -1,0 +1,162 @@
+"""Certified upper bounds from a drone policy's exact value: the policy followed down every
+history an episode can take, each weighed by the probability the drone's exact belief gives
+it, so that the expected steps are the policy's own (nothing sampled), and the optimum is at
+most that.
+
+Following every history of a long episode costs too much, so histories are followed most
+probable first while the budget lasts. On a history not followed (yet), the drone tours the
+candidates from its belief (:func:`planners.exact.tour_value.tour_value`); on every history it
+tours whenever that is worth less than following the policy on. Each is a policy a drone can
+follow, so the value is a certified upper bound at every moment, and it only tightens as
+histories are followed. The objective is the exact solver's: the expected number of steps
+until the drone stands on the target, counting the step limit when it does not (once it sees
+the target, the drone walks straight there).
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from airsar_marl import Scenario
+from planners.beliefs.base import Belief, DroneObservation
+from planners.beliefs.registry import make_belief
+from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.exact.tour_value import charge, tour_value
+from responders import ResponderModel
+
+
+@dataclass(frozen=True)
+class PolicyBound:
+    """What evaluating a policy found: its label, the expected steps of the policy played
+    (certified: a policy the drone can follow, valued exactly) and its success probability,
+    the histories followed, the probability of those left to the tour, and seconds."""
+
+    label: str
+    upper: float
+    success_prob: float
+    histories: int
+    open_prob: float
+    seconds: float
+
+
+class PolicyEvaluation:
+    """``PolicyEvaluation(scenario, models, policy, sensor_range=0, detection_prob=1.0,
+    limit=None, tour_switch=True)``: ``policy`` (a :class:`DronePolicy`, reset here) valued
+    exactly under the exact filter over ``models`` (the responders' true models, which the
+    policy is told it assumes), with that sensor and step limit (default: the scenario's).
+    :meth:`run` follows more histories; it may be called again to follow more. With
+    ``tour_switch=False`` the drone tours only where a history is not followed yet, so that
+    once every history is followed the value is the policy's own.
+
+    The policy must decide from its history alone (a seeded policy's draws are part of its
+    history: :meth:`DronePolicy.fork` copies its generator). The first observation must be
+    certain: no responder start and no candidate within sensor range of the drone's start,
+    since the beliefs start from the prior without it."""
+
+    def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict],
+                 policy: DronePolicy, *, sensor_range: int = 0, detection_prob: float = 1.0,
+                 limit: int | None = None, label: str | None = None,
+                 tour_switch: bool = True) -> None:
+        tb = scenario.tables
+        self.tables = tb
+        self.limit = int(scenario.max_steps if limit is None else limit)
+        self.label = label or policy.name
+        self.tour_switch = tour_switch
+        drone = tb.index[scenario.drone_start]
+        seen_at_start = [n for n in (*scenario.responder_starts, *scenario.targets)
+                         if tb.within(drone, tb.index[n], sensor_range)]
+        if seen_at_start:
+            raise ValueError(f"policy bound on {scenario.name!r}: the drone can see "
+                             f"{seen_at_start[0]!r} from its start with sensor range "
+                             f"{sensor_range}, and the first observation is not branched on")
+        belief = make_belief("cF", scenario, list(models), sensor_range=sensor_range,
+                             detection_prob=detection_prob)
+        policy.reset(EpisodeSetup(scenario, tuple(models), sensor_range, detection_prob,
+                                  max_steps=self.limit))
+        first = DroneObservation(drone, (-1,) * len(models), -1).vector()
+        # per history (node): its parent, step, probability, the tour's value and success,
+        # the expected cost and success of the outcomes that end the episode there, its
+        # children (outcome probability, node), and its value and success as played
+        self.parent: list[int] = []
+        self.t: list[int] = []
+        self.prob: list[float] = []
+        self.tour: list[tuple[float, float]] = []
+        self.ending: list[tuple[float, float]] = []
+        self.children: list[list[tuple[float, int]]] = []
+        self.value: list[float] = []
+        self.success: list[float] = []
+        #: the histories not followed yet: the policy there, the belief and the observation
+        self._open: dict[int, tuple[DronePolicy, Belief, np.ndarray]] = {}
+        self._queue: list[tuple[float, int]] = []
+        self.histories = 0
+        self._add(-1, 0, 1.0, policy, belief, first)
+
+    def _add(self, parent: int, t: int, prob: float, policy: DronePolicy, belief: Belief,
+             observation: np.ndarray) -> int:
+        """A history not followed yet: valued by the tour from its belief."""
+        n = len(self.t)
+        tour = tour_value(self.tables, belief.drone, belief.target_weights(), t, self.limit,
+                          0.0)
+        self.parent.append(parent)
+        self.t.append(t)
+        self.prob.append(prob)
+        self.tour.append((tour.expected_cost, tour.success_prob))
+        self.ending.append((0.0, 0.0))
+        self.children.append([])
+        self.value.append(tour.expected_cost)
+        self.success.append(tour.success_prob)
+        self._open[n] = (policy, belief, observation)
+        heapq.heappush(self._queue, (-prob, n))
+        return n
+
+    def _follow(self, n: int) -> None:
+        """Follow history ``n`` one move: the policy's, every observation it can bring."""
+        policy, belief, observation = self._open.pop(n)
+        t = self.t[n] + 1
+        action = policy.act(observation)
+        cost = success = 0.0
+        going_on = []
+        for obs, q, after in belief.outcomes(action):
+            if obs.target >= 0:  # seen: walk straight there
+                k = self.tables.candidate_of(obs.target)
+                arrival = t + int(self.tables.target_dist[k, obs.drone])
+                cost += q * charge(arrival, self.limit, 0.0)
+                success += q * float(arrival <= self.limit)
+            elif t >= self.limit:
+                cost += q * self.limit
+            else:
+                going_on.append((q, after, obs))
+        self.ending[n] = (cost, success)
+        for i, (q, after, obs) in enumerate(going_on):
+            played = policy if i == len(going_on) - 1 else policy.fork()
+            child = self._add(n, t, self.prob[n] * q, played, after, obs.vector())
+            self.children[n].append((q, child))
+        self.histories += 1
+        while n >= 0:  # back up: the better of following on and touring now
+            cost, success = self.ending[n]
+            for q, child in self.children[n]:
+                cost += q * self.value[child]
+                success += q * self.success[child]
+            self.value[n], self.success[n] = (cost, success) \
+                if not self.tour_switch or cost <= self.tour[n][0] else self.tour[n]
+            n = self.parent[n]
+
+    def run(self, time_budget_s: float | None = None, max_histories: int | None = None
+            ) -> PolicyBound:
+        """Follow histories, most probable first, until every one ends, ``time_budget_s``
+        seconds pass or ``max_histories`` more are followed; the bound then."""
+        start = time.perf_counter()
+        followed = 0
+        while self._queue and (max_histories is None or followed < max_histories) and \
+                (time_budget_s is None or time.perf_counter() - start < time_budget_s):
+            _, n = heapq.heappop(self._queue)
+            self._follow(n)
+            followed += 1
+        return PolicyBound(self.label, self.value[0], self.success[0], self.histories,
+                           float(sum(self.prob[n] for n in self._open)),
+                           time.perf_counter() - start)

@@ -1,0 +1,168 @@
+"""A policy's exact value against brute force over the environment's own dynamics (every
+target, responder start and move, every sighting and missed detection, kept as a plain joint
+distribution, with no belief code involved), and the upper bounds it gives: above the
+optimum at every moment, falling as histories are followed."""
+
+from __future__ import annotations
+
+import itertools
+from collections import defaultdict
+
+import pytest
+
+from airsar_marl import Scenario, square_grid
+from planners.drone_policy import EpisodeSetup
+from planners.exact.compiled_solver import CompiledSolver
+from planners.exact.policy_value import PolicyEvaluation
+from planners.exact.tour_value import tour_value
+from planners.policies.registry import make_policy
+from responders import from_config
+from solver_cases import grid4
+
+
+def grid3(limit=5, responders=((1, 0),)):
+    return Scenario(square_grid(3, 3), (1, 1), responders, ((0, 0), (0, 2), (2, 2)), limit,
+                    name="grid3")
+
+
+def far_start(limit=5):
+    """A 3x4 grid whose responder starts two steps from the drone (a range-1 sensor does not
+    see it at the start)."""
+    return Scenario(square_grid(3, 4), (1, 1), ((1, 3),), ((0, 0), (2, 0), (0, 3)), limit,
+                    name="far-start")
+
+
+def brute_value(scenario, models, policy, sensor_range=0, detection_prob=1.0):
+    """The expected steps and success of ``policy`` (charged as the solver charges: the step
+    limit when the drone does not stand on the target in time; seen from afar, it walks
+    straight there) from the environment's dynamics: a joint distribution over the target
+    and every responder's node and mode, moved by the models' own ``transition``, split by
+    what the drone sees, the policy forked for each observation."""
+    tb = scenario.tables
+    limit = scenario.max_steps
+    models = [from_config(m) for m in models]
+    policy.reset(EpisodeSetup(scenario, tuple(models), sensor_range, detection_prob))
+    nodes = tb.nodes
+    start: dict[tuple, float] = defaultdict(float)
+    for g, pg in zip(scenario.targets, scenario.target_prior, strict=True):
+        each = [[((tb.index[s], mode), ps * pm)
+                 for s, ps in zip(scenario.responder_starts, scenario.responder_start_prior,
+                                  strict=True)
+                 for mode, pm in model.initial_modes(scenario, s, g).items()]
+                for model in models]
+        for joint in itertools.product(*each):
+            p = pg
+            for _, q in joint:
+                p *= q
+            start[(tb.index[g], tuple(state for state, _ in joint))] += p
+
+    def go(pol, mass, drone, t, observation):
+        action = pol.act(observation)
+        drone = tb.step(drone, action)
+        t += 1
+        cost = success = 0.0
+        going_on: dict[tuple, dict] = defaultdict(lambda: defaultdict(float))
+        for (g, states), m in mass.items():
+            moves = [models[r].transition(scenario, nodes[node], nodes[g], mode).items()
+                     for r, (node, mode) in enumerate(states)]
+            for joint in itertools.product(*moves):
+                p = m
+                for _, q in joint:
+                    p *= q
+                states = tuple((tb.index[n], mode) for (n, mode), _ in joint)
+                after = tuple(node for node, _ in states)
+                if drone == g:  # on the target: found
+                    cost += p * t
+                    success += p
+                    continue
+                views = []
+                for r in range(len(models)):
+                    if tb.within(drone, after[r], sensor_range):
+                        views.append(((after[r], detection_prob), (-1, 1 - detection_prob)))
+                    else:
+                        views.append(((-1, 1.0),))
+                target_views = ((g, detection_prob), (-1, 1 - detection_prob)) \
+                    if tb.within(drone, g, sensor_range) else ((-1, 1.0),)
+                for (seen_g, pt) in target_views:
+                    for seen in itertools.product(*views):
+                        q = p * pt
+                        for _, pr in seen:
+                            q *= pr
+                        if q == 0:
+                            continue
+                        if seen_g >= 0:  # seen from afar: walk straight there
+                            arrival = t + tb.distance(drone, g)
+                            cost += q * min(arrival, limit)
+                            success += q * (arrival <= limit)
+                        elif t >= limit:
+                            cost += q * limit
+                        else:
+                            key = (drone, *(s for s, _ in seen), -1)
+                            going_on[key][(g, states)] += q
+        for key, branch in going_on.items():
+            c, s = go(pol.fork(), branch, drone, t, list(key))
+            cost, success = cost + c, success + s
+        return cost, success
+
+    drone = tb.index[scenario.drone_start]
+    return go(policy, start, drone, 0, [drone, *([-1] * len(models)), -1])
+
+
+CASES = [
+    (grid3(limit=5), ["goal_seeker"], {"name": "lookahead", "depth": 1}, {}),
+    (grid3(limit=5), ["goal_seeker"], {"name": "sweep"}, {}),
+    (grid3(limit=5), ["random_walk"], {"name": "follow"}, {}),
+    (grid3(limit=4), ["goal_seeker", "random_walk"], {"name": "lookahead", "depth": 1}, {}),
+    (grid4(limit=6), ["goal_seeker"], {"name": "watch"}, {}),
+    (grid4(limit=5), ["noisy_rational"], {"name": "greedy"}, {"detection_prob": 0.7}),
+    (grid3(limit=5), ["sweeper"], {"name": "lookahead", "depth": 1}, {}),
+    (far_start(limit=5), ["goal_seeker"], {"name": "lookahead", "depth": 1},
+     {"sensor_range": 1, "detection_prob": 0.8}),
+]
+
+
+@pytest.mark.parametrize(("scenario", "models", "entry", "sensor"), CASES,
+                         ids=lambda v: v.get("name") if isinstance(v, dict) else None)
+def test_followed_to_the_end_a_policys_value_is_its_expected_steps(scenario, models, entry,
+                                                                  sensor):
+    params = {k: v for k, v in entry.items() if k != "name"}
+    evaluation = PolicyEvaluation(scenario, models, make_policy(entry["name"], **params),
+                                  tour_switch=False, **sensor)
+    bound = evaluation.run()
+    cost, success = brute_value(scenario, models, make_policy(entry["name"], **params),
+                                **sensor)
+    assert bound.open_prob == 0
+    assert bound.upper == pytest.approx(cost, abs=1e-9)
+    assert bound.success_prob == pytest.approx(success, abs=1e-9)
+
+
+@pytest.mark.parametrize(("scenario", "models", "entry", "sensor"), CASES[:5:2],
+                         ids=lambda v: v.get("name") if isinstance(v, dict) else None)
+def test_the_bound_is_above_the_optimum_at_every_moment_and_only_falls(scenario, models,
+                                                                      entry, sensor):
+    """Starting from the tour, one history at a time, the bound stays above the optimum
+    (the compiled solver's), never rises, and ends at or below the policy's own value."""
+    params = {k: v for k, v in entry.items() if k != "name"}
+    optimum = CompiledSolver(scenario, models, **sensor).solve().value
+    evaluation = PolicyEvaluation(scenario, models, make_policy(entry["name"], **params),
+                                  **sensor)
+    root = evaluation
+    drone = scenario.tables.index[scenario.drone_start]
+    tour = tour_value(scenario.tables, drone, root._open[0][1].target_weights(), 0,
+                      scenario.max_steps, 0.0)
+    bound = evaluation.run(max_histories=0)
+    assert bound.upper == pytest.approx(tour.expected_cost) and bound.open_prob == 1.0
+    previous = bound.upper
+    while bound.open_prob > 0:
+        bound = evaluation.run(max_histories=1)
+        assert optimum - 1e-9 <= bound.upper <= previous + 1e-12
+        previous = bound.upper
+    own = PolicyEvaluation(scenario, models, make_policy(entry["name"], **params),
+                           tour_switch=False, **sensor).run()
+    assert bound.upper <= own.upper + 1e-12
+
+
+def test_a_first_observation_that_could_show_something_is_refused():
+    with pytest.raises(ValueError, match=r"can see \(1, 0\) from its start with sensor "
+                                         r"range 1"):
+        PolicyEvaluation(grid3(), ["goal_seeker"], make_policy("sweep"), sensor_range=1)
