@@ -350,26 +350,32 @@ SOLVER_CASES = [("small 4-connected, p_still 0.5", "small", 4, 0.5, 300.0),
 
 
 def bench_solver(cases: list[str] | None = None) -> list[dict[str, object]]:
-    """The compiled bound search: value, certified bounds and their gap (relative to the
-    upper bound too), success, belief nodes and seconds per case (``cases``: labels to run,
-    default all); the exact cases stop when solved, the others at their budget, or earlier
-    where the graph reaches the 16 GiB it is given (``stopped`` says so)."""
-    from planners.exact import CompiledSolver
+    """Certified bounds as ``airsar solve`` gives them: value, bounds and their gap (relative
+    to the upper bound too), what gives the upper bound (the search, or a bound policy's exact
+    value), success, belief nodes, the search's seconds and all seconds per case (``cases``:
+    labels to run, default all); the exact cases stop when solved, the others at their budget
+    (a fifth of it for the bound policies), or the search earlier where the graph reaches the
+    16 GiB it is given (``stopped`` says so)."""
+    from evaluation.certified_bounds import certified_bounds
 
     rows = []
     for label, scenario, connectivity, p_still, budget in SOLVER_CASES:
         if cases is not None and label not in cases:
             continue
         sc = make_scenario(scenario, connectivity=connectivity)
-        solver = CompiledSolver(sc, [{"model": "goal_seeker", "p_still": p_still}],
-                                memory_gib=16.0)
-        result = solver.solve(time_budget_s=budget)
+        bounds = certified_bounds(sc, [{"model": "goal_seeker", "p_still": p_still}],
+                                  time_budget_s=budget, memory_gib=16.0)
+        result, upper_from = bounds.result, bounds.upper_from
+        search_seconds = bounds.search_seconds
+        del bounds  # and its graph: the next case's search needs the memory
         rows.append({"case": label, "value": result.value, "lower": result.lower,
                      "upper": result.upper, "gap": result.upper - result.lower,
                      "relative_gap": (result.upper - result.lower) / result.upper,
+                     "upper_from": upper_from,
                      "success_prob": result.success_prob, "exact": result.exact,
-                     "nodes": result.nodes, "seconds": round(result.seconds, 2),
-                     "budget_s": budget, "stopped": result.stopped})
+                     "nodes": result.nodes, "search_seconds": round(search_seconds, 2),
+                     "seconds": round(result.seconds, 2), "budget_s": budget,
+                     "stopped": result.stopped})
     return rows
 
 

@@ -313,14 +313,17 @@ def worst_case_loss(losses: pd.DataFrame) -> pd.DataFrame:
 def optimum_gap(frame: pd.DataFrame, time_budget_s: float = GRADING_BUDGET_S) -> pd.DataFrame:
     """How far each configuration is from the best possible drone: for every world in the
     store (scenario, true responders as the drone's assumed models, sensor, step limit), the
-    certified bounds on the optimum of E[steps] that :class:`planners.exact.CompiledSolver`
-    finds within ``time_budget_s`` (equal where it is solved: then ``optimum`` is the value),
+    certified bounds on the optimum of E[steps] that
+    :func:`evaluation.certified_bounds.certified_bounds` finds within ``time_budget_s`` (the
+    bound search, its upper bound lowered by the bound policies' exact values; equal where it
+    is solved: then ``optimum`` is the value),
     and each configuration's mean steps above the lower bound with a 95% t interval: what it
     may lose against the optimum at most (``gap``), and at least (``gap_to_upper``, above the
     upper bound; negative when the bounds are apart). Privileged baselines (the oracle, told
     the target) are left out: the optimum is for a drone that is not told it."""
+    from evaluation.certified_bounds import certified_bounds
     from evaluation.scenarios import load_scenario
-    from planners.exact import CompiledSolver, SolverBudgetError
+    from planners.exact import SolverBudgetError
 
     columns = ["scenario", "policy", "responder", "assumed", "episodes", "steps", "exact",
                "optimum", "optimum_lower", "optimum_upper", "gap", "gap_lo", "gap_hi",
@@ -340,10 +343,10 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = GRADING_BUDGET_S) ->
         sc = load_scenario(spec["scenario"])
         limit = spec["max_steps"] or sc.max_steps
         try:
-            solver = CompiledSolver(sc, spec["responders"],
+            best = certified_bounds(sc, spec["responders"],
                                     sensor_range=spec["sensor_range"] or 0,
-                                    detection_prob=spec["detection_prob"] or 1.0, limit=limit)
-            best = solver.solve(time_budget_s=time_budget_s)
+                                    detection_prob=spec["detection_prob"] or 1.0, limit=limit,
+                                    time_budget_s=time_budget_s).result
         except SolverBudgetError:
             continue
         part = frame[frame["config"].isin(texts)]

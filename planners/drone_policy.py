@@ -197,15 +197,16 @@ class DronePolicy(ABC):
     def fork(self) -> DronePolicy:
         """A copy that plays on from here independently of this one, as the same policy
         would after the same history (an exact evaluation follows a policy down every
-        history the episode can take, forking it where they part). What the episode changes
-        is copied; what the policy only reads is shared: the setup with its scenario, the
-        belief's filter model, and whatever :meth:`_shared` names."""
+        history an episode can take, forking it where they part). What the episode changes
+        is copied, the belief by its own ``copy`` (which shares the arrays an update
+        replaces); what the policy only reads is shared: the setup with its scenario, and
+        whatever :meth:`_shared` names."""
         if self.setup is None:
             raise RuntimeError("call reset() before fork()")
-        shared = [self.setup, self.setup.scenario, *self._shared()]
+        memo = {id(obj): obj for obj in (self.setup, self.setup.scenario, *self._shared())}
         if self.belief is not None:
-            shared.append(self.belief.fm)
-        return copy.deepcopy(self, {id(obj): obj for obj in shared})
+            memo[id(self.belief)] = self.belief.copy()
+        return copy.deepcopy(self, memo)
 
     def _shared(self) -> tuple[Any, ...]:
         """What :meth:`fork` shares rather than copies, beyond the setup and the belief's

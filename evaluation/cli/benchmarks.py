@@ -146,9 +146,10 @@ def bench_play_cmd(episodes: int, as_json: bool) -> None:
               help="Only this case (repeatable); default: every case.")
 @json_option(_JSON)
 def bench_solver_cmd(cases: tuple[str, ...], as_json: bool) -> None:
-    """The compiled bound search: small 4-connected with the goal seeker's p_still 0.5, 0
-    and 0.8 (5 minutes each at most), small 8-connected, building and large (10 minutes
-    each at most): value, certified bounds, their gap, nodes, seconds."""
+    """Certified bounds as airsar solve gives them: small 4-connected with the goal
+    seeker's p_still 0.5, 0 and 0.8 (5 minutes each at most), small 8-connected, building and
+    large (10 minutes each at most): value, certified bounds, their gap, what gives the
+    upper bound, nodes, the search's seconds and all seconds."""
     from evaluation.bench import SOLVER_CASES, bench_solver
 
     known = [c[0] for c in SOLVER_CASES]
@@ -157,8 +158,8 @@ def bench_solver_cmd(cases: tuple[str, ...], as_json: bool) -> None:
         raise click.BadParameter(f"unknown case {unknown[0]!r}; cases: {'; '.join(known)}",
                                  param_hint="--case")
     emit(bench_solver(list(cases) or None), as_json,
-         ["case", "value", "lower", "upper", "gap", "relative_gap", "success_prob", "nodes",
-          "seconds", "budget_s"])
+         ["case", "value", "lower", "upper", "gap", "relative_gap", "upper_from",
+          "success_prob", "nodes", "search_seconds", "seconds", "budget_s"])
 
 
 @bench.command("sweep")

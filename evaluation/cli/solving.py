@@ -104,7 +104,8 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
         for b in bounds.policies:
             click.echo(f"  {b.label}: E[steps] {b.upper:.6f} at most, played exactly on "
                        f"{b.histories:,} histories (the tour on the rest: probability "
-                       f"{b.open_prob:.2g}), {b.seconds:.1f} s")
+                       f"{b.open_prob:.2g}), {b.seconds:.1f} s"
+                       + (f"; stopped: {b.stopped}" if b.stopped else ""))
         for why in bounds.refused:
             click.echo(f"  no bound from {why}")
     if result.stopped:  # a budget the graph outgrew, before the time budget was spent

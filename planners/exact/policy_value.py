@@ -34,7 +34,8 @@ from responders import ResponderModel
 class PolicyBound:
     """What evaluating a policy found: its label, the expected steps of the policy played
     (certified: a policy the drone can follow, valued exactly) and its success probability,
-    the histories followed, the probability of those left to the tour, and seconds."""
+    the histories followed, the probability of those left to the tour, seconds, and what
+    stopped it before its budget (empty: the budget, or every history followed)."""
 
     label: str
     upper: float
@@ -42,6 +43,7 @@ class PolicyBound:
     histories: int
     open_prob: float
     seconds: float
+    stopped: str = ""
 
 
 class PolicyEvaluation:
@@ -94,6 +96,9 @@ class PolicyEvaluation:
         self._open: dict[int, tuple[DronePolicy, Belief, np.ndarray]] = {}
         self._queue: list[tuple[float, int]] = []
         self.histories = 0
+        #: why following stopped for good (a policy's failure), and that history's probability
+        self.failed = ""
+        self._failed_prob = 0.0
         self._add(-1, 0, 1.0, policy, belief, first)
 
     def _add(self, parent: int, t: int, prob: float, policy: DronePolicy, belief: Belief,
@@ -131,10 +136,10 @@ class PolicyEvaluation:
                 cost += q * self.limit
             else:
                 going_on.append((q, after, obs))
-        self.ending[n] = (cost, success)
-        for i, (q, after, obs) in enumerate(going_on):
-            played = policy if i == len(going_on) - 1 else policy.fork()
-            child = self._add(n, t, self.prob[n] * q, played, after, obs.vector())
+        played = [policy.fork() for _ in going_on[1:]] + [policy] * bool(going_on)
+        self.ending[n] = (cost, success)  # nothing failed: the history is followed
+        for (q, after, obs), fork in zip(going_on, played, strict=True):
+            child = self._add(n, t, self.prob[n] * q, fork, after, obs.vector())
             self.children[n].append((q, child))
         self.histories += 1
         while n >= 0:  # back up: the better of following on and touring now
@@ -149,14 +154,23 @@ class PolicyEvaluation:
     def run(self, time_budget_s: float | None = None, max_histories: int | None = None
             ) -> PolicyBound:
         """Follow histories, most probable first, until every one ends, ``time_budget_s``
-        seconds pass or ``max_histories`` more are followed; the bound then."""
+        seconds pass or ``max_histories`` more are followed; the bound then. A policy that
+        fails on a history stops the evaluation there, its bound kept (that history is
+        toured) and the failure named."""
         start = time.perf_counter()
         followed = 0
         while self._queue and (max_histories is None or followed < max_histories) and \
                 (time_budget_s is None or time.perf_counter() - start < time_budget_s):
             _, n = heapq.heappop(self._queue)
-            self._follow(n)
+            try:
+                self._follow(n)
+            except Exception as exc:  # any policy's failure: the bound so far stands
+                self.failed = f"{self.label} failed {self.t[n]} steps into a history: " \
+                              f"{type(exc).__name__}: {exc}"
+                self._failed_prob = self.prob[n]
+                self._queue.clear()
+                break
             followed += 1
         return PolicyBound(self.label, self.value[0], self.success[0], self.histories,
-                           float(sum(self.prob[n] for n in self._open)),
-                           time.perf_counter() - start)
+                           float(sum(self.prob[n] for n in self._open)) + self._failed_prob,
+                           time.perf_counter() - start, self.failed)

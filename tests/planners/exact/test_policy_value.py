@@ -15,6 +15,7 @@ from planners.drone_policy import EpisodeSetup
 from planners.exact.compiled_solver import CompiledSolver
 from planners.exact.policy_value import PolicyEvaluation
 from planners.exact.tour_value import tour_value
+from planners.policies.lookahead import Lookahead
 from planners.policies.registry import make_policy
 from responders import from_config
 from solver_cases import grid4
@@ -166,3 +167,26 @@ def test_a_first_observation_that_could_show_something_is_refused():
     with pytest.raises(ValueError, match=r"can see \(1, 0\) from its start with sensor "
                                          r"range 1"):
         PolicyEvaluation(grid3(), ["goal_seeker"], make_policy("sweep"), sensor_range=1)
+
+
+class FailingLookahead(Lookahead):
+    """The lookahead, failing from its third decision on."""
+
+    def _choose(self, obs):
+        if self.step >= 2:
+            raise RuntimeError("out of memory")
+        return super()._choose(obs)
+
+
+def test_a_policy_that_fails_on_a_history_stops_the_evaluation_with_its_bound_kept():
+    scenario = grid3(limit=5)
+    optimum = CompiledSolver(scenario, ["goal_seeker"]).solve().value
+    evaluation = PolicyEvaluation(scenario, ["goal_seeker"], FailingLookahead(depth=1),
+                                  label="failing")
+    bound = evaluation.run()
+    assert bound.stopped == "failing failed 2 steps into a history: RuntimeError: out of memory"
+    assert bound.histories == 2 and 0 < bound.open_prob < 1
+    assert optimum - 1e-9 <= bound.upper
+    again = evaluation.run()  # stopped for good
+    assert (again.upper, again.histories, again.stopped) == \
+        (bound.upper, bound.histories, bound.stopped)

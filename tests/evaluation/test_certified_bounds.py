@@ -1,0 +1,69 @@
+"""Certified bounds within a time budget: the search's lower bound, its upper bound lowered
+by the bound policies' exact values where they play better, no policy where the search ends,
+and a clear word where a policy cannot be valued."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from airsar_marl import Scenario, make_scenario, square_grid
+from evaluation.certified_bounds import BoundsConfig, certified_bounds
+from evaluation.cli import main
+
+
+def test_a_bound_policy_lowers_the_search_s_upper_bound_on_building():
+    sc = make_scenario("building")
+    bounds = certified_bounds(sc, ["goal_seeker"], time_budget_s=6.0, memory_gib=0.05)
+    searched = bounds.solver.bounds_of(bounds.solver.root_node)
+    result = bounds.result
+    assert result.lower == searched[0] < result.upper < searched[1]
+    best = min(bounds.policies, key=lambda b: b.upper)
+    assert bounds.upper_from == best.label == "lookahead depth=2 failure_penalty=0.0"
+    assert result.upper == best.upper and result.success_prob == best.success_prob
+    assert [b.label for b in bounds.policies] == ["lookahead depth=2 failure_penalty=0.0",
+                                                  "watch"]
+    assert all(b.histories > 0 and 0 < b.open_prob < 1 for b in bounds.policies)
+    assert bounds.search_seconds < result.seconds <= 6.0 + 1.0
+
+
+def test_where_the_search_ends_no_policy_is_valued():
+    sc = Scenario(square_grid(3, 3), (1, 1), ((1, 0),), ((0, 0), (0, 2), (2, 2)), 5,
+                  name="grid3")
+    bounds = certified_bounds(sc, ["goal_seeker"], time_budget_s=30.0)
+    assert bounds.result.exact and bounds.policies == () and bounds.upper_from == "search"
+
+
+def test_a_policy_that_cannot_be_valued_is_named_with_why():
+    """With a range-1 sensor the drone can see the responders' starts beside it on
+    ``building``, and the first observation is not branched on: each bound policy says so."""
+    out = CliRunner().invoke(main, ["solve", "building", "--sensor-range", "1",
+                                    "--time-budget", "2", "--memory", "0.05", "--json"])
+    summary = json.loads(out.stdout)
+    assert summary["upper_from"] == "search" and summary["policies"] == []
+    assert len(summary["refused"]) == 2
+    assert all("can see (6, 0) from its start with sensor range 1" in why
+               for why in summary["refused"])
+
+
+def test_the_command_line_takes_the_bound_policies_and_their_share():
+    out = CliRunner().invoke(main, ["solve", "building", "--time-budget", "3", "--memory",
+                                    "0.05", "--bound-policy", "sweep", "--bound-policy",
+                                    '{"name": "lookahead", "depth": 1}', "--policy-share",
+                                    "0.5", "--json"])
+    summary = json.loads(out.stdout)
+    assert [p["label"] for p in summary["policies"]] == ["sweep", "lookahead depth=1"]
+    bad = CliRunner().invoke(main, ["solve", "building", "--time-budget", "3",
+                                    "--bound-policy", '{"depth": 1}'])
+    assert bad.exit_code != 0 and 'must be a JSON object with a "name"' in bad.output
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"policy_share": 1.0}, r"policy_share=1.0: must be a number in \[0, 1\)"),
+    ({"policies": ({"depth": 2},)}, r"bound policy \{'depth': 2\}: must be a policy entry"),
+])
+def test_a_bad_config_is_refused_naming_the_field(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        BoundsConfig(**kwargs)
