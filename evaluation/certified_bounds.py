@@ -91,27 +91,27 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
     refused: list[str] = []
     upper_from = "search"
     if time_budget_s is not None and not result.exact:
-        for i, entry in enumerate(config.policies):
-            left = time_budget_s - (time.perf_counter() - start)
-            if left <= 0:
-                break
+        evaluations = []
+        for entry in config.policies:
             label = entry_label(entry)
             try:
                 policy = make_policy(entry["name"], **{k: v for k, v in entry.items()
                                                        if k != "name"})
-                evaluation = PolicyEvaluation(scenario, models, policy,
-                                              sensor_range=sensor_range,
-                                              detection_prob=detection_prob,
-                                              limit=solver.limit, label=label)
-                bound = evaluation.run(left / (len(config.policies) - i))
+                evaluations.append(PolicyEvaluation(
+                    scenario, models, policy, sensor_range=sensor_range,
+                    detection_prob=detection_prob, limit=solver.limit, label=label))
             except (ValueError, TypeError) as exc:
                 refused.append(f"{label}: {exc}")
-                continue
+        for i, evaluation in enumerate(evaluations):
+            left = time_budget_s - (time.perf_counter() - start)
+            if left <= 0:
+                break
+            bound = evaluation.run(left / (len(evaluations) - i))
             bounds.append(bound)
             if bound.upper < result.upper:
                 result = dataclasses.replace(result, upper=bound.upper,
                                              success_prob=bound.success_prob)
-                upper_from = label
+                upper_from = bound.label
         result = dataclasses.replace(result, seconds=time.perf_counter() - start)
     return CertifiedBounds(result, upper_from, tuple(bounds), tuple(refused), solver,
                            search_seconds)
