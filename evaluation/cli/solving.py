@@ -31,8 +31,9 @@ from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB
 @sensor_options
 @click.option("--time-budget", "time_budget", default=None,
               type=click.FloatRange(min=0, min_open=True),
-              help="Seconds: the search stops then with certified bounds (any scenario); "
-                   "without it, only scenarios small enough are taken, and solved exactly.")
+              help="Seconds in all (the search, then the bound policies): certified bounds "
+                   "then (any scenario); without it, only scenarios small enough are taken, "
+                   "and solved exactly.")
 @click.option("--memory", "memory_gib", default=DEFAULT_MEMORY_GIB, show_default=True,
               type=click.FloatRange(min=0, min_open=True),
               help="GiB the belief graph may hold, growing included; the search stops with its "
