@@ -83,8 +83,9 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
     start = time.perf_counter()
     solver = CompiledSolver(scenario, models, sensor_range=sensor_range,
                             detection_prob=detection_prob, limit=limit, memory_gib=memory_gib)
-    search_budget = None if time_budget_s is None else \
-        time_budget_s * (1 - config.policy_share) if config.policies else time_budget_s
+    search_budget = time_budget_s
+    if time_budget_s is not None and config.policies:
+        search_budget = time_budget_s * (1 - config.policy_share)
     result = solver.solve(time_budget_s=search_budget)
     search_seconds = result.seconds
     bounds: list[PolicyBound] = []
@@ -100,7 +101,7 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
                 evaluations.append(PolicyEvaluation(
                     scenario, models, policy, sensor_range=sensor_range,
                     detection_prob=detection_prob, limit=solver.limit, label=label))
-            except (ValueError, TypeError) as exc:
+            except (ValueError, TypeError, ImportError) as exc:
                 refused.append(f"{label}: {exc}")
         for i, evaluation in enumerate(evaluations):
             left = time_budget_s - (time.perf_counter() - start)

@@ -209,8 +209,8 @@ class DronePolicy(ABC):
         return copy.deepcopy(self, memo)
 
     def _shared(self) -> tuple[Any, ...]:
-        """What :meth:`fork` shares rather than copies, beyond the setup and the belief's
-        filter model: large objects the policy reads and never changes during an episode."""
+        """What :meth:`fork` shares rather than copies, beyond the setup: large objects the
+        policy reads and never changes during an episode."""
         return ()
 
     def step_toward(self, here: int, node: int) -> int:

@@ -77,7 +77,8 @@ class LearnedDrone(DronePolicy):
         self._rng = np.random.default_rng(setup.seed)
 
     def _shared(self) -> tuple:
-        return (self.folder, self._folder_now, self._networks, self._features)
+        return (self.folder, self._folder_now, self._networks, self._network, self._moves,
+                self._features)
 
     def _choose(self, obs: DroneObservation) -> int:
         features = self._features(self.belief, self.step, obs.responders)
