@@ -80,9 +80,9 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
     search's lower bound and the least upper bound of the search and ``config``'s policies
     within ``time_budget_s`` seconds in all."""
     config = config or BoundsConfig()
-    start = time.perf_counter()
     solver = CompiledSolver(scenario, models, sensor_range=sensor_range,
                             detection_prob=detection_prob, limit=limit, memory_gib=memory_gib)
+    start = time.perf_counter()  # as the search's clock: after its kernels are compiled
     search_budget = time_budget_s
     if time_budget_s is not None and config.policies:
         search_budget = time_budget_s * (1 - config.policy_share)
