@@ -103,10 +103,8 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
                     detection_prob=detection_prob, limit=solver.limit, label=label))
             except (ValueError, TypeError, ImportError) as exc:
                 refused.append(f"{label}: {exc}")
-        for i, evaluation in enumerate(evaluations):
-            left = time_budget_s - (time.perf_counter() - start)
-            if left <= 0:
-                break
+        for i, evaluation in enumerate(evaluations):  # each in turn, with a share of what is left
+            left = max(0.0, time_budget_s - (time.perf_counter() - start))
             bound = evaluation.run(left / (len(evaluations) - i))
             bounds.append(bound)
             if bound.upper < result.upper:
