@@ -14,6 +14,7 @@ from planners.pomcp import POMCPConfig
 
 
 def pomcp_config(policy: Mapping[str, Any]) -> POMCPConfig:
+    """A POMCP policy entry's configuration, its defaults filled in."""
     return POMCPConfig(**{k: v for k, v in policy.items() if k != "name"})
 
 
