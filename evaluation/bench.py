@@ -251,8 +251,7 @@ def bench_drones(episodes: int = 3, max_decisions: int = 100) -> tuple[list[dict
             skipped.append(f"{entry['name']} on {spec}: no map at {path}")
             continue
         scenario = load_scenario(scenario_entry(str(path) if spec.endswith(".map") else spec))
-        params = {k: v for k, v in entry.items() if k != "name"}
-        policy = planners.make_policy(entry["name"], **params)
+        policy = planners.policy_from_entry(entry)
         limit = min(max_decisions, scenario.max_steps)
         run_episode(scenario, policy, ["goal_seeker"], seed=1, max_steps=min(limit, 3))
         times: list[float] = []

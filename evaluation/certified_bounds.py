@@ -19,7 +19,7 @@ from evaluation.policy_labels import entry_label
 from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB, CompiledSolver
 from planners.exact.policy_value import PolicyBound, PolicyEvaluation
 from planners.exact.solver import SolveResult
-from planners.policies.registry import make_policy
+from planners.policies.registry import policy_from_entry
 from responders import ResponderModel
 
 
@@ -96,10 +96,8 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
         for entry in config.policies:
             label = entry_label(entry)
             try:
-                policy = make_policy(entry["name"], **{k: v for k, v in entry.items()
-                                                       if k != "name"})
                 evaluations.append(PolicyEvaluation(
-                    scenario, models, policy, sensor_range=sensor_range,
+                    scenario, models, policy_from_entry(entry), sensor_range=sensor_range,
                     detection_prob=detection_prob, limit=solver.limit, label=label))
             except (ValueError, TypeError, ImportError) as exc:
                 refused.append(f"{label}: {exc}")

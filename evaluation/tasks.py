@@ -27,7 +27,7 @@ from evaluation.episode import (
 from evaluation.experiment import EpisodeTask, config_hash
 from evaluation.scenarios import load_scenario
 from planners.drone_policy import DronePolicy
-from planners.policies.registry import make_policy
+from planners.policies.registry import policy_from_entry
 from planners.pomcp.config import POMCPConfig
 
 
@@ -36,7 +36,7 @@ def config_policy(config: Mapping[str, Any]) -> DronePolicy | None:
     entry = config["policy"]
     if entry == HUMAN_POLICY:
         return None
-    return make_policy(entry["name"], **{k: v for k, v in entry.items() if k != "name"})
+    return policy_from_entry(entry)
 
 
 def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:

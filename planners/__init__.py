@@ -29,6 +29,7 @@ from planners.policies import (
     Recommended,
     Watch,
     make_policy,
+    policy_from_entry,
     recommended_config,
     register_policy,
 )
@@ -57,6 +58,7 @@ __all__ = [
     "efficiency_ratio",
     "make_belief",
     "make_policy",
+    "policy_from_entry",
     "recommended_config",
     "register_policy",
     "tour_value",

@@ -66,8 +66,10 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
     from planners.exact import SolverBudgetError, check_solvable
 
     try:
-        config = BoundsConfig(tuple(policy_spec(text) for text in bound_policies)
-                              if bound_policies else BoundsConfig().policies, policy_share)
+        config = BoundsConfig(policy_share=policy_share)
+        if bound_policies:
+            config = dataclasses.replace(config, policies=tuple(policy_spec(text)
+                                                                for text in bound_policies))
         sc = make_scenario(scenario, connectivity=int(connectivity))
         if time_budget is None:
             try:

@@ -8,8 +8,15 @@ from planners.policies.baselines import BASELINES
 from planners.policies.lookahead import Lookahead
 from planners.policies.optimal import OptimalPolicy
 from planners.policies.recommended import Recommended, recommended_config
-from planners.policies.registry import POLICIES, make_policy, policy_parameters, register_policy
+from planners.policies.registry import (
+    POLICIES,
+    make_policy,
+    policy_from_entry,
+    policy_parameters,
+    register_policy,
+)
 from planners.policies.watch import Watch
 
 __all__ = ["BASELINES", "POLICIES", "Lookahead", "OptimalPolicy", "Recommended",
-           "Watch", "make_policy", "policy_parameters", "recommended_config", "register_policy"]
+           "Watch", "make_policy", "policy_from_entry", "policy_parameters",
+           "recommended_config", "register_policy"]

@@ -5,6 +5,8 @@ point, and ``package.module:Class`` references."""
 from __future__ import annotations
 
 import inspect
+from collections.abc import Mapping
+from typing import Any
 
 from airsar_marl.plugins import Registry
 from planners.drone_policy import DronePolicy
@@ -56,3 +58,9 @@ def make_policy(name: str, **params: object) -> DronePolicy:
         raise ValueError(f"drone policy {name!r} has no parameter {unknown[0]!r}; its "
                          f"parameters: {', '.join(allowed)}")
     return cls(**params)
+
+
+def policy_from_entry(entry: Mapping[str, Any]) -> DronePolicy:
+    """The drone policy a policy entry (``{"name": ..., parameters}``, as experiment files
+    and stored configurations hold them) names."""
+    return make_policy(entry["name"], **{k: v for k, v in entry.items() if k != "name"})

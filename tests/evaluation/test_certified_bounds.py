@@ -13,14 +13,13 @@ from airsar_marl import Scenario, make_scenario, square_grid
 from evaluation.certified_bounds import BoundsConfig, certified_bounds
 from evaluation.cli import main
 from planners.exact.policy_value import PolicyEvaluation
-from planners.policies.registry import make_policy
+from planners.policies.registry import policy_from_entry
 
 
 def test_a_bound_policy_lowers_the_search_s_upper_bound_on_building():
     sc = make_scenario("building")
     for entry in BoundsConfig().policies:  # compiled first (a fresh cache takes seconds)
-        policy = make_policy(entry["name"], **{k: v for k, v in entry.items() if k != "name"})
-        PolicyEvaluation(sc, ["goal_seeker"], policy).run(max_histories=2)
+        PolicyEvaluation(sc, ["goal_seeker"], policy_from_entry(entry)).run(max_histories=2)
     bounds = certified_bounds(sc, ["goal_seeker"], time_budget_s=8.0, memory_gib=0.02)
     searched = bounds.solver.bounds_of(bounds.solver.root_node)
     result = bounds.result

@@ -7,7 +7,7 @@ import pytest
 
 from airsar_marl import WorldState, make_scenario
 from evaluation.episode import run_episode
-from planners.policies.registry import POLICIES, make_policy
+from planners.policies.registry import POLICIES, policy_from_entry
 
 #: every built-in policy a real drone can fly (the privileged ones are told what a drone is
 #: not, by the evaluation), POMCP with a small budget
@@ -36,16 +36,15 @@ def test_a_fork_plays_on_as_the_policy_does_and_leaves_it_as_it_was(entry):
     if entry["name"] == "learned":
         pytest.importorskip("torch")
     sc = make_scenario("small")
-    params = {k: v for k, v in entry.items() if k != "name"}
-    first = make_policy(entry["name"], **params)
+    first = policy_from_entry(entry)
     result = run_episode(sc, first, ["goal_seeker"], seed=5)
     setup = first.setup  # the episode's, its seed included
     observations = drone_observations(sc, result.trajectory)[:-1]
     assert len(observations) >= 4
-    reference = make_policy(entry["name"], **params)
+    reference = policy_from_entry(entry)
     reference.reset(setup)
     expected = played(reference, observations)
-    policy = make_policy(entry["name"], **params)
+    policy = policy_from_entry(entry)
     policy.reset(setup)
     split = 2
     assert played(policy, observations[:split]) == expected[:split]
