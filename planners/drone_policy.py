@@ -99,7 +99,7 @@ class DronePolicy(ABC):
         assumed models default to the paper's goal seeker for every responder)."""
         self.setup = self._adjust(self.episode_setup(setup, seed, **options))
         self._last_action = None
-        self._pending_update = False
+        self._pending_update = True  # the start observation, before the first move
         self.step = 0
         self.belief = self._make_belief(self.setup)
         self._start(self.setup)
@@ -138,9 +138,13 @@ class DronePolicy(ABC):
         self._pending_update = False
 
     def _update_belief(self, observation: Any) -> None:
-        """Absorb the previous action and ``observation`` into the belief, once per step."""
-        if self.belief is not None and self._last_action is not None and \
-                self._pending_update:
+        """Absorb ``observation`` into the belief, once per step: the start observation
+        (what the drone sees before its first move), then each move's."""
+        if self.belief is None or not self._pending_update:
+            return
+        if self._last_action is None:
+            self.belief.observe_start(observation)
+        else:
             self.belief.update(self._last_action, observation)
 
     def act(self, observation: Any) -> int:

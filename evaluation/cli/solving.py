@@ -117,7 +117,13 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
         click.echo(f"stopped early{left}: {result.stopped}")
     if moves and result.exact:
         click.echo("optimal first moves:")
-        for line in _policy_lines(bounds.solver.policy_tree(moves=moves), sc.tables, 1):
+        starts = bounds.solver.policy_tree(moves=moves)
+        if len(starts) == 1:  # nothing to see before the first move
+            lines = _policy_lines(starts[0][2], sc.tables, 1)
+        else:
+            click.echo("  before the first move:")
+            lines = _branch_lines(starts, sc.tables, 2, found="target seen")
+        for line in lines:
             click.echo(line)
 
 
@@ -126,10 +132,18 @@ def _policy_lines(tree: list, tables, indent: int) -> list[str]:
     lines = []
     for action, branches in tree:
         lines.append("  " * indent + f"move {tables.action_names[action]}")
-        for obs, p, below in branches:
-            seen = ", ".join("responder at " + str(tables.nodes[n]) if n >= 0 else
-                             "responder unseen" for n in obs.responders)
-            what = "target found" if obs.target >= 0 else seen
-            lines.append("  " * (indent + 1) + f"{p:.3f}: {what}")
-            lines += _policy_lines(below, tables, indent + 2)
+        lines += _branch_lines(branches, tables, indent + 1)
+    return lines
+
+
+def _branch_lines(branches: list, tables, indent: int, found: str = "target found"
+                  ) -> list[str]:
+    """Per observation (with its probability), what it shows, then the subtree below it."""
+    lines = []
+    for obs, p, below in branches:
+        seen = ", ".join("responder at " + str(tables.nodes[n]) if n >= 0 else
+                         "responder unseen" for n in obs.responders)
+        what = found if obs.target >= 0 else seen
+        lines.append("  " * indent + f"{p:.3f}: {what}")
+        lines += _policy_lines(below, tables, indent + 1)
     return lines

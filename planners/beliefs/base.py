@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import itertools
 from abc import ABC, abstractmethod
-from collections.abc import Hashable, Sequence
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -208,6 +208,34 @@ class Belief(ABC):
                              f"action {action} from {self.drone} leads to {expected}")
         return obs
 
+    def _parse_start(self, observation: Any) -> DroneObservation:
+        obs = DroneObservation.parse(observation, self.fm.n_responders, self.fm.n_nodes)
+        if self.steps:
+            raise ValueError(f"the start observation comes before the first move, but this "
+                             f"belief has absorbed {self.steps} moves")
+        if obs.drone != self.drone:
+            raise ValueError(f"the start observation puts the drone at node index "
+                             f"{obs.drone}, but it starts at {self.drone}")
+        return obs
+
+    def _start_likelihoods(self, obs: DroneObservation, nodes: np.ndarray, r: int
+                           ) -> np.ndarray | None:
+        """P(what the drone saw of responder ``r`` at the start | it stands on each of
+        ``nodes``); None when that says nothing (every likelihood 1)."""
+        fm = self.fm
+        seen = obs.responders[r]
+        if seen >= 0:
+            return np.where(nodes == seen, fm.detection_prob, 0.0)
+        likelihood = np.where(fm.in_range(obs.drone)[nodes], 1.0 - fm.detection_prob, 1.0)
+        return None if np.all(likelihood == 1.0) else likelihood
+
+    @abstractmethod
+    def observe_start(self, observation: Any) -> Belief:
+        """Condition the start belief on what the drone sees before its first move (the
+        environment's observation at reset: responders and candidates in range of its
+        start); returns ``self``, with :attr:`observation_probability` set. An observation
+        that says nothing leaves the belief as it is."""
+
     @abstractmethod
     def update(self, action: int, observation: Any) -> Belief:
         """Condition on the drone's action and its observation (as the environment returns
@@ -267,23 +295,37 @@ class Belief(ABC):
     def views(self, action: int) -> tuple[int, list[int], list[int]]:
         """Where ``action`` takes the drone, what it may see of each responder there (-1,
         unseen, or a node in range) and of the target (-1, or a candidate in range)."""
-        tb = self.fm.tables
-        drone = tb.step(self.drone, action)
+        return self._views_from(self.fm.tables.step(self.drone, action))
+
+    def _views_from(self, drone: int) -> tuple[int, list[int], list[int]]:
         in_range = self.fm.in_range(drone)
-        targets = [-1, *(int(t) for t in tb.target_index if in_range[t])]
+        targets = [-1, *(int(t) for t in self.fm.tables.target_index if in_range[t])]
         return drone, [-1, *np.flatnonzero(in_range).tolist()], targets
+
+    def start_outcomes(self) -> list[tuple[DroneObservation, float, Belief]]:
+        """What the drone can see before its first move, as :meth:`outcomes` gives a move's:
+        every start observation with a positive probability, that probability and the belief
+        after it (copies). One outcome, of probability 1, where nothing is in range."""
+        return self._outcomes(self._views_from(self.drone),
+                              lambda vector: self.copy().observe_start(vector))
 
     def outcomes(self, action: int) -> list[tuple[DroneObservation, float, Belief]]:
         """What ``action`` can show: every observation it brings with a positive probability
         under this belief (the target in range or not; each responder unseen or seen at each
         node in range), that probability, and the belief after it (a copy: this one is left
         as it is). The probabilities sum to one. Safe to call on any belief, nested too."""
-        drone, views, targets = self.views(action)
+        return self._outcomes(self.views(action),
+                              lambda vector: self.copy().update(action, vector))
+
+    def _outcomes(self, views: tuple[int, list[int], list[int]],
+                  absorb: Callable[[np.ndarray], Belief]
+                  ) -> list[tuple[DroneObservation, float, Belief]]:
+        drone, seen_views, targets = views
         out = []
         for target in targets:
-            for seen in itertools.product(views, repeat=self.fm.n_responders):
+            for seen in itertools.product(seen_views, repeat=self.fm.n_responders):
                 vector = np.array([drone, *seen, target], dtype=np.int64)
-                after = self.copy().update(action, vector)
+                after = absorb(vector)
                 if after.observation_probability > 0:
                     out.append((DroneObservation(drone, tuple(seen), target),
                                 after.observation_probability, after))

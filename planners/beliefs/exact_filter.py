@@ -55,6 +55,18 @@ class Segments:
             offsets[k + 1] = offsets[k] + len(keys)
         return cls(offsets, np.concatenate(codes_parts), np.concatenate(probs_parts))
 
+    def weighted(self, likelihood: np.ndarray) -> tuple[Segments, np.ndarray]:
+        """The factor conditioned on an observation of ``likelihood`` per state, and each
+        target's probability of that observation (a target it rules out keeps no state)."""
+        counts = np.diff(self.offsets)
+        owner = np.repeat(np.arange(len(counts)), counts)
+        mass = self.probs * likelihood
+        z = np.bincount(owner, weights=mass, minlength=len(counts))
+        keep = mass > 0
+        offsets = np.zeros_like(self.offsets)
+        offsets[1:] = np.cumsum(np.bincount(owner[keep], minlength=len(counts)))
+        return Segments(offsets, self.codes[keep], mass[keep] / z[owner[keep]]), z
+
     def segment(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = self.offsets[k], self.offsets[k + 1]
         return self.codes[lo:hi], self.probs[lo:hi]
@@ -95,6 +107,24 @@ class CompleteFilter(Belief):
                    for r, seen in enumerate(obs.responders)]
         return self._absorb(obs, [f for f, _ in factors], [z for _, z in factors])
 
+    def observe_start(self, observation: Any) -> CompleteFilter:
+        obs = self._parse_start(observation)
+        factors, z = [], []
+        for r, factor in enumerate(self.factors):
+            likelihood = self._start_likelihoods(obs, factor.codes % self.fm.n_nodes, r)
+            if likelihood is None:
+                factors.append(factor)
+                z.append(np.ones(self.fm.n_targets))
+            else:
+                observed, z_r = factor.weighted(likelihood)
+                factors.append(observed)
+                z.append(z_r)
+        if all(f is g for f, g in zip(factors, self.factors, strict=True)) and \
+                np.all(self.fm.target_likelihood(obs.drone, obs.target) == 1.0):
+            self.observation_probability = 1.0  # nothing in range: nothing learnt
+            return self
+        return self._absorb(obs, factors, z, moved=False)
+
     def outcomes(self, action: int) -> list[tuple[DroneObservation, float, Belief]]:
         # The factors are independent given the target: each responder's factor is updated
         # once per thing the drone may see of it, and the team's outcomes combine those.
@@ -131,15 +161,17 @@ class CompleteFilter(Belief):
         return Segments(off, codes, probs), z
 
     def _absorb(self, obs: DroneObservation, predicted: list[Segments],
-                z: list[np.ndarray]) -> CompleteFilter:
+                z: list[np.ndarray], moved: bool = True) -> CompleteFilter:
         """The update's second half: the responders' predicted factors and likelihoods, and
-        the target's, make the new belief (rebuilt when the observation is impossible)."""
+        the target's, make the new belief (rebuilt when the observation is impossible).
+        ``moved`` False: the start observation, before any move."""
         target_lik = self.fm.target_likelihood(obs.drone, obs.target)
         self.likelihood = self.likelihood * target_lik
         new_w = self.w * target_lik * np.prod(z, axis=0)
-        self.drone = obs.drone
-        self.drone_path = (*self.drone_path, obs.drone)
-        self.steps += 1
+        if moved:
+            self.drone = obs.drone
+            self.drone_path = (*self.drone_path, obs.drone)
+            self.steps += 1
         total = new_w.sum()
         if total > 0 and np.isfinite(total):
             self.observation_probability = float(total)

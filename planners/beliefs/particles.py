@@ -44,6 +44,28 @@ class ParticleBelief(Belief):
                     self.codes[chosen, r] = self.rng.choice(keys, size=chosen.size, p=p / p.sum())
         self.reinvigorations = 0
 
+    def observe_start(self, observation: Any) -> ParticleBelief:
+        obs = self._parse_start(observation)
+        fm = self.fm
+        target_lik = fm.target_likelihood(obs.drone, obs.target)
+        weights = target_lik[self.targets]
+        for r in range(fm.n_responders):
+            likelihood = self._start_likelihoods(obs, self.codes[:, r] % fm.n_nodes, r)
+            if likelihood is not None:
+                weights = weights * likelihood
+        total = weights.sum()
+        self.observation_probability = float(total / len(weights))
+        if np.all(weights == 1.0):
+            return self  # nothing in range: nothing learnt (and no draw spent)
+        self.likelihood = self.likelihood * target_lik
+        if total > 0:
+            picks = self._systematic(weights / total)
+            self.targets, self.codes = self.targets[picks], self.codes[picks]
+        else:
+            self._reinvigorate(self.codes, np.array(obs.responders, dtype=np.int64),
+                               target_lik)
+        return self
+
     def update(self, action: int, observation: Any) -> ParticleBelief:
         obs = self._parse(action, observation)
         fm = self.fm

@@ -28,9 +28,12 @@ from planners.exact import graph_kernels as gk
 from planners.exact.graph_arrays import GraphArrays
 from planners.exact.solver import (
     DEFAULT_NODE_BUDGET,
+    Bounds,
     SolverBudgetError,
     SolveResult,
-    policy_tree,
+    sighted_walk,
+    start_bounds,
+    start_policy_tree,
 )
 from planners.exact.symmetry import Symmetries, scenario_symmetries
 from responders import ResponderModel
@@ -134,7 +137,9 @@ class CompiledSolver:
         self.seconds = 0.0
         self._arrays = self._empty_graph()
         self._path = np.empty(self.limit + 2, dtype=np.int64)
-        self.root_node = self.node_of(self.root, 0)
+        #: what the drone may see before its first move: (observation, probability, belief)
+        self.starts = self.root.start_outcomes()
+        self._place_starts()
 
     # -- the graph ---------------------------------------------------------------------------
     def _empty_graph(self) -> GraphArrays:
@@ -182,6 +187,22 @@ class CompiledSolver:
                 return int(n)
             self._grow(-n)
 
+    def _place_starts(self) -> None:
+        """The graph nodes of the start beliefs: ``start_nodes`` (probability, node) where the
+        target is not in sight, ``root_node`` the likeliest's."""
+        self.start_nodes = [(p, self.node_of(after, 0)) for obs, p, after in self.starts
+                            if obs.target < 0]
+        self.root_node = max(self.start_nodes)[1] if self.start_nodes else -1
+
+    def start_bounds(self) -> Bounds:
+        """The bounds from the start: their expectation over what the drone sees before its
+        first move (the action: the likeliest start's move)."""
+        def bounds_of(belief: Belief) -> Bounds:
+            return Bounds(*self.bounds_of(self.node_of(belief, 0)))
+
+        return start_bounds(self.starts, lambda obs: sighted_walk(self.tables, obs, 0,
+                                                                  self.limit), bounds_of)
+
     def symmetry_of(self, belief: CompleteFilter, t: int) -> int:
         """The symmetry (a row of :attr:`symmetries`) whose image of ``belief`` its node
         holds."""
@@ -199,24 +220,37 @@ class CompiledSolver:
     def search(self, node: int, time_budget_s: float | None = None) -> bool:
         """Trials from ``node`` until its bounds meet (True) or ``time_budget_s`` is spent
         (False). Raises :class:`SolverBudgetError` when the graph outgrows its budgets."""
+        return self._search([(1.0, node)], time_budget_s)
+
+    def _search(self, weighted: list[tuple[float, int]], time_budget_s: float | None) -> bool:
+        """Trials from the (probability, node) pairs ``weighted``, each batch from the node
+        whose gap weighs most, until every one's bounds meet (True) or ``time_budget_s`` is
+        spent (False)."""
         start = time.perf_counter()
         batch = 1  # trials and expansions per call: scaled to BATCH_SECONDS as they are timed
         stalled = 0
         try:
             while True:
-                before = self._progress(node)
+                gaps = [(self.bounds_of(n)[1] - self.bounds_of(n)[0], p, n) for p, n in weighted]
+                open_gaps = [(p * gap, n) for gap, p, n in gaps if gap > self.tolerance]
+                if not open_gaps:
+                    return True
+                node = max(open_gaps)[1]
+                before = self._progress(weighted)
                 began = time.perf_counter()
                 status, _, _ = gk.run_trials(self.problem, self._arrays.as_tuple(), node,
                                              batch, batch, self.tolerance, self._path)
                 if status == gk.CLOSED:
-                    return True
+                    if len(weighted) == 1:
+                        return True
+                    continue
                 if status != gk.WORKING:
                     self._grow(status)
                     continue
                 took = time.perf_counter() - began
                 scale = min(BATCH_SECONDS / max(took, 1e-6), MAX_BATCH_GROWTH)
                 batch = int(min(max(batch * scale, 1), 1 << 20))
-                stalled = stalled + 1 if self._progress(node) == before else 0
+                stalled = stalled + 1 if self._progress(weighted) == before else 0
                 if stalled >= 3:  # nothing grew and no bound moved: what is left is rounding
                     return False
                 if time_budget_s is not None and \
@@ -225,11 +259,12 @@ class CompiledSolver:
         finally:
             self.seconds += time.perf_counter() - start
 
-    def _progress(self, node: int) -> tuple:
+    def _progress(self, weighted: list[tuple[float, int]]) -> tuple:
         """What a batch of trials changes when it does anything: the nodes, the expansions
-        (action rows) and ``node``'s bounds."""
+        (action rows) and the searched nodes' bounds."""
         counts = self._arrays.counts
-        return (int(counts[0]), int(counts[2]), *self.bounds_of(node)[:2])
+        return (int(counts[0]), int(counts[2]),
+                *(b for _, n in weighted for b in self.bounds_of(n)[:2]))
 
     def solve(self, time_budget_s: float | None = None, depth: int | None = None
               ) -> SolveResult:
@@ -243,12 +278,13 @@ class CompiledSolver:
             self._search_to_depth(int(depth))
         else:
             try:
-                self.search(self.root_node, time_budget_s)
+                self._search(self.start_nodes, time_budget_s)
             except SolverBudgetError as exc:
                 if time_budget_s is None:
                     raise
                 stopped = str(exc)
-        lower, upper, success, _ = self.bounds_of(self.root_node)
+        bounds = self.start_bounds()
+        lower, upper, success = bounds.lower, bounds.upper, bounds.success_prob
         a = self._arrays
         expanded = a.node_int[:a.counts[0], gk.FIRST_ACT] >= 0
         deepest = int(a.node_int[:a.counts[0], gk.T][expanded].max()) + 1 if expanded.any() \
@@ -262,10 +298,10 @@ class CompiledSolver:
     def _search_to_depth(self, depth: int) -> None:
         """A fresh graph searched ``depth`` moves deep, every move."""
         self._arrays = self._empty_graph()
-        self.root_node = self.node_of(self.root, 0)
-        while True:
-            status = gk.expand_to_depth(self.problem, self._arrays.as_tuple(), self.root_node,
-                                        depth)
+        self._place_starts()  # the graph's first nodes, so one breadth-first pass takes all
+        first = min((n for _, n in self.start_nodes), default=None)
+        while first is not None:
+            status = gk.expand_to_depth(self.problem, self._arrays.as_tuple(), first, depth)
             if status == gk.CLOSED:
                 return
             self._grow(status)
@@ -282,9 +318,7 @@ class CompiledSolver:
         moves = self.symmetries.moves[self.symmetry_of(belief, t)]
         return int(np.flatnonzero(moves == action)[0])
 
-    def policy_tree(self, belief: Belief | None = None, t: int = 0, moves: int = 2
-                    ) -> list[tuple[int, list[tuple[DroneObservation, float, list]]]]:
+    def policy_tree(self, moves: int = 2) -> list[tuple[DroneObservation, float, list]]:
         """The optimal policy's first ``moves`` moves (see
-        :func:`planners.exact.solver.policy_tree`)."""
-        return policy_tree(self.best_action, self.root if belief is None else belief, t,
-                           moves, self.limit)
+        :func:`planners.exact.solver.start_policy_tree`)."""
+        return start_policy_tree(self.best_action, self.starts, moves, self.limit)

@@ -128,6 +128,8 @@ class BeliefSolver:
         self.limit = int(scenario.max_steps if limit is None else limit)
         self.root = make_belief("cF", scenario, list(models), sensor_range=sensor_range,
                                 detection_prob=detection_prob)
+        #: what the drone may see before its first move: (observation, probability, belief)
+        self.starts = self.root.start_outcomes()
         self.memoise = memoise
         self.node_budget = node_budget
         self.nodes = 0
@@ -151,13 +153,12 @@ class BeliefSolver:
         """Time, frontier and the belief's fingerprint (its drone node included)."""
         return (t, frontier, *belief.fingerprint())
 
-    def _found(self, obs: DroneObservation, t: int) -> tuple[float, float] | None:
-        """When ``obs`` shows the target: the final steps (it walks straight there; the
-        limit if it cannot make it) and whether that is in time. None otherwise."""
-        if obs.target < 0:
-            return None
-        walk = seen_target_value(self.tables, obs.drone, obs.target, t + 1, self.limit, 0.0)
-        return walk.expected_cost, walk.success_prob
+    def over_starts(self, bounds_of: Callable[[Belief], Bounds]) -> Bounds:
+        """The bounds from the start: their expectation over what the drone sees before its
+        first move, each start belief's from ``bounds_of`` (the action: the likeliest
+        start's move)."""
+        return start_bounds(self.starts, lambda obs: sighted_walk(self.tables, obs, 0,
+                                                                  self.limit), bounds_of)
 
     def bounds(self, belief: Belief, t: int, depth: int) -> Bounds:
         """Bounds on the optimal expected steps from ``belief`` after ``t`` steps, searching
@@ -262,7 +263,7 @@ class BeliefSolver:
                 continue
             parts, optimistic = [], 0.0
             for obs, p, after in belief.outcomes(a):
-                found = self._found(obs, t)
+                found = sighted_walk(tb, obs, t + 1, self.limit)
                 bound = found[0] if found is not None else self.lower_bound(after, t + 1)
                 parts.append((p, found, after, bound))
                 optimistic += p * bound
@@ -290,7 +291,7 @@ class BeliefSolver:
         if depth is None:
             self._deadline = None if time_budget_s is None else start + time_budget_s / 2
             try:
-                best = self.exact(self.root, 0)
+                best = self.over_starts(lambda start: self.exact(start, 0))
                 return SolveResult(best.lower, best.upper, best.success_prob,
                                    self.limit, self.nodes, time.perf_counter() - start)
             except (SolverTimeout, SolverBudgetError):
@@ -309,11 +310,11 @@ class BeliefSolver:
                     continue  # a fixed depth: only that one
                 self._memo = {}  # a new frontier: nothing of the last one is reused
                 try:
-                    result = self.bounds(self.root, 0, d)
+                    result = self.over_starts(lambda start, d=d: self.bounds(start, 0, d))
                 except (SolverBudgetError, SolverTimeout):
                     if result is None:  # not even one move deep: the bounds of the start
                         self._deadline = None
-                        result = self.bounds(self.root, 0, 0)
+                        result = self.over_starts(lambda start: self.bounds(start, 0, 0))
                     break  # the last completed depth's bounds
                 done = d
                 if result.exact or (time_budget_s is not None and
@@ -329,11 +330,48 @@ class BeliefSolver:
         """The optimal move from ``belief`` after ``t`` steps (solved now if not yet)."""
         return self.exact(belief, t).action
 
-    def policy_tree(self, belief: Belief | None = None, t: int = 0, moves: int = 2
-                    ) -> list[tuple[int, list[tuple[DroneObservation, float, list]]]]:
-        """The optimal policy's first ``moves`` moves (see :func:`policy_tree`)."""
-        return policy_tree(self.best_action, self.root if belief is None else belief, t,
-                           moves, self.limit)
+    def policy_tree(self, moves: int = 2) -> list[tuple[DroneObservation, float, list]]:
+        """The optimal policy's first ``moves`` moves (see :func:`start_policy_tree`)."""
+        return start_policy_tree(self.best_action, self.starts, moves, self.limit)
+
+
+def sighted_walk(tables, obs: DroneObservation, t: int, limit: int
+                 ) -> tuple[float, float] | None:
+    """When ``obs``, ``t`` steps in, shows the target: the final steps (the drone walks
+    straight there; the limit if it cannot make it) and whether that is in time. None
+    otherwise."""
+    if obs.target < 0:
+        return None
+    walk = seen_target_value(tables, obs.drone, obs.target, t, limit, 0.0)
+    return walk.expected_cost, walk.success_prob
+
+
+def start_bounds(starts: list[tuple[DroneObservation, float, Belief]],
+                 found: Callable[[DroneObservation], tuple[float, float] | None],
+                 bounds_of: Callable[[Belief], Bounds]) -> Bounds:
+    """Bounds from the start, over what the drone sees before its first move (``starts``,
+    :meth:`Belief.start_outcomes`): a sighted target's walk (``found``) or the start belief's
+    ``bounds_of``, weighed by the observation's probability."""
+    lower = upper = success = 0.0
+    action, likeliest = 0, -1.0
+    for obs, p, after in starts:
+        walk = found(obs)
+        part = Bounds(walk[0], walk[0], walk[1], 0) if walk is not None else bounds_of(after)
+        lower += p * part.lower
+        upper += p * part.upper
+        success += p * part.success_prob
+        if p > likeliest:
+            action, likeliest = part.action, p
+    return Bounds(lower, upper, success, action)
+
+
+def start_policy_tree(best_action: Callable[[Belief, int], int],
+                      starts: list[tuple[DroneObservation, float, Belief]], moves: int,
+                      limit: int) -> list[tuple[DroneObservation, float, list]]:
+    """A policy's first ``moves`` moves after each start observation (``starts``, with its
+    probability; no moves where it shows the target), as :func:`policy_tree` gives them."""
+    return [(obs, p, [] if obs.target >= 0 else
+             policy_tree(best_action, after, 0, moves, limit)) for obs, p, after in starts]
 
 
 def policy_tree(best_action: Callable[[Belief, int], int], belief: Belief, t: int, moves: int,

@@ -88,6 +88,7 @@ class BeliefFeatureEnv(gymnasium.Wrapper):
         self.belief = make_belief(self.belief_name, self.scenario, self.assumed,
                                   sensor_range=inner.sensor_range,
                                   detection_prob=inner.detection_prob)
+        self.belief.observe_start(observation)
         self._steps = 0
         return self._observe(observation), info
 

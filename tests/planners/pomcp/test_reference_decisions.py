@@ -7,13 +7,14 @@ a fixed seed, and at every decision the root's visit counts and values and the t
 Optimisations must reproduce its visit counts and tree sizes exactly, and its values up to
 rounding (a node's prediction, shared by its children, sums in another order than the one-pass
 update); a change that alters the random stream or the arithmetic on purpose must say so and
-re-record it. The two cases marked ``recorded_with`` were re-recorded where rounding flips a tie
-between equally probable candidates, so the episode itself changes: when new tree nodes of cF
-beliefs with a range-0 sensor began to get their target weights alone (from the complement of
-the drone's cell's mass), and (``large``) when children began to share their parent's
-prediction. ``test_planner.py``'s ``test_lazy_node_weights_equal_the_full_update`` checks both
-against the one-pass update. The reference kernel kept every state of a node's belief, so
-the planner here does too (``node_belief_tolerance=0``).
+re-record it. The cases marked ``recorded_with`` were re-recorded where the episode itself
+changed. In two, rounding flips a tie between equally probable candidates: when new tree
+nodes of cF beliefs with a range-0 sensor began to get their target weights alone (from the
+complement of the drone's cell's mass), and (``large``) when children began to share their
+parent's prediction; ``test_planner.py``'s ``test_lazy_node_weights_equal_the_full_update``
+checks both against the one-pass update. In the two with a range-1 sensor, the drone's
+belief began to absorb what it sees before its first move. The reference kernel kept every
+state of a node's belief, so the planner here does too (``node_belief_tolerance=0``).
 """
 
 from __future__ import annotations
