@@ -26,7 +26,8 @@ from airsar_marl import Scenario
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact.tour_value import charge, tour_value
+from planners.exact.solver import sighted_walk
+from planners.exact.tour_value import tour_value
 from responders import ResponderModel
 
 
@@ -56,9 +57,9 @@ class PolicyEvaluation:
     once every history is followed the value is the policy's own.
 
     The policy must decide from its history alone (a seeded policy's draws are part of its
-    history: :meth:`DronePolicy.fork` copies its generator). The first observation must be
-    certain: no responder start and no candidate within sensor range of the drone's start,
-    since the beliefs start from the prior without it."""
+    history: :meth:`DronePolicy.fork` copies its generator). The histories begin with what
+    the drone sees before its first move, where a responder start or a candidate is in
+    range."""
 
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict],
                  policy: DronePolicy, *, sensor_range: int = 0, detection_prob: float = 1.0,
@@ -69,18 +70,10 @@ class PolicyEvaluation:
         self.limit = int(scenario.max_steps if limit is None else limit)
         self.label = label or policy.name
         self.tour_switch = tour_switch
-        drone = tb.index[scenario.drone_start]
-        seen_at_start = [n for n in (*scenario.responder_starts, *scenario.targets)
-                         if tb.within(drone, tb.index[n], sensor_range)]
-        if seen_at_start:
-            raise ValueError(f"policy bound on {scenario.name!r}: the drone can see "
-                             f"{seen_at_start[0]!r} from its start with sensor range "
-                             f"{sensor_range}, and the first observation is not branched on")
         belief = make_belief("cF", scenario, list(models), sensor_range=sensor_range,
                              detection_prob=detection_prob)
         policy.reset(EpisodeSetup(scenario, tuple(models), sensor_range, detection_prob,
                                   max_steps=self.limit))
-        first = DroneObservation(drone, (-1,) * len(models), -1).vector()
         # per history (node): its parent, step, probability, the tour's value and success,
         # the expected cost and success of the outcomes that end the episode there, its
         # children (outcome probability, node), and its value and success as played
@@ -99,11 +92,15 @@ class PolicyEvaluation:
         #: why following stopped for good (a policy's failure), and that history's probability
         self.failed = ""
         self._failed_prob = 0.0
-        self._add(-1, 0, 1.0, policy, belief, first)
+        # the start (node 0): a chance over what the drone sees before its first move
+        self._add(-1, 0, 1.0, policy, belief, None)
+        self._branch(0, 0, belief.start_outcomes(), policy)
+        self._back_up(0)
 
     def _add(self, parent: int, t: int, prob: float, policy: DronePolicy, belief: Belief,
-             observation: np.ndarray) -> int:
-        """A history not followed yet: valued by the tour from its belief."""
+             observation: np.ndarray | None) -> int:
+        """A history not followed yet (none: the start, before its observation): valued by
+        the tour from its belief."""
         n = len(self.t)
         tour = tour_value(self.tables, belief.drone, belief.target_weights(), t, self.limit,
                           0.0)
@@ -115,23 +112,30 @@ class PolicyEvaluation:
         self.children.append([])
         self.value.append(tour.expected_cost)
         self.success.append(tour.success_prob)
-        self._open[n] = (policy, belief, observation)
-        heapq.heappush(self._queue, (-prob, n))
+        if observation is not None:
+            self._open[n] = (policy, belief, observation)
+            heapq.heappush(self._queue, (-prob, n))
         return n
 
     def _follow(self, n: int) -> None:
         """Follow history ``n`` one move: the policy's, every observation it can bring."""
         policy, belief, observation = self._open.pop(n)
-        t = self.t[n] + 1
         action = policy.act(observation)
+        self._branch(n, self.t[n] + 1, belief.outcomes(action), policy)
+        self.histories += 1
+        self._back_up(n)
+
+    def _branch(self, n: int, t: int, outcomes: list[tuple[DroneObservation, float, Belief]],
+                policy: DronePolicy) -> None:
+        """History ``n`` parts by ``outcomes``, ``t`` steps in: those that show the target
+        end it, the others are new histories (``policy`` forked for each)."""
         cost = success = 0.0
         going_on = []
-        for obs, q, after in belief.outcomes(action):
-            if obs.target >= 0:  # seen: walk straight there
-                k = self.tables.candidate_of(obs.target)
-                arrival = t + int(self.tables.target_dist[k, obs.drone])
-                cost += q * charge(arrival, self.limit, 0.0)
-                success += q * float(arrival <= self.limit)
+        for obs, q, after in outcomes:
+            walk = sighted_walk(self.tables, obs, t, self.limit)
+            if walk is not None:  # seen: walk straight there
+                cost += q * walk[0]
+                success += q * walk[1]
             elif t >= self.limit:
                 cost += q * self.limit
             else:
@@ -141,8 +145,10 @@ class PolicyEvaluation:
         for (q, after, obs), fork in zip(going_on, played, strict=True):
             child = self._add(n, t, self.prob[n] * q, fork, after, obs.vector())
             self.children[n].append((q, child))
-        self.histories += 1
-        while n >= 0:  # back up: the better of following on and touring now
+
+    def _back_up(self, n: int) -> None:
+        """From history ``n`` up: the better of following on and touring now."""
+        while n >= 0:
             cost, success = self.ending[n]
             for q, child in self.children[n]:
                 cost += q * self.value[child]

@@ -41,15 +41,17 @@ def test_where_the_search_ends_no_policy_is_valued():
 
 
 def test_a_policy_that_cannot_be_valued_is_named_with_why():
-    """With a range-1 sensor the drone can see the responders' starts beside it on
-    ``building``, and the first observation is not branched on: each bound policy says so."""
+    """The optimal drone refuses ``building`` (too large to solve exactly): named with why,
+    while the sweep is valued, from starts where a range-1 sensor sees the responders."""
     out = CliRunner().invoke(main, ["solve", "building", "--sensor-range", "1",
-                                    "--time-budget", "2", "--memory", "0.05", "--json"])
+                                    "--time-budget", "2", "--memory", "0.05", "--bound-policy",
+                                    "optimal", "--bound-policy", "sweep", "--json"])
     summary = json.loads(out.stdout)
-    assert summary["upper_from"] == "search" and summary["policies"] == []
-    assert len(summary["refused"]) == 2
-    assert all("can see (6, 0) from its start with sensor range 1" in why
-               for why in summary["refused"])
+    assert [p["label"] for p in summary["policies"]] == ["sweep"]
+    assert summary["policies"][0]["histories"] > 0
+    assert len(summary["refused"]) == 1
+    assert summary["refused"][0].startswith(
+        "optimal: policy optimal: scenario 'building' is too large to solve exactly")
 
 
 def test_the_command_line_takes_the_bound_policies_and_their_share():

@@ -26,9 +26,11 @@ def _target_likelihood(tb, drone, node, seen, sensor_range, p_detect):
     return _obs_likelihood(tb, drone, node, seen, sensor_range, p_detect)
 
 
-def brute_force_posterior(scenario, models, observations, sensor_range=0, p_detect=1.0):
+def brute_force_posterior(scenario, models, observations, sensor_range=0, p_detect=1.0,
+                          start=None):
     """P(target k, final responder (node, mode)s | observations) by enumerating every joint
-    history. ``observations`` are the drone's observation vectors after each step."""
+    history. ``observations`` are the drone's observation vectors after each step; ``start``
+    the one before its first move (none: not observed)."""
     tb = scenario.tables
     R = len(models)
     targets = scenario.targets
@@ -54,6 +56,14 @@ def brute_force_posterior(scenario, models, observations, sensor_range=0, p_dete
         for combo in itertools.product(*initial):
             states = tuple(s for s, _ in combo)
             weight = pk * float(np.prod([p for _, p in combo]))
+            if start is not None:
+                drone, seen, seen_target = start[0], start[1:-1], start[-1]
+                weight *= _target_likelihood(tb, drone, tb.target_index[k], seen_target,
+                                             sensor_range, p_detect)
+                for r, (node, _) in enumerate(states):
+                    weight *= _obs_likelihood(tb, drone, node, seen[r], sensor_range, p_detect)
+            if weight == 0.0:
+                continue
             frontier = [(states, weight)]
             for obs in observations:
                 drone, seen, seen_target = obs[0], obs[1:-1], obs[-1]

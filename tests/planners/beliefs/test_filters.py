@@ -100,6 +100,97 @@ def test_cf_equals_brute_force_enumeration(where, models, steps, sensor_range, p
     assert belief.entropy("gH") == pytest.approx(-(m * np.log(m)).sum())
 
 
+def start_observation(scenario, n_responders, seed, sensor_range, detection_prob):
+    """What the drone sees before its first move in the episode :func:`play` plays."""
+    env = parallel_env(scenario=scenario, n_responders=n_responders, sensor_range=sensor_range,
+                       detection_prob=detection_prob, max_cycles=10_000)
+    obs, _ = env.reset(seed=seed)
+    return obs[DRONE]["observation"].copy()
+
+
+@pytest.mark.parametrize(("where", "models", "steps", "sensor_range", "p_det"),
+                         [c for c in CASES if c[3] > 0] +
+                         [("small", ["goal_seeker", "noisy_rational"], 3, 1, 0.6)])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("name", ["cF", "aF"])
+def test_the_start_observation_is_absorbed_as_brute_force_does(where, models, steps,
+                                                               sensor_range, p_det, seed, name):
+    """What the drone sees before its first move (responders beside its start, in range),
+    then each step's: the posterior of enumerating every history, for cF and for aF with
+    room for every state."""
+    sc = make_scenario("small") if where == "small" else tiny_random_scenario()
+    start = start_observation(sc, len(models), seed, sensor_range, p_det)
+    trace = play(sc, models, steps, seed, sensor_range, p_det)
+    params = {"n_states": 10_000} if name == "aF" else {}
+    belief = make_belief(name, sc, models, sensor_range=sensor_range, detection_prob=p_det,
+                         **params).observe_start(start)
+    assert 0 < belief.observation_probability <= 1
+    for action, obs, _ in trace:
+        belief.update(action, obs)
+    reference = brute_force_posterior(sc, [responders.from_config(m) for m in models],
+                                      [o for _, o, _ in trace], sensor_range, p_det,
+                                      start=start)
+    assert belief.rebuilds == 0
+    assert_joint_equal(belief, reference)
+
+
+def test_the_start_observations_probabilities_are_the_priors():
+    """Two starts beside the drone, a range-1 sensor missing with probability 0.4: unseen
+    0.4, seen at either 0.3, and seen, the responder is where it was seen."""
+    sc = make_scenario("small")
+    outcomes = make_belief("cF", sc, ["goal_seeker"], sensor_range=1,
+                           detection_prob=0.6).start_outcomes()
+    tb = sc.tables
+    by_seen = {obs.responders: p for obs, p, _ in outcomes}
+    assert by_seen == pytest.approx({(-1,): 0.4, (tb.index[(1, 2)],): 0.3,
+                                     (tb.index[(2, 1)],): 0.3})
+    for obs, _, after in outcomes:
+        weights = after.responder_weights(0)
+        if obs.responders[0] >= 0:
+            assert weights[obs.responders[0]] == pytest.approx(1.0)
+        else:  # unseen: the two starts as likely as before
+            assert weights[tb.index[(1, 2)]] == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("name", ["cF", "aF", "particles"])
+def test_a_start_observation_that_shows_nothing_changes_nothing(name):
+    """With a range-0 sensor nothing is in sight at the start: the belief (a particle set
+    too, and its generator) is left as it was."""
+    sc = make_scenario("small")
+    belief = make_belief(name, sc, ["goal_seeker"])
+    before = belief.copy()
+    state = belief.rng.bit_generator.state if name == "particles" else None
+    drone = sc.tables.index[sc.drone_start]
+    assert belief.observe_start([drone, -1, -1]) is belief
+    assert belief.observation_probability == 1.0
+    if name == "particles":
+        assert belief.rng.bit_generator.state == state
+        assert (belief.targets is before.targets) and (belief.codes is before.codes)
+    else:
+        assert belief.fingerprint() == before.fingerprint() and belief.w is before.w
+
+
+def test_particles_absorb_the_start_observation():
+    sc = make_scenario("small")
+    belief = make_belief("particles", sc, ["goal_seeker"], sensor_range=1, seed=3)
+    seen = sc.tables.index[(2, 1)]
+    belief.observe_start([sc.tables.index[sc.drone_start], seen, -1])
+    assert belief.responder_weights(0)[seen] == 1.0
+    assert belief.observation_probability == pytest.approx(0.5, abs=0.05)
+
+
+def test_the_start_observation_comes_once_before_any_move():
+    sc = make_scenario("small")
+    drone = sc.tables.index[sc.drone_start]
+    belief = make_belief("cF", sc, ["goal_seeker"], sensor_range=1)
+    with pytest.raises(ValueError, match="puts the drone at node index 0, but it starts at"):
+        belief.observe_start([0, -1, -1])
+    belief.update(0, [drone, -1, -1])
+    with pytest.raises(ValueError, match="comes before the first move, but this belief has "
+                                         "absorbed 1 moves"):
+        belief.observe_start([drone, -1, -1])
+
+
 def dense_joint_filter(sc, models, trace, sensor_range=0, p_det=1.0):
     """A joint (not factored) filter over (k, states...) using the Python definitions."""
     tb = sc.tables

@@ -43,6 +43,12 @@ CASES = [
     (grid3(limit=6), ["goal_seeker"], {"detection_prob": 0.7}),
     (grid4(limit=7), ["goal_seeker"], {}),
 ]
+#: starts where the drone sees something before its first move: which of two responder
+#: starts, a missed detection, a candidate in range
+START_CASES = [
+    (grid3(limit=5, responders=((1, 0), (0, 1))), ["goal_seeker"], {"sensor_range": 1}),
+    (corridor(drone=1, limit=6), ["goal_seeker"], {"sensor_range": 1, "detection_prob": 0.7}),
+]
 
 
 #: the models random scenarios draw from (the sweeper and the misinformed responder alone:
@@ -155,7 +161,7 @@ def brute_bounds(belief, t: int, depth: int, tables, limit: int, memo: dict | No
     return memo[key]
 
 
-@pytest.mark.parametrize(("scenario", "models", "sensor"), CASES)
+@pytest.mark.parametrize(("scenario", "models", "sensor"), CASES + START_CASES)
 def test_the_compiled_optimum_is_the_reference_solvers(scenario, models, sensor):
     reference = BeliefSolver(scenario, models, **sensor).solve()
     compiled = CompiledSolver(scenario, models, **sensor).solve()
@@ -178,13 +184,22 @@ def test_on_random_scenarios_the_compiled_optimum_is_the_reference_solvers(case)
 @pytest.mark.parametrize(("scenario", "models", "sensor"), [
     (corridor(limit=6), ["goal_seeker"], {}), (corridor(limit=6), ["random_walk"], {}),
     (grid3(limit=5), ["goal_seeker"], {}), (grid3(limit=4), ["goal_seeker", "random_walk"], {}),
-    (grid3(limit=5), ["goal_seeker"], {"sensor_range": 1})])
+    (grid3(limit=5), ["goal_seeker"], {"sensor_range": 1}), *START_CASES])
 def test_depth_limited_bounds_equal_brute_force_at_every_depth(scenario, models, sensor):
+    """From the start, over what the drone sees before its first move."""
     exact = BeliefSolver(scenario, models, **sensor).solve().value
     root = CompiledSolver(scenario, models, **sensor).root
+    tb, limit = scenario.tables, scenario.max_steps
     memo: dict = {}
     for depth in range(scenario.max_steps + 1):
-        lower, upper = brute_bounds(root, 0, depth, scenario.tables, scenario.max_steps, memo)
+        lower = upper = 0.0
+        for obs, p, after in root.start_outcomes():
+            if obs.target >= 0:
+                lo = hi = seen_target_value(tb, obs.drone, obs.target, 0, limit,
+                                            0.0).expected_cost
+            else:
+                lo, hi = brute_bounds(after, 0, depth, tb, limit, memo)
+            lower, upper = lower + p * lo, upper + p * hi
         result = CompiledSolver(scenario, models, **sensor).solve(depth=depth)
         assert result.lower == pytest.approx(lower, abs=1e-9)
         assert result.upper == pytest.approx(upper, abs=1e-9)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import itertools
 from collections import defaultdict
 
+import numpy as np
 import pytest
 
 from airsar_marl import Scenario, square_grid
@@ -57,12 +58,55 @@ def brute_value(scenario, models, policy, sensor_range=0, detection_prob=1.0):
                 p *= q
             start[(tb.index[g], tuple(state for state, _ in joint))] += p
 
+    def split(mass, drone, t):
+        """The mass of (target, states) ``t`` steps in, with the drone at ``drone``, by what
+        it sees: the cost and success of what ends there, and per observation what goes
+        on."""
+        cost = success = 0.0
+        going_on: dict[tuple, dict] = defaultdict(lambda: defaultdict(float))
+        for (g, states), p in mass.items():
+            if drone == g:  # on the target: found
+                cost += p * t
+                success += p
+                continue
+            after = tuple(node for node, _ in states)
+            views = []
+            for r in range(len(models)):
+                if tb.within(drone, after[r], sensor_range):
+                    views.append(((after[r], detection_prob), (-1, 1 - detection_prob)))
+                else:
+                    views.append(((-1, 1.0),))
+            target_views = ((g, detection_prob), (-1, 1 - detection_prob)) \
+                if tb.within(drone, g, sensor_range) else ((-1, 1.0),)
+            for (seen_g, pt) in target_views:
+                for seen in itertools.product(*views):
+                    q = p * pt
+                    for _, pr in seen:
+                        q *= pr
+                    if q == 0:
+                        continue
+                    if seen_g >= 0:  # seen from afar: walk straight there
+                        arrival = t + tb.distance(drone, g)
+                        cost += q * min(arrival, limit)
+                        success += q * (arrival <= limit)
+                    elif t >= limit:
+                        cost += q * limit
+                    else:
+                        key = (drone, *(s for s, _ in seen), -1)
+                        going_on[key][(g, states)] += q
+        return cost, success, going_on
+
+    def branches(pol, drone, t, split_up):
+        cost, success, going_on = split_up
+        for key, branch in going_on.items():
+            c, s = go(pol.fork(), branch, drone, t, list(key))
+            cost, success = cost + c, success + s
+        return cost, success
+
     def go(pol, mass, drone, t, observation):
         action = pol.act(observation)
         drone = tb.step(drone, action)
-        t += 1
-        cost = success = 0.0
-        going_on: dict[tuple, dict] = defaultdict(lambda: defaultdict(float))
+        moved: dict[tuple, float] = defaultdict(float)
         for (g, states), m in mass.items():
             moves = [models[r].transition(scenario, nodes[node], nodes[g], mode).items()
                      for r, (node, mode) in enumerate(states)]
@@ -70,43 +114,11 @@ def brute_value(scenario, models, policy, sensor_range=0, detection_prob=1.0):
                 p = m
                 for _, q in joint:
                     p *= q
-                states = tuple((tb.index[n], mode) for (n, mode), _ in joint)
-                after = tuple(node for node, _ in states)
-                if drone == g:  # on the target: found
-                    cost += p * t
-                    success += p
-                    continue
-                views = []
-                for r in range(len(models)):
-                    if tb.within(drone, after[r], sensor_range):
-                        views.append(((after[r], detection_prob), (-1, 1 - detection_prob)))
-                    else:
-                        views.append(((-1, 1.0),))
-                target_views = ((g, detection_prob), (-1, 1 - detection_prob)) \
-                    if tb.within(drone, g, sensor_range) else ((-1, 1.0),)
-                for (seen_g, pt) in target_views:
-                    for seen in itertools.product(*views):
-                        q = p * pt
-                        for _, pr in seen:
-                            q *= pr
-                        if q == 0:
-                            continue
-                        if seen_g >= 0:  # seen from afar: walk straight there
-                            arrival = t + tb.distance(drone, g)
-                            cost += q * min(arrival, limit)
-                            success += q * (arrival <= limit)
-                        elif t >= limit:
-                            cost += q * limit
-                        else:
-                            key = (drone, *(s for s, _ in seen), -1)
-                            going_on[key][(g, states)] += q
-        for key, branch in going_on.items():
-            c, s = go(pol.fork(), branch, drone, t, list(key))
-            cost, success = cost + c, success + s
-        return cost, success
+                moved[(g, tuple((tb.index[n], mode) for (n, mode), _ in joint))] += p
+        return branches(pol, drone, t + 1, split(moved, drone, t + 1))
 
     drone = tb.index[scenario.drone_start]
-    return go(policy, start, drone, 0, [drone, *([-1] * len(models)), -1])
+    return branches(policy, drone, 0, split(start, drone, 0))  # what it sees at the start
 
 
 CASES = [
@@ -119,6 +131,12 @@ CASES = [
     (grid3(limit=5), ["sweeper"], {"name": "lookahead", "depth": 1}, {}),
     (far_start(limit=5), ["goal_seeker"], {"name": "lookahead", "depth": 1},
      {"sensor_range": 1, "detection_prob": 0.8}),
+    # seen before the first move: the responder (one start or two), the candidates too
+    (grid3(limit=5), ["goal_seeker"], {"name": "lookahead", "depth": 1}, {"sensor_range": 1}),
+    (grid3(limit=5, responders=((1, 0), (0, 1))), ["goal_seeker"],
+     {"name": "lookahead", "depth": 1}, {"sensor_range": 1, "detection_prob": 0.8}),
+    (grid3(limit=4, responders=((1, 0), (2, 1))), ["goal_seeker"], {"name": "optimal"},
+     {"sensor_range": 2, "detection_prob": 0.7}),
 ]
 
 
@@ -147,9 +165,8 @@ def test_the_bound_is_above_the_optimum_at_every_moment_and_only_falls(scenario,
     optimum = CompiledSolver(scenario, models, **sensor).solve().value
     evaluation = PolicyEvaluation(scenario, models, make_policy(entry["name"], **params),
                                   **sensor)
-    root = evaluation
     drone = scenario.tables.index[scenario.drone_start]
-    tour = tour_value(scenario.tables, drone, root._open[0][1].target_weights(), 0,
+    tour = tour_value(scenario.tables, drone, np.asarray(scenario.target_prior), 0,
                       scenario.max_steps, 0.0)
     bound = evaluation.run(max_histories=0)
     assert bound.upper == pytest.approx(tour.expected_cost) and bound.open_prob == 1.0
@@ -163,10 +180,18 @@ def test_the_bound_is_above_the_optimum_at_every_moment_and_only_falls(scenario,
     assert bound.upper <= own.upper + 1e-12
 
 
-def test_a_first_observation_that_could_show_something_is_refused():
-    with pytest.raises(ValueError, match=r"can see \(1, 0\) from its start with sensor "
-                                         r"range 1"):
-        PolicyEvaluation(grid3(), ["goal_seeker"], make_policy("sweep"), sensor_range=1)
+def test_the_optimal_policys_value_is_the_optimum_with_a_start_worth_seeing():
+    """Two responder starts the drone tells apart before its first move: the optimal drone,
+    followed down every history, is worth the solver's optimum, which is the mean of the
+    optima of the two scenarios with one start each."""
+    both = grid3(limit=5, responders=((1, 0), (0, 1)))
+    optimum = CompiledSolver(both, ["goal_seeker"], sensor_range=1).solve().value
+    each = [CompiledSolver(grid3(limit=5, responders=(start,)), ["goal_seeker"],
+                           sensor_range=1).solve().value for start in ((1, 0), (0, 1))]
+    played = PolicyEvaluation(both, ["goal_seeker"], make_policy("optimal"), sensor_range=1,
+                              tour_switch=False).run()
+    assert optimum == pytest.approx(sum(each) / 2, abs=1e-9)
+    assert played.upper == pytest.approx(optimum, abs=1e-9) and played.open_prob == 0
 
 
 class FailingLookahead(Lookahead):

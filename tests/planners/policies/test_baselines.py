@@ -123,6 +123,22 @@ def test_observe_updates_the_belief_once():
     assert policy.belief.steps == 1
 
 
+@pytest.mark.parametrize("name", ["greedy", "lookahead", "pomcp", "recommended"])
+def test_a_policy_absorbs_what_it_sees_before_its_first_move(name):
+    """With a range-1 sensor the drone sees which of its two starts the responder took: its
+    belief says so before it decides (``recommended`` through the policy it delegates to)."""
+    sc = make_scenario("small")
+    tb = sc.tables
+    policy = make_policy(name)
+    policy.reset(sc, seed=0, sensor_range=1)
+    seen = tb.index[(2, 1)]
+    policy.observe(np.array([tb.index[(2, 2)], seen, -1]))
+    assert policy.belief.responder_weights(0)[seen] == pytest.approx(1.0)
+    assert policy.belief.steps == 0
+    policy.act(np.array([tb.index[(2, 2)], seen, -1]))  # absorbed once: nothing changes
+    assert policy.belief.responder_weights(0)[seen] == pytest.approx(1.0)
+
+
 class _Recording(Informed):
     """The informed control, keeping what it was told."""
 
