@@ -60,7 +60,8 @@ class DronePolicy(ABC):
        under the assumed models unless overridden; ``None`` for a policy without one) and
        calls the hook :meth:`_start`.
     2. Each ``act(observation)`` first brings the belief up to date with the previous action
-       and this observation (once: :meth:`observe` may have done it already), then asks
+       and this observation (the first, with what the drone sees before its first move:
+       ``Belief.observe_start``; once: :meth:`observe` may have done it already), then asks
        :meth:`_choose` for the action, given the parsed :class:`DroneObservation` (the
        drone's node index, each responder's node index or -1 when not seen, the target's or
        -1). After it, ``self.step`` counts the decisions taken and :attr:`steps_left` the

@@ -79,6 +79,6 @@ def test_the_protocol_updates_once_per_step_before_choosing():
     steps = [s for s, _, _ in probe.seen]
     assert steps == list(range(result.steps))
     assert [d for _, d, _ in probe.seen] == [state[0] for state in result.trajectory[:-1]]
-    assert np.isnan(probe.seen[0][2])  # nothing absorbed before the first move
+    assert probe.seen[0][2] == 1.0  # the start observation: nothing in range to see
     assert all(0 < p <= 1 for _, _, p in probe.seen[1:])
 
