@@ -75,8 +75,9 @@ def problem_arrays(fm: FilterModel, limit: int, symmetries: Symmetries) -> tuple
 
 def canonical(belief: CompleteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A ``cF`` belief as the graph stores it: target weights, per responder its segments'
-    offsets (empty where the target's weight is 0), then all codes and probabilities."""
-    w = np.asarray(belief.w, dtype=np.float64)
+    offsets (empty where the target's weight is 0), then all codes and probabilities: new
+    arrays, which the kernels may map in place without touching the belief."""
+    w = np.array(belief.w, dtype=np.float64)
     n_targets = len(w)
     off = np.zeros((len(belief.factors), n_targets + 1), dtype=np.int64)
     codes, probs = [], []

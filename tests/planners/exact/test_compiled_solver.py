@@ -13,7 +13,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from airsar_marl import Scenario, square_grid
+from airsar_marl import Scenario, make_scenario, square_grid
 from planners.exact import graph_kernels as gk
 from planners.exact.compiled_solver import CompiledSolver
 from planners.exact.solver import BeliefSolver, SolverBudgetError
@@ -350,6 +350,29 @@ def test_a_time_budget_gives_certified_bounds_and_budgets_refuse():
         CompiledSolver(scenario, ["goal_seeker"], node_budget=3).solve()
     with pytest.raises(ValueError, match="memory_gib must be > 0"):
         CompiledSolver(scenario, ["goal_seeker"], memory_gib=0)
+
+
+def test_looking_a_belief_up_through_a_mirror_leaves_it_as_it_was():
+    """The graph holds a belief's mirror image where that is the one it keeps: finding it,
+    asking which image it holds and its best move map copies, never the belief itself."""
+    scenario = make_scenario("small")
+    solver = CompiledSolver(scenario, ["goal_seeker"])
+    beliefs = [(solver.root, 0)]
+    for _ in range(3):
+        beliefs = [(after, t + 1) for b, t in beliefs for a in range(5)
+                   for obs, _, after in b.outcomes(a) if obs.target < 0]
+    mirror = solver.symmetries.targets[1]
+    beliefs = [(b, t) for b, t in beliefs if not np.allclose(b.w[mirror], b.w)]
+    seen_as_image = 0
+    for belief, t in beliefs:
+        before = belief.fingerprint()
+        solver.node_of(belief, t)
+        assert belief.fingerprint() == before
+        seen_as_image += solver.symmetry_of(belief, t) != 0
+        assert belief.fingerprint() == before
+        solver.best_action(belief, t)
+        assert belief.fingerprint() == before
+    assert seen_as_image > 10
 
 
 def test_the_best_action_is_an_optimal_move_from_any_belief():

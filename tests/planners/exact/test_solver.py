@@ -9,9 +9,10 @@ import functools
 import numpy as np
 import pytest
 
-from airsar_marl import Scenario, square_grid
+from airsar_marl import Scenario, make_scenario, square_grid
 from evaluation.episode import run_episodes
 from planners import make_policy
+from planners.exact.compiled_solver import CompiledSolver
 from planners.exact.solver import BeliefSolver
 from planners.exact.tour_value import seen_target_value
 
@@ -121,6 +122,21 @@ def test_the_optimal_policy_plays_its_value(detection_prob):
     assert abs(steps.mean() - result.value) < tolerance
     assert np.mean([r.success for r in played]) == pytest.approx(result.success_prob,
                                                                  abs=4 * 0.5 / np.sqrt(episodes))
+
+
+@pytest.mark.parametrize("sensor_range", [0, 1])
+def test_on_a_symmetric_map_the_optimal_policy_plays_the_optimum(sensor_range):
+    """``small``: the search keeps one node for a belief and its mirror image, so the
+    policy's beliefs are looked up through the mirror (which must leave them as they are);
+    with a range-1 sensor the drone also sees, before its first move, which start the
+    responder took."""
+    scenario = make_scenario("small")
+    value = CompiledSolver(scenario, ["goal_seeker"], sensor_range=sensor_range).solve().value
+    episodes = 400
+    played = run_episodes(scenario, make_policy("optimal"), ["goal_seeker"], episodes,
+                          seed=5, sensor_range=sensor_range)
+    steps = np.array([r.steps for r in played], dtype=float)
+    assert abs(steps.mean() - value) < 4 * steps.std(ddof=1) / np.sqrt(episodes)
 
 
 def test_the_optimal_policy_refuses_what_it_cannot_solve():
