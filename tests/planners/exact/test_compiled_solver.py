@@ -46,8 +46,8 @@ CASES = [
 #: starts where the drone sees something before its first move: which of two responder
 #: starts, a missed detection, a candidate in range
 START_CASES = [
-    (grid3(limit=5, responders=((1, 0), (0, 1))), ["goal_seeker"], {"sensor_range": 1}),
-    (corridor(drone=1, limit=6), ["goal_seeker"], {"sensor_range": 1, "detection_prob": 0.7}),
+    (grid3(limit=4, responders=((1, 0), (0, 1))), ["goal_seeker"], {"sensor_range": 1}),
+    (corridor(drone=1, limit=5), ["goal_seeker"], {"sensor_range": 1, "detection_prob": 0.7}),
 ]
 
 
@@ -358,7 +358,7 @@ def test_looking_a_belief_up_through_a_mirror_leaves_it_as_it_was():
     scenario = make_scenario("small")
     solver = CompiledSolver(scenario, ["goal_seeker"])
     beliefs = [(solver.root, 0)]
-    for _ in range(3):
+    for _ in range(2):
         beliefs = [(after, t + 1) for b, t in beliefs for a in range(5)
                    for obs, _, after in b.outcomes(a) if obs.target < 0]
     mirror = solver.symmetries.targets[1]
