@@ -217,6 +217,10 @@ class CompiledSolver:
         return (float(a.node_real[n, gk.LOWER]), float(a.node_real[n, gk.UPPER]),
                 float(a.node_real[n, gk.SUCCESS]), int(a.node_int[n, gk.BEST]))
 
+    def _gap(self, n: int) -> float:
+        a = self._arrays
+        return float(a.node_real[n, gk.UPPER] - a.node_real[n, gk.LOWER])
+
     # -- searching ---------------------------------------------------------------------------
     def search(self, node: int, time_budget_s: float | None = None) -> bool:
         """Trials from ``node`` until its bounds meet (True) or ``time_budget_s`` is spent
@@ -232,8 +236,8 @@ class CompiledSolver:
         stalled = 0
         try:
             while True:
-                gaps = [(self.bounds_of(n)[1] - self.bounds_of(n)[0], p, n) for p, n in weighted]
-                open_gaps = [(p * gap, n) for gap, p, n in gaps if gap > self.tolerance]
+                open_gaps = [(p * self._gap(n), n) for p, n in weighted
+                             if self._gap(n) > self.tolerance]
                 if not open_gaps:
                     return True
                 node = max(open_gaps)[1]
@@ -241,9 +245,7 @@ class CompiledSolver:
                 began = time.perf_counter()
                 status, _, _ = gk.run_trials(self.problem, self._arrays.as_tuple(), node,
                                              batch, batch, self.tolerance, self._path)
-                if status == gk.CLOSED:
-                    if len(weighted) == 1:
-                        return True
+                if status == gk.CLOSED:  # this node: the others are checked above
                     continue
                 if status != gk.WORKING:
                     self._grow(status)
@@ -312,10 +314,9 @@ class CompiledSolver:
         """The optimal move from ``belief`` after ``t`` steps (solved now if not yet): its
         node's, mapped back from the image the node holds."""
         n = self.node_of(belief, t)
-        lower, upper, _, action = self.bounds_of(n)
-        if upper - lower > self.tolerance:
+        if self._gap(n) > self.tolerance:
             self.search(n)
-            action = self.bounds_of(n)[3]
+        action = self.bounds_of(n)[3]
         moves = self.symmetries.moves[self.symmetry_of(belief, t)]
         return int(np.flatnonzero(moves == action)[0])
 
