@@ -31,7 +31,6 @@ from planners.exact.solver import (
     Bounds,
     SolverBudgetError,
     SolveResult,
-    sighted_walk,
     start_bounds,
     start_policy_tree,
 )
@@ -201,8 +200,7 @@ class CompiledSolver:
         def bounds_of(belief: Belief) -> Bounds:
             return Bounds(*self.bounds_of(self.node_of(belief, 0)))
 
-        return start_bounds(self.starts, lambda obs: sighted_walk(self.tables, obs, 0,
-                                                                  self.limit), bounds_of)
+        return start_bounds(self.starts, self.tables, self.limit, bounds_of)
 
     def symmetry_of(self, belief: CompleteFilter, t: int) -> int:
         """The symmetry (a row of :attr:`symmetries`) whose image of ``belief`` its node

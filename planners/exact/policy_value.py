@@ -65,8 +65,7 @@ class PolicyEvaluation:
                  policy: DronePolicy, *, sensor_range: int = 0, detection_prob: float = 1.0,
                  limit: int | None = None, label: str | None = None,
                  tour_switch: bool = True) -> None:
-        tb = scenario.tables
-        self.tables = tb
+        self.tables = scenario.tables
         self.limit = int(scenario.max_steps if limit is None else limit)
         self.label = label or policy.name
         self.tour_switch = tour_switch

@@ -157,8 +157,7 @@ class BeliefSolver:
         """The bounds from the start: their expectation over what the drone sees before its
         first move, each start belief's from ``bounds_of`` (the action: the likeliest
         start's move)."""
-        return start_bounds(self.starts, lambda obs: sighted_walk(self.tables, obs, 0,
-                                                                  self.limit), bounds_of)
+        return start_bounds(self.starts, self.tables, self.limit, bounds_of)
 
     def bounds(self, belief: Belief, t: int, depth: int) -> Bounds:
         """Bounds on the optimal expected steps from ``belief`` after ``t`` steps, searching
@@ -346,16 +345,15 @@ def sighted_walk(tables, obs: DroneObservation, t: int, limit: int
     return walk.expected_cost, walk.success_prob
 
 
-def start_bounds(starts: list[tuple[DroneObservation, float, Belief]],
-                 found: Callable[[DroneObservation], tuple[float, float] | None],
+def start_bounds(starts: list[tuple[DroneObservation, float, Belief]], tables, limit: int,
                  bounds_of: Callable[[Belief], Bounds]) -> Bounds:
     """Bounds from the start, over what the drone sees before its first move (``starts``,
-    :meth:`Belief.start_outcomes`): a sighted target's walk (``found``) or the start belief's
+    :meth:`Belief.start_outcomes`): a sighted target's walk or the start belief's
     ``bounds_of``, weighed by the observation's probability."""
     lower = upper = success = 0.0
     action, likeliest = 0, -1.0
     for obs, p, after in starts:
-        walk = found(obs)
+        walk = sighted_walk(tables, obs, 0, limit)
         part = Bounds(walk[0], walk[0], walk[1], 0) if walk is not None else bounds_of(after)
         lower += p * part.lower
         upper += p * part.upper
