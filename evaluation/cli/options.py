@@ -356,7 +356,10 @@ def emit(rows: list[dict], as_json: bool, columns: list[str]) -> None:
         return
     frame = pd.DataFrame(rows, columns=columns)
     for column in columns[1:]:  # numbers with gaps (None) become floats with NaN
-        frame[column] = pd.to_numeric(frame[column])
+        try:
+            frame[column] = pd.to_numeric(frame[column])
+        except (ValueError, TypeError):  # a column of words stays one
+            continue
     click.echo(frame.to_string(index=False, na_rep="-", float_format=lambda x: f"{x:,.3f}"))
 
 

@@ -25,6 +25,11 @@ from planners.beliefs.base import Belief, DroneObservation, FilterModel
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
 from planners.exact import graph_kernels as gk
+from planners.exact.colocation_bound import (
+    MAX_STROLL_CANDIDATES,
+    responder_steps,
+    stroll_table,
+)
 from planners.exact.graph_arrays import GraphArrays
 from planners.exact.solver import (
     DEFAULT_NODE_BUDGET,
@@ -50,16 +55,24 @@ BATCH_SECONDS = 0.25
 MAX_BATCH_GROWTH = 8.0
 
 
-def problem_arrays(fm: FilterModel, limit: int, symmetries: Symmetries) -> tuple:
-    """The read-only arrays the kernels take, in the order :mod:`graph_kernels` reads them."""
+def problem_arrays(fm: FilterModel, limit: int, symmetries: Symmetries,
+                   colocation: bool = True) -> tuple:
+    """The read-only arrays the kernels take, in the order :mod:`graph_kernels` reads them;
+    with ``colocation``, the co-location bound's too, where it holds (see
+    :func:`colocation_applies`)."""
     tb = fm.tables
     stacked = fm.stacked
+    colocation = colocation and colocation_applies(fm)
+    strolls = stroll_table(tb.candidate_dist) if colocation \
+        else np.zeros((1, 1, 1), dtype=np.int16)
+    steps = responder_steps(stacked, tb.action_next, tb.action_mask) if colocation else \
+        (np.zeros((1, 1, 1)), *(np.zeros((1, 1, 1), dtype=np.int64) for _ in range(3)))
     ball_start, ball_nodes = fm.ball
     candidate_of = np.full(tb.n_nodes, -1, dtype=np.int64)
     for k in range(len(tb.target_index) - 1, -1, -1):
         candidate_of[tb.target_index[k]] = k
     as_int = np.int64
-    return (np.array([limit, tb.n_actions, tb.n_nodes], dtype=as_int),
+    return (np.array([limit, tb.n_actions, tb.n_nodes, colocation], dtype=as_int),
             np.ascontiguousarray(tb.action_next, dtype=as_int),
             np.ascontiguousarray(tb.action_mask, dtype=np.bool_),
             np.ascontiguousarray(tb.target_dist.T, dtype=as_int),
@@ -69,7 +82,14 @@ def problem_arrays(fm: FilterModel, limit: int, symmetries: Symmetries) -> tuple
             candidate_of,
             ball_start.astype(as_int), ball_nodes.astype(as_int),
             stacked["prob"], stacked["next_node"], stacked["next_mode"], stacked["n_modes"],
-            np.array([fm.detection_prob]), symmetries.nodes, symmetries.targets)
+            np.array([fm.detection_prob]), symmetries.nodes, symmetries.targets, strolls,
+            *steps)
+
+
+def colocation_applies(fm: FilterModel) -> bool:
+    """Whether the co-location bound holds and is tabulated: a range-0 sensor, and at most
+    :data:`MAX_STROLL_CANDIDATES` candidates."""
+    return fm.sensor_range == 0 and fm.n_targets <= MAX_STROLL_CANDIDATES
 
 
 def canonical(belief: CompleteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -118,7 +138,8 @@ class CompiledSolver:
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict], *,
                  sensor_range: int = 0, detection_prob: float = 1.0, limit: int | None = None,
                  memory_gib: float = DEFAULT_MEMORY_GIB, node_budget: int = DEFAULT_NODE_BUDGET,
-                 tolerance: float = DEFAULT_TOLERANCE, symmetric: bool = True) -> None:
+                 tolerance: float = DEFAULT_TOLERANCE, symmetric: bool = True,
+                 colocation: bool = True) -> None:
         if not memory_gib > 0:
             raise ValueError(f"memory_gib must be > 0, got {memory_gib!r}")
         compile_kernels()
@@ -130,7 +151,7 @@ class CompiledSolver:
         self.root = make_belief("cF", scenario, list(models), sensor_range=sensor_range,
                                 detection_prob=detection_prob)
         self.symmetries = scenario_symmetries(self.root, identity_only=not symmetric)
-        self.problem = problem_arrays(self.root.fm, self.limit, self.symmetries)
+        self.problem = problem_arrays(self.root.fm, self.limit, self.symmetries, colocation)
         self.memory_bytes = int(memory_gib * 2 ** 30)
         self.node_budget = node_budget
         self.tolerance = tolerance
@@ -214,6 +235,15 @@ class CompiledSolver:
         a = self._arrays
         return (float(a.node_real[n, gk.LOWER]), float(a.node_real[n, gk.UPPER]),
                 float(a.node_real[n, gk.SUCCESS]), int(a.node_int[n, gk.BEST]))
+
+    def leaf_lower(self, belief: CompleteFilter, t: int) -> float:
+        """The lower bound a belief after ``t`` steps gets as a new node, before it is
+        searched: the drone told the target, or the co-location bound where it holds."""
+        w, off, codes, probs = canonical(belief)
+        lower, cost, _, _ = gk.leaf_bounds(self.problem, int(t), int(belief.drone), w,
+                                           np.empty(len(w), dtype=np.int64))
+        return float(gk.raised_leaf_lower(self.problem, int(t), int(belief.drone), w, off,
+                                          codes, probs, lower, cost))
 
     def _gap(self, n: int) -> float:
         a = self._arrays

@@ -68,7 +68,7 @@ class GraphArrays:
     @classmethod
     def empty(cls, n_targets: int, n_responders: int, nodes: int = 1 << 12) -> GraphArrays:
         shapes = {"node_int": ((nodes, gk.SEG + n_responders), np.int64),
-                  "node_real": ((nodes, 5), np.float64),
+                  "node_real": ((nodes, 6), np.float64),
                   "node_w": ((nodes, n_targets), np.float64),
                   "node_off": ((nodes, n_responders, n_targets + 1), np.int64),
                   "state_code": ((nodes * 16,), np.int64),

@@ -5,9 +5,11 @@ out; :mod:`planners.exact.graph_arrays` holds and grows the arrays, and
 :mod:`planners.exact.compiled_solver` drives the kernels and reads the result.
 
 A child is kept lazily, as its parent's outcome row: probability and the bounds of a leaf
-(which need only its target weights). It becomes a node (its responders' states computed
-again from the parent's, stored, and looked up in the hash table, so that equal beliefs
-reached by different histories are one node) only when a search goes into it. Most children
+(which need only its target weights; as a node it may get a higher lower bound, the
+co-location bound of :mod:`planners.exact.colocation_bound`, which needs its states). It
+becomes a node (its responders' states computed again from the parent's, stored, and looked
+up in the hash table, so that equal beliefs reached by different histories are one node)
+only when a search goes into it. Most children
 are never entered, so the graph holds beliefs only for the nodes searched.
 
 The problem is a tuple of read-only arrays (built by
@@ -17,7 +19,9 @@ The problem is a tuple of read-only arrays (built by
   expanded, action rows, best move, the tour's first move, hash), then each responder's first
   row in the state arena;
 - ``node_real[n]``: lower bound, upper bound, success probability of the upper bound's policy,
-  the best tour's cost and success;
+  the best tour's cost and success, and the lower bound it had as a leaf (which its
+  children's, backed up, may not reach: theirs are a leaf's plain bounds until they are
+  nodes);
 - ``node_w[n]``: the target weights; ``node_off[n, r]``: responder ``r``'s segment offsets;
 - ``state_code``, ``state_prob``: the state arena (stored nodes' factors, one after another);
 - ``act_int[a]``: move, first outcome row, outcome rows; ``act_real[a]``: the expected cost
@@ -46,6 +50,7 @@ from planners.beliefs.kernels import (
     sort_in_place,
     target_likelihood,
 )
+from planners.exact.colocation_bound import blind_arrival_bound, meeting_allowance
 from planners.exact.tour_value import tour_charge
 
 #: probabilities that differ by no more than this are one (sums in another order)
@@ -58,7 +63,7 @@ CLOSED, WORKING, NODES_FULL, STATES_FULL, ACTIONS_FULL, OUTCOMES_FULL = 0, 1, 2,
 
 # columns of node_int and node_real
 T, DRONE, FIRST_ACT, N_ACT, BEST, TOUR_MOVE, HASH, SEG = 0, 1, 2, 3, 4, 5, 6, 7
-LOWER, UPPER, SUCCESS, TOUR_COST, TOUR_SUCCESS = 0, 1, 2, 3, 4
+LOWER, UPPER, SUCCESS, TOUR_COST, TOUR_SUCCESS, LEAF_LOWER = 0, 1, 2, 3, 4, 5
 # columns of out_real
 PROB = 0
 
@@ -159,6 +164,24 @@ def leaf_bounds(problem, t, drone, w, order):
                                    order)
     first = next_hop[order[0], drone] if n > 0 else 0
     return min(lower, cost), cost, success, first
+
+
+@njit(cache=True)
+def raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, upper):
+    """A leaf's lower bound ``lower`` raised to the co-location bound (see
+    :mod:`planners.exact.colocation_bound`) where the problem has it, for a belief as the
+    graph stores it; at most ``upper``."""
+    limit = problem[0][0]
+    if not problem[0][3] or t >= limit:
+        return lower
+    blind = blind_arrival_bound(w, t, drone, problem[3], problem[17], limit)
+    if blind <= lower:
+        return lower
+    # counted step by step, the allowance stops once it takes the bound to the other
+    allowance = meeting_allowance(t, drone, w, off, codes, probs, limit, problem[1],
+                                  problem[2], problem[3], problem[18], problem[19],
+                                  problem[20], problem[21], blind - lower)
+    return min(max(lower, blind - allowance), upper)
 
 
 @njit(cache=True)
@@ -263,7 +286,9 @@ def add_node(problem, graph, t, drone, w, off, codes, probs):
                                               np.empty(w.shape[0], dtype=np.int64))
     node_int[n, BEST] = first
     node_int[n, TOUR_MOVE] = first
+    lower = raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, cost)
     node_real[n, LOWER] = lower
+    node_real[n, LEAF_LOWER] = lower
     node_real[n, UPPER] = cost
     node_real[n, SUCCESS] = success
     node_real[n, TOUR_COST] = cost
@@ -567,12 +592,12 @@ def materialize(problem, graph, n, row, j):
 @njit(cache=True)
 def backup(graph, n, tol):
     """Node ``n``'s bounds from its moves' (expanded nodes): below, the least move's lower
-    bound; above, the best of its tour and its moves' upper bounds, with that policy's
-    success and first move. Returns the row of the move to explore (least lower bound, then
-    least upper bound) and its outcome of largest probability-weighted gap among those whose
-    gap exceeds ``tol`` (-1: none). (One loop with the arrays at hand: a helper taking
-    arrays would pay an atomic reference count per array at every outcome, which was most
-    of this function's time.)"""
+    bound, or the node's own as a leaf where that is higher; above, the best of its tour and
+    its moves' upper bounds, with that policy's success and first move. Returns the row of the
+    move to explore (least lower bound, then least upper bound) and its outcome of largest
+    probability-weighted gap among those whose gap exceeds ``tol`` (-1: none). (One loop with
+    the arrays at hand: a helper taking arrays would pay an atomic reference count per array
+    at every outcome, which was most of this function's time.)"""
     node_int, node_real, act_int, act_real, out_child, out_real = graph[0], graph[1], \
         graph[6], graph[7], graph[8], graph[9]
     best_lo = np.inf
@@ -606,7 +631,7 @@ def backup(graph, n, tol):
         # a searched move is preferred to the tour when they tie
         if hi < best_hi - 1e-15 or (tour_best and hi <= best_hi + 1e-12):
             best_hi, success, best_move, tour_best = hi, s, act_int[row, 0], False
-    node_real[n, LOWER] = min(best_lo, best_hi)
+    node_real[n, LOWER] = min(max(best_lo, node_real[n, LEAF_LOWER]), best_hi)
     node_real[n, UPPER] = best_hi
     node_real[n, SUCCESS] = success
     node_int[n, BEST] = best_move

@@ -158,6 +158,13 @@ def test_bench_sweep_and_planner_on_tiny_budgets():
     assert all(r["steps_per_sim"] >= 1 for r in rows)
 
 
+def test_bench_solver_prints_its_table_words_and_all():
+    """The table has a column of words (what gives the upper bound) beside the numbers."""
+    out = run("bench", "solver", "--case", "small 4-connected, p_still 0").stdout
+    row = out.splitlines()[1]
+    assert "search" in row and "8.727" in row, out
+
+
 @pytest.mark.slow
 def test_bench_maps_json():
     rows = json.loads(run("bench", "maps", "small", "--repeats", "1", "--json").output)

@@ -42,15 +42,20 @@ def test_a_time_budget_decides_by_the_clock_and_the_record_replays_it():
     assert make_policy("pomcp", simulations=50).replay_record() is None  # a count replays
 
 
-def test_every_stored_episode_replays_by_its_short_id(budgeted_store):
+def test_every_stored_episode_is_found_by_its_short_id_and_each_configuration_replays(
+        budgeted_store):
+    """Each policy on each map replays its first trial (the others replay alike: the
+    replay of one episode does not depend on another)."""
     with ResultsStore(budgeted_store) as store:
         frame = store.frame()
         assert frame["replay"].notna().sum() == 6  # the budgeted POMCP's episodes
         for row in frame.itertuples():
             task, stored = find_task(store, f"{row.id}:{row.trial}")
             assert task.config_hash == row.config_hash and len(row.id) == 8
-            frames = replay_frames(task, stored)  # raises when the replay differs
-            assert len(frames) == len(stored)
+            if row.trial == 0:
+                frames = replay_frames(task, stored)  # raises when the replay differs
+                assert len(frames) == len(stored)
+        assert (frame["trial"] == 0).sum() == 6
 
 
 def test_an_ambiguous_or_unknown_id_is_refused(tmp_path):

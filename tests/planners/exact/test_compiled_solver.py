@@ -7,18 +7,16 @@ the reference, with mirror images merged and without."""
 
 from __future__ import annotations
 
-import networkx as nx
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings
 
 from airsar_marl import Scenario, make_scenario, square_grid
 from planners.exact import graph_kernels as gk
 from planners.exact.compiled_solver import CompiledSolver
 from planners.exact.solver import BeliefSolver, SolverBudgetError
 from planners.exact.tour_value import seen_target_value, tour_value
-from solver_cases import grid4, move_value
+from solver_cases import grid4, move_value, random_scenarios
 
 
 def corridor(length=5, drone=2, limit=6):
@@ -49,79 +47,6 @@ START_CASES = [
     (grid3(limit=4, responders=((1, 0), (0, 1))), ["goal_seeker"], {"sensor_range": 1}),
     (corridor(drone=1, limit=5), ["goal_seeker"], {"sensor_range": 1, "detection_prob": 0.7}),
 ]
-
-
-#: the models random scenarios draw from (the sweeper and the misinformed responder alone:
-#: beside a second responder the reference solver takes tens of seconds)
-RANDOM_MODELS = ("goal_seeker", "random_walk", "noisy_rational", "lazy", "hesitant")
-LONE_MODELS = ("sweeper", "misinformed")
-
-
-def square_maps(n: int) -> list:
-    """The mirrors and rotations of an n x n grid other than the identity, as maps of (row,
-    column)."""
-    m = n - 1
-    return [lambda r, c: (c, r), lambda r, c: (m - r, c), lambda r, c: (r, m - c),
-            lambda r, c: (m - c, m - r), lambda r, c: (m - r, m - c), lambda r, c: (c, m - r),
-            lambda r, c: (m - c, r)]
-
-
-def orbit(cell, maps) -> set:
-    """``cell`` and every image of it under ``maps``, applied again and again."""
-    out = {cell}
-    while True:
-        grown = out | {f(*x) for x in out for f in maps}
-        if grown == out:
-            return out
-        out = grown
-
-
-@st.composite
-def random_scenarios(draw):
-    """Either a 2-4 by 2-4 grid with up to three cells removed where it stays connected, the
-    drone, 2-4 candidates and 1-2 responder starts on random cells; or a 3x3 or 4x4 grid
-    mapped onto itself by some of its mirrors and rotations, with the drone on a cell they
-    fix and the candidates and starts whole orbits. Either connectivity; a step limit of 3-6
-    (3-4 with a wider or missing sensor: the reference solver's beliefs grow fast with it);
-    one responder of any model or two of the cheaper ones."""
-    connectivity = draw(st.sampled_from([4, 8]))
-    if draw(st.booleans()):
-        rows, cols = draw(st.integers(2, 4)), draw(st.integers(2, 4))
-        graph = square_grid(rows, cols, connectivity=connectivity)
-        for cell in draw(st.lists(st.sampled_from(sorted(graph.nodes)), max_size=3,
-                                  unique=True)):
-            smaller = graph.copy()
-            smaller.remove_node(cell)
-            if smaller.number_of_nodes() >= 4 and nx.is_connected(smaller):
-                graph = smaller
-        cells = draw(st.permutations(sorted(graph.nodes)))
-        drone = cells[0]
-        targets = tuple(cells[1:1 + draw(st.integers(2, min(4, len(cells) - 1)))])
-        n_starts = draw(st.integers(1, 2))
-        starts = tuple(draw(st.lists(st.sampled_from(cells[1:]), min_size=n_starts,
-                                     max_size=n_starts, unique=True)))
-    else:
-        size = draw(st.integers(3, 4))
-        graph = square_grid(size, size, connectivity=connectivity)
-        maps = draw(st.lists(st.sampled_from(square_maps(size)), min_size=1, max_size=2))
-        cells = sorted(graph.nodes)
-        fixed = [x for x in cells if orbit(x, maps) == {x}]
-        assume(fixed)
-        drone = draw(st.sampled_from(fixed))
-        others = [x for x in cells if x != drone]
-        targets = tuple(sorted(orbit(draw(st.sampled_from(others)), maps)))
-        starts = tuple(sorted(orbit(draw(st.sampled_from(others)), maps)))
-        assume(2 <= len(targets) <= 4 and len(starts) <= 4)
-    sensor = {"sensor_range": draw(st.sampled_from([0, 0, 1])),
-              "detection_prob": draw(st.sampled_from([1.0, 1.0, 0.7]))}
-    plain = sensor == {"sensor_range": 0, "detection_prob": 1.0}
-    scenario = Scenario(graph, drone, starts, targets, draw(st.integers(3, 6 if plain else 4)),
-                        name="random")
-    if draw(st.booleans()):
-        models = [draw(st.sampled_from(RANDOM_MODELS + LONE_MODELS))]
-    else:
-        models = list(draw(st.lists(st.sampled_from(RANDOM_MODELS), min_size=2, max_size=2)))
-    return scenario, models, sensor
 
 
 def brute_bounds(belief, t: int, depth: int, tables, limit: int, memo: dict | None = None
@@ -186,7 +111,8 @@ def test_on_random_scenarios_the_compiled_optimum_is_the_reference_solvers(case)
     (grid3(limit=5), ["goal_seeker"], {}), (grid3(limit=4), ["goal_seeker", "random_walk"], {}),
     (grid3(limit=5), ["goal_seeker"], {"sensor_range": 1}), *START_CASES])
 def test_depth_limited_bounds_equal_brute_force_at_every_depth(scenario, models, sensor):
-    """From the start, over what the drone sees before its first move."""
+    """From the start, over what the drone sees before its first move; where the
+    co-location bound raises the leaves' lower bounds, between those and the optimum."""
     exact = BeliefSolver(scenario, models, **sensor).solve().value
     root = CompiledSolver(scenario, models, **sensor).root
     tb, limit = scenario.tables, scenario.max_steps
@@ -200,10 +126,13 @@ def test_depth_limited_bounds_equal_brute_force_at_every_depth(scenario, models,
             else:
                 lo, hi = brute_bounds(after, 0, depth, tb, limit, memo)
             lower, upper = lower + p * lo, upper + p * hi
-        result = CompiledSolver(scenario, models, **sensor).solve(depth=depth)
+        result = CompiledSolver(scenario, models, colocation=False, **sensor).solve(depth=depth)
         assert result.lower == pytest.approx(lower, abs=1e-9)
         assert result.upper == pytest.approx(upper, abs=1e-9)
         assert result.lower <= exact + 1e-9 <= result.upper + 2e-9
+        raised = CompiledSolver(scenario, models, **sensor).solve(depth=depth)
+        assert result.lower - 1e-9 <= raised.lower <= exact + 1e-9
+        assert raised.upper == pytest.approx(upper, abs=1e-9)
     assert result.exact and result.value == pytest.approx(exact, abs=1e-9)
 
 

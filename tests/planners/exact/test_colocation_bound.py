@@ -1,0 +1,94 @@
+"""The co-location bound against brute force: strolls are the shortest walks through subsets
+of the candidates, the bound is below the optimum from every belief a history reaches on
+random scenarios, and on the presets it is above the drone told the target once the
+responders have walked off."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from airsar_marl import make_scenario
+from planners.exact.colocation_bound import NO_STROLL, stroll_table
+from planners.exact.compiled_solver import CompiledSolver
+from planners.exact.solver import BeliefSolver
+from solver_cases import random_scenarios
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_strolls_are_the_shortest_walks_through_each_subset(seed):
+    rng = np.random.default_rng(seed)
+    m = 5
+    points = rng.integers(0, 6, size=(m, 2))
+    dist = np.abs(points[:, None, :] - points[None, :, :]).sum(axis=2)  # a metric
+    strolls = stroll_table(dist)
+    for mask in range(1, 1 << m):
+        members = [v for v in range(m) if (mask >> v) & 1]
+        for f in range(m):
+            for j in range(1, m + 1):
+                others = [v for v in members if v != f]
+                walks = [sum(dist[a, b] for a, b in itertools.pairwise((f, *rest)))
+                         for rest in itertools.permutations(others, j - 1)]
+                expected = min(walks) if f in members and walks else NO_STROLL
+                assert strolls[mask, f, j] == expected, (mask, f, j)
+
+
+def walk_beliefs(solver: CompiledSolver, rng: np.random.Generator):
+    """The beliefs one random history reaches, with their steps: a random move each step and
+    the observation as likely as the belief makes it, until the target is seen or the limit."""
+    starts = [(p, after) for obs, p, after in solver.starts if obs.target < 0]
+    if not starts:
+        return
+    probs = np.array([p for p, _ in starts])
+    belief = starts[rng.choice(len(starts), p=probs / probs.sum())][1]
+    tb = solver.tables
+    for t in range(solver.limit):
+        yield belief, t
+        moves = [a for a in range(tb.n_actions) if a == 0 or tb.action_mask[belief.drone, a]]
+        outcomes = belief.outcomes(int(rng.choice(moves)))
+        p = np.array([q for _, q, _ in outcomes])
+        obs, _, belief = outcomes[rng.choice(len(outcomes), p=p / p.sum())]
+        if obs.target >= 0:
+            return
+
+
+@settings(max_examples=40, deadline=None)
+@given(random_scenarios(), st.integers(0, 2 ** 32 - 1))
+def test_the_bound_is_below_the_optimum_from_every_belief_a_history_reaches(case, seed):
+    scenario, models, sensor = case
+    solver = CompiledSolver(scenario, models, **sensor)
+    reference = BeliefSolver(scenario, models, **sensor)
+    for belief, t in walk_beliefs(solver, np.random.default_rng(seed)):
+        optimum = reference.exact(belief, t).upper
+        assert solver.leaf_lower(belief, t) <= optimum + 1e-9
+
+
+def walk_off(name: str, steps: int) -> tuple[CompiledSolver, object]:
+    """``name``'s solver and the belief after ``steps`` moves towards the first candidate
+    without seeing anything."""
+    scenario = make_scenario(name)
+    solver = CompiledSolver(scenario, ["goal_seeker"])
+    tb = scenario.tables
+    belief = solver.root
+    for _ in range(steps):
+        legal = [a for a in range(tb.n_actions) if a == 0 or tb.action_mask[belief.drone, a]]
+        move = min(legal, key=lambda a: tb.target_dist[0, tb.action_next[belief.drone, a]])
+        belief = next(after for obs, _, after in belief.outcomes(move)
+                      if obs.target < 0 and max(obs.responders) < 0)
+    return solver, belief
+
+
+@pytest.mark.parametrize(("name", "steps"), [("large", 6), ("building", 12)])
+def test_once_the_responders_walked_off_the_bound_is_above_the_drone_told_the_target(
+        name, steps):
+    solver, belief = walk_off(name, steps)
+    told = float(np.sum(belief.target_weights() *
+                        np.minimum(steps + solver.tables.target_dist[:, belief.drone],
+                                   solver.limit)))
+    assert solver.leaf_lower(belief, steps) > told + 1.0
+    plain = CompiledSolver(make_scenario(name), ["goal_seeker"], colocation=False)
+    assert plain.leaf_lower(belief, steps) == pytest.approx(told)
