@@ -8,9 +8,11 @@ target would need (the relaxation in which the target is revealed now), raised a
 expanded to the expectation of its children's; above, the best of the candidate tour from
 there and the moves searched (policies the drone can follow). Trials go down by the move of
 least lower bound and the outcome that contributes the most to the gap, expand what they
-reach, and back the bounds up; the lower bound is thus the relaxation in which the target is
-revealed at the search's frontier, deepened where it matters. Run to the end, the bounds meet:
-the optimum, exact. Stopped by a time budget, they are certified bounds.
+reach until a node whose gap is a share of theirs, and back the bounds up; the lower bound is
+thus a relaxation (the target revealed, or with a range-0 sensor the co-location bound of
+:mod:`planners.exact.colocation_bound`) at the search's frontier, deepened where it matters.
+Run to the end, the bounds meet: the optimum, exact. Stopped by a time budget, they are
+certified bounds.
 """
 
 from __future__ import annotations
@@ -44,6 +46,10 @@ from responders import ResponderModel
 
 #: a node whose bounds are this close is solved (the root's is the result's precision)
 DEFAULT_TOLERANCE = 1e-10
+#: a trial ends at a node whose gap is within this share of its root's (heuristic search
+#: value iteration's excess uncertainty), so that trials go where the root's gap lives rather
+#: than down one history to the step limit
+DEFAULT_TRIAL_SHARE = 0.9
 #: the graph grows while its arrays, as they grow, hold at most this many GiB; then the
 #: search stops
 DEFAULT_MEMORY_GIB = 4.0
@@ -133,15 +139,19 @@ class CompiledSolver:
     against. ``memory_gib`` and ``node_budget`` bound the graph; ``tolerance`` is how close
     bounds must be for a node to count as solved. With ``symmetric`` (the default) a belief
     and its images under the scenario's symmetries (:mod:`planners.exact.symmetry`) are one
-    node."""
+    node; with ``colocation`` (the default) a node's lower bound is raised to the co-location
+    bound where it holds; a trial ends, once it has expanded a node, where the gap is within
+    ``trial_share`` of its start's (0: only where a node is solved)."""
 
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict], *,
                  sensor_range: int = 0, detection_prob: float = 1.0, limit: int | None = None,
                  memory_gib: float = DEFAULT_MEMORY_GIB, node_budget: int = DEFAULT_NODE_BUDGET,
                  tolerance: float = DEFAULT_TOLERANCE, symmetric: bool = True,
-                 colocation: bool = True) -> None:
+                 colocation: bool = True, trial_share: float = DEFAULT_TRIAL_SHARE) -> None:
         if not memory_gib > 0:
             raise ValueError(f"memory_gib must be > 0, got {memory_gib!r}")
+        if not 0 <= trial_share <= 1:
+            raise ValueError(f"trial_share must be in [0, 1], got {trial_share!r}")
         compile_kernels()
         self.scenario = scenario
         self.tables = scenario.tables
@@ -155,6 +165,7 @@ class CompiledSolver:
         self.memory_bytes = int(memory_gib * 2 ** 30)
         self.node_budget = node_budget
         self.tolerance = tolerance
+        self.trial_share = trial_share
         self.seconds = 0.0
         self._arrays = self._empty_graph()
         self._path = np.empty(self.limit + 2, dtype=np.int64)
@@ -272,7 +283,8 @@ class CompiledSolver:
                 before = self._progress(weighted)
                 began = time.perf_counter()
                 status, _, _ = gk.run_trials(self.problem, self._arrays.as_tuple(), node,
-                                             batch, batch, self.tolerance, self._path)
+                                             batch, batch, self.tolerance, self.trial_share,
+                                             self._path)
                 if status == gk.CLOSED:  # this node: the others are checked above
                     continue
                 if status != gk.WORKING:

@@ -639,7 +639,7 @@ def backup(graph, n, tol):
 
 
 @njit(cache=True)
-def run_trials(problem, graph, root, max_trials, max_expansions, tol, path):
+def run_trials(problem, graph, root, max_trials, max_expansions, tol, share, path):
     """Trials from ``root`` (heuristic search value iteration): go down by the move of least
     lower bound and the outcome of largest probability-weighted gap (among those whose gap
     exceeds ``tol``), expanding what is not expanded, until a node within ``tol``; then back
@@ -657,6 +657,9 @@ def run_trials(problem, graph, root, max_trials, max_expansions, tol, path):
             return CLOSED, trials, expanded
         depth = 0
         n = root
+        # once it has expanded a node, a trial ends where the gap is a share of the root's
+        enough = max(tol, share * (node_real[root, UPPER] - node_real[root, LOWER]))
+        grew = False
         while True:
             path[depth] = n
             depth += 1
@@ -669,8 +672,10 @@ def run_trials(problem, graph, root, max_trials, max_expansions, tol, path):
                 if status != WORKING:
                     break
                 expanded += 1
+                grew = True
             row, chosen = backup(graph, n, tol)
-            if node_real[n, UPPER] - node_real[n, LOWER] <= tol or row < 0 or chosen < 0:
+            gap = node_real[n, UPPER] - node_real[n, LOWER]
+            if gap <= tol or (grew and gap <= enough) or row < 0 or chosen < 0:
                 break
             child = materialize(problem, graph, n, row, chosen)
             if child < 0:

@@ -149,7 +149,8 @@ def test_every_interrupted_search_brackets_the_optimum(scenario, models, sensor)
         trials, expansions = (1, 1 << 30) if call % 2 else (1 << 30, 1)
         before = solver.expanded
         status, _, expanded = gk.run_trials(solver.problem, graph, solver.root_node, trials,
-                                            expansions, solver.tolerance, solver._path)
+                                            expansions, solver.tolerance, solver.trial_share,
+                                            solver._path)
         assert expanded == solver.expanded - before and expanded <= expansions
         lower, upper, _, _ = solver.bounds_of(solver.root_node)
         assert lower <= exact + 1e-9 <= upper + 2e-9
@@ -279,6 +280,11 @@ def test_a_time_budget_gives_certified_bounds_and_budgets_refuse():
         CompiledSolver(scenario, ["goal_seeker"], node_budget=3).solve()
     with pytest.raises(ValueError, match="memory_gib must be > 0"):
         CompiledSolver(scenario, ["goal_seeker"], memory_gib=0)
+    # trials that run on to a solved node find the same optimum
+    deep = CompiledSolver(scenario, ["goal_seeker"], trial_share=0.0).solve()
+    assert deep.value == pytest.approx(exact.value, abs=1e-9)
+    with pytest.raises(ValueError, match=r"trial_share must be in \[0, 1\], got 1.5"):
+        CompiledSolver(scenario, ["goal_seeker"], trial_share=1.5)
 
 
 def test_looking_a_belief_up_through_a_mirror_leaves_it_as_it_was():

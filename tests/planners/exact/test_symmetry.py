@@ -82,8 +82,10 @@ def test_a_belief_mapped_by_a_mirror_twice_is_itself_and_the_start_its_own_image
     (grid4(limit=6), ["goal_seeker"], {"sensor_range": 1, "detection_prob": 0.7}),
 ])
 def test_merging_mirror_images_keeps_the_optimum_with_fewer_nodes(scenario, models, sensor):
-    merged = CompiledSolver(scenario, models, **sensor)
-    plain = CompiledSolver(scenario, models, symmetric=False, **sensor)
+    # (trials to a solved node, without the co-location bound: searches large enough to tell)
+    full = {"colocation": False, "trial_share": 0.0, **sensor}
+    merged = CompiledSolver(scenario, models, **full)
+    plain = CompiledSolver(scenario, models, symmetric=False, **full)
     assert len(merged.symmetries) == 2 and len(plain.symmetries) == 1
     a, b = merged.solve(), plain.solve()
     assert a.exact and b.exact and a.value == pytest.approx(b.value, abs=1e-9)
