@@ -249,7 +249,8 @@ class CompiledSolver:
 
     def leaf_lower(self, belief: CompleteFilter, t: int) -> float:
         """The lower bound a belief after ``t`` steps gets as a new node, before it is
-        searched: the drone told the target, or the co-location bound where it holds."""
+        searched: the higher of the drone told the target and the co-location bound where it
+        holds."""
         w, off, codes, probs = canonical(belief)
         lower, cost, _, _ = gk.leaf_bounds(self.problem, int(t), int(belief.drone), w,
                                            np.empty(len(w), dtype=np.int64))

@@ -44,8 +44,9 @@ def test_a_policy_that_cannot_be_valued_is_named_with_why():
     """The optimal drone refuses ``building`` (too large to solve exactly): named with why,
     while the sweep is valued, from starts where a range-1 sensor sees the responders."""
     out = CliRunner().invoke(main, ["solve", "building", "--sensor-range", "1",
-                                    "--time-budget", "2", "--memory", "0.05", "--bound-policy",
-                                    "optimal", "--bound-policy", "sweep", "--json"])
+                                    "--time-budget", "3", "--policy-share", "0.8", "--memory",
+                                    "0.05", "--bound-policy", "optimal", "--bound-policy",
+                                    "sweep", "--json"])
     summary = json.loads(out.stdout)
     assert [p["label"] for p in summary["policies"]] == ["sweep"]
     assert summary["policies"][0]["histories"] > 0
