@@ -9,8 +9,8 @@ A child is kept lazily, as its parent's outcome row: probability and the bounds 
 co-location bound of :mod:`planners.exact.colocation_bound`, which needs its states). It
 becomes a node (its responders' states computed again from the parent's, stored, and looked
 up in the hash table, so that equal beliefs reached by different histories are one node)
-only when a search goes into it. Most children
-are never entered, so the graph holds beliefs only for the nodes searched.
+only when a search goes into it. Most children are never entered, so the graph holds beliefs
+only for the nodes searched.
 
 The problem is a tuple of read-only arrays (built by
 :func:`planners.exact.compiled_solver.problem_arrays`); the graph a tuple of arrays it fills:
@@ -642,10 +642,11 @@ def backup(graph, n, tol):
 def run_trials(problem, graph, root, max_trials, max_expansions, tol, share, path):
     """Trials from ``root`` (heuristic search value iteration): go down by the move of least
     lower bound and the outcome of largest probability-weighted gap (among those whose gap
-    exceeds ``tol``), expanding what is not expanded, until a node within ``tol``; then back
-    the bounds up the path. Stops when the root is within ``tol``, after ``max_trials``, once
-    ``max_expansions`` nodes were expanded (in the middle of a trial, whose path is backed up:
-    on big maps one trial can take minutes), or when an array is full. ``path`` holds at least
+    exceeds ``tol``), expanding what is not expanded, until a node within ``tol`` or, once it
+    has expanded a node, within ``share`` of the root's gap; then back the bounds up the path.
+    Stops when the root is within ``tol``, after ``max_trials``, once ``max_expansions`` nodes
+    were expanded (in the middle of a trial, whose path is backed up), or when an array is
+    full. ``path`` holds at least
     the step limit + 1 node ids. Returns the status, the trials begun and the nodes expanded."""
     node_int, node_real = graph[0], graph[1]
     limit = problem[0][0]

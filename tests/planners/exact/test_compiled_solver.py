@@ -344,11 +344,11 @@ def test_solve_gives_certified_bounds_for_a_scenario_too_large_to_solve():
     tour = tour_value(sc.tables, drone, root.target_weights(), 0, sc.max_steps, 0.0)
     assert told <= summary["lower"] and summary["upper"] <= tour.expected_cost + 1e-9
     small = CliRunner().invoke(main, ["solve", "building", "--time-budget", "4", "--memory",
-                                      "0.02"])
+                                      "0.005"])
     assert small.exit_code == 0 and "stopped early" in small.output
     assert "building: optimal E[steps] in [" in small.output  # an interval, not a midpoint
     assert "the best policy found (" in small.output and "): E[steps]" in small.output
-    assert "outgrew its memory budget (0.02 GiB" in small.output
+    assert "outgrew its memory budget (0.005 GiB" in small.output
     assert "s of the 4 s budget" in small.output and "a larger one searches on" in small.output
 
 
