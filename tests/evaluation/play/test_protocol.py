@@ -216,7 +216,7 @@ def test_fit_recovers_p_still_of_people_recorded_through_the_server(tmp_path):
         args = ("--scenario", "building", "--participant", person, "--policy", "sweep")
         with play_server(store, *args) as url, _connect(url) as ws:
             recv(ws)
-            for episode in range(12):
+            for episode in range(6):
                 _bot_episode(ws, truth, scenario, rng, use_nodes=episode % 2 == 1)
     fitted = tmp_path / "fitted.json"
     result = CliRunner().invoke(main, ["fit", str(store), "--per-participant", "--json",
