@@ -16,8 +16,8 @@ from typing import Any
 
 from airsar_marl import Scenario
 from evaluation.policy_labels import entry_label
-from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB, CompiledSolver
 from planners.exact.policy_value import PolicyBound, PolicyEvaluation
+from planners.exact.search.compiled_solver import DEFAULT_MEMORY_GIB, CompiledSolver
 from planners.exact.solver import SolveResult
 from planners.policies.registry import policy_from_entry
 from responders import ResponderModel

@@ -29,7 +29,7 @@ import pandas as pd
 
 from evaluation.policy_labels import policy_labels, pomcp_config
 from evaluation.statistics import bootstrap_interval, mean_interval, wilson
-from planners.exact.compiled_solver import GRADING_BUDGET_S
+from planners.exact.search.compiled_solver import GRADING_BUDGET_S
 from planners.policies.registry import POLICIES
 from planners.pomcp import ENTROPY_STRATEGIES
 

@@ -9,7 +9,7 @@ import os
 import click
 
 from evaluation.cli.options import json_option, writable_file, writable_folder
-from planners.exact.compiled_solver import GRADING_BUDGET_S
+from planners.exact.search.compiled_solver import GRADING_BUDGET_S
 
 
 @click.command("report")

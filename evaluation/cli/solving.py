@@ -19,7 +19,7 @@ from evaluation.cli.options import (
     sensor_options,
 )
 from evaluation.policy_labels import entry_label
-from planners.exact.compiled_solver import DEFAULT_MEMORY_GIB
+from planners.exact.search.compiled_solver import DEFAULT_MEMORY_GIB
 
 
 @click.command("solve")

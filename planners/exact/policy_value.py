@@ -5,7 +5,7 @@ most that.
 
 Following every history of a long episode costs too much, so histories are followed most
 probable first while the budget lasts. On a history not followed (yet), the drone tours the
-candidates from its belief (:func:`planners.exact.tour_value.tour_value`); on every history it
+candidates from its belief (:func:`planners.exact.tour_value`); on every history it
 tours whenever that is worth less than following the policy on. Each is a policy a drone can
 follow, so the value is a certified upper bound at every moment, and it only tightens as
 histories are followed. The objective is the exact solver's: the expected number of steps
@@ -27,7 +27,7 @@ from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact.solver import sighted_walk
-from planners.exact.tour_value import tour_value
+from planners.exact.values.tour_value import tour_value
 from responders import ResponderModel
 
 

@@ -1,5 +1,5 @@
 """The reference solver: exact expectimax over the drone's beliefs, in plain Python, for small
-scenarios. :class:`planners.exact.compiled_solver.CompiledSolver` is the one the command line,
+scenarios. :class:`planners.exact.CompiledSolver` is the one the command line,
 the reports and the ``optimal`` drone use; this one is what it is tested against.
 
 The objective is the one ``airsar run`` reports: the expected number of steps until the drone
@@ -12,7 +12,7 @@ and belief). Two bounds prune and certify:
 - below: every target found by the shortest path from here (what a drone that knew the target
   would need), at most the step limit;
 - above: the best candidate tour from here, open loop (a policy the drone could follow), as
-  :func:`planners.exact.tour_value.tour_value` values it.
+  :func:`planners.exact.values.tour_value.tour_value` values it.
 
 The exact search (:meth:`BeliefSolver.exact`) tries moves best bound first and abandons one
 as soon as it cannot beat the best found, with the tour as the value to beat from the start.
@@ -32,7 +32,7 @@ from airsar_marl import Scenario
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
-from planners.exact.tour_value import seen_target_value, tour_value
+from planners.exact.values.tour_value import seen_target_value, tour_value
 from responders import ResponderModel
 
 #: a solve stops at this many belief nodes rather than exhaust the machine (the ``optimal``

@@ -28,8 +28,8 @@ import numpy as np
 
 from airsar_marl import Scenario
 from planners.beliefs.exact_filter import CompleteFilter
-from planners.exact.expectimax import move_costs
-from planners.exact.tour_value import penalty_or_limit, tour_value
+from planners.exact.values.expectimax import move_costs
+from planners.exact.values.tour_value import penalty_or_limit, tour_value
 
 #: scenarios up to this many nodes get the drone's node one-hot in the ``belief`` features
 ONEHOT_MAX_NODES = 512

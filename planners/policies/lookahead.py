@@ -5,7 +5,7 @@ At each decision every legal move is scored by the expected number of steps unti
 stands on the target (a failure costs the step limit plus a penalty): the belief is branched
 on every observation the move can bring (the target here or not; each responder seen, at each
 node in sensor range, or not), each with the probability the belief gives it, to ``depth``
-moves; below that the belief is worth its best tour (:mod:`planners.exact.expectimax`).
+moves; below that the belief is worth its best tour (:mod:`planners.exact.values.expectimax`).
 It plans for the deadline: it knows the step limit and the steps taken. A baseline users can
 run, and a yardstick for POMCP.
 """
@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from planners.beliefs.base import Belief, DroneObservation
 from planners.drone_policy import DronePolicy
-from planners.exact.expectimax import move_costs
-from planners.exact.tour_value import check_failure_penalty, penalty_or_limit
+from planners.exact.values.expectimax import move_costs
+from planners.exact.values.tour_value import check_failure_penalty, penalty_or_limit
 
 #: the depths the lookahead takes (its cost grows about tenfold a move)
 DEPTHS = (1, 2, 3)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from planners.beliefs.base import DroneObservation
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact.compiled_solver import CompiledSolver
+from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.solver import DEFAULT_NODE_BUDGET, SolverBudgetError, check_solvable
 from responders import from_config
 

@@ -23,7 +23,7 @@ from airsar_marl import bfs_distances
 from planners.beliefs.base import DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact.tour_value import check_failure_penalty, penalty_or_limit, tour_value
+from planners.exact.values.tour_value import check_failure_penalty, penalty_or_limit, tour_value
 from planners.policies.watch_kernel import path_value, walks_value
 
 

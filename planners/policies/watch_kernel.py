@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from planners.beliefs.kernels import decode_state
-from planners.exact.tour_value import tour_charge
+from planners.exact.values.tour_value import tour_charge
 
 
 @njit(cache=True)

@@ -132,7 +132,7 @@ def greedy_tour_return(node_w, leaf, drone, visited, target_dist, target_index, 
     of travel (ties to the lower candidate index), with ``left`` steps to go; each
     candidate's share is what the simulation would have earned finding the target there (or
     failing at the horizon). Greedy only, and a discounted return, so that a leaf costs
-    microseconds: :func:`planners.exact.tour_value.tour_value` is the exact tour (up to 8
+    microseconds: :func:`planners.exact.values.tour_value.tour_value` is the exact tour (up to 8
     candidates) in expected steps, for the lookahead and the solver."""
     n_targets = target_dist.shape[0]
     total_w = 0.0

@@ -7,7 +7,7 @@ from hypothesis import assume
 from hypothesis import strategies as st
 
 from airsar_marl import Scenario, square_grid
-from planners.exact.tour_value import seen_target_value
+from planners.exact.values.tour_value import seen_target_value
 
 
 def grid4(limit=7):

@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from airsar_marl import make_scenario
-from planners.exact.colocation_bound import NO_STROLL, stroll_table
-from planners.exact.compiled_solver import CompiledSolver
+from planners.exact.search.colocation_bound import NO_STROLL, stroll_table
+from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.solver import BeliefSolver
 from solver_cases import random_scenarios
 

@@ -12,10 +12,10 @@ import pytest
 from hypothesis import given, settings
 
 from airsar_marl import Scenario, make_scenario, square_grid
-from planners.exact import graph_kernels as gk
-from planners.exact.compiled_solver import CompiledSolver
+from planners.exact.search import graph_kernels as gk
+from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.solver import BeliefSolver, SolverBudgetError
-from planners.exact.tour_value import seen_target_value, tour_value
+from planners.exact.values.tour_value import seen_target_value, tour_value
 from solver_cases import grid4, move_value, random_scenarios
 
 
@@ -167,8 +167,8 @@ def test_the_graph_grows_and_the_hash_table_keeps_every_belief(monkeypatch, in_p
     """Started with room for a handful of nodes, the search grows every array (the hash
     table rebuilt each time) and finds the same optimum, whether the arrays grow in place
     or by a copy."""
-    from planners.exact import graph_arrays
-    from planners.exact.graph_arrays import GraphArrays
+    from planners.exact.search import graph_arrays
+    from planners.exact.search.graph_arrays import GraphArrays
 
     monkeypatch.setattr(graph_arrays, "GROWS_IN_PLACE", in_place)
     scenario = grid4(limit=7)
@@ -200,8 +200,8 @@ def test_a_memory_budget_bounds_the_graph_while_it_grows_and_is_used_to_the_end(
     (``held + f * grown`` copied), ``f`` the least factor and ``grown <= held``, so the graph
     holds over ``budget / f`` (``budget / (1 + f)``); doubling alone, copied, promises no
     more than ``budget / 3``."""
-    from planners.exact import graph_arrays
-    from planners.exact.graph_arrays import GROWTH_FACTORS, GraphArrays
+    from planners.exact.search import graph_arrays
+    from planners.exact.search.graph_arrays import GROWTH_FACTORS, GraphArrays
 
     monkeypatch.setattr(graph_arrays, "GROWS_IN_PLACE", in_place)
     budget_gib = 0.01
@@ -235,8 +235,8 @@ def test_memory_the_machine_refuses_stops_the_search_with_its_bounds_and_arrays_
     """A growth the machine refuses halfway (the first node array enlarged, the second not)
     leaves every array as it was, so the kernels never see arrays of different lengths, and
     the search stops there with certified bounds that say why."""
-    from planners.exact import graph_arrays
-    from planners.exact.graph_arrays import GraphArrays
+    from planners.exact.search import graph_arrays
+    from planners.exact.search.graph_arrays import GraphArrays
 
     scenario = grid4(limit=7)
     exact = CompiledSolver(scenario, ["goal_seeker"]).solve()
@@ -266,7 +266,7 @@ def test_memory_the_machine_refuses_stops_the_search_with_its_bounds_and_arrays_
 
 
 def _grown_names(status):
-    from planners.exact.graph_arrays import GROWN
+    from planners.exact.search.graph_arrays import GROWN
 
     return (*GROWN[status], *(("table",) if status == gk.NODES_FULL else ()))
 
@@ -395,7 +395,7 @@ def test_solve_takes_the_sensor_on_the_command_line(tmp_path):
 def test_the_search_is_compiled_once_before_any_solve_is_timed(monkeypatch):
     """The first solver of a process compiles the kernels on a tiny warm-up scenario (so
     a solve's seconds never include compiling); later ones do not again."""
-    import planners.exact.compiled_solver as cs
+    import planners.exact.search.compiled_solver as cs
 
     monkeypatch.setattr(cs, "_compiled", False)
     solved = []

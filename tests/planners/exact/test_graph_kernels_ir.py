@@ -14,8 +14,8 @@ import numba
 
 from airsar_marl import make_scenario
 from llvm_loops import function_blocks, refcounts_in_loops
-from planners.exact import graph_kernels as gk
-from planners.exact.compiled_solver import CompiledSolver
+from planners.exact.search import graph_kernels as gk
+from planners.exact.search.compiled_solver import CompiledSolver
 
 #: a node's worth of work: the trial loop may count references around these calls
 ONCE_PER_NODE = ("6expand", "11materialize")
@@ -26,7 +26,7 @@ def _blocks(function, signature):
     fresh = numba.njit(function.py_func)
     fresh.compile(signature)
     return function_blocks(fresh.inspect_llvm(signature),
-                           f"planners.exact.graph_kernels.{function.__name__}")
+                           f"planners.exact.search.graph_kernels.{function.__name__}")
 
 
 def test_a_trial_and_a_backup_count_no_references_in_their_loops():

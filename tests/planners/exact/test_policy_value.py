@@ -13,9 +13,9 @@ import pytest
 
 from airsar_marl import Scenario, square_grid
 from planners.drone_policy import EpisodeSetup
-from planners.exact.compiled_solver import CompiledSolver
 from planners.exact.policy_value import PolicyEvaluation
-from planners.exact.tour_value import tour_value
+from planners.exact.search.compiled_solver import CompiledSolver
+from planners.exact.values.tour_value import tour_value
 from planners.policies.lookahead import Lookahead
 from planners.policies.registry import make_policy
 from responders import from_config

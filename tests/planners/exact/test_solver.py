@@ -12,9 +12,9 @@ import pytest
 from airsar_marl import Scenario, make_scenario, square_grid
 from evaluation.episode import run_episodes
 from planners import make_policy
-from planners.exact.compiled_solver import CompiledSolver
+from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.solver import BeliefSolver
-from planners.exact.tour_value import seen_target_value
+from planners.exact.values.tour_value import seen_target_value
 
 
 def corridor(length=5, drone=2, limit=6):

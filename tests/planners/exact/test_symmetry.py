@@ -9,10 +9,10 @@ import pytest
 
 from airsar_marl import Scenario, make_scenario
 from planners.beliefs.registry import make_belief
-from planners.exact import graph_kernels as gk
-from planners.exact.compiled_solver import CompiledSolver, canonical
+from planners.exact.search import graph_kernels as gk
+from planners.exact.search.compiled_solver import CompiledSolver, canonical
+from planners.exact.search.symmetry import scenario_symmetries
 from planners.exact.solver import BeliefSolver
-from planners.exact.symmetry import scenario_symmetries
 from solver_cases import grid4, move_value
 
 STAY, N, E, S, W = range(5)

@@ -11,7 +11,7 @@ import responders
 from airsar_marl import Scenario, make_scenario, square_grid
 from evaluation.episode import run_episode
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact.tour_value import seen_target_value, tour_value
+from planners.exact.values.tour_value import seen_target_value, tour_value
 from planners.policies.lookahead import Lookahead
 from planners.policies.registry import make_policy
 

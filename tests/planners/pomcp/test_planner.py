@@ -459,7 +459,7 @@ def test_the_deadline_objective_goes_for_the_candidate_it_can_still_reach():
 def test_a_tour_leaf_is_the_return_of_the_most_weight_per_step_tour():
     import itertools
 
-    from planners.exact.tour_value import tour_value
+    from planners.exact.values.tour_value import tour_value
 
     sc = make_scenario("small")
     tb = sc.tables

@@ -10,7 +10,7 @@ there and the moves searched (policies the drone can follow). Trials go down by 
 least lower bound and the outcome that contributes the most to the gap, expand what they
 reach until a node whose gap is a share of theirs, and back the bounds up; the lower bound is
 thus a relaxation (the target revealed, or with a range-0 sensor the co-location bound of
-:mod:`planners.exact.colocation_bound`) at the search's frontier, deepened where it matters.
+:mod:`planners.exact.search.colocation_bound`) at the search's frontier, deepened where it matters.
 Run to the end, the bounds meet: the optimum, exact. Stopped by a time budget, they are
 certified bounds.
 """
@@ -26,13 +26,14 @@ from airsar_marl import Scenario, square_grid
 from planners.beliefs.base import Belief, DroneObservation, FilterModel
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
-from planners.exact import graph_kernels as gk
-from planners.exact.colocation_bound import (
+from planners.exact.search import graph_kernels as gk
+from planners.exact.search.colocation_bound import (
     MAX_STROLL_CANDIDATES,
     responder_steps,
     stroll_table,
 )
-from planners.exact.graph_arrays import GraphArrays
+from planners.exact.search.graph_arrays import GraphArrays
+from planners.exact.search.symmetry import Symmetries, scenario_symmetries
 from planners.exact.solver import (
     DEFAULT_NODE_BUDGET,
     Bounds,
@@ -41,7 +42,6 @@ from planners.exact.solver import (
     start_bounds,
     start_policy_tree,
 )
-from planners.exact.symmetry import Symmetries, scenario_symmetries
 from responders import ResponderModel
 
 #: a node whose bounds are this close is solved (the root's is the result's precision)
@@ -138,7 +138,7 @@ class CompiledSolver:
     objective and beliefs as :class:`planners.exact.solver.BeliefSolver`, which it is tested
     against. ``memory_gib`` and ``node_budget`` bound the graph; ``tolerance`` is how close
     bounds must be for a node to count as solved. With ``symmetric`` (the default) a belief
-    and its images under the scenario's symmetries (:mod:`planners.exact.symmetry`) are one
+    and its images under the scenario's symmetries (:mod:`planners.exact.search.symmetry`) are one
     node; with ``colocation`` (the default) a node's lower bound is raised to the co-location
     bound where it holds; a trial ends, once it has expanded a node, where the gap is within
     ``trial_share`` of its start's (0: only where a node is solved)."""

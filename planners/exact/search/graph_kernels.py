@@ -1,19 +1,19 @@
 """Compiled kernels of the bound search over the drone's exact beliefs: a graph of belief
 nodes held in flat arrays, grown by expanding a node (every legal move, every observation it
 can bring) and tightened by backing bounds up from children. Plain arrays in, plain arrays
-out; :mod:`planners.exact.graph_arrays` holds and grows the arrays, and
-:mod:`planners.exact.compiled_solver` drives the kernels and reads the result.
+out; :mod:`planners.exact.search.graph_arrays` holds and grows the arrays, and
+:mod:`planners.exact.search.compiled_solver` drives the kernels and reads the result.
 
 A child is kept lazily, as its parent's outcome row: probability and the bounds of a leaf
 (which need only its target weights; as a node it may get a higher lower bound, the
-co-location bound of :mod:`planners.exact.colocation_bound`, which needs its states). It
+co-location bound of :mod:`planners.exact.search.colocation_bound`, which needs its states). It
 becomes a node (its responders' states computed again from the parent's, stored, and looked
 up in the hash table, so that equal beliefs reached by different histories are one node)
 only when a search goes into it. Most children are never entered, so the graph holds beliefs
 only for the nodes searched.
 
 The problem is a tuple of read-only arrays (built by
-:func:`planners.exact.compiled_solver.problem_arrays`); the graph a tuple of arrays it fills:
+:func:`planners.exact.search.compiled_solver.problem_arrays`); the graph a tuple of arrays it fills:
 
 - ``node_int[n]``: the columns named below (time, drone node, first action row or -1 when not
   expanded, action rows, best move, the tour's first move, hash), then each responder's first
@@ -50,8 +50,8 @@ from planners.beliefs.kernels import (
     sort_in_place,
     target_likelihood,
 )
-from planners.exact.colocation_bound import blind_arrival_bound, meeting_allowance
-from planners.exact.tour_value import tour_charge
+from planners.exact.search.colocation_bound import blind_arrival_bound, meeting_allowance
+from planners.exact.values.tour_value import tour_charge
 
 #: probabilities that differ by no more than this are one (sums in another order)
 SAME_PROBABILITY = 1e-12
@@ -169,7 +169,7 @@ def leaf_bounds(problem, t, drone, w, order):
 @njit(cache=True)
 def raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, upper):
     """A leaf's lower bound ``lower`` raised to the co-location bound (see
-    :mod:`planners.exact.colocation_bound`) where the problem has it, for a belief as the
+    :mod:`planners.exact.search.colocation_bound`) where the problem has it, for a belief as the
     graph stores it; at most ``upper``."""
     limit = problem[0][0]
     if not problem[0][3] or t >= limit:

@@ -6,7 +6,7 @@ features read its one-move values."""
 from __future__ import annotations
 
 from planners.beliefs.base import Belief
-from planners.exact.tour_value import seen_target_value, tour_value
+from planners.exact.values.tour_value import seen_target_value, tour_value
 
 
 def move_costs(tables, belief: Belief, steps_taken: int, limit: int, failure_penalty: float,

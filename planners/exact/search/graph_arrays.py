@@ -1,5 +1,5 @@
 """The memory of the compiled bound search's belief graph: its arrays (laid out as
-:mod:`planners.exact.graph_kernels` reads them), each in anonymous memory of its own, grown
+:mod:`planners.exact.search.graph_kernels` reads them), each in anonymous memory of its own, grown
 when a kernel reports it full.
 
 Where the platform remaps memory (Linux's ``mremap``, behind :meth:`mmap.mmap.resize`) an
@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planners.exact import graph_kernels as gk
+from planners.exact.search import graph_kernels as gk
 
 #: how much a full array of the graph grows: the first factor that fits the memory budget
 GROWTH_FACTORS = (2.0, 1.5, 1.25, 1.125, 1.0625)
