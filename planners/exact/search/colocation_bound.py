@@ -9,7 +9,8 @@ strolls' lengths (:func:`blind_arrival_bound`). A meeting can only shorten an ep
 step plus the walk from there to the target; the drone is credited with that for every step
 it could meet a responder that it did not meet on the step before (but not on the target,
 where meeting it is finding the target), the most any one walk collects
-(:func:`meeting_allowance`). The bound is the first less the second.
+(:func:`meeting_allowances`). The bound is the first less the second, counted for
+each first move (the node's bound is the least of them).
 
 Next to the responders the credit is large and the bound worthless; once they have walked
 off, it is close to a sweep's value, far above what a drone told the target would need (the
@@ -106,17 +107,20 @@ def blind_arrival_bound(w, t, drone, target_dist_t, strolls, limit):
 
 
 @njit(cache=True)
-def meeting_allowance(t, drone, w, off, codes, probs, limit, action_next, action_mask,
-                      target_dist_t, step_prob, step_code, step_node, step_move, enough):
-    """The most steps meetings can save the drone after ``t`` steps at ``drone``, over any
-    one walk: on each step, the probability that a responder stands on the drone's node and
-    did not on the step before, weighted by what meeting it there could save at most (the
+def meeting_allowances(t, drone, w, off, codes, probs, limit, action_next, action_mask,
+                       target_dist_t, step_prob, step_code, step_node, step_move, enough):
+    """For each first move from ``drone`` after ``t`` steps, the most steps meetings can
+    save the drone over any one walk that begins with it: on each step, the probability that
+    a responder stands on the drone's node and did not on the step before (on the first
+    step, whether or not it did), weighted by what meeting it there could save at most (the
     step limit less the meeting's step and the walk from there to the target; nothing at the
     target, where meeting is finding), summed over the responders and along the walk that
     collects the most. The belief is ``w`` and each responder's segments (``off[r]``,
     ``codes``, ``probs`` in the layout the search stores), predicted with the responders'
     steps as :func:`responder_steps` tabulates them. Step by step, the walks collect more:
-    once the best collects ``enough``, that is returned (the allowance is at least that)."""
+    once every move's best collects its ``enough``, the counting stops and returns False
+    with what was collected so far (each allowance at least that); True once counted to the
+    step limit. Moves the drone does not have get -inf."""
     n_nodes, n_actions = action_next.shape
     n_targets = w.shape[0]
     n_resp = off.shape[0]
@@ -139,10 +143,10 @@ def meeting_allowance(t, drone, w, off, codes, probs, limit, action_next, action
     touched = np.empty(n_codes, dtype=np.int64)
     met = np.zeros(n_nodes)
     followed = np.zeros((n_nodes, n_actions))
-    best = np.full(n_nodes, -np.inf)
-    best[drone] = 0.0
+    # best[f, x]: the most the walks that began with move f collect, ending at x
+    best = np.full((n_actions, n_nodes), -np.inf)
     nxt = np.empty(n_nodes)
-    most_collected = 0.0
+    collected = np.full(n_actions, -np.inf)
     for step in range(t + 1, limit):  # a meeting on the last step saves nothing
         most = limit - step  # what a meeting on this step can save at most
         met[:] = 0.0
@@ -180,28 +184,39 @@ def meeting_allowance(t, drone, w, off, codes, probs, limit, action_next, action
                 cur_probs[g, e] = mass[touched[e]]
                 mass[touched[e]] = 0.0
             count[g] = n_next
-        nxt[:] = -np.inf
-        for x in range(n_nodes):
-            if best[x] == -np.inf:
+        done = True
+        for f in range(n_actions):
+            if f > 0 and not action_mask[drone, f]:
                 continue
-            for a in range(n_actions):
-                if a > 0 and not action_mask[x, a]:
-                    continue
-                y = action_next[x, a]
-                gain = best[x] + met[y] - followed[x, a]
-                if gain > nxt[y]:
-                    nxt[y] = gain
-        best[:] = nxt
-        most_collected = best.max()
-        if most_collected >= enough:
-            break
-    return max(0.0, most_collected)
+            if step == t + 1:
+                y = action_next[drone, f]
+                best[f, y] = met[y]
+                collected[f] = met[y]
+            else:
+                nxt[:] = -np.inf
+                for x in range(n_nodes):
+                    if best[f, x] == -np.inf:
+                        continue
+                    for a in range(n_actions):
+                        if a > 0 and not action_mask[x, a]:
+                            continue
+                        y = action_next[x, a]
+                        gain = best[f, x] + met[y] - followed[x, a]
+                        if gain > nxt[y]:
+                            nxt[y] = gain
+                best[f, :] = nxt
+                collected[f] = nxt.max()
+            if collected[f] < enough[f]:
+                done = False
+        if done:
+            return False, np.maximum(collected, 0.0)
+    return True, np.maximum(collected, 0.0)
 
 
 def responder_steps(stacked: dict[str, np.ndarray], action_next: np.ndarray,
                     action_mask: np.ndarray) -> tuple[np.ndarray, ...]:
     """Each responder's step from each of its state codes, flat for
-    :func:`meeting_allowance`: ``[r, code, slot]`` its probability, the next state's code and
+    :func:`meeting_allowances`: ``[r, code, slot]`` its probability, the next state's code and
     node, and the drone's legal move along the same edge (-1: the drone has none); the steps
     that can happen first."""
     prob, next_node, next_mode = stacked["prob"], stacked["next_node"], stacked["next_mode"]

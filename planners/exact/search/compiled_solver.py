@@ -176,7 +176,7 @@ class CompiledSolver:
     # -- the graph ---------------------------------------------------------------------------
     def _empty_graph(self) -> GraphArrays:
         return GraphArrays.empty(len(self.scenario.targets), self.root.fm.n_responders,
-                                 nodes=min(1 << 12, self.node_budget + 1))
+                                 self.tables.n_actions, nodes=min(1 << 12, self.node_budget + 1))
 
     @property
     def nodes(self) -> int:
@@ -251,11 +251,22 @@ class CompiledSolver:
         """The lower bound a belief after ``t`` steps gets as a new node, before it is
         searched: the higher of the drone told the target and the co-location bound where it
         holds."""
+        return self._leaf_lower(belief, t)[0]
+
+    def move_lower_bounds(self, belief: CompleteFilter, t: int) -> np.ndarray:
+        """Each first move's lower bound from the co-location bound, as a new node keeps it
+        for its moves (-inf where the move has none above the drone told the target, or the
+        drone lacks it)."""
+        return self._leaf_lower(belief, t)[1]
+
+    def _leaf_lower(self, belief: CompleteFilter, t: int) -> tuple[float, np.ndarray]:
         w, off, codes, probs = canonical(belief)
         lower, cost, _, _ = gk.leaf_bounds(self.problem, int(t), int(belief.drone), w,
                                            np.empty(len(w), dtype=np.int64))
-        return float(gk.raised_leaf_lower(self.problem, int(t), int(belief.drone), w, off,
-                                          codes, probs, lower, cost))
+        moves = np.empty(self.tables.n_actions)
+        raised = gk.raised_leaf_lower(self.problem, int(t), int(belief.drone), w, off, codes,
+                                      probs, lower, cost, moves)
+        return float(raised), moves
 
     def _gap(self, n: int) -> float:
         a = self._arrays

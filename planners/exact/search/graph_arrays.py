@@ -66,14 +66,15 @@ class GraphArrays:
     memory: dict[str, mmap.mmap] = field(default_factory=dict, repr=False)
 
     @classmethod
-    def empty(cls, n_targets: int, n_responders: int, nodes: int = 1 << 12) -> GraphArrays:
+    def empty(cls, n_targets: int, n_responders: int, n_actions: int,
+              nodes: int = 1 << 12) -> GraphArrays:
         shapes = {"node_int": ((nodes, gk.SEG + n_responders), np.int64),
-                  "node_real": ((nodes, 6), np.float64),
+                  "node_real": ((nodes, gk.MOVE_LOWER + n_actions), np.float64),
                   "node_w": ((nodes, n_targets), np.float64),
                   "node_off": ((nodes, n_responders, n_targets + 1), np.int64),
                   "state_code": ((nodes * 16,), np.int64),
                   "state_prob": ((nodes * 16,), np.float64),
-                  "act_int": ((nodes * 4, 3), np.int64), "act_real": ((nodes * 4, 2), np.float64),
+                  "act_int": ((nodes * 4, 3), np.int64), "act_real": ((nodes * 4, 3), np.float64),
                   "out_child": ((nodes * 8,), np.int64),
                   "out_real": ((nodes * 8, 4), np.float64),
                   "table": ((cls._table_size(nodes),), np.int64)}

@@ -19,13 +19,15 @@ The problem is a tuple of read-only arrays (built by
   expanded, action rows, best move, the tour's first move, hash), then each responder's first
   row in the state arena;
 - ``node_real[n]``: lower bound, upper bound, success probability of the upper bound's policy,
-  the best tour's cost and success, and the lower bound it had as a leaf (which its
-  children's, backed up, may not reach: theirs are a leaf's plain bounds until they are
-  nodes);
+  the best tour's cost and success, the lower bound it had as a leaf (which its children's,
+  backed up, may not reach: theirs are a leaf's plain bounds until they are nodes), then each
+  move's own lower bound (the co-location bound of the walks that begin with it; -inf where
+  there is none);
 - ``node_w[n]``: the target weights; ``node_off[n, r]``: responder ``r``'s segment offsets;
 - ``state_code``, ``state_prob``: the state arena (stored nodes' factors, one after another);
 - ``act_int[a]``: move, first outcome row, outcome rows; ``act_real[a]``: the expected cost
-  and success of the outcomes that end the episode (target seen, or the step limit);
+  and success of the outcomes that end the episode (target seen, or the step limit), and the
+  move's own lower bound (its node's);
 - ``out_child``, ``out_real``: the outcomes that go on: their node (-1: not yet one), and
   probability, lower and upper bound, success (the leaf's, until it is a node);
 - ``table``: open-addressing hash table of node ids + 1 (0: empty); ``counts``: nodes,
@@ -50,7 +52,7 @@ from planners.beliefs.kernels import (
     sort_in_place,
     target_likelihood,
 )
-from planners.exact.search.colocation_bound import blind_arrival_bound, meeting_allowance
+from planners.exact.search.colocation_bound import blind_arrival_bound, meeting_allowances
 from planners.exact.values.tour_value import tour_charge
 
 #: probabilities that differ by no more than this are one (sums in another order)
@@ -64,6 +66,8 @@ CLOSED, WORKING, NODES_FULL, STATES_FULL, ACTIONS_FULL, OUTCOMES_FULL = 0, 1, 2,
 # columns of node_int and node_real
 T, DRONE, FIRST_ACT, N_ACT, BEST, TOUR_MOVE, HASH, SEG = 0, 1, 2, 3, 4, 5, 6, 7
 LOWER, UPPER, SUCCESS, TOUR_COST, TOUR_SUCCESS, LEAF_LOWER = 0, 1, 2, 3, 4, 5
+#: node_real's first column of the co-location bound of each first move (one per move)
+MOVE_LOWER = 6
 # columns of out_real
 PROB = 0
 
@@ -167,21 +171,43 @@ def leaf_bounds(problem, t, drone, w, order):
 
 
 @njit(cache=True)
-def raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, upper):
+def raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, upper, move_lower):
     """A leaf's lower bound ``lower`` raised to the co-location bound (see
-    :mod:`planners.exact.search.colocation_bound`) where the problem has it, for a belief as the
-    graph stores it; at most ``upper``."""
+    :mod:`planners.exact.search.colocation_bound`) where the problem has it, for a belief as
+    the graph stores it; at most ``upper``. ``move_lower[a]`` gets the bound of the walks
+    that begin with move ``a`` (-inf where there is none above ``lower``): the node's bound is
+    the least of them, and each bounds its move's value."""
+    move_lower[:] = -np.inf
     limit = problem[0][0]
     if not problem[0][3] or t >= limit:
         return lower
-    blind = blind_arrival_bound(w, t, drone, problem[3], problem[17], limit)
-    if blind <= lower:
+    action_next, action_mask, target_dist_t = problem[1], problem[2], problem[3]
+    n_actions = action_next.shape[1]
+    blind = np.full(n_actions, -np.inf)
+    enough = np.full(n_actions, -np.inf)
+    bites = False
+    for a in range(n_actions):
+        if a > 0 and not action_mask[drone, a]:
+            continue
+        blind[a] = blind_arrival_bound(w, t + 1, action_next[drone, a], target_dist_t,
+                                       problem[17], limit)
+        enough[a] = blind[a] - lower
+        bites = bites or enough[a] > 0
+    if not bites:
         return lower
-    # counted step by step, the allowance stops once it takes the bound to the other
-    allowance = meeting_allowance(t, drone, w, off, codes, probs, limit, problem[1],
-                                  problem[2], problem[3], problem[18], problem[19],
-                                  problem[20], problem[21], blind - lower)
-    return min(max(lower, blind - allowance), upper)
+    # counted step by step, the allowances stop once each takes its move's bound to ``lower``
+    counted, allowances = meeting_allowances(t, drone, w, off, codes, probs, limit,
+                                             action_next, action_mask, target_dist_t,
+                                             problem[18], problem[19], problem[20],
+                                             problem[21], enough)
+    if not counted:
+        return lower
+    least = np.inf
+    for a in range(n_actions):
+        if blind[a] > -np.inf:
+            move_lower[a] = blind[a] - allowances[a]
+            least = min(least, move_lower[a])
+    return min(max(lower, least), upper)
 
 
 @njit(cache=True)
@@ -286,7 +312,8 @@ def add_node(problem, graph, t, drone, w, off, codes, probs):
                                               np.empty(w.shape[0], dtype=np.int64))
     node_int[n, BEST] = first
     node_int[n, TOUR_MOVE] = first
-    lower = raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, cost)
+    lower = raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, cost,
+                              node_real[n, MOVE_LOWER:])
     node_real[n, LOWER] = lower
     node_real[n, LEAF_LOWER] = lower
     node_real[n, UPPER] = cost
@@ -505,12 +532,13 @@ def _outcome_buffers(n_views, n_resp, n_targets):
 def expand(problem, graph, n):
     """Every legal move of node ``n`` with every observation it can bring under the belief:
     the outcomes that end the episode summed into the move's row, the others as outcome rows
-    with the bounds of a leaf. Returns WORKING, or the status of the array that is full
-    (nothing of ``n`` is kept)."""
+    with the bounds of a leaf, each move's row with the move's own co-location bound (kept
+    with the node). Returns WORKING, or the status of the array that is full (nothing of
+    ``n`` is kept)."""
     action_next, action_mask = problem[1], problem[2]
     ball_start, ball_nodes = problem[8], problem[9]
     n_actions, n_nodes = problem[0][1], problem[0][2]
-    node_int, node_w = graph[0], graph[2]
+    node_int, node_real, node_w = graph[0], graph[1], graph[2]
     act_int, act_real, out_child, out_real, _, counts = graph[6:]
     n_targets = node_w.shape[1]
     t = node_int[n, T]
@@ -548,6 +576,7 @@ def expand(problem, graph, n):
         act_int[row, 2] = n_out
         act_real[row, 0] = found_cost
         act_real[row, 1] = found_success
+        act_real[row, 2] = node_real[n, MOVE_LOWER + a]
         counts[2] = row + 1
         counts[3] += n_out
     node_int[n, FIRST_ACT] = first_act
@@ -592,12 +621,13 @@ def materialize(problem, graph, n, row, j):
 @njit(cache=True)
 def backup(graph, n, tol):
     """Node ``n``'s bounds from its moves' (expanded nodes): below, the least move's lower
-    bound, or the node's own as a leaf where that is higher; above, the best of its tour and
-    its moves' upper bounds, with that policy's success and first move. Returns the row of the
-    move to explore (least lower bound, then least upper bound) and its outcome of largest
-    probability-weighted gap among those whose gap exceeds ``tol`` (-1: none). (One loop with
-    the arrays at hand: a helper taking arrays would pay an atomic reference count per array
-    at every outcome, which was most of this function's time.)"""
+    bound (its outcomes', or its own where that is higher), or the node's own as a leaf where
+    that is higher; above, the best of its tour and its moves' upper bounds, with that
+    policy's success and first move. Returns the row of the move to explore (least lower
+    bound, then least upper bound) and its outcome of largest probability-weighted gap among
+    those whose gap exceeds ``tol`` (-1: none). (One loop with the arrays at hand: a helper
+    taking arrays would pay an atomic reference count per array at every outcome, which was
+    most of this function's time.)"""
     node_int, node_real, act_int, act_real, out_child, out_real = graph[0], graph[1], \
         graph[6], graph[7], graph[8], graph[9]
     best_lo = np.inf
@@ -626,6 +656,7 @@ def backup(graph, n, tol):
             s += p * c_s
             if c_hi - c_lo > tol and p * (c_hi - c_lo) > weight:
                 row_widest, weight = j, p * (c_hi - c_lo)
+        lo = max(lo, act_real[row, 2])  # the move's own co-location bound, where higher
         if lo < best_lo - 1e-15 or (lo <= best_lo + 1e-15 and hi < best_lo_hi):
             best_lo, best_lo_hi, explore, widest = lo, hi, row, row_widest
         # a searched move is preferred to the tour when they tie

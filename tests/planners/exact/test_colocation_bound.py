@@ -1,7 +1,7 @@
 """The co-location bound against brute force: strolls are the shortest walks through subsets
 of the candidates, the bound is below the optimum from every belief a history reaches on
-random scenarios, and on the presets it is above the drone told the target once the
-responders have walked off."""
+random scenarios (and each first move's bound below that move's value), and on the presets
+it is above the drone told the target once the responders have walked off."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from airsar_marl import make_scenario
 from planners.exact.search.colocation_bound import NO_STROLL, stroll_table
 from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.solver import BeliefSolver
-from solver_cases import random_scenarios
+from solver_cases import move_value, random_scenarios
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -58,13 +58,21 @@ def walk_beliefs(solver: CompiledSolver, rng: np.random.Generator):
 
 @settings(max_examples=40, deadline=None)
 @given(random_scenarios(), st.integers(0, 2 ** 32 - 1))
-def test_the_bound_is_below_the_optimum_from_every_belief_a_history_reaches(case, seed):
+def test_the_bound_and_each_move_s_are_below_the_optimum_from_every_belief_a_history_reaches(
+        case, seed):
     scenario, models, sensor = case
     solver = CompiledSolver(scenario, models, **sensor)
     reference = BeliefSolver(scenario, models, **sensor)
+    tb = scenario.tables
     for belief, t in walk_beliefs(solver, np.random.default_rng(seed)):
         optimum = reference.exact(belief, t).upper
         assert solver.leaf_lower(belief, t) <= optimum + 1e-9
+        by_move = solver.move_lower_bounds(belief, t)
+        for a in range(tb.n_actions):
+            if a == 0 or tb.action_mask[belief.drone, a]:
+                assert by_move[a] <= move_value(reference, belief, t, a) + 1e-9, a
+            else:
+                assert by_move[a] == -np.inf
 
 
 def walk_off(name: str, steps: int) -> tuple[CompiledSolver, object]:

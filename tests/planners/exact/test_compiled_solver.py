@@ -175,7 +175,7 @@ def test_the_graph_grows_and_the_hash_table_keeps_every_belief(monkeypatch, in_p
     roomy = CompiledSolver(scenario, ["goal_seeker"])
     expected = roomy.solve()
     tight = CompiledSolver(scenario, ["goal_seeker"])
-    tight._arrays = GraphArrays.empty(len(scenario.targets), 1, nodes=4)
+    tight._arrays = GraphArrays.empty(len(scenario.targets), 1, scenario.tables.n_actions, nodes=4)
     tight.root_node = tight.node_of(tight.root, 0)
     result = tight.solve()
     assert result.exact and result.value == pytest.approx(expected.value, abs=1e-12)
@@ -241,7 +241,7 @@ def test_memory_the_machine_refuses_stops_the_search_with_its_bounds_and_arrays_
     scenario = grid4(limit=7)
     exact = CompiledSolver(scenario, ["goal_seeker"]).solve()
     solver = CompiledSolver(scenario, ["goal_seeker"])
-    solver._arrays = GraphArrays.empty(len(scenario.targets), 1, nodes=4)
+    solver._arrays = GraphArrays.empty(len(scenario.targets), 1, scenario.tables.n_actions, nodes=4)
     solver.root_node = solver.node_of(solver.root, 0)
     before = {name: np.array(getattr(solver._arrays, name)) for name in _grown_names(
         gk.NODES_FULL)}
