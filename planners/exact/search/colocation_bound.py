@@ -120,7 +120,7 @@ def meeting_allowances(t, drone, w, off, codes, probs, limit, action_next, actio
     steps as :func:`responder_steps` tabulates them. Step by step, the walks collect more:
     once every move's best collects its ``enough``, the counting stops and returns False
     with what was collected so far (each allowance at least that); True once counted to the
-    step limit. Moves the drone does not have get -inf."""
+    step limit. A move the drone does not have is left at 0 (and not waited for)."""
     n_nodes, n_actions = action_next.shape
     n_targets = w.shape[0]
     n_resp = off.shape[0]
