@@ -9,8 +9,8 @@ strolls' lengths (:func:`blind_arrival_bound`). A meeting can only shorten an ep
 step plus the walk from there to the target; the drone is credited with that for every step
 it could meet a responder that it did not meet on the step before (but not on the target,
 where meeting it is finding the target), the most any one walk collects
-(:func:`meeting_allowances`). The bound is the first less the second, counted for
-each first move (the node's bound is the least of them).
+(:func:`meeting_allowances`). The bound is the first less the second, counted for each
+first move (the node's bound is the least of them).
 
 Next to the responders the credit is large and the bound worthless; once they have walked
 off, it is close to a sweep's value, far above what a drone told the target would need (the

@@ -5,12 +5,14 @@ objective and beliefs in numba.
 Every belief reached is a node of one graph (equal beliefs reached by different histories are
 one node) holding two bounds on its optimal expected steps: below, what a drone told the
 target would need (the relaxation in which the target is revealed now), raised as the node is
-expanded to the expectation of its children's; above, the best of the candidate tour from
-there and the moves searched (policies the drone can follow). Trials go down by the move of
-least lower bound and the outcome that contributes the most to the gap, expand what they
-reach until a node whose gap is a share of theirs, and back the bounds up; the lower bound is
-thus a relaxation (the target revealed, or with a range-0 sensor the co-location bound of
-:mod:`planners.exact.search.colocation_bound`) at the search's frontier, deepened where it matters.
+expanded to its least move's, each move's the higher of its outcomes' expectation and its own
+co-location bound; above, the best of the candidate tour from there and the moves searched
+(policies the drone can follow). Trials go down by the move of least lower bound and the
+outcome that contributes the most to the gap, expand what they reach until a node whose gap
+is a share of theirs, and back the bounds up; the lower bound is thus a relaxation (the
+target revealed, or with a range-0 sensor the co-location bound of
+:mod:`planners.exact.search.colocation_bound`) at the search's frontier, deepened where it
+matters.
 Run to the end, the bounds meet: the optimum, exact. Stopped by a time budget, they are
 certified bounds.
 """

@@ -677,8 +677,8 @@ def run_trials(problem, graph, root, max_trials, max_expansions, tol, share, pat
     has expanded a node, within ``share`` of the root's gap; then back the bounds up the path.
     Stops when the root is within ``tol``, after ``max_trials``, once ``max_expansions`` nodes
     were expanded (in the middle of a trial, whose path is backed up), or when an array is
-    full. ``path`` holds at least
-    the step limit + 1 node ids. Returns the status, the trials begun and the nodes expanded."""
+    full. ``path`` holds at least the step limit + 1 node ids. Returns the status, the trials
+    begun and the nodes expanded."""
     node_int, node_real = graph[0], graph[1]
     limit = problem[0][0]
     trials = 0
