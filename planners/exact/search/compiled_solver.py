@@ -8,8 +8,13 @@ target would need (the relaxation in which the target is revealed now), raised a
 expanded to its least move's, each move's the higher of its outcomes' expectation and its own
 co-location bound; above, the best of the candidate tour from there and the moves searched
 (policies the drone can follow). Trials go down by the move of least lower bound and the
-outcome that contributes the most to the gap, expand what they reach until a node whose gap
-is a share of theirs, and back the bounds up; the lower bound is thus a relaxation (the
+outcome of most probability-weighted gap per trial already gone into it, expand what they
+reach until a node whose gap is a share of theirs, and back the bounds up. Weighed per trial,
+an outcome gets trials in proportion to its weighted gap (what sampling outcomes by it, as
+bounded real-time dynamic programming does, gives on average, here without randomness):
+the likeliest outcome does not take every trial while its gap shrinks slowly, and the less
+likely ones, whose bounds rise fastest when first searched, get their share. The lower bound
+is thus a relaxation (the
 target revealed, or with a range-0 sensor the co-location bound of
 :mod:`planners.exact.search.colocation_bound`) at the search's frontier, deepened where it
 matters.
@@ -274,6 +279,10 @@ class CompiledSolver:
         a = self._arrays
         return float(a.node_real[n, gk.UPPER] - a.node_real[n, gk.LOWER])
 
+    def _visits(self, n: int) -> int:
+        """The trials that have gone through node ``n``."""
+        return int(self._arrays.node_int[n, gk.VISITS])
+
     # -- searching ---------------------------------------------------------------------------
     def search(self, node: int, time_budget_s: float | None = None) -> bool:
         """Trials from ``node`` until its bounds meet (True) or ``time_budget_s`` is spent
@@ -282,14 +291,14 @@ class CompiledSolver:
 
     def _search(self, weighted: list[tuple[float, int]], time_budget_s: float | None) -> bool:
         """Trials from the (probability, node) pairs ``weighted``, each batch from the node
-        whose gap weighs most, until every one's bounds meet (True) or ``time_budget_s`` is
-        spent (False)."""
+        whose weighted gap per trial gone into it is the most, until every one's bounds meet
+        (True) or ``time_budget_s`` is spent (False)."""
         start = time.perf_counter()
         batch = 1  # trials and expansions per call: scaled to BATCH_SECONDS as they are timed
         stalled = 0
         try:
             while True:
-                open_gaps = [(p * self._gap(n), n) for p, n in weighted
+                open_gaps = [(p * self._gap(n) / (1 + self._visits(n)), n) for p, n in weighted
                              if self._gap(n) > self.tolerance]
                 if not open_gaps:
                     return True

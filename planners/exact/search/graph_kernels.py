@@ -16,8 +16,8 @@ The problem is a tuple of read-only arrays (built by
 :func:`planners.exact.search.compiled_solver.problem_arrays`); the graph a tuple of arrays it fills:
 
 - ``node_int[n]``: the columns named below (time, drone node, first action row or -1 when not
-  expanded, action rows, best move, the tour's first move, hash), then each responder's first
-  row in the state arena;
+  expanded, action rows, best move, the tour's first move, hash, the trials gone through it),
+  then each responder's first row in the state arena;
 - ``node_real[n]``: lower bound, upper bound, success probability of the upper bound's policy,
   the best tour's cost and success, the lower bound it had as a leaf (which its children's,
   backed up, may not reach: theirs are a leaf's plain bounds until they are nodes), then each
@@ -64,7 +64,7 @@ HASH_SCALE = 1e12
 CLOSED, WORKING, NODES_FULL, STATES_FULL, ACTIONS_FULL, OUTCOMES_FULL = 0, 1, 2, 3, 4, 5
 
 # columns of node_int and node_real
-T, DRONE, FIRST_ACT, N_ACT, BEST, TOUR_MOVE, HASH, SEG = 0, 1, 2, 3, 4, 5, 6, 7
+T, DRONE, FIRST_ACT, N_ACT, BEST, TOUR_MOVE, HASH, VISITS, SEG = 0, 1, 2, 3, 4, 5, 6, 7, 8
 LOWER, UPPER, SUCCESS, TOUR_COST, TOUR_SUCCESS, LEAF_LOWER = 0, 1, 2, 3, 4, 5
 #: node_real's first column of the co-location bound of each first move (one per move)
 MOVE_LOWER = 6
@@ -299,6 +299,7 @@ def add_node(problem, graph, t, drone, w, off, codes, probs):
     node_int[n, FIRST_ACT] = -1
     node_int[n, N_ACT] = 0
     node_int[n, HASH] = h
+    node_int[n, VISITS] = 0
     node_w[n] = w
     node_off[n] = off
     e = counts[1]
@@ -624,10 +625,11 @@ def backup(graph, n, tol):
     bound (its outcomes', or its own where that is higher), or the node's own as a leaf where
     that is higher; above, the best of its tour and its moves' upper bounds, with that
     policy's success and first move. Returns the row of the move to explore (least lower
-    bound, then least upper bound) and its outcome of largest probability-weighted gap among
-    those whose gap exceeds ``tol`` (-1: none). (One loop with the arrays at hand: a helper
-    taking arrays would pay an atomic reference count per array at every outcome, which was
-    most of this function's time.)"""
+    bound, then least upper bound) and its outcome of most probability-weighted gap per
+    trial gone into it (one more than its node's visits; so that trials share in proportion
+    to the weighted gap) among those whose gap exceeds ``tol`` (-1: none). (One loop with the
+    arrays at hand: a helper taking arrays would pay an atomic reference count per array at
+    every outcome, which was most of this function's time.)"""
     node_int, node_real, act_int, act_real, out_child, out_real = graph[0], graph[1], \
         graph[6], graph[7], graph[8], graph[9]
     best_lo = np.inf
@@ -654,8 +656,10 @@ def backup(graph, n, tol):
             lo += p * c_lo
             hi += p * c_hi
             s += p * c_s
-            if c_hi - c_lo > tol and p * (c_hi - c_lo) > weight:
-                row_widest, weight = j, p * (c_hi - c_lo)
+            # weighted gap per trial that went in: trials share in proportion to it
+            share = p * (c_hi - c_lo) / (1.0 + (node_int[c, VISITS] if c >= 0 else 0))
+            if c_hi - c_lo > tol and share > weight:
+                row_widest, weight = j, share
         lo = max(lo, act_real[row, 2])  # the move's own co-location bound, where higher
         if lo < best_lo - 1e-15 or (lo <= best_lo + 1e-15 and hi < best_lo_hi):
             best_lo, best_lo_hi, explore, widest = lo, hi, row, row_widest
@@ -672,8 +676,9 @@ def backup(graph, n, tol):
 @njit(cache=True)
 def run_trials(problem, graph, root, max_trials, max_expansions, tol, share, path):
     """Trials from ``root`` (heuristic search value iteration): go down by the move of least
-    lower bound and the outcome of largest probability-weighted gap (among those whose gap
-    exceeds ``tol``), expanding what is not expanded, until a node within ``tol`` or, once it
+    lower bound and the outcome of most probability-weighted gap per trial gone into it
+    (among those whose gap exceeds ``tol``; see :func:`backup`), counting each node's visits
+    and expanding what is not expanded, until a node within ``tol`` or, once it
     has expanded a node, within ``share`` of the root's gap; then back the bounds up the path.
     Stops when the root is within ``tol``, after ``max_trials``, once ``max_expansions`` nodes
     were expanded (in the middle of a trial, whose path is backed up), or when an array is
@@ -695,6 +700,7 @@ def run_trials(problem, graph, root, max_trials, max_expansions, tol, share, pat
         while True:
             path[depth] = n
             depth += 1
+            node_int[n, VISITS] += 1
             if node_int[n, T] >= limit:
                 break
             if node_int[n, FIRST_ACT] < 0:

@@ -287,6 +287,42 @@ def test_a_time_budget_gives_certified_bounds_and_budgets_refuse():
         CompiledSolver(scenario, ["goal_seeker"], trial_share=1.5)
 
 
+def run_trials(solver: CompiledSolver, node: int, trials: int) -> None:
+    """``trials`` trials from ``node``, the graph grown whenever it is full."""
+    done = 0
+    while done < trials:
+        status, begun, _ = gk.run_trials(solver.problem, solver._arrays.as_tuple(), node,
+                                         trials - done, 1 << 30, solver.tolerance,
+                                         solver.trial_share, solver._path)
+        done += begun
+        if status == gk.CLOSED:
+            return
+        if status != gk.WORKING:
+            solver._grow(status)
+
+
+def test_trials_share_a_node_s_outcomes_in_proportion_to_their_weighted_gaps():
+    """From the start of ``large``, meeting the responder on the first move is an eighth as
+    likely as not meeting it: the likelier outcome does not take every trial, and each
+    outcome's trials go with its probability-weighted gap."""
+    solver = CompiledSolver(make_scenario("large"), ["goal_seeker"])
+    root = solver.root_node
+    run_trials(solver, root, 200)
+    a = solver._arrays
+    first = a.node_int[root, gk.FIRST_ACT]
+    for row in range(first, first + a.node_int[root, gk.N_ACT]):
+        outcomes = range(a.act_int[row, 1], a.act_int[row, 1] + a.act_int[row, 2])
+        children = [a.out_child[j] for j in outcomes]
+        assert all(c >= 0 for c in children), "an outcome no trial went into"
+        probs = np.array([a.out_real[j, gk.PROB] for j in outcomes])
+        assert probs.min() < probs.max() / 5
+        weighted = probs * np.array([a.node_real[c, gk.UPPER] - a.node_real[c, gk.LOWER]
+                                     for c in children])
+        visits = np.array([a.node_int[c, gk.VISITS] for c in children])
+        share = visits / visits.sum()
+        assert share == pytest.approx(weighted / weighted.sum(), abs=0.1)
+
+
 def test_looking_a_belief_up_through_a_mirror_leaves_it_as_it_was():
     """The graph holds a belief's mirror image where that is the one it keeps: finding it,
     asking which image it holds and its best move map copies, never the belief itself."""
