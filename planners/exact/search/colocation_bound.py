@@ -12,9 +12,14 @@ where meeting it is finding the target), the most any one walk collects
 (:func:`meeting_allowances`). The bound is the first less the second, counted for each
 first move (the node's bound is the least of them).
 
-Next to the responders the credit is large and the bound worthless; once they have walked
-off, it is close to a sweep's value, far above what a drone told the target would need (the
-other leaf bound).
+Counted to a horizon ``h`` before the step limit instead, it holds too: the steps after
+``h`` are left out of both (the candidates' arrivals are cut at ``h``, and a meeting can
+save only the steps before ``h``). Near the responders, where the credit counted to the limit
+is more than the strolls' margin, a nearer horizon keeps a bound above the told drone's.
+
+Next to the responders the credit is large and the bound weak; once they have walked off, it
+is close to a sweep's value, far above what a drone told the target would need (the other
+leaf bound).
 """
 
 from __future__ import annotations
@@ -26,6 +31,9 @@ from numba import njit
 MAX_STROLL_CANDIDATES = 16
 #: a stroll length no walk has (more candidates than the subset holds)
 NO_STROLL = np.iinfo(np.int16).max
+#: where the bound counted to the step limit does not bite, it is counted to these shares of
+#: the steps left too (the best of them holds)
+NEARER_HORIZONS = (0.5,)
 
 
 def stroll_table(candidate_dist: np.ndarray) -> np.ndarray:
@@ -107,20 +115,23 @@ def blind_arrival_bound(w, t, drone, target_dist_t, strolls, limit):
 
 
 @njit(cache=True)
-def meeting_allowances(t, drone, w, off, codes, probs, limit, action_next, action_mask,
-                       target_dist_t, step_prob, step_code, step_node, step_move, enough):
-    """For each first move from ``drone`` after ``t`` steps, the most steps meetings can
-    save the drone over any one walk that begins with it: on each step, the probability that
-    a responder stands on the drone's node and did not on the step before (on the first
-    step, whether or not it did), weighted by what meeting it there could save at most (the
-    step limit less the meeting's step and the walk from there to the target; nothing at the
-    target, where meeting is finding), summed over the responders and along the walk that
-    collects the most. The belief is ``w`` and each responder's segments (``off[r]``,
-    ``codes``, ``probs`` in the layout the search stores), predicted with the responders'
-    steps as :func:`responder_steps` tabulates them. Step by step, the walks collect more:
-    once every move's best collects its ``enough``, the counting stops and returns False
-    with what was collected so far (each allowance at least that); True once counted to the
-    step limit. A move the drone does not have is left at 0 (and not waited for)."""
+def meeting_allowances(t, drone, w, off, codes, probs, horizon, by_move, action_next,
+                       action_mask, target_dist_t, step_prob, step_code, step_node, step_move,
+                       enough):
+    """For each first move from ``drone`` after ``t`` steps, the most steps by step
+    ``horizon`` (at most the step limit) that meetings can save the drone over any one walk
+    that begins with it (without ``by_move``: over any one walk, the same for every move):
+    on each step, the probability that a responder stands on the drone's node and did not
+    on the step before (on the first step, whether or not it did), weighted by what meeting
+    it there could save by the horizon at most (the horizon less the meeting's step and the
+    walk from there to the target; nothing at the target, where meeting is finding), summed
+    over the responders and along the walk that collects the most. The belief is ``w`` and
+    each responder's segments (``off[r]``, ``codes``, ``probs`` in the layout the search
+    stores), predicted with the responders' steps as :func:`responder_steps` tabulates them.
+    Step by step, the walks collect more: once every move's best collects its ``enough``,
+    the counting stops and returns False with what was collected so far (each allowance at
+    least that); True once counted to the horizon. A move the drone does not have is left
+    at 0 (and not waited for)."""
     n_nodes, n_actions = action_next.shape
     n_targets = w.shape[0]
     n_resp = off.shape[0]
@@ -147,8 +158,8 @@ def meeting_allowances(t, drone, w, off, codes, probs, limit, action_next, actio
     best = np.full((n_actions, n_nodes), -np.inf)
     nxt = np.empty(n_nodes)
     collected = np.full(n_actions, -np.inf)
-    for step in range(t + 1, limit):  # a meeting on the last step saves nothing
-        most = limit - step  # what a meeting on this step can save at most
+    for step in range(t + 1, horizon):  # a meeting on the last step saves nothing
+        most = horizon - step  # what a meeting on this step can save at most
         met[:] = 0.0
         followed[:] = 0.0
         for g in range(n_resp * n_targets):
@@ -185,13 +196,16 @@ def meeting_allowances(t, drone, w, off, codes, probs, limit, action_next, actio
                 mass[touched[e]] = 0.0
             count[g] = n_next
         done = True
-        for f in range(n_actions):
+        for f in range(n_actions if by_move else 1):  # (all moves' walks as move 0's)
             if f > 0 and not action_mask[drone, f]:
                 continue
             if step == t + 1:
-                y = action_next[drone, f]
-                best[f, y] = met[y]
-                collected[f] = met[y]
+                for a in range(n_actions):
+                    if (by_move and a != f) or (a > 0 and not action_mask[drone, a]):
+                        continue
+                    y = action_next[drone, a]
+                    best[f, y] = met[y]
+                    collected[f] = max(collected[f], met[y])
             else:
                 nxt[:] = -np.inf
                 for x in range(n_nodes):
@@ -206,11 +220,25 @@ def meeting_allowances(t, drone, w, off, codes, probs, limit, action_next, actio
                             nxt[y] = gain
                 best[f, :] = nxt
                 collected[f] = nxt.max()
-            if collected[f] < enough[f]:
-                done = False
+            for a in range(n_actions):  # the moves these walks bound
+                if (by_move and a != f) or (a > 0 and not action_mask[drone, a]):
+                    continue
+                if collected[f] < enough[a]:
+                    done = False
         if done:
-            return False, np.maximum(collected, 0.0)
-    return True, np.maximum(collected, 0.0)
+            return False, _by_move(collected, by_move, drone, action_mask)
+    return True, _by_move(collected, by_move, drone, action_mask)
+
+
+@njit(cache=True)
+def _by_move(collected, by_move, drone, action_mask):
+    """Each move's allowance: its own walks', or all walks' (move 0's) for every move it
+    has."""
+    allowances = np.maximum(collected, 0.0)
+    if not by_move:
+        for a in range(1, allowances.shape[0]):
+            allowances[a] = allowances[0] if action_mask[drone, a] else 0.0
+    return allowances
 
 
 def responder_steps(stacked: dict[str, np.ndarray], action_next: np.ndarray,

@@ -52,7 +52,11 @@ from planners.beliefs.kernels import (
     sort_in_place,
     target_likelihood,
 )
-from planners.exact.search.colocation_bound import blind_arrival_bound, meeting_allowances
+from planners.exact.search.colocation_bound import (
+    NEARER_HORIZONS,
+    blind_arrival_bound,
+    meeting_allowances,
+)
 from planners.exact.values.tour_value import tour_charge
 
 #: probabilities that differ by no more than this are one (sums in another order)
@@ -176,11 +180,29 @@ def raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, upper, mov
     :mod:`planners.exact.search.colocation_bound`) where the problem has it, for a belief as
     the graph stores it; at most ``upper``. ``move_lower[a]`` gets the bound of the walks
     that begin with move ``a`` (-inf where there is none above ``lower``): the node's bound is
-    the least of them, and each bounds its move's value."""
+    the least of them, and each bounds its move's value. Counted to the step limit first;
+    where that does not raise ``lower``, to nearer horizons too (all moves' walks at once)."""
     move_lower[:] = -np.inf
     limit = problem[0][0]
     if not problem[0][3] or t >= limit:
         return lower
+    least = _colocation_to(problem, t, drone, w, off, codes, probs, lower, limit, True,
+                           move_lower)
+    if least > lower:
+        return min(least, upper)
+    for share in NEARER_HORIZONS:
+        horizon = t + 1 + int(share * (limit - t - 1))
+        least = max(least, _colocation_to(problem, t, drone, w, off, codes, probs, lower,
+                                          horizon, False, move_lower))
+    return min(max(lower, least), upper)
+
+
+@njit(cache=True)
+def _colocation_to(problem, t, drone, w, off, codes, probs, lower, horizon, by_move,
+                   move_lower):
+    """The co-location bound counted to ``horizon`` (by each first move's walks, or all
+    moves' at once), each move's raising ``move_lower[a]`` where higher; returns the least
+    over the moves (-inf: not counted, for it could not raise ``lower``)."""
     action_next, action_mask, target_dist_t = problem[1], problem[2], problem[3]
     n_actions = action_next.shape[1]
     blind = np.full(n_actions, -np.inf)
@@ -190,24 +212,24 @@ def raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, upper, mov
         if a > 0 and not action_mask[drone, a]:
             continue
         blind[a] = blind_arrival_bound(w, t + 1, action_next[drone, a], target_dist_t,
-                                       problem[17], limit)
+                                       problem[17], horizon)
         enough[a] = blind[a] - lower
         bites = bites or enough[a] > 0
     if not bites:
-        return lower
+        return -np.inf
     # counted step by step, the allowances stop once each takes its move's bound to ``lower``
-    counted, allowances = meeting_allowances(t, drone, w, off, codes, probs, limit,
-                                             action_next, action_mask, target_dist_t,
-                                             problem[18], problem[19], problem[20],
-                                             problem[21], enough)
+    counted, allowances = meeting_allowances(t, drone, w, off, codes, probs, horizon,
+                                             by_move, action_next, action_mask,
+                                             target_dist_t, problem[18], problem[19],
+                                             problem[20], problem[21], enough)
     if not counted:
-        return lower
+        return -np.inf
     least = np.inf
     for a in range(n_actions):
         if blind[a] > -np.inf:
-            move_lower[a] = blind[a] - allowances[a]
+            move_lower[a] = max(move_lower[a], blind[a] - allowances[a])
             least = min(least, move_lower[a])
-    return min(max(lower, least), upper)
+    return least
 
 
 @njit(cache=True)

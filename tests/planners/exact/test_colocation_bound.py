@@ -9,12 +9,17 @@ import itertools
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from airsar_marl import make_scenario
-from planners.exact.search.colocation_bound import NO_STROLL, stroll_table
-from planners.exact.search.compiled_solver import CompiledSolver
+from planners.exact.search.colocation_bound import (
+    NO_STROLL,
+    blind_arrival_bound,
+    meeting_allowances,
+    stroll_table,
+)
+from planners.exact.search.compiled_solver import CompiledSolver, canonical
 from planners.exact.solver import BeliefSolver
 from solver_cases import move_value, random_scenarios
 
@@ -100,3 +105,50 @@ def test_once_the_responders_walked_off_the_bound_is_above_the_drone_told_the_ta
     assert solver.leaf_lower(belief, steps) > told + 1.0
     plain = CompiledSolver(make_scenario(name), ["goal_seeker"], colocation=False)
     assert plain.leaf_lower(belief, steps) == pytest.approx(told)
+
+
+def counted_to(solver: CompiledSolver, belief, t: int, horizon: int, by_move: bool = True
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Each first move's blind strolls and meeting allowance counted to ``horizon`` in full
+    (-inf and 0 for a move the drone lacks)."""
+    p = solver.problem
+    tb = solver.tables
+    w, off, codes, probs = canonical(belief)
+    drone = int(belief.drone)
+    legal = [a == 0 or bool(tb.action_mask[drone, a]) for a in range(tb.n_actions)]
+    blind = np.array([blind_arrival_bound(w, t + 1, tb.action_next[drone, a], p[3], p[17],
+                                          horizon) if legal[a] else -np.inf
+                      for a in range(tb.n_actions)])
+    counted, allowances = meeting_allowances(t, drone, w, off, codes, probs, horizon, by_move,
+                                             p[1], p[2], p[3], p[18], p[19], p[20], p[21],
+                                             np.full(tb.n_actions, np.inf))
+    assert counted
+    return blind, allowances
+
+
+def test_next_to_the_responders_a_nearer_horizon_keeps_the_bound_above_the_told_drone():
+    """Six moves into ``building`` the responders are near: counted to the step limit, what
+    meetings could save is more than the strolls' margin over the told drone; counted to half
+    the steps left, the bound is above it."""
+    solver, belief = walk_off("building", 6)
+    told = float(np.sum(belief.target_weights() *
+                        np.minimum(6 + solver.tables.target_dist[:, belief.drone],
+                                   solver.limit)))
+    blind, allowances = counted_to(solver, belief, 6, solver.limit)
+    assert np.max(blind - allowances) < told - 1.0
+    assert solver.leaf_lower(belief, 6) > told + 0.5
+
+
+@settings(max_examples=20, deadline=None)
+@given(random_scenarios(), st.integers(0, 2 ** 32 - 1), st.integers(1, 12))
+def test_all_moves_walks_at_once_collect_the_most_of_any_move_s(case, seed, horizon):
+    scenario, models, sensor = case
+    solver = CompiledSolver(scenario, models, **sensor)
+    assume(solver.problem[0][3])  # (the bound holds with a range-0 sensor)
+    for belief, t in walk_beliefs(solver, np.random.default_rng(seed)):
+        h = min(t + horizon, solver.limit)
+        blind, by_move = counted_to(solver, belief, t, h)
+        _, together = counted_to(solver, belief, t, h, by_move=False)
+        legal = blind > -np.inf
+        assert together[legal] == pytest.approx(np.full(legal.sum(), by_move.max()))
+        assert np.all(together[~legal] == 0.0)
