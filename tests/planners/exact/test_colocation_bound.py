@@ -1,7 +1,8 @@
 """The co-location bound against brute force: strolls are the shortest walks through subsets
 of the candidates, the bound is below the optimum from every belief a history reaches on
-random scenarios (and each first move's bound below that move's value), and on the presets
-it is above the drone told the target once the responders have walked off."""
+random scenarios (and each first move's bound below that move's value, counted to any
+horizon), and on the presets it is above the drone told the target once the responders have
+walked off, or, counted to a nearer horizon, while they are near."""
 
 from __future__ import annotations
 
@@ -141,10 +142,13 @@ def test_next_to_the_responders_a_nearer_horizon_keeps_the_bound_above_the_told_
 
 @settings(max_examples=20, deadline=None)
 @given(random_scenarios(), st.integers(0, 2 ** 32 - 1), st.integers(1, 12))
-def test_all_moves_walks_at_once_collect_the_most_of_any_move_s(case, seed, horizon):
+def test_counted_to_any_horizon_each_move_s_bound_is_below_its_value(case, seed, horizon):
+    """Any horizon, not only those the search counts to; all moves' walks at once collect
+    the most of any move's."""
     scenario, models, sensor = case
     solver = CompiledSolver(scenario, models, **sensor)
     assume(solver.problem[0][3])  # (the bound holds with a range-0 sensor)
+    reference = BeliefSolver(scenario, models, **sensor)
     for belief, t in walk_beliefs(solver, np.random.default_rng(seed)):
         h = min(t + horizon, solver.limit)
         blind, by_move = counted_to(solver, belief, t, h)
@@ -152,3 +156,5 @@ def test_all_moves_walks_at_once_collect_the_most_of_any_move_s(case, seed, hori
         legal = blind > -np.inf
         assert together[legal] == pytest.approx(np.full(legal.sum(), by_move.max()))
         assert np.all(together[~legal] == 0.0)
+        for a in np.flatnonzero(legal):
+            assert blind[a] - by_move[a] <= move_value(reference, belief, t, a) + 1e-9, (h, a)
