@@ -302,9 +302,9 @@ def run_trials(solver: CompiledSolver, node: int, trials: int) -> None:
 
 
 def test_trials_share_a_node_s_outcomes_in_proportion_to_their_weighted_gaps():
-    """From the start of ``large``, meeting the responder on the first move is an eighth as
-    likely as not meeting it: the likelier outcome does not take every trial, and each
-    outcome's trials go with its probability-weighted gap."""
+    """From the start of ``large``, the drone meets the responder on its first move with
+    probability 1/8: the likelier outcome does not take every trial, and each outcome's
+    trials go with its probability-weighted gap."""
     solver = CompiledSolver(make_scenario("large"), ["goal_seeker"])
     root = solver.root_node
     run_trials(solver, root, 200)
