@@ -14,8 +14,7 @@ an outcome gets trials in proportion to its weighted gap (what sampling outcomes
 bounded real-time dynamic programming does, gives on average, here without randomness):
 the likeliest outcome does not take every trial while its gap shrinks slowly, and the less
 likely ones, whose bounds rise fastest when first searched, get their share. The lower bound
-is thus a relaxation (the
-target revealed, or with a range-0 sensor the co-location bound of
+is thus a relaxation (the target revealed, or with a range-0 sensor the co-location bound of
 :mod:`planners.exact.search.colocation_bound`) at the search's frontier, deepened where it
 matters.
 Run to the end, the bounds meet: the optimum, exact. Stopped by a time budget, they are

@@ -679,9 +679,9 @@ def backup(graph, n, tol):
             hi += p * c_hi
             s += p * c_s
             # weighted gap per trial that went in: trials share in proportion to it
-            share = p * (c_hi - c_lo) / (1.0 + (node_int[c, VISITS] if c >= 0 else 0))
-            if c_hi - c_lo > tol and share > weight:
-                row_widest, weight = j, share
+            per_trial = p * (c_hi - c_lo) / (1.0 + (node_int[c, VISITS] if c >= 0 else 0))
+            if c_hi - c_lo > tol and per_trial > weight:
+                row_widest, weight = j, per_trial
         lo = max(lo, act_real[row, 2])  # the move's own co-location bound, where higher
         if lo < best_lo - 1e-15 or (lo <= best_lo + 1e-15 and hi < best_lo_hi):
             best_lo, best_lo_hi, explore, widest = lo, hi, row, row_widest
