@@ -2,20 +2,22 @@
 where the target is only by standing on a candidate or where a responder stands.
 
 Until it meets a responder, such a drone sees nothing but "not here", so it follows one fixed
-walk whatever its policy. Along that walk every candidate is reached at some step, and the
-``j``-th candidate reached is at least a shortest stroll through ``j`` candidates away, so the
-expected steps are at least the candidates' weights, most probable first, against those
-strolls' lengths (:func:`blind_arrival_bound`). A meeting can only shorten an episode to its
-step plus the walk from there to the target; the drone is credited with that for every step
-it could meet a responder that it did not meet on the step before (but not on the target,
-where meeting it is finding the target), the most any one walk collects
-(:func:`meeting_allowances`). The bound is the first less the second, counted for each
-first move (the node's bound is the least of them).
+walk whatever its policy. Its expected steps are the sum, over the steps, of the probability
+that it has not yet found the target. On each step that is at least one less the most target
+weight a walk as long, ending where this one stands, can have stood on
+(:func:`found_weight`, from each start's walks of least length through each set of
+candidates, :func:`walk_frontiers`), less what meetings could have told it by then. A meeting
+can only shorten an episode to its step plus the walk from there to the target; the drone is
+credited with that for every step it could meet a responder that it did not meet on the step
+before (but not on the target, where meeting it is finding the target). Both are counted
+along one walk, the one that collects the most (:func:`walk_collections`), so that a walk
+that waits where the responders come is not also credited with a sweep's finds. The bound is
+counted for each first move (the node's bound is the least of them).
 
-Counted to a horizon ``h`` before the step limit instead, it holds too: the steps after
-``h`` are left out of both (the candidates' arrivals are cut at ``h``, and a meeting can
-save only the steps before ``h``). Near the responders, where the credit counted to the limit
-is more than the strolls' margin, a nearer horizon keeps a bound above the told drone's.
+Counted to a horizon ``h`` before the step limit instead, it holds too: the steps from ``h``
+on are left out (each adds a probability, nonnegative), and a meeting can save only the steps
+before ``h``. Near the responders, where the credit counted to the limit is large, a nearer
+horizon keeps a bound above the told drone's.
 
 Next to the responders the credit is large and the bound weak; once they have walked off, it
 is close to a sweep's value, far above what a drone told the target would need (the other
@@ -27,111 +29,161 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-#: strolls are tabulated for every subset of the candidates up to this many of them
-MAX_STROLL_CANDIDATES = 16
-#: a stroll length no walk has (more candidates than the subset holds)
-NO_STROLL = np.iinfo(np.int16).max
+#: walks are tabulated through every subset of the candidates up to this many of them
+MAX_WALK_CANDIDATES = 16
 #: where the bound counted to the step limit does not bite, it is counted to these shares of
 #: the steps left too (the best of them holds)
 NEARER_HORIZONS = (0.5,)
 
 
-def stroll_table(candidate_dist: np.ndarray) -> np.ndarray:
-    """``strolls[S, f, j]``: the length of the shortest walk from candidate ``f`` through
-    ``j`` distinct candidates of the subset ``S`` (a bit mask), ``f`` counted; ``NO_STROLL``
-    where ``S`` lacks ``f`` or holds fewer than ``j``. For at most
-    :data:`MAX_STROLL_CANDIDATES` candidates."""
+def walk_frontiers(target_dist_t: np.ndarray, candidate_dist: np.ndarray, limit: int,
+                   node_images: np.ndarray, target_images: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """From each node, every set of candidates (a bit mask) with the candidate a walk ends
+    on, and the least steps a walk from the node through all of them ending there takes, of
+    those within ``limit`` steps that no walk through one candidate more ends on as soon
+    (the most weight a walk can have stood on is some such set's). Flat, by start node:
+    ``offsets[v]:offsets[v + 1]`` index ``masks``, ``ends``, ``lengths``. A node that is the
+    image of one already counted under a symmetry of the graph (``node_images[g]``,
+    ``target_images[g]``: each node's and candidate's image) gets that one's sets, mapped. For
+    at most :data:`MAX_WALK_CANDIDATES` candidates."""
     m = candidate_dist.shape[0]
-    if m > MAX_STROLL_CANDIDATES:
-        raise ValueError(f"{m} candidates: strolls are tabulated for at most "
-                         f"{MAX_STROLL_CANDIDATES}")
-    return _strolls(np.ascontiguousarray(candidate_dist, dtype=np.int64))
+    if m > MAX_WALK_CANDIDATES:
+        raise ValueError(f"{m} candidates: walks are tabulated for at most "
+                         f"{MAX_WALK_CANDIDATES}")
+    dist_t = np.ascontiguousarray(target_dist_t, dtype=np.int64)
+    dist = np.ascontiguousarray(candidate_dist, dtype=np.int64)
+    parts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    for v in range(dist_t.shape[0]):
+        for g in range(node_images.shape[0]):
+            (u,) = np.flatnonzero(node_images[g] == v)
+            if int(u) in parts:
+                masks, ends, lengths = parts[int(u)]
+                parts[v] = (_mapped_masks(masks, target_images[g]), target_images[g][ends],
+                            lengths)
+                break
+        else:
+            parts[v] = _frontier_from(v, dist_t, dist, limit)
+    ordered = [parts[v] for v in range(dist_t.shape[0])]
+    offsets = np.zeros(len(ordered) + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum([len(masks) for masks, _, _ in ordered])
+    return (offsets, *(np.concatenate([part[i] for part in ordered]).astype(np.int64)
+                       for i in range(3)))
 
 
 @njit(cache=True)
-def _strolls(dist):
+def _mapped_masks(masks, images):
+    mapped = np.zeros_like(masks)
+    for i in range(masks.shape[0]):
+        for k in range(images.shape[0]):
+            if (masks[i] >> k) & 1:
+                mapped[i] |= 1 << images[k]
+    return mapped
+
+
+@njit(cache=True)
+def _frontier_from(start, target_dist_t, dist, limit):
     m = dist.shape[0]
     full = 1 << m
-    # shortest walk through exactly the candidates of mask, ending at e (Held-Karp; the
-    # distances are symmetric, so it is also the shortest from e)
-    ending = np.full((full, m), NO_STROLL, dtype=np.int64)
-    for v in range(m):
-        ending[1 << v, v] = 0
+    unreached = limit + 1
+    # least steps from start through exactly the candidates of mask, ending at e (Held-Karp;
+    # a walk through a set passes its subsets, so this grows with the set)
+    ending = np.full((full, m), unreached, dtype=np.int32)
+    for e in range(m):
+        ending[1 << e, e] = min(target_dist_t[start, e], unreached)
     for mask in range(1, full):
         for e in range(m):
             here = ending[mask, e]
-            if not (mask >> e) & 1 or here >= NO_STROLL:
+            if here >= limit:
                 continue
             for v in range(m):
-                if (mask >> v) & 1:
-                    continue
-                longer = mask | (1 << v)
-                cost = here + dist[e, v]
-                if cost < ending[longer, v]:
-                    ending[longer, v] = cost
-    strolls = np.full((full, m, m + 1), NO_STROLL, dtype=np.int16)
-    for mask in range(1, full):
-        j = 0
-        for v in range(m):
-            j += (mask >> v) & 1
-        for f in range(m):
-            if ending[mask, f] < NO_STROLL:
-                strolls[mask, f, j] = min(ending[mask, f], NO_STROLL - 1)
-    for bit in range(m):  # the least over the subsets of each mask
-        for mask in range(full):
-            if (mask >> bit) & 1:
-                fewer = mask ^ (1 << bit)
-                for f in range(m):
-                    for j in range(m + 1):
-                        if strolls[fewer, f, j] < strolls[mask, f, j]:
-                            strolls[mask, f, j] = strolls[fewer, f, j]
-    return strolls
-
-
-@njit(cache=True)
-def blind_arrival_bound(w, t, drone, target_dist_t, strolls, limit):
-    """At least the expected steps of any walk from ``drone`` after ``t`` steps that learns
-    nothing on the way, for target weights ``w`` (summing to 1): the ``j``-th most probable
-    candidate against the ``j``-th candidate reached, at least the shortest stroll through
-    ``j`` of the candidates with weight away (counting the step limit where it is later)."""
-    m = w.shape[0]
-    support = 0
+                if not (mask >> v) & 1:
+                    longer = mask | (1 << v)
+                    if here + dist[e, v] < ending[longer, v]:
+                        ending[longer, v] = here + dist[e, v]
+    kept = np.zeros((full, m), dtype=np.bool_)
     n = 0
-    for k in range(m):
-        if w[k] > 0:
-            support |= 1 << k
-            n += 1
-    order = np.argsort(-w)
-    total = 0.0
-    for j in range(1, n + 1):
-        shortest = NO_STROLL
-        for f in range(m):
-            if (support >> f) & 1:
-                via = target_dist_t[drone, f] + strolls[support, f, j]
-                if via < shortest:
-                    shortest = via
-        total += w[order[j - 1]] * min(t + shortest, limit)
-    return total
+    for mask in range(1, full):
+        for e in range(m):
+            here = ending[mask, e]
+            if not (mask >> e) & 1 or here > limit:
+                continue
+            kept[mask, e] = True
+            for v in range(m):
+                if not (mask >> v) & 1 and ending[mask | (1 << v), e] <= here:
+                    kept[mask, e] = False  # one candidate more, as soon
+                    break
+            n += kept[mask, e]
+    masks = np.empty(n, dtype=np.int64)
+    ends = np.empty(n, dtype=np.int64)
+    lengths = np.empty(n, dtype=np.int64)
+    n = 0
+    for mask in range(1, full):
+        for e in range(m):
+            if kept[mask, e]:
+                masks[n], ends[n], lengths[n] = mask, e, ending[mask, e]
+                n += 1
+    return masks, ends, lengths
 
 
 @njit(cache=True)
-def meeting_allowances(t, drone, w, off, codes, probs, horizon, by_move, action_next,
-                       action_mask, target_dist_t, step_prob, step_code, step_node, step_move,
-                       enough):
-    """For each first move from ``drone`` after ``t`` steps, the most steps by step
-    ``horizon`` (at most the step limit) that meetings can save the drone over any one walk
-    that begins with it (without ``by_move``: over any one walk, the same for every move):
-    on each step, the probability that a responder stands on the drone's node and did not
-    on the step before (on the first step, whether or not it did), weighted by what meeting
-    it there could save by the horizon at most (the horizon less the meeting's step and the
-    walk from there to the target; nothing at the target, where meeting is finding), summed
-    over the responders and along the walk that collects the most. The belief is ``w`` and
-    each responder's segments (``off[r]``, ``codes``, ``probs`` in the layout the search
-    stores), predicted with the responders' steps as :func:`responder_steps` tabulates them.
-    Step by step, the walks collect more: once every move's best collects its ``enough``,
-    the counting stops and returns False with what was collected so far (each allowance at
-    least that); True once counted to the horizon. A move the drone does not have is left
+def found_weight(w, start, offsets, masks, ends, lengths, target_dist_t, out, shift):
+    """``out[shift + l, v]``: the most weight ``w`` of candidates that a walk of ``l`` steps
+    from ``start`` ending at ``v`` can have stood on (its start counted), from ``start``'s
+    :func:`walk_frontiers`; rows before ``shift`` are 0."""
+    n_rows, n_nodes = out.shape
+    m = w.shape[0]
+    steps = n_rows - 1 - shift
+    out[:, :] = 0.0
+    if steps < 0:
+        return
+    # ending[e, l]: the most weight of the walks of at most l steps that end on candidate e
+    ending = np.zeros((m, steps + 1))
+    for i in range(offsets[start], offsets[start + 1]):
+        length = lengths[i]
+        if length > steps:
+            continue
+        mask = masks[i]
+        weight = 0.0
+        k = 0
+        while mask:
+            if mask & 1:
+                weight += w[k]
+            mask >>= 1
+            k += 1
+        if weight > ending[ends[i], length]:
+            ending[ends[i], length] = weight
+    for e in range(m):
+        for length in range(1, steps + 1):
+            ending[e, length] = max(ending[e, length], ending[e, length - 1])
+    for v in range(n_nodes):
+        for e in range(m):  # the walk's last candidate, then the way to v
+            for length in range(target_dist_t[v, e], steps + 1):
+                here = ending[e, length - target_dist_t[v, e]]
+                if here > out[shift + length, v]:
+                    out[shift + length, v] = here
+
+
+@njit(cache=True)
+def walk_collections(t, drone, w, off, codes, probs, horizon, by_move, action_next,
+                     action_mask, target_dist_t, frontiers, steps, enough):
+    """For each first move from ``drone`` after ``t`` steps, the most any one walk that
+    begins with it collects by step ``horizon`` (at most the step limit; without
+    ``by_move``, over any one walk, the same for every move). On each step a walk collects
+    the most candidate weight a walk as long ending where it stands can have stood on
+    (:func:`found_weight` over ``frontiers``, :func:`walk_frontiers`' four arrays), and
+    what meeting a responder there could save: the probability that a responder stands on
+    the walk's node and did not on the step before (on the first step, whether or not it
+    did), times the horizon less the meeting's step and the walk from there to the target
+    (nothing at the target, where meeting is finding), summed over the responders. The move's
+    bound is the horizon less what its walks collect. The belief is ``w`` and each
+    responder's segments (``off[r]``, ``codes``, ``probs`` in the layout the search stores),
+    predicted with the responders' steps as :func:`responder_steps` tabulates them
+    (``steps``). Step by step, the walks collect more: once every move's best collects its
+    ``enough``, the counting stops and returns False with what was collected so far (each
+    at least that); True once counted to the horizon. A move the drone does not have is left
     at 0 (and not waited for)."""
+    step_prob, step_code, step_node, step_move = steps
     n_nodes, n_actions = action_next.shape
     n_targets = w.shape[0]
     n_resp = off.shape[0]
@@ -158,6 +210,14 @@ def meeting_allowances(t, drone, w, off, codes, probs, horizon, by_move, action_
     best = np.full((n_actions, n_nodes), -np.inf)
     nxt = np.empty(n_nodes)
     collected = np.full(n_actions, -np.inf)
+    offsets, masks, ends, lengths = frontiers
+    found = np.zeros((n_actions if by_move else 1, horizon - t, n_nodes))
+    for f in range(found.shape[0]):
+        if by_move and (f == 0 or action_mask[drone, f]):
+            found_weight(w, action_next[drone, f], offsets, masks, ends, lengths,
+                         target_dist_t, found[f], 1)
+        elif not by_move:
+            found_weight(w, drone, offsets, masks, ends, lengths, target_dist_t, found[f], 0)
     for step in range(t + 1, horizon):  # a meeting on the last step saves nothing
         most = horizon - step  # what a meeting on this step can save at most
         met[:] = 0.0
@@ -204,8 +264,8 @@ def meeting_allowances(t, drone, w, off, codes, probs, horizon, by_move, action_
                     if (by_move and a != f) or (a > 0 and not action_mask[drone, a]):
                         continue
                     y = action_next[drone, a]
-                    best[f, y] = met[y]
-                    collected[f] = max(collected[f], met[y])
+                    best[f, y] = met[y] + found[f, 1, y]
+                    collected[f] = max(collected[f], best[f, y])
             else:
                 nxt[:] = -np.inf
                 for x in range(n_nodes):
@@ -215,7 +275,7 @@ def meeting_allowances(t, drone, w, off, codes, probs, horizon, by_move, action_
                         if a > 0 and not action_mask[x, a]:
                             continue
                         y = action_next[x, a]
-                        gain = best[f, x] + met[y] - followed[x, a]
+                        gain = best[f, x] + met[y] + found[f, step - t, y] - followed[x, a]
                         if gain > nxt[y]:
                             nxt[y] = gain
                 best[f, :] = nxt
@@ -232,19 +292,19 @@ def meeting_allowances(t, drone, w, off, codes, probs, horizon, by_move, action_
 
 @njit(cache=True)
 def _by_move(collected, by_move, drone, action_mask):
-    """Each move's allowance: its own walks', or all walks' (move 0's) for every move it
+    """What each move's walks collect: its own, or all walks' (move 0's) for every move it
     has."""
-    allowances = np.maximum(collected, 0.0)
+    by_moves = np.maximum(collected, 0.0)
     if not by_move:
-        for a in range(1, allowances.shape[0]):
-            allowances[a] = allowances[0] if action_mask[drone, a] else 0.0
-    return allowances
+        for a in range(1, by_moves.shape[0]):
+            by_moves[a] = by_moves[0] if action_mask[drone, a] else 0.0
+    return by_moves
 
 
 def responder_steps(stacked: dict[str, np.ndarray], action_next: np.ndarray,
                     action_mask: np.ndarray) -> tuple[np.ndarray, ...]:
     """Each responder's step from each of its state codes, flat for
-    :func:`meeting_allowances`: ``[r, code, slot]`` its probability, the next state's code and
+    :func:`walk_collections`: ``[r, code, slot]`` its probability, the next state's code and
     node, and the drone's legal move along the same edge (-1: the drone has none); the steps
     that can happen first."""
     prob, next_node, next_mode = stacked["prob"], stacked["next_node"], stacked["next_mode"]

@@ -34,9 +34,9 @@ from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
 from planners.exact.search import graph_kernels as gk
 from planners.exact.search.colocation_bound import (
-    MAX_STROLL_CANDIDATES,
+    MAX_WALK_CANDIDATES,
     responder_steps,
-    stroll_table,
+    walk_frontiers,
 )
 from planners.exact.search.graph_arrays import GraphArrays
 from planners.exact.search.symmetry import Symmetries, scenario_symmetries
@@ -75,8 +75,10 @@ def problem_arrays(fm: FilterModel, limit: int, symmetries: Symmetries,
     tb = fm.tables
     stacked = fm.stacked
     colocation = colocation and colocation_applies(fm)
-    strolls = stroll_table(tb.candidate_dist) if colocation \
-        else np.zeros((1, 1, 1), dtype=np.int16)
+    none = np.zeros(1, dtype=np.int64)
+    frontiers = walk_frontiers(tb.target_dist.T, tb.candidate_dist, limit,
+                               symmetries.nodes, symmetries.targets) if colocation \
+        else (none, none, none, none)
     steps = responder_steps(stacked, tb.action_next, tb.action_mask) if colocation else \
         (np.zeros((1, 1, 1)), *(np.zeros((1, 1, 1), dtype=np.int64) for _ in range(3)))
     ball_start, ball_nodes = fm.ball
@@ -94,14 +96,14 @@ def problem_arrays(fm: FilterModel, limit: int, symmetries: Symmetries,
             candidate_of,
             ball_start.astype(as_int), ball_nodes.astype(as_int),
             stacked["prob"], stacked["next_node"], stacked["next_mode"], stacked["n_modes"],
-            np.array([fm.detection_prob]), symmetries.nodes, symmetries.targets, strolls,
-            *steps)
+            np.array([fm.detection_prob]), symmetries.nodes, symmetries.targets, frontiers,
+            steps)
 
 
 def colocation_applies(fm: FilterModel) -> bool:
     """Whether the co-location bound holds and is tabulated: a range-0 sensor, and at most
-    :data:`MAX_STROLL_CANDIDATES` candidates."""
-    return fm.sensor_range == 0 and fm.n_targets <= MAX_STROLL_CANDIDATES
+    :data:`MAX_WALK_CANDIDATES` candidates."""
+    return fm.sensor_range == 0 and fm.n_targets <= MAX_WALK_CANDIDATES
 
 
 def canonical(belief: CompleteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -54,8 +54,7 @@ from planners.beliefs.kernels import (
 )
 from planners.exact.search.colocation_bound import (
     NEARER_HORIZONS,
-    blind_arrival_bound,
-    meeting_allowances,
+    walk_collections,
 )
 from planners.exact.values.tour_value import tour_charge
 
@@ -203,31 +202,22 @@ def _colocation_to(problem, t, drone, w, off, codes, probs, lower, horizon, by_m
     """The co-location bound counted to ``horizon`` (by each first move's walks, or all
     moves' at once), each move's raising ``move_lower[a]`` where higher; returns the least
     over the moves (-inf: not counted, for it could not raise ``lower``)."""
-    action_next, action_mask, target_dist_t = problem[1], problem[2], problem[3]
+    action_next, action_mask = problem[1], problem[2]
     n_actions = action_next.shape[1]
-    blind = np.full(n_actions, -np.inf)
-    enough = np.full(n_actions, -np.inf)
-    bites = False
+    # counted step by step, the walks stop once each takes its move's bound to ``lower``
+    enough = np.full(n_actions, np.inf)
     for a in range(n_actions):
-        if a > 0 and not action_mask[drone, a]:
-            continue
-        blind[a] = blind_arrival_bound(w, t + 1, action_next[drone, a], target_dist_t,
-                                       problem[17], horizon)
-        enough[a] = blind[a] - lower
-        bites = bites or enough[a] > 0
-    if not bites:
-        return -np.inf
-    # counted step by step, the allowances stop once each takes its move's bound to ``lower``
-    counted, allowances = meeting_allowances(t, drone, w, off, codes, probs, horizon,
-                                             by_move, action_next, action_mask,
-                                             target_dist_t, problem[18], problem[19],
-                                             problem[20], problem[21], enough)
+        if a == 0 or action_mask[drone, a]:
+            enough[a] = horizon - lower
+    counted, collected = walk_collections(t, drone, w, off, codes, probs, horizon, by_move,
+                                          action_next, action_mask, problem[3],
+                                          problem[17], problem[18], enough)
     if not counted:
         return -np.inf
     least = np.inf
     for a in range(n_actions):
-        if blind[a] > -np.inf:
-            move_lower[a] = max(move_lower[a], blind[a] - allowances[a])
+        if enough[a] < np.inf:
+            move_lower[a] = max(move_lower[a], horizon - collected[a])
             least = min(least, move_lower[a])
     return least
 

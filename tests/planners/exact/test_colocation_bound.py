@@ -1,12 +1,11 @@
-"""The co-location bound against brute force: strolls are the shortest walks through subsets
-of the candidates, the bound is below the optimum from every belief a history reaches on
-random scenarios (and each first move's bound below that move's value, counted to any
-horizon), and on the presets it is above the drone told the target once the responders have
-walked off, or, counted to a nearer horizon, while they are near."""
+"""The co-location bound against brute force: the most weight a walk can have stood on is
+the most of every walk, a symmetry's images give the same walks, the bound is below the
+optimum from every belief a history reaches on random scenarios (and each first move's bound
+below that move's value, counted to any horizon), and on the presets it is above the drone
+told the target once the responders have walked off, or, counted to a nearer horizon, while
+they are near."""
 
 from __future__ import annotations
-
-import itertools
 
 import numpy as np
 import pytest
@@ -15,32 +14,64 @@ from hypothesis import strategies as st
 
 from airsar_marl import make_scenario
 from planners.exact.search.colocation_bound import (
-    NO_STROLL,
-    blind_arrival_bound,
-    meeting_allowances,
-    stroll_table,
+    found_weight,
+    walk_collections,
+    walk_frontiers,
 )
 from planners.exact.search.compiled_solver import CompiledSolver, canonical
 from planners.exact.solver import BeliefSolver
 from solver_cases import move_value, random_scenarios
 
 
-@pytest.mark.parametrize("seed", range(5))
-def test_strolls_are_the_shortest_walks_through_each_subset(seed):
+def most_found_by_brute_force(tb, w: np.ndarray, start: int, steps: int) -> np.ndarray:
+    """``[l, v]``: the most weight of the candidates on any walk of ``l`` moves from
+    ``start`` ending at ``v``, every walk tried."""
+    most = np.zeros((steps + 1, tb.n_nodes))
+    moves = [[a for a in range(tb.n_actions) if a == 0 or tb.action_mask[v, a]]
+             for v in range(tb.n_nodes)]
+    candidate = {int(node): k for k, node in enumerate(tb.target_index)}
+    walks = [(start, frozenset([candidate[start]] if start in candidate else []))]
+    for length in range(steps + 1):
+        for end, seen in walks:
+            most[length, end] = max(most[length, end], sum(w[k] for k in seen))
+        walks = list({(int(tb.action_next[end, a]),
+                       seen | ({candidate[int(tb.action_next[end, a])]}
+                               if int(tb.action_next[end, a]) in candidate else set()))
+                      for end, seen in walks for a in moves[end]})
+    return most
+
+
+@settings(max_examples=30, deadline=None)
+@given(random_scenarios(), st.integers(0, 2 ** 32 - 1), st.integers(0, 2))
+def test_the_most_weight_found_is_the_most_of_every_walk(case, seed, shift):
+    scenario, _, _ = case
+    tb = scenario.tables
     rng = np.random.default_rng(seed)
-    m = 5
-    points = rng.integers(0, 6, size=(m, 2))
-    dist = np.abs(points[:, None, :] - points[None, :, :]).sum(axis=2)  # a metric
-    strolls = stroll_table(dist)
-    for mask in range(1, 1 << m):
-        members = [v for v in range(m) if (mask >> v) & 1]
-        for f in range(m):
-            for j in range(1, m + 1):
-                others = [v for v in members if v != f]
-                walks = [sum(dist[a, b] for a, b in itertools.pairwise((f, *rest)))
-                         for rest in itertools.permutations(others, j - 1)]
-                expected = min(walks) if f in members and walks else NO_STROLL
-                assert strolls[mask, f, j] == expected, (mask, f, j)
+    w = rng.dirichlet(np.ones(len(tb.target_index))) * rng.integers(0, 2, len(tb.target_index))
+    steps = 6
+    frontiers = walk_frontiers(tb.target_dist.T, tb.candidate_dist, steps,
+                               np.arange(tb.n_nodes)[None], np.arange(len(w))[None])
+    out = np.empty((steps + 1 + shift, tb.n_nodes))
+    for start in range(tb.n_nodes):
+        found_weight(w, start, *frontiers, tb.target_dist.T.copy(), out, shift)
+        assert np.all(out[:shift] == 0.0)
+        assert out[shift:] == pytest.approx(most_found_by_brute_force(tb, w, start, steps))
+
+
+@pytest.mark.parametrize("name", ["small", "building"])
+def test_a_symmetry_s_images_give_each_node_the_walks_counted_from_it(name):
+    scenario = make_scenario(name)
+    solver = CompiledSolver(scenario, ["goal_seeker"])
+    assert len(solver.symmetries) == 2
+    tb = scenario.tables
+    mapped = solver.problem[17]
+    counted = walk_frontiers(tb.target_dist.T, tb.candidate_dist, solver.limit,
+                             np.arange(tb.n_nodes)[None], np.arange(len(tb.target_index))[None])
+    for v in range(tb.n_nodes):
+        entries = [set(zip(*(part[offsets[v]:offsets[v + 1]].tolist() for part in parts),
+                           strict=True))
+                   for offsets, *parts in (mapped, counted)]
+        assert entries[0] == entries[1], v
 
 
 def walk_beliefs(solver: CompiledSolver, rng: np.random.Generator):
@@ -109,52 +140,50 @@ def test_once_the_responders_walked_off_the_bound_is_above_the_drone_told_the_ta
 
 
 def counted_to(solver: CompiledSolver, belief, t: int, horizon: int, by_move: bool = True
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """Each first move's blind strolls and meeting allowance counted to ``horizon`` in full
-    (-inf and 0 for a move the drone lacks)."""
+               ) -> np.ndarray:
+    """Each first move's co-location bound counted to ``horizon`` in full (-inf for a move
+    the drone lacks)."""
     p = solver.problem
     tb = solver.tables
     w, off, codes, probs = canonical(belief)
     drone = int(belief.drone)
-    legal = [a == 0 or bool(tb.action_mask[drone, a]) for a in range(tb.n_actions)]
-    blind = np.array([blind_arrival_bound(w, t + 1, tb.action_next[drone, a], p[3], p[17],
-                                          horizon) if legal[a] else -np.inf
-                      for a in range(tb.n_actions)])
-    counted, allowances = meeting_allowances(t, drone, w, off, codes, probs, horizon, by_move,
-                                             p[1], p[2], p[3], p[18], p[19], p[20], p[21],
-                                             np.full(tb.n_actions, np.inf))
+    counted, collected = walk_collections(t, drone, w, off, codes, probs, horizon, by_move,
+                                          p[1], p[2], p[3], p[17], p[18],
+                                          np.full(tb.n_actions, np.inf))
     assert counted
-    return blind, allowances
+    legal = [a == 0 or bool(tb.action_mask[drone, a]) for a in range(tb.n_actions)]
+    return np.where(legal, horizon - collected, -np.inf)
 
 
 def test_next_to_the_responders_a_nearer_horizon_keeps_the_bound_above_the_told_drone():
-    """Six moves into ``building`` the responders are near: counted to the step limit, what
-    meetings could save is more than the strolls' margin over the told drone; counted to half
-    the steps left, the bound is above it."""
-    solver, belief = walk_off("building", 6)
+    """Five moves into ``building`` the responders are near: counted to the step limit, what
+    meetings could save takes the bound below the told drone; counted to half the steps
+    left, the bound is above it."""
+    solver, belief = walk_off("building", 5)
     told = float(np.sum(belief.target_weights() *
-                        np.minimum(6 + solver.tables.target_dist[:, belief.drone],
+                        np.minimum(5 + solver.tables.target_dist[:, belief.drone],
                                    solver.limit)))
-    blind, allowances = counted_to(solver, belief, 6, solver.limit)
-    assert np.max(blind - allowances) < told - 1.0
-    assert solver.leaf_lower(belief, 6) > told + 0.5
+    by_move = counted_to(solver, belief, 5, solver.limit)
+    assert np.min(by_move[by_move > -np.inf]) < told - 1.0
+    assert solver.leaf_lower(belief, 5) > told + 0.5
 
 
 @settings(max_examples=20, deadline=None)
 @given(random_scenarios(), st.integers(0, 2 ** 32 - 1), st.integers(1, 12))
 def test_counted_to_any_horizon_each_move_s_bound_is_below_its_value(case, seed, horizon):
     """Any horizon, not only those the search counts to; all moves' walks at once collect
-    the most of any move's."""
+    at least any move's (each step, the most weight of walks that began with any move)."""
     scenario, models, sensor = case
     solver = CompiledSolver(scenario, models, **sensor)
     assume(solver.problem[0][3])  # (the bound holds with a range-0 sensor)
     reference = BeliefSolver(scenario, models, **sensor)
     for belief, t in walk_beliefs(solver, np.random.default_rng(seed)):
         h = min(t + horizon, solver.limit)
-        blind, by_move = counted_to(solver, belief, t, h)
-        _, together = counted_to(solver, belief, t, h, by_move=False)
-        legal = blind > -np.inf
-        assert together[legal] == pytest.approx(np.full(legal.sum(), by_move.max()))
-        assert np.all(together[~legal] == 0.0)
+        by_move = counted_to(solver, belief, t, h)
+        together = counted_to(solver, belief, t, h, by_move=False)
+        legal = by_move > -np.inf
+        assert np.all(together[legal] == together[0])
+        assert together[0] <= by_move.max() + 1e-9
+        assert np.all(together[~legal] == -np.inf)
         for a in np.flatnonzero(legal):
-            assert blind[a] - by_move[a] <= move_value(reference, belief, t, a) + 1e-9, (h, a)
+            assert by_move[a] <= move_value(reference, belief, t, a) + 1e-9, (h, a)
