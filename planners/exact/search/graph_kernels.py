@@ -12,8 +12,9 @@ up in the hash table, so that equal beliefs reached by different histories are o
 only when a search goes into it. Most children are never entered, so the graph holds beliefs
 only for the nodes searched.
 
-The problem is a tuple of read-only arrays (built by
-:func:`planners.exact.search.compiled_solver.problem_arrays`); the graph a tuple of arrays it fills:
+The problem is a tuple of read-only arrays, the co-location bound's as two tuples of them
+(built by :func:`planners.exact.search.compiled_solver.problem_arrays`); the graph a tuple
+of arrays it fills:
 
 - ``node_int[n]``: the columns named below (time, drone node, first action row or -1 when not
   expanded, action rows, best move, the tour's first move, hash, the trials gone through it),
