@@ -218,7 +218,7 @@ def walk_collections(t, drone, w, off, codes, probs, horizon, by_move, action_ne
                          target_dist_t, found[f], 1)
         elif not by_move:
             found_weight(w, drone, offsets, masks, ends, lengths, target_dist_t, found[f], 0)
-    for step in range(t + 1, horizon):  # a meeting on the last step saves nothing
+    for step in range(t + 1, horizon):  # every step the target may still be unfound after
         most = horizon - step  # what a meeting on this step can save at most
         met[:] = 0.0
         followed[:] = 0.0
