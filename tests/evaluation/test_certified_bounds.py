@@ -17,10 +17,13 @@ from planners.policies.registry import policy_from_entry
 
 
 def test_a_bound_policy_lowers_the_search_s_upper_bound_on_building():
+    """The search stops where its memory is full (about 500 nodes: a size, not a time), so the
+    policies get most of the budget on a slow machine too."""
     sc = make_scenario("building")
     for entry in BoundsConfig().policies:  # compiled first (a fresh cache takes seconds)
         PolicyEvaluation(sc, ["goal_seeker"], policy_from_entry(entry)).run(max_histories=2)
-    bounds = certified_bounds(sc, ["goal_seeker"], time_budget_s=8.0, memory_gib=0.02)
+    bounds = certified_bounds(sc, ["goal_seeker"], time_budget_s=8.0, memory_gib=0.005)
+    assert bounds.result.stopped
     searched = bounds.solver.bounds_of(bounds.solver.root_node)
     result = bounds.result
     assert result.lower == searched[0] < result.upper < searched[1]
