@@ -53,12 +53,13 @@ def walk_frontiers(target_dist_t: np.ndarray, candidate_dist: np.ndarray, limit:
                          f"{MAX_WALK_CANDIDATES}")
     dist_t = np.ascontiguousarray(target_dist_t, dtype=np.int64)
     dist = np.ascontiguousarray(candidate_dist, dtype=np.int64)
+    preimages = np.argsort(node_images, axis=1)  # (each image a permutation of the nodes)
     parts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     for v in range(dist_t.shape[0]):
         for g in range(node_images.shape[0]):
-            (u,) = np.flatnonzero(node_images[g] == v)
-            if int(u) in parts:
-                masks, ends, lengths = parts[int(u)]
+            u = int(preimages[g, v])
+            if u in parts:
+                masks, ends, lengths = parts[u]
                 parts[v] = (_mapped_masks(masks, target_images[g]), target_images[g][ends],
                             lengths)
                 break

@@ -179,7 +179,7 @@ def raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, upper, mov
     """A leaf's lower bound ``lower`` raised to the co-location bound (see
     :mod:`planners.exact.search.colocation_bound`) where the problem has it, for a belief as
     the graph stores it; at most ``upper``. ``move_lower[a]`` gets the bound of the walks
-    that begin with move ``a`` (-inf where there is none above ``lower``): the node's bound is
+    that begin with move ``a`` (-inf where none was counted): the node's bound is
     the least of them, and each bounds its move's value. Counted to the step limit first;
     where that does not raise ``lower``, to nearer horizons too (all moves' walks at once)."""
     move_lower[:] = -np.inf
