@@ -26,7 +26,7 @@ from evaluation.runner import run_experiment
 from evaluation.scenarios import load_scenario
 from evaluation.store import ResultsStore
 from evaluation.tasks import play_task
-from figures import outside, overlapping_texts, pixel_size
+from figures import outside, overlapping_texts, pixel_size, text_boxes
 
 MAX_PIXELS = 2400
 
@@ -80,10 +80,17 @@ def test_every_replay_frame_reads_well(shipped_quick):
         for row in firsts.itertuples():  # each policy on each scenario, once
             task, _ = find_task(store, f"{row.experiment}:{row.id}:0")
             drawer = FrameDrawer(load_scenario(task.config["scenario"]), episode_title(task))
-            last = []
-            play_task(task, on_step=lambda env, pol, d=drawer, keep=last:
-                      keep.append(d.draw(env, pol)))
-            assert overlapping_texts(drawer.figure) == [] and outside(drawer.figure) == []
+            flaws = []  # (frame, overlapping texts, texts cut off) of every frame drawn
+
+            def check(env, pol, d=drawer, found=flaws):
+                d.draw(env, pol)
+                boxes = text_boxes(d.figure)
+                found.append((len(found), overlapping_texts(d.figure, boxes=boxes),
+                              outside(d.figure, boxes=boxes)))
+
+            play_task(task, on_step=check)
+            assert flaws
+            assert [f for f in flaws if f[1] or f[2]] == [], row.policy
             assert "survivor" in drawer.step_text.get_text()  # the outcome, on the last frame
             drawer.close()
 

@@ -7,6 +7,7 @@ import itertools
 
 import matplotlib.pyplot as plt
 from matplotlib.text import Text
+from matplotlib.transforms import Bbox
 
 
 def pixel_size(fig: plt.Figure, dpi: float) -> tuple[int, int]:
@@ -30,14 +31,19 @@ def drawn_texts(fig: plt.Figure) -> list[Text]:
             if t.get_visible() and t.get_text().strip() and id(t) not in hidden]
 
 
-def overlapping_texts(fig: plt.Figure, tolerance: float = 1.0) -> list[tuple[str, str]]:
-    """Pairs of drawn texts whose boxes overlap by more than ``tolerance`` pixels each
-    way."""
+def text_boxes(fig: plt.Figure) -> list[tuple[str, Bbox]]:
+    """Each drawn text and its box in pixels, from one drawing of the figure."""
     texts = drawn_texts(fig)
     renderer = fig.canvas.get_renderer()
-    boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in texts]
+    return [(t.get_text(), t.get_window_extent(renderer)) for t in texts]
+
+
+def overlapping_texts(fig: plt.Figure, tolerance: float = 1.0,
+                      boxes: list[tuple[str, Bbox]] | None = None) -> list[tuple[str, str]]:
+    """Pairs of drawn texts whose boxes overlap by more than ``tolerance`` pixels each
+    way (``boxes``: the figure's :func:`text_boxes`, when they are at hand)."""
     out = []
-    for (a, box_a), (b, box_b) in itertools.combinations(boxes, 2):
+    for (a, box_a), (b, box_b) in itertools.combinations(boxes or text_boxes(fig), 2):
         width = min(box_a.x1, box_b.x1) - max(box_a.x0, box_b.x0)
         height = min(box_a.y1, box_b.y1) - max(box_a.y0, box_b.y0)
         if width > tolerance and height > tolerance:
@@ -45,15 +51,11 @@ def overlapping_texts(fig: plt.Figure, tolerance: float = 1.0) -> list[tuple[str
     return out
 
 
-def outside(fig: plt.Figure, margin: float = 1.0) -> list[str]:
-    """Texts drawn (partly) outside the figure: cut off in the saved image."""
-    texts = drawn_texts(fig)
-    renderer = fig.canvas.get_renderer()
+def outside(fig: plt.Figure, margin: float = 1.0,
+            boxes: list[tuple[str, Bbox]] | None = None) -> list[str]:
+    """Texts drawn (partly) outside the figure: cut off in the saved image (``boxes`` as
+    for :func:`overlapping_texts`)."""
     width, height = fig.canvas.get_width_height()
-    out = []
-    for text in texts:
-        box = text.get_window_extent(renderer)
-        if box.x0 < -margin or box.y0 < -margin or box.x1 > width + margin or \
-                box.y1 > height + margin:
-            out.append(text.get_text())
-    return out
+    return [text for text, box in boxes or text_boxes(fig)
+            if box.x0 < -margin or box.y0 < -margin or box.x1 > width + margin
+            or box.y1 > height + margin]
