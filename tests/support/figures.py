@@ -43,7 +43,8 @@ def overlapping_texts(fig: plt.Figure, tolerance: float = 1.0,
     """Pairs of drawn texts whose boxes overlap by more than ``tolerance`` pixels each
     way (``boxes``: the figure's :func:`text_boxes`, when they are at hand)."""
     out = []
-    for (a, box_a), (b, box_b) in itertools.combinations(boxes or text_boxes(fig), 2):
+    for (a, box_a), (b, box_b) in itertools.combinations(
+            text_boxes(fig) if boxes is None else boxes, 2):
         width = min(box_a.x1, box_b.x1) - max(box_a.x0, box_b.x0)
         height = min(box_a.y1, box_b.y1) - max(box_a.y0, box_b.y0)
         if width > tolerance and height > tolerance:
@@ -56,6 +57,6 @@ def outside(fig: plt.Figure, margin: float = 1.0,
     """Texts drawn (partly) outside the figure: cut off in the saved image (``boxes`` as
     for :func:`overlapping_texts`)."""
     width, height = fig.canvas.get_width_height()
-    return [text for text, box in boxes or text_boxes(fig)
+    return [text for text, box in (text_boxes(fig) if boxes is None else boxes)
             if box.x0 < -margin or box.y0 < -margin or box.x1 > width + margin
             or box.y1 > height + margin]
