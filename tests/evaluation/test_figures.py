@@ -26,7 +26,7 @@ from evaluation.runner import run_experiment
 from evaluation.scenarios import load_scenario
 from evaluation.store import ResultsStore
 from evaluation.tasks import play_task
-from figures import outside, overlapping_texts, pixel_size, text_boxes
+from figures import pixel_size, text_flaws
 
 MAX_PIXELS = 2400
 
@@ -50,8 +50,9 @@ def shipped_quick(tmp_path_factory):
 def _check(fig: plt.Figure) -> None:
     width, height = pixel_size(fig, 120)
     assert width <= MAX_PIXELS and height <= MAX_PIXELS, (width, height)
-    assert overlapping_texts(fig) == []
-    assert outside(fig) == []
+    overlapping, cut_off = text_flaws(fig)
+    assert overlapping == []
+    assert cut_off == []
     plt.close(fig)
 
 
@@ -84,9 +85,7 @@ def test_every_replay_frame_reads_well(shipped_quick):
 
             def check(env, pol, d=drawer, found=flaws):
                 d.draw(env, pol)
-                boxes = text_boxes(d.figure)
-                found.append((len(found), overlapping_texts(d.figure, boxes=boxes),
-                              outside(d.figure, boxes=boxes)))
+                found.append((len(found), *text_flaws(d.figure)))
 
             play_task(task, on_step=check)
             assert flaws

@@ -1,5 +1,5 @@
 """What a person sees of a matplotlib figure: its size in pixels, and the texts that overlap
-a neighbour (from their extents as drawn)."""
+a neighbour or are cut off (from their extents as drawn)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,6 @@ import itertools
 
 import matplotlib.pyplot as plt
 from matplotlib.text import Text
-from matplotlib.transforms import Bbox
 
 
 def pixel_size(fig: plt.Figure, dpi: float) -> tuple[int, int]:
@@ -31,32 +30,22 @@ def drawn_texts(fig: plt.Figure) -> list[Text]:
             if t.get_visible() and t.get_text().strip() and id(t) not in hidden]
 
 
-def text_boxes(fig: plt.Figure) -> list[tuple[str, Bbox]]:
-    """Each drawn text and its box in pixels, from one drawing of the figure."""
+def text_flaws(fig: plt.Figure, tolerance: float = 1.0, margin: float = 1.0
+               ) -> tuple[list[tuple[str, str]], list[str]]:
+    """From one drawing of the figure: the pairs of texts whose boxes overlap by more than
+    ``tolerance`` pixels each way, and the texts drawn (partly) more than ``margin`` pixels
+    outside the figure (cut off in the saved image)."""
     texts = drawn_texts(fig)
     renderer = fig.canvas.get_renderer()
-    return [(t.get_text(), t.get_window_extent(renderer)) for t in texts]
-
-
-def overlapping_texts(fig: plt.Figure, tolerance: float = 1.0,
-                      boxes: list[tuple[str, Bbox]] | None = None) -> list[tuple[str, str]]:
-    """Pairs of drawn texts whose boxes overlap by more than ``tolerance`` pixels each
-    way (``boxes``: the figure's :func:`text_boxes`, when they are at hand)."""
-    out = []
-    for (a, box_a), (b, box_b) in itertools.combinations(
-            text_boxes(fig) if boxes is None else boxes, 2):
+    boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in texts]
+    overlapping = []
+    for (a, box_a), (b, box_b) in itertools.combinations(boxes, 2):
         width = min(box_a.x1, box_b.x1) - max(box_a.x0, box_b.x0)
         height = min(box_a.y1, box_b.y1) - max(box_a.y0, box_b.y0)
         if width > tolerance and height > tolerance:
-            out.append((a, b))
-    return out
-
-
-def outside(fig: plt.Figure, margin: float = 1.0,
-            boxes: list[tuple[str, Bbox]] | None = None) -> list[str]:
-    """Texts drawn (partly) outside the figure: cut off in the saved image (``boxes`` as
-    for :func:`overlapping_texts`)."""
+            overlapping.append((a, b))
     width, height = fig.canvas.get_width_height()
-    return [text for text, box in (text_boxes(fig) if boxes is None else boxes)
-            if box.x0 < -margin or box.y0 < -margin or box.x1 > width + margin
-            or box.y1 > height + margin]
+    cut_off = [text for text, box in boxes
+               if box.x0 < -margin or box.y0 < -margin or box.x1 > width + margin
+               or box.y1 > height + margin]
+    return overlapping, cut_off
