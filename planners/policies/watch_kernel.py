@@ -22,7 +22,7 @@ from planners.exact.values.tour_value import tour_charge
 @njit(cache=True)
 def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mode_t, n_nodes,
                     n_modes, p_detect, view_pos, n_views, scratch, seen_mass, frozen, floor,
-                    reach, budget):
+                    reach, budget, out_offsets, out_codes, out_probs, touched):
     """One responder's factor one step on, its mass not seen kept (unnormalised: each
     target's states hold what is left of its probability); ``seen_mass[k, v]`` receives the
     mass seen at the drone's ``v``-th view node (``view_pos[j]``: that position of node ``j``,
@@ -30,14 +30,13 @@ def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mod
     ``frozen[k]``. Those are the states at nodes more than ``budget`` steps from the path's
     last cell (``reach[i]``: node ``i``'s distance, -1 beyond the search), which is exact, and
     those under ``floor`` times their target's mass, which changes the value by less than
-    ``floor`` times the states dropped."""
+    ``floor`` times the states dropped.
+
+    The factor one step on goes to ``out_offsets``, ``out_codes`` and ``out_probs`` (each
+    target's states in the order first reached; room for every slot of every state), and
+    their count is returned; ``touched`` is scratch as long."""
     n_targets = offsets.shape[0] - 1
     n_slots = prob_t.shape[3]
-    size = (offsets[n_targets] - offsets[0]) * n_slots
-    touched = np.empty(size, dtype=np.int64)
-    out_offsets = np.zeros(n_targets + 1, dtype=np.int64)
-    out_codes = np.empty(size, dtype=np.int64)
-    out_probs = np.empty(size, dtype=np.float64)
     n_out = 0
     for k in range(n_targets):
         out_offsets[k] = n_out
@@ -72,15 +71,14 @@ def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mod
                     touched[count] = nc
                     count += 1
                 scratch[nc] += mass
-        keys = np.sort(touched[:count])
         for e in range(count):
-            nc = keys[e]
+            nc = touched[e]
             out_codes[n_out] = nc
             out_probs[n_out] = scratch[nc]
             n_out += 1
             scratch[nc] = 0.0
     out_offsets[n_targets] = n_out
-    return out_offsets, out_codes[:n_out].copy(), out_probs[:n_out].copy()
+    return n_out
 
 
 @njit(cache=True)
@@ -104,6 +102,7 @@ def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n
     n_resp = offsets0.shape[0]
     n_targets = w0.shape[0]
     w = w0.copy()
+    n_slots = prob_t.shape[4]
     factor_offsets = [offsets0[r].copy() for r in range(n_resp)]
     factor_codes = [codes0[:1].copy() for r in range(n_resp)]
     factor_probs = [probs0[:1].copy() for r in range(n_resp)]
@@ -113,6 +112,13 @@ def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n
         factor_codes[r] = codes0[lo:hi].copy()
         factor_probs[r] = probs0[lo:hi].copy()
         factor_offsets[r] -= lo
+    # each factor one step on is written to its spare, which then swaps with it (the spares
+    # grow as the factors do, so that a walk allocates a few times, not every step)
+    spare_offsets = [offsets0[r].copy() for r in range(n_resp)]
+    spare_codes = [np.empty(factor_offsets[r][n_targets] * n_slots, dtype=np.int64)
+                   for r in range(n_resp)]
+    spare_probs = [np.empty(spare_codes[r].shape[0]) for r in range(n_resp)]
+    touched = np.empty(max([spare_codes[r].shape[0] for r in range(n_resp)]), dtype=np.int64)
     order = np.empty(n_targets, dtype=np.int64)
     max_views = 0
     for t in range(path.shape[0]):
@@ -137,12 +143,22 @@ def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n
             view_pos[view_nodes[view_start[t] + v]] = v
         active = w > 0
         for r in range(n_resp):
-            off, cod, prb = _predict_unseen(
+            room = factor_offsets[r][n_targets] * n_slots  # (offsets from 0)
+            if spare_codes[r].shape[0] < room:
+                spare_codes[r] = np.empty(2 * room, dtype=np.int64)
+                spare_probs[r] = np.empty(2 * room)
+            if touched.shape[0] < room:
+                touched = np.empty(2 * room, dtype=np.int64)
+            _predict_unseen(
                 factor_offsets[r], factor_codes[r], factor_probs[r], active, prob_t[r],
                 next_node_t[r], next_mode_t[r], n_nodes, n_modes[r], p_detect, view_pos,
                 n_views, scratch, seen_mass[r], frozen[r], floor, reach,
-                path.shape[0] - t + sensor_range)
-            factor_offsets[r], factor_codes[r], factor_probs[r] = off, cod, prb
+                path.shape[0] - t + sensor_range, spare_offsets[r], spare_codes[r],
+                spare_probs[r], touched)
+            factor_offsets[r], spare_offsets[r] = spare_offsets[r], factor_offsets[r]
+            factor_codes[r], spare_codes[r] = spare_codes[r], factor_codes[r]
+            factor_probs[r], spare_probs[r] = spare_probs[r], factor_probs[r]
+            off, prb = factor_offsets[r], factor_probs[r]
             for k in range(n_targets):  # as probabilities given the target, so far unseen
                 if not active[k]:
                     continue

@@ -35,7 +35,12 @@ class TourValue:
 def _exact_order(start_dist, between, weights):
     """The order of candidates ``0..n-1`` minimising sum_j w_j * arrival_j, from a start at
     ``start_dist[j]`` steps of each, ``between[i, j]`` steps apart (Held-Karp over subsets:
-    each leg costs its length times the weight not yet reached)."""
+    each leg costs its length times the weight not yet reached).
+
+    A partial tour that cannot beat the greedy order's cost, even if its every later leg were
+    as short as its next one can be, is not extended. That bound is consistent (no extension
+    lowers it), so every partial tour of an optimal one is extended and the order is the one
+    the full programme finds."""
     n = weights.shape[0]
     full = (1 << n) - 1
     reached = np.zeros(1 << n)
@@ -46,6 +51,14 @@ def _exact_order(start_dist, between, weights):
             j += 1
         reached[subset] = reached[subset ^ low] + weights[j]
     total = reached[full]
+    greedy = _greedy_order(start_dist, between, weights)
+    beaten, here, left = 0.0, -1, total
+    for position in range(n):
+        j = greedy[position]
+        beaten += (start_dist[j] if here < 0 else between[here, j]) * left
+        left -= weights[j]
+        here = j
+    beaten += 1e-9 * (abs(beaten) + 1.0)  # (rounding must not cut the greedy order itself)
     cost = np.full((1 << n, n), np.inf)
     back = np.full((1 << n, n), -1, dtype=np.int64)
     for j in range(n):
@@ -54,6 +67,12 @@ def _exact_order(start_dist, between, weights):
         remaining = total - reached[subset]
         for i in range(n):
             if not (subset >> i) & 1 or cost[subset, i] == np.inf:
+                continue
+            nearest = -1
+            for j in range(n):
+                if not (subset >> j) & 1 and (nearest < 0 or between[i, j] < nearest):
+                    nearest = between[i, j]
+            if nearest >= 0 and cost[subset, i] + nearest * remaining > beaten:
                 continue
             for j in range(n):
                 if (subset >> j) & 1:
