@@ -32,15 +32,15 @@ class TourValue:
 
 
 @njit(cache=True)
-def _exact_order(start_dist, between, weights):
+def _exact_order(start_dist, between, weights, pruned=True):
     """The order of candidates ``0..n-1`` minimising sum_j w_j * arrival_j, from a start at
     ``start_dist[j]`` steps of each, ``between[i, j]`` steps apart (Held-Karp over subsets:
     each leg costs its length times the weight not yet reached).
 
-    A partial tour that cannot beat the greedy order's cost, even if its every later leg were
-    as short as its next one can be, is not extended. That bound is consistent (no extension
-    lowers it), so every partial tour of an optimal one is extended and the order is the one
-    the full programme finds."""
+    ``pruned``: a partial tour that cannot beat the greedy order's cost, even if its every
+    later leg were as short as its next one can be, is not extended. That bound is consistent
+    (no extension lowers it), so every partial tour of an optimal one is extended and the
+    order is the one the full programme (``pruned=False``) finds."""
     n = weights.shape[0]
     full = (1 << n) - 1
     reached = np.zeros(1 << n)
@@ -59,6 +59,8 @@ def _exact_order(start_dist, between, weights):
         left -= weights[j]
         here = j
     beaten += 1e-9 * (abs(beaten) + 1.0)  # (rounding must not cut the greedy order itself)
+    if not pruned:
+        beaten = np.inf
     cost = np.full((1 << n, n), np.inf)
     back = np.full((1 << n, n), -1, dtype=np.int64)
     for j in range(n):
@@ -86,6 +88,8 @@ def _exact_order(start_dist, between, weights):
     for j in range(1, n):
         if cost[full, j] < cost[full, last]:
             last = j
+    if cost[full, last] == np.inf:  # (cannot happen: the greedy order is never cut)
+        return greedy
     order = np.empty(n, dtype=np.int64)
     subset = full
     for position in range(n - 1, -1, -1):

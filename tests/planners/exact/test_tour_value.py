@@ -21,39 +21,6 @@ def expected_arrival(order, start, between, weights) -> float:
     return total
 
 
-def unpruned_order(start, between, weights) -> list[int]:
-    """Held-Karp as written before pruning: every partial tour extended, the same ties."""
-    n = len(weights)
-    full = (1 << n) - 1
-    reached = np.zeros(1 << n)
-    for subset in range(1, 1 << n):
-        low = subset & -subset
-        reached[subset] = reached[subset ^ low] + weights[low.bit_length() - 1]
-    total = reached[full]
-    cost = np.full((1 << n, n), np.inf)
-    back = np.full((1 << n, n), -1)
-    for j in range(n):
-        cost[1 << j, j] = start[j] * total
-    for subset in range(1, 1 << n):
-        remaining = total - reached[subset]
-        for i in range(n):
-            if not (subset >> i) & 1 or cost[subset, i] == np.inf:
-                continue
-            for j in range(n):
-                if (subset >> j) & 1:
-                    continue
-                c = cost[subset, i] + between[i, j] * remaining
-                if c < cost[subset | (1 << j), j]:
-                    cost[subset | (1 << j), j] = c
-                    back[subset | (1 << j), j] = i
-    last = min(range(n), key=lambda j: (cost[full, j], j))
-    order, subset = [], full
-    while last >= 0:
-        order.append(last)
-        last, subset = back[subset, last], subset ^ (1 << last)
-    return order[::-1]
-
-
 @st.composite
 def tours(draw):
     n = draw(st.integers(1, 7))
@@ -76,4 +43,4 @@ def test_the_pruned_programme_finds_the_best_order_and_the_full_programme_s(case
     best = min(expected_arrival(p, start, between, weights)
                for p in itertools.permutations(range(len(weights))))
     assert expected_arrival(order, start, between, weights) <= best + 1e-12
-    assert order == unpruned_order(start, between, weights)
+    assert order == list(_exact_order(start, between, weights, False))
