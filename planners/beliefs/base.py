@@ -107,6 +107,32 @@ class FilterModel:
         return out
 
     @cached_property
+    def state_steps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every responder's step from each of its state codes, flat for the kernels that
+        follow codes: ``[r, code, slot]`` its probability, the next state's code and its
+        node, the steps that can happen first in each row (a loop over the slots stops at
+        the first zero)."""
+        stacked = self.stacked
+        prob, next_node, next_mode = stacked["prob"], stacked["next_node"], stacked["next_mode"]
+        n_resp, n_beliefs, _, n_nodes, n_slots = prob.shape
+        n_codes = n_beliefs * int(stacked["n_modes"].max()) * n_nodes
+        step_prob = np.zeros((n_resp, n_codes, n_slots))
+        step_code = np.zeros((n_resp, n_codes, n_slots), dtype=np.int64)
+        step_node = np.zeros((n_resp, n_codes, n_slots), dtype=np.int64)
+        for r in range(n_resp):
+            modes = int(stacked["n_modes"][r])
+            for b in range(n_beliefs):
+                for m in range(modes):
+                    rows = slice((b * modes + m) * n_nodes, (b * modes + m + 1) * n_nodes)
+                    j = next_node[r, b, m].astype(np.int64)
+                    step_prob[r, rows] = prob[r, b, m]
+                    step_node[r, rows] = j
+                    step_code[r, rows] = (b * modes + next_mode[r, b, m]) * n_nodes + j
+        order = np.argsort(step_prob == 0.0, axis=2, kind="stable")
+        return tuple(np.take_along_axis(a, order, axis=2)  # type: ignore[return-value]
+                     for a in (step_prob, step_code, step_node))
+
+    @cached_property
     def ball(self) -> tuple[np.ndarray, np.ndarray]:
         """The sensor's reach as CSR arrays: ``nodes[start[i]:start[i+1]]`` are in range of i."""
         balls = [sorted(self.tables.ball(i, self.sensor_range)) for i in range(self.n_nodes)]

@@ -62,10 +62,8 @@ class Watch(DronePolicy):
 
     def _start(self, setup: EpisodeSetup) -> None:
         fm = self.belief.fm
-        tables = fm.stacked
-        self._tables = (tables["prob"], tables["next_node"], tables["next_mode"],
-                        tables["n_modes"])
-        self._scratch = np.zeros(fm.n_targets * int(tables["n_modes"].max()) * fm.n_nodes)
+        self._steps = fm.state_steps
+        self._scratch = np.zeros(self._steps[0].shape[1])  # (one responder's state space)
         self._view_pos = np.full(fm.n_nodes, -1, dtype=np.int64)
         self._dist_buffer = np.full(fm.n_nodes, -1, dtype=np.int64)
         self._visited = np.zeros(fm.n_nodes, dtype=np.int64)
@@ -74,7 +72,7 @@ class Watch(DronePolicy):
         self._offsets = route_offsets(self.route_cells)
 
     def _shared(self) -> tuple:
-        return (self._tables,)
+        return (self._steps,)
 
     def _choose(self, obs: DroneObservation) -> int:
         tb = self.setup.scenario.tables
@@ -139,9 +137,8 @@ class Watch(DronePolicy):
         it cannot be reached in time) and that step."""
         fm = belief.fm
         tb = fm.tables
-        prob, next_node, next_mode, n_modes = self._tables
         return walks_value(
-            belief.w, *_flat_factors(belief), prob, next_node, next_mode, n_modes, tb.neighbors,
+            belief.w, *_flat_factors(belief), *self._steps, tb.neighbors,
             belief.drone, tb.distances_from(belief.drone), cells, waits,
             self.setup.limit - self.step, fm.sensor_range, fm.detection_prob, tb.target_index,
             tb.target_dist, tb.candidate_dist, self.step, self.setup.limit, self._penalty,
@@ -171,9 +168,8 @@ class Watch(DronePolicy):
         view_nodes = np.array([j for v in views for j in v], dtype=np.int64)
         reach = bfs_distances(tb.neighbors, int(path[-1])).astype(np.int64)
         events = np.zeros(len(path) + 1)
-        prob, next_node, next_mode, n_modes = self._tables
         value, stop = path_value(
-            belief.w, *_flat_factors(belief), prob, next_node, next_mode, n_modes, tb.n_nodes,
+            belief.w, *_flat_factors(belief), *self._steps, tb.n_nodes,
             path, view_start, view_nodes, fm.detection_prob, fm.sensor_range, tb.target_index,
             tb.target_dist, tb.candidate_dist, self.step, self.setup.limit, self._penalty,
             self.floor, reach, self._scratch, self._view_pos, events)

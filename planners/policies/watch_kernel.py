@@ -15,14 +15,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.beliefs.kernels import decode_state
 from planners.exact.values.tour_value import tour_charge
 
 
 @njit(cache=True)
-def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mode_t, n_nodes,
-                    n_modes, p_detect, view_pos, n_views, scratch, seen_mass, frozen, floor,
-                    reach, budget, out_offsets, out_codes, out_probs, touched):
+def _predict_unseen(offsets, codes, probs, active, step_prob, step_code, step_node, n_nodes,
+                    p_detect, view_pos, n_views, scratch, seen_mass, frozen, floor, reach,
+                    budget, out_offsets, out_codes, out_probs, touched):
     """One responder's factor one step on, its mass not seen kept (unnormalised: each
     target's states hold what is left of its probability); ``seen_mass[k, v]`` receives the
     mass seen at the drone's ``v``-th view node (``view_pos[j]``: that position of node ``j``,
@@ -36,7 +35,7 @@ def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mod
     target's states in the order first reached; room for every slot of every state), and
     their count is returned; ``touched`` is scratch as long."""
     n_targets = offsets.shape[0] - 1
-    n_slots = prob_t.shape[3]
+    n_slots = step_prob.shape[1]
     n_out = 0
     for k in range(n_targets):
         out_offsets[k] = n_out
@@ -50,15 +49,16 @@ def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mod
         count = 0
         for e in range(offsets[k], offsets[k + 1]):
             p = probs[e]
-            b, m, i = decode_state(codes[e], n_nodes, n_modes)
+            c = codes[e]
+            i = c % n_nodes
             if p < floor * total or reach[i] < 0 or reach[i] > budget:
                 frozen[k] += p
                 continue
             for s in range(n_slots):
-                q = prob_t[b, m, i, s]
+                q = step_prob[c, s]
                 if q == 0.0:
-                    continue
-                j = next_node_t[b, m, i, s]
+                    break  # (the steps that can happen come first)
+                j = step_node[c, s]
                 mass = p * q
                 v = view_pos[j]
                 if v >= 0:
@@ -66,7 +66,7 @@ def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mod
                     mass *= 1.0 - p_detect
                     if mass == 0.0:
                         continue
-                nc = (b * n_modes + next_mode_t[b, m, i, s]) * n_nodes + j
+                nc = step_code[c, s]
                 if scratch[nc] == 0.0:
                     touched[count] = nc
                     count += 1
@@ -82,15 +82,16 @@ def _predict_unseen(offsets, codes, probs, active, prob_t, next_node_t, next_mod
 
 
 @njit(cache=True)
-def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n_modes,
-               n_nodes, path, view_start, view_nodes, p_detect, sensor_range, target_index,
-               target_dist, cand_dist, steps_taken, limit, failure_penalty, floor, reach,
-               scratch, view_pos, events):
+def path_value(w0, offsets0, codes0, probs0, step_prob, step_code, step_node, n_nodes, path,
+               view_start, view_nodes, p_detect, sensor_range, target_index, target_dist,
+               cand_dist, steps_taken, limit, failure_penalty, floor, reach, scratch, view_pos,
+               events):
     """The expected cost of walking ``path`` (the drone's node after each step) and then
     touring, for the best stopping step: returns that cost and the step (1..len(path)).
 
     Responder ``r``'s factor is ``codes0/probs0[offsets0[r, k]:offsets0[r, k + 1]]`` for
-    target ``k``; its tables are ``prob_t[r]`` and the like. The drone's view after step ``t``
+    target ``k``; its steps are ``step_prob[r]`` and the like (the filter model's
+    ``state_steps``). The drone's view after step ``t``
     is ``view_nodes[view_start[t]:view_start[t + 1]]`` (``sensor_range`` hops around it);
     ``reach`` holds each node's distance from the path's last cell (-1: farther than the
     path is long). States that can no longer be seen are not moved on (see
@@ -102,7 +103,7 @@ def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n
     n_resp = offsets0.shape[0]
     n_targets = w0.shape[0]
     w = w0.copy()
-    n_slots = prob_t.shape[4]
+    n_slots = step_prob.shape[2]
     factor_offsets = [offsets0[r].copy() for r in range(n_resp)]
     factor_codes = [codes0[:1].copy() for r in range(n_resp)]
     factor_probs = [probs0[:1].copy() for r in range(n_resp)]
@@ -150,11 +151,10 @@ def path_value(w0, offsets0, codes0, probs0, prob_t, next_node_t, next_mode_t, n
             if touched.shape[0] < room:
                 touched = np.empty(2 * room, dtype=np.int64)
             _predict_unseen(
-                factor_offsets[r], factor_codes[r], factor_probs[r], active, prob_t[r],
-                next_node_t[r], next_mode_t[r], n_nodes, n_modes[r], p_detect, view_pos,
-                n_views, scratch, seen_mass[r], frozen[r], floor, reach,
-                path.shape[0] - t + sensor_range, spare_offsets[r], spare_codes[r],
-                spare_probs[r], touched)
+                factor_offsets[r], factor_codes[r], factor_probs[r], active, step_prob[r],
+                step_code[r], step_node[r], n_nodes, p_detect, view_pos, n_views, scratch,
+                seen_mass[r], frozen[r], floor, reach, path.shape[0] - t + sensor_range,
+                spare_offsets[r], spare_codes[r], spare_probs[r], touched)
             factor_offsets[r], spare_offsets[r] = spare_offsets[r], factor_offsets[r]
             factor_codes[r], spare_codes[r] = spare_codes[r], factor_codes[r]
             factor_probs[r], spare_probs[r] = spare_probs[r], factor_probs[r]
@@ -252,10 +252,10 @@ def _bounded_bfs(neighbors, source, radius, dist, visited):
 
 
 @njit(cache=True)
-def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_modes,
-                neighbors, drone, dist_drone, cells, waits, steps_left, sensor_range, p_detect,
-                target_index, target_dist, cand_dist, steps_taken, limit, failure_penalty,
-                floor, scratch, view_pos, dist_buffer, visited):
+def walks_value(w, offsets, codes, probs, step_prob, step_code, step_node, neighbors, drone,
+                dist_drone, cells, waits, steps_left, sensor_range, p_detect, target_index,
+                target_dist, cand_dist, steps_taken, limit, failure_penalty, floor, scratch,
+                view_pos, dist_buffer, visited):
     """Every walk's value (:func:`path_value`) and best stopping step: the walk to
     ``cells[p]`` from the drone's node ``drone`` along the shortest path whose every move is
     the first closer one in move order (as the drone's policies walk; ``neighbors`` is in
@@ -302,7 +302,7 @@ def walks_value(w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_mo
             for t in range(length):
                 view_nodes[view_start[t]:view_start[t + 1]] = parts[t]
         values[p], stops[p] = path_value(
-            w, offsets, codes, probs, prob_t, next_node_t, next_mode_t, n_modes, n_nodes, path,
+            w, offsets, codes, probs, step_prob, step_code, step_node, n_nodes, path,
             view_start, view_nodes, p_detect, sensor_range, target_index, target_dist,
             cand_dist, steps_taken, limit, failure_penalty, floor, dist_buffer, scratch,
             view_pos, np.empty(length + 1))

@@ -302,36 +302,17 @@ def _by_move(collected, by_move, drone, action_mask):
     return by_moves
 
 
-def responder_steps(stacked: dict[str, np.ndarray], action_next: np.ndarray,
-                    action_mask: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Each responder's step from each of its state codes, flat for
-    :func:`walk_collections`: ``[r, code, slot]`` its probability, the next state's code and
-    node, and the drone's legal move along the same edge (-1: the drone has none); the steps
-    that can happen first."""
-    prob, next_node, next_mode = stacked["prob"], stacked["next_node"], stacked["next_mode"]
-    n_resp, n_beliefs, _, n_nodes, n_slots = prob.shape
-    n_actions = action_next.shape[1]
+def responder_steps(state_steps: tuple[np.ndarray, np.ndarray, np.ndarray],
+                    action_next: np.ndarray, action_mask: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Each responder's step from each of its state codes, flat for :func:`walk_collections`:
+    the filter model's ``state_steps`` (``[r, code, slot]`` the step's probability, the next
+    state's code and node, the steps that can happen first) and the drone's legal move along
+    the same edge (-1: the drone has none)."""
+    step_prob, step_code, step_node = state_steps
+    n_nodes, n_actions = action_next.shape
     move_to = np.full((n_nodes, n_nodes), -1, dtype=np.int64)
     for a in range(n_actions - 1, -1, -1):  # the stay where a blocked move stays too
         legal = np.ones(n_nodes, dtype=bool) if a == 0 else action_mask[:, a].astype(bool)
         move_to[np.flatnonzero(legal), action_next[legal, a]] = a
-    n_codes = n_beliefs * int(stacked["n_modes"].max()) * n_nodes
-    step_prob = np.zeros((n_resp, n_codes, n_slots))
-    step_code = np.zeros((n_resp, n_codes, n_slots), dtype=np.int64)
-    step_node = np.zeros((n_resp, n_codes, n_slots), dtype=np.int64)
-    step_move = np.full((n_resp, n_codes, n_slots), -1, dtype=np.int64)
-    nodes = np.arange(n_nodes)[:, None]
-    for r in range(n_resp):
-        modes = int(stacked["n_modes"][r])
-        for b in range(n_beliefs):
-            for m in range(modes):
-                rows = slice((b * modes + m) * n_nodes, (b * modes + m + 1) * n_nodes)
-                j = next_node[r, b, m].astype(np.int64)
-                step_prob[r, rows] = prob[r, b, m]
-                step_node[r, rows] = j
-                step_code[r, rows] = (b * modes + next_mode[r, b, m]) * n_nodes + j
-                step_move[r, rows] = move_to[nodes, j]
-    # the steps that can happen first in each row, so that a loop stops at the first zero
-    order = np.argsort(step_prob == 0.0, axis=2, kind="stable")
-    return tuple(np.take_along_axis(a, order, axis=2)
-                 for a in (step_prob, step_code, step_node, step_move))
+    nodes = (np.arange(step_prob.shape[1]) % n_nodes)[None, :, None]
+    return step_prob, step_code, step_node, move_to[nodes, step_node]

@@ -79,8 +79,8 @@ def problem_arrays(fm: FilterModel, limit: int, symmetries: Symmetries,
     frontiers = walk_frontiers(tb.target_dist.T, tb.candidate_dist, limit,
                                symmetries.nodes, symmetries.targets) if colocation \
         else (none, none, none, none)
-    steps = responder_steps(stacked, tb.action_next, tb.action_mask) if colocation else \
-        (np.zeros((1, 1, 1)), *(np.zeros((1, 1, 1), dtype=np.int64) for _ in range(3)))
+    steps = responder_steps(fm.state_steps, tb.action_next, tb.action_mask) if colocation \
+        else (np.zeros((1, 1, 1)), *(np.zeros((1, 1, 1), dtype=np.int64) for _ in range(3)))
     ball_start, ball_nodes = fm.ball
     candidate_of = np.full(tb.n_nodes, -1, dtype=np.int64)
     for k in range(len(tb.target_index) - 1, -1, -1):
