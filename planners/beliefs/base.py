@@ -129,8 +129,9 @@ class FilterModel:
                     step_node[r, rows] = j
                     step_code[r, rows] = (b * modes + next_mode[r, b, m]) * n_nodes + j
         order = np.argsort(step_prob == 0.0, axis=2, kind="stable")
-        return tuple(np.take_along_axis(a, order, axis=2)  # type: ignore[return-value]
-                     for a in (step_prob, step_code, step_node))
+        return (np.take_along_axis(step_prob, order, axis=2),
+                np.take_along_axis(step_code, order, axis=2),
+                np.take_along_axis(step_node, order, axis=2))
 
     @cached_property
     def ball(self) -> tuple[np.ndarray, np.ndarray]:

@@ -21,6 +21,7 @@ from airsar_marl import (
     scenario_from_graph,
 )
 from planners import make_belief
+from planners.beliefs.base import FilterModel
 from reference_filters import brute_force_posterior, joint_from_belief
 
 
@@ -496,8 +497,6 @@ def test_the_flat_steps_are_the_model_tables_with_the_steps_that_happen_first():
     """Each responder's steps by state code hold its model's table entries (probability,
     next state, its node), the nonzero ones first in their order, for models with different
     mode counts side by side."""
-    from planners.beliefs.base import FilterModel
-
     sc = make_scenario("small")
     fm = FilterModel(sc, ["misinformed", "goal_seeker", "noisy_rational"])
     step_prob, step_code, step_node = fm.state_steps
