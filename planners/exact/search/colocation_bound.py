@@ -131,18 +131,28 @@ def _frontier_from(start, target_dist_t, dist, limit):
 def found_weight(w, start, offsets, masks, ends, lengths, target_dist_t, out, shift):
     """``out[shift + l, v]``: the most weight ``w`` of candidates that a walk of ``l`` steps
     from ``start`` ending at ``v`` can have stood on (its start counted), from ``start``'s
-    :func:`walk_frontiers`; rows before ``shift`` are 0."""
-    n_rows, n_nodes = out.shape
-    m = w.shape[0]
+    :func:`walk_frontiers`; rows before ``shift`` are 0. (Row by row: :func:`walk_endings`,
+    then :func:`found_row`.)"""
+    n_rows = out.shape[0]
     steps = n_rows - 1 - shift
     out[:, :] = 0.0
     if steps < 0:
         return
-    # ending[e, l]: the most weight of the walks of at most l steps that end on candidate e
-    ending = np.zeros((m, steps + 1))
+    ending = np.zeros((w.shape[0], steps + 1))
+    walk_endings(w, start, offsets, masks, ends, lengths, ending)
+    for length in range(steps + 1):
+        found_row(ending, length, target_dist_t, out[shift + length])
+
+
+@njit(cache=True)
+def walk_endings(w, start, offsets, masks, ends, lengths, ending):
+    """``ending[e, l]`` (zeros in, ``l`` up to its last column): the most weight ``w`` of
+    candidates that a walk of at most ``l`` steps from ``start`` ending on candidate ``e``
+    can have stood on, from ``start``'s :func:`walk_frontiers`."""
+    m, columns = ending.shape
     for i in range(offsets[start], offsets[start + 1]):
         length = lengths[i]
-        if length > steps:
+        if length >= columns:
             continue
         mask = masks[i]
         weight = 0.0
@@ -155,14 +165,22 @@ def found_weight(w, start, offsets, masks, ends, lengths, target_dist_t, out, sh
         if weight > ending[ends[i], length]:
             ending[ends[i], length] = weight
     for e in range(m):
-        for length in range(1, steps + 1):
+        for length in range(1, columns):
             ending[e, length] = max(ending[e, length], ending[e, length - 1])
-    for v in range(n_nodes):
-        for e in range(m):  # the walk's last candidate, then the way to v
-            for length in range(target_dist_t[v, e], steps + 1):
-                here = ending[e, length - target_dist_t[v, e]]
-                if here > out[shift + length, v]:
-                    out[shift + length, v] = here
+
+
+@njit(cache=True)
+def found_row(ending, length, target_dist_t, row):
+    """``row[v]``: the most weight a walk of ``length`` steps ending at ``v`` can have stood
+    on, from its :func:`walk_endings` (its last candidate, then the way to ``v``)."""
+    m = ending.shape[0]
+    for v in range(row.shape[0]):
+        best = 0.0
+        for e in range(m):
+            d = target_dist_t[v, e]
+            if d <= length and ending[e, length - d] > best:
+                best = ending[e, length - d]
+        row[v] = best
 
 
 @njit(cache=True)
@@ -212,13 +230,17 @@ def walk_collections(t, drone, w, off, codes, probs, horizon, by_move, action_ne
     nxt = np.empty(n_nodes)
     collected = np.full(n_actions, -np.inf)
     offsets, masks, ends, lengths = frontiers
-    found = np.zeros((n_actions if by_move else 1, horizon - t, n_nodes))
-    for f in range(found.shape[0]):
-        if by_move and (f == 0 or action_mask[drone, f]):
-            found_weight(w, action_next[drone, f], offsets, masks, ends, lengths,
-                         target_dist_t, found[f], 1)
-        elif not by_move:
-            found_weight(w, drone, offsets, masks, ends, lengths, target_dist_t, found[f], 0)
+    # what each move's walks can have found, a row per step as the count reaches it (by
+    # move, walks from the move's node, one step shorter)
+    shift = 1 if by_move else 0
+    n_found = n_actions if by_move else 1
+    endings = np.zeros((n_found, n_targets, max(horizon - t - shift, 0)))
+    found = np.zeros((n_found, n_nodes))
+    for f in range(n_found):
+        if not by_move:
+            walk_endings(w, drone, offsets, masks, ends, lengths, endings[f])
+        elif f == 0 or action_mask[drone, f]:
+            walk_endings(w, action_next[drone, f], offsets, masks, ends, lengths, endings[f])
     for step in range(t + 1, horizon):  # every step the target may still be unfound after
         most = horizon - step  # what a meeting on this step can save at most
         met[:] = 0.0
@@ -257,15 +279,16 @@ def walk_collections(t, drone, w, off, codes, probs, horizon, by_move, action_ne
                 mass[touched[e]] = 0.0
             count[g] = n_next
         done = True
-        for f in range(n_actions if by_move else 1):  # (all moves' walks as move 0's)
+        for f in range(n_found):  # (all moves' walks as move 0's)
             if f > 0 and not action_mask[drone, f]:
                 continue
+            found_row(endings[f], step - t - shift, target_dist_t, found[f])
             if step == t + 1:
                 for a in range(n_actions):
                     if (by_move and a != f) or (a > 0 and not action_mask[drone, a]):
                         continue
                     y = action_next[drone, a]
-                    best[f, y] = met[y] + found[f, 1, y]
+                    best[f, y] = met[y] + found[f, y]
                     collected[f] = max(collected[f], best[f, y])
             else:
                 nxt[:] = -np.inf
@@ -276,7 +299,7 @@ def walk_collections(t, drone, w, off, codes, probs, horizon, by_move, action_ne
                         if a > 0 and not action_mask[x, a]:
                             continue
                         y = action_next[x, a]
-                        gain = best[f, x] + met[y] + found[f, step - t, y] - followed[x, a]
+                        gain = best[f, x] + met[y] + found[f, y] - followed[x, a]
                         if gain > nxt[y]:
                             nxt[y] = gain
                 best[f, :] = nxt
