@@ -5,7 +5,7 @@ Until it meets a responder, such a drone sees nothing but "not here", so it foll
 walk whatever its policy. Its expected steps are the sum, over the steps, of the probability
 that it has not yet found the target. On each step that is at least one less the most target
 weight a walk as long, ending where this one stands, can have stood on
-(:func:`found_weight`, from each start's walks of least length through each set of
+(:func:`found_row`, from each start's walks of least length through each set of
 candidates, :func:`walk_frontiers`), less what meetings could have told it by then. A meeting
 can only shorten an episode to its step plus the walk from there to the target; the drone is
 credited with that for every step it could meet a responder that it did not meet on the step
@@ -128,23 +128,6 @@ def _frontier_from(start, target_dist_t, dist, limit):
 
 
 @njit(cache=True)
-def found_weight(w, start, offsets, masks, ends, lengths, target_dist_t, out, shift):
-    """``out[shift + l, v]``: the most weight ``w`` of candidates that a walk of ``l`` steps
-    from ``start`` ending at ``v`` can have stood on (its start counted), from ``start``'s
-    :func:`walk_frontiers`; rows before ``shift`` are 0. (Row by row: :func:`walk_endings`,
-    then :func:`found_row`.)"""
-    n_rows = out.shape[0]
-    steps = n_rows - 1 - shift
-    out[:, :] = 0.0
-    if steps < 0:
-        return
-    ending = np.zeros((w.shape[0], steps + 1))
-    walk_endings(w, start, offsets, masks, ends, lengths, ending)
-    for length in range(steps + 1):
-        found_row(ending, length, target_dist_t, out[shift + length])
-
-
-@njit(cache=True)
 def walk_endings(w, start, offsets, masks, ends, lengths, ending):
     """``ending[e, l]`` (zeros in, ``l`` up to its last column): the most weight ``w`` of
     candidates that a walk of at most ``l`` steps from ``start`` ending on candidate ``e``
@@ -190,7 +173,7 @@ def walk_collections(t, drone, w, off, codes, probs, horizon, by_move, action_ne
     begins with it collects by step ``horizon`` (at most the step limit; without
     ``by_move``, over any one walk, the same for every move). On each step a walk collects
     the most candidate weight a walk as long ending where it stands can have stood on
-    (:func:`found_weight` over ``frontiers``, :func:`walk_frontiers`' four arrays), and
+    (:func:`found_row` over ``frontiers``, :func:`walk_frontiers`' four arrays), and
     what meeting a responder there could save: the probability that a responder stands on
     the walk's node and did not on the step before (on the first step, whether or not it
     did), times the horizon less the meeting's step and the walk from there to the target

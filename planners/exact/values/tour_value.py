@@ -51,16 +51,17 @@ def _exact_order(start_dist, between, weights, pruned=True):
             j += 1
         reached[subset] = reached[subset ^ low] + weights[j]
     total = reached[full]
-    greedy = _greedy_order(start_dist, between, weights)
-    beaten, here, left = 0.0, -1, total
-    for position in range(n):
-        j = greedy[position]
-        beaten += (start_dist[j] if here < 0 else between[here, j]) * left
-        left -= weights[j]
-        here = j
-    beaten += 1e-9 * (abs(beaten) + 1.0)  # (rounding must not cut the greedy order itself)
-    if not pruned:
-        beaten = np.inf
+    beaten = np.inf  # what a partial tour must stay within to be extended
+    greedy = np.arange(n)
+    if pruned:
+        greedy = _greedy_order(start_dist, between, weights)
+        beaten, here, left = 0.0, -1, total
+        for position in range(n):
+            j = greedy[position]
+            beaten += (start_dist[j] if here < 0 else between[here, j]) * left
+            left -= weights[j]
+            here = j
+        beaten += 1e-9 * (abs(beaten) + 1.0)  # (rounding must not cut the greedy order)
     cost = np.full((1 << n, n), np.inf)
     back = np.full((1 << n, n), -1, dtype=np.int64)
     for j in range(n):

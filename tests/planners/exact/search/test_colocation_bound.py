@@ -14,8 +14,9 @@ from hypothesis import strategies as st
 
 from airsar_marl import make_scenario
 from planners.exact.search.colocation_bound import (
-    found_weight,
+    found_row,
     walk_collections,
+    walk_endings,
     walk_frontiers,
 )
 from planners.exact.search.compiled_solver import CompiledSolver, canonical
@@ -53,7 +54,11 @@ def test_the_most_weight_found_is_the_most_of_every_walk(case, seed, shift):
                                np.arange(tb.n_nodes)[None], np.arange(len(w))[None])
     out = np.empty((steps + 1 + shift, tb.n_nodes))
     for start in range(tb.n_nodes):
-        found_weight(w, start, *frontiers, tb.target_dist.T.copy(), out, shift)
+        ending = np.zeros((len(w), steps + 1))
+        walk_endings(w, start, *frontiers, ending)
+        out[:shift] = 0.0
+        for length in range(steps + 1):
+            found_row(ending, length, tb.target_dist.T.copy(), out[shift + length])
         assert np.all(out[:shift] == 0.0)
         assert out[shift:] == pytest.approx(most_found_by_brute_force(tb, w, start, steps))
 
