@@ -31,9 +31,9 @@ from numba import njit
 
 #: walks are tabulated through every subset of the candidates up to this many of them
 MAX_WALK_CANDIDATES = 16
-#: where the bound counted to the step limit does not bite, it is counted to these shares of
-#: the steps left too (the best of them holds)
-NEARER_HORIZONS = (0.5,)
+#: besides the step limit, the bound is counted to these shares of the steps left, in the
+#: same count (the best of them holds)
+NEARER_HORIZONS = (0.2, 0.4, 0.6, 0.8)
 
 
 def walk_frontiers(target_dist_t: np.ndarray, candidate_dist: np.ndarray, limit: int,
@@ -167,29 +167,35 @@ def found_row(ending, length, target_dist_t, row):
 
 
 @njit(cache=True)
-def walk_collections(t, drone, w, off, codes, probs, horizon, by_move, action_next,
+def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_next,
                      action_mask, target_dist_t, frontiers, steps, enough):
-    """For each first move from ``drone`` after ``t`` steps, the most any one walk that
-    begins with it collects by step ``horizon`` (at most the step limit; without
-    ``by_move``, over any one walk, the same for every move). On each step a walk collects
-    the most candidate weight a walk as long ending where it stands can have stood on
-    (:func:`found_row` over ``frontiers``, :func:`walk_frontiers`' four arrays), and
-    what meeting a responder there could save: the probability that a responder stands on
-    the walk's node and did not on the step before (on the first step, whether or not it
-    did), times the horizon less the meeting's step and the walk from there to the target
-    (nothing at the target, where meeting is finding), summed over the responders. The move's
-    bound is the horizon less what its walks collect. The belief is ``w`` and each
-    responder's segments (``off[r]``, ``codes``, ``probs`` in the layout the search stores),
-    predicted with the responders' steps as :func:`responder_steps` tabulates them
-    (``steps``). Step by step, the walks collect more: once every move's best collects its
-    ``enough``, the counting stops and returns False with what was collected so far (each
-    at least that); True once counted to the horizon. A move the drone does not have is left
-    at 0 (and not waited for)."""
+    """For each horizon ``horizons[i]`` (at most the step limit) and each first move from
+    ``drone`` after ``t`` steps, the most any one walk that begins with it collects by that
+    step (``collected[i, a]``; where ``by_move[i]`` is False, over any one walk, the same for
+    every move). On each step a walk collects the most candidate weight a walk as long,
+    ending where it stands, can have stood on (:func:`found_row` over ``frontiers``,
+    :func:`walk_frontiers`' four arrays), and what meeting a responder there could save: the
+    probability that a responder stands on the walk's node and did not on the step before
+    (on the first step, whether or not it did), times the horizon less the meeting's step
+    and the walk from there to the target (nothing at the target, where meeting is finding),
+    summed over the responders. A move's bound is the horizon less what its walks collect.
+    The belief is ``w`` and each responder's segments (``off[r]``, ``codes``, ``probs`` in
+    the layout the search stores), predicted with the responders' steps as
+    :func:`responder_steps` tabulates them (``steps``); the horizons share the responders'
+    prediction, which costs most. Step by step, the walks collect more: once every move's
+    best collects its ``enough[i, a]``, horizon ``i`` is left (``counted[i]`` False, with
+    what was collected so far, each at least that); ``counted[i]`` is True once counted to
+    the horizon. A move the drone does not have is left at 0 (and not waited for)."""
     step_prob, step_code, step_node, step_move = steps
     n_nodes, n_actions = action_next.shape
     n_targets = w.shape[0]
     n_resp = off.shape[0]
     n_codes, n_slots = step_prob.shape[1], step_prob.shape[2]
+    n_h = horizons.shape[0]
+    farthest = horizons.max()
+    by_horizon = np.argsort(-horizons, kind="mergesort")
+    live_at = np.empty(n_h, dtype=np.int64)
+    nearer_by = np.empty(n_h, dtype=np.int64)
     # each (responder, target)'s predicted states, one row each, and the next step's
     count = np.zeros(n_resp * n_targets, dtype=np.int64)
     cur_codes = np.empty((n_resp * n_targets, n_codes), dtype=np.int64)
@@ -206,35 +212,49 @@ def walk_collections(t, drone, w, off, codes, probs, horizon, by_move, action_ne
         start += off[r, n_targets]
     mass = np.zeros(n_codes)
     touched = np.empty(n_codes, dtype=np.int64)
-    met = np.zeros(n_nodes)
-    followed = np.zeros((n_nodes, n_actions))
-    # best[f, x]: the most the walks that began with move f collect, ending at x
-    best = np.full((n_actions, n_nodes), -np.inf)
+    met = np.zeros((n_h, n_nodes))
+    followed = np.zeros((n_h, n_nodes, n_actions))
+    # best[i, f, x]: the most the walks that began with move f (f 0: any move, where not
+    # by move) collect by horizon i, ending at x
+    best = np.full((n_h, n_actions, n_nodes), -np.inf)
     nxt = np.empty(n_nodes)
-    collected = np.full(n_actions, -np.inf)
+    collected = np.full((n_h, n_actions), -np.inf)
+    live = np.zeros(n_h, dtype=np.bool_)
+    counted = np.zeros(n_h, dtype=np.bool_)
+    for i in range(n_h):
+        live[i] = horizons[i] > t + 1
+        counted[i] = True
     offsets, masks, ends, lengths = frontiers
-    # what each move's walks can have found, a row per step as the count reaches it (by
-    # move, walks from the move's node, one step shorter)
-    shift = 1 if by_move else 0
-    n_found = n_actions if by_move else 1
-    endings = np.zeros((n_found, n_targets, max(horizon - t - shift, 0)))
-    found = np.zeros((n_found, n_nodes))
-    for f in range(n_found):
-        if not by_move:
-            walk_endings(w, drone, offsets, masks, ends, lengths, endings[f])
-        elif f == 0 or action_mask[drone, f]:
+    # what the walks can have found, a row per step as the count reaches it: row f < n_actions
+    # for move f's (walks from its node, one step shorter), the last for any move's
+    any_by_move = False
+    any_together = False
+    for i in range(n_h):
+        any_by_move |= by_move[i]
+        any_together |= not by_move[i]
+    endings = np.zeros((n_actions + 1, n_targets, max(farthest - t, 0)))
+    found = np.zeros((n_actions + 1, n_nodes))
+    for f in range(n_actions):
+        if any_by_move and (f == 0 or action_mask[drone, f]):
             walk_endings(w, action_next[drone, f], offsets, masks, ends, lengths, endings[f])
-    for step in range(t + 1, horizon):  # every step the target may still be unfound after
-        most = horizon - step  # what a meeting on this step can save at most
-        met[:] = 0.0
-        followed[:] = 0.0
+    if any_together:
+        walk_endings(w, drone, offsets, masks, ends, lengths, endings[n_actions])
+    for step in range(t + 1, farthest):  # every step the target may still be unfound after
+        most = farthest - step  # what a meeting on this step can save at most
+        n_live = 0  # the horizons counted on, farthest first, and how much nearer each is
+        for i in by_horizon:
+            if live[i]:
+                met[i] = 0.0
+                followed[i] = 0.0
+                live_at[n_live], nearer_by[n_live] = i, farthest - horizons[i]
+                n_live += 1
         for g in range(n_resp * n_targets):
             r, k = g // n_targets, g % n_targets
             n_next = 0
             for e in range(count[g]):
                 c = cur_codes[g, e]
                 p = cur_probs[g, e]
-                i = c % n_nodes
+                x = c % n_nodes
                 for s in range(n_slots):
                     q = step_prob[r, c, s]
                     if q == 0.0:
@@ -246,10 +266,15 @@ def walk_collections(t, drone, w, off, codes, probs, horizon, by_move, action_ne
                     nc = step_code[r, c, s]
                     pq = p * q
                     if saving < most:  # (not on the target)
-                        met[j] += saving * pq
-                        a = step_move[r, c, s]
-                        if step > t + 1 and a >= 0:
-                            followed[i, a] += saving * pq
+                        a = step_move[r, c, s] if step > t + 1 else -1
+                        for u in range(n_live):  # a nearer horizon saves that much less
+                            saved = saving - nearer_by[u]
+                            if saved <= 0:
+                                break  # (and the nearer ones after it)
+                            i = live_at[u]
+                            met[i, j] += saved * pq
+                            if a >= 0:
+                                followed[i, x, a] += saved * pq
                     elif step_prob[r, nc, 0] == 1.0 and step_code[r, nc, 0] == nc:
                         continue  # on the target for good: it saves nothing from now on
                     if mass[nc] == 0.0:
@@ -261,51 +286,68 @@ def walk_collections(t, drone, w, off, codes, probs, horizon, by_move, action_ne
                 cur_probs[g, e] = mass[touched[e]]
                 mass[touched[e]] = 0.0
             count[g] = n_next
-        done = True
-        for f in range(n_found):  # (all moves' walks as move 0's)
-            if f > 0 and not action_mask[drone, f]:
+        for f in range(n_actions):
+            if any_by_move and (f == 0 or action_mask[drone, f]):
+                found_row(endings[f], step - t - 1, target_dist_t, found[f])
+        if any_together:
+            found_row(endings[n_actions], step - t, target_dist_t, found[n_actions])
+        anything = False
+        for i in range(n_h):
+            if not live[i]:
                 continue
-            found_row(endings[f], step - t - shift, target_dist_t, found[f])
-            if step == t + 1:
-                for a in range(n_actions):
-                    if (by_move and a != f) or (a > 0 and not action_mask[drone, a]):
-                        continue
-                    y = action_next[drone, a]
-                    best[f, y] = met[y] + found[f, y]
-                    collected[f] = max(collected[f], best[f, y])
-            else:
-                nxt[:] = -np.inf
-                for x in range(n_nodes):
-                    if best[f, x] == -np.inf:
-                        continue
-                    for a in range(n_actions):
-                        if a > 0 and not action_mask[x, a]:
-                            continue
-                        y = action_next[x, a]
-                        gain = best[f, x] + met[y] + found[f, y] - followed[x, a]
-                        if gain > nxt[y]:
-                            nxt[y] = gain
-                best[f, :] = nxt
-                collected[f] = nxt.max()
-            for a in range(n_actions):  # the moves these walks bound
-                if (by_move and a != f) or (a > 0 and not action_mask[drone, a]):
+            done = True
+            for f in range(n_actions if by_move[i] else 1):
+                if f > 0 and not action_mask[drone, f]:
                     continue
-                if collected[f] < enough[a]:
-                    done = False
-        if done:
-            return False, _by_move(collected, by_move, drone, action_mask)
-    return True, _by_move(collected, by_move, drone, action_mask)
+                here = found[f] if by_move[i] else found[n_actions]
+                if step == t + 1:
+                    for a in range(n_actions):
+                        if (by_move[i] and a != f) or (a > 0 and not action_mask[drone, a]):
+                            continue
+                        y = action_next[drone, a]
+                        best[i, f, y] = met[i, y] + here[y]
+                        collected[i, f] = max(collected[i, f], best[i, f, y])
+                else:
+                    nxt[:] = -np.inf
+                    for x in range(n_nodes):
+                        if best[i, f, x] == -np.inf:
+                            continue
+                        for a in range(n_actions):
+                            if a > 0 and not action_mask[x, a]:
+                                continue
+                            y = action_next[x, a]
+                            gain = best[i, f, x] + met[i, y] + here[y] - followed[i, x, a]
+                            if gain > nxt[y]:
+                                nxt[y] = gain
+                    best[i, f, :] = nxt
+                    collected[i, f] = nxt.max()
+                for a in range(n_actions):  # the moves these walks bound
+                    if (by_move[i] and a != f) or (a > 0 and not action_mask[drone, a]):
+                        continue
+                    if collected[i, f] < enough[i, a]:
+                        done = False
+            if done:  # horizon i cannot raise a bound: left
+                live[i] = False
+                counted[i] = False
+            elif step + 1 >= horizons[i]:
+                live[i] = False  # counted to its horizon
+            anything |= live[i]
+        if not anything:
+            break
+    for i in range(n_h):
+        _by_move(collected[i], by_move[i], drone, action_mask)
+    return counted, collected
 
 
 @njit(cache=True)
 def _by_move(collected, by_move, drone, action_mask):
-    """What each move's walks collect: its own, or all walks' (move 0's) for every move it
-    has."""
-    by_moves = np.maximum(collected, 0.0)
+    """What each move's walks collect, in place: its own, or all walks' (move 0's) for every
+    move it has."""
+    for a in range(collected.shape[0]):
+        collected[a] = max(collected[a], 0.0)
     if not by_move:
-        for a in range(1, by_moves.shape[0]):
-            by_moves[a] = by_moves[0] if action_mask[drone, a] else 0.0
-    return by_moves
+        for a in range(1, collected.shape[0]):
+            collected[a] = collected[0] if action_mask[drone, a] else 0.0
 
 
 def responder_steps(state_steps: tuple[np.ndarray, np.ndarray, np.ndarray],

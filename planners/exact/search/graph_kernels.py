@@ -179,48 +179,56 @@ def raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, upper, mov
     """A leaf's lower bound ``lower`` raised to the co-location bound (see
     :mod:`planners.exact.search.colocation_bound`) where the problem has it, for a belief as
     the graph stores it; at most ``upper``. ``move_lower[a]`` gets the bound of the walks
-    that begin with move ``a`` (-inf where none was counted): the node's bound is
-    the least of them, and each bounds its move's value. Counted to the step limit first;
-    where that does not raise ``lower``, to nearer horizons too (all moves' walks at once)."""
+    that begin with move ``a`` (-inf where none was counted): the node's bound is the least
+    of them, and each bounds its move's value. Counted to the step limit by move and to each
+    nearer horizon with all moves' walks at once, in one count that shares the responders'
+    prediction (the best of them holds)."""
     move_lower[:] = -np.inf
     limit = problem[0][0]
     if not problem[0][3] or t >= limit:
         return lower
-    least = _colocation_to(problem, t, drone, w, off, codes, probs, lower, limit, True,
+    n_h = 1 + len(NEARER_HORIZONS)
+    horizons = np.empty(n_h, dtype=np.int64)
+    by_move = np.zeros(n_h, dtype=np.bool_)
+    horizons[0], by_move[0] = limit, True
+    for i in range(1, n_h):
+        horizons[i] = t + 1 + int(NEARER_HORIZONS[i - 1] * (limit - t - 1))
+    least = _colocation_to(problem, t, drone, w, off, codes, probs, lower, horizons, by_move,
                            move_lower)
-    if least > lower:
-        return min(least, upper)
-    for share in NEARER_HORIZONS:
-        horizon = t + 1 + int(share * (limit - t - 1))
-        least = max(least, _colocation_to(problem, t, drone, w, off, codes, probs, lower,
-                                          horizon, False, move_lower))
     return min(max(lower, least), upper)
 
 
 @njit(cache=True)
-def _colocation_to(problem, t, drone, w, off, codes, probs, lower, horizon, by_move,
+def _colocation_to(problem, t, drone, w, off, codes, probs, lower, horizons, by_move,
                    move_lower):
-    """The co-location bound counted to ``horizon`` (by each first move's walks, or all
-    moves' at once), each move's raising ``move_lower[a]`` where higher; returns the least
-    over the moves (-inf: not counted, for it could not raise ``lower``)."""
-    action_next, action_mask = problem[1], problem[2]
-    n_actions = action_next.shape[1]
-    # counted step by step, the walks stop once each takes its move's bound to ``lower``
-    enough = np.full(n_actions, np.inf)
-    for a in range(n_actions):
-        if a == 0 or action_mask[drone, a]:
-            enough[a] = horizon - lower
-    counted, collected = walk_collections(t, drone, w, off, codes, probs, horizon, by_move,
-                                          action_next, action_mask, problem[3],
-                                          problem[17], problem[18], enough)
-    if not counted:
-        return -np.inf
-    least = np.inf
-    for a in range(n_actions):
-        if enough[a] < np.inf:
-            move_lower[a] = max(move_lower[a], horizon - collected[a])
-            least = min(least, move_lower[a])
-    return least
+    """The co-location bound counted to each of ``horizons`` in one count (by each first
+    move's walks, or all moves' at once), each move's raising ``move_lower[a]`` where
+    higher; returns the best over the horizons of the least over the moves (-inf: none
+    counted, for none could raise ``lower``)."""
+    action_mask = problem[2]
+    n_actions = action_mask.shape[1]
+    n_h = horizons.shape[0]
+    # counted step by step, each horizon's walks stop once each takes its move's bound to
+    # ``lower``
+    enough = np.full((n_h, n_actions), np.inf)
+    for i in range(n_h):
+        for a in range(n_actions):
+            if a == 0 or action_mask[drone, a]:
+                enough[i, a] = horizons[i] - lower
+    counted, collected = walk_collections(t, drone, w, off, codes, probs, horizons,
+                                          by_move, problem[1], action_mask,
+                                          problem[3], problem[17], problem[18], enough)
+    best = -np.inf
+    for i in range(n_h):
+        if not counted[i]:
+            continue
+        least = np.inf
+        for a in range(n_actions):
+            if enough[i, a] < np.inf:
+                move_lower[a] = max(move_lower[a], horizons[i] - collected[i, a])
+                least = min(least, move_lower[a])
+        best = max(best, least)
+    return best
 
 
 @njit(cache=True)

@@ -148,16 +148,27 @@ def counted_to(solver: CompiledSolver, belief, t: int, horizon: int, by_move: bo
                ) -> np.ndarray:
     """Each first move's co-location bound counted to ``horizon`` in full (-inf for a move
     the drone lacks)."""
+    counted, collected = count_to(solver, belief, t, [horizon], [by_move])
+    assert counted[0]
+    legal = legal_moves(solver.tables, int(belief.drone))
+    return np.where(legal, horizon - collected[0], -np.inf)
+
+
+def legal_moves(tb, drone: int) -> np.ndarray:
+    return np.array([a == 0 or bool(tb.action_mask[drone, a]) for a in range(tb.n_actions)])
+
+
+def count_to(solver: CompiledSolver, belief, t: int, horizons, by_move, enough=None
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """One count of the walks to each of ``horizons`` (each by move or not), waiting for
+    ``enough`` (default: counted in full)."""
     p = solver.problem
-    tb = solver.tables
     w, off, codes, probs = canonical(belief)
-    drone = int(belief.drone)
-    counted, collected = walk_collections(t, drone, w, off, codes, probs, horizon, by_move,
-                                          p[1], p[2], p[3], p[17], p[18],
-                                          np.full(tb.n_actions, np.inf))
-    assert counted
-    legal = [a == 0 or bool(tb.action_mask[drone, a]) for a in range(tb.n_actions)]
-    return np.where(legal, horizon - collected, -np.inf)
+    if enough is None:
+        enough = np.full((len(horizons), solver.tables.n_actions), np.inf)
+    return walk_collections(t, int(belief.drone), w, off, codes, probs,
+                            np.array(horizons, dtype=np.int64), np.array(by_move, dtype=bool),
+                            p[1], p[2], p[3], p[17], p[18], np.array(enough, dtype=float))
 
 
 def test_next_to_the_responders_a_nearer_horizon_keeps_the_bound_above_the_told_drone():
@@ -192,3 +203,28 @@ def test_counted_to_any_horizon_each_move_s_bound_is_below_its_value(case, seed,
         assert np.all(together[~legal] == -np.inf)
         for a in np.flatnonzero(legal):
             assert by_move[a] <= move_value(reference, belief, t, a) + 1e-9, (h, a)
+
+
+@settings(max_examples=15, deadline=None)
+@given(random_scenarios(), st.integers(0, 2 ** 32 - 1))
+def test_one_count_to_several_horizons_is_a_count_to_each(case, seed):
+    """The horizons share the responders' prediction: each gets what a count to it alone
+    collects, and leaves off (not counted) exactly where that count would, once every move
+    collects its ``enough``."""
+    scenario, models, sensor = case
+    solver = CompiledSolver(scenario, models, **sensor)
+    assume(solver.problem[0][3])
+    rng = np.random.default_rng(seed)
+    for belief, t in walk_beliefs(solver, rng):
+        drone = int(belief.drone)
+        legal = legal_moves(solver.tables, drone)
+        horizons = sorted({solver.limit, *rng.integers(t + 1, solver.limit + 1, size=3)})
+        by_move = rng.integers(0, 2, size=len(horizons)).astype(bool)
+        enough = np.where(legal, rng.choice([np.inf, 0.5, 2.0], size=(len(horizons),
+                                                                      len(legal))), np.inf)
+        counted, collected = count_to(solver, belief, t, horizons, by_move, enough)
+        for i, h in enumerate(horizons):
+            alone, each = count_to(solver, belief, t, [h], [by_move[i]], enough[i:i + 1])
+            assert counted[i] == alone[0]
+            if counted[i]:
+                np.testing.assert_array_equal(collected[i], each[0])
