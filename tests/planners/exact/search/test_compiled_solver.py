@@ -379,14 +379,15 @@ def test_solve_gives_certified_bounds_for_a_scenario_too_large_to_solve():
                                                            sc.max_steps)))
     tour = tour_value(sc.tables, drone, root.target_weights(), 0, sc.max_steps, 0.0)
     assert told <= summary["lower"] and summary["upper"] <= tour.expected_cost + 1e-9
-    # (the graph starts at 0.0042 GiB: it cannot grow much)
-    small = CliRunner().invoke(main, ["solve", "building", "--time-budget", "4", "--memory",
+    # (the graph starts at 0.0042 GiB: it cannot grow much; its states fill after some 330
+    # nodes, a few seconds' search on a busy machine)
+    small = CliRunner().invoke(main, ["solve", "building", "--time-budget", "8", "--memory",
                                       "0.0043"])
     assert small.exit_code == 0 and "stopped early" in small.output
     assert "building: optimal E[steps] in [" in small.output  # an interval, not a midpoint
     assert "the best policy found (" in small.output and "): E[steps]" in small.output
     assert "outgrew its memory budget (0.0043 GiB" in small.output
-    assert "s of the 4 s budget" in small.output and "a larger one searches on" in small.output
+    assert "s of the 8 s budget" in small.output and "a larger one searches on" in small.output
 
 
 def test_reports_grade_configurations_against_bounds_where_the_optimum_is_not_solved(
