@@ -173,8 +173,8 @@ def count_to(solver: CompiledSolver, belief, t: int, horizons, by_move, enough=N
 
 def test_next_to_the_responders_a_nearer_horizon_keeps_the_bound_above_the_told_drone():
     """Five moves into ``building`` the responders are near: counted to the step limit, what
-    meetings could save takes the bound below the told drone; counted to half the steps
-    left, the bound is above it."""
+    meetings could save takes the bound below the told drone; counted to nearer horizons as
+    well, the bound is above it."""
     solver, belief = walk_off("building", 5)
     told = float(np.sum(belief.target_weights() *
                         np.minimum(5 + solver.tables.target_dist[:, belief.drone],
