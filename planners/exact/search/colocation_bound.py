@@ -286,10 +286,14 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
                 cur_probs[g, e] = mass[touched[e]]
                 mass[touched[e]] = 0.0
             count[g] = n_next
+        by_move_live = together_live = False  # (only the rows a horizon still counts)
+        for i in range(n_h):
+            by_move_live |= live[i] and by_move[i]
+            together_live |= live[i] and not by_move[i]
         for f in range(n_actions):
-            if any_by_move and (f == 0 or action_mask[drone, f]):
+            if by_move_live and (f == 0 or action_mask[drone, f]):
                 found_row(endings[f], step - t - 1, target_dist_t, found[f])
-        if any_together:
+        if together_live:
             found_row(endings[n_actions], step - t, target_dist_t, found[n_actions])
         anything = False
         for i in range(n_h):
