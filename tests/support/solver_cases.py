@@ -1,4 +1,4 @@
-"""Tiny scenarios and a reference value shared by the exact solver's tests."""
+"""Tiny and medium scenarios and reference values shared by the exact solver's tests."""
 
 from __future__ import annotations
 
@@ -17,9 +17,13 @@ def grid4(limit=7):
                     ((0, 0), (0, 3), (3, 0), (3, 3)), limit, name="grid4")
 
 
-def move_value(reference, belief, t: int, action: int) -> float:
+def move_value(reference, belief, t: int, action: int, optimum=None) -> float:
     """The expected steps of ``action`` from ``belief`` after ``t`` steps, played optimally
-    after it: the reference solver's optimum of every belief it leads to."""
+    after it: ``optimum(belief, t)`` of every belief it leads to (by default the reference
+    solver's, ``reference.exact``)."""
+    if optimum is None:
+        def optimum(after, steps):
+            return reference.exact(after, steps).upper
     scenario = reference.scenario
     value = 0.0
     for obs, p, after in belief.outcomes(action):
@@ -27,7 +31,7 @@ def move_value(reference, belief, t: int, action: int) -> float:
             value += p * seen_target_value(scenario.tables, obs.drone, obs.target, t + 1,
                                            reference.limit, 0.0).expected_cost
         else:
-            value += p * reference.exact(after, t + 1).upper
+            value += p * optimum(after, t + 1)
     return value
 
 
@@ -102,3 +106,29 @@ def random_scenarios(draw):
     else:
         models = list(draw(st.lists(st.sampled_from(RANDOM_MODELS), min_size=2, max_size=2)))
     return scenario, models, sensor
+
+
+@st.composite
+def medium_scenarios(draw):
+    """A 4-6 by 4-6 grid with up to four cells removed where it stays connected, the drone,
+    2-6 candidates and 1-2 responder starts on random cells, a step limit of 8-12, one
+    responder of any model and the range-0 sensor: beyond the reference solver's reach (its
+    optimum comes from the compiled search without the co-location bound), and long enough
+    that the co-location bound's nearer horizons differ from one another and from the
+    limit."""
+    connectivity = draw(st.sampled_from([4, 8]))
+    graph = square_grid(draw(st.integers(4, 6)), draw(st.integers(4, 6)),
+                        connectivity=connectivity)
+    for cell in draw(st.lists(st.sampled_from(sorted(graph.nodes)), max_size=4, unique=True)):
+        smaller = graph.copy()
+        smaller.remove_node(cell)
+        if nx.is_connected(smaller):
+            graph = smaller
+    cells = draw(st.permutations(sorted(graph.nodes)))
+    targets = tuple(cells[1:1 + draw(st.integers(2, 6))])
+    n_starts = draw(st.integers(1, 2))
+    starts = tuple(draw(st.lists(st.sampled_from(cells[1:]), min_size=n_starts,
+                                 max_size=n_starts, unique=True)))
+    scenario = Scenario(graph, cells[0], starts, targets, draw(st.integers(8, 12)),
+                        name="medium")
+    return scenario, [draw(st.sampled_from(RANDOM_MODELS + LONE_MODELS))]

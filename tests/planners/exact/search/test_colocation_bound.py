@@ -1,9 +1,9 @@
 """The co-location bound against brute force: the most weight a walk can have stood on is
 the most of every walk, a symmetry's images give the same walks, the bound is below the
-optimum from every belief a history reaches on random scenarios (and each first move's bound
-below that move's value, counted to any horizon), and on the presets it is above the drone
-told the target once the responders have walked off, or, counted to a nearer horizon, while
-they are near."""
+optimum from every belief a history reaches on random scenarios, tiny and medium (and each
+first move's bound below that move's value, counted to any horizon), and on the presets it
+is above the drone told the target once the responders have walked off, or, counted to a
+nearer horizon, while they are near."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from planners.exact.search.colocation_bound import (
 )
 from planners.exact.search.compiled_solver import CompiledSolver, canonical
 from planners.exact.solver import BeliefSolver
-from solver_cases import move_value, random_scenarios
+from solver_cases import medium_scenarios, move_value, random_scenarios
 
 
 def most_found_by_brute_force(tb, w: np.ndarray, start: int, steps: int) -> np.ndarray:
@@ -115,6 +115,36 @@ def test_the_bound_and_each_move_s_are_below_the_optimum_from_every_belief_a_his
                 assert by_move[a] <= move_value(reference, belief, t, a) + 1e-9, a
             else:
                 assert by_move[a] == -np.inf
+
+
+def searched_value(plain: CompiledSolver, belief, t: int) -> float:
+    """The optimum from ``belief`` after ``t`` steps: ``plain``'s search from it, to the
+    end."""
+    if t >= plain.limit:
+        return float(plain.limit)
+    n = plain.node_of(belief, t)
+    assert plain.search(n)
+    return plain.bounds_of(n)[1]
+
+
+@settings(max_examples=30, deadline=None)
+@given(medium_scenarios(), st.integers(0, 2 ** 32 - 1))
+def test_on_medium_scenarios_the_bound_and_each_move_s_are_below_the_optimum(case, seed):
+    """Step limits of 8-12, where the nearer horizons are distinct: the optimum from the
+    compiled search without the co-location bound (the reference solver's on tiny
+    scenarios)."""
+    scenario, models = case
+    solver = CompiledSolver(scenario, models)
+    plain = CompiledSolver(scenario, models, colocation=False)
+
+    def optimum(belief, t: int) -> float:
+        return searched_value(plain, belief, t)
+
+    for belief, t in walk_beliefs(solver, np.random.default_rng(seed)):
+        assert solver.leaf_lower(belief, t) <= optimum(belief, t) + 1e-9
+        by_move = solver.move_lower_bounds(belief, t)
+        for a in np.flatnonzero(legal_moves(scenario.tables, int(belief.drone))):
+            assert by_move[a] <= move_value(plain, belief, t, int(a), optimum) + 1e-9, (t, a)
 
 
 def walk_off(name: str, steps: int) -> tuple[CompiledSolver, object]:
