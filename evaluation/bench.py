@@ -353,8 +353,9 @@ def bench_solver(cases: list[str] | None = None) -> list[dict[str, object]]:
     to the upper bound too), what gives the upper bound (the search, or a bound policy's exact
     value), success, belief nodes, the search's seconds and all seconds per case (``cases``:
     labels to run, default all); the exact cases stop when solved, the others at their budget
-    (a fifth of it for the bound policies), or the search earlier where the graph reaches the
-    16 GiB it is given (``stopped`` says so)."""
+    (the bound policies valued beside the search, or after it with a fifth of the budget on
+    one core), or the search earlier where the graph reaches the 16 GiB it is given
+    (``stopped`` says so)."""
     from evaluation.certified_bounds import certified_bounds
 
     rows = []

@@ -1,14 +1,19 @@
 """Certified bounds on a scenario's optimum within a time budget, as ``airsar solve``,
 ``airsar report --optimum`` and ``airsar bench solver`` give them: the bound search over the
 drone's exact beliefs (:class:`planners.exact.CompiledSolver`), whose lower bound is the only
-one there is, and whose upper bound is its best policy found; then, with the time left, the
-exact values of drone policies that play better than the policies the search finds
+one there is, and whose upper bound is its best policy found; and the exact values of drone
+policies that play better than the policies the search finds
 (:class:`planners.exact.policy_value.PolicyEvaluation`), the least of which is the upper bound.
+With more than one core the policies are valued in a process of their own beside the search,
+so that each gets the whole budget; on one core, after it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
+import os
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -22,6 +27,11 @@ from planners.exact.solver import SolveResult
 from planners.policies.registry import policy_from_entry
 from responders import ResponderModel
 
+#: seconds a bound policy is valued for between two looks at whether the search has ended
+POLICY_SLICE_S = 0.5
+#: seconds past the deadline the policies' process may take to hand its bounds over
+HANDOVER_S = 10.0
+
 
 def _bound_policies() -> tuple[Mapping[str, Any], ...]:
     return ({"name": "lookahead", "depth": 2, "failure_penalty": 0.0}, {"name": "watch"})
@@ -33,16 +43,22 @@ class BoundsConfig:
 
     Attributes:
         policies: the drone policies (entries as experiment files name them) whose exact
-            values bound the optimum from above, evaluated in turn with the time the search
-            leaves. By default the lookahead two moves deep, charged as the solver charges
-            (``failure_penalty`` 0), and the watch planner: on ``building`` and ``large``
-            each plays better than any policy the search finds within its budget.
-        policy_share: the share of the time budget kept for the policies (the search gets the
-            rest, and what it leaves when its memory stops it goes to the policies too).
+            values bound the optimum from above, evaluated in turn, beside the search or
+            with the time it leaves. By default the lookahead two moves deep, charged as the
+            solver charges (``failure_penalty`` 0), and the watch planner: on ``building``
+            and ``large`` each plays better than any policy the search finds within its
+            budget.
+        policy_share: where the policies are valued after the search (one core, or
+            ``beside_search`` False), the share of the time budget kept for them (the search
+            gets the rest, and what it leaves when its memory stops it goes to the policies
+            too).
+        beside_search: value the policies in a process beside the search, each in turn with
+            a share of the whole budget, where the machine has more than one core.
     """
 
     policies: tuple[Mapping[str, Any], ...] = field(default_factory=_bound_policies)
     policy_share: float = 0.2
+    beside_search: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.policy_share, int | float) and 0 <= self.policy_share < 1):
@@ -83,32 +99,122 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
     solver = CompiledSolver(scenario, models, sensor_range=sensor_range,
                             detection_prob=detection_prob, limit=limit, memory_gib=memory_gib)
     start = time.perf_counter()  # as the search's clock: after its kernels are compiled
-    search_budget = time_budget_s
-    if time_budget_s is not None and config.policies:
-        search_budget = time_budget_s * (1 - config.policy_share)
-    result = solver.solve(time_budget_s=search_budget)
+    valued = _PolicyValues(config.policies, scenario, models, sensor_range, detection_prob,
+                           solver.limit)
+    if time_budget_s is None or not config.policies:
+        result = solver.solve(time_budget_s=time_budget_s)
+    elif config.beside_search and beside_search_possible():
+        result = _search_beside_policies(solver, valued, start + time_budget_s)
+    else:
+        result = solver.solve(time_budget_s=time_budget_s * (1 - config.policy_share))
+        if not result.exact:
+            valued.run(start + time_budget_s, threading.Event())
     search_seconds = result.seconds
-    bounds: list[PolicyBound] = []
-    refused: list[str] = []
+    if result.exact:
+        return CertifiedBounds(result, "search", (), (), solver, search_seconds)
     upper_from = "search"
-    if time_budget_s is not None and not result.exact:
+    for bound in valued.bounds:
+        if bound.upper < result.upper:
+            result = dataclasses.replace(result, upper=bound.upper,
+                                         success_prob=bound.success_prob)
+            upper_from = bound.label
+    if time_budget_s is not None:
+        result = dataclasses.replace(result, seconds=time.perf_counter() - start)
+    return CertifiedBounds(result, upper_from, tuple(valued.bounds), tuple(valued.refused),
+                           solver, search_seconds)
+
+
+def beside_search_possible() -> bool:
+    """Whether the policies can be valued beside the search: more than one core for this
+    process, and processes that can be forked."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
+        (os.cpu_count() or 1)
+    return cores > 1 and "fork" in multiprocessing.get_all_start_methods()
+
+
+def _search_beside_policies(solver: CompiledSolver, valued: _PolicyValues, deadline: float
+                            ) -> SolveResult:
+    """The search until ``deadline`` (``time.perf_counter``) while ``valued`` values the
+    policies in a process forked for them (a process, not a thread: the policies are mostly
+    Python, and a thread beside the search halved its nodes); their bounds are kept in
+    ``valued``. The policies stop where the search ends."""
+    context = multiprocessing.get_context("fork")  # (fast, and nothing is pickled in)
+    stop = context.Event()
+    receiver, sender = context.Pipe(duplex=False)
+    process = context.Process(target=valued.run_and_send, args=(deadline, stop, sender),
+                              daemon=True)
+    process.start()
+    sender.close()
+    try:
+        result = solver.solve(time_budget_s=max(0.0, deadline - time.perf_counter()))
+        if not result.exact:  # (where it is, no policy is needed)
+            _receive(valued, receiver, process, deadline)
+        return result
+    finally:
+        stop.set()
+        process.join(1.0)
+        if process.is_alive():
+            process.terminate()
+
+
+def _receive(valued: _PolicyValues, receiver: Any, process: Any, deadline: float) -> None:
+    """The policies' bounds and refusals from their process into ``valued``, or why there
+    are none."""
+    try:
+        if receiver.poll(max(0.0, deadline - time.perf_counter()) + HANDOVER_S):
+            valued.bounds, valued.refused = receiver.recv()
+        else:
+            valued.refused.append(f"the bound policies: no bounds {HANDOVER_S:g} s after "
+                                  "the budget")
+    except EOFError:  # the process ended without a word
+        process.join(1.0)
+        valued.refused.append(f"the bound policies: their process ended (exit code "
+                              f"{process.exitcode}) without bounds")
+
+
+class _PolicyValues:
+    """The bound policies valued in turn, each with a share of the time left before a
+    deadline, in slices of :data:`POLICY_SLICE_S` so that a stop event ends them between two;
+    what they gave (:attr:`bounds`) and why a policy gave none (:attr:`refused`)."""
+
+    def __init__(self, entries: Sequence[Mapping[str, Any]], scenario: Scenario,
+                 models: Sequence[ResponderModel | str | dict], sensor_range: int,
+                 detection_prob: float, limit: int) -> None:
+        self._entries = entries
+        self._world = (scenario, models)
+        self._sensor = {"sensor_range": sensor_range, "detection_prob": detection_prob,
+                        "limit": limit}
+        self.bounds: list[PolicyBound] = []
+        self.refused: list[str] = []
+
+    def run(self, deadline: float, stop: Any) -> None:
+        """Value every policy that can be valued until ``deadline`` (``time.perf_counter``)
+        or ``stop`` (an event) is set."""
         evaluations = []
-        for entry in config.policies:
+        for entry in self._entries:
             label = entry_label(entry)
             try:
-                evaluations.append(PolicyEvaluation(
-                    scenario, models, policy_from_entry(entry), sensor_range=sensor_range,
-                    detection_prob=detection_prob, limit=solver.limit, label=label))
+                evaluations.append(PolicyEvaluation(*self._world, policy_from_entry(entry),
+                                                    label=label, **self._sensor))
             except (ValueError, TypeError, ImportError) as exc:
-                refused.append(f"{label}: {exc}")
-        for i, evaluation in enumerate(evaluations):  # each in turn, with a share of what is left
-            left = max(0.0, time_budget_s - (time.perf_counter() - start))
-            bound = evaluation.run(left / (len(evaluations) - i))
-            bounds.append(bound)
-            if bound.upper < result.upper:
-                result = dataclasses.replace(result, upper=bound.upper,
-                                             success_prob=bound.success_prob)
-                upper_from = bound.label
-        result = dataclasses.replace(result, seconds=time.perf_counter() - start)
-    return CertifiedBounds(result, upper_from, tuple(bounds), tuple(refused), solver,
-                           search_seconds)
+                self.refused.append(f"{label}: {exc}")
+        for i, evaluation in enumerate(evaluations):
+            until = time.perf_counter() + \
+                max(0.0, deadline - time.perf_counter()) / (len(evaluations) - i)
+            bound = evaluation.run(max_histories=0)
+            seconds = 0.0
+            while not (stop.is_set() or evaluation.finished) and \
+                    time.perf_counter() < until:
+                bound = evaluation.run(min(until - time.perf_counter(), POLICY_SLICE_S))
+                seconds += bound.seconds
+            self.bounds.append(dataclasses.replace(bound, seconds=seconds))
+
+    def run_and_send(self, deadline: float, stop: Any, sender: Any) -> None:
+        """:meth:`run`, then its bounds and refusals sent down ``sender`` (a pipe's end): in
+        the policies' own process. A failure that stops them is sent as a refusal."""
+        try:
+            self.run(deadline, stop)
+        except Exception as exc:  # any failure: the bounds so far stand
+            self.refused.append(f"the bound policies: {type(exc).__name__}: {exc}")
+        sender.send((self.bounds, self.refused))
+        sender.close()

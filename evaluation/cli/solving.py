@@ -31,22 +31,23 @@ from planners.exact.search.compiled_solver import DEFAULT_MEMORY_GIB
 @sensor_options
 @click.option("--time-budget", "time_budget", default=None,
               type=click.FloatRange(min=0, min_open=True),
-              help="Seconds in all (the search, then the bound policies): certified bounds "
-                   "then (any scenario); without it, only scenarios small enough are taken, "
-                   "and solved exactly.")
+              help="Seconds in all (the search, and the bound policies beside it, or after "
+                   "it on one core): certified bounds then (any scenario); without it, only "
+                   "scenarios small enough are taken, and solved exactly.")
 @click.option("--memory", "memory_gib", default=DEFAULT_MEMORY_GIB, show_default=True,
               type=click.FloatRange(min=0, min_open=True),
               help="GiB the belief graph may hold, growing included; the search stops with its "
                    "bounds there.")
 @click.option("--bound-policy", "bound_policies", multiple=True,
-              help="A drone policy whose exact value bounds the optimum from above, in the "
-                   "time the search leaves (a name or a JSON policy entry, '{\"name\": "
+              help="A drone policy whose exact value bounds the optimum from above, valued "
+                   "beside the search (a name or a JSON policy entry, '{\"name\": "
                    "\"lookahead\", \"depth\": 2}'; repeat for more; default: "
                    + ", ".join(entry_label(e) for e in BoundsConfig().policies) + ").")
 @click.option("--policy-share", default=default_of(BoundsConfig, "policy_share"),
               show_default=True, type=click.FloatRange(0, 1, max_open=True),
-              help="With --time-budget: the share of it kept for the --bound-policy "
-                   "policies.")
+              help="With --time-budget on one core: the share of it kept for the "
+                   "--bound-policy policies after the search (with more cores they are "
+                   "valued beside it, for the whole budget).")
 @click.option("--moves", default=2, show_default=True, type=click.IntRange(0, 6),
               help="How many of the optimal policy's first moves to print.")
 @json_option("Print value (null unless solved), lower, upper, upper_from, success_prob, "

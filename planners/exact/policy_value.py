@@ -156,6 +156,11 @@ class PolicyEvaluation:
                 if not self.tour_switch or cost <= self.tour[n][0] else self.tour[n]
             n = self.parent[n]
 
+    @property
+    def finished(self) -> bool:
+        """Whether every history is followed (or a policy's failure stopped following)."""
+        return not self._queue
+
     def run(self, time_budget_s: float | None = None, max_histories: int | None = None
             ) -> PolicyBound:
         """Follow histories, most probable first, until every one ends, ``time_budget_s``

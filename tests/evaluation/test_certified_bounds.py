@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from airsar_marl import Scenario, make_scenario, square_grid
-from evaluation.certified_bounds import BoundsConfig, certified_bounds
+from evaluation.certified_bounds import BoundsConfig, beside_search_possible, certified_bounds
 from evaluation.cli import main
 from planners.exact.policy_value import PolicyEvaluation
 from planners.policies.registry import policy_from_entry
@@ -36,11 +36,33 @@ def test_a_bound_policy_lowers_the_search_s_upper_bound_on_building():
     assert bounds.search_seconds < result.seconds <= 8.0 + 1.0
 
 
-def test_where_the_search_ends_no_policy_is_valued():
+@pytest.mark.parametrize("beside", [True, False], ids=["beside", "after"])
+def test_where_the_search_ends_no_policy_is_valued(beside):
+    """Beside the search, the policies' process is stopped where it ends: no waiting for the
+    budget."""
     sc = Scenario(square_grid(3, 3), (1, 1), ((1, 0),), ((0, 0), (0, 2), (2, 2)), 5,
                   name="grid3")
-    bounds = certified_bounds(sc, ["goal_seeker"], time_budget_s=30.0)
+    bounds = certified_bounds(sc, ["goal_seeker"], time_budget_s=60.0,
+                              config=BoundsConfig(beside_search=beside))
     assert bounds.result.exact and bounds.policies == () and bounds.upper_from == "search"
+    assert bounds.result.seconds < 30.0
+
+
+@pytest.mark.parametrize("beside", [
+    pytest.param(True, marks=pytest.mark.skipif(not beside_search_possible(),
+                                                reason="one core, or no fork")),
+    False], ids=["beside", "after"])
+def test_the_search_gets_the_whole_budget_beside_the_policies_and_its_share_before_them(
+        beside):
+    """With ``policy_share`` 0.5 of 6 s: beside the policies the search runs the 6 s, and the
+    policies, in turn, 3 s each; after it, it runs 3 s."""
+    sc = make_scenario("building")
+    bounds = certified_bounds(sc, ["goal_seeker"], time_budget_s=6.0,
+                              config=BoundsConfig(policy_share=0.5, beside_search=beside))
+    assert not bounds.result.exact and not bounds.result.stopped and bounds.refused == ()
+    assert (bounds.search_seconds > 4.5) == beside
+    assert all(b.histories > 0 and b.seconds > 0 for b in bounds.policies)
+    assert len(bounds.policies) == 2
 
 
 def test_a_policy_that_cannot_be_valued_is_named_with_why():
