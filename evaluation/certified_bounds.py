@@ -13,10 +13,14 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing
 import os
+import signal
 import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
+from multiprocessing.synchronize import Event as ProcessEvent
 from typing import Any
 
 from airsar_marl import Scenario
@@ -53,7 +57,8 @@ class BoundsConfig:
             gets the rest, and what it leaves when its memory stops it goes to the policies
             too).
         beside_search: value the policies in a process beside the search, each in turn with
-            a share of the whole budget, where the machine has more than one core.
+            a share of the whole budget, where this process has more than one core and can
+            fork (:func:`beside_search_possible`).
     """
 
     policies: tuple[Mapping[str, Any], ...] = field(default_factory=_bound_policies)
@@ -157,7 +162,8 @@ def _search_beside_policies(solver: CompiledSolver, valued: _PolicyValues, deadl
             process.terminate()
 
 
-def _receive(valued: _PolicyValues, receiver: Any, process: Any, deadline: float) -> None:
+def _receive(valued: _PolicyValues, receiver: Connection, process: BaseProcess,
+             deadline: float) -> None:
     """The policies' bounds and refusals from their process into ``valued``, or why there
     are none."""
     try:
@@ -187,7 +193,7 @@ class _PolicyValues:
         self.bounds: list[PolicyBound] = []
         self.refused: list[str] = []
 
-    def run(self, deadline: float, stop: Any) -> None:
+    def run(self, deadline: float, stop: threading.Event | ProcessEvent) -> None:
         """Value every policy that can be valued until ``deadline`` (``time.perf_counter``)
         or ``stop`` (an event) is set."""
         evaluations = []
@@ -209,9 +215,11 @@ class _PolicyValues:
                 seconds += bound.seconds
             self.bounds.append(dataclasses.replace(bound, seconds=seconds))
 
-    def run_and_send(self, deadline: float, stop: Any, sender: Any) -> None:
+    def run_and_send(self, deadline: float, stop: ProcessEvent, sender: Connection) -> None:
         """:meth:`run`, then its bounds and refusals sent down ``sender`` (a pipe's end): in
-        the policies' own process. A failure that stops them is sent as a refusal."""
+        the policies' own process. A failure that stops them is sent as a refusal; an
+        interrupt is the parent's to handle (it stops this process)."""
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             self.run(deadline, stop)
         except Exception as exc:  # any failure: the bounds so far stand
