@@ -5,7 +5,8 @@ one there is, and whose upper bound is its best policy found; and the exact valu
 policies that play better than the policies the search finds
 (:class:`planners.exact.policy_value.PolicyEvaluation`), the least of which is the upper bound.
 With more than one core the policies are valued in a process of their own beside the search,
-so that each gets the whole budget; on one core, after it.
+so that the search gets the whole budget and the policies share it in turn; on one core they
+follow the search.
 """
 
 from __future__ import annotations
