@@ -141,9 +141,9 @@ def beside_search_possible() -> bool:
 def _search_beside_policies(solver: CompiledSolver, valued: _PolicyValues, deadline: float
                             ) -> SolveResult:
     """The search until ``deadline`` (``time.perf_counter``) while ``valued`` values the
-    policies in a process forked for them (a process, not a thread: the policies are mostly
-    Python, and a thread beside the search halved its nodes); their bounds are kept in
-    ``valued``. The policies stop where the search ends."""
+    policies in a process forked for them (a process, not a thread: a thread valuing the
+    lookahead beside the search halved its nodes); their bounds are kept in ``valued``. The
+    policies stop where the search ends."""
     context = multiprocessing.get_context("fork")  # (fast, and nothing is pickled in)
     stop = context.Event()
     receiver, sender = context.Pipe(duplex=False)
