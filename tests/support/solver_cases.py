@@ -61,13 +61,28 @@ def orbit(cell, maps) -> set:
 
 
 @st.composite
+def prior_options(draw, n_targets: int, n_starts: int) -> dict:
+    """A scenario's priors: each half the time uniform, else uneven weights in [1, 4] (which,
+    on a symmetric grid, a symmetry must respect to be kept), over the candidates and over the
+    responder starts; and what the responders believe: mostly the true target, else one
+    drawn from the prior (their walks then tell nothing of the target)."""
+    def weights(n: int):
+        return st.one_of(st.none(), st.lists(st.floats(1, 4), min_size=n, max_size=n))
+
+    return {"target_prior": draw(weights(n_targets)),
+            "responder_start_prior": draw(weights(n_starts)),
+            "believed_target": draw(st.sampled_from(["true", "true", "true", "prior"]))}
+
+
+@st.composite
 def random_scenarios(draw):
     """Either a 2-4 by 2-4 grid with up to three cells removed where it stays connected, the
     drone, 2-4 candidates and 1-2 responder starts on random cells; or a 3x3 or 4x4 grid
     mapped onto itself by some of its mirrors and rotations, with the drone on a cell they
     fix and the candidates and starts whole orbits. Either connectivity; a step limit of 3-6
     (3-4 with a wider or missing sensor: the reference solver's beliefs grow fast with it);
-    one responder of any model or two of the cheaper ones."""
+    one responder of any model or two of the cheaper ones; uniform or uneven priors
+    (:func:`prior_options`)."""
     connectivity = draw(st.sampled_from([4, 8]))
     if draw(st.booleans()):
         rows, cols = draw(st.integers(2, 4)), draw(st.integers(2, 4))
@@ -100,7 +115,8 @@ def random_scenarios(draw):
               "detection_prob": draw(st.sampled_from([1.0, 1.0, 0.7]))}
     plain = sensor == {"sensor_range": 0, "detection_prob": 1.0}
     scenario = Scenario(graph, drone, starts, targets, draw(st.integers(3, 6 if plain else 4)),
-                        name="random")
+                        name="random",
+                        **draw(prior_options(len(targets), len(starts))))
     if draw(st.booleans()):
         models = [draw(st.sampled_from(RANDOM_MODELS + LONE_MODELS))]
     else:
@@ -112,10 +128,10 @@ def random_scenarios(draw):
 def medium_scenarios(draw):
     """A 4-6 by 4-6 grid with up to four cells removed where it stays connected, the drone,
     2-6 candidates and 1-2 responder starts on random cells, a step limit of 8-12, one
-    responder of any model and the range-0 sensor: beyond the reference solver's reach (its
-    optimum comes from the compiled search without the co-location bound), and long enough
-    that the co-location bound's nearer horizons differ from one another and from the
-    limit."""
+    responder of any model, uniform or uneven priors (:func:`prior_options`) and the range-0
+    sensor: beyond the reference solver's reach (its optimum comes from the compiled search
+    without the co-location bound), and long enough that the co-location bound's nearer
+    horizons differ from one another and from the limit."""
     connectivity = draw(st.sampled_from([4, 8]))
     graph = square_grid(draw(st.integers(4, 6)), draw(st.integers(4, 6)),
                         connectivity=connectivity)
@@ -130,5 +146,6 @@ def medium_scenarios(draw):
     starts = tuple(draw(st.lists(st.sampled_from(cells[1:]), min_size=n_starts,
                                  max_size=n_starts, unique=True)))
     scenario = Scenario(graph, cells[0], starts, targets, draw(st.integers(8, 12)),
-                        name="medium")
+                        name="medium",
+                        **draw(prior_options(len(targets), len(starts))))
     return scenario, [draw(st.sampled_from(RANDOM_MODELS + LONE_MODELS))]
