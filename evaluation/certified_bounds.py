@@ -27,7 +27,11 @@ from typing import Any
 from airsar_marl import Scenario
 from evaluation.policy_labels import entry_label
 from planners.exact.policy_value import PolicyBound, PolicyEvaluation
-from planners.exact.search.compiled_solver import DEFAULT_MEMORY_GIB, CompiledSolver
+from planners.exact.search.compiled_solver import (
+    DEFAULT_MEMORY_GIB,
+    CompiledSolver,
+    warm_up_scenario,
+)
 from planners.exact.solver import SolveResult
 from planners.policies.registry import policy_from_entry
 from responders import ResponderModel
@@ -104,9 +108,11 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
     config = config or BoundsConfig()
     solver = CompiledSolver(scenario, models, sensor_range=sensor_range,
                             detection_prob=detection_prob, limit=limit, memory_gib=memory_gib)
-    start = time.perf_counter()  # as the search's clock: after its kernels are compiled
     valued = _PolicyValues(config.policies, scenario, models, sensor_range, detection_prob,
                            solver.limit)
+    if time_budget_s is not None:
+        valued.warm_up()
+    start = time.perf_counter()  # as the search's clock: after its and the policies' compiling
     if time_budget_s is None or not config.policies:
         result = solver.solve(time_budget_s=time_budget_s)
     elif config.beside_search and beside_search_possible():
@@ -193,6 +199,21 @@ class _PolicyValues:
                         "limit": limit}
         self.bounds: list[PolicyBound] = []
         self.refused: list[str] = []
+
+    def warm_up(self) -> tuple[str, ...]:
+        """Each policy followed down one history of :func:`warm_up_scenario`, so that its
+        compiled code is built (or loaded from numba's cache) before a budget's clock starts,
+        as the search's is; the labels of those followed. A policy that cannot be built or
+        played there is left to :meth:`run`, which names why it gives no bound."""
+        warmed = []
+        for entry in self._entries:
+            try:
+                PolicyEvaluation(warm_up_scenario(), ["goal_seeker"],
+                                 policy_from_entry(entry)).run(max_histories=1)
+            except (ValueError, TypeError, ImportError):
+                continue
+            warmed.append(entry_label(entry))
+        return tuple(warmed)
 
     def run(self, deadline: float, stop: threading.Event | ProcessEvent) -> None:
         """Value every policy that can be valued until ``deadline`` (``time.perf_counter``)

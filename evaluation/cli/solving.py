@@ -32,8 +32,9 @@ from planners.exact.search.compiled_solver import DEFAULT_MEMORY_GIB
 @click.option("--time-budget", "time_budget", default=None,
               type=click.FloatRange(min=0, min_open=True),
               help="Seconds in all (the search, and the bound policies beside it, or after "
-                   "it on one core): certified bounds then (any scenario); without it, only "
-                   "scenarios small enough are taken, and solved exactly.")
+                   "it on one core; their compiling comes first, uncounted): certified bounds "
+                   "then (any scenario); without it, only scenarios small enough are taken, "
+                   "and solved exactly.")
 @click.option("--memory", "memory_gib", default=DEFAULT_MEMORY_GIB, show_default=True,
               type=click.FloatRange(min=0, min_open=True),
               help="GiB the belief graph may hold, growing included; the search stops with its "

@@ -10,18 +10,20 @@ import pytest
 from click.testing import CliRunner
 
 from airsar_marl import Scenario, make_scenario, square_grid
-from evaluation.certified_bounds import BoundsConfig, beside_search_possible, certified_bounds
+from evaluation.certified_bounds import (
+    BoundsConfig,
+    _PolicyValues,
+    beside_search_possible,
+    certified_bounds,
+)
 from evaluation.cli import main
-from planners.exact.policy_value import PolicyEvaluation
-from planners.policies.registry import policy_from_entry
 
 
 def test_a_bound_policy_lowers_the_search_s_upper_bound_on_building():
     """The search stops where its memory is full (about 500 nodes: a size, not a time), so the
-    policies get most of the budget on a slow machine too."""
+    policies get most of the budget on a slow machine too. The policies' compiling (seconds
+    with a fresh cache) is done before the clock starts, so the budget holds."""
     sc = make_scenario("building")
-    for entry in BoundsConfig().policies:  # compiled first (a fresh cache takes seconds)
-        PolicyEvaluation(sc, ["goal_seeker"], policy_from_entry(entry)).run(max_histories=2)
     bounds = certified_bounds(sc, ["goal_seeker"], time_budget_s=8.0, memory_gib=0.005)
     assert bounds.result.stopped
     searched = bounds.solver.bounds_of(bounds.solver.root_node)
@@ -63,6 +65,15 @@ def test_the_search_gets_the_whole_budget_beside_the_policies_and_its_share_befo
     assert (bounds.search_seconds > 4.5) == beside
     assert all(b.histories > 0 and b.seconds > 0 for b in bounds.policies)
     assert len(bounds.policies) == 2
+
+
+def test_the_policies_are_warmed_up_on_a_tiny_scenario_but_those_that_cannot_be_built():
+    """Those are left to the valuing itself, which names why they give no bound."""
+    entries = ({"name": "watch"}, {"name": "watch", "wait": -1}, {"name": "no-such-drone"},
+               {"name": "lookahead", "depth": 1})
+    valued = _PolicyValues(entries, make_scenario("building"), ["goal_seeker"], 0, 1.0, 60)
+    assert valued.warm_up() == ("watch", "lookahead depth=1")
+    assert valued.bounds == [] and valued.refused == []
 
 
 def test_a_policy_that_cannot_be_valued_is_named_with_why():

@@ -127,17 +127,23 @@ def canonical(belief: CompleteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarra
 _compiled = False
 
 
+def warm_up_scenario() -> Scenario:
+    """The tiny scenario compiled code is first run on (a corridor of four cells), so that
+    its compiling (or loading from numba's cache) is not counted against a time budget."""
+    return Scenario(square_grid(1, 4), (0, 1), ((0, 2),), ((0, 0), (0, 3)), 4,
+                    name="warm-up")
+
+
 def compile_kernels() -> None:
-    """Compile the search's kernels (or load them from numba's cache) on a tiny scenario,
-    once a process: so that a solve's seconds are the search's, not a first run's compiling
-    (21 s on this project's machine with an empty cache, 0.08 s with it)."""
+    """Compile the search's kernels (or load them from numba's cache) on
+    :func:`warm_up_scenario`, once a process: so that a solve's seconds are the search's, not
+    a first run's compiling (21 s on this project's machine with an empty cache, 0.08 s with
+    it)."""
     global _compiled
     if _compiled:
         return
     _compiled = True
-    corridor = Scenario(square_grid(1, 4), (0, 1), ((0, 2),), ((0, 0), (0, 3)), 4,
-                        name="warm-up")
-    CompiledSolver(corridor, ["goal_seeker"]).solve()
+    CompiledSolver(warm_up_scenario(), ["goal_seeker"]).solve()
 
 
 class CompiledSolver:
