@@ -40,6 +40,8 @@ from responders import ResponderModel
 POLICY_SLICE_S = 0.5
 #: seconds past the deadline the policies' process may take to hand its bounds over
 HANDOVER_S = 10.0
+#: what building a bound policy for a scenario raises where it cannot be valued there
+_UNBUILDABLE = (ValueError, TypeError, ImportError)
 
 
 def _bound_policies() -> tuple[Mapping[str, Any], ...]:
@@ -205,12 +207,13 @@ class _PolicyValues:
         compiled code is built (or loaded from numba's cache) before a budget's clock starts,
         as the search's is; the labels of those followed. A policy that cannot be built or
         played there is left to :meth:`run`, which names why it gives no bound."""
+        scenario = warm_up_scenario()
         warmed = []
         for entry in self._entries:
             try:
-                PolicyEvaluation(warm_up_scenario(), ["goal_seeker"],
+                PolicyEvaluation(scenario, ["goal_seeker"],
                                  policy_from_entry(entry)).run(max_histories=1)
-            except (ValueError, TypeError, ImportError):
+            except _UNBUILDABLE:
                 continue
             warmed.append(entry_label(entry))
         return tuple(warmed)
@@ -224,7 +227,7 @@ class _PolicyValues:
             try:
                 evaluations.append(PolicyEvaluation(*self._world, policy_from_entry(entry),
                                                     label=label, **self._sensor))
-            except (ValueError, TypeError, ImportError) as exc:
+            except _UNBUILDABLE as exc:
                 self.refused.append(f"{label}: {exc}")
         for i, evaluation in enumerate(evaluations):
             until = time.perf_counter() + \
