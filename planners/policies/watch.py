@@ -88,7 +88,7 @@ class Watch(DronePolicy):
         offer = self.watch_cells(belief)
         cells = np.fromiter(offer, dtype=np.int64, count=len(offer))
         waits = np.fromiter(offer.values(), dtype=np.int64, count=len(offer))
-        values, stops = self.walk_values(belief, cells, waits)
+        values, stops = self.walk_values(belief, cells, waits, cutoff=best_value)
         if len(cells) and values.min() < best_value - 1e-9:
             best = int(np.argmin(values))
             best_value, best_cell, best_stop = float(values[best]), int(cells[best]), \
@@ -130,11 +130,13 @@ class Watch(DronePolicy):
                         node = int(tb.action_next[node, action])
         return cells
 
-    def walk_values(self, belief: CompleteFilter, cells: np.ndarray, waits: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray]:
+    def walk_values(self, belief: CompleteFilter, cells: np.ndarray, waits: np.ndarray,
+                    cutoff: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
         """Each walk's expected cost (walking to ``cells[p]`` from the drone's node, waiting
         there ``waits[p]`` steps at most and touring, at its best stopping step; ``inf`` where
-        it cannot be reached in time) and that step."""
+        it cannot be reached in time) and that step. With a finite ``cutoff`` (the tour's
+        cost, when planning) a walk is valued only until it shows it costs at least that or
+        as much as a walk before it: values are exact below those, and the best walk is."""
         fm = belief.fm
         tb = fm.tables
         return walks_value(
@@ -142,7 +144,7 @@ class Watch(DronePolicy):
             belief.drone, tb.distances_from(belief.drone), cells, waits,
             self.setup.limit - self.step, fm.sensor_range, fm.detection_prob, tb.target_index,
             tb.target_dist, tb.candidate_dist, self.step, self.setup.limit, self._penalty,
-            self.floor, self._scratch, self._view_pos, self._dist_buffer, self._visited)
+            self.floor, self._scratch, self._view_pos, self._dist_buffer, self._visited, cutoff)
 
     def walk(self, belief: CompleteFilter, cell: int, wait: int) -> np.ndarray:
         """The walk :meth:`walk_values` values for ``cell``: the drone's node after each step,
@@ -156,11 +158,13 @@ class Watch(DronePolicy):
             path.append(here)
         return np.array(path, dtype=np.int64)
 
-    def walk_events(self, belief: CompleteFilter, path: np.ndarray
+    def walk_events(self, belief: CompleteFilter, path: np.ndarray, cutoff: float = np.inf
                     ) -> tuple[float, int, np.ndarray]:
         """Walking ``path`` from ``belief``: its value at the best stopping step, that step,
         and the probability that the walk ends on each step (the drone first sees a
-        responder or the target then; last, that it sees nothing all along)."""
+        responder or the target then; last, that it sees nothing all along). With a finite
+        ``cutoff``, as :meth:`walk_values` follows it: the probabilities stop where it
+        stopped."""
         fm = belief.fm
         tb = fm.tables
         views = [sorted(tb.ball(int(node), fm.sensor_range)) for node in path]
@@ -172,7 +176,7 @@ class Watch(DronePolicy):
             belief.w, *_flat_factors(belief), *self._steps, tb.n_nodes,
             path, view_start, view_nodes, fm.detection_prob, fm.sensor_range, tb.target_index,
             tb.target_dist, tb.candidate_dist, self.step, self.setup.limit, self._penalty,
-            self.floor, reach, self._scratch, self._view_pos, events)
+            self.floor, reach, self._scratch, self._view_pos, events, cutoff)
         return float(value), int(stop), events
 
 

@@ -85,9 +85,16 @@ def _predict_unseen(offsets, codes, probs, active, step_prob, step_code, step_no
 def path_value(w0, offsets0, codes0, probs0, step_prob, step_code, step_node, n_nodes, path,
                view_start, view_nodes, p_detect, sensor_range, target_index, target_dist,
                cand_dist, steps_taken, limit, failure_penalty, floor, reach, scratch, view_pos,
-               events):
+               events, cutoff):
     """The expected cost of walking ``path`` (the drone's node after each step) and then
     touring, for the best stopping step: returns that cost and the step (1..len(path)).
+
+    With a finite ``cutoff`` the walk is followed only while a later step could still stop
+    below both it and the best stop so far (each state unseen still has its target's walk to
+    go): the cost and step are exact where the cost is below ``cutoff``, and the cost is at
+    least ``cutoff`` elsewhere. ``events`` then ends where the walk was left, its last entry
+    the probability that nothing was seen by then. Planning needs no more, and most walks
+    are left early (``inf``: followed to the end).
 
     Responder ``r``'s factor is ``codes0/probs0[offsets0[r, k]:offsets0[r, k + 1]]`` for
     target ``k``; its steps are ``step_prob[r]`` and the like (the filter model's
@@ -225,6 +232,14 @@ def path_value(w0, offsets0, codes0, probs0, step_prob, step_code, step_node, n_
         stop = ended + quiet * cost
         if stop < best:
             best, best_step = stop, t + 1
+        if cutoff < np.inf:
+            rest = 0.0  # the least any later stop can charge the states still unseen
+            for k in range(n_targets):
+                if w[k] > 0:
+                    rest += w[k] * min(now + max(target_dist[k, drone], 1),
+                                       limit + failure_penalty)
+            if ended + quiet * rest > min(best, cutoff):
+                break
     return best, best_step
 
 
@@ -255,14 +270,18 @@ def _bounded_bfs(neighbors, source, radius, dist, visited):
 def walks_value(w, offsets, codes, probs, step_prob, step_code, step_node, neighbors, drone,
                 dist_drone, cells, waits, steps_left, sensor_range, p_detect, target_index,
                 target_dist, cand_dist, steps_taken, limit, failure_penalty, floor, scratch,
-                view_pos, dist_buffer, visited):
+                view_pos, dist_buffer, visited, cutoff):
     """Every walk's value (:func:`path_value`) and best stopping step: the walk to
     ``cells[p]`` from the drone's node ``drone`` along the shortest path whose every move is
     the first closer one in move order (as the drone's policies walk; ``neighbors`` is in
     move order, ``dist_drone`` each node's distance from the drone), then waiting there,
     ``waits[p]`` steps beyond the first at most, ``steps_left`` in all at most. A cell the drone
     cannot reach in time is worth ``inf``. ``dist_buffer`` (-1 for every node) and
-    ``visited`` (a node's worth) are scratch, returned as they came."""
+    ``visited`` (a node's worth) are scratch, returned as they came. A walk that cannot cost
+    less than ``cutoff`` or than a walk before it is valued only as far as it shows that
+    (:func:`path_value`): each value is exact where it is below those, and at least the
+    least of them elsewhere, so the best walk and its stop are exact (``inf``: every walk
+    exact)."""
     n_nodes = neighbors.shape[0]
     values = np.full(cells.shape[0], np.inf)
     stops = np.zeros(cells.shape[0], dtype=np.int64)
@@ -305,7 +324,8 @@ def walks_value(w, offsets, codes, probs, step_prob, step_code, step_node, neigh
             w, offsets, codes, probs, step_prob, step_code, step_node, n_nodes, path,
             view_start, view_nodes, p_detect, sensor_range, target_index, target_dist,
             cand_dist, steps_taken, limit, failure_penalty, floor, dist_buffer, scratch,
-            view_pos, np.empty(length + 1))
+            view_pos, np.empty(length + 1), cutoff)
+        cutoff = min(cutoff, values[p])
         for e in range(count):
             dist_buffer[visited[e]] = -1
     return values, stops

@@ -80,6 +80,44 @@ def test_walk_outcomes_sum_to_one_and_equal_enumeration(scenario, responders, st
         assert all(tb.distance(int(a), int(b)) <= 1 for a, b in itertools.pairwise(path))
 
 
+@pytest.mark.parametrize(("scenario", "steps_in"), [("building", 0), ("building", 4), ("cross", 2),
+                                                    ("large", 3)])
+def test_walks_cut_short_by_a_cutoff_leave_the_best_walk_and_every_cheaper_one_exact(
+        scenario, steps_in):
+    sc = make_scenario(scenario)
+    tb = sc.tables
+    policy = Watch()
+    policy.reset(sc, seed=3)
+    here = tb.index[sc.drone_start]
+    for _ in range(steps_in):
+        here = tb.step(here, policy.act(np.array([here, -1, -1])))
+    policy.observe(np.array([here, -1, -1]))
+    belief = policy.belief
+    offer = policy.watch_cells(belief)
+    cells, waits = np.array(list(offer)), np.array(list(offer.values()))
+    exact, exact_stops = policy.walk_values(belief, cells, waits)
+    tour = tour_value(tb, here, belief.target_weights(), policy.step, policy.setup.limit,
+                      policy._penalty).expected_cost
+    cut, cut_stops = policy.walk_values(belief, cells, waits, cutoff=tour)
+    beaten = np.minimum.accumulate(np.concatenate([[tour], exact]))[:-1]  # what walk p had to beat
+    below = exact < beaten
+    np.testing.assert_allclose(cut[below], exact[below], rtol=1e-12)
+    assert (cut_stops[below] == exact_stops[below]).all()
+    assert (cut[~below] >= beaten[~below] - 1e-9).all()
+    assert (cut[~below] >= exact[~below] - 1e-9).all()  # (a stop it did reach)
+    assert int(np.argmin(cut)) == int(np.argmin(exact))
+    # the cut is real: some walk's outcomes are followed only part of the way
+    shortened = 0
+    for cell, wait in zip(cells, waits, strict=True):
+        path = policy.walk(belief, int(cell), int(wait))
+        value, stop, events = policy.walk_events(belief, path)
+        cut_value, cut_stop, cut_events = policy.walk_events(belief, path, cutoff=tour)
+        if cut_value < tour:
+            assert (cut_value, cut_stop) == (pytest.approx(value, rel=1e-12), stop)
+        shortened += not np.allclose(cut_events, events, rtol=0, atol=1e-12)
+    assert shortened > 0
+
+
 def fork(branch: int = 15, stem: int = 3) -> Scenario:
     """A T: the drone at the fork, the responder down the stem, a candidate at the end of each
     of two long branches. Where the responder turns decides the goal."""
