@@ -199,7 +199,9 @@ POLICY_OPTIONS: list[Callable[[F], F]] = [
                       "privileged oracle and informed, told the target or the responders' "
                       "cells), "
                       "optimal, a registered policy of your own or a package.module:Class "
-                      "reference. POMCP options without --policy run POMCP."),
+                      "reference; or a JSON policy entry with its parameters ('{\"name\": "
+                      "\"watch\", \"route_cells\": 8}'). POMCP options without --policy run "
+                      "POMCP."),
     click.option("--model", "model", default=None, type=click.Path(file_okay=False),
                  help="For --policy learned: the trained drone's folder (airsar train --out; "
                       "default: the model shipped for the preset)."),
@@ -281,7 +283,11 @@ def policy_asked(policy_name: str) -> str:
 
 def policy_entry(options: dict[str, Any]) -> dict[str, Any]:
     """The policy entry (``{"name": ..., parameters}``) the options of
-    :func:`policy_options` ask for: parameters that keep their defaults are left out."""
+    :func:`policy_options` ask for: parameters that keep their defaults are left out. A
+    ``--policy`` given as a JSON entry is taken as it is, and no other policy option may
+    come with it."""
+    if options["policy_name"].lstrip().startswith("{"):
+        return _json_policy_entry(options["policy_name"])
     name = policy_asked(options["policy_name"])
     try:
         POLICIES.get_class(name)
@@ -309,6 +315,19 @@ def policy_entry(options: dict[str, Any]) -> dict[str, Any]:
         if options["belief"] == "aF":
             policy["belief_params"] = {"n_states": options["n_states"]}
     return policy
+
+
+def _json_policy_entry(text: str) -> dict[str, Any]:
+    besides = given(*POMCP_OPTIONS, *LOOKAHEAD_OPTIONS, *LEARNED_OPTIONS)
+    if besides:
+        raise click.UsageError(f"{flags(besides)}: with --policy as a JSON entry, give the "
+                               "policy's parameters in the entry")
+    try:
+        entry = policy_spec(text)
+        POLICIES.get_class(entry["name"])
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--policy") from None
+    return entry
 
 
 # -- models and output ------------------------------------------------------------------------

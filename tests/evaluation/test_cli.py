@@ -104,6 +104,23 @@ def test_run_pomcp_json():
     assert bad.exit_code == 1 and "needs a filter" in bad.output
 
 
+def test_run_takes_a_json_policy_entry():
+    out = json.loads(run("run", "--policy", '{"name": "watch", "route_cells": 8}', "--episodes",
+                         "3", "--json").stdout)
+    assert out["policy"] == "watch" and out["planner"] == {"route_cells": 8}
+    assert out["label"] == "watch route_cells=8" and out["episodes"] == 3
+    for args, code, message in [
+            (['{"name": "watch", "route_cells": -1}'], 1, "route_cells=-1: must be an integer"),
+            (['{"name": "watch", "rute": 3}'], 1, "has no parameter 'rute'"),
+            (['{"name": "wach"}'], 2, "unknown drone policy 'wach'"),
+            (['{"name": "watch"'], 2, "is not valid JSON"),
+            (['{"route_cells": 8}'], 2, 'must be a JSON object with a "name"'),
+            (['{"name": "lookahead"}', "--lookahead-depth", "2"], 2,
+             "--lookahead-depth: with --policy as a JSON entry")]:
+        bad = CliRunner().invoke(main, ["run", "--policy", *args, "--episodes", "1"])
+        assert bad.exit_code == code and message in bad.output, (args, bad.output)
+
+
 def test_run_in_parallel_and_stored(tmp_path):
     out = tmp_path / "r.sqlite"
     serial = json.loads(run("run", "--policy", "greedy", "--episodes", "12", "--json").stdout)
