@@ -286,14 +286,16 @@ def policy_entry(options: dict[str, Any]) -> dict[str, Any]:
     :func:`policy_options` ask for: parameters that keep their defaults are left out. A
     ``--policy`` given as a JSON entry is taken as it is, and no other policy option may
     come with it."""
-    if options["policy_name"].lstrip().startswith("{"):
-        return _json_policy_entry(options["policy_name"])
-    name = policy_asked(options["policy_name"])
+    text = options["policy_name"]
+    as_json = text.lstrip().startswith("{")
     try:
-        POLICIES.get_class(name)
+        policy = _json_policy_entry(text) if as_json else {"name": policy_asked(text)}
+        POLICIES.get_class(policy["name"])
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="--policy") from None
-    policy: dict[str, Any] = {"name": name}
+    if as_json:
+        return policy
+    name = policy["name"]
     if name == "lookahead":
         policy["depth"] = options["lookahead_depth"]
     if name == "learned" and options["model"] is not None:
@@ -322,12 +324,7 @@ def _json_policy_entry(text: str) -> dict[str, Any]:
     if besides:
         raise click.UsageError(f"{flags(besides)}: with --policy as a JSON entry, give the "
                                "policy's parameters in the entry")
-    try:
-        entry = policy_spec(text)
-        POLICIES.get_class(entry["name"])
-    except ValueError as exc:
-        raise click.BadParameter(str(exc), param_hint="--policy") from None
-    return entry
+    return policy_spec(text)
 
 
 # -- models and output ------------------------------------------------------------------------
