@@ -6,8 +6,12 @@ On real maps (the MovingAI benchmark maps: hundreds to tens of thousands of cell
 candidates, one responder, the range-0 sensor) the lookahead one move deep plays the blind
 sweep move for move: a sighting there is worth walking several steps for, which no one-move
 plan sees. There it is the ``watch`` planner, which plans walks to the responder's routes and
-waits there; on the presets, whose candidates are many and close, the lookahead matched or beat
-it (``large``: 22.4 steps against 26.5, 100 episodes).
+waits there. On the presets, whose candidates are many and close, it is the lookahead, which
+matched or beat the watch planner on ``small``, ``large`` (22.4 steps against 26.5, 100
+episodes) and ``cross``. On ``building`` the watch planner now plays better (38.5 steps against
+41.6, 300 paired episodes), but ``recommended`` keeps the lookahead there: it is the drone the
+browser study's ``building`` case and the shipped learned ``building`` drone (a copy of this
+one, then trained) were made with. Name ``watch`` to play it there.
 
 What was measured (the paper's responder as the true and the assumed model, fresh seeds; the
 documentation's benchmarks page has the figures): the exact lookahead one move deep,
