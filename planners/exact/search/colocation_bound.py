@@ -19,6 +19,12 @@ on are left out (each adds a probability, nonnegative), and a meeting can save o
 before ``h``. Near the responders, where the credit counted to the limit is large, a nearer
 horizon keeps a bound above the told drone's.
 
+The responders' prediction follows a state only while it holds at least
+:data:`DROPPED_MASS`: what the states left off could still have been credited with is at most
+their probability times the most a meeting saves on each step after, and every walk is
+credited that instead. So the bound holds, a hair lower, and the count follows far fewer
+states (a goal seeker's random moves spread it thin over the map).
+
 Next to the responders the credit is large and the bound weak; once they have walked off, it
 is close to a sweep's value, far above what a drone told the target would need (the other
 leaf bound).
@@ -34,6 +40,12 @@ MAX_WALK_CANDIDATES = 16
 #: besides the step limit, the bound is counted to these shares of the steps left, in the
 #: same count (the best of them holds)
 NEARER_HORIZONS = (0.2, 0.4, 0.6, 0.8)
+#: in the count, a predicted responder state holding less probability than this is no longer
+#: followed; every walk is credited instead, on each step after, with all the probability left
+#: off times the most a meeting could then save, so that the bound holds, a little lower (on
+#: random beliefs of ``large`` and ``building`` by 0.01 steps on average, for a count 1.2-1.6
+#: times as fast)
+DROPPED_MASS = 1e-7
 
 
 def walk_frontiers(target_dist_t: np.ndarray, candidate_dist: np.ndarray, limit: int,
@@ -168,7 +180,7 @@ def found_row(ending, length, target_dist_t, row):
 
 @njit(cache=True)
 def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_next,
-                     action_mask, target_dist_t, frontiers, steps, enough):
+                     action_mask, target_dist_t, frontiers, steps, enough, dropped_mass):
     """For each horizon ``horizons[i]`` (at most the step limit) and each first move from
     ``drone`` after ``t`` steps, the most any one walk that begins with it collects by that
     step (``collected[i, a]``; where ``by_move[i]`` is False, over any one walk, the same for
@@ -185,7 +197,10 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
     prediction, which costs most. Step by step, the walks collect more: once every move's
     best collects its ``enough[i, a]``, horizon ``i`` is left (``counted[i]`` False, with
     what was collected so far, each at least that); ``counted[i]`` is True once counted to
-    the horizon. A move the drone does not have is left at 0 (and not waited for)."""
+    the horizon. A move the drone does not have is left at 0 (and not waited for). A
+    predicted state of less probability than ``dropped_mass`` is left off, and every walk
+    credited on each later step with the probability left off times the most a meeting then
+    saves (0: every state followed; a walk never collects less than then)."""
     step_prob, step_code, step_node, step_move = steps
     n_nodes, n_actions = action_next.shape
     n_targets = w.shape[0]
@@ -221,6 +236,8 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
     collected = np.full((n_h, n_actions), -np.inf)
     live = np.zeros(n_h, dtype=np.bool_)
     counted = np.zeros(n_h, dtype=np.bool_)
+    left_off = np.zeros(n_h)  # the probability no longer followed, by horizon ...
+    left_before = np.zeros(n_h)  # ... and before this step's
     for i in range(n_h):
         live[i] = horizons[i] > t + 1
         counted[i] = True
@@ -241,6 +258,7 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
         walk_endings(w, drone, offsets, masks, ends, lengths, endings[n_actions])
     for step in range(t + 1, farthest):  # every step the target may still be unfound after
         most = farthest - step  # what a meeting on this step can save at most
+        left_before[:] = left_off
         n_live = 0  # the horizons counted on, farthest first, and how much nearer each is
         for i in by_horizon:
             if live[i]:
@@ -281,11 +299,21 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
                         touched[n_next] = nc
                         n_next += 1
                     mass[nc] += pq
+            kept = 0
             for e in range(n_next):
-                cur_codes[g, e] = touched[e]
-                cur_probs[g, e] = mass[touched[e]]
-                mass[touched[e]] = 0.0
-            count[g] = n_next
+                nc = touched[e]
+                pq = mass[nc]
+                mass[nc] = 0.0
+                if pq >= dropped_mass:
+                    cur_codes[g, kept] = nc
+                    cur_probs[g, kept] = pq
+                    kept += 1
+                    continue
+                saving = most - target_dist_t[nc % n_nodes, k]
+                for i in range(n_h):  # left off where it could still save by horizon i
+                    if saving > farthest - horizons[i]:
+                        left_off[i] += pq
+            count[g] = kept
         by_move_live = together_live = False  # (only the rows a horizon still counts)
         for i in range(n_h):
             by_move_live |= live[i] and by_move[i]
@@ -323,6 +351,11 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
                             gain = best[i, f, x] + met[i, y] + here[y] - followed[i, x, a]
                             if gain > nxt[y]:
                                 nxt[y] = gain
+                    # what the states left off could bring any walk on this step, at most
+                    credit = left_before[i] * (horizons[i] - step)
+                    if credit > 0.0:
+                        for y in range(n_nodes):
+                            nxt[y] += credit
                     best[i, f, :] = nxt
                     collected[i, f] = nxt.max()
                 for a in range(n_actions):  # the moves these walks bound

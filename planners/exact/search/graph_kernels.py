@@ -54,6 +54,7 @@ from planners.beliefs.kernels import (
     target_likelihood,
 )
 from planners.exact.search.colocation_bound import (
+    DROPPED_MASS,
     NEARER_HORIZONS,
     walk_collections,
 )
@@ -217,7 +218,8 @@ def _colocation_to(problem, t, drone, w, off, codes, probs, lower, horizons, by_
                 enough[i, a] = horizons[i] - lower
     counted, collected = walk_collections(t, drone, w, off, codes, probs, horizons,
                                           by_move, problem[1], action_mask,
-                                          problem[3], problem[17], problem[18], enough)
+                                          problem[3], problem[17], problem[18], enough,
+                                          DROPPED_MASS)
     best = -np.inf
     for i in range(n_h):
         if not counted[i]:

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from airsar_marl import make_scenario
 from planners.exact.search.colocation_bound import (
+    DROPPED_MASS,
     found_row,
     walk_collections,
     walk_endings,
@@ -188,17 +189,18 @@ def legal_moves(tb, drone: int) -> np.ndarray:
     return np.array([a == 0 or bool(tb.action_mask[drone, a]) for a in range(tb.n_actions)])
 
 
-def count_to(solver: CompiledSolver, belief, t: int, horizons, by_move, enough=None
-             ) -> tuple[np.ndarray, np.ndarray]:
+def count_to(solver: CompiledSolver, belief, t: int, horizons, by_move, enough=None,
+             dropped_mass: float = DROPPED_MASS) -> tuple[np.ndarray, np.ndarray]:
     """One count of the walks to each of ``horizons`` (each by move or not), waiting for
-    ``enough`` (default: counted in full)."""
+    ``enough`` (default: counted in full), leaving off states below ``dropped_mass``."""
     p = solver.problem
     w, off, codes, probs = canonical(belief)
     if enough is None:
         enough = np.full((len(horizons), solver.tables.n_actions), np.inf)
     return walk_collections(t, int(belief.drone), w, off, codes, probs,
                             np.array(horizons, dtype=np.int64), np.array(by_move, dtype=bool),
-                            p[1], p[2], p[3], p[17], p[18], np.array(enough, dtype=float))
+                            p[1], p[2], p[3], p[17], p[18], np.array(enough, dtype=float),
+                            dropped_mass)
 
 
 def test_next_to_the_responders_a_nearer_horizon_keeps_the_bound_above_the_told_drone():
@@ -258,3 +260,45 @@ def test_one_count_to_several_horizons_is_a_count_to_each(case, seed):
             assert counted[i] == alone[0]
             if counted[i]:
                 np.testing.assert_array_equal(collected[i], each[0])
+
+
+def collections_with_states_left_off(solver: CompiledSolver, belief, t: int,
+                                     dropped_mass: float) -> tuple[np.ndarray, np.ndarray]:
+    """What each move's walks collect to the step limit and to a nearer horizon (by move,
+    then all moves' walks at once), every state followed and with states below
+    ``dropped_mass`` left off."""
+    horizons = [solver.limit, t + 1 + (solver.limit - t - 1) // 2]
+    exact = count_to(solver, belief, t, horizons, [True, False], dropped_mass=0.0)
+    left_off = count_to(solver, belief, t, horizons, [True, False], dropped_mass=dropped_mass)
+    assert exact[0].all() and left_off[0].all()
+    return exact[1], left_off[1]
+
+
+@settings(max_examples=15, deadline=None)
+@given(random_scenarios(), st.integers(0, 2 ** 32 - 1),
+       st.sampled_from([DROPPED_MASS, 1e-3, 0.05, 1.0]))
+def test_walks_collect_at_least_as_much_with_states_left_off(case, seed, dropped_mass):
+    """What a state left off could have brought is credited to every walk instead, so no
+    walk collects less (and no bound is higher) than with every state followed: the bound
+    stays below the optimum, however much is left off."""
+    scenario, models, sensor = case
+    solver = CompiledSolver(scenario, models, **sensor)
+    assume(solver.problem[0][3])
+    for belief, t in walk_beliefs(solver, np.random.default_rng(seed)):
+        if t + 1 < solver.limit:
+            exact, left_off = collections_with_states_left_off(solver, belief, t, dropped_mass)
+            assert np.all(left_off >= exact - 1e-9)
+
+
+@pytest.mark.parametrize(("name", "steps"), [("large", 6), ("building", 5)])
+def test_leaving_off_the_states_below_the_default_mass_costs_the_bound_little(name, steps):
+    """On the presets, a little way in: the default leaves off some states (the walks collect
+    more), and what every walk is credited for them moves no move's bound by 0.05 steps;
+    leaving off far more moves it by more."""
+    solver, belief = walk_off(name, steps)
+    exact, left_off = collections_with_states_left_off(solver, belief, steps, DROPPED_MASS)
+    legal = legal_moves(solver.tables, int(belief.drone))
+    assert np.any(left_off[:, legal] > exact[:, legal] + 1e-12)
+    assert np.all(left_off[:, legal] - exact[:, legal] < 0.05)
+    _, coarse = collections_with_states_left_off(solver, belief, steps, 1e-3)
+    assert np.max(coarse[:, legal] - exact[:, legal]) > 0.05
