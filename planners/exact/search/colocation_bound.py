@@ -20,10 +20,11 @@ before ``h``. Near the responders, where the credit counted to the limit is larg
 horizon keeps a bound above the told drone's.
 
 The responders' prediction follows a state only while it holds at least
-:data:`DROPPED_MASS`: what the states left off could still have been credited with is at most
-their probability times the most a meeting saves on each step after, and every walk is
-credited that instead. So the bound holds, a hair lower, and the count follows far fewer
-states (a goal seeker's random moves spread it thin over the map).
+:data:`DROPPED_MASS`. What the states left off could still have been credited with is at most
+their probability times, on every other step after, the most a meeting then saves (on two
+steps running, the second is the step after a meeting), so every walk is credited, on each
+step, half their probability times that. The bound holds, a hair lower, and the count follows
+far fewer states (a goal seeker's random moves spread it thin over the map).
 
 Next to the responders the credit is large and the bound weak; once they have walked off, it
 is close to a sweep's value, far above what a drone told the target would need (the other
@@ -41,10 +42,10 @@ MAX_WALK_CANDIDATES = 16
 #: same count (the best of them holds)
 NEARER_HORIZONS = (0.2, 0.4, 0.6, 0.8)
 #: in the count, a predicted responder state holding less probability than this is no longer
-#: followed; every walk is credited instead, on each step after, with all the probability left
-#: off times the most a meeting could then save, so that the bound holds, a little lower (on
-#: random beliefs of ``large`` and ``building`` by 0.01 steps on average, for a count 1.2-1.6
-#: times as fast)
+#: followed; every walk is credited instead, on each step after, with half the probability
+#: left off times the most a meeting could then save, so that the bound holds, a little lower
+#: (on random beliefs of ``large`` and ``building`` by 0.006 steps on average, for a count
+#: 1.2-1.7 times as fast)
 DROPPED_MASS = 1e-7
 
 
@@ -199,8 +200,8 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
     what was collected so far, each at least that); ``counted[i]`` is True once counted to
     the horizon. A move the drone does not have is left at 0 (and not waited for). A
     predicted state of less probability than ``dropped_mass`` is left off, and every walk
-    credited on each later step with the probability left off times the most a meeting then
-    saves (0: every state followed; a walk never collects less than then)."""
+    credited on each later step with half the probability left off times the most a meeting
+    then saves (0: every state followed; a walk never collects less than then)."""
     step_prob, step_code, step_node, step_move = steps
     n_nodes, n_actions = action_next.shape
     n_targets = w.shape[0]
@@ -351,8 +352,11 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
                             gain = best[i, f, x] + met[i, y] + here[y] - followed[i, x, a]
                             if gain > nxt[y]:
                                 nxt[y] = gain
-                    # what the states left off could bring any walk on this step, at most
-                    credit = left_before[i] * (horizons[i] - step)
+                    # what the states left off could bring any walk, at most, spread over
+                    # the steps: a state's meeting saves less than horizon - step and is
+                    # not credited on two steps running (the second is followed), so over
+                    # the steps after it was left off, half of that each step is more
+                    credit = 0.5 * left_before[i] * (horizons[i] - step)
                     if credit > 0.0:
                         for y in range(n_nodes):
                             nxt[y] += credit
