@@ -239,6 +239,7 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
     counted = np.zeros(n_h, dtype=np.bool_)
     left_off = np.zeros(n_h)  # the probability no longer followed, by horizon ...
     left_before = np.zeros(n_h)  # ... and before this step's
+    credited = np.zeros(n_h)  # what every walk is credited for it so far
     for i in range(n_h):
         live[i] = horizons[i] > t + 1
         counted[i] = True
@@ -328,6 +329,11 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
         for i in range(n_h):
             if not live[i]:
                 continue
+            # what the states left off could bring any walk, at most, spread over the steps:
+            # a state's meeting saves less than horizon - step and is not credited on two
+            # steps running (the second is followed), so over the steps after it was left
+            # off, half of that each step is more
+            credited[i] += 0.5 * left_before[i] * (horizons[i] - step)
             done = True
             for f in range(n_actions if by_move[i] else 1):
                 if f > 0 and not action_mask[drone, f]:
@@ -352,16 +358,8 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
                             gain = best[i, f, x] + met[i, y] + here[y] - followed[i, x, a]
                             if gain > nxt[y]:
                                 nxt[y] = gain
-                    # what the states left off could bring any walk, at most, spread over
-                    # the steps: a state's meeting saves less than horizon - step and is
-                    # not credited on two steps running (the second is followed), so over
-                    # the steps after it was left off, half of that each step is more
-                    credit = 0.5 * left_before[i] * (horizons[i] - step)
-                    if credit > 0.0:
-                        for y in range(n_nodes):
-                            nxt[y] += credit
                     best[i, f, :] = nxt
-                    collected[i, f] = nxt.max()
+                    collected[i, f] = nxt.max() + credited[i]
                 for a in range(n_actions):  # the moves these walks bound
                     if (by_move[i] and a != f) or (a > 0 and not action_mask[drone, a]):
                         continue

@@ -3,7 +3,8 @@ the most of every walk, a symmetry's images give the same walks, the bound is be
 optimum from every belief a history reaches on random scenarios, tiny and medium (and each
 first move's bound below that move's value, counted to any horizon), and on the presets it
 is above the drone told the target once the responders have walked off, or, counted to a
-nearer horizon, while they are near."""
+nearer horizon, while they are near; with the responder states of least probability left off,
+no walk collects less than with every state followed."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from airsar_marl import make_scenario
+from airsar_marl import Scenario, make_scenario, square_grid
 from planners.exact.search.colocation_bound import (
     DROPPED_MASS,
     found_row,
@@ -284,10 +285,26 @@ def test_walks_collect_at_least_as_much_with_states_left_off(case, seed, dropped
     scenario, models, sensor = case
     solver = CompiledSolver(scenario, models, **sensor)
     assume(solver.problem[0][3])
+    assert_no_walk_collects_less(solver, seed, dropped_mass)
+
+
+@settings(max_examples=30, deadline=None)
+@given(medium_scenarios(), st.integers(0, 2 ** 32 - 1), st.sampled_from([1e-3, 0.05, 1.0]))
+def test_on_medium_scenarios_walks_collect_at_least_as_much_with_states_left_off(
+        case, seed, dropped_mass):
+    """Step limits of 8-12: many steps after a state is left off, each crediting it."""
+    scenario, models = case
+    solver = CompiledSolver(scenario, models)
+    assume(solver.problem[0][3])
+    assert_no_walk_collects_less(solver, seed, dropped_mass)
+
+
+def assert_no_walk_collects_less(solver: CompiledSolver, seed: int, dropped_mass: float
+                                 ) -> None:
     for belief, t in walk_beliefs(solver, np.random.default_rng(seed)):
         if t + 1 < solver.limit:
             exact, left_off = collections_with_states_left_off(solver, belief, t, dropped_mass)
-            assert np.all(left_off >= exact - 1e-9)
+            assert np.all(left_off >= exact - 1e-9), (t, dropped_mass)
 
 
 @pytest.mark.parametrize(("name", "steps"), [("large", 6), ("building", 5)])
@@ -302,3 +319,20 @@ def test_leaving_off_the_states_below_the_default_mass_costs_the_bound_little(na
     assert np.all(left_off[:, legal] - exact[:, legal] < 0.05)
     _, coarse = collections_with_states_left_off(solver, belief, steps, 1e-3)
     assert np.max(coarse[:, legal] - exact[:, legal]) > 0.05
+
+
+def test_a_responder_met_on_every_other_step_is_credited_in_full():
+    """The credit's worst case: a responder that never moves, two cells from the drone and
+    one from the target, is met on every other step from the second on (stepping onto the
+    target and back), each meeting saving all but one of the steps left: 9 + 7 + 5 + 3 + 1
+    of a 12-step limit. Left off after the first step, it is credited half of 10 + 9 + ... + 1
+    instead, 27.5: no less than those meetings, and a credit 0.45 times the probability left
+    off a step would be."""
+    corridor = Scenario(square_grid(1, 12), (0, 0), ((0, 2),), ((0, 3),), 12,
+                        name="corridor")
+    solver = CompiledSolver(corridor, [{"model": "goal_seeker", "p_still": 1.0}])
+    (_, _, belief), = solver.starts
+    exact, left_off = collections_with_states_left_off(solver, belief, 0, 2.0)
+    finds = 12 - 3  # the target stood on from the third step
+    assert exact[0].max() == pytest.approx(finds + 25)
+    assert left_off[0].max() == pytest.approx(finds + 27.5)
