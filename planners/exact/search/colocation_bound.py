@@ -238,8 +238,7 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
     live = np.zeros(n_h, dtype=np.bool_)
     counted = np.zeros(n_h, dtype=np.bool_)
     left_off = np.zeros(n_h)  # the probability no longer followed, by horizon ...
-    left_before = np.zeros(n_h)  # ... and before this step's
-    credited = np.zeros(n_h)  # what every walk is credited for it so far
+    credited = np.zeros(n_h)  # ... and what every walk is credited for it so far
     for i in range(n_h):
         live[i] = horizons[i] > t + 1
         counted[i] = True
@@ -260,7 +259,13 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
         walk_endings(w, drone, offsets, masks, ends, lengths, endings[n_actions])
     for step in range(t + 1, farthest):  # every step the target may still be unfound after
         most = farthest - step  # what a meeting on this step can save at most
-        left_before[:] = left_off
+        for i in range(n_h):
+            # what the states left off before this step could bring any walk, at most,
+            # spread over the steps: a state's meeting saves less than horizon - step and is
+            # not credited on two steps running (the second is followed), so over the steps
+            # after it was left off, half of that each step is more
+            if live[i]:
+                credited[i] += 0.5 * left_off[i] * (horizons[i] - step)
         n_live = 0  # the horizons counted on, farthest first, and how much nearer each is
         for i in by_horizon:
             if live[i]:
@@ -329,11 +334,6 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
         for i in range(n_h):
             if not live[i]:
                 continue
-            # what the states left off could bring any walk, at most, spread over the steps:
-            # a state's meeting saves less than horizon - step and is not credited on two
-            # steps running (the second is followed), so over the steps after it was left
-            # off, half of that each step is more
-            credited[i] += 0.5 * left_before[i] * (horizons[i] - step)
             done = True
             for f in range(n_actions if by_move[i] else 1):
                 if f > 0 and not action_mask[drone, f]:
