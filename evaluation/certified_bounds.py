@@ -108,10 +108,10 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
     search's lower bound and the least upper bound of the search and ``config``'s policies
     within ``time_budget_s`` seconds in all."""
     config = config or BoundsConfig()
+    valued = _PolicyValues(config.policies, scenario, models, sensor_range, detection_prob,
+                           limit)
     solver = CompiledSolver(scenario, models, sensor_range=sensor_range,
                             detection_prob=detection_prob, limit=limit, memory_gib=memory_gib)
-    valued = _PolicyValues(config.policies, scenario, models, sensor_range, detection_prob,
-                           solver.limit)
     if time_budget_s is not None:
         valued.warm_up()
     start = time.perf_counter()  # as the search's clock: after its and the policies' compiling
@@ -190,11 +190,18 @@ def _receive(valued: _PolicyValues, receiver: Connection, process: BaseProcess,
 class _PolicyValues:
     """The bound policies valued in turn, each with a share of the time left before a
     deadline, in slices of :data:`POLICY_SLICE_S` so that a stop event ends them between two;
-    what they gave (:attr:`bounds`) and why a policy gave none (:attr:`refused`)."""
+    what they gave (:attr:`bounds`) and why a policy gave none on this scenario
+    (:attr:`refused`). An entry no scenario could value (an unknown policy or parameter, a
+    bad value) is refused at once, before any budget is spent."""
 
     def __init__(self, entries: Sequence[Mapping[str, Any]], scenario: Scenario,
                  models: Sequence[ResponderModel | str | dict], sensor_range: int,
-                 detection_prob: float, limit: int) -> None:
+                 detection_prob: float, limit: int | None) -> None:
+        for entry in entries:
+            try:
+                policy_from_entry(entry)
+            except _UNBUILDABLE as exc:
+                raise ValueError(f"bound policy: {exc}") from None
         self._entries = entries
         self._world = (scenario, models)
         self._sensor = {"sensor_range": sensor_range, "detection_prob": detection_prob,
@@ -205,8 +212,8 @@ class _PolicyValues:
     def warm_up(self) -> tuple[str, ...]:
         """Each policy followed down one history of :func:`warm_up_scenario`, so that its
         compiled code is built (or loaded from numba's cache) before a budget's clock starts,
-        as the search's is; the labels of those followed. A policy that cannot be built or
-        played there is left to :meth:`run`, which names why it gives no bound."""
+        as the search's is; the labels of those followed. A policy that cannot be played
+        there is left to :meth:`run`, which names why it gives no bound."""
         scenario = warm_up_scenario()
         warmed = []
         for entry in self._entries:

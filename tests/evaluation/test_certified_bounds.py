@@ -5,6 +5,7 @@ and a clear word where a policy cannot be valued."""
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 from click.testing import CliRunner
@@ -67,13 +68,27 @@ def test_the_search_gets_the_whole_budget_beside_the_policies_and_its_share_befo
     assert len(bounds.policies) == 2
 
 
-def test_the_policies_are_warmed_up_on_a_tiny_scenario_but_those_that_cannot_be_built():
-    """Those are left to the valuing itself, which names why they give no bound."""
-    entries = ({"name": "watch"}, {"name": "watch", "wait": -1}, {"name": "no-such-drone"},
-               {"name": "lookahead", "depth": 1})
+def test_the_policies_are_warmed_up_on_a_tiny_scenario_but_those_that_cannot_play_there():
+    """Those are left to the valuing itself, which names why they give no bound: the
+    learned drone, which has no network shipped for the tiny scenario (it has one for
+    ``building``)."""
+    entries = ({"name": "watch"}, {"name": "learned"}, {"name": "lookahead", "depth": 1})
     valued = _PolicyValues(entries, make_scenario("building"), ["goal_seeker"], 0, 1.0, 60)
     assert valued.warm_up() == ("watch", "lookahead depth=1")
     assert valued.bounds == [] and valued.refused == []
+
+
+@pytest.mark.parametrize(("entry", "message"), [
+    ({"name": "no-such-drone"}, "bound policy: unknown drone policy 'no-such-drone'"),
+    ({"name": "watch", "wait": -1}, "bound policy: watch wait=-1: must be an integer"),
+    ({"name": "watch", "bogus": 1}, "drone policy 'watch' has no parameter 'bogus'"),
+])
+def test_an_entry_no_scenario_could_value_is_refused_before_any_work(entry, message):
+    started = time.perf_counter()
+    out = CliRunner().invoke(main, ["solve", "building", "--time-budget", "600",
+                                    "--bound-policy", json.dumps(entry)])
+    assert out.exit_code != 0 and message in out.output, out.output
+    assert time.perf_counter() - started < 60  # refused before the 600 s
 
 
 def test_a_policy_that_cannot_be_valued_is_named_with_why():
