@@ -5,7 +5,6 @@ and a clear word where a policy cannot be valued."""
 from __future__ import annotations
 
 import json
-import time
 
 import pytest
 from click.testing import CliRunner
@@ -83,12 +82,15 @@ def test_the_policies_are_warmed_up_on_a_tiny_scenario_but_those_that_cannot_pla
     ({"name": "watch", "wait": -1}, "bound policy: watch wait=-1: must be an integer"),
     ({"name": "watch", "bogus": 1}, "drone policy 'watch' has no parameter 'bogus'"),
 ])
-def test_an_entry_no_scenario_could_value_is_refused_before_any_work(entry, message):
-    started = time.perf_counter()
+def test_an_entry_no_scenario_could_value_is_refused_before_any_work(entry, message,
+                                                                    monkeypatch):
+    def no_search(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the search began")
+
+    monkeypatch.setattr("evaluation.certified_bounds.CompiledSolver", no_search)
     out = CliRunner().invoke(main, ["solve", "building", "--time-budget", "600",
                                     "--bound-policy", json.dumps(entry)])
-    assert out.exit_code != 0 and message in out.output, out.output
-    assert time.perf_counter() - started < 60  # refused before the 600 s
+    assert out.exit_code == 1 and message in out.output, (out.output, out.exception)
 
 
 def test_a_policy_that_cannot_be_valued_is_named_with_why():
