@@ -101,10 +101,11 @@ def _run_ray(tasks: list[EpisodeTask], workers: int | None, address: str | None,
     if started:
         ray.init(address=address, num_cpus=None if address else workers,
                  include_dashboard=False, log_to_driver=False, configure_logging=False)
+    refs: dict[Any, EpisodeTask] = {}
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(run_task)
         attempts = {(t.config_hash, t.trial): 1 for t in tasks}
-        refs = {remote.remote(t): t for t in tasks}
+        refs.update({remote.remote(t): t for t in tasks})
         while refs:
             ready, _ = ray.wait(list(refs), num_returns=1)
             for ref in ready:
@@ -119,6 +120,10 @@ def _run_ray(tasks: list[EpisodeTask], workers: int | None, address: str | None,
                     refs[remote.remote(task)] = task
                     continue
                 record({**row, "attempts": attempts[key]})
+    except BaseException:  # an interrupt: what is still running on the cluster is cancelled
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        raise
     finally:
         if started:
             ray.shutdown()
@@ -135,9 +140,9 @@ def _run_local(tasks: list[EpisodeTask], workers: int,
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     context = multiprocessing.get_context(method)
     while pending:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                 initializer=_exit_with_parent,
-                                 initargs=(os.getpid(),)) as pool:
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                   initializer=_worker_start, initargs=(os.getpid(),))
+        try:
             futures: dict[Future, EpisodeTask] = {}
             queue = list(pending)
             pending = []
@@ -165,13 +170,38 @@ def _run_local(tasks: list[EpisodeTask], workers: int,
                 if broken:
                     pending += queue
                     queue = []
+        except BaseException:  # an interrupt (Ctrl-C, SIGTERM) or a failing store
+            _stop_workers(pool)
+            raise
+        pool.shutdown(wait=True)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End ``pool`` at once: its workers killed, its queued episodes dropped. Waiting for a
+    pool whose workers are mid-episode (or that were interrupted while taking a task) can
+    hang the interpreter's exit for good; the finished episodes are in the store already."""
+    processes = list((pool._processes or {}).values())
+    for process in processes:
+        process.kill()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.join(timeout=5)
 
 
 _PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
 
+def _worker_start(parent: int) -> None:
+    """Worker initialiser: interrupts are the driver's to handle (a Ctrl-C reaches the whole
+    process group; a worker that takes it while reading its task queue can leave the queue's
+    lock held), and the worker exits with its parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _exit_with_parent(parent)
+
+
 def _exit_with_parent(parent: int) -> None:
-    """Worker initialiser: the worker exits when the driver does, even a driver killed by
+    """The worker exits when the driver does, even a driver killed by
     SIGKILL, which gives it no chance to shut its pool down (the workers would otherwise wait
     on their task queue forever). Linux delivers SIGKILL to the worker the moment its parent
     dies; elsewhere, and as a fallback, a daemon thread watches the parent process id."""

@@ -3,9 +3,13 @@ results, the solver, training, people, benchmarks) and one of the options they s
 
 from __future__ import annotations
 
+import signal
+import sys
+
 import click
 
 import airsar_marl
+from evaluation import INTERRUPTED_STATUS
 from evaluation.cli.benchmarks import bench
 from evaluation.cli.learning import train_cmd
 from evaluation.cli.people import fit_cmd, play_cmd
@@ -15,10 +19,28 @@ from evaluation.cli.solving import solve_cmd
 from evaluation.cli.world import env_group, maps
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Commands(click.Group):
+    """The command group: a command that an interrupt stops, and that does not say what it
+    kept itself, ends with one line and the interrupt's exit status (not click's
+    "Aborted!" and status 1)."""
+
+    def invoke(self, ctx: click.Context) -> object:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            click.echo("\ninterrupted", err=True)
+            sys.exit(INTERRUPTED_STATUS)
+
+
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(airsar_marl.__version__, prog_name="airsar")
 def main() -> None:
     """airsar-marl: human-robot search and rescue under uncertainty."""
+    signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM stops a command as Ctrl-C does
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 for _command in (maps, env_group, run_cmd, sweep_cmd, reproduce_cmd, report_cmd, replay_cmd,

@@ -3,13 +3,16 @@ finish, with a progress bar, and their summaries."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
+from collections.abc import Callable, Iterator
 
 import click
 import pandas as pd
 
+from evaluation import INTERRUPTED_STATUS
 from evaluation.cli.options import (
     backend_options,
     connectivity_option,
@@ -75,21 +78,34 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
         raise click.ClickException(str(exc)) from None
     if backend is None:
         backend = "local" if workers and workers > 1 else "serial"
-    with store:
+    def summarise(interrupted: bool = False) -> int:
+        return _summarise_run(store, experiment, seed, as_json, out, interrupted)
+
+    with store, says_what_it_kept(experiment, store, then=lambda: summarise(True)):
         run_with_progress(experiment, store, backend, workers, address)
-        key = experiment.tasks()[0].config_hash  # --out may hold other runs too
-        every = store.frame(experiment.spec.name, include_errors=True)
-        every = every[every["config_hash"] == key]
-        errors = say_errors(every, out)
+        errors = summarise()
+    if errors:
+        sys.exit(1)
+
+
+def _summarise_run(store: ResultsStore, experiment: Experiment, seed: int, as_json: bool,
+                   out: str | None, interrupted: bool) -> int:
+    """Print the summary of the run's finished episodes (an interrupted run's too); returns
+    how many ended in error."""
+    key = experiment.tasks()[0].config_hash  # --out may hold other runs too
+    every = store.frame(experiment.spec.name, include_errors=True)
+    every = every[every["config_hash"] == key]
+    errors = say_errors(every, out)
     if (every["status"] == "ok").sum() == 0:
-        raise click.ClickException(f"every episode ended in error ({errors})")
+        if not interrupted:
+            raise click.ClickException(f"every episode ended in error ({errors})")
+        return errors
     summary = run_summary(every, experiment.configs[0], seed)
     if as_json:
         click.echo(json.dumps(summary))
     else:
         _print_run_table(summary)
-    if errors:
-        sys.exit(1)
+    return errors
 
 
 def _print_run_table(summary: dict) -> None:
@@ -128,7 +144,7 @@ def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
     name = experiment.spec.name
-    with store:
+    with store, says_what_it_kept(experiment, store):
         counts = run_with_progress(experiment, store, backend, workers, address)
         every = store.frame(name, include_errors=True)
     click.echo(f"{name}: ran {counts['ok']} episode(s), {counts['error']} error(s), "
@@ -156,7 +172,7 @@ def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
         experiment = experiment.with_models_dir(models_dir(store.path, experiment))
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
-    with store:
+    with store, says_what_it_kept(experiment, store):
         run_with_progress(experiment, store, backend, workers, address)
         frame = store.frame(experiment.spec.name)
         errors = say_errors(store.frame(experiment.spec.name, include_errors=True), store.path)
@@ -183,14 +199,41 @@ def run_with_progress(experiment: Experiment, store: ResultsStore, backend: str,
             raise click.ClickException(str(exc)) from None
     name = experiment.spec.name
     total = len(experiment.tasks())
+    before = len(store.finished(name))
+    if before:
+        click.echo(f"{name}: {before} of {total} episodes already in {store.path}, "
+                   f"{total - before} to run", err=True)
     with click.progressbar(length=total, label=f"{name}: {total} episodes", file=sys.stderr,
                            show_eta=True) as bar:
-        bar.update(len(store.finished(name)))
+        bar.update(before)
         try:
             return run_experiment(experiment, store, backend=backend, workers=workers,
                                   address=address, on_result=lambda row: bar.update(1))
         except ValueError as exc:
             raise click.ClickException(str(exc)) from None
+
+
+@contextlib.contextmanager
+def says_what_it_kept(experiment: Experiment, store: ResultsStore,
+                      then: Callable[[], object] | None = None) -> Iterator[None]:
+    """An interrupt (Ctrl-C, SIGTERM) inside ends the command with a line saying how many
+    episodes finished and how to resume, after ``then`` (e.g. the summary of those
+    episodes), and the interrupt's exit status."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        name, total = experiment.spec.name, len(experiment.tasks())
+        kept = len(store.finished(name))
+        if then is not None and kept:
+            then()
+        if store.path == ":memory:":
+            where = ("nothing was stored: give --out FILE to keep the episodes and resume "
+                     "from them")
+        else:
+            where = f"they are in {store.path}, and the same command resumes from there"
+        click.echo(f"\ninterrupted: {kept} of {total} episodes of {name} finished; {where}",
+                   err=True)
+        sys.exit(INTERRUPTED_STATUS)
 
 
 def models_dir(store_path: str, experiment: Experiment) -> str:
