@@ -29,6 +29,7 @@ from evaluation.policy_labels import entry_label
 from planners.exact.policy_value import PolicyBound, PolicyEvaluation
 from planners.exact.search.compiled_solver import (
     DEFAULT_MEMORY_GIB,
+    INTERRUPTED,
     CompiledSolver,
     warm_up_scenario,
 )
@@ -121,8 +122,9 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
         result = _search_beside_policies(solver, valued, start + time_budget_s)
     else:
         result = solver.solve(time_budget_s=time_budget_s * (1 - config.policy_share))
-        if not result.exact:
-            valued.run(start + time_budget_s, threading.Event())
+        if not result.exact and result.stopped != INTERRUPTED and \
+                valued.run(start + time_budget_s, threading.Event()):
+            result = dataclasses.replace(result, stopped=INTERRUPTED)
     search_seconds = result.seconds
     if result.exact:
         return CertifiedBounds(result, "search", (), (), solver, search_seconds)
@@ -161,6 +163,9 @@ def _search_beside_policies(solver: CompiledSolver, valued: _PolicyValues, deadl
     sender.close()
     try:
         result = solver.solve(time_budget_s=max(0.0, deadline - time.perf_counter()))
+        if result.stopped == INTERRUPTED:  # the policies' bounds so far, at once
+            stop.set()
+            deadline = time.perf_counter()
         if not result.exact:  # (where it is, no policy is needed)
             _receive(valued, receiver, process, deadline)
         return result
@@ -225,9 +230,10 @@ class _PolicyValues:
             warmed.append(entry_label(entry))
         return tuple(warmed)
 
-    def run(self, deadline: float, stop: threading.Event | ProcessEvent) -> None:
+    def run(self, deadline: float, stop: threading.Event | ProcessEvent) -> bool:
         """Value every policy that can be valued until ``deadline`` (``time.perf_counter``)
-        or ``stop`` (an event) is set."""
+        or ``stop`` (an event) is set; whether an interrupt stopped them (the bounds so far
+        are kept)."""
         evaluations = []
         for entry in self._entries:
             label = entry_label(entry)
@@ -241,11 +247,16 @@ class _PolicyValues:
                 max(0.0, deadline - time.perf_counter()) / (len(evaluations) - i)
             bound = evaluation.run(max_histories=0)
             seconds = 0.0
-            while not (stop.is_set() or evaluation.finished) and \
-                    time.perf_counter() < until:
-                bound = evaluation.run(min(until - time.perf_counter(), POLICY_SLICE_S))
-                seconds += bound.seconds
+            try:
+                while not (stop.is_set() or evaluation.finished) and \
+                        time.perf_counter() < until:
+                    bound = evaluation.run(min(until - time.perf_counter(), POLICY_SLICE_S))
+                    seconds += bound.seconds
+            except KeyboardInterrupt:  # the last slice's bound stands
+                self.bounds.append(dataclasses.replace(bound, seconds=seconds))
+                return True
             self.bounds.append(dataclasses.replace(bound, seconds=seconds))
+        return False
 
     def run_and_send(self, deadline: float, stop: ProcessEvent, sender: Connection) -> None:
         """:meth:`run`, then its bounds and refusals sent down ``sender`` (a pipe's end): in

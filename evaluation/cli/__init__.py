@@ -22,25 +22,34 @@ from evaluation.cli.world import env_group, maps
 class _Commands(click.Group):
     """The command group: a command that an interrupt stops, and that does not say what it
     kept itself, ends with one line and the interrupt's exit status (not click's
-    "Aborted!" and status 1)."""
+    "Aborted!" and status 1). An interrupt that lands inside numba's compiler comes out of
+    it as another error: that too is the interrupt's."""
 
     def invoke(self, ctx: click.Context) -> object:
         try:
             return super().invoke(ctx)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, Exception):
+            if not _interrupts:
+                raise
             click.echo("\ninterrupted", err=True)
             sys.exit(INTERRUPTED_STATUS)
+
+
+#: the interrupts (SIGINT, SIGTERM) this command has taken
+_interrupts: list[int] = []
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    _interrupts.append(signum)
+    raise KeyboardInterrupt
 
 
 @click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(airsar_marl.__version__, prog_name="airsar")
 def main() -> None:
     """airsar-marl: human-robot search and rescue under uncertainty."""
-    signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM stops a command as Ctrl-C does
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+    for signum in (signal.SIGINT, signal.SIGTERM):  # SIGTERM stops a command as Ctrl-C does
+        signal.signal(signum, _interrupt)
 
 
 for _command in (maps, env_group, run_cmd, sweep_cmd, reproduce_cmd, report_cmd, replay_cmd,

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 
 import click
 
+from evaluation import INTERRUPTED_STATUS
 from evaluation.certified_bounds import BoundsConfig, certified_bounds
 from evaluation.cli.options import (
     connectivity_option,
@@ -19,7 +21,7 @@ from evaluation.cli.options import (
     sensor_options,
 )
 from evaluation.policy_labels import entry_label
-from planners.exact.search.compiled_solver import DEFAULT_MEMORY_GIB
+from planners.exact.search.compiled_solver import DEFAULT_MEMORY_GIB, INTERRUPTED
 
 
 @click.command("solve")
@@ -93,6 +95,8 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
                "refused": list(bounds.refused)}
     if as_json:
         click.echo(json.dumps(summary))
+        if result.stopped == INTERRUPTED:
+            sys.exit(INTERRUPTED_STATUS)
         return
     work = f"{result.nodes:,} belief nodes, {result.seconds:.1f} s"
     if result.exact:
@@ -113,10 +117,12 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
                        + (f"; stopped: {b.stopped}" if b.stopped else ""))
         for why in bounds.refused:
             click.echo(f"  no bound from {why}")
-    if result.stopped:  # a budget the graph outgrew, before the time budget was spent
+    if result.stopped:  # a budget the graph outgrew, or an interrupt, before the budget's end
         left = f", after {bounds.search_seconds:.1f} s of the {time_budget:g} s budget" \
-            if time_budget is not None else ""
+            if time_budget is not None else f", after {bounds.search_seconds:.1f} s"
         click.echo(f"stopped early{left}: {result.stopped}")
+    if result.stopped == INTERRUPTED:
+        sys.exit(INTERRUPTED_STATUS)
     if moves and result.exact:
         click.echo("optimal first moves:")
         starts = bounds.solver.policy_tree(moves=moves)

@@ -127,3 +127,47 @@ def test_the_command_line_takes_the_bound_policies_and_their_share():
 def test_a_bad_config_is_refused_naming_the_field(kwargs, message):
     with pytest.raises(ValueError, match=message):
         BoundsConfig(**kwargs)
+
+
+def _interrupt_after(monkeypatch, calls: int) -> None:
+    """The search's trials raise KeyboardInterrupt (as Ctrl-C does between two of them) from
+    their ``calls``-th batch on."""
+    from planners.exact.search import compiled_solver
+
+    real = compiled_solver.gk.run_trials
+    made = []
+
+    def run_trials(*args):
+        made.append(1)
+        if len(made) >= calls:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(compiled_solver.gk, "run_trials", run_trials)
+
+
+@pytest.mark.parametrize("beside", [True, False], ids=["beside", "after"])
+def test_an_interrupted_search_keeps_its_bounds_and_skips_the_budget_left(monkeypatch, beside):
+    """Interrupted, the search's bounds still hold the optimum (small, 4-connected: 9.671573),
+    no policy is valued for the time left, and the result says it was interrupted."""
+    from planners.exact.search.compiled_solver import INTERRUPTED
+
+    _interrupt_after(monkeypatch, 3)
+    bounds = certified_bounds(make_scenario("small"), ["goal_seeker"], time_budget_s=120.0,
+                              config=BoundsConfig(beside_search=beside))
+    result = bounds.result
+    assert result.stopped == INTERRUPTED and not result.exact
+    assert result.lower <= 9.671573 <= result.upper
+    assert result.seconds < 60.0  # (not the 120 s budget: the policies stopped too)
+
+
+def test_an_interrupted_solve_prints_its_bounds_and_exits_with_the_interrupt_s_status(
+        monkeypatch):
+    _interrupt_after(monkeypatch, 3)
+    out = CliRunner().invoke(main, ["solve", "small", "--time-budget", "120"])
+    assert out.exit_code == 130, out.output
+    assert "small: optimal E[steps] in [" in out.output
+    assert "stopped early, after" in out.output and out.output.rstrip().endswith("interrupted")
+    unbudgeted = CliRunner().invoke(main, ["solve", "small", "--json"])  # no budget, the same
+    assert unbudgeted.exit_code == 130
+    assert json.loads(unbudgeted.stdout)["stopped"] == "interrupted"

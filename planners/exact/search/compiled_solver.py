@@ -65,6 +65,8 @@ GRADING_BUDGET_S = 60.0
 BATCH_SECONDS = 0.25
 #: ... grown at most this much from one batch to the next (later beliefs can be larger)
 MAX_BATCH_GROWTH = 8.0
+#: why a search stopped that an interrupt (Ctrl-C, or SIGTERM in the command) stopped
+INTERRUPTED = "interrupted"
 
 
 def problem_arrays(fm: FilterModel, limit: int, symmetries: Symmetries,
@@ -342,9 +344,10 @@ class CompiledSolver:
     def solve(self, time_budget_s: float | None = None, depth: int | None = None
               ) -> SolveResult:
         """The optimum from the start: exact when the search ends within ``time_budget_s``
-        (none: it runs to the end), else certified bounds. With ``depth``, the bounds of the
-        search limited to ``depth`` moves with every move searched (for tests and for the
-        reference solver's depth-limited bounds)."""
+        (none: it runs to the end), else certified bounds; an interrupt (Ctrl-C) stops the
+        search with its bounds so far (``stopped`` is :data:`INTERRUPTED`). With ``depth``,
+        the bounds of the search limited to ``depth`` moves with every move searched (for
+        tests and for the reference solver's depth-limited bounds)."""
         start = time.perf_counter()
         stopped = ""
         if depth is not None:
@@ -356,6 +359,8 @@ class CompiledSolver:
                 if time_budget_s is None:
                     raise
                 stopped = str(exc)
+            except KeyboardInterrupt:  # the bounds so far stand: each batch leaves them sound
+                stopped = INTERRUPTED
         bounds = self.start_bounds()
         lower, upper, success = bounds.lower, bounds.upper, bounds.success_prob
         a = self._arrays
