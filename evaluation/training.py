@@ -5,13 +5,17 @@ learning curves measured on the same evaluation episodes as the sweep and the re
 The output folder is a model folder (:class:`planners.learned.ModelFolder`): ``model.zip``
 and ``config.json`` of the first seed; each further seed's under ``seeds/seed-N``; every
 seed's checkpoints under ``checkpoints/T`` (loadable model folders too); ``curves.csv`` (one row
-per seed and evaluation), TensorBoard logs under ``tensorboard`` and ``curves.png``.
+per seed and evaluation), TensorBoard logs under ``tensorboard`` and ``curves.png``; and
+``training.json``, which says at every moment what the folder holds (a run going on,
+interrupted, failed or finished, its settings and its last checkpoint).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
+import shutil
 import time
 import warnings
 from collections.abc import Callable
@@ -171,31 +175,168 @@ class TrainConfig:
                                 self.shaping, self.gamma, self.failure_penalty)
 
 
-def train(config: TrainConfig, out: str | Path, progress: bool = False,
-          say: Callable[[str], None] = print) -> pd.DataFrame:
-    """Train ``config.seeds`` drones into ``out`` and return the learning curves (also in
-    ``out/curves.csv``; the plot in ``out/curves.png``)."""
+#: the file a training run's folder says what it holds with, at every moment: its state
+#: (running, interrupted, failed, finished), its settings, the seeds it finished and its last
+#: checkpoint
+STATUS_FILE = "training.json"
+CURVES_FILE, PLOT_FILE, TENSORBOARD_DIR = "curves.csv", "curves.png", "tensorboard"
+#: what a training run writes into its folder (nothing else is removed by ``replace``)
+RUN_FILES = (MODEL_FILE, CONFIG_FILE, STATUS_FILE, CURVES_FILE, PLOT_FILE, TENSORBOARD_DIR,
+             "checkpoints", "seeds")
+#: what :func:`train` does with a folder that is not empty
+EXISTING = ("refuse", "resume", "replace")
+
+
+@dataclass
+class RunStatus:
+    """A training run's :data:`STATUS_FILE`, rewritten at each change: what the folder
+    holds, and (``kept_rows``) the curves of the seeds an interrupted run finished."""
+
+    path: Path
+    training: dict[str, Any]
+    seeds_done: list[int]
+    kept_rows: list[dict[str, Any]]
+    state: str = "running"
+    seed: int | None = None
+    last_checkpoint: str | None = None
+
+    def write(self, **changes: Any) -> None:
+        for name, value in changes.items():
+            setattr(self, name, value)
+        self.path.write_text(json.dumps({
+            "state": self.state, "seed": self.seed, "seeds_done": self.seeds_done,
+            "last_checkpoint": self.last_checkpoint, "training": self.training}, indent=2))
+
+
+def prepare_run_folder(out: Path, config: TrainConfig, existing: str = "refuse") -> RunStatus:
+    """Make ``out`` ready for ``config``'s run and return its status: a new or empty folder
+    is taken; one that is not empty is refused, unless ``existing`` is ``replace`` (what a
+    training run wrote there is removed; a folder holding anything else is refused) or
+    ``resume`` (an interrupted run with the same settings: the seeds it finished are kept,
+    what it wrote of the others is removed, to be trained again)."""
+    if existing not in EXISTING:
+        raise ValueError(f"existing={existing!r}: choose one of {', '.join(EXISTING)}")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out} is a file, not a folder")
+    training = _jsonable(dataclasses.asdict(config))
+    entries = sorted(p.name for p in out.iterdir()) if out.is_dir() else []
+    done: list[int] = []
+    kept: list[dict[str, Any]] = []
+    if entries and existing == "refuse":
+        raise ValueError(f"{out} is not empty ({_listed(entries)}): give --resume to go on "
+                         "with an interrupted training there, --force to replace the "
+                         "training there, or another folder")
+    if entries and existing == "replace":
+        foreign = [e for e in entries if e not in RUN_FILES]
+        if foreign:
+            raise ValueError(f"{out} holds what no training writes ({_listed(foreign)}): it "
+                             "is not replaced; choose another folder")
+        for entry in entries:
+            _remove(out / entry)
+    elif entries:  # resume
+        done, kept = _resumable(out, training, config)
+    out.mkdir(parents=True, exist_ok=True)
+    status = RunStatus(out / STATUS_FILE, training, done, kept)
+    status.write()
+    return status
+
+
+def _resumable(out: Path, training: dict[str, Any], config: TrainConfig
+               ) -> tuple[list[int], list[dict[str, Any]]]:
+    """The seeds an interrupted run in ``out`` finished and their curves; what it wrote of
+    the other seeds is removed."""
+    path = out / STATUS_FILE
+    if not path.is_file():
+        raise ValueError(f"{out} holds no {STATUS_FILE}: it is not a training run's folder, "
+                         "and there is nothing to resume")
+    status = json.loads(path.read_text())
+    if status.get("state") == "finished":
+        raise ValueError(f"{out} holds a finished training: nothing to resume (--force "
+                         "trains it again)")
+    kept_training = status.get("training", {})
+    differ = [f"{k}: {kept_training.get(k)!r} there, {training.get(k)!r} now"
+              for k in sorted(set(training) | set(kept_training))
+              if training.get(k) != kept_training.get(k)]
+    if differ:
+        raise ValueError(f"{out} holds a training with other settings ({'; '.join(differ)}):"
+                         " resume it with its own, or --force to replace it")
+    done = [int(s) for s in status.get("seeds_done", [])]
+    curves = out / CURVES_FILE
+    rows = pd.read_csv(curves).to_dict("records") if curves.is_file() else []
+    kept = [row for row in rows if int(row["seed"]) in done]
+    for seed in range(config.seed, config.seed + config.seeds):
+        if seed not in done:
+            _remove(out / "checkpoints" / f"seed-{seed}")
+            _remove(out / "seeds" / f"seed-{seed}")
+            for logs in (out / TENSORBOARD_DIR).glob(f"seed-{seed}_*"):
+                _remove(logs)
+    if kept:
+        pd.DataFrame(kept).to_csv(curves, index=False)
+    elif curves.exists():
+        curves.unlink()
+    return done, kept
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir():
+        shutil.rmtree(path)
+    elif path.exists():
+        path.unlink()
+
+
+def _listed(names: list[str], most: int = 5) -> str:
+    return ", ".join(names[:most]) + (f" and {len(names) - most} more" if len(names) > most
+                                      else "")
+
+
+def require_learn_extra() -> None:
+    """Refuse, naming the extra to install, where Stable-Baselines3, sb3-contrib or torch is
+    missing."""
     try:
-        import torch
-        from sb3_contrib import MaskablePPO
-        from stable_baselines3.common.callbacks import BaseCallback
-        from stable_baselines3.common.env_util import make_vec_env
-        from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+        import sb3_contrib  # noqa: F401
+        import stable_baselines3  # noqa: F401
+        import torch  # noqa: F401
     except ImportError:
         raise ImportError(f"airsar train needs Stable-Baselines3, sb3-contrib and torch: "
                           f"{LEARN_EXTRA}") from None
+
+
+def train(config: TrainConfig, out: str | Path, progress: bool = False,
+          say: Callable[[str], None] = print, existing: str = "refuse") -> pd.DataFrame:
+    """Train ``config.seeds`` drones into ``out`` and return the learning curves (also in
+    ``out/curves.csv``; the plot in ``out/curves.png``).
+
+    Nothing is written before the configuration has been built (its scenario, its models).
+    A folder that is not empty is refused unless ``existing`` says what to do with it
+    (:func:`prepare_run_folder`): ``resume`` an interrupted run there (the seeds it finished
+    are kept, the others trained again from their start, so that a seed gives the model it
+    gives in one go), or ``replace`` it. The folder's :data:`STATUS_FILE` says at every
+    moment what it holds; an interrupt (or a failure) leaves it saying so, with the last
+    checkpoint, and is raised again."""
+    require_learn_extra()
+    import torch
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)  # the same arithmetic on every machine: same seed, same model
     probe = config.make_env()
     scenario, limit = probe.scenario, probe.limit
+    status = prepare_run_folder(out, config, existing)
     signature = episode_signature(scenario, config.n_responders, config.sensor_range,
                                   config.detection_prob, config.features)
+    update = config.n_steps * config.n_envs
+    if config.timesteps % update:
+        say(f"PPO trains in whole updates of n_steps x envs = {update:,} steps: "
+            f"{config.timesteps:,} timesteps per seed become "
+            f"{-(-config.timesteps // update) * update:,}")
     references = reference_steps(config, scenario)
     say("reference drones on the evaluation episodes: " +
         ", ".join(f"{k} {v['success']:.2f} / {v['steps']:.2f} steps" for k, v in
                   references.items()))
-    rows: list[dict[str, Any]] = []
+    rows: list[dict[str, Any]] = status.kept_rows
 
     def write_folder(folder: Path, model: Any, extra: dict[str, Any]) -> None:
         folder.mkdir(parents=True, exist_ok=True)
@@ -229,20 +370,20 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
             folder = out / "checkpoints" / f"seed-{self.seed}" / str(self.num_timesteps)
             write_folder(folder, self.model, {"timesteps": self.num_timesteps,
                                               "seed": self.seed})
+            status.write(last_checkpoint=str(folder))
             row = {"seed": self.seed, "timesteps": self.num_timesteps,
                    "wall_s": round(time.perf_counter() - self.started, 1),
                    **evaluate(config, LearnedDrone(str(folder)), scenario)}
             rows.append(row)
-            pd.DataFrame(rows).to_csv(out / "curves.csv", index=False)
+            pd.DataFrame(rows).to_csv(out / CURVES_FILE, index=False)
             for key in ("success", "steps") if log else ():
                 self.logger.record(f"eval/{key}", row[key])
             say(f"seed {self.seed}, {self.num_timesteps:,} steps ({row['wall_s']:.0f} s): "
                 f"success {row['success']:.2f}, {row['steps']:.2f} steps")
             return row
 
-    for i in range(config.seeds):
-        seed = config.seed + i
-        started = time.perf_counter()
+    def train_seed(seed: int, started: float) -> tuple[dict[str, Any], Any]:
+        """One seed's run: its last evaluation and its model."""
         vec_cls = SubprocVecEnv if config.n_envs > 1 else DummyVecEnv
         envs = make_vec_env(config.make_env, n_envs=config.n_envs, seed=seed,
                             vec_env_cls=vec_cls)
@@ -252,7 +393,7 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
                 batch_size=config.batch_size, n_epochs=config.n_epochs, gamma=config.gamma,
                 ent_coef=config.ent_coef, seed=seed, device="cpu",
                 policy_kwargs={"net_arch": list(config.net_arch)},
-                tensorboard_log=str(out / "tensorboard"), verbose=0)
+                tensorboard_log=str(out / TENSORBOARD_DIR), verbose=0)
             callback = Evaluate(seed, started)
             if config.imitate is not None:
                 from evaluation.imitation import clone, demonstrations
@@ -270,18 +411,38 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
                 model.learn(config.timesteps, callback=callback, progress_bar=progress,
                             tb_log_name=f"seed-{seed}")
             final = callback.point()  # no rollout starts after the last update
-        finally:
-            envs.close()
-        folder = out if i == 0 else out / "seeds" / f"seed-{seed}"
-        write_folder(folder, model, {"timesteps": model.num_timesteps, "seed": seed,
-                                     "wall_s": round(time.perf_counter() - started, 1),
-                                     "evaluation": {"success": final["success"],
-                                                    "steps": final["steps"],
-                                                    "episodes": config.eval_episodes},
-                                     "references": references, "limit": limit})
+        except BaseException:  # an interrupt reaches the envs' processes too: they may be gone
+            with contextlib.suppress(Exception):
+                envs.close()
+            raise
+        envs.close()
+        return final, model
+
+    try:
+        for i in range(config.seeds):
+            seed = config.seed + i
+            if seed in status.seeds_done:
+                say(f"seed {seed}: kept from the interrupted run")
+                continue
+            status.write(state="running", seed=seed)
+            final, model = train_seed(seed, time.perf_counter())
+            folder = out if i == 0 else out / "seeds" / f"seed-{seed}"
+            write_folder(folder, model, {"timesteps": model.num_timesteps, "seed": seed,
+                                         "wall_s": final["wall_s"],
+                                         "evaluation": {"success": final["success"],
+                                                        "steps": final["steps"],
+                                                        "episodes": config.eval_episodes},
+                                         "references": references, "limit": limit})
+            status.write(seeds_done=[*status.seeds_done, seed])
+    except BaseException as exc:
+        state = "interrupted" if isinstance(exc, KeyboardInterrupt) else \
+            f"failed: {type(exc).__name__}: {exc}"
+        status.write(state=state)
+        raise
     curves = pd.DataFrame(rows)
-    plot_curves(curves, references, out / "curves.png", scenario.name,
+    plot_curves(curves, references, out / PLOT_FILE, scenario.name,
                 optimum(config, scenario))
+    status.write(state="finished")
     return curves
 
 
@@ -316,17 +477,23 @@ def train_experiment_drones(experiment: Any, progress: bool = False,
     trained = 0
     for folder, settings in experiment.trainings():
         config = TrainConfig(**settings)
-        if (folder / MODEL_FILE).is_file() and (folder / CONFIG_FILE).is_file():
+        status = folder / STATUS_FILE
+        if (folder / MODEL_FILE).is_file() and (folder / CONFIG_FILE).is_file() and \
+                (not status.is_file() or json.loads(status.read_text())["state"] == "finished"):
             kept = json.loads((folder / CONFIG_FILE).read_text()).get("training")
             if kept != _jsonable(dataclasses.asdict(config)):
                 raise ValueError(f"{folder} holds a drone trained with other settings: "
                                  "remove it, or keep the experiment's models elsewhere")
             continue
+        require_learn_extra()
         scenario = scenario_label(config.scenario) if isinstance(config.scenario, dict) \
             else config.scenario
         models = ", ".join(model_label(from_config(m).config()) for m in config.responders)
-        say(f"training the learned drone for {scenario} assuming {models} into {folder}")
-        train(config, folder, progress=progress, say=say)
+        resumed = status.is_file()
+        say(f"training the learned drone for {scenario} assuming {models} into {folder}"
+            + (" (resuming the interrupted run there)" if resumed else ""))
+        train(config, folder, progress=progress, say=say,
+              existing="resume" if resumed else "refuse")
         trained += 1
     return trained
 

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import json
+import sys
+from pathlib import Path
+
 import click
 
+from evaluation import INTERRUPTED_STATUS
 from evaluation.cli.options import (
     default_of,
     model_spec,
@@ -35,7 +40,14 @@ def _default(name: str):
 @click.option("--seeds", default=_default("seeds"), show_default=True,
               type=click.IntRange(min=1), help="How many seeds to train (curves with spread).")
 @click.option("--out", required=True, type=click.Path(file_okay=False),
-              callback=writable_folder, help="The model folder to write.")
+              callback=writable_folder,
+              help="The model folder to write: new or empty, unless --resume or --force.")
+@click.option("--resume", is_flag=True,
+              help="Go on with the interrupted training in --out (the same options): the "
+                   "seeds it finished are kept, the others trained again from their start.")
+@click.option("--force", is_flag=True,
+              help="Replace the training in --out (a folder holding anything else is "
+                   "refused).")
 @click.option("--timesteps", default=_default("timesteps"), show_default=True,
               type=click.IntRange(min=1), help="Environment steps per seed.")
 @click.option("--features", default=_default("features"), show_default=True,
@@ -74,13 +86,16 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
               features: str, belief: str, n_envs: int, shaping: float, eval_every: int,
               eval_episodes: int, optimum_budget_s: float, imitate: str | None,
               imitation_episodes: int, learning_rate: float, progress: bool,
-              sensor_range: int, detection_prob: float) -> None:
+              sensor_range: int, detection_prob: float, resume: bool, force: bool) -> None:
     """Train a learned drone (MaskablePPO on the features of its belief) and write into
     --out the model, its full configuration, checkpoints and learning curves (curves.csv,
     TensorBoard logs, curves.png against the sweep and the recommended drone on the same
     evaluation episodes). Play it with airsar run --policy learned --model OUT."""
     from evaluation.training import train
 
+    if resume and force:
+        raise click.UsageError("--resume and --force: give one (go on with the training in "
+                               "--out, or replace it)")
     try:
         config = TrainConfig(
             scenario=scenario,
@@ -92,9 +107,31 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
             eval_every=eval_every, eval_episodes=eval_episodes,
             optimum_budget_s=optimum_budget_s, imitate=imitate,
             imitation_episodes=imitation_episodes, learning_rate=learning_rate)
-        curves = train(config, out, progress=progress, say=click.echo)
+        curves = train(config, out, progress=progress, say=click.echo,
+                       existing="resume" if resume else "replace" if force else "refuse")
     except (ValueError, ImportError) as exc:
         raise click.ClickException(str(exc)) from None
+    except KeyboardInterrupt:
+        _say_interrupted(Path(out))
+        sys.exit(INTERRUPTED_STATUS)
     last = curves.groupby("seed").tail(1)
     click.echo(f"wrote {out}: final success {last['success'].mean():.2f}, "
                f"{last['steps'].mean():.2f} steps (mean over {len(last)} seed(s))")
+
+
+def _say_interrupted(out: Path) -> None:
+    """What an interrupted training left in ``out``, and how to go on."""
+    from evaluation.training import STATUS_FILE
+
+    status = out / STATUS_FILE
+    if not status.is_file():  # (stopped before the folder was made)
+        click.echo("\ninterrupted before training began: nothing was written", err=True)
+        return
+    kept = json.loads(status.read_text())
+    done = kept["seeds_done"]
+    last = kept["last_checkpoint"]
+    click.echo(f"\ninterrupted: {out} says so in {STATUS_FILE}; seeds finished: "
+               f"{', '.join(map(str, done)) or 'none'}"
+               + (f"; the last checkpoint is {last} (play it: airsar run --policy learned "
+                  f"--model {last})" if last else "; no checkpoint yet")
+               + "; the same command with --resume goes on", err=True)

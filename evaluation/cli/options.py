@@ -116,15 +116,18 @@ def writable_file(ctx: click.Context, param: click.Parameter, value: str | None)
 
 def writable_folder(ctx: click.Context, param: click.Parameter, value: str | None
                     ) -> str | None:
-    """Refuse, before any work, an output folder that cannot be made or written."""
+    """Refuse, before any work, an output folder that cannot be made or written; a folder
+    that is not there yet is left to the command to make once its input has been checked."""
     if value is None:
         return value
     path = Path(value)
     if path.exists() and not path.is_dir():
         raise click.BadParameter(f"{value} is a file, not a folder", ctx, param)
-    _check_folder(path if path.is_dir() else path.parent, value, ctx, param)
+    if not path.is_dir():
+        _check_folder(_nearest_existing(path), value, ctx, param)
+        return value
+    _check_folder(path, value, ctx, param)
     try:
-        path.mkdir(parents=True, exist_ok=True)
         probe = path / ".airsar-write-check"
         probe.touch()
         probe.unlink()
@@ -132,6 +135,14 @@ def writable_folder(ctx: click.Context, param: click.Parameter, value: str | Non
         raise click.BadParameter(f"cannot write into {value}: {exc.strerror}", ctx,
                                  param) from None
     return value
+
+
+def _nearest_existing(path: Path) -> Path:
+    """The nearest of ``path``'s parents that exists (a folder made later goes there)."""
+    for parent in path.absolute().parents:
+        if parent.exists():
+            return parent
+    return Path(path.anchor)
 
 
 def _check_folder(folder: Path, value: str, ctx: click.Context,

@@ -49,8 +49,10 @@ def mismatch(trained: dict[str, Any], wanted: dict[str, Any]) -> str | None:
         def show(s: dict) -> str:
             return f"{s['name']!r} ({s['nodes']} nodes, {s['candidates']} candidates, " \
                    f"{s['max_steps']} steps)"
-        same = "the same name but another world: " if ts["name"] == ws["name"] else ""
-        return f"it was trained for scenario {show(ts)}, not {same}{show(ws)}"
+        if ts["name"] != ws["name"]:
+            return f"it was trained for scenario {show(ts)}, not {show(ws)}"
+        return f"it was trained for scenario {show(ts)}, not for this world of the same " \
+               f"name: {_world_difference(ts, ws)}"
     if trained["n_responders"] != wanted["n_responders"]:
         return f"it was trained for a team of {trained['n_responders']}, not " \
                f"{wanted['n_responders']}"
@@ -62,6 +64,21 @@ def mismatch(trained: dict[str, Any], wanted: dict[str, Any]) -> str | None:
         return f"it was trained on the {trained['features']!r} features, not " \
                f"{wanted['features']!r}"
     return None
+
+
+def _world_difference(trained: dict[str, Any], wanted: dict[str, Any]) -> str:
+    """What differs between two scenario signatures of the same name, in words."""
+    parts = [f"{trained[key]} {what} in training, {wanted[key]} here" for key, what in
+             (("nodes", "nodes"), ("candidates", "candidates"), ("max_steps", "steps"))
+             if trained[key] != wanted[key]]
+    if trained["drone_start"] != wanted["drone_start"]:
+        parts.append("another drone start")
+    if trained["targets"] != wanted["targets"] and trained["candidates"] == wanted["candidates"]:
+        parts.append("other candidate nodes")
+    if trained["graph"] != wanted["graph"] and trained["nodes"] == wanted["nodes"]:
+        parts.append("the same nodes joined by other edges (as on a grid of another "
+                     "connectivity)")
+    return "; ".join(parts) or "another graph"
 
 
 @dataclass(frozen=True)

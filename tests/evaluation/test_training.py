@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 from click.testing import CliRunner
 
@@ -182,3 +183,105 @@ def test_a_person_plays_beside_the_learned_drone_and_the_episode_replays(tmp_pat
     task, stored = find_task(store, episode.episode_key)
     assert task.config["policy"] == {"name": "learned"}
     assert len(replay_frames(task, stored)) == len(stored)  # raises if it plays otherwise
+
+
+QUICK = {**TINY, "timesteps": 1024, "n_steps": 256, "eval_every": 512, "eval_episodes": 5}
+
+
+def _parameters(folder):
+    import torch
+
+    network = ModelFolder.open(folder).load()
+    return torch.cat([p.flatten() for p in network.policy.parameters()])
+
+
+def _interrupt_evaluation(monkeypatch, at_call: int) -> None:
+    """The ``at_call``-th evaluation (the two reference drones' come first) raises
+    KeyboardInterrupt, as Ctrl-C in the middle of a training does."""
+    from evaluation import training
+
+    real, calls = training.evaluate, []
+
+    def evaluate(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == at_call:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(training, "evaluate", evaluate)
+
+
+def test_an_interrupted_training_says_so_and_resumes_to_the_models_it_gives_in_one_go(
+        tmp_path, monkeypatch):
+    import torch
+
+    config = TrainConfig(**{**QUICK, "seeds": 2})
+    whole = tmp_path / "whole"
+    train(config, whole, say=lambda _: None)
+    stopped = tmp_path / "stopped"
+    with monkeypatch.context() as patch:
+        _interrupt_evaluation(patch, 5)  # seed 1's first checkpoint: seed 0 is finished
+        with pytest.raises(KeyboardInterrupt):
+            train(config, stopped, say=lambda _: None)
+    status = json.loads((stopped / "training.json").read_text())
+    assert status["state"] == "interrupted" and status["seeds_done"] == [0]
+    assert status["last_checkpoint"] == str(stopped / "checkpoints" / "seed-1" / "512")
+    ModelFolder.open(status["last_checkpoint"])  # a model folder to play
+    with pytest.raises(ValueError, match="is not empty"):
+        train(config, stopped, say=lambda _: None)
+    other = TrainConfig(**{**QUICK, "seeds": 2, "eval_episodes": 6})
+    with pytest.raises(ValueError, match=r"other settings \(eval_episodes: 5 there, 6 now\)"):
+        train(other, stopped, say=lambda _: None, existing="resume")
+    said = []
+    curves = train(config, stopped, say=said.append, existing="resume")
+    assert "seed 0: kept from the interrupted run" in said
+    assert json.loads((stopped / "training.json").read_text())["state"] == "finished"
+    assert curves[["seed", "timesteps"]].values.tolist() == \
+        pd.read_csv(whole / "curves.csv")[["seed", "timesteps"]].values.tolist()
+    for part in (".", "seeds/seed-1"):
+        assert torch.equal(_parameters(stopped / part), _parameters(whole / part))
+    with pytest.raises(ValueError, match="holds a finished training: nothing to resume"):
+        train(config, stopped, say=lambda _: None, existing="resume")
+
+
+def test_train_refuses_a_folder_it_would_overwrite_and_makes_nothing_before_its_input_is_good(
+        tmp_path):
+    runner = CliRunner()
+    quick = ["--timesteps", "256", "--eval-every", "256", "--eval-episodes", "3", "--envs",
+             "1", "--optimum-budget", "0", "--no-progress"]
+    for bad in (["--scenario", "smal"], ["--imitate", "wach"], ["--responder", "goal_seker"]):
+        out = tmp_path / "never"
+        result = runner.invoke(main, ["train", "--out", str(out), *bad, *quick])
+        assert result.exit_code != 0 and not out.exists(), (bad, result.output)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("my notes")
+    result = runner.invoke(main, ["train", "--out", str(mine), *quick])
+    assert result.exit_code != 0 and "is not empty (notes.txt)" in result.output
+    assert "--resume" in result.output and "--force" in result.output
+    result = runner.invoke(main, ["train", "--out", str(mine), "--force", *quick])
+    assert result.exit_code != 0 and "holds what no training writes (notes.txt)" in result.output
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+    model = tmp_path / "model"
+    assert runner.invoke(main, ["train", "--out", str(model), *quick]).exit_code == 0
+    again = runner.invoke(main, ["train", "--out", str(model), "--seed", "1", *quick])
+    assert again.exit_code != 0 and "is not empty" in again.output
+    forced = runner.invoke(main, ["train", "--out", str(model), "--seed", "1", "--force",
+                                  *quick])
+    assert forced.exit_code == 0, forced.output
+    assert json.loads((model / "config.json").read_text())["training"]["seed"] == 1
+    assert [p.name for p in (model / "checkpoints").iterdir()] == ["seed-1"]
+    both = runner.invoke(main, ["train", "--out", str(model), "--force", "--resume", *quick])
+    assert both.exit_code == 2 and "give one" in both.output
+
+
+def test_an_interrupted_train_command_names_its_last_checkpoint(tmp_path, monkeypatch):
+    _interrupt_evaluation(monkeypatch, 3)  # the first checkpoint (after the 2 references)
+    out = tmp_path / "m"
+    result = CliRunner().invoke(main, [
+        "train", "--out", str(out), "--timesteps", "512", "--eval-every", "256",
+        "--eval-episodes", "3", "--envs", "1", "--optimum-budget", "0", "--no-progress"])
+    assert result.exit_code == 130, result.output
+    last = json.loads((out / "training.json").read_text())["last_checkpoint"]
+    assert f"the last checkpoint is {last}" in result.output
+    assert "the same command with --resume goes on" in result.output

@@ -3,6 +3,8 @@ filter the policy keeps, and the refusals name what is wrong."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -129,7 +131,12 @@ def test_mismatch_names_what_differs():
     assert "'belief' features, not 'onehot'" in mismatch(
         base, episode_signature(small, 1, 0, 1.0, "onehot"))
     eight = episode_signature(make_scenario("small", connectivity=8), 1, 0, 1.0, "belief")
-    assert "the same name but another world" in mismatch(base, eight)
+    assert mismatch(base, eight).endswith(
+        "not for this world of the same name: the same nodes joined by other edges (as on a "
+        "grid of another connectivity)")
+    longer = dataclasses.replace(small, max_steps=20)
+    assert mismatch(base, episode_signature(longer, 1, 0, 1.0, "belief")).endswith(
+        "of the same name: 16 steps in training, 20 here")
 
 
 def test_move_costs_are_the_lookaheads_above_its_best_move():

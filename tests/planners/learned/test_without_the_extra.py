@@ -36,3 +36,17 @@ except ImportError as exc:
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             check=True)
     assert "pip install 'airsar-marl[learn]'" in result.stdout
+
+
+def test_reproduce_learned_without_the_extra_says_what_to_install_before_any_training(
+        tmp_path):
+    code = BLOCKED + """
+from evaluation.cli import main
+main(["reproduce", "learned", "--quick", "--out", "learned.sqlite"])
+"""
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            cwd=tmp_path)
+    assert result.returncode == 1, result.stderr
+    assert "pip install 'airsar-marl[learn]'" in result.stderr
+    assert "training" not in result.stderr.split("needs")[0]
+    assert not (tmp_path / "learned-models").exists()
