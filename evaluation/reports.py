@@ -13,6 +13,7 @@ report says which and why.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import textwrap
@@ -28,7 +29,12 @@ import numpy as np
 import pandas as pd
 
 from evaluation.policy_labels import policy_labels, pomcp_config
-from evaluation.statistics import bootstrap_interval, mean_interval, wilson
+from evaluation.statistics import (
+    bootstrap_interval,
+    clip_interval,
+    mean_bounds,
+    wilson,
+)
 from planners.exact.search.compiled_solver import GRADING_BUDGET_S
 from planners.policies.registry import POLICIES
 from planners.pomcp import ENTROPY_STRATEGIES
@@ -37,12 +43,15 @@ from planners.pomcp import ENTROPY_STRATEGIES
 def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
     """The store's frame plus the drone policy's parameters as columns (POMCP defaults filled
     in): policy_name, simulations, exploration, entropy, rollout, rollout_action, belief, and
-    ``policy_label``, a short name for the policy (see :func:`policy_labels`)."""
+    ``policy_label``, a short name for the policy (see :func:`policy_labels`); and
+    ``step_limit``, the most steps an episode of the configuration can take."""
     out = frame.copy()
     rows = []
     for text in out["config"]:
-        policy = json.loads(text)["policy"]
-        row: dict[str, Any] = {"policy_name": policy["name"], **_policy_flags(policy["name"])}
+        config = json.loads(text)
+        policy = config["policy"]
+        row: dict[str, Any] = {"policy_name": policy["name"], **_policy_flags(policy["name"]),
+                               "step_limit": _step_limit(config)}
         if policy["name"] == "pomcp":
             cfg = pomcp_config(policy)
             row.update(simulations=cfg.simulations, exploration=cfg.exploration,
@@ -58,6 +67,24 @@ def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
     out = pd.concat([out, extra], axis=1)
     out["policy_label"] = policy_labels(out)
     return out
+
+
+def _step_limit(config: Mapping[str, Any]) -> float:
+    """The most steps an episode of a stored configuration can take (inf where the
+    configuration does not say its scenario)."""
+    if config.get("max_steps"):
+        return float(config["max_steps"])
+    if "scenario" not in config:
+        return float("inf")
+    return float(_scenario_limit(json.dumps(config["scenario"], sort_keys=True)))
+
+
+@functools.lru_cache(maxsize=256)
+def _scenario_limit(spec: str) -> int:
+    """The step limit of a scenario entry (JSON): the most steps an episode can take."""
+    from evaluation.scenarios import load_scenario
+
+    return int(load_scenario(json.loads(spec)).max_steps)
 
 
 def _policy_flags(name: str) -> dict[str, bool]:
@@ -187,11 +214,12 @@ def robustness(frame: pd.DataFrame) -> pd.DataFrame:
         n = len(group)
         wins = int(group["success"].sum())
         lo, hi = wilson(wins, n)
-        mean, _, half = mean_interval(group["steps"])
+        steps_lo, steps_hi = mean_bounds(group["steps"], 0, group["step_limit"].max())
         rows.append({"scenario": scenario, "policy": policy, "true": true,
                      "assumed": assumed, "episodes": n,
                      "success": wins / n, "success_lo": lo, "success_hi": hi,
-                     "steps": mean, "steps_lo": mean - half, "steps_hi": mean + half})
+                     "steps": float(group["steps"].mean()), "steps_lo": steps_lo,
+                     "steps_hi": steps_hi})
     return pd.DataFrame(rows, columns=["scenario", "policy", "true", "assumed", "episodes",
                                        "success", "success_lo", "success_hi", "steps",
                                        "steps_lo", "steps_hi"])
@@ -229,28 +257,41 @@ def information_use(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0) -
             sweep, mine = reference["sweep"][common].to_numpy(), steps[common].to_numpy()
             row = {"scenario": scenario, "policy": policy, "responder": true,
                    "assumed": assumed, "episodes": len(common)}
+            limit = float(group["step_limit"].max())
             row["information_use"], row["lo"], row["hi"] = _gap_share(
-                sweep, mine, reference["oracle"][common].to_numpy(), picks)
+                sweep, mine, reference["oracle"][common].to_numpy(), picks, limit)
             informed = reference["informed"]
             value = lo = hi = np.nan
             if common.isin(informed.index).all():
-                value, lo, hi = _gap_share(sweep, mine, informed[common].to_numpy(), picks)
+                value, lo, hi = _gap_share(sweep, mine, informed[common].to_numpy(), picks,
+                                           limit)
             row.update(watching_use=value, watching_lo=lo, watching_hi=hi)
+            row["note"] = "" if np.isfinite(row["lo"]) else TOO_FEW
             rows.append(row)
-    return pd.DataFrame(rows, columns=columns)
+    return pd.DataFrame(rows, columns=[*columns, "note"])
 
 
-def _gap_share(sweep: np.ndarray, mine: np.ndarray, best: np.ndarray, picks: np.ndarray
-               ) -> tuple[float, float, float]:
+#: what an information use says where its episodes cannot tell the sweep from the reference
+TOO_FEW = "too few episodes: the sweep-to-reference gap is within noise"
+
+
+def _gap_share(sweep: np.ndarray, mine: np.ndarray, best: np.ndarray, picks: np.ndarray,
+               limit: float) -> tuple[float, float, float]:
     """(sweep - mine) / (sweep - best) in mean steps, with the percentile interval of the
-    paired bootstrap samples ``picks``."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        value = (sweep.mean() - mine.mean()) / (sweep.mean() - best.mean())
-        boot = (sweep[picks].mean(1) - mine[picks].mean(1)) / \
-            (sweep[picks].mean(1) - best[picks].mean(1))
-    boot = boot[np.isfinite(boot)]
-    lo, hi = np.percentile(boot, [2.5, 97.5]) if len(boot) else (np.nan, np.nan)
-    return float(value), float(lo), float(hi)
+    paired bootstrap samples ``picks``, both within what the share can be: at most 1 (no
+    drone finds the target sooner than the reference told where it is; above 1 is noise) and
+    at least (sweep - limit) / (sweep - best) (no drone takes more than the step limit). Where
+    the samples' gap (sweep - best) reaches 0 in more than 2.5% of them, the 95% interval is
+    unbounded: the share and its interval are NaN (:data:`TOO_FEW`)."""
+    gaps = sweep[picks].mean(1) - best[picks].mean(1)
+    gap = sweep.mean() - best.mean()
+    if gap <= 0 or np.mean(gaps <= 0) > 0.025:
+        return (np.nan, np.nan, np.nan)
+    boot = (sweep[picks].mean(1) - mine[picks].mean(1))[gaps > 0] / gaps[gaps > 0]
+    floor = (sweep.mean() - limit) / gap
+    lo, hi = clip_interval(tuple(np.percentile(boot, [2.5, 97.5])), floor, 1.0)
+    value = min(max((sweep.mean() - mine.mean()) / gap, floor), 1.0)
+    return float(value), lo, hi
 
 
 def assumption_loss(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0
@@ -353,14 +394,15 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = GRADING_BUDGET_S) ->
         for (policy, true, assumed), group in part.groupby(["policy_label", "responder",
                                                             "assumed"]):
             steps = group["steps"].astype(float)
-            mean, _, half = mean_interval(steps)
+            mean = float(steps.mean())
+            lo, hi = mean_bounds(steps, 0, limit)
             gap = float(mean - best.lower)
             rows.append({"scenario": group["scenario"].iloc[0], "policy": policy,
                          "responder": true, "assumed": assumed, "episodes": len(steps),
                          "steps": float(steps.mean()), "exact": best.exact,
                          "optimum": best.value if best.exact else float("nan"),
                          "optimum_lower": best.lower, "optimum_upper": best.upper,
-                         "gap": gap, "gap_lo": gap - half, "gap_hi": gap + half,
+                         "gap": gap, "gap_lo": lo - best.lower, "gap_hi": hi - best.lower,
                          "gap_to_upper": float(mean - best.upper),
                          "solve_seconds": round(best.seconds, 1)})
     return pd.DataFrame(rows, columns=columns)
@@ -384,7 +426,7 @@ def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
         policy_label=("policy_label", "first"), privileged=("privileged", "first"),
         episodes=("success", "size"),
         successes=("success", "sum"), steps=("steps", "mean"),
-        steps_half95=("steps", lambda x: mean_interval(x)[2])).reset_index()
+        step_limit=("step_limit", "max")).reset_index()
     order = _column_order_of(frame)
     stats = stats.sort_values(["scenario", "policy_label", "responder", "assumed"],
                               key=lambda c: c.map(order) if c.name == "policy_label" else c,
@@ -395,7 +437,13 @@ def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
                                                      strict=True)]
     stats["success_lo"] = [lo for lo, _ in bounds]
     stats["success_hi"] = [hi for _, hi in bounds]
-    stats["steps_half95"] = stats["steps_half95"].fillna(0.0)
+    steps = {key: group["steps"] for key, group in frame.groupby(keys)}
+    steps_bounds = [mean_bounds(steps[tuple(key)], 0, limit) for key, limit in
+                    zip(stats[keys].itertuples(index=False), stats["step_limit"], strict=True)]
+    stats["steps_lo"] = [lo if np.isfinite(lo) else m for (lo, _), m in
+                         zip(steps_bounds, stats["steps"], strict=True)]
+    stats["steps_hi"] = [hi if np.isfinite(hi) else m for (_, hi), m in
+                         zip(steps_bounds, stats["steps"], strict=True)]
     label = stats["policy_label"].astype(str)
     if stats["scenario"].nunique() > 1:  # scenario and models are named only where they vary
         label = stats["scenario"].astype(str) + " | " + label
@@ -464,9 +512,11 @@ def configurations_figure(stats: pd.DataFrame, scenario: str) -> plt.Figure:
                  color="tab:green", capsize=3)
     axes[0].set_xlim(0, 1)
     axes[0].set_xlabel("success rate (95% Wilson)")
-    axes[1].barh(y, shown["steps"], xerr=shown["steps_half95"], color="tab:blue", capsize=3)
-    axes[1].set_xlim(left=0)  # steps are never negative, whatever a wide interval says
-    axes[1].set_xlabel("mean steps (95% t)")
+    mean = shown["steps"]
+    axes[1].barh(y, mean, xerr=[mean - shown["steps_lo"], shown["steps_hi"] - mean],
+                 color="tab:blue", capsize=3)
+    axes[1].set_xlim(left=0)
+    axes[1].set_xlabel("mean steps (95% t, within [0, the step limit])")
     axes[0].set_yticks(y, labels, fontsize=8)
     axes[0].invert_yaxis()
     for ax in axes:
@@ -576,7 +626,9 @@ SECTIONS = {
                    "no finished episodes"),
     "information_use": ("Information use: (sweep - policy) / (sweep - oracle) steps, and "
                         "watching use: the same over (sweep - informed), paired episodes, 95% "
-                        "bootstrap intervals",
+                        "bootstrap intervals, each at most 1 and at least (sweep - step "
+                        "limit) / (sweep - oracle); NaN with a note where the episodes cannot "
+                        "tell the sweep from the oracle",
                         "it needs the sweep, the oracle and a policy beside them on the same "
                         "episodes"),
     "assumption_loss": ("What a wrong assumption costs: the matched drone's success minus this "
@@ -630,7 +682,7 @@ def _resolution(rows: pd.DataFrame | None) -> str:
 
 def markdown_table(table: pd.DataFrame) -> str:
     """A table as Markdown: rates and means with three decimals, counts as integers, gaps
-    as ``-``."""
+    as ``-``, a ``|`` inside a cell or a header escaped (it would end the cell)."""
     def cell(value: Any) -> str:
         if value is None or (isinstance(value, float) and np.isnan(value)):
             return "-"
@@ -640,7 +692,8 @@ def markdown_table(table: pd.DataFrame) -> str:
             return str(int(value))
         if isinstance(value, float | np.floating):
             return f"{value:.3f}"
-        return str(value)
+        return str(value).replace("|", "\\|")
 
     shown = table.map(cell) if not table.empty else table
+    shown = shown.rename(columns=lambda name: str(name).replace("|", "\\|"))
     return shown.to_markdown(index=False, disable_numparse=True)

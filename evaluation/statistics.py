@@ -43,6 +43,23 @@ def mean_interval(values: Sequence[float] | np.ndarray, level: float = 0.95
     return float(x.mean()), error, float(t_dist.ppf(0.5 + level / 2, len(x) - 1) * error)
 
 
+def mean_bounds(values: Sequence[float] | np.ndarray, low: float, high: float,
+                level: float = 0.95) -> tuple[float, float]:
+    """The Student-t interval of the mean of ``values`` cut to ``[low, high]``, the range
+    their mean can take (steps lie between 0 and the step limit, and a t interval on a few
+    episodes can reach beyond both); NaN below two values."""
+    mean, _, half = mean_interval(values, level)
+    return clip_interval((mean - half, mean + half), low, high)
+
+
+def clip_interval(interval: tuple[float, float], low: float, high: float
+                  ) -> tuple[float, float]:
+    """An interval cut to what is possible, ``[low, high]`` (NaN ends stay NaN)."""
+    lo, hi = interval
+    return (float(min(max(lo, low), high)) if np.isfinite(lo) else float(lo),
+            float(max(min(hi, high), low)) if np.isfinite(hi) else float(hi))
+
+
 def bootstrap_interval(values: Sequence[float] | np.ndarray, rng: np.random.Generator,
                        resamples: int = 2000, level: float = 0.95) -> tuple[float, float]:
     """A percentile bootstrap interval of the mean of ``values`` (paired differences, say):

@@ -28,6 +28,7 @@ from planners.pomcp import (
     ROLLOUT_ACTIONS,
     ROLLOUTS,
     POMCPConfig,
+    paper_configuration,
 )
 from responders import DEFAULT_MODEL
 
@@ -201,6 +202,12 @@ def _choice(names: Sequence[str], default: str, what: str | None = None
             **({"help": what} if what else {})}
 
 
+def _paper_choice(names: Sequence[str], what: str, paper: str) -> dict[str, Any]:
+    """A POMCP option whose default is the paper's configuration for the scenario."""
+    return {"default": None, "type": click.Choice(list(names)),
+            "help": f"{what} (default: the paper's for the scenario, {paper})."}
+
+
 POLICY_OPTIONS: list[Callable[[F], F]] = [
     click.option("--policy", "policy_name", default=DEFAULT_POLICY, show_default=True,
                  help="The drone policy: recommended (the strongest configuration measured "
@@ -219,11 +226,13 @@ POLICY_OPTIONS: list[Callable[[F], F]] = [
     click.option("--lookahead-depth", default=default_of(Lookahead, "depth"), show_default=True,
                  type=click.IntRange(min(DEPTHS), max(DEPTHS)),
                  help="Moves of exact expectimax, for --policy lookahead."),
-    click.option("--sims", default=POMCP_DEFAULTS.simulations, show_default=True,
-                 type=click.IntRange(min=1), help="POMCP simulations per step."),
+    click.option("--sims", default=None, type=click.IntRange(min=1),
+                 help="POMCP simulations per step (default: the paper's for the scenario, "
+                      "1000 on small, 100 elsewhere)."),
     click.option("--depth", default=None, type=click.IntRange(min=1),
-                 help=f"POMCP simulation depth (default: {POMCP_DEFAULTS.max_depth} for the "
-                      "discounted objective, the steps left for the deadline one)."),
+                 help="POMCP simulation depth (default: the paper's for the scenario, 14, or "
+                      "the step limit on large and cross; the steps left for the deadline "
+                      "objective)."),
     click.option("--objective", **_choice(
         OBJECTIVES, POMCP_DEFAULTS.objective,
         "POMCP's objective: the paper's discounted reward, or the steps to find the target "
@@ -234,15 +243,16 @@ POLICY_OPTIONS: list[Callable[[F], F]] = [
     click.option("--ucb-c", default=POMCP_DEFAULTS.ucb_c, show_default=True,
                  type=click.FloatRange(min=0),
                  help="POMCP's UCB1 constant (about 0.1 suits --objective deadline)."),
-    click.option("--strategy", **_choice(EXPLORATION, POMCP_DEFAULTS.exploration,
-                                         "POMCP's exploration strategy.")),
-    click.option("--entropy", **_choice(ENTROPIES, POMCP_DEFAULTS.entropy,
-                                        "The entropy the entropy strategies read.")),
-    click.option("--rollout", **_choice(ROLLOUTS, POMCP_DEFAULTS.rollout,
-                                        "POMCP's rollout policy.")),
-    click.option("--rollout-action", **_choice(ROLLOUT_ACTIONS, POMCP_DEFAULTS.rollout_action,
-                                               "The rollout's action rule.")),
-    click.option("--belief", **_choice(BELIEFS, POMCP_DEFAULTS.belief, "POMCP's belief.")),
+    click.option("--strategy", **_paper_choice(EXPLORATION, "POMCP's exploration strategy",
+                                               "dfES on small, chES on large and cross, ehES "
+                                               "elsewhere")),
+    click.option("--entropy", **_paper_choice(ENTROPIES, "The entropy the entropy "
+                                                         "strategies read", "gH")),
+    click.option("--rollout", **_paper_choice(ROLLOUTS, "POMCP's rollout policy",
+                                              "rRS on the grids, snRS elsewhere")),
+    click.option("--rollout-action", **_paper_choice(ROLLOUT_ACTIONS,
+                                                     "The rollout's action rule", "bRA")),
+    click.option("--belief", **_paper_choice(BELIEFS, "POMCP's belief", "cF")),
     click.option("--n-states", default=_N_STATES, show_default=True,
                  type=click.IntRange(min=1), help="N_s of the aF belief."),
     click.option("--node-belief-tolerance", default=POMCP_DEFAULTS.node_belief_tolerance,
@@ -292,10 +302,18 @@ def policy_asked(policy_name: str) -> str:
     return policy_name
 
 
-def policy_entry(options: dict[str, Any]) -> dict[str, Any]:
+#: POMCP's options that the paper's configuration for a scenario sets, by parameter name
+PAPER_OPTIONS = {"simulations": "sims", "max_depth": "depth", "exploration": "strategy",
+                 "entropy": "entropy", "rollout": "rollout", "rollout_action": "rollout_action",
+                 "belief": "belief"}
+
+
+def policy_entry(options: dict[str, Any], scenario: str) -> dict[str, Any]:
     """The policy entry (``{"name": ..., parameters}``) the options of
-    :func:`policy_options` ask for: parameters that keep their defaults are left out. A
-    ``--policy`` given as a JSON entry is taken as it is, and no other policy option may
+    :func:`policy_options` ask for on ``scenario`` (the --scenario given): parameters that
+    keep their defaults are left out, but POMCP's, which are the paper's configuration for
+    the scenario (:func:`planners.pomcp.paper_configuration`) where the options are silent.
+    A ``--policy`` given as a JSON entry is taken as it is, and no other policy option may
     come with it."""
     text = options["policy_name"]
     as_json = text.lstrip().startswith("{")
@@ -312,20 +330,17 @@ def policy_entry(options: dict[str, Any]) -> dict[str, Any]:
     if name == "learned" and options["model"] is not None:
         policy["path"] = str(Path(options["model"]).resolve())
     if name == "pomcp":
-        objective = options["objective"]
-        depth = options["depth"]
-        if depth is None:
-            depth = None if objective == "deadline" else POMCP_DEFAULTS.max_depth
-        policy.update(simulations=options["sims"], exploration=options["strategy"],
-                      entropy=options["entropy"], rollout=options["rollout"],
-                      rollout_action=options["rollout_action"], belief=options["belief"],
-                      max_depth=depth)
+        policy.update(paper_configuration(scenario))  # (a map file: the building table's)
+        if options["objective"] == "deadline":
+            policy["max_depth"] = None  # (the steps left, unless --depth says otherwise)
+        policy.update({key: options[option] for key, option in PAPER_OPTIONS.items()
+                       if options[option] is not None})
         for key, option in (("objective", "objective"), ("leaf", "leaf"),
                             ("ucb_c", "ucb_c"), ("time_budget_ms", "time_budget_ms"),
                             ("node_belief_tolerance", "node_belief_tolerance")):
             if options[option] != getattr(POMCP_DEFAULTS, key):
                 policy[key] = options[option]
-        if options["belief"] == "aF":
+        if policy["belief"] == "aF":
             policy["belief_params"] = {"n_states": options["n_states"]}
     return policy
 

@@ -91,7 +91,7 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
     try:
         settings = PlaySettings(
             scenario=scenario, connectivity=int(connectivity), role=role,
-            policy=policy_entry(planner) if role == "responder" else {"name": "human"},
+            policy=policy_entry(planner, scenario) if role == "responder" else {"name": "human"},
             responder=model_spec(responder),
             assumed=None if assumed is None else model_spec(assumed),
             n_responders=n_responders, participant=participant, condition=condition,

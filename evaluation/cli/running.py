@@ -63,7 +63,7 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
     the lookahead. Episodes run serially by default, on local processes (--workers) or on Ray
     (--backend ray); with --out they are stored (and resumed) like a sweep's. Exits with
     status 1 when an episode ended in error."""
-    policy = policy_entry(planner)
+    policy = policy_entry(planner, scenario)
     try:
         true_spec = model_spec(responder)
         experiment = Experiment.from_dict({

@@ -13,7 +13,8 @@ from planners.pomcp.config import (
     ROLLOUTS,
     POMCPConfig,
 )
-from planners.pomcp.planner import POMCPPlanner
+from planners.pomcp.paper import paper_configuration
+from planners.pomcp.planner import BlindSearchWarning, POMCPPlanner
 
 __all__ = [
     "ENTROPIES",
@@ -23,6 +24,8 @@ __all__ = [
     "OBJECTIVES",
     "ROLLOUTS",
     "ROLLOUT_ACTIONS",
+    "BlindSearchWarning",
     "POMCPConfig",
     "POMCPPlanner",
+    "paper_configuration",
 ]

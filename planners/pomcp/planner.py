@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from dataclasses import fields
 from typing import Any
 
@@ -29,10 +30,13 @@ import numpy as np
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
 from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.exact.values.tour_value import tour_value
 from planners.pomcp import search_kernel as sk
 from planners.pomcp.config import EXPLORATION, ROLLOUT_ACTIONS, ROLLOUTS, POMCPConfig
 
 _LOG_TABLE = sk.log_table(1 << 16)  # UCB's log(visits), read-only and shared
+#: root action values this close to the best tie
+TIE_TOLERANCE = 1e-12
 
 
 def _sorted_segments(offsets: np.ndarray, codes: np.ndarray, probs: np.ndarray
@@ -72,7 +76,9 @@ class _Tree:
         self.q_visits = np.zeros(max_q, dtype=np.int64)
         self.q_value = np.zeros(max_q, dtype=np.float64)
         self.q_child = np.full(max_q, -1, dtype=np.int64)
-        self.counters = np.zeros(4, dtype=np.int64)
+        #: history nodes, action nodes, simulations done, simulated steps, simulations that
+        #: found the target
+        self.counters = np.zeros(5, dtype=np.int64)
         nodes = max_h if beliefs else 1
         self.node_w = np.zeros((nodes, n_targets))
         self.node_h = np.zeros((nodes, 2))
@@ -93,7 +99,7 @@ class _Tree:
         self.clear()
 
     def clear(self) -> None:
-        self.counters[:] = (1, 0, 0, 0)
+        self.counters[:] = (1, 0, 0, 0, 0)
         self.h_visits[0], self.h_first_q[0], self.h_sibling[0] = 0, -1, -1
         self.pool_used[0] = 0
 
@@ -146,6 +152,11 @@ class _Tree:
         return int(sum(a.nbytes for a in (*self.arrays(), *self.belief_arrays())))
 
 
+class BlindSearchWarning(UserWarning):
+    """No simulation of a POMCP decision found the target: its values carry no task reward,
+    and its move comes from the tie-break (the belief's candidate tour)."""
+
+
 class POMCPPlanner(DronePolicy):
     """The drone's POMCP planner (policy name ``pomcp``); ``POMCPPlanner(simulations=100,
     rollout="stRS")`` or ``POMCPPlanner(POMCPConfig(...))``. After each ``act``, ``info`` holds
@@ -170,6 +181,8 @@ class POMCPPlanner(DronePolicy):
         self._counts: list[int] = []  # this episode's simulations per decision
         self._schedule: list[int] | None = None  # a replayed episode's, decision by decision
         self._next_schedule: list[int] | None = None
+        self._tied = False
+        self._said_blind = False  # the warning that no simulation found the target, once
 
     @property
     def tree(self) -> _Tree:
@@ -314,7 +327,7 @@ class POMCPPlanner(DronePolicy):
         depth, discount, rewards = self._objective()
         budget = self._simulation_budget()
         done = 0
-        tree.counters[3] = 0
+        tree.counters[3:] = 0
         while True:
             todo = budget - done if budget is not None else 32
             status = sk.search(
@@ -328,9 +341,9 @@ class POMCPPlanner(DronePolicy):
                 *self._rollout_beliefs, rng_state=self._rng_state, **self._tables)
             done = int(tree.counters[2])
             if status == 1:  # the tree is full: start afresh rather than stop planning
-                steps = int(tree.counters[3])
+                kept = tree.counters[2:].copy()
                 tree.clear()
-                tree.counters[2:] = (done, steps)
+                tree.counters[2:] = kept
                 if cfg.tree_beliefs:
                     tree.set_root_belief(self.belief)
                 reused = 0
@@ -342,11 +355,23 @@ class POMCPPlanner(DronePolicy):
                     (time.perf_counter() - start) * 1000 >= cfg.time_budget_ms:
                 break
         self._counts.append(done)
+        found = int(tree.counters[4])
         action = self._best_action(tree, obs.drone)
+        if not found and self._tied and not self._said_blind:
+            self._said_blind = True
+            warnings.warn(
+                f"POMCP on {self.setup.scenario.name!r}: none of the {done} simulations of "
+                f"step {self.step + 1} found the target (depth {self._objective()[0]}, "
+                f"rollout {cfg.rollout}), and its values tie: the drone follows its "
+                "belief's candidate tour where they do. A deeper --depth or a target-seeking "
+                "--rollout (stRS, dnRS, dpRS, ...) lets the search see the target. (Said "
+                "once.)",
+                BlindSearchWarning, stacklevel=2)
         first = int(tree.h_first_q[0])
         n_actions = tree.n_actions
         self.info = {
             "simulations": done, "simulated_steps": int(tree.counters[3]),
+            "found_target": found, "tied": self._tied,
             "reused_visits": reused,
             "tree_nodes": int(tree.counters[0]), "action_nodes": int(tree.counters[1]),
             "root_values": tree.q_value[first:first + n_actions].tolist(),
@@ -380,10 +405,25 @@ class POMCPPlanner(DronePolicy):
         return depth, 1.0, (-1.0 / scale, 0.0, fail)
 
     def _best_action(self, tree: _Tree, drone: int) -> int:
+        """The root's best action; among actions whose values tie (a search none of whose
+        simulations found the target values every action 0), the first move of the
+        belief's candidate tour, so that a blind search still moves the drone on."""
         tb = self.setup.scenario.tables
         first = int(tree.h_first_q[0])
         legal = [a for a in range(tb.n_actions) if tb.action_mask[drone, a]]
-        if first < 0:
-            return legal[0]
-        visited = [a for a in legal if tree.q_visits[first + a] > 0] or legal
-        return max(visited, key=lambda a: (tree.q_value[first + a], tree.q_visits[first + a]))
+        visited = [a for a in legal if tree.q_visits[first + a] > 0] if first >= 0 else []
+        if not visited:
+            tied = legal
+        else:
+            best = max(tree.q_value[first + a] for a in visited)
+            tied = [a for a in visited if tree.q_value[first + a] >= best - TIE_TOLERANCE]
+        self._tied = len(tied) > 1
+        if not self._tied:
+            return tied[0]
+        tour = tour_value(tb, drone, self.belief.target_weights(), self.step,
+                          self.setup.limit, 0.0).tour
+        if tour:
+            toward = self.step_toward(drone, int(tb.target_index[tour[0]]))
+            if toward in tied:
+                return toward
+        return max(tied, key=lambda a: tree.q_visits[first + a] if first >= 0 else 0)

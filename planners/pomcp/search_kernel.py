@@ -218,7 +218,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
            row_base, mode_stride, range0, candidate_of, legal_actions, n_legal, log_table):
     """Run ``n_sims`` simulations from the root (history node 0).
 
-    ``counters`` = [history nodes, action nodes, simulations done, simulated steps]. With
+    ``counters`` = [history nodes, action nodes, simulations done, simulated steps,
+    simulations that found the target]. With
     ``bonus_mode`` (an entropy strategy) or a belief-driven rollout, every new history node gets
     its belief (the parent's, updated with the action and observation) in the pool; where only
     its target weights are read (``lazy``), it gets those, and its whole belief once it has a
@@ -494,6 +495,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
         if n_path == 0:
             h_visits[0] += 1
         counters[2] += 1
+        if hit_target:
+            counters[4] += 1
     rng_state[0] = rng
     counters[3] += n_steps
     return status
@@ -581,3 +584,4 @@ def copy_subtree(root, h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value,
     counters[1] = n_q
     counters[2] = 0
     counters[3] = 0
+    counters[4] = 0

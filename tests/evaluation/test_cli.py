@@ -278,7 +278,12 @@ def test_run_without_a_policy_plays_the_recommended_one():
 def test_policy_option_defaults_are_the_configs_defaults():
     """Each default lives in one place: the command line reads POMCP's, the beliefs', the
     lookahead's and the sensor's from the configs that define them."""
-    from evaluation.cli.options import POMCP_DEFAULTS, policy_options, sensor_options
+    from evaluation.cli.options import (
+        PAPER_OPTIONS,
+        POMCP_DEFAULTS,
+        policy_options,
+        sensor_options,
+    )
     from planners import belief_parameters
     from planners.policies.lookahead import Lookahead
     from planners.pomcp import EXPLORATION, ROLLOUTS, POMCPConfig
@@ -294,10 +299,10 @@ def test_policy_option_defaults_are_the_configs_defaults():
                if isinstance(p.type, click.Choice)}
     config = POMCPConfig()
     assert config == POMCP_DEFAULTS
-    assert (defaults["sims"], defaults["ucb_c"], defaults["strategy"], defaults["rollout"],
-            defaults["belief"], defaults["objective"], defaults["leaf"]) == \
-        (config.simulations, config.ucb_c, config.exploration, config.rollout, config.belief,
-         config.objective, config.leaf)
+    assert (defaults["ucb_c"], defaults["objective"], defaults["leaf"]) == \
+        (config.ucb_c, config.objective, config.leaf)
+    # the paper's part comes from its configuration for the scenario
+    assert all(defaults[option] is None for option in PAPER_OPTIONS.values())
     assert defaults["n_states"] == belief_parameters("aF")["n_states"]
     assert defaults["lookahead_depth"] == Lookahead().depth
     assert choices["strategy"] == list(EXPLORATION) and choices["rollout"] == list(ROLLOUTS)

@@ -340,3 +340,56 @@ def test_sections_without_content_are_left_out_saying_why(tmp_path):
     assert not (tmp_path / "report" / "table2.md").exists()
     assert "| greedy " in text and "## Configurations" in text  # the legend, with the ids
     assert frame["id"].iloc[0] in text
+
+
+def _episodes(steps_of: dict[str, list[int]], scenario: str = "small") -> pd.DataFrame:
+    """Stored rows of paired episodes: ``steps_of[policy]`` the steps of each seed (a
+    failure at the step limit, 16 on small)."""
+    rows = []
+    for policy, steps in steps_of.items():
+        for seed, n in enumerate(steps):
+            rows.append({"scenario": scenario, "responder": "goal_seeker",
+                         "assumed": "goal_seeker", "policy": policy, "seed": seed,
+                         "steps": n, "success": n < 16, "id": policy, "robs": 0,
+                         "config": json.dumps({"policy": {"name": policy},
+                                               "scenario": {"preset": scenario}})})
+    return pd.DataFrame(rows)
+
+
+def test_intervals_on_tiny_samples_lie_within_what_is_possible():
+    from evaluation.reports import configuration_stats, optimum_gap
+
+    frame = _episodes({"sweep": [2, 16, 16], "oracle": [2, 3, 2], "greedy": [2, 16, 3]})
+    rows = robustness(frame)
+    assert (rows["steps_lo"] >= 0).all() and (rows["steps_hi"] <= 16).all()
+    assert (rows["steps_lo"] <= rows["steps"]).all() and (rows["steps"] <= rows["steps_hi"]).all()
+    stats = configuration_stats(frame)
+    assert (stats["steps_lo"] >= 0).all() and (stats["steps_hi"] <= 16).all()
+    assert ((stats["success_lo"] >= 0) & (stats["success_hi"] <= 1)).all()
+    gaps = optimum_gap(frame.assign(config=[json.dumps(
+        {"policy": {"name": p}, "scenario": {"preset": "small"}, "responders": ["goal_seeker"],
+         "sensor_range": 0, "detection_prob": 1.0, "max_steps": None})
+        for p in frame["policy"]]))
+    assert (gaps["gap_lo"] >= -gaps["optimum_lower"] - 1e-9).all()
+    assert (gaps["gap_hi"] <= 16 - gaps["optimum_lower"] + 1e-9).all()
+
+
+def test_information_use_stays_at_most_one_and_says_when_the_episodes_are_too_few():
+    # three episodes, two where the sweep ties the oracle: a bootstrap sample without the
+    # third has no gap to share (in 30% of them), so no share is claimed
+    close = information_use(_episodes({"sweep": [4, 16, 3], "oracle": [4, 2, 3],
+                                       "greedy": [4, 2, 3]}))
+    (row,) = close.itertuples()
+    assert np.isnan(row.information_use) and np.isnan(row.lo) and "too few" in row.note
+    wide = information_use(_episodes({"sweep": [16, 16, 16, 16, 9], "oracle": [2, 3, 2, 3, 2],
+                                      "greedy": [2, 16, 3, 16, 16]}))
+    (row,) = wide.itertuples()
+    floor = (np.mean([16, 16, 16, 16, 9]) - 16) / (np.mean([16, 16, 16, 16, 9]) - 2.4)
+    assert floor <= row.lo <= row.information_use <= row.hi <= 1 and row.note == ""
+
+
+def test_a_label_with_a_bar_keeps_the_markdown_table_whole():
+    table = pd.DataFrame({"label": ["small | chES 1000"], "a|b": [1.0]})
+    lines = markdown_table(table).splitlines()
+    assert all(line.count("|") - line.count("\\|") == 3 for line in lines)
+    assert "small \\| chES 1000" in lines[2]

@@ -9,7 +9,15 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from evaluation.statistics import Z95, bootstrap_interval, mean_interval, sem, wilson
+from evaluation.statistics import (
+    Z95,
+    bootstrap_interval,
+    clip_interval,
+    mean_bounds,
+    mean_interval,
+    sem,
+    wilson,
+)
 
 
 def test_sem_and_the_interval_by_hand():
@@ -50,3 +58,18 @@ def test_wilson_by_its_formula():
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     assert wilson(8, 10) == pytest.approx((centre - half, centre + half))
+
+
+@given(st.lists(st.integers(0, 16), min_size=2, max_size=6))
+def test_a_mean_interval_on_a_few_episodes_stays_within_zero_and_the_step_limit(steps):
+    lo, hi = mean_bounds(steps, 0, 16)
+    assert 0 <= lo <= np.mean(steps) <= hi <= 16
+
+
+def test_a_clipped_interval_keeps_its_inside_and_its_nan():
+    assert mean_bounds([0, 0, 16], 0, 16) == (0.0, 16.0)  # t: 5.33 +- 22.95
+    mean, _, half = mean_interval([9, 10, 12, 13])
+    assert mean_bounds([9, 10, 12, 13], 0, 16) == pytest.approx((mean - half, mean + half))
+    assert clip_interval((-3.0, 20.0), 0, 16) == (0.0, 16.0)
+    lo, hi = mean_bounds([5.0], 0, 16)
+    assert math.isnan(lo) and math.isnan(hi)
