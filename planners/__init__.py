@@ -7,6 +7,7 @@ a drone policy; every public name is importable from here."""
 
 from __future__ import annotations
 
+from airsar_marl.moved_modules import alias_moved_modules
 from planners.beliefs import (
     BELIEFS,
     Belief,
@@ -23,6 +24,7 @@ from planners.beliefs import (
 )
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact import TourValue, tour_value
+from planners.learned import LearnedDrone
 from planners.policies import (
     POLICIES,
     Lookahead,
@@ -33,10 +35,43 @@ from planners.policies import (
     recommended_config,
     register_policy,
 )
+from planners.policies.baselines import FollowResponder, GreedyNearest, Informed, Oracle, Sweep
+from planners.policies.optimal import OptimalPolicy
 from planners.pomcp import POMCPConfig, POMCPPlanner
+
+#: the module paths of earlier releases and the modules that hold their names now
+MOVED_MODULES = {
+    "planners.baselines": ("planners.policies.baselines",),
+    "planners.lookahead": ("planners.policies.lookahead",),
+    "planners.optimal": ("planners.policies.optimal",),
+    "planners.recommended": ("planners.policies.recommended",),
+    "planners.policy_registry": ("planners.policies.registry",),
+    "planners.drone_policies": ("planners.policies.registry",),
+    "planners.policy": ("planners.drone_policy", "planners.policies.baselines"),
+    "planners.belief": ("planners.beliefs.base",),
+    "planners.belief_base": ("planners.beliefs.base",),
+    "planners.belief_registry": ("planners.beliefs.registry",),
+    "planners.exact_filter": ("planners.beliefs.exact_filter",),
+    "planners.goal_recognition": ("planners.beliefs.goal_recognition",),
+    "planners.kernels": ("planners.beliefs.kernels",),
+    "planners.particles": ("planners.beliefs.particles",),
+    "planners.exact_solver": ("planners.exact.solver",),
+    "planners.tour_value": ("planners.exact.values.tour_value",),
+    "planners.exact.tour_value": ("planners.exact.values.tour_value",),
+    "planners.exact.expectimax": ("planners.exact.values.expectimax",),
+    "planners.exact.colocation_bound": ("planners.exact.search.colocation_bound",),
+    "planners.exact.compiled_solver": ("planners.exact.search.compiled_solver",),
+    "planners.exact.graph_arrays": ("planners.exact.search.graph_arrays",),
+    "planners.exact.graph_kernels": ("planners.exact.search.graph_kernels",),
+    "planners.exact.symmetry": ("planners.exact.search.symmetry",),
+    "planners.search_kernel": ("planners.pomcp.search_kernel",),
+    "planners.tree_beliefs": ("planners.pomcp.tree_beliefs",),
+}
+alias_moved_modules(MOVED_MODULES)
 
 __all__ = [
     "BELIEFS",
+    "MOVED_MODULES",
     "POLICIES",
     "Belief",
     "BeliefState",
@@ -46,11 +81,18 @@ __all__ = [
     "DronePolicy",
     "EpisodeSetup",
     "FilterModel",
+    "FollowResponder",
+    "GreedyNearest",
+    "Informed",
+    "LearnedDrone",
     "Lookahead",
+    "OptimalPolicy",
+    "Oracle",
     "POMCPConfig",
     "POMCPPlanner",
     "ParticleBelief",
     "Recommended",
+    "Sweep",
     "TourValue",
     "TruncatedFilter",
     "Watch",

@@ -21,7 +21,11 @@ DECIDE_S = 0.01
 
 
 class SlowUpdate(CompleteFilter):
+    #: what the drone did, in order: "update" and "decide" (kept by the policy's belief)
+    calls: list[str]
+
     def update(self, action, observation):
+        self.calls.append("update")
         time.sleep(UPDATE_S)
         return super().update(action, observation)
 
@@ -32,18 +36,26 @@ class SlowGreedy(GreedyNearest):
     name = "slow_greedy"
 
     def _make_belief(self, setup):
-        return SlowUpdate(super()._make_belief(setup).fm)
+        belief = SlowUpdate(super()._make_belief(setup).fm)
+        belief.calls = self.calls = []
+        return belief
 
     def _choose(self, obs):
+        self.calls.append("decide")
         time.sleep(DECIDE_S)
         return super()._choose(obs)
 
 
 def test_a_step_counts_the_belief_update_and_the_decision():
-    result = run_episode(make_scenario("small"), SlowGreedy(), ["goal_seeker"], seed=1)
+    """Each step's time holds at least the sleeps of what the drone did in it (lower bounds
+    only: a loaded machine makes a step longer, never shorter); the first step has no
+    update, each later one an update and then a decision."""
+    drone = SlowGreedy()
+    result = run_episode(make_scenario("small"), drone, ["goal_seeker"], seed=1)
     assert result.steps > 2
+    assert drone.calls == ["decide"] + ["update", "decide"] * (result.steps - 1)
     first, *later = result.step_ms
-    assert DECIDE_S * 1000 <= first < (DECIDE_S + UPDATE_S) * 1000  # no update before step 1
+    assert first >= DECIDE_S * 1000
     assert all(ms >= (DECIDE_S + UPDATE_S) * 1000 for ms in later)
     assert result.plan_ms_per_step == pytest.approx(sum(result.step_ms) / result.steps)
 

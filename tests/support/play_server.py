@@ -77,12 +77,15 @@ def recv(ws, kind: str | None = None, timeout: float = 30.0) -> dict:
 
 
 def chromium() -> tuple[str, str]:
-    """Paths of Chromium and its driver, or skip."""
+    """Paths of Chromium and its driver, or skip (in CI, where .ci/run installs them: fail)."""
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     driver = shutil.which("chromedriver")
     if browser is None or driver is None:
-        pytest.skip("no headless browser: install Debian's chromium and chromium-driver "
-                    "(.ci/run does)")
+        missing = ("no headless browser: install Debian's chromium and chromium-driver "
+                   "(.ci/run does)")
+        if os.environ.get("CI"):
+            pytest.fail(missing)
+        pytest.skip(missing)
     pytest.importorskip("selenium", reason="selenium is not installed: pip install -e "
                                            "'.[dev]'")
     return browser, driver

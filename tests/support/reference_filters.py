@@ -103,3 +103,38 @@ def joint_from_belief(belief):
             key = (int(k), tuple(s for s, _ in combo))
             out[key] = out.get(key, 0.0) + belief.w[k] * float(np.prod([p for _, p in combo]))
     return out
+
+
+def brute_force_outcomes(scenario, models, observations, next_drone, sensor_range=0,
+                         p_detect=1.0, start=None):
+    """P(what the drone sees at node index ``next_drone`` after its next move | the
+    ``observations`` so far), by enumeration: every joint history's posterior
+    (:func:`brute_force_posterior`), every joint move of the responders from it, and every
+    reading of the sensor there. Keys: (responders seen (-1 unseen) ..., target seen)."""
+    tb = scenario.tables
+    post = brute_force_posterior(scenario, models, observations, sensor_range, p_detect,
+                                 start=start)
+
+    def readings(node, is_target):
+        if is_target and node == next_drone:
+            return [(node, 1.0)]  # standing on it: found
+        if tb.within(next_drone, node, sensor_range):
+            return [(node, p_detect), (-1, 1.0 - p_detect)]
+        return [(-1, 1.0)]
+
+    out = {}
+    for (k, states), w in post.items():
+        target = scenario.targets[k]
+        per_r = [[(tb.index[v], p) for (v, _), p in
+                  models[r].transition(scenario, tb.nodes[n], target, m).items() if p > 0]
+                 for r, (n, m) in enumerate(states)]
+        for moves in itertools.product(*per_r):
+            p_moves = float(np.prod([p for _, p in moves]))
+            views = [readings(n, False) for n, _ in moves] + \
+                [readings(int(tb.target_index[k]), True)]
+            for combo in itertools.product(*views):
+                p = w * p_moves * float(np.prod([q for _, q in combo]))
+                if p > 0:
+                    key = tuple(v for v, _ in combo)
+                    out[key] = out.get(key, 0.0) + p
+    return out

@@ -514,3 +514,34 @@ def test_the_flat_steps_are_the_model_tables_with_the_steps_that_happen_first():
             assert np.array_equal(step_code[r, code, :n], [
                 fm.code(r, b, int(mode), int(j))
                 for mode, j in zip(stacked["next_mode"][r, b, m, i, live], nodes, strict=True)])
+
+
+@pytest.mark.parametrize(("name", "models", "sensor_range", "p_det"), [
+    ("cF", ["goal_seeker"], 1, 0.6), ("cF", ["goal_seeker", "noisy_rational"], 1, 0.7),
+    ("aF", ["goal_seeker"], 1, 0.6), ("cF", ["hesitant"], 2, 0.5),
+    ("cF", ["goal_seeker"], 0, 0.6)])
+@pytest.mark.parametrize("seed", [0, 3])
+def test_outcome_probabilities_sum_to_one_and_equal_enumeration_with_detection_below_one(
+        name, models, sensor_range, p_det, seed):
+    """Every observation a move can bring, with its probability, as enumerating every joint
+    history, move and sensor reading gives it; a sensor that misses (detection below 1)
+    weighs each reading by its probability, so a filter that forgets it sums past 1."""
+    from reference_filters import brute_force_outcomes
+
+    sc = make_scenario("small")
+    trace = play(sc, models, 2, seed, sensor_range, p_det)
+    params = {"n_states": 10_000} if name == "aF" else {}
+    belief = make_belief(name, sc, models, sensor_range=sensor_range, detection_prob=p_det,
+                         **params)
+    for action, obs, _ in trace:
+        belief.update(action, obs)
+    model_objs = [responders.from_config(m) for m in models]
+    tb = sc.tables
+    for action in np.flatnonzero(tb.action_mask[belief.drone]):
+        outcomes = belief.outcomes(int(action))
+        assert sum(p for _, p, _ in outcomes) == pytest.approx(1.0, abs=1e-12)
+        got = {(*obs.responders, obs.target): p for obs, p, _ in outcomes}
+        expected = brute_force_outcomes(sc, model_objs, [o for _, o, _ in trace],
+                                        int(tb.step(belief.drone, int(action))),
+                                        sensor_range, p_det)
+        assert got == pytest.approx(expected, abs=1e-12)

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -159,7 +161,14 @@ def test_no_crash_when_the_responder_is_not_as_assumed(rollout, belief):
                                       exploration="rrES"),
                       ["random_walk", "sweeper"], seed=episode_seed(2, 0),
                       assumed_models=["goal_seeker", "goal_seeker"], sensor_range=1)
-    assert 1 <= run.steps <= sc.max_steps
+    tb = sc.tables
+    drone = [state[0] for state in run.trajectory]
+    assert len(drone) == run.steps + 1 and drone[0] == tb.index[sc.drone_start]
+    assert all(b == a or sc.graph.has_edge(tb.nodes[a], tb.nodes[b])  # moves along edges
+               for a, b in itertools.pairwise(drone))
+    target = run.trajectory[0][3]
+    assert run.success == (drone[-1] == target) and (target in drone) == run.success
+    assert len(set(drone)) > 1  # it flies
 
 
 def test_time_budget_mode():
@@ -178,13 +187,50 @@ def test_time_budget_mode():
     assert planner.info["ms"] >= 200.0 and done % 32 == 0 and done > 32
 
 
-def test_pomcp_beats_random_on_small():
-    sc = make_scenario("small")
-    runs = [run_episode(sc, make_policy("pomcp", simulations=300, rollout="snRS",
-                                        rollout_action="sRA"), ["goal_seeker"],
-                        seed=episode_seed(5, i)) for i in range(40)]
-    # a random drone finds the target within 16 steps about 20% of the time
-    assert np.mean([r.success for r in runs]) >= 0.8
+def _paired_steps(sc, planner, n: int, master: int) -> np.ndarray:
+    """``planner``'s steps minus the sweep's on the same ``n`` episodes."""
+    steps = [[run_episode(sc, policy, ["goal_seeker"], seed=episode_seed(master, i)).steps
+              for i in range(n)] for policy in (planner, make_policy("sweep"))]
+    return np.subtract(*steps).astype(float)
+
+
+def _not_worse_beyond_noise(diff: np.ndarray) -> bool:
+    """The mean paired difference is under 3 of its standard errors: a planner no worse than
+    the sweep passes with probability above 0.99; one that hovers (every episode at the step
+    limit, 6 steps behind on small) fails."""
+    return diff.mean() <= 3 * diff.std(ddof=1) / np.sqrt(len(diff)) + 1e-9
+
+
+def test_pomcp_plays_small_no_worse_than_the_sweep():
+    diff = _paired_steps(make_scenario("small"), make_policy(
+        "pomcp", simulations=300, rollout="snRS", rollout_action="sRA"), 40, 5)
+    assert _not_worse_beyond_noise(diff), diff.mean()
+
+
+def test_a_search_that_finds_no_target_moves_along_the_belief_s_tour_and_says_so_once():
+    """The paper's Table 1 configuration on building: 14 steps deep with random rollouts,
+    no simulation reaches a candidate from the entrance, every root value is 0, and the
+    drone used to hover there all episode. It now follows its belief's candidate tour where
+    the values tie, warns once, and plays no worse than the sweep."""
+    from planners.exact.values.tour_value import tour_value
+    from planners.pomcp import BlindSearchWarning
+
+    sc = make_scenario("building")
+    planner = POMCPPlanner(simulations=100)
+    planner.reset(EpisodeSetup(sc, ("goal_seeker",), seed=0))
+    start = np.array([sc.tables.index[sc.drone_start], -1, -1])
+    with pytest.warns(BlindSearchWarning, match="none of the 100 simulations of step 1"):
+        action = planner.act(start)
+    assert planner.info["found_target"] == 0 and planner.info["tied"]
+    tour = tour_value(sc.tables, int(start[0]), planner.belief.target_weights(), 0,
+                      sc.max_steps, 0.0).tour
+    assert action == planner.step_toward(int(start[0]), int(sc.tables.target_index[tour[0]]))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BlindSearchWarning)  # said once: not again
+        diff = _paired_steps(sc, planner, 30, 7)
+    assert _not_worse_beyond_noise(diff), diff.mean()
 
 
 @pytest.mark.parametrize(("params", "fragment"), [
