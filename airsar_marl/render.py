@@ -22,6 +22,9 @@ TARGET = np.array([30, 170, 60], dtype=np.uint8)
 DRONE = np.array([30, 90, 220], dtype=np.uint8)
 RESPONDER = np.array([240, 120, 20], dtype=np.uint8)
 EDGE = np.array([180, 180, 180], dtype=np.uint8)
+#: an agent's marker is at least this share of the image's longer side, however small the
+#: cells (a 512-pixel image of a map of thousands of cells: 13 pixels)
+MARKER_SHARE = 1 / 40
 
 
 class Renderer:
@@ -119,19 +122,48 @@ class Renderer:
         img[:] = WALL
         img[self.cells[:, 0], self.cells[:, 1]] = colours
         img = np.repeat(np.repeat(img, cell, axis=0), cell, axis=1)
+        inset = cell // 5
+        inner = cell - 2 * inset
+        mark = max(round(max(img.shape[:2]) * MARKER_SHARE), 1)
+        if mark > inner:  # cells too small to draw in (a big map): markers over them
+            return self._markers(img, cell, mark, frames, drone, responders)
         border = max(1, cell // 8)
         for i, colour in frames:
             r, c = self.cells[i] * cell
             block = img[r:r + cell, c:c + cell]
             block[:border], block[-border:] = colour, colour
             block[:, :border], block[:, -border:] = colour, colour
-        inset = cell // 5
-        inner = cell - 2 * inset
         for i, colour, slot, sharing in _placed(drone, responders):
             r, c = self.cells[i] * cell
             width = max(inner // sharing, 1)  # agents on one cell side by side, in strips
             left = c + inset + min(slot * width, inner - width)
             img[r + inset:r + cell - inset, left:left + width] = colour
+        return img
+
+    def _markers(self, img: np.ndarray, cell: int, mark: int, frames: list, drone: int,
+                 responders: Sequence[int]) -> np.ndarray:
+        """Agents as squares ``mark`` pixels wide, outlined, centred on their cells, and
+        candidates as rings around theirs: legible wherever the map puts them."""
+        half = mark // 2
+        ring = max(2, mark // 5)
+        for i, colour in frames:  # a ring: four bands around the cell, the map inside kept
+            r, c = self.cells[i] * cell + cell // 2
+            top, bottom, left, right = r - half - ring, r + half + ring + 1, \
+                c - half - ring, c + half + ring + 1
+            _fill(img, top, top + ring, left, right, colour)
+            _fill(img, bottom - ring, bottom, left, right, colour)
+            _fill(img, top, bottom, left, left + ring, colour)
+            _fill(img, top, bottom, right - ring, right, colour)
+        # the drone first, the responders smaller over it: a responder beside the drone
+        # (their markers overlap where cells are small) stays in sight, and so does the drone
+        for i, colour, slot, sharing in sorted(_placed(drone, responders),
+                                               key=lambda p: p[1] is not DRONE):
+            r, c = self.cells[i] * cell + cell // 2
+            size = half if colour is DRONE else max(1, (2 * half) // 3)
+            width = max((2 * size + 1) // sharing, 2)  # agents on one cell side by side
+            left = c - size + slot * width
+            _fill(img, r - size - 1, r + size + 2, left - 1, left + width + 1, WALL)
+            _fill(img, r - size, r + size + 1, left, left + width, colour)
         return img
 
     def _graph_image(self, colours: np.ndarray, frames: list, drone: int,
@@ -160,6 +192,12 @@ class Renderer:
                 left = c - 3 * sharing + 6 * slot
                 img[max(r - 3, 0):r + 4, max(left, 0):left + 5] = colour
         return img
+
+
+def _fill(img: np.ndarray, r0: int, r1: int, c0: int, c1: int, colour: np.ndarray) -> None:
+    """Paint rows ``r0:r1`` and columns ``c0:c1`` of ``img`` (clipped to it) ``colour``."""
+    rows, cols = img.shape[:2]
+    img[max(r0, 0):min(r1, rows), max(c0, 0):min(c1, cols)] = colour
 
 
 def _placed(drone: int, responders: Sequence[int]) -> list[tuple[int, np.ndarray, int, int]]:

@@ -130,3 +130,27 @@ def test_agents_on_one_cell_are_all_drawn():
     image = env.render()
     assert (image == DRONE).all(-1).any() and (image == RESPONDER).all(-1).any()
     assert np.sum((image == RESPONDER).all(-1)) >= np.sum((image == DRONE).all(-1))
+
+
+def test_the_markers_of_a_benchmark_map_s_replay_are_legible(maps_dir):
+    """ht_chantry (7,461 cells): cells a pixel or two wide in the frame, markers a fortieth
+    of the map's side at least, so that the drone, each responder and each candidate are
+    squares several pixels wide in the replay frame as saved."""
+    from airsar_marl import make_scenario, parallel_env
+    from airsar_marl.render import CANDIDATE, DRONE, RESPONDER
+
+    sc = make_scenario(str(maps_dir / "dao2-buildings" / "ht_chantry.map"))
+    env = parallel_env(scenario=sc, n_responders=2, render_mode="rgb_array")
+    env.reset(seed=0)
+    drawer = FrameDrawer(sc, "ht_chantry")
+    frame = drawer.draw(env, None)
+    drawer.close()
+
+    def extent(colour):
+        rows, cols = np.nonzero((frame == colour).all(-1))
+        return (rows.max() - rows.min() + 1, cols.max() - cols.min() + 1) if len(rows) \
+            else (0, 0)
+
+    assert min(extent(DRONE)) >= 8 and min(extent(RESPONDER)) >= 5
+    rings = (frame == CANDIDATE).all(-1).sum()
+    assert rings >= len(sc.targets) * 4 * 8  # four sides of 8 pixels or more each
