@@ -15,8 +15,12 @@ from evaluation.statistics import mean_interval, wilson
 
 #: what identifies a configuration in a summary (``id``: its short id, which ``replay`` takes)
 KEYS = ["id", "scenario", "policy", "responder", "assumed", "n_responders"]
-COLUMNS = [*KEYS, "episodes", "errors", "success_rate", "mean_steps", "steps_sem",
-           "robs_total", "plan_ms_per_step"]
+COLUMNS = [*KEYS, "episodes", "errors", "success_rate", "success_ci95", "mean_steps",
+           "steps_sem", "robs_total", "plan_ms_per_step"]
+#: how a printed summary names its columns (the JSON keeps the names above);
+#: ``plan_ms_per_step`` is all the drone spends on a step: its belief update and its decision
+HEADERS = {"success_rate": "success", "success_ci95": "success 95% CI", "mean_steps": "steps",
+           "steps_sem": "± sem", "robs_total": "RObs", "plan_ms_per_step": "drone ms/step"}
 
 
 def summarise(frame: pd.DataFrame) -> pd.DataFrame:
@@ -33,11 +37,23 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
                      "errors": int((group["status"] == "error").sum()),
                      "success_rate": float("nan") if none else
                      float(finished["success"].mean()),
+                     "success_ci95": tuple(round(x, 4) for x in wilson(
+                         int(finished["success"].sum()), len(finished))),
                      "mean_steps": mean, "steps_sem": error,
                      "robs_total": int(finished["robs"].sum()),
                      "plan_ms_per_step": float("nan") if none else
                      float(finished["plan_ms_per_step"].mean())})
     return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def printable(summary: pd.DataFrame) -> pd.DataFrame:
+    """A summary as ``run`` and ``sweep`` print it: the same columns under the same names,
+    the success interval as ``lo-hi``."""
+    shown = summary.copy()
+    if "success_ci95" in shown:
+        shown["success_ci95"] = [f"{lo:.2f}-{hi:.2f}" if lo == lo else "-"
+                                 for lo, hi in shown["success_ci95"]]
+    return shown.rename(columns=HEADERS)
 
 
 def played_entry(frame: pd.DataFrame) -> dict[str, Any] | None:

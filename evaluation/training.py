@@ -18,7 +18,7 @@ import json
 import shutil
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +28,7 @@ import pandas as pd
 
 from evaluation.episode import run_episodes
 from evaluation.scenarios import load_scenario, resolve_scenario_entry
+from evaluation.statistics import Z95
 from evaluation.store import scenario_label
 from planners.learned import (
     CONFIG_FILE,
@@ -441,7 +442,7 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
         raise
     curves = pd.DataFrame(rows)
     plot_curves(curves, references, out / PLOT_FILE, scenario.name,
-                optimum(config, scenario))
+                optimum(config, scenario), config.eval_episodes)
     status.write(state="finished")
     return curves
 
@@ -531,29 +532,44 @@ def reference_steps(config: TrainConfig, scenario: Any) -> dict[str, dict[str, f
 
 
 def plot_curves(curves: pd.DataFrame, references: dict[str, dict[str, float]], path: Path,
-                title: str, optimum: float | None = None) -> None:
-    """Success and mean steps against timesteps (each seed, and their mean), with the
-    reference drones (and the optimum, where known) as lines."""
+                title: str, optimum: float | None = None, episodes: int | None = None
+                ) -> None:
+    """Success and mean steps against timesteps (each seed with its 95% error bars, and their
+    mean), the reference drones as lines in their 95% bands (means of ``episodes`` evaluation
+    episodes: a sampled mean can lie below the optimum, an expectation), and the optimum
+    where known."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    def half_width(key: str, figures: Mapping[str, float] | pd.DataFrame) -> Any:
+        if key == "steps":
+            return Z95 * figures["steps_se"]
+        if episodes is None:
+            return 0.0
+        p = figures["success"]
+        return Z95 * np.sqrt(p * (1 - p) / episodes)
+
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, key in zip(axes, ("success", "steps"), strict=True):
         for seed, part in curves.groupby("seed"):
-            ax.plot(part["timesteps"], part[key], alpha=0.35, marker=".", label=f"seed {seed}")
+            ax.errorbar(part["timesteps"], part[key], yerr=half_width(key, part), alpha=0.45,
+                        marker=".", capsize=2, label=f"seed {seed} (95%)")
         mean = curves.groupby("timesteps")[key].mean()
         ax.plot(mean.index, mean.values, color="black", label="mean over seeds")
         for (name, figures), style in zip(references.items(), ("--", ":"), strict=False):
-            ax.axhline(figures[key], linestyle=style, color="grey", label=name)
+            ax.axhline(figures[key], linestyle=style, color="grey", label=f"{name} (95% band)")
+            half = half_width(key, figures)
+            ax.axhspan(figures[key] - half, figures[key] + half, color="grey", alpha=0.12)
         if key == "steps" and optimum is not None:
-            ax.axhline(optimum, linestyle="-.", color="green", label="optimum")
+            ax.axhline(optimum, linestyle="-.", color="green", label="optimum (expected)")
         ax.set_xlabel("timesteps")
         ax.set_ylabel("success rate" if key == "success" else "mean steps")
         ax.grid(alpha=0.3)
     axes[1].legend(fontsize=7)
-    fig.suptitle(f"learned drone on {title}")
+    fig.suptitle(f"learned drone on {title}"
+                 + (f" ({episodes} evaluation episodes a point)" if episodes else ""))
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -8,6 +8,7 @@ import dataclasses
 import inspect
 import json
 import os
+import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -15,7 +16,8 @@ from typing import Any, TypeVar
 import click
 import pandas as pd
 
-from airsar_marl import CONNECTIVITIES, PRESETS
+from airsar_marl import CONNECTIVITIES, PRESETS, resolve_scenario
+from evaluation.experiment import ExperimentError
 from evaluation.runner import BACKENDS
 from planners import BELIEFS, POLICIES, EpisodeSetup, belief_parameters
 from planners.policies.lookahead import DEPTHS, Lookahead
@@ -63,8 +65,40 @@ def json_option(what: str = "Print one JSON object.") -> Callable[[F], F]:
 
 def scenario_option(default: str = "small") -> Callable[[F], F]:
     return click.option("--scenario", default=default, show_default=True,
+                        callback=known_scenario,
                         help=f"A preset ({', '.join(PRESETS)}) or a map file (.map MovingAI, "
                              "anything else ASCII).")
+
+
+def known_scenario(ctx: click.Context, param: click.Parameter, value: str) -> str:
+    """Refuse, as a bad value of its option, a scenario that is neither a preset nor a map
+    file (what is wrong inside a map file is said when it is read)."""
+    try:
+        resolve_scenario(value)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), ctx, param) from None
+    return value
+
+
+#: the options of ``run`` and ``play`` by the experiment fields they fill
+FLAGS_OF_FIELDS = {"responders": "--responder", "assumed": "--assumed",
+                   "scenarios": "--scenario", "policies": "--policy",
+                   "sensor_range": "--sensor-range", "detection_prob": "--detection-prob",
+                   "trials": "--episodes", "seed": "--seed", "max_steps": "--max-steps"}
+
+
+def as_flag_errors(exc: ExperimentError) -> click.UsageError:
+    """An experiment's problems as the options that caused them: ``responders[0][0] =
+    'goal_seker': ...`` becomes ``--responder 'goal_seker': ...`` (a usage error, exit 2)."""
+    lines = []
+    for problem in exc.problems:
+        field = re.match(r"(\w+)(\[\d+\])*( = )?", problem)
+        flag = FLAGS_OF_FIELDS.get(field.group(1)) if field else None
+        lines.append(f"{flag} {problem[field.end():]}" if flag else problem)
+    if len(lines) == 1:
+        return click.UsageError(lines[0])
+    return click.UsageError(f"{len(lines)} problems:\n" +
+                            "\n".join(f"  - {line}" for line in lines))
 
 
 def connectivity_option() -> Callable[[F], F]:

@@ -11,6 +11,7 @@ from evaluation.cli.options import (
     LEARNED_OPTIONS,
     LOOKAHEAD_OPTIONS,
     POMCP_OPTIONS,
+    as_flag_errors,
     connectivity_option,
     default_of,
     echo_frame,
@@ -28,6 +29,7 @@ from evaluation.cli.options import (
     store_option,
     writable_file,
 )
+from evaluation.experiment import ExperimentError
 from evaluation.fit_people import CRITERIA, DEFAULT_MODELS
 from evaluation.play.protocol import DEFAULT_HOST, DEFAULT_PORT
 from evaluation.play.session import ROLES, PlaySettings
@@ -99,7 +101,9 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
             drone_intent=drone_intent, sensor_range=sensor_range,
             detection_prob=detection_prob, max_steps=max_steps)
         serve(settings, out, host=host, port=port, open_browser=not no_browser)
-    except ValueError as exc:  # ExperimentError included: a study that cannot run
+    except ExperimentError as exc:  # (what the options asked for: named by the options)
+        raise as_flag_errors(exc) from None
+    except ValueError as exc:
         raise click.ClickException(str(exc)) from None
 
 

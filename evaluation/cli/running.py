@@ -14,6 +14,7 @@ import pandas as pd
 
 from evaluation import INTERRUPTED_STATUS
 from evaluation.cli.options import (
+    as_flag_errors,
     backend_options,
     connectivity_option,
     echo_frame,
@@ -31,7 +32,7 @@ from evaluation.cli.options import (
 from evaluation.experiment import SHIPPED, Experiment, ExperimentError
 from evaluation.scenarios import scenario_entry
 from evaluation.store import ResultsStore
-from evaluation.summary import run_summary, summarise
+from evaluation.summary import printable, run_summary, summarise
 
 
 @click.command("run")
@@ -74,7 +75,9 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
             "policies": [policy], "sensor_range": sensor_range,
             "detection_prob": detection_prob}, source="airsar run", base_dir=".")
         store = ResultsStore(out or ":memory:")
-    except (ExperimentError, ValueError) as exc:
+    except ExperimentError as exc:  # (what the options asked for: named by the options)
+        raise as_flag_errors(exc) from None
+    except ValueError as exc:
         raise click.ClickException(str(exc)) from None
     if backend is None:
         backend = "local" if workers and workers > 1 else "serial"
@@ -111,16 +114,14 @@ def _summarise_run(store: ResultsStore, experiment: Experiment, seed: int, as_js
 def _print_run_table(summary: dict) -> None:
     from responders import model_label
 
-    lo, hi = summary["success_ci95"]
-    table = pd.DataFrame([{
-        "id": summary["id"], "scenario": summary["scenario"], "policy": summary["label"],
-        "responder": model_label(summary["responder"]),
-        "assumed": model_label(summary["assumed"]), "episodes": summary["episodes"],
-        "errors": summary["errors"], "success": summary["success_rate"],
-        "95% CI": f"{lo:.2f}-{hi:.2f}", "steps": summary["mean_steps"],
-        "± sem": summary["steps_sem"], "RObs": summary["robs_total"],
-        "plan ms": summary["plan_ms_per_step"]}])
-    click.echo(table.to_string(index=False, na_rep="-", float_format=lambda x: f"{x:.3f}"))
+    row = {"id": summary["id"], "scenario": summary["scenario"], "policy": summary["label"],
+           "responder": model_label(summary["responder"]),
+           "assumed": model_label(summary["assumed"]),
+           **{key: summary[key] for key in ("episodes", "errors", "success_rate",
+                                            "success_ci95", "mean_steps", "steps_sem",
+                                            "robs_total", "plan_ms_per_step")}}
+    click.echo(printable(pd.DataFrame([row])).to_string(
+        index=False, na_rep="-", float_format=lambda x: f"{x:.3f}"))
 
 
 @click.command("sweep")
@@ -149,7 +150,11 @@ def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
         every = store.frame(name, include_errors=True)
     click.echo(f"{name}: ran {counts['ok']} episode(s), {counts['error']} error(s), "
                f"{counts['skipped']} already in {out}", err=True)
-    echo_frame(summarise(every), as_json)
+    summary = summarise(every)
+    if as_json:
+        echo_frame(summary, as_json)
+    else:
+        echo_frame(printable(summary), as_json)
     if say_errors(every, out):
         sys.exit(1)
 
