@@ -63,7 +63,8 @@ def test_env_demo_shows_frames_and_rejects_bad_input():
     result = run("env", "demo", "--scenario", "building", "--responders", "2")
     assert result.exit_code == 0 and "step 0" in result.output and "D" in result.output
     bad = CliRunner().invoke(main, ["env", "demo", "--scenario", "nowhere"])
-    assert bad.exit_code == 1 and "unknown scenario 'nowhere'" in bad.output
+    assert bad.exit_code == 2 and "Invalid value for '--scenario': unknown scenario 'nowhere'" \
+        in bad.output
     bad = CliRunner().invoke(main, ["env", "demo", "--responders", "0"])
     assert bad.exit_code == 2 and "'--responders': 0 is not in the range" in bad.output
 

@@ -54,7 +54,7 @@ def rank(module: str) -> tuple[int, int] | None:
 
 def upward(module: str, imports: set[str]) -> list[str]:
     """The imports of ``module`` that point to a package or planners' room above its own (or
-    to the command line, from the rest of evaluation)."""
+    to the command line, from the rest of evaluation but the command's entry point)."""
     mine = rank(module)
     bad = [name for name in sorted(imports) if name.startswith(".")]
     for name in sorted(imports):
@@ -63,7 +63,8 @@ def upward(module: str, imports: set[str]) -> list[str]:
             continue
         above = theirs[0] > mine[0] or (theirs[0] == mine[0] == PACKAGES.index("planners")
                                         and theirs[1] > mine[1])
-        into_cli = name.startswith("evaluation.cli") and not module.startswith("evaluation.cli")
+        into_cli = name.startswith("evaluation.cli") and \
+            not module.startswith(("evaluation.cli", "evaluation.__main__"))  # (the entry)
         if above or into_cli:
             bad.append(name)
     return bad
