@@ -91,8 +91,9 @@ def test_run_baselines_json():
                "--responder", '{"model": "noisy_rational", "beta": 1}', "--assumed", "lazy",
                "--episodes", "3").output
     assert "building" in text and "noisy_rational" in text
-    bad = CliRunner().invoke(main, ["run", "--responder", "flyer"])
-    assert bad.exit_code == 1 and "unknown responder model 'flyer'" in bad.output
+    bad = CliRunner().invoke(main, ["run", "--responder", "flyer"])  # named by its option
+    assert bad.exit_code == 2 and "--responder 'flyer': unknown responder model 'flyer'" \
+        in bad.output
 
 
 def test_run_pomcp_json():
@@ -102,7 +103,7 @@ def test_run_pomcp_json():
     assert out["episodes"] == 5 and out["planner"]["exploration"] == "ehES"
     assert out["sims_per_s"] > 0 and 0 <= out["success_rate"] <= 1
     bad = CliRunner().invoke(main, ["run", "--strategy", "chES", "--belief", "particles"])
-    assert bad.exit_code == 1 and "needs a filter" in bad.output
+    assert bad.exit_code == 2 and "needs a filter" in bad.output
 
 
 def test_run_takes_a_json_policy_entry():
@@ -111,8 +112,8 @@ def test_run_takes_a_json_policy_entry():
     assert out["policy"] == "watch" and out["planner"] == {"route_cells": 8}
     assert out["label"] == "watch route_cells=8" and out["episodes"] == 3
     for args, code, message in [
-            (['{"name": "watch", "route_cells": -1}'], 1, "route_cells=-1: must be an integer"),
-            (['{"name": "watch", "rute": 3}'], 1, "has no parameter 'rute'"),
+            (['{"name": "watch", "route_cells": -1}'], 2, "route_cells=-1: must be an integer"),
+            (['{"name": "watch", "rute": 3}'], 2, "has no parameter 'rute'"),
             (['{"name": "wach"}'], 2, "unknown drone policy 'wach'"),
             (['{"name": "watch"'], 2, "is not valid JSON"),
             (['{"route_cells": 8}'], 2, 'must be a JSON object with a "name"'),
@@ -328,11 +329,13 @@ def test_one_message_for_an_unknown_scenario_everywhere(tmp_path):
     experiment = tmp_path / "x.yaml"
     experiment.write_text("name: x\nscenarios: [smal]\nresponders: [goal_seeker]\n"
                           "policies: [sweep]\n")
-    for args in (["run", "--scenario", "smal"], ["env", "demo", "--scenario", "smal"],
-                 ["solve", "smal"], ["play", "--scenario", "smal", "--no-browser"],
-                 ["sweep", str(experiment), "--out", str(tmp_path / "x.sqlite")]):
+    # a bad value of an option is a usage error (2, as click's own); in an argument or a file, 1
+    for args, code in ((["run", "--scenario", "smal"], 2),
+                       (["env", "demo", "--scenario", "smal"], 2), (["solve", "smal"], 1),
+                       (["play", "--scenario", "smal", "--no-browser"], 2),
+                       (["sweep", str(experiment), "--out", str(tmp_path / "x.sqlite")], 1)):
         result = CliRunner().invoke(main, args)
-        assert result.exit_code == 1 and said in result.output, (args, result.output)
+        assert result.exit_code == code and said in result.output, (args, result.output)
         assert "did you mean 'small'?" in result.output and "Traceback" not in result.output
 
 

@@ -1,9 +1,9 @@
-"""Ctrl-C and SIGTERM end a sweep on local processes promptly, say what they kept, and leave
-a store the same command resumes. The hang this guards against was a race (workers taking the
-interrupt while reading their task queue, the driver waiting for them at exit) seen on a busy
-machine and, every time, in workers compiling their kernels (an empty numba cache): each case
-runs beside a process that keeps a core busy, and the cases interrupt at different points of
-the sweep, two of them while the workers compile."""
+"""Ctrl-C and SIGTERM end a sweep (on local processes, or serially) or a run promptly, say
+what they kept, and leave a store the same command resumes. The hang this guards against was
+a race (workers taking the interrupt while reading their task queue, the driver waiting for
+them at exit) seen on a busy machine and, every time, in workers compiling their kernels (an
+empty numba cache): each case runs beside a process that keeps a core busy, and the cases
+interrupt at different points, two of them while the workers compile."""
 
 from __future__ import annotations
 
@@ -48,18 +48,31 @@ def busy_core():
     spinner.wait()
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(("signum", "after_rows", "cold"), [
-    (signal.SIGINT, 0, True), (signal.SIGTERM, 0, True), (signal.SIGINT, 0, False),
-    (signal.SIGINT, 1, False), (signal.SIGINT, 3, False), (signal.SIGINT, 10, False),
-    (signal.SIGINT, 25, False), (signal.SIGTERM, 8, False)])
-def test_an_interrupted_two_worker_sweep_exits_promptly_and_resumes(tmp_path, busy_core,
-                                                                    signum, after_rows, cold):
+def _command(kind: str, tmp_path: Path, store: Path) -> tuple[list[str], str]:
+    """The command line of ``kind`` and the experiment name it stores its episodes under."""
+    if kind == "run":  # airsar run's own options, two workers
+        return [sys.executable, "-m", "evaluation", "run", "--scenario", "building",
+                "--policy", '{"name": "pomcp", "simulations": 150}', "--episodes",
+                str(TRIALS), "--seed", "3", "--workers", "2", "--out", str(store)], "run"
     exp_file = tmp_path / "stopme.yaml"
     exp_file.write_text(yaml.safe_dump(SPEC))
+    backend = ["--backend", "serial"] if kind == "serial" else ["--backend", "local",
+                                                                 "--workers", "2"]
+    return [sys.executable, "-m", "evaluation", "sweep", str(exp_file), "--out", str(store),
+            *backend], "stopme"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("kind", "signum", "after_rows", "cold"), [
+    ("local", signal.SIGINT, 0, True), ("local", signal.SIGTERM, 0, True),
+    ("local", signal.SIGINT, 0, False), ("local", signal.SIGINT, 1, False),
+    ("local", signal.SIGINT, 3, False), ("local", signal.SIGINT, 10, False),
+    ("local", signal.SIGINT, 25, False), ("local", signal.SIGTERM, 8, False),
+    ("serial", signal.SIGINT, 3, False), ("run", signal.SIGINT, 3, False)])
+def test_an_interrupted_run_exits_promptly_and_resumes(tmp_path, busy_core, kind, signum,
+                                                       after_rows, cold):
     store = tmp_path / "stopme.sqlite"
-    command = [sys.executable, "-m", "evaluation.cli", "sweep", str(exp_file), "--out",
-               str(store), "--backend", "local", "--workers", "2"]
+    command, name = _command(kind, tmp_path, store)
     # a session of its own: the signal goes to the whole group, as a terminal's Ctrl-C does
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")} if cold else None
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -85,7 +98,7 @@ def test_an_interrupted_two_worker_sweep_exits_promptly_and_resumes(tmp_path, bu
         assert kept == TRIALS
     else:
         assert proc.returncode == INTERRUPTED_STATUS, err
-        assert f"interrupted: {kept} of {TRIALS} episodes of stopme finished" in err, err
+        assert f"interrupted: {kept} of {TRIALS} episodes of {name} finished" in err, err
         assert "the same command resumes" in err
         assert "Traceback" not in err
     done = subprocess.run(command, capture_output=True, text=True, timeout=300)
