@@ -37,6 +37,8 @@ from planners.exact.solver import SolveResult
 from planners.policies.registry import policy_from_entry
 from responders import ResponderModel
 
+#: seconds the bounds of one world get when a report grades configurations against them
+GRADING_BUDGET_S = 60.0
 #: seconds a bound policy is valued for between two looks at whether the search has ended
 POLICY_SLICE_S = 0.5
 #: seconds past the deadline the policies' process may take to hand its bounds over

@@ -28,6 +28,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from evaluation.certified_bounds import GRADING_BUDGET_S, certified_bounds
 from evaluation.policy_labels import policy_labels, pomcp_config
 from evaluation.statistics import (
     bootstrap_interval,
@@ -35,7 +36,6 @@ from evaluation.statistics import (
     mean_bounds,
     wilson,
 )
-from planners.exact.search.compiled_solver import GRADING_BUDGET_S
 from planners.policies.registry import POLICIES
 from planners.pomcp import ENTROPY_STRATEGIES
 
@@ -362,7 +362,6 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = GRADING_BUDGET_S) ->
     may lose against the optimum at most (``gap``), and at least (``gap_to_upper``, above the
     upper bound; negative when the bounds are apart). Privileged baselines (the oracle, told
     the target) are left out: the optimum is for a drone that is not told it."""
-    from evaluation.certified_bounds import certified_bounds
     from evaluation.scenarios import load_scenario
     from planners.exact import SolverBudgetError
 

@@ -30,6 +30,7 @@ from evaluation.episode import run_episodes
 from evaluation.scenarios import load_scenario, resolve_scenario_entry
 from evaluation.statistics import Z95
 from evaluation.store import scenario_label
+from planners.beliefs.registry import EXACT_BELIEFS
 from planners.learned import (
     CONFIG_FILE,
     DEFAULT_GAMMA,
@@ -133,8 +134,8 @@ class TrainConfig:
         if self.features not in FEATURE_SETS:
             raise ValueError(f"train features={self.features!r}: choose one of "
                              f"{', '.join(FEATURE_SETS)}")
-        if self.belief not in ("cF", "aF"):
-            raise ValueError(f"train belief={self.belief!r}: cF or aF")
+        if self.belief not in EXACT_BELIEFS:
+            raise ValueError(f"train belief={self.belief!r}: {' or '.join(EXACT_BELIEFS)}")
         if not self.responders:
             raise ValueError("train responders: give at least one responder model")
         if len(self.responders) not in (1, self.n_responders):

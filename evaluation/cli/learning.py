@@ -19,6 +19,7 @@ from evaluation.cli.options import (
     writable_folder,
 )
 from evaluation.training import TrainConfig
+from planners.beliefs.registry import EXACT_BELIEFS
 from planners.learned import FEATURE_SETS
 
 
@@ -53,7 +54,8 @@ def _default(name: str):
 @click.option("--features", default=_default("features"), show_default=True,
               type=click.Choice(list(FEATURE_SETS)), help="What the drone sees of its belief.")
 @click.option("--belief", default=_default("belief"), show_default=True,
-              type=click.Choice(["cF", "aF"]), help="The drone's filter (aF on big maps).")
+              type=click.Choice(list(EXACT_BELIEFS)),
+              help="The drone's filter (aF on big maps).")
 @click.option("--envs", "n_envs", default=_default("n_envs"), show_default=True,
               type=click.IntRange(min=1),
               help="Environments stepped side by side, each in its own process.")

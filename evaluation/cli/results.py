@@ -8,8 +8,8 @@ import os
 
 import click
 
+from evaluation.certified_bounds import GRADING_BUDGET_S
 from evaluation.cli.options import json_option, writable_file, writable_folder
-from planners.exact.search.compiled_solver import GRADING_BUDGET_S
 
 
 @click.command("report")

@@ -349,6 +349,10 @@ class CompleteFilter(Belief):
         return int(self.w.nbytes + self.likelihood.nbytes + sum(f.nbytes() for f in self.factors))
 
 
+#: the paper's N_s: the states of each responder's factor that ``aF`` keeps
+DEFAULT_N_STATES = 20
+
+
 class TruncatedFilter(CompleteFilter):
     """``aF``: after each update keep only the ``n_states`` (N_s, default 20) most probable
     (target, responder state) pairs of each responder's factor; entropy is taken before the
@@ -356,7 +360,8 @@ class TruncatedFilter(CompleteFilter):
 
     name = "aF"
 
-    def __init__(self, fm: FilterModel, n_states: int = 20, recognizer_beta: float = 1.0
+    def __init__(self, fm: FilterModel, n_states: int = DEFAULT_N_STATES,
+                 recognizer_beta: float = 1.0
                  ) -> None:
         if isinstance(n_states, bool) or not isinstance(n_states, int) or n_states < 1:
             raise ValueError(f"n_states must be a positive integer, got {n_states!r}")

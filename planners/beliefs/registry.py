@@ -13,6 +13,9 @@ from responders import ResponderModel
 
 BELIEFS: dict[str, type[Belief]] = {"cF": CompleteFilter, "aF": TruncatedFilter,
                                     "particles": ParticleBelief}
+#: the beliefs that are exact filters (``aF`` truncates one): what needs the whole posterior
+#: (the learned drone's features, the lookahead's outcomes) takes these
+EXACT_BELIEFS = tuple(name for name, cls in BELIEFS.items() if issubclass(cls, CompleteFilter))
 
 
 def belief_parameters(name: str) -> dict[str, object]:

@@ -7,7 +7,7 @@ them, and the exact value of a drone policy (an upper bound on the optimum)."""
 from __future__ import annotations
 
 from planners.exact.policy_value import PolicyBound, PolicyEvaluation
-from planners.exact.search.compiled_solver import GRADING_BUDGET_S, CompiledSolver
+from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.solver import (
     MAX_SIZE,
     BeliefSolver,
@@ -21,7 +21,7 @@ from planners.exact.solver import (
 from planners.exact.values.expectimax import belief_cost, move_cost, move_costs
 from planners.exact.values.tour_value import TourValue, seen_target_value, tour_value
 
-__all__ = ["GRADING_BUDGET_S", "MAX_SIZE", "BeliefSolver", "Bounds", "CompiledSolver",
+__all__ = ["MAX_SIZE", "BeliefSolver", "Bounds", "CompiledSolver",
            "PolicyBound", "PolicyEvaluation", "SolveResult", "SolverBudgetError",
            "TourValue", "belief_cost", "check_solvable", "exact_size", "is_solvable",
            "move_cost", "move_costs", "seen_target_value", "tour_value"]

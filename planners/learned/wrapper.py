@@ -15,7 +15,7 @@ import numpy as np
 
 from planners.beliefs.base import DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
-from planners.beliefs.registry import make_belief
+from planners.beliefs.registry import EXACT_BELIEFS, make_belief
 from planners.learned.features import BeliefFeatures
 from responders.gym_env import DroneGymEnv, ModelSpec
 
@@ -51,8 +51,9 @@ class BeliefFeatureEnv(gymnasium.Wrapper):
                  shaping: float = DEFAULT_SHAPING, gamma: float = DEFAULT_GAMMA,
                  failure_penalty: float | None = None) -> None:
         super().__init__(env)
-        if belief not in ("cF", "aF"):
-            raise ValueError(f"belief {belief!r}: the features read the exact filter, cF or aF")
+        if belief not in EXACT_BELIEFS:
+            raise ValueError(f"belief {belief!r}: the features read the exact filter, "
+                             f"{' or '.join(EXACT_BELIEFS)}")
         if not 0.0 < gamma <= 1.0:
             raise ValueError(f"gamma={gamma!r}: must be in (0, 1]")
         if not np.isfinite(shaping) or shaping < 0:

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from planners.beliefs.exact_filter import DEFAULT_N_STATES
 from planners.beliefs.registry import BELIEFS
 from planners.pomcp import search_kernel as sk
 
@@ -99,7 +100,8 @@ class POMCPConfig:
     @property
     def n_states(self) -> int:
         """The truncation N_s of tree-node beliefs (0: exact)."""
-        return int(self.belief_params.get("n_states", 20)) if self.belief == "aF" else 0
+        return int(self.belief_params.get("n_states", DEFAULT_N_STATES)) \
+            if self.belief == "aF" else 0
 
     def __post_init__(self) -> None:
         def fail(name: str, value: object, allowed: str) -> None:

@@ -59,8 +59,6 @@ DEFAULT_TRIAL_SHARE = 0.9
 #: the graph grows while its arrays, as they grow, hold at most this many GiB; then the
 #: search stops
 DEFAULT_MEMORY_GIB = 4.0
-#: seconds the bounds of one world get when a report grades configurations against them
-GRADING_BUDGET_S = 60.0
 #: a batch of trials (and of node expansions) between checks of the clock, in seconds
 BATCH_SECONDS = 0.25
 #: ... grown at most this much from one batch to the next (later beliefs can be larger)
