@@ -81,12 +81,13 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
         raise click.ClickException(str(exc)) from None
     if backend is None:
         backend = "local" if workers and workers > 1 else "serial"
-    def summarise(interrupted: bool = False) -> int:
+
+    def print_summary(interrupted: bool = False) -> int:
         return _summarise_run(store, experiment, seed, as_json, out, interrupted)
 
-    with store, says_what_it_kept(experiment, store, then=lambda: summarise(True)):
+    with store, says_what_it_kept(experiment, store, then=lambda: print_summary(True)):
         run_with_progress(experiment, store, backend, workers, address)
-        errors = summarise()
+        errors = print_summary()
     if errors:
         sys.exit(1)
 

@@ -366,7 +366,7 @@ class POMCPPlanner(DronePolicy):
                 "belief's candidate tour where they do. A deeper --depth or a target-seeking "
                 "--rollout (stRS, dnRS, dpRS, ...) lets the search see the target. (Said "
                 "once.)",
-                BlindSearchWarning, stacklevel=2)
+                BlindSearchWarning, stacklevel=3)  # (where act() was called)
         first = int(tree.h_first_q[0])
         n_actions = tree.n_actions
         self.info = {
