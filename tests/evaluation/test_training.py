@@ -249,7 +249,10 @@ def test_train_refuses_a_folder_it_would_overwrite_and_makes_nothing_before_its_
     runner = CliRunner()
     quick = ["--timesteps", "256", "--eval-every", "256", "--eval-episodes", "3", "--envs",
              "1", "--optimum-budget", "0", "--no-progress"]
-    for bad in (["--scenario", "smal"], ["--imitate", "wach"], ["--responder", "goal_seker"]):
+    broken = tmp_path / "broken.map"
+    broken.write_text("type octile\nheight 2\nwidth 3\nmap\n..\n...\n")  # a ragged row
+    for bad in (["--scenario", "smal"], ["--imitate", "wach"], ["--responder", "goal_seker"],
+                ["--scenario", str(broken)]):
         out = tmp_path / "never"
         result = runner.invoke(main, ["train", "--out", str(out), *bad, *quick])
         assert result.exit_code != 0 and not out.exists(), (bad, result.output)
