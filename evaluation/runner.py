@@ -181,11 +181,14 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
     pool whose workers are mid-episode (or that were interrupted while taking a task) can
     hang the interpreter's exit for good; the finished episodes are in the store already."""
     processes = list((pool._processes or {}).values())
+    manager = pool._executor_manager_thread
     for process in processes:
         process.kill()
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.join(timeout=5)
+    if manager is not None:  # it sees the workers gone and closes the pool's pipes: let it
+        manager.join(timeout=5)  # finish, or the interpreter's exit may write to one it closes
 
 
 _PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
