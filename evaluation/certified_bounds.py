@@ -248,16 +248,17 @@ class _PolicyValues:
             until = time.perf_counter() + \
                 max(0.0, deadline - time.perf_counter()) / (len(evaluations) - i)
             bound = evaluation.run(max_histories=0)
-            seconds = 0.0
+            seconds, interrupted = 0.0, False
             try:
                 while not (stop.is_set() or evaluation.finished) and \
                         time.perf_counter() < until:
                     bound = evaluation.run(min(until - time.perf_counter(), POLICY_SLICE_S))
                     seconds += bound.seconds
             except KeyboardInterrupt:  # the last slice's bound stands
-                self.bounds.append(dataclasses.replace(bound, seconds=seconds))
-                return True
+                interrupted = True
             self.bounds.append(dataclasses.replace(bound, seconds=seconds))
+            if interrupted:
+                return True
         return False
 
     def run_and_send(self, deadline: float, stop: ProcessEvent, sender: Connection) -> None:

@@ -424,8 +424,7 @@ def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
     stats = frame.groupby(keys).agg(
         policy_label=("policy_label", "first"), privileged=("privileged", "first"),
         episodes=("success", "size"),
-        successes=("success", "sum"), steps=("steps", "mean"),
-        step_limit=("step_limit", "max")).reset_index()
+        successes=("success", "sum"), steps=("steps", "mean")).reset_index()
     order = _column_order_of(frame)
     stats = stats.sort_values(["scenario", "policy_label", "responder", "assumed"],
                               key=lambda c: c.map(order) if c.name == "policy_label" else c,
@@ -436,13 +435,13 @@ def configuration_stats(frame: pd.DataFrame) -> pd.DataFrame:
                                                      strict=True)]
     stats["success_lo"] = [lo for lo, _ in bounds]
     stats["success_hi"] = [hi for _, hi in bounds]
-    steps = {key: group["steps"] for key, group in frame.groupby(keys)}
-    steps_bounds = [mean_bounds(steps[tuple(key)], 0, limit) for key, limit in
-                    zip(stats[keys].itertuples(index=False), stats["step_limit"], strict=True)]
-    stats["steps_lo"] = [lo if np.isfinite(lo) else m for (lo, _), m in
-                         zip(steps_bounds, stats["steps"], strict=True)]
-    stats["steps_hi"] = [hi if np.isfinite(hi) else m for (_, hi), m in
-                         zip(steps_bounds, stats["steps"], strict=True)]
+    bounds_of = {key: mean_bounds(group["steps"], 0, group["step_limit"].max())
+                 for key, group in frame.groupby(keys)}  # (NaN below two episodes: the mean)
+    steps_bounds = np.array([bounds_of[tuple(key)]
+                             for key in stats[keys].itertuples(index=False)]).reshape(-1, 2)
+    mean = stats["steps"].to_numpy()[:, None]
+    steps_bounds = np.where(np.isfinite(steps_bounds), steps_bounds, mean)
+    stats["steps_lo"], stats["steps_hi"] = steps_bounds[:, 0], steps_bounds[:, 1]
     label = stats["policy_label"].astype(str)
     if stats["scenario"].nunique() > 1:  # scenario and models are named only where they vary
         label = stats["scenario"].astype(str) + " | " + label

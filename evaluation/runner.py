@@ -180,6 +180,7 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
     """End ``pool`` at once: its workers killed, its queued episodes dropped. Waiting for a
     pool whose workers are mid-episode (or that were interrupted while taking a task) can
     hang the interpreter's exit for good; the finished episodes are in the store already."""
+    # (the pool's processes and manager thread have no public handle: CPython's attributes)
     processes = list((pool._processes or {}).values())
     manager = pool._executor_manager_thread
     for process in processes:

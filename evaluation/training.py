@@ -210,6 +210,13 @@ class RunStatus:
             "last_checkpoint": self.last_checkpoint, "training": self.training}, indent=2))
 
 
+def read_status(folder: Path) -> dict[str, Any] | None:
+    """What a training run's folder says it holds (its :data:`STATUS_FILE`), or None where it
+    has none (a folder no training wrote, or a model shipped without one)."""
+    path = folder / STATUS_FILE
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
 def prepare_run_folder(out: Path, config: TrainConfig, existing: str = "refuse") -> RunStatus:
     """Make ``out`` ready for ``config``'s run and return its status: a new or empty folder
     is taken; one that is not empty is refused, unless ``existing`` is ``replace`` (what a
@@ -247,11 +254,10 @@ def _resumable(out: Path, training: dict[str, Any], config: TrainConfig
                ) -> tuple[list[int], list[dict[str, Any]]]:
     """The seeds an interrupted run in ``out`` finished and their curves; what it wrote of
     the other seeds is removed."""
-    path = out / STATUS_FILE
-    if not path.is_file():
+    status = read_status(out)
+    if status is None:
         raise ValueError(f"{out} holds no {STATUS_FILE}: it is not a training run's folder, "
                          "and there is nothing to resume")
-    status = json.loads(path.read_text())
     if status.get("state") == "finished":
         raise ValueError(f"{out} holds a finished training: nothing to resume (--force "
                          "trains it again)")
@@ -479,9 +485,9 @@ def train_experiment_drones(experiment: Any, progress: bool = False,
     trained = 0
     for folder, settings in experiment.trainings():
         config = TrainConfig(**settings)
-        status = folder / STATUS_FILE
+        status = read_status(folder)
         if (folder / MODEL_FILE).is_file() and (folder / CONFIG_FILE).is_file() and \
-                (not status.is_file() or json.loads(status.read_text())["state"] == "finished"):
+                (status is None or status["state"] == "finished"):
             kept = json.loads((folder / CONFIG_FILE).read_text()).get("training")
             if kept != _jsonable(dataclasses.asdict(config)):
                 raise ValueError(f"{folder} holds a drone trained with other settings: "
@@ -491,7 +497,7 @@ def train_experiment_drones(experiment: Any, progress: bool = False,
         scenario = scenario_label(config.scenario) if isinstance(config.scenario, dict) \
             else config.scenario
         models = ", ".join(model_label(from_config(m).config()) for m in config.responders)
-        resumed = status.is_file()
+        resumed = status is not None
         say(f"training the learned drone for {scenario} assuming {models} into {folder}"
             + (" (resuming the interrupted run there)" if resumed else ""))
         train(config, folder, progress=progress, say=say,

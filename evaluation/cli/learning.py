@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -123,13 +122,12 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
 
 def _say_interrupted(out: Path) -> None:
     """What an interrupted training left in ``out``, and how to go on."""
-    from evaluation.training import STATUS_FILE
+    from evaluation.training import STATUS_FILE, read_status
 
-    status = out / STATUS_FILE
-    if not status.is_file():  # (stopped before the folder was made)
+    kept = read_status(out)
+    if kept is None:  # (stopped before the folder was made)
         click.echo("\ninterrupted before training began: nothing was written", err=True)
         return
-    kept = json.loads(status.read_text())
     done = kept["seeds_done"]
     last = kept["last_checkpoint"]
     click.echo(f"\ninterrupted: {out} says so in {STATUS_FILE}; seeds finished: "

@@ -181,7 +181,6 @@ class POMCPPlanner(DronePolicy):
         self._counts: list[int] = []  # this episode's simulations per decision
         self._schedule: list[int] | None = None  # a replayed episode's, decision by decision
         self._next_schedule: list[int] | None = None
-        self._tied = False
         self._said_blind = False  # the warning that no simulation found the target, once
 
     @property
@@ -356,8 +355,8 @@ class POMCPPlanner(DronePolicy):
                 break
         self._counts.append(done)
         found = int(tree.counters[4])
-        action = self._best_action(tree, obs.drone)
-        if not found and self._tied and not self._said_blind:
+        action, tied = self._best_action(tree, obs.drone)
+        if not found and tied and not self._said_blind:
             self._said_blind = True
             warnings.warn(
                 f"POMCP on {self.setup.scenario.name!r}: none of the {done} simulations of "
@@ -371,7 +370,7 @@ class POMCPPlanner(DronePolicy):
         n_actions = tree.n_actions
         self.info = {
             "simulations": done, "simulated_steps": int(tree.counters[3]),
-            "found_target": found, "tied": self._tied,
+            "found_target": found, "tied": tied,
             "reused_visits": reused,
             "tree_nodes": int(tree.counters[0]), "action_nodes": int(tree.counters[1]),
             "root_values": tree.q_value[first:first + n_actions].tolist(),
@@ -404,10 +403,11 @@ class POMCPPlanner(DronePolicy):
         fail = -penalty / scale if depth == left else 0.0
         return depth, 1.0, (-1.0 / scale, 0.0, fail)
 
-    def _best_action(self, tree: _Tree, drone: int) -> int:
-        """The root's best action; among actions whose values tie (a search none of whose
-        simulations found the target values every action 0), the first move of the
-        belief's candidate tour, so that a blind search still moves the drone on."""
+    def _best_action(self, tree: _Tree, drone: int) -> tuple[int, bool]:
+        """The root's best action, and whether it was chosen among actions whose values tie
+        (a search none of whose simulations found the target values every action 0): there,
+        the first move of the belief's candidate tour, so that a blind search still moves the
+        drone on."""
         tb = self.setup.scenario.tables
         first = int(tree.h_first_q[0])
         legal = [a for a in range(tb.n_actions) if tb.action_mask[drone, a]]
@@ -417,13 +417,12 @@ class POMCPPlanner(DronePolicy):
         else:
             best = max(tree.q_value[first + a] for a in visited)
             tied = [a for a in visited if tree.q_value[first + a] >= best - TIE_TOLERANCE]
-        self._tied = len(tied) > 1
-        if not self._tied:
-            return tied[0]
+        if len(tied) == 1:
+            return tied[0], False
         tour = tour_value(tb, drone, self.belief.target_weights(), self.step,
                           self.setup.limit, 0.0).tour
         if tour:
             toward = self.step_toward(drone, int(tb.target_index[tour[0]]))
             if toward in tied:
-                return toward
-        return max(tied, key=lambda a: tree.q_visits[first + a] if first >= 0 else 0)
+                return toward, True
+        return max(tied, key=lambda a: tree.q_visits[first + a] if first >= 0 else 0), True
