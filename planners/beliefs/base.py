@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from airsar_marl import UNSEEN, Scenario
+from planners.model import Model, compile_model
 from responders import CompiledModel, Mixture, ResponderModel, from_config
 
 Node = Hashable
@@ -107,39 +108,16 @@ class FilterModel:
         return out
 
     @cached_property
-    def state_steps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every responder's step from each of its state codes, flat for the kernels that
-        follow codes: ``[r, code, slot]`` its probability, the next state's code and its
-        node, the steps that can happen first in each row (a loop over the slots stops at
-        the first zero)."""
-        stacked = self.stacked
-        prob, next_node, next_mode = stacked["prob"], stacked["next_node"], stacked["next_mode"]
-        n_resp, n_beliefs, _, n_nodes, n_slots = prob.shape
-        n_codes = n_beliefs * int(stacked["n_modes"].max()) * n_nodes
-        step_prob = np.zeros((n_resp, n_codes, n_slots))
-        step_code = np.zeros((n_resp, n_codes, n_slots), dtype=np.int64)
-        step_node = np.zeros((n_resp, n_codes, n_slots), dtype=np.int64)
-        for r in range(n_resp):
-            modes = int(stacked["n_modes"][r])
-            for b in range(n_beliefs):
-                for m in range(modes):
-                    rows = slice((b * modes + m) * n_nodes, (b * modes + m + 1) * n_nodes)
-                    j = next_node[r, b, m].astype(np.int64)
-                    step_prob[r, rows] = prob[r, b, m]
-                    step_node[r, rows] = j
-                    step_code[r, rows] = (b * modes + next_mode[r, b, m]) * n_nodes + j
-        order = np.argsort(step_prob == 0.0, axis=2, kind="stable")
-        return (np.take_along_axis(step_prob, order, axis=2),
-                np.take_along_axis(step_code, order, axis=2),
-                np.take_along_axis(step_node, order, axis=2))
+    def model(self) -> Model:
+        """The compiled model the kernels read: the world, the responders' step table by
+        state code, the sensor's reach and the prior."""
+        return compile_model(self.tables, self.compiled, self.prior, self.sensor_range,
+                             self.detection_prob)
 
-    @cached_property
+    @property
     def ball(self) -> tuple[np.ndarray, np.ndarray]:
         """The sensor's reach as CSR arrays: ``nodes[start[i]:start[i+1]]`` are in range of i."""
-        balls = [sorted(self.tables.ball(i, self.sensor_range)) for i in range(self.n_nodes)]
-        start = np.zeros(self.n_nodes + 1, dtype=np.int64)
-        start[1:] = np.cumsum([len(b) for b in balls])
-        return start, np.array([j for b in balls for j in b], dtype=np.int64)
+        return self.model.reach.start, self.model.reach.nodes
 
     def in_range(self, drone: int) -> np.ndarray:
         """Boolean mask of the nodes the drone senses from node index ``drone``."""

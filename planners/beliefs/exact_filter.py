@@ -153,11 +153,9 @@ class CompleteFilter(Belief):
         not seen), and each target's likelihood of that."""
         fm = self.fm
         factor = self.factors[r]
-        c = fm.compiled[r]
         off, codes, probs, z = kernels.predict_observe(
-            factor.offsets, factor.codes, factor.probs, self.w > 0, c.prob, c.next_node,
-            c.next_mode, fm.n_nodes, c.n_modes, seen, fm.detection_prob, in_range,
-            fm.scratch[r])
+            factor.offsets, factor.codes, factor.probs, self.w > 0, fm.model.steps, r, seen,
+            fm.detection_prob, in_range, fm.scratch[r])
         return Segments(off, codes, probs), z
 
     def _absorb(self, obs: DroneObservation, predicted: list[Segments],
@@ -254,16 +252,14 @@ class CompleteFilter(Belief):
         fm = self.fm
         since = self.sightings[r][-1][0] if self.sightings[r] else 0
         start = Segments.from_dicts(fm.initial_segments(r, previous))
-        c = fm.compiled[r]
         for use_evidence in (True, False):
             factor = start
             z = np.ones(fm.n_targets)
             for drone in self.drone_path[since + 1:]:
                 in_range = fm.in_range(drone) if use_evidence else np.zeros(fm.n_nodes, bool)
                 off, codes, probs, z = kernels.predict_observe(
-                    factor.offsets, factor.codes, factor.probs, possible, c.prob, c.next_node,
-                    c.next_mode, fm.n_nodes, c.n_modes, -1, fm.detection_prob, in_range,
-                    fm.scratch[r])
+                    factor.offsets, factor.codes, factor.probs, possible, fm.model.steps, r, -1,
+                    fm.detection_prob, in_range, fm.scratch[r])
                 factor = Segments(off, codes, probs)
             if np.all(z[possible] > 0):
                 return factor

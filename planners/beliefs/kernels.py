@@ -3,14 +3,16 @@ the Python classes in :mod:`planners.beliefs.exact_filter` and
 :mod:`planners.beliefs.particles` wrap them.
 
 A responder state is coded ``c = (b * M + m) * N + i``: believed target ``b``, mode ``m``,
-node ``i`` (``M`` modes, ``N`` nodes). Transition tables are a responder model's compiled
-arrays, indexed ``[b, m, i, slot]``.
+node ``i`` (``M`` modes, ``N`` nodes). The responders' steps are the compiled model's step
+table (:class:`planners.model.Steps`), read by state code.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from planners.model.predict import predict_segment, responder_likelihood
 
 
 @njit(cache=True, inline="always")
@@ -36,15 +38,6 @@ def target_likelihood(node, drone, seen_target, in_range, p_detect):
     return 1.0 - p_detect if in_range else 1.0
 
 
-@njit(cache=True, inline="always")
-def responder_likelihood(node, seen, in_range, p_detect):
-    """P(what the drone saw of a responder, ``seen`` (the node where it saw it, -1:
-    nothing) | the responder at ``node``, in sensor range or not)."""
-    if seen >= 0:
-        return p_detect if node == seen else 0.0
-    return 1.0 - p_detect if in_range else 1.0
-
-
 @njit(cache=True)
 def sort_in_place(keys, lo, hi):
     """Sort ``keys[lo:hi]`` where it is (by insertion for the short runs of one segment)."""
@@ -60,67 +53,41 @@ def sort_in_place(keys, lo, hi):
         keys[j + 1] = key
 
 
-@njit(cache=True, inline="always")
-def sample_slot(cum, prob, u):
-    """The successor slot chosen by uniform ``u`` from one state's cumulative row (slots with
-    probability 0, padding included, are never chosen)."""
-    n_slots = cum.shape[0]
-    s = 0
-    while s < n_slots - 1 and (cum[s] <= u or prob[s] == 0.0):
-        s += 1
-    while prob[s] == 0.0:
-        s -= 1
-    return s
-
-
 @njit(cache=True)
-def predict_observe(offsets, codes, probs, active, prob_t, next_node_t, next_mode_t,
-                    n_nodes, n_modes, seen_node, p_detect, in_range, scratch):
-    """One responder's factor, for every target segment: predict one step with the model,
-    then weight by the drone's observation of that responder.
+def predict_observe(offsets, codes, probs, active, steps, r, seen_node, p_detect, in_range,
+                    scratch):
+    """Responder ``r``'s factor, for every target segment: predict one step with the step
+    table ``steps``, then weight by the drone's observation of that responder.
 
     ``offsets[k]:offsets[k+1]`` delimit target ``k``'s states; ``seen_node`` is where the
     responder was seen (-1: unseen); ``in_range[j]`` says whether node ``j`` is in sensor range.
-    ``scratch`` is a zeroed buffer of size B*M*N, returned zeroed. Returns the new segments
-    (normalised) and each segment's observation likelihood ``z[k]`` (0: impossible).
+    ``scratch`` is a zeroed buffer of one responder's codes, returned zeroed. Returns the new
+    segments (normalised) and each segment's observation likelihood ``z[k]`` (0: impossible).
     """
     n_targets = offsets.shape[0] - 1
-    n_slots = prob_t.shape[3]
+    n_slots = steps.prob.shape[2]
     touched = np.empty(codes.shape[0] * n_slots, dtype=np.int64)
     new_offsets = np.zeros(n_targets + 1, dtype=np.int64)
     out_codes = np.empty(codes.shape[0] * n_slots, dtype=np.int64)
     out_probs = np.empty(codes.shape[0] * n_slots, dtype=np.float64)
     z = np.zeros(n_targets, dtype=np.float64)
+    no_view = np.empty(0, dtype=np.int64)
+    no_mass = np.empty(0)
     n_out = 0
     for k in range(n_targets):
         new_offsets[k] = n_out
         if not active[k]:
             continue
-        count = 0
-        for e in range(offsets[k], offsets[k + 1]):
-            p = probs[e]
-            b, m, i = decode_state(codes[e], n_nodes, n_modes)
-            for s in range(n_slots):
-                q = prob_t[b, m, i, s]
-                if q == 0.0:
-                    continue
-                j = next_node_t[b, m, i, s]
-                mass = p * q * responder_likelihood(j, seen_node, in_range[j], p_detect)
-                if mass == 0.0:
-                    continue
-                nc = (b * n_modes + next_mode_t[b, m, i, s]) * n_nodes + j
-                if scratch[nc] == 0.0:
-                    touched[count] = nc
-                    count += 1
-                scratch[nc] += mass
+        count = predict_segment(steps, r, codes, probs, offsets[k], offsets[k + 1], True,
+                                seen_node, in_range, p_detect, False, no_view, no_mass,
+                                scratch, touched, 0)
         sort_in_place(touched, 0, count)
-        keys = touched
         total = 0.0
         for e in range(count):
-            total += scratch[keys[e]]
+            total += scratch[touched[e]]
         z[k] = total
         for e in range(count):
-            nc = keys[e]
+            nc = touched[e]
             if total > 0.0:
                 out_codes[n_out] = nc
                 out_probs[n_out] = scratch[nc] / total
@@ -131,27 +98,30 @@ def predict_observe(offsets, codes, probs, active, prob_t, next_node_t, next_mod
 
 
 @njit(cache=True)
-def sample_particles(codes, uniforms, cum_tables, prob_tables, next_node_tables,
-                     next_mode_tables, n_nodes, n_modes, seen, p_detect, in_range):
-    """Move every particle one step and weight it by the drone's responder observations.
+def sample_particles(codes, uniforms, steps, seen, p_detect, in_range):
+    """Move every particle one step by the step table ``steps`` and weight it by the
+    drone's responder observations.
 
-    ``codes[p, r]`` is particle ``p``'s responder ``r``; tables are stacked per responder
-    (``[r, b, m, i, slot]``); ``uniforms[p, r]`` drive the draws; ``seen[r]`` is where
-    responder ``r`` was seen (-1: unseen). Returns the new codes and the weights.
+    ``codes[p, r]`` is particle ``p``'s responder ``r``; ``uniforms[p, r]`` drive the draws;
+    ``seen[r]`` is where responder ``r`` was seen (-1: unseen). Returns the new codes and the
+    weights.
     """
     n_particles, n_responders = codes.shape
+    prob, cum, step_code, step_node = steps.prob, steps.cum, steps.code, steps.node
+    n_slots = prob.shape[2]
     new_codes = np.empty_like(codes)
     weights = np.ones(n_particles, dtype=np.float64)
     for p in range(n_particles):
         for r in range(n_responders):
             c = codes[p, r]
-            i = c % n_nodes
-            bm = c // n_nodes
-            m = bm % n_modes[r]
-            b = bm // n_modes[r]
-            s = sample_slot(cum_tables[r, b, m, i], prob_tables[r, b, m, i], uniforms[p, r])
-            j = next_node_tables[r, b, m, i, s]
-            new_codes[p, r] = (b * n_modes[r] + next_mode_tables[r, b, m, i, s]) * n_nodes + j
+            u = uniforms[p, r]
+            s = 0  # the first slot whose running sum passes u (the last possible one if none)
+            while s < n_slots - 1 and (cum[r, c, s] <= u or prob[r, c, s] == 0.0):
+                s += 1
+            while prob[r, c, s] == 0.0:
+                s -= 1
+            j = step_node[r, c, s]
+            new_codes[p, r] = step_code[r, c, s]
             weights[p] *= responder_likelihood(j, seen[r], in_range[j], p_detect)
     return new_codes, weights
 

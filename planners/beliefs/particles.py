@@ -71,11 +71,9 @@ class ParticleBelief(Belief):
         fm = self.fm
         in_range = fm.in_range(obs.drone)
         seen = np.array(obs.responders, dtype=np.int64)
-        t = fm.stacked
         uniforms = self.rng.random(self.codes.shape)
-        codes, weights = kernels.sample_particles(
-            self.codes, uniforms, t["cum"], t["prob"], t["next_node"], t["next_mode"],
-            fm.n_nodes, t["n_modes"], seen, fm.detection_prob, in_range)
+        codes, weights = kernels.sample_particles(self.codes, uniforms, fm.model.steps, seen,
+                                                  fm.detection_prob, in_range)
         target_lik = fm.target_likelihood(obs.drone, obs.target)
         self.likelihood = self.likelihood * target_lik
         weights = weights * target_lik[self.targets]

@@ -493,27 +493,28 @@ def test_the_fingerprint_tells_beliefs_apart_and_equal_ones_alike():
     assert elsewhere.fingerprint() != after.fingerprint()
 
 
-def test_the_flat_steps_are_the_model_tables_with_the_steps_that_happen_first():
+def test_the_step_table_is_the_models_tables_with_the_steps_that_happen_first():
     """Each responder's steps by state code hold its model's table entries (probability,
-    next state, its node), the nonzero ones first in their order, for models with different
-    mode counts side by side."""
+    running sum, next state, its node), the nonzero ones first in their order, for models
+    with different mode counts side by side."""
     sc = make_scenario("small")
     fm = FilterModel(sc, ["misinformed", "goal_seeker", "noisy_rational"])
-    step_prob, step_code, step_node = fm.state_steps
-    stacked = fm.stacked
+    steps = fm.model.steps
+    assert list(steps.n_modes) == [c.n_modes for c in fm.compiled]
     for r, compiled in enumerate(fm.compiled):
         modes = compiled.n_modes
         for code in range(fm.n_targets * modes * fm.n_nodes):
-            b, m, i = code // (modes * fm.n_nodes), code // fm.n_nodes % modes, code % fm.n_nodes
-            live = np.flatnonzero(stacked["prob"][r, b, m, i] > 0)
+            b, m, i = fm.decode(r, code)
+            live = np.flatnonzero(compiled.prob[b, m, i] > 0)
             n = len(live)
-            assert np.array_equal(step_prob[r, code, :n], stacked["prob"][r, b, m, i, live])
-            assert not step_prob[r, code, n:].any()
-            nodes = stacked["next_node"][r, b, m, i, live]
-            assert np.array_equal(step_node[r, code, :n], nodes)
-            assert np.array_equal(step_code[r, code, :n], [
+            assert np.array_equal(steps.prob[r, code, :n], compiled.prob[b, m, i, live])
+            assert np.array_equal(steps.cum[r, code, :n], compiled.cum[b, m, i, live])
+            assert not steps.prob[r, code, n:].any()
+            nodes = compiled.next_node[b, m, i, live]
+            assert np.array_equal(steps.node[r, code, :n], nodes)
+            assert np.array_equal(steps.code[r, code, :n], [
                 fm.code(r, b, int(mode), int(j))
-                for mode, j in zip(stacked["next_mode"][r, b, m, i, live], nodes, strict=True)])
+                for mode, j in zip(compiled.next_mode[b, m, i, live], nodes, strict=True)])
 
 
 @pytest.mark.parametrize(("name", "models", "sensor_range", "p_det"), [

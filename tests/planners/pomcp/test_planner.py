@@ -358,11 +358,9 @@ def test_node_beliefs_drop_the_improbable_predicted_states(scenario):
     planner.act(np.array([root, -1, -1]))
     belief, tree = planner.belief, planner.tree
     fm, factor = belief.fm, belief.factors[0]
-    c = fm.compiled[0]
     off, codes, probs, _ = kernels.predict_observe(
-        factor.offsets, factor.codes, factor.probs, belief.w > 0, c.prob, c.next_node,
-        c.next_mode, fm.n_nodes, c.n_modes, -1, 1.0, np.zeros(fm.n_nodes, dtype=bool),
-        fm.scratch[0])
+        factor.offsets, factor.codes, factor.probs, belief.w > 0, fm.model.steps, 0, -1, 1.0,
+        np.zeros(fm.n_nodes, dtype=bool), fm.scratch[0])
     kept = np.zeros(len(codes), dtype=bool)
     for k in range(len(sc.targets)):
         segment = slice(off[k], off[k + 1])
