@@ -65,6 +65,8 @@ class Reach(NamedTuple):
     p_detect: float
     #: whether what is in range is always detected (``p_detect`` 1)
     exact: bool
+    #: the range in hops
+    hops: int
     #: whether the drone senses its own node alone (range 0)
     own_node: bool
 
@@ -125,7 +127,7 @@ def compile_reach(tables: GraphTables, sensor_range: int, detection_prob: float)
     start[1:] = np.cumsum([len(b) for b in balls])
     nodes = np.array([j for b in balls for j in b], dtype=np.int64)
     p = float(detection_prob)
-    return Reach(start=start, nodes=nodes, p_detect=p, exact=p >= 1.0,
+    return Reach(start=start, nodes=nodes, p_detect=p, exact=p >= 1.0, hops=int(sensor_range),
                  own_node=sensor_range == 0)
 
 

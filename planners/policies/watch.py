@@ -62,9 +62,10 @@ class Watch(DronePolicy):
 
     def _start(self, setup: EpisodeSetup) -> None:
         fm = self.belief.fm
-        self._steps = fm.state_steps
-        self._scratch = np.zeros(self._steps[0].shape[1])  # (one responder's state space)
+        self._model = fm.model
+        self._scratch = np.zeros(self._model.steps.prob.shape[1])  # (one responder's codes)
         self._view_pos = np.full(fm.n_nodes, -1, dtype=np.int64)
+        self._in_view = np.zeros(fm.n_nodes, dtype=np.bool_)
         self._dist_buffer = np.full(fm.n_nodes, -1, dtype=np.int64)
         self._visited = np.zeros(fm.n_nodes, dtype=np.int64)
         self._plan, self._plan_wait = -1, 0
@@ -72,7 +73,7 @@ class Watch(DronePolicy):
         self._offsets = route_offsets(self.route_cells)
 
     def _shared(self) -> tuple:
-        return (self._steps,)
+        return (self._model,)
 
     def _choose(self, obs: DroneObservation) -> int:
         tb = self.setup.scenario.tables
@@ -137,14 +138,12 @@ class Watch(DronePolicy):
         it cannot be reached in time) and that step. With a finite ``cutoff`` (the tour's
         cost, when planning) a walk is valued only until it shows it costs at least that or
         as much as a walk before it: values are exact below those, and the best walk is."""
-        fm = belief.fm
-        tb = fm.tables
+        tb = belief.fm.tables
         return walks_value(
-            belief.w, *_flat_factors(belief), *self._steps, tb.neighbors,
-            belief.drone, tb.distances_from(belief.drone), cells, waits,
-            self.setup.limit - self.step, fm.sensor_range, fm.detection_prob, tb.target_index,
-            tb.target_dist, tb.candidate_dist, self.step, self.setup.limit, self._penalty,
-            self.floor, self._scratch, self._view_pos, self._dist_buffer, self._visited, cutoff)
+            belief.w, *_flat_factors(belief), self._model, tb.neighbors, belief.drone,
+            tb.distances_from(belief.drone), cells, waits, self.setup.limit - self.step,
+            self.step, self.setup.limit, self._penalty, self.floor, self._scratch,
+            self._view_pos, self._in_view, self._dist_buffer, self._visited, cutoff)
 
     def walk(self, belief: CompleteFilter, cell: int, wait: int) -> np.ndarray:
         """The walk :meth:`walk_values` values for ``cell``: the drone's node after each step,
@@ -170,13 +169,12 @@ class Watch(DronePolicy):
         views = [sorted(tb.ball(int(node), fm.sensor_range)) for node in path]
         view_start = np.cumsum([0, *(len(v) for v in views)])
         view_nodes = np.array([j for v in views for j in v], dtype=np.int64)
-        reach = bfs_distances(tb.neighbors, int(path[-1])).astype(np.int64)
+        last_dist = bfs_distances(tb.neighbors, int(path[-1])).astype(np.int64)
         events = np.zeros(len(path) + 1)
         value, stop = path_value(
-            belief.w, *_flat_factors(belief), *self._steps, tb.n_nodes,
-            path, view_start, view_nodes, fm.detection_prob, fm.sensor_range, tb.target_index,
-            tb.target_dist, tb.candidate_dist, self.step, self.setup.limit, self._penalty,
-            self.floor, reach, self._scratch, self._view_pos, events, cutoff)
+            belief.w, *_flat_factors(belief), self._model, path, view_start, view_nodes,
+            self.step, self.setup.limit, self._penalty, self.floor, last_dist, self._scratch,
+            self._view_pos, self._in_view, events, cutoff)
         return float(value), int(stop), events
 
 

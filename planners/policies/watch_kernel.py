@@ -16,26 +16,28 @@ import numpy as np
 from numba import njit
 
 from planners.exact.values.tour_value import tour_charge
+from planners.model.predict import predict_segment
 
 
 @njit(cache=True)
-def _predict_unseen(offsets, codes, probs, active, step_prob, step_code, step_node, n_nodes,
-                    p_detect, view_pos, n_views, scratch, seen_mass, frozen, floor, reach,
-                    budget, out_offsets, out_codes, out_probs, touched):
-    """One responder's factor one step on, its mass not seen kept (unnormalised: each
+def _predict_unseen(offsets, codes, probs, active, steps, r, n_nodes, p_detect, in_view,
+                    view_pos, n_views, scratch, seen_mass, frozen, floor, last_dist, budget,
+                    out_offsets, out_codes, out_probs, touched):
+    """Responder ``r``'s factor one step on, its mass not seen kept (unnormalised: each
     target's states hold what is left of its probability); ``seen_mass[k, v]`` receives the
     mass seen at the drone's ``v``-th view node (``view_pos[j]``: that position of node ``j``,
-    -1 out of view). States that can no longer be seen are not moved on: their mass joins
-    ``frozen[k]``. Those are the states at nodes more than ``budget`` steps from the path's
-    last cell (``reach[i]``: node ``i``'s distance, -1 beyond the search), which is exact, and
-    those under ``floor`` times their target's mass, which changes the value by less than
-    ``floor`` times the states dropped.
+    -1 out of view; ``in_view[j]``: whether it is in view). States that can no longer be seen
+    are not moved on: their mass joins ``frozen[k]``. Those are the states at nodes more than
+    ``budget`` steps from the path's last cell (``last_dist[i]``: node ``i``'s distance, -1
+    beyond the search), which is exact, and those under ``floor`` times their target's mass,
+    which changes the value by less than ``floor`` times the states dropped. (The states
+    moved on are gathered at the front of their segment, in their order: the factor is the
+    walk's own copy.)
 
     The factor one step on goes to ``out_offsets``, ``out_codes`` and ``out_probs`` (each
     target's states in the order first reached; room for every slot of every state), and
     their count is returned; ``touched`` is scratch as long."""
     n_targets = offsets.shape[0] - 1
-    n_slots = step_prob.shape[1]
     n_out = 0
     for k in range(n_targets):
         out_offsets[k] = n_out
@@ -46,31 +48,18 @@ def _predict_unseen(offsets, codes, probs, active, step_prob, step_code, step_no
         total = frozen[k]
         for e in range(offsets[k], offsets[k + 1]):
             total += probs[e]
-        count = 0
+        moved = offsets[k]
         for e in range(offsets[k], offsets[k + 1]):
             p = probs[e]
-            c = codes[e]
-            i = c % n_nodes
-            if p < floor * total or reach[i] < 0 or reach[i] > budget:
+            i = codes[e] % n_nodes
+            if p < floor * total or last_dist[i] < 0 or last_dist[i] > budget:
                 frozen[k] += p
                 continue
-            for s in range(n_slots):
-                q = step_prob[c, s]
-                if q == 0.0:
-                    break  # (the steps that can happen come first)
-                j = step_node[c, s]
-                mass = p * q
-                v = view_pos[j]
-                if v >= 0:
-                    seen_mass[k, v] += mass * p_detect
-                    mass *= 1.0 - p_detect
-                    if mass == 0.0:
-                        continue
-                nc = step_code[c, s]
-                if scratch[nc] == 0.0:
-                    touched[count] = nc
-                    count += 1
-                scratch[nc] += mass
+            codes[moved] = codes[e]
+            probs[moved] = p
+            moved += 1
+        count = predict_segment(steps, r, codes, probs, offsets[k], moved, True, -1, in_view,
+                                p_detect, True, view_pos, seen_mass[k], scratch, touched, 0)
         for e in range(count):
             nc = touched[e]
             out_codes[n_out] = nc
@@ -82,10 +71,9 @@ def _predict_unseen(offsets, codes, probs, active, step_prob, step_code, step_no
 
 
 @njit(cache=True)
-def path_value(w0, offsets0, codes0, probs0, step_prob, step_code, step_node, n_nodes, path,
-               view_start, view_nodes, p_detect, sensor_range, target_index, target_dist,
-               cand_dist, steps_taken, limit, failure_penalty, floor, reach, scratch, view_pos,
-               events, cutoff):
+def path_value(w0, offsets0, codes0, probs0, model, path, view_start, view_nodes, steps_taken,
+               limit, failure_penalty, floor, last_dist, scratch, view_pos, in_view, events,
+               cutoff):
     """The expected cost of walking ``path`` (the drone's node after each step) and then
     touring, for the best stopping step: returns that cost and the step (1..len(path)).
 
@@ -97,20 +85,23 @@ def path_value(w0, offsets0, codes0, probs0, step_prob, step_code, step_node, n_
     are left early (``inf``: followed to the end).
 
     Responder ``r``'s factor is ``codes0/probs0[offsets0[r, k]:offsets0[r, k + 1]]`` for
-    target ``k``; its steps are ``step_prob[r]`` and the like (the filter model's
-    ``state_steps``). The drone's view after step ``t``
-    is ``view_nodes[view_start[t]:view_start[t + 1]]`` (``sensor_range`` hops around it);
-    ``reach`` holds each node's distance from the path's last cell (-1: farther than the
-    path is long). States that can no longer be seen are not moved on (see
-    :func:`_predict_unseen`). ``scratch`` (zeros, one responder's state space) and
-    ``view_pos`` (-1 for every node) are returned as they came. ``events[t]`` receives the
-    probability that the walk ends on step ``t + 1`` (the drone sees something first then)
-    and ``events[len(path)]`` that it sees nothing.
+    target ``k``; its steps are the model's (:class:`planners.model.Model`). The drone's view
+    after step ``t`` is ``view_nodes[view_start[t]:view_start[t + 1]]`` (the sensor's reach
+    around it); ``last_dist`` holds each node's distance from the path's last cell (-1:
+    farther than the path is long). States that can no longer be seen are not moved on (see
+    :func:`_predict_unseen`). ``scratch`` (zeros, one responder's state space), ``view_pos``
+    (-1 for every node) and ``in_view`` (False for every node) are returned as they came.
+    ``events[t]`` receives the probability that the walk ends on step ``t + 1`` (the drone
+    sees something first then) and ``events[len(path)]`` that it sees nothing.
     """
+    world, steps = model.world, model.steps
+    n_nodes, target_index, target_dist = world.n_nodes, world.target_index, world.target_dist
+    cand_dist = world.candidate_dist
+    p_detect, sensor_range = model.reach.p_detect, model.reach.hops
     n_resp = offsets0.shape[0]
     n_targets = w0.shape[0]
     w = w0.copy()
-    n_slots = step_prob.shape[2]
+    n_slots = steps.prob.shape[2]
     factor_offsets = [offsets0[r].copy() for r in range(n_resp)]
     factor_codes = [codes0[:1].copy() for r in range(n_resp)]
     factor_probs = [probs0[:1].copy() for r in range(n_resp)]
@@ -149,6 +140,7 @@ def path_value(w0, offsets0, codes0, probs0, step_prob, step_code, step_node, n_
         n_views = view_start[t + 1] - view_start[t]
         for v in range(n_views):
             view_pos[view_nodes[view_start[t] + v]] = v
+            in_view[view_nodes[view_start[t] + v]] = True
         active = w > 0
         for r in range(n_resp):
             room = factor_offsets[r][n_targets] * n_slots  # (offsets from 0)
@@ -158,10 +150,10 @@ def path_value(w0, offsets0, codes0, probs0, step_prob, step_code, step_node, n_
             if touched.shape[0] < room:
                 touched = np.empty(2 * room, dtype=np.int64)
             _predict_unseen(
-                factor_offsets[r], factor_codes[r], factor_probs[r], active, step_prob[r],
-                step_code[r], step_node[r], n_nodes, p_detect, view_pos, n_views, scratch,
-                seen_mass[r], frozen[r], floor, reach, path.shape[0] - t + sensor_range,
-                spare_offsets[r], spare_codes[r], spare_probs[r], touched)
+                factor_offsets[r], factor_codes[r], factor_probs[r], active, steps, r, n_nodes,
+                p_detect, in_view, view_pos, n_views, scratch, seen_mass[r], frozen[r], floor,
+                last_dist, path.shape[0] - t + sensor_range, spare_offsets[r], spare_codes[r],
+                spare_probs[r], touched)
             factor_offsets[r], spare_offsets[r] = spare_offsets[r], factor_offsets[r]
             factor_codes[r], spare_codes[r] = spare_codes[r], factor_codes[r]
             factor_probs[r], spare_probs[r] = spare_probs[r], factor_probs[r]
@@ -180,6 +172,7 @@ def path_value(w0, offsets0, codes0, probs0, step_prob, step_code, step_node, n_
             detected[k] = p_detect if view_pos[target_index[k]] >= 0 else 0.0
         for v in range(n_views):
             view_pos[view_nodes[view_start[t] + v]] = -1
+            in_view[view_nodes[view_start[t] + v]] = False
         step_cost = 0.0
         for k in range(n_targets):  # the target seen: walk to it
             if w[k] > 0 and detected[k] > 0:
@@ -267,10 +260,9 @@ def _bounded_bfs(neighbors, source, radius, dist, visited):
 
 
 @njit(cache=True)
-def walks_value(w, offsets, codes, probs, step_prob, step_code, step_node, neighbors, drone,
-                dist_drone, cells, waits, steps_left, sensor_range, p_detect, target_index,
-                target_dist, cand_dist, steps_taken, limit, failure_penalty, floor, scratch,
-                view_pos, dist_buffer, visited, cutoff):
+def walks_value(w, offsets, codes, probs, model, neighbors, drone, dist_drone, cells, waits,
+                steps_left, steps_taken, limit, failure_penalty, floor, scratch, view_pos,
+                in_view, dist_buffer, visited, cutoff):
     """Every walk's value (:func:`path_value`) and best stopping step: the walk to
     ``cells[p]`` from the drone's node ``drone`` along the shortest path whose every move is
     the first closer one in move order (as the drone's policies walk; ``neighbors`` is in
@@ -282,18 +274,16 @@ def walks_value(w, offsets, codes, probs, step_prob, step_code, step_node, neigh
     (:func:`path_value`): each value is exact where it is below those, and at least the
     least of them elsewhere, so the best walk and its stop are exact (``inf``: every walk
     exact)."""
-    n_nodes = neighbors.shape[0]
+    reach = model.reach
     values = np.full(cells.shape[0], np.inf)
     stops = np.zeros(cells.shape[0], dtype=np.int64)
-    ball = np.full(n_nodes if sensor_range > 0 else 0, -1, dtype=np.int64)  # the views' BFS
-    around = np.empty(n_nodes if sensor_range > 0 else 0, dtype=np.int64)
     for p in range(cells.shape[0]):
         cell = cells[p]
         d = dist_drone[cell]
         if d < 0 or d >= steps_left:
             continue
         length = min(steps_left, max(d, 1) + waits[p])
-        count = _bounded_bfs(neighbors, cell, length + sensor_range, dist_buffer, visited)
+        count = _bounded_bfs(neighbors, cell, length + reach.hops, dist_buffer, visited)
         path = np.full(length, cell, dtype=np.int64)
         node = drone
         for t in range(d):  # the first move in move order that gets closer, as the drone's
@@ -304,27 +294,17 @@ def walks_value(w, offsets, codes, probs, step_prob, step_code, step_node, neigh
                     break
             path[t] = node
         view_start = np.zeros(length + 1, dtype=np.int64)
-        view_nodes = np.empty(0, dtype=np.int64)
-        if sensor_range == 0:
-            view_nodes = path.copy()
-            for t in range(length):
-                view_start[t + 1] = t + 1
-        else:
-            parts = []
-            for t in range(length):
-                seen = _bounded_bfs(neighbors, path[t], sensor_range, ball, around)
-                parts.append(np.sort(around[:seen]))
-                for e in range(seen):
-                    ball[around[e]] = -1
-                view_start[t + 1] = view_start[t] + seen
-            view_nodes = np.empty(view_start[length], dtype=np.int64)
-            for t in range(length):
-                view_nodes[view_start[t]:view_start[t + 1]] = parts[t]
+        for t in range(length):
+            view_start[t + 1] = view_start[t] + reach.start[path[t] + 1] - reach.start[path[t]]
+        view_nodes = np.empty(view_start[length], dtype=np.int64)
+        for t in range(length):
+            lo = reach.start[path[t]]
+            view_nodes[view_start[t]:view_start[t + 1]] = \
+                reach.nodes[lo:lo + view_start[t + 1] - view_start[t]]
         values[p], stops[p] = path_value(
-            w, offsets, codes, probs, step_prob, step_code, step_node, n_nodes, path,
-            view_start, view_nodes, p_detect, sensor_range, target_index, target_dist,
-            cand_dist, steps_taken, limit, failure_penalty, floor, dist_buffer, scratch,
-            view_pos, np.empty(length + 1), cutoff)
+            w, offsets, codes, probs, model, path, view_start, view_nodes, steps_taken, limit,
+            failure_penalty, floor, dist_buffer, scratch, view_pos, in_view,
+            np.empty(length + 1), cutoff)
         cutoff = min(cutoff, values[p])
         for e in range(count):
             dist_buffer[visited[e]] = -1

@@ -33,6 +33,13 @@ from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact.values.tour_value import tour_value
 from planners.pomcp import search_kernel as sk
 from planners.pomcp.config import EXPLORATION, ROLLOUT_ACTIONS, ROLLOUTS, POMCPConfig
+from planners.pomcp.tree_arrays import (
+    NodeBeliefs,
+    RolloutBeliefs,
+    SearchSettings,
+    TreeArrays,
+    Workspace,
+)
 
 _LOG_TABLE = sk.log_table(1 << 16)  # UCB's log(visits), read-only and shared
 #: root action values this close to the best tie
@@ -51,14 +58,6 @@ def _sorted_segments(offsets: np.ndarray, codes: np.ndarray, probs: np.ndarray
     owner = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
     order = np.lexsort((codes, owner))
     return codes[order], probs[order]
-
-
-def legal_action_table(tables) -> dict[str, np.ndarray]:
-    """Each node's legal actions packed first (``legal_actions[i, :n_legal[i]]``)."""
-    mask = tables.action_mask == 1
-    order = np.argsort(~mask, axis=1, kind="stable")
-    return {"legal_actions": order.astype(np.int64),
-            "n_legal": mask.sum(axis=1).astype(np.int64)}
 
 
 class _Tree:
@@ -129,14 +128,15 @@ class _Tree:
         self.node_h[0] = (belief.entropy("gH"), belief.entropy("bH"))
         self.node_full[0] = 1
 
-    def arrays(self) -> tuple[np.ndarray, ...]:
-        return (self.h_visits, self.h_first_q, self.h_obs, self.h_sibling, self.q_visits,
-                self.q_value, self.q_child)
+    def arrays(self) -> TreeArrays:
+        return TreeArrays(self.h_visits, self.h_first_q, self.h_obs, self.h_sibling,
+                          self.q_visits, self.q_value, self.q_child, self.counters)
 
-    def belief_arrays(self) -> tuple[np.ndarray, ...]:
-        return (self.node_w, self.node_h, self.node_start, self.node_koff, self.pool_codes,
-                self.pool_probs, self.node_full, self.node_step, self.pred_w, self.pred_start,
-                self.pred_koff)
+    def belief_arrays(self) -> NodeBeliefs:
+        """The node beliefs as the kernels read them (made anew: the pool may have grown)."""
+        return NodeBeliefs(self.node_w, self.node_h, self.node_start, self.node_koff,
+                           self.node_full, self.node_step, self.pred_w, self.pred_start,
+                           self.pred_koff, self.pool_codes, self.pool_probs, self.pool_used)
 
     def child(self, action: int, obs_code: int) -> int:
         """The history node after ``action`` and observation ``obs_code`` from the root."""
@@ -255,40 +255,17 @@ class POMCPPlanner(DronePolicy):
         else:  # the next episode of the same kind: the trees and their grown pools are kept
             for tree in self._trees:
                 tree.clear()
-        self._tables = self._search_tables()
-        self._scratch = np.zeros((fm.n_responders, max(codes)))
-        self._in_range = np.zeros(tb.n_nodes, dtype=np.bool_)
-        self._touched = np.zeros(max(codes), dtype=np.int64)
-        self._work = np.zeros(max(codes))
+        self._work = Workspace(np.zeros((fm.n_responders, max(codes))),
+                               np.zeros(tb.n_nodes, dtype=np.bool_),
+                               np.zeros(max(codes), dtype=np.int64), np.zeros(max(codes)))
         # chES's rollouts carry a belief, alternating between two halves of one buffer
         carries = cfg.exploration == "chES"
         halves, size = (2, 2 * self._reserve) if carries else (1, 1)
-        self._rollout_beliefs = (
+        self._rollout_beliefs = RolloutBeliefs(
             np.zeros((halves, n_targets)),
             np.zeros((halves, fm.n_responders, n_targets + 1), dtype=np.int64),
             np.zeros((halves, fm.n_responders), dtype=np.int64),
             np.zeros(size, dtype=np.int64), np.zeros(size), np.zeros(1, dtype=np.int64))
-
-    def _search_tables(self) -> dict[str, Any]:
-        fm = self.belief.fm
-        tb = fm.tables
-        ball_start, ball_nodes = fm.ball
-        stacked = fm.stacked
-        candidate_of = np.full(tb.n_nodes, -1, dtype=np.int64)
-        candidate_of[tb.target_index] = np.arange(len(tb.target_index))
-        n_slots = stacked["prob"].shape[4]
-        rows_per_responder = int(np.prod(stacked["prob"].shape[1:4]))
-        flat = {f"{name}2": stacked[name].reshape(-1, n_slots)
-                for name in ("cum", "prob", "next_node", "next_mode")}
-        return dict(action_next=tb.action_next, action_mask=tb.action_mask,
-                    target_index=tb.target_index.astype(np.int64), target_dist=tb.target_dist,
-                    next_hop=tb.next_hop,
-                    n_nodes=tb.n_nodes, n_modes=stacked["n_modes"], ball_start=ball_start,
-                    ball_nodes=ball_nodes, p_detect=fm.detection_prob,
-                    row_base=np.arange(fm.n_responders, dtype=np.int64) * rows_per_responder,
-                    mode_stride=int(stacked["prob"].shape[2]), range0=fm.sensor_range == 0,
-                    candidate_of=candidate_of, log_table=_LOG_TABLE,
-                    **legal_action_table(tb), **flat)
 
     def _reuse(self, obs: DroneObservation) -> None:
         """Keep the subtree under the last real action and this observation."""
@@ -303,9 +280,8 @@ class POMCPPlanner(DronePolicy):
             return
         while spare.pool_codes.shape[0] < tree.pool_codes.shape[0]:
             spare.grow_pool()
-        sk.copy_subtree(child, *tree.arrays(), tree.n_actions, *spare.arrays(), spare.counters,
-                        self.config.tree_beliefs, *tree.belief_arrays(),
-                        *spare.belief_arrays(), spare.pool_used)
+        sk.copy_subtree(child, tree.arrays(), tree.belief_arrays(), self.config.tree_beliefs,
+                        spare.arrays(), spare.belief_arrays())
         self._trees = (spare, tree)
 
     def _choose(self, obs: DroneObservation) -> int:
@@ -321,23 +297,26 @@ class POMCPPlanner(DronePolicy):
         visited = 0
         for g in np.flatnonzero(weights == 0):
             visited |= 1 << int(g)
-        rollout = ROLLOUTS[cfg.rollout]
-        bonus = cfg.responder_reward if cfg.exploration == "rrES" else 0.0
-        depth, discount, rewards = self._objective()
+        depth, discount, (step_reward, find_reward, fail_reward) = self._objective()
+        settings = SearchSettings(
+            max_depth=int(depth), discount=float(discount), ucb_c=float(cfg.ucb_c),
+            rollout_policy=ROLLOUTS[cfg.rollout],
+            rollout_act=ROLLOUT_ACTIONS[cfg.rollout_action],
+            observe_bonus=float(cfg.responder_reward if cfg.exploration == "rrES" else 0.0),
+            step_reward=step_reward, find_reward=find_reward, fail_reward=fail_reward,
+            leaf_tour=cfg.leaf == "tour", bonus_mode=EXPLORATION[cfg.exploration],
+            entropy_kind=0 if cfg.entropy == "gH" else 1,
+            entropy_weight=float(cfg.entropy_weight), n_states=int(cfg.n_states),
+            drop_below=float(cfg.node_belief_tolerance), pool_reserve=int(self._reserve))
+        model = self.belief.fm.model
         budget = self._simulation_budget()
         done = 0
         tree.counters[3:] = 0
         while True:
             todo = budget - done if budget is not None else 32
-            status = sk.search(
-                todo, obs.drone, np.uint64(visited), targets, codes, done, *tree.arrays(),
-                tree.counters, depth, discount, cfg.ucb_c, rollout,
-                ROLLOUT_ACTIONS[cfg.rollout_action], bonus, *rewards, cfg.leaf == "tour",
-                EXPLORATION[cfg.exploration],
-                0 if cfg.entropy == "gH" else 1, cfg.entropy_weight, cfg.n_states,
-                float(cfg.node_belief_tolerance), *tree.belief_arrays(), tree.pool_used,
-                self._reserve, self._scratch, self._in_range, self._touched, self._work,
-                *self._rollout_beliefs, rng_state=self._rng_state, **self._tables)
+            status = sk.search(todo, obs.drone, np.uint64(visited), targets, codes, done,
+                               tree.arrays(), tree.belief_arrays(), settings, model,
+                               self._work, self._rollout_beliefs, self._rng_state, _LOG_TABLE)
             done = int(tree.counters[2])
             if status == 1:  # the tree is full: start afresh rather than stop planning
                 kept = tree.counters[2:].copy()

@@ -1,10 +1,12 @@
 """The compiled core of POMCP: tree descent by UCB1, the generative model, rollouts, backup.
 
-Everything is integer-coded and preallocated; :mod:`planners.pomcp` wraps it. The tree holds
-history nodes ``h`` (after an observation) and action nodes ``q = h_first_q[h] + a``; the
-observation children of an action node form a sibling list (few distinct observations follow
-one action). A state is the drone's node, the target index and one code per responder
-(``(b * M + m) * N + i``, as in the filters), plus a bit mask of candidates known empty.
+Everything is integer-coded and preallocated; :mod:`planners.pomcp` wraps it. The kernel reads
+the episode's compiled model (:class:`planners.model.Model`) and its own arrays
+(:mod:`planners.pomcp.tree_arrays`) by field name. The tree holds history nodes ``h`` (after
+an observation) and action nodes ``q = h_first_q[h] + a``; the observation children of an
+action node form a sibling list (few distinct observations follow one action). A state is
+the drone's node, the target index and one code per responder (``(b * M + m) * N + i``, as in
+the filters), plus a bit mask of candidates known empty.
 
 Speed: tree steps and rollout steps share one loop in :func:`search`, and the per-step code
 (UCB, the generative step, observation hashing, marking candidates visited) is written in place.
@@ -82,9 +84,10 @@ def log_table(size):
 
 
 @njit(cache=True)
-def pick_rollout_target(policy, drone, k, visited, target_dist, rng, node_w, leaf):
+def pick_rollout_target(policy, drone, k, visited, world, rng, node_w, leaf):
     """The candidate a target-seeking rollout heads for (-1: none left) and the generator's
     new state ``rng``. ``node_w[leaf]`` are the target weights dpRS and spRS read."""
+    target_dist = world.target_dist
     n_targets = target_dist.shape[0]
     if policy == R_SAMPLED:
         return k, rng
@@ -125,15 +128,18 @@ def pick_rollout_target(policy, drone, k, visited, target_dist, rng, node_w, lea
 
 
 @njit(cache=True)
-def greedy_tour_return(node_w, leaf, drone, visited, target_dist, target_index, left, discount,
-                    step_reward, find_reward, fail_reward):
+def greedy_tour_return(node_w, leaf, drone, visited, world, left, settings):
     """A leaf's value without a rollout: the return of touring the candidates with weight in
     ``node_w[leaf]`` from ``drone``, the next one always the one with the most weight per step
     of travel (ties to the lower candidate index), with ``left`` steps to go; each
     candidate's share is what the simulation would have earned finding the target there (or
-    failing at the horizon). Greedy only, and a discounted return, so that a leaf costs
-    microseconds: :func:`planners.exact.values.tour_value.tour_value` is the exact tour (up to 8
+    failing at the horizon), under ``settings``' discount and rewards. Greedy only, and a
+    discounted return, so that a leaf costs microseconds:
+    :func:`planners.exact.values.tour_value.tour_value` is the exact tour (up to 8
     candidates) in expected steps, for the lookahead and the solver."""
+    target_dist, target_index = world.target_dist, world.target_index
+    discount, step_reward = settings.discount, settings.step_reward
+    find_reward, fail_reward = settings.find_reward, settings.fail_reward
     n_targets = target_dist.shape[0]
     total_w = 0.0
     for g in range(n_targets):
@@ -179,9 +185,11 @@ def _steps_return(n, discount, step_reward):
 
 
 @njit(cache=True)
-def stochastic_move(drone, goal, action_next, action_mask, target_dist, rng):
+def stochastic_move(drone, goal, world, rng):
     """sRA: a move toward ``goal`` with probability proportional to 1 / (distance after the
     move); a move that reaches the goal is taken. Returns (action, new generator state)."""
+    action_next, action_mask, target_dist = world.action_next, world.action_mask, \
+        world.target_dist
     n_actions = action_next.shape[1]
     total = 0.0
     for a in range(1, n_actions):
@@ -204,27 +212,18 @@ def stochastic_move(drone, goal, action_next, action_mask, target_dist, rng):
 
 @njit(cache=True)
 def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sample_offset,
-           h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child, counters,
-           max_depth, discount, ucb_c, rollout_policy, rollout_act, observe_bonus,
-           step_reward, find_reward, fail_reward, leaf_tour, bonus_mode, entropy_kind,
-           entropy_weight,
-           n_states, drop_below,
-           node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full, node_step,
-           pred_w, pred_start, pred_koff, pool_used, pool_reserve, scratch, in_range, touched,
-           work,
-           roll_w, roll_koff, roll_start, roll_codes, roll_probs, roll_used,
-           action_next, action_mask, target_index, target_dist, next_hop, n_nodes, n_modes,
-           ball_start, ball_nodes, p_detect, rng_state, cum2, prob2, next_node2, next_mode2,
-           row_base, mode_stride, range0, candidate_of, legal_actions, n_legal, log_table):
+           tree, beliefs, settings, model, work, rollout, rng_state, log_table):
     """Run ``n_sims`` simulations from the root (history node 0).
 
+    ``tree`` (:class:`~planners.pomcp.tree_arrays.TreeArrays`) is searched and grown; its
     ``counters`` = [history nodes, action nodes, simulations done, simulated steps,
-    simulations that found the target]. With
-    ``bonus_mode`` (an entropy strategy) or a belief-driven rollout, every new history node gets
-    its belief (the parent's, updated with the action and observation) in the pool; where only
-    its target weights are read (``lazy``), it gets those, and its whole belief once it has a
-    child (``node_full`` bit 1; ``node_step`` keeps the step that made each node). A node's
-    one-step prediction, shared by all its children, is kept at ``pred_*`` (bit 2).
+    simulations that found the target]. With an entropy strategy or a belief-driven rollout
+    (``settings``), every new history node gets its belief (the parent's, updated with the
+    action and observation) in ``beliefs``' pool; where only its target weights are read
+    (``lazy``), it gets those, and its whole belief once it has a child (``node_full`` bit 1;
+    ``node_step`` keeps the step that made each node). A node's one-step prediction, shared by
+    all its children, is kept at ``pred_*`` (bit 2). chES's rollouts carry their belief in
+    ``rollout``.
     Every simulated step earns ``step_reward`` (plus ``observe_bonus`` for a responder seen),
     finding the target ``find_reward``, and a simulation that reaches ``max_depth`` without it
     ``fail_reward``: the paper's objective is (0, 1, 0) discounted; planning for a deadline,
@@ -233,20 +232,45 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     Returns 0 when done, 1 when the tree is full, 2 when the belief pool is full (the caller
     grows it and goes on).
     """
+    world, steps, reach = model.world, model.steps, model.reach
+    action_next, action_mask, next_hop = world.action_next, world.action_mask, world.next_hop
+    target_index, candidate_of = world.target_index, world.candidate_of
+    legal_actions, n_legal = world.legal_actions, world.n_legal
+    step_prob, step_cum, step_code, step_node = steps.prob, steps.cum, steps.code, steps.node
+    ball_start, ball_nodes, p_detect = reach.start, reach.nodes, reach.p_detect
+    sensor_exact, own_node = reach.exact, reach.own_node
+    h_visits, h_first_q, h_obs, h_sibling = tree.h_visits, tree.h_first_q, tree.h_obs, \
+        tree.h_sibling
+    q_visits, q_value, q_child, counters = tree.q_visits, tree.q_value, tree.q_child, \
+        tree.counters
+    node_w, node_h, node_full, node_step = beliefs.node_w, beliefs.node_h, beliefs.node_full, \
+        beliefs.node_step
+    node_koff, node_start = beliefs.node_koff, beliefs.node_start
+    pool_codes, pool_probs, pool_used = beliefs.pool_codes, beliefs.pool_probs, \
+        beliefs.pool_used
+    max_depth, discount, ucb_c = settings.max_depth, settings.discount, settings.ucb_c
+    rollout_policy, rollout_act = settings.rollout_policy, settings.rollout_act
+    observe_bonus, step_reward = settings.observe_bonus, settings.step_reward
+    find_reward, fail_reward = settings.find_reward, settings.fail_reward
+    leaf_tour, bonus_mode = settings.leaf_tour, settings.bonus_mode
+    entropy_kind, entropy_weight = settings.entropy_kind, settings.entropy_weight
+    n_states, drop_below, pool_reserve = settings.n_states, settings.drop_below, \
+        settings.pool_reserve
+    roll_w, roll_koff, roll_start = rollout.w, rollout.koff, rollout.start
+    roll_codes, roll_probs, roll_used = rollout.codes, rollout.probs, rollout.used
     n_actions = action_next.shape[1]
     n_responders = sample_codes.shape[1]
-    n_slots = cum2.shape[1]
+    n_slots = step_prob.shape[2]
     use_leaf_w = rollout_policy in (R_PROBABLE, R_SAMPLE_PROBABLE)
     use_beliefs = bonus_mode != BONUS_NONE or use_leaf_w or leaf_tour
     want_bh = bonus_mode != BONUS_NONE and entropy_kind == 1
     # new nodes that need only target weights get those alone, and their whole belief once they
     # have a child (exact filter, range-0 sensor; chES and bH read whole beliefs at once)
-    lazy = use_beliefs and n_states == 0 and range0 and not want_bh and \
+    lazy = use_beliefs and n_states == 0 and own_node and not want_bh and \
         bonus_mode != BONUS_COMPLETE
     half = roll_codes.shape[0] // 2  # chES's rollout beliefs alternate between two halves
     here = -1
-    sensor_exact = p_detect >= 1.0
-    resp = np.empty((n_responders, 3), dtype=np.int64)  # believed target, mode, node
+    resp = np.empty(n_responders, dtype=np.int64)  # each responder's state code
     seen = np.empty(n_responders, dtype=np.int64)
     path_q = np.empty(max_depth + 1, dtype=np.int64)
     path_h = np.empty(max_depth + 1, dtype=np.int64)
@@ -267,11 +291,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
         e = (sample_offset + sim) % sample_targets.shape[0]
         k = sample_targets[e]
         for r in range(n_responders):
-            c = sample_codes[e, r]
-            bm = c // n_nodes
-            resp[r, 0] = bm // n_modes[r]
-            resp[r, 1] = bm % n_modes[r]
-            resp[r, 2] = c % n_nodes
+            resp[r] = sample_codes[e, r]
         drone, visited, h, depth, n_path = root_drone, root_visited, 0, 0, 0
         target_node = target_index[k]
         tail, scale = 0.0, 1.0
@@ -291,15 +311,13 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 in_tree = False
                 here = -1  # chES: the rollout's belief is the leaf's, in the tree's pool
                 if leaf_tour:  # the leaf's value from its belief, no rollout
-                    tail = greedy_tour_return(node_w, h, drone, visited, target_dist,
-                                           target_index, max_depth - depth, discount,
-                                           step_reward, find_reward, fail_reward)
+                    tail = greedy_tour_return(node_w, h, drone, visited, world,
+                                              max_depth - depth, settings)
                     hit_target = True  # the value holds the horizon's cost already
                     break
                 if rollout_policy != R_RANDOM:
-                    goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
-                                                    target_dist, rng, node_w,
-                                                    h if use_leaf_w else 0)
+                    goal, rng = pick_rollout_target(rollout_policy, drone, k, visited, world,
+                                                    rng, node_w, h if use_leaf_w else 0)
                 continue
             first = h_first_q[h]
             if in_tree:
@@ -333,8 +351,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
             elif rollout_act == A_BEST:
                 action = next_hop[goal, drone]
             else:
-                action, rng = stochastic_move(drone, goal, action_next, action_mask,
-                                              target_dist, rng)
+                action, rng = stochastic_move(drone, goal, world, rng)
             # -- the generative step: every responder moves, the drone looks -----------------
             drone = action_next[drone, action]
             n_steps += 1
@@ -342,22 +359,21 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
             target_seen = -1
             for r in range(n_responders + 1):  # each responder moves, then all are looked for
                 if r < n_responders:
-                    row = row_base[r] + (resp[r, 0] * mode_stride + resp[r, 1]) * n_nodes \
-                        + resp[r, 2]
+                    c = resp[r]
                     rng, u = _xorshift(rng)
                     s = 0
-                    while s < n_slots - 1 and (cum2[row, s] <= u or prob2[row, s] == 0.0):
+                    while s < n_slots - 1 and (step_cum[r, c, s] <= u or
+                                               step_prob[r, c, s] == 0.0):
                         s += 1
-                    while prob2[row, s] == 0.0:
+                    while step_prob[r, c, s] == 0.0:
                         s -= 1
-                    j = next_node2[row, s]
-                    resp[r, 1] = next_mode2[row, s]
-                    resp[r, 2] = j
+                    resp[r] = step_code[r, c, s]
+                    j = step_node[r, c, s]
                     seen[r] = -1
                 else:  # the last one looked for is the target
                     j = target_node
                 hit = j == drone
-                if not range0:
+                if not own_node:
                     hit = False
                     for b in range(ball_start[drone], ball_start[drone + 1]):
                         if ball_nodes[b] == j:
@@ -390,19 +406,14 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     if here < 0:
                         gh, bh = update_into(
                             node_w[h], node_koff[h], node_start[h], pool_codes, pool_probs,
-                            drone, seen, target_seen, target_index, prob2, next_node2,
-                            next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes,
-                            p_detect,
-                            n_states, 0.0, want_bh, scratch, in_range, touched, work,
-                            roll_w[there], roll_koff[there], roll_start[there], roll_codes,
-                            roll_probs, roll_used)
+                            drone, seen, target_seen, True, model, n_states, 0.0, want_bh,
+                            work, roll_w[there], roll_koff[there], roll_start[there],
+                            roll_codes, roll_probs, roll_used)
                     else:
                         gh, bh = update_into(
                             roll_w[here], roll_koff[here], roll_start[here], roll_codes,
-                            roll_probs, drone, seen, target_seen, target_index, prob2,
-                            next_node2, next_mode2, mode_stride, n_nodes, n_modes, ball_start,
-                            ball_nodes, p_detect, n_states, 0.0, want_bh, scratch, in_range,
-                            touched, work, roll_w[there], roll_koff[there], roll_start[there],
+                            roll_probs, drone, seen, target_seen, True, model, n_states, 0.0,
+                            want_bh, work, roll_w[there], roll_koff[there], roll_start[there],
                             roll_codes, roll_probs, roll_used)
                     here = there
                     reward -= entropy_weight * (gh if entropy_kind == 0 else bh)
@@ -415,7 +426,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                         goal = k
                     else:
                         goal, rng = pick_rollout_target(rollout_policy, drone, k, visited,
-                                                        target_dist, rng, node_w,
+                                                        world, rng, node_w,
                                                         h if use_leaf_w else 0)
                 continue
             # -- a tree step: follow (or add) the observation's history node ------------------
@@ -447,18 +458,12 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 if lazy:
                     if not node_full[h] & 1:  # h has its first child: h's whole belief now
                         expand_belief(node_step[h, 0], h, node_step[h, 1], node_step[h, 3:],
-                                      node_step[h, 2], target_index, prob2, next_node2,
-                                      next_mode2, mode_stride, n_nodes, n_modes, ball_start,
-                                      ball_nodes, p_detect, n_states, drop_below, want_bh,
-                                      scratch,
-                                      in_range, touched, work, node_w, node_h, node_start,
-                                      node_koff, node_full, pred_w, pred_start, pred_koff,
-                                      pool_codes, pool_probs, pool_used)
+                                      node_step[h, 2], model, n_states, drop_below, want_bh,
+                                      work, beliefs)
                         node_full[h] = 1
                     node_h[child, 0] = weights_into(
                         node_w[h], node_koff[h], node_start[h], pool_codes, pool_probs, drone,
-                        seen, target_seen, target_index, prob2, next_node2, mode_stride,
-                        n_nodes, n_modes, action_next, action_mask, p_detect, node_w[child])
+                        seen, target_seen, model, node_w[child])
                     node_h[child, 1] = 0.0
                     node_full[child] = 0
                     node_step[child, 0] = h
@@ -467,13 +472,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     for r in range(n_responders):
                         node_step[child, 3 + r] = seen[r]
                 elif use_beliefs:
-                    expand_belief(h, child, drone, seen, target_seen, target_index, prob2,
-                                  next_node2, next_mode2, mode_stride, n_nodes, n_modes,
-                                  ball_start, ball_nodes, p_detect, n_states, drop_below,
-                                  want_bh, scratch,
-                                  in_range, touched, work, node_w, node_h, node_start,
-                                  node_koff, node_full, pred_w, pred_start, pred_koff,
-                                  pool_codes, pool_probs, pool_used)
+                    expand_belief(h, child, drone, seen, target_seen, model, n_states,
+                                  drop_below, want_bh, work, beliefs)
                     node_full[child] = 1
             # entropy bonuses in the tree, on the belief of the node the step leads to
             last_tree_step = h_first_q[child] < 0 or depth >= max_depth
@@ -517,69 +517,68 @@ def _copy_belief(koff, start, codes, probs, out_koff, out_start, out_codes, out_
 
 
 @njit(cache=True)
-def copy_subtree(root, h_visits, h_first_q, h_obs, h_sibling, q_visits, q_value, q_child,
-                 n_actions, out_h_visits, out_h_first_q, out_h_obs, out_h_sibling,
-                 out_q_visits, out_q_value, out_q_child, counters, copy_beliefs,
-                 node_w, node_h, node_start, node_koff, pool_codes, pool_probs, node_full,
-                 node_step, pred_w, pred_start, pred_koff, out_node_w, out_node_h,
-                 out_node_start, out_node_koff, out_pool_codes, out_pool_probs, out_node_full,
-                 out_node_step, out_pred_w, out_pred_start, out_pred_koff, out_pool_used):
+def copy_subtree(root, tree, beliefs, copy_beliefs, out_tree, out_beliefs):
     """Copy the subtree under history node ``root`` (and, with ``copy_beliefs``, the nodes'
     beliefs: weights and entropies, whole beliefs where a node has one, the step that made a
-    node, its prediction where it has one) into the ``out_`` arrays, root at 0: subtree reuse
-    after a real step.
-    ``counters`` receives the new node counts."""
+    node, its prediction where it has one) into ``out_tree`` and ``out_beliefs``, root at 0:
+    subtree reuse after a real step. ``out_tree.counters`` receives the new node counts."""
+    h_visits, h_first_q, h_obs, h_sibling = tree.h_visits, tree.h_first_q, tree.h_obs, \
+        tree.h_sibling
+    q_visits, q_value, q_child = tree.q_visits, tree.q_value, tree.q_child
+    b, out = beliefs, out_beliefs
+    n_actions = q_visits.shape[0] // h_visits.shape[0]
     stack = np.empty(h_visits.shape[0], dtype=np.int64)
     new_of = np.full(h_visits.shape[0], -1, dtype=np.int64)
     n_h, n_q = 1, 0
     new_of[root] = 0
-    out_h_sibling[0] = -1
-    out_pool_used[0] = 0
+    out_tree.h_sibling[0] = -1
+    out.pool_used[0] = 0
     stack[0] = root
     top = 1
     while top > 0:
         top -= 1
         old = stack[top]
         new = new_of[old]
-        out_h_visits[new] = h_visits[old]
-        out_h_obs[new] = h_obs[old]
+        out_tree.h_visits[new] = h_visits[old]
+        out_tree.h_obs[new] = h_obs[old]
         if copy_beliefs:
-            out_node_w[new, :] = node_w[old, :]
-            out_node_h[new, :] = node_h[old, :]
+            out.node_w[new, :] = b.node_w[old, :]
+            out.node_h[new, :] = b.node_h[old, :]
             # the new root's belief is the drone's own, so its prediction is made again
-            out_node_full[new] = node_full[old] if old != root else node_full[old] & 1
-            out_node_step[new, :] = node_step[old, :]
-            out_node_step[new, 0] = new_of[node_step[old, 0]] if old != root else -1
-            if node_full[old] & 1:
-                _copy_belief(node_koff[old], node_start[old], pool_codes, pool_probs,
-                             out_node_koff[new], out_node_start[new], out_pool_codes,
-                             out_pool_probs, out_pool_used)
-            if out_node_full[new] & 2:
-                out_pred_w[new, :] = pred_w[old, :]
-                _copy_belief(pred_koff[old], pred_start[old], pool_codes, pool_probs,
-                             out_pred_koff[new], out_pred_start[new], out_pool_codes,
-                             out_pool_probs, out_pool_used)
+            out.node_full[new] = b.node_full[old] if old != root else b.node_full[old] & 1
+            out.node_step[new, :] = b.node_step[old, :]
+            out.node_step[new, 0] = new_of[b.node_step[old, 0]] if old != root else -1
+            if b.node_full[old] & 1:
+                _copy_belief(b.node_koff[old], b.node_start[old], b.pool_codes, b.pool_probs,
+                             out.node_koff[new], out.node_start[new], out.pool_codes,
+                             out.pool_probs, out.pool_used)
+            if out.node_full[new] & 2:
+                out.pred_w[new, :] = b.pred_w[old, :]
+                _copy_belief(b.pred_koff[old], b.pred_start[old], b.pool_codes, b.pool_probs,
+                             out.pred_koff[new], out.pred_start[new], out.pool_codes,
+                             out.pool_probs, out.pool_used)
         if h_first_q[old] < 0:
-            out_h_first_q[new] = -1
+            out_tree.h_first_q[new] = -1
             continue
-        out_h_first_q[new] = n_q
+        out_tree.h_first_q[new] = n_q
         base = n_q
         n_q += n_actions
         for a in range(n_actions):
             oq, nq = h_first_q[old] + a, base + a
-            out_q_visits[nq] = q_visits[oq]
-            out_q_value[nq] = q_value[oq]
-            out_q_child[nq] = -1
+            out_tree.q_visits[nq] = q_visits[oq]
+            out_tree.q_value[nq] = q_value[oq]
+            out_tree.q_child[nq] = -1
             child = q_child[oq]
             while child >= 0:
                 nc = n_h
                 n_h += 1
                 new_of[child] = nc
-                out_h_sibling[nc] = out_q_child[nq]
-                out_q_child[nq] = nc
+                out_tree.h_sibling[nc] = out_tree.q_child[nq]
+                out_tree.q_child[nq] = nc
                 stack[top] = child
                 top += 1
                 child = h_sibling[child]
+    counters = out_tree.counters
     counters[0] = n_h
     counters[1] = n_q
     counters[2] = 0

@@ -5,7 +5,10 @@ weights stored once, when the node is created.
 Node ``h`` keeps target weights ``node_w[h]``, entropies ``node_h[h] = (gH, bH)`` and, per
 responder ``r``, its states in ``pool_codes/pool_probs[node_start[h, r] + node_koff[h, r, k] :
 ... node_koff[h, r, k + 1]]`` for each target ``k``; its one-step prediction, once a child
-needs it, likewise at ``pred_w``, ``pred_start`` and ``pred_koff``.
+needs it, likewise at ``pred_w``, ``pred_start`` and ``pred_koff`` (a
+:class:`~planners.pomcp.tree_arrays.NodeBeliefs`). The world, the responders' steps and the
+sensor come from the compiled model (:class:`planners.model.Model`), the buffers an update
+reuses from a :class:`~planners.pomcp.tree_arrays.Workspace`.
 """
 
 from __future__ import annotations
@@ -13,7 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.beliefs.kernels import responder_likelihood, target_likelihood
+from planners.beliefs.kernels import target_likelihood
+from planners.model.predict import predict_segment
 
 
 @njit(cache=True)
@@ -38,11 +42,8 @@ def _div(c, n, inv_n):
 
 
 @njit(cache=True)
-def expand_belief(parent, child, drone, seen, target_seen, target_index, prob2, next_node2,
-                  next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes, p_detect,
-                  n_states, drop_below, want_bh, scratch, in_range, touched, work, node_w,
-                  node_h, node_start, node_koff, node_full, pred_w, pred_start, pred_koff,
-                  pool_codes, pool_probs, pool_used):
+def expand_belief(parent, child, drone, seen, target_seen, model, n_states, drop_below,
+                  want_bh, work, beliefs):
     """A new tree node's belief: its parent's, predicted one step, weighted by the step's
     observation, normalised (and truncated), appended to the pool with its entropies. The
     parent's prediction is the same for every action and observation, so it is computed
@@ -50,30 +51,29 @@ def expand_belief(parent, child, drone, seen, target_seen, target_index, prob2, 
     drops the states under ``drop_below`` of their target's mass (0: none). aF's truncation
     keeps its most probable states, which rounding may reorder where two tie: there the
     update is the filter's own, in one pass, so the tree keeps what the drone would."""
+    b = beliefs
     if n_states > 0:
         gh, bh = update_into(
-            node_w[parent], node_koff[parent], node_start[parent], pool_codes, pool_probs,
-            drone, seen, target_seen, target_index, prob2, next_node2, next_mode2,
-            mode_stride, n_nodes, n_modes, ball_start, ball_nodes, p_detect, n_states, 0.0,
-            want_bh, scratch, in_range, touched, work, node_w[child], node_koff[child],
-            node_start[child], pool_codes, pool_probs, pool_used)
-        node_h[child, 0] = gh
-        node_h[child, 1] = bh
+            b.node_w[parent], b.node_koff[parent], b.node_start[parent], b.pool_codes,
+            b.pool_probs, drone, seen, target_seen, True, model, n_states, 0.0, want_bh, work,
+            b.node_w[child], b.node_koff[child], b.node_start[child], b.pool_codes,
+            b.pool_probs, b.pool_used)
+        b.node_h[child, 0] = gh
+        b.node_h[child, 1] = bh
         return
-    if not node_full[parent] & 2:
-        predict_into(node_w[parent], node_koff[parent], node_start[parent], pool_codes,
-                     pool_probs, target_index, prob2, next_node2, next_mode2, mode_stride,
-                     n_nodes, n_modes, drop_below, scratch, in_range, touched, work,
-                     pred_w[parent], pred_koff[parent], pred_start[parent], pool_codes,
-                     pool_probs, pool_used)
-        node_full[parent] |= 2
+    if not b.node_full[parent] & 2:
+        update_into(b.node_w[parent], b.node_koff[parent], b.node_start[parent], b.pool_codes,
+                    b.pool_probs, drone, seen, target_seen, False, model, 0, drop_below,
+                    False, work, b.pred_w[parent], b.pred_koff[parent], b.pred_start[parent],
+                    b.pool_codes, b.pool_probs, b.pool_used)
+        b.node_full[parent] |= 2
     gh, bh = observe_into(
-        pred_w[parent], pred_koff[parent], pred_start[parent], pool_codes, pool_probs, drone,
-        seen, target_seen, target_index, n_nodes, ball_start, ball_nodes, p_detect, n_states,
-        want_bh, in_range, touched, work, node_w[child], node_koff[child], node_start[child],
-        pool_codes, pool_probs, pool_used)
-    node_h[child, 0] = gh
-    node_h[child, 1] = bh
+        b.pred_w[parent], b.pred_koff[parent], b.pred_start[parent], b.pool_codes,
+        b.pool_probs, drone, seen, target_seen, model, n_states, want_bh, work,
+        b.node_w[child], b.node_koff[child], b.node_start[child], b.pool_codes, b.pool_probs,
+        b.pool_used)
+    b.node_h[child, 0] = gh
+    b.node_h[child, 1] = bh
 
 
 @njit(cache=True, inline="always")
@@ -129,37 +129,22 @@ def _observe_target(out_w, drone, target_seen, target_index, in_range, p_detect)
 
 
 @njit(cache=True)
-def predict_into(w, koff, start, codes, probs, target_index, prob2, next_node2, next_mode2,
-                 mode_stride, n_nodes, n_modes, drop_below, scratch, in_range, touched, work,
-                 out_w, out_koff, out_start, out_codes, out_probs, out_used):
-    """A belief's prediction one step on, before any observation, appended to the pool at
-    ``out_used[0]`` (layout as ``update_into``'s): the update of a sensor that sees nothing
-    from nowhere (drone -1, so no node is ruled out), without the states under
-    ``drop_below`` of their target's mass."""
-    blind_start = np.zeros(2, dtype=np.int64)
-    blind_nodes = np.empty(0, dtype=np.int64)
-    unseen = np.full(koff.shape[0], -1, dtype=np.int64)
-    update_into(w, koff, start, codes, probs, -1, unseen, -1, target_index, prob2, next_node2,
-                next_mode2, mode_stride, n_nodes, n_modes, blind_start, blind_nodes, 1.0, 0,
-                drop_below, False, scratch, in_range, touched, work, out_w, out_koff,
-                out_start, out_codes, out_probs, out_used)
-
-
-@njit(cache=True)
-def observe_into(w, koff, start, codes, probs, drone, seen, target_seen, target_index,
-                 n_nodes, ball_start, ball_nodes, p_detect, n_states, want_bh, in_range,
-                 touched, work, out_w, out_koff, out_start, out_codes, out_probs, out_used):
+def observe_into(w, koff, start, codes, probs, drone, seen, target_seen, model, n_states,
+                 want_bh, work, out_w, out_koff, out_start, out_codes, out_probs, out_used):
     """``update_into`` from a belief already predicted: weighted by the observation,
     normalised, appended, with its entropies (and aF's truncation)."""
-    for e in range(ball_start[drone], ball_start[drone + 1]):
-        in_range[ball_nodes[e]] = True
+    reach = model.reach
+    in_range = work.in_range
+    for e in range(reach.start[drone], reach.start[drone + 1]):
+        in_range[reach.nodes[e]] = True
     base = out_used[0]
-    at = _reweigh(w, koff, start, codes, probs, seen, n_nodes, in_range, p_detect, out_w,
-                  out_koff, out_start, out_codes, out_probs, base)
-    _observe_target(out_w, drone, target_seen, target_index, in_range, p_detect)
+    at = _reweigh(w, koff, start, codes, probs, seen, model.world.n_nodes, in_range,
+                  reach.p_detect, out_w, out_koff, out_start, out_codes, out_probs, base)
+    _observe_target(out_w, drone, target_seen, model.world.target_index, in_range,
+                    reach.p_detect)
     total = out_w.sum()
-    for e in range(ball_start[drone], ball_start[drone + 1]):
-        in_range[ball_nodes[e]] = False
+    for e in range(reach.start[drone], reach.start[drone + 1]):
+        in_range[reach.nodes[e]] = False
     if not total > 0.0:  # impossible: the prediction alone
         at = base
         for r in range(koff.shape[0]):
@@ -172,83 +157,63 @@ def observe_into(w, koff, start, codes, probs, drone, seen, target_seen, target_
         out_w[:] = w
         total = out_w.sum()
     out_used[0] = at
-    return _conclude(w, total, want_bh, n_states, touched, work, out_w, out_koff, out_start,
+    return _conclude(w, total, want_bh, n_states, work, out_w, out_koff, out_start,
                      out_codes, out_probs, out_used)
 
 
 @njit(cache=True)
-def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_index, prob2,
-                next_node2, next_mode2, mode_stride, n_nodes, n_modes, ball_start, ball_nodes,
-                p_detect, n_states, drop_below, want_bh, scratch, in_range, touched, work,
-                out_w, out_koff, out_start, out_codes, out_probs, out_used):
+def update_into(w, koff, start, codes, probs, drone, seen, target_seen, observed, model,
+                n_states, drop_below, want_bh, work, out_w, out_koff, out_start, out_codes,
+                out_probs, out_used):
     """One filter update, allocation-free: the belief ``w`` with, for responder ``r``, target
     ``k``'s states at ``codes/probs[start[r] + koff[r, k] : start[r] + koff[r, k + 1]]``, is
-    predicted, weighted by the observation, normalised and (``n_states`` > 0) truncated; the
-    result is appended to ``out_codes/out_probs`` at ``out_used[0]``, its layout written to
-    ``out_w``, ``out_koff`` and ``out_start``. As in the drone's own filter, an observation the
-    belief calls impossible falls back to prediction alone, and the entropies (gH, and bH when
+    predicted, weighted by the observation (``observed``; else the prediction alone),
+    normalised and (``n_states`` > 0) truncated; the result is appended to
+    ``out_codes/out_probs`` at ``out_used[0]``, its layout written to ``out_w``, ``out_koff``
+    and ``out_start``. As in the drone's own filter, an observation the belief calls
+    impossible falls back to prediction alone, and the entropies (gH, and bH when
     ``want_bh``, else 0) are taken before truncation. States under ``drop_below`` of their
     target's mass are dropped and the rest renormalised (0: none; the target's likelihood is
-    the whole mass's). ``scratch[r]`` is a zeroed buffer of one responder's codes (left
-    zeroed); ``touched`` and ``work`` hold as many codes. The
-    responders' transition tables are flattened to rows ``r * rows + (b * mode_stride + m) * N
-    + i`` (``rows`` per responder) of successor slots.
+    the whole mass's). ``work.scratch[r]`` is a zeroed buffer of one responder's codes (left
+    zeroed); ``work.touched`` and ``work.work`` hold as many codes.
 
     A target's new states come out in ascending code order (sorted by insertion, by a scan
     of a dense code range, or by quicksort, by size): the order, so every sum, is the same.
     """
     n_targets = w.shape[0]
     n_responders = koff.shape[0]
-    for e in range(ball_start[drone], ball_start[drone + 1]):
-        in_range[ball_nodes[e]] = True
+    reach = model.reach
+    steps = model.steps
+    scratch, in_range, touched = work.scratch, work.in_range, work.touched
+    p_detect = reach.p_detect
+    if observed:
+        for e in range(reach.start[drone], reach.start[drone + 1]):
+            in_range[reach.nodes[e]] = True
     base = out_used[0]
     total = 0.0
     at = base
-    n_slots = prob2.shape[1]
-    rows = prob2.shape[0] // n_responders
-    inv_nodes = 1.0 / n_nodes
-    for attempt in range(2):
-        evidence = attempt == 0
+    for attempt in range(2 if observed else 1):
+        evidence = observed and attempt == 0
         at = base
         for k in range(n_targets):
             out_w[k] = w[k]
         for r in range(n_responders):
             out_start[r] = at
-            modes = n_modes[r]
             seen_r = seen[r] if evidence else -1
+            row = scratch[r]
             for k in range(n_targets):
                 out_koff[r, k] = at - out_start[r]
                 if not w[k] > 0.0:
                     out_w[k] *= 0.0
                     continue
-                count = 0
+                count = predict_segment(steps, r, codes, probs, start[r] + koff[r, k],
+                                        start[r] + koff[r, k + 1], evidence, seen_r, in_range,
+                                        p_detect, False, touched, out_probs, row, touched, 0)
+                # (no tally: the view arguments are placeholders)
                 lo_code, hi_code = 1 << 62, -1
-                for e in range(start[r] + koff[r, k], start[r] + koff[r, k + 1]):
-                    c = codes[e]
-                    p = probs[e]
-                    bm = _div(c, n_nodes, inv_nodes)
-                    i = c - bm * n_nodes
-                    b, m = bm, 0
-                    if modes > 1:
-                        b = bm // modes
-                        m = bm - b * modes
-                    row = r * rows + (b * mode_stride + m) * n_nodes + i
-                    for s in range(n_slots):
-                        q = prob2[row, s]
-                        if q == 0.0:
-                            continue
-                        j = next_node2[row, s]
-                        mass = p * q * responder_likelihood(j, seen_r, evidence and in_range[j],
-                                                            p_detect)
-                        if mass == 0.0:
-                            continue
-                        nc = (b * modes + next_mode2[row, s]) * n_nodes + j
-                        if scratch[r, nc] == 0.0:
-                            touched[count] = nc
-                            count += 1
-                            lo_code = min(lo_code, nc)
-                            hi_code = max(hi_code, nc)
-                        scratch[r, nc] += mass
+                for e in range(count):
+                    lo_code = min(lo_code, touched[e])
+                    hi_code = max(hi_code, touched[e])
                 if count <= 24:  # few codes: sorted by insertion
                     for e in range(1, count):
                         c = touched[e]
@@ -260,45 +225,47 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, target_i
                 elif hi_code - lo_code + 1 <= 4 * count:  # a dense range: scanned
                     n = 0
                     for c in range(lo_code, hi_code + 1):
-                        if scratch[r, c] != 0.0:
+                        if row[c] != 0.0:
                             touched[n] = c
                             n += 1
                 else:
                     touched[:count].sort()
                 z = 0.0
                 for e in range(count):
-                    z += scratch[r, touched[e]]
+                    z += row[touched[e]]
                 floor = drop_below * z
                 kept = z
                 if floor > 0.0:
                     kept = 0.0
                     for e in range(count):
-                        if scratch[r, touched[e]] >= floor:
-                            kept += scratch[r, touched[e]]
+                        if row[touched[e]] >= floor:
+                            kept += row[touched[e]]
                 for e in range(count):
                     c = touched[e]
-                    if z > 0.0 and scratch[r, c] >= floor:
+                    if z > 0.0 and row[c] >= floor:
                         out_codes[at] = c
-                        out_probs[at] = scratch[r, c] / kept
+                        out_probs[at] = row[c] / kept
                         at += 1
-                    scratch[r, c] = 0.0
+                    row[c] = 0.0
                 out_w[k] *= z
             out_koff[r, n_targets] = at - out_start[r]
         if evidence:
-            _observe_target(out_w, drone, target_seen, target_index, in_range, p_detect)
+            _observe_target(out_w, drone, target_seen, model.world.target_index, in_range,
+                            p_detect)
         total = out_w.sum()
         if total > 0.0:
             break
-    for e in range(ball_start[drone], ball_start[drone + 1]):
-        in_range[ball_nodes[e]] = False
+    if observed:
+        for e in range(reach.start[drone], reach.start[drone + 1]):
+            in_range[reach.nodes[e]] = False
     out_used[0] = at
-    return _conclude(w, total, want_bh, n_states, touched, work, out_w, out_koff, out_start,
+    return _conclude(w, total, want_bh, n_states, work, out_w, out_koff, out_start,
                      out_codes, out_probs, out_used)
 
 
 @njit(cache=True, inline="always")
-def _conclude(w, total, want_bh, n_states, touched, work, out_w, out_koff, out_start,
-              out_codes, out_probs, out_used):
+def _conclude(w, total, want_bh, n_states, work, out_w, out_koff, out_start, out_codes,
+              out_probs, out_used):
     """A just-written belief's weights normalised by ``total`` (``w`` kept when nothing is
     left), its entropies taken and (``n_states`` > 0) aF's truncation applied."""
     n_targets = out_w.shape[0]
@@ -323,7 +290,7 @@ def _conclude(w, total, want_bh, n_states, touched, work, out_w, out_koff, out_s
         b_entropy = g_entropy + conditional
     if n_states > 0:
         _truncate_in_place(out_w, out_koff, out_start, out_codes, out_probs, out_used,
-                           n_states, touched, work)
+                           n_states, work.touched, work.work)
     return g_entropy, b_entropy
 
 
@@ -418,9 +385,7 @@ def _lower_bound(codes, lo, hi, code):
 
 
 @njit(cache=True)
-def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, target_index,
-                 prob2, next_node2, mode_stride, n_nodes, n_modes, action_next, action_mask,
-                 p_detect, out_w):
+def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, model, out_w):
     """The target weights alone after one step, from a stored belief, for a sensor of range
     0: each responder's likelihood of what the drone saw at ``drone`` needs only the mass of
     states that can step there (the node itself and its neighbours), found by binary search in
@@ -428,9 +393,13 @@ def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, target_
     Returns gH, the entropy of the new weights."""
     n_targets = w.shape[0]
     n_responders = koff.shape[0]
+    world, steps = model.world, model.steps
+    n_nodes = world.n_nodes
+    action_next, action_mask = world.action_next, world.action_mask
+    p_detect = model.reach.p_detect
+    step_prob, step_node = steps.prob, steps.node
     n_actions = action_next.shape[1]
-    rows = prob2.shape[0] // n_responders
-    n_slots = prob2.shape[1]
+    n_slots = step_prob.shape[2]
     total = 0.0
     for k in range(n_targets):
         out_w[k] = 0.0
@@ -438,33 +407,30 @@ def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, target_
             continue
         z = w[k]
         for r in range(n_responders):
-            modes = n_modes[r]
             mass = 0.0  # P(responder r's next node is the drone's | target k)
             pos, hi = start[r] + koff[r, k], start[r] + koff[r, k + 1]
             while pos < hi:  # one block of states per (believed target, mode)
                 bm = codes[pos] // n_nodes
                 end = _lower_bound(codes, pos, hi, (bm + 1) * n_nodes)
-                b, m = bm, 0
-                if modes > 1:
-                    b = bm // modes
-                    m = bm - b * modes
-                row0 = r * rows + (b * mode_stride + m) * n_nodes
                 for a in range(n_actions):  # stay (slot 0) and every neighbour of the drone
                     if a > 0 and not action_mask[drone, a]:
                         continue
                     i = drone if a == 0 else action_next[drone, a]
-                    e = _lower_bound(codes, pos, end, bm * n_nodes + i)
-                    if e < end and codes[e] == bm * n_nodes + i:
-                        row = row0 + i
+                    c = bm * n_nodes + i
+                    e = _lower_bound(codes, pos, end, c)
+                    if e < end and codes[e] == c:
                         for s in range(n_slots):
-                            if next_node2[row, s] == drone:
-                                mass += probs[e] * prob2[row, s]
+                            q = step_prob[r, c, s]
+                            if q == 0.0:
+                                break
+                            if step_node[r, c, s] == drone:
+                                mass += probs[e] * q
                 pos = end
             if seen[r] >= 0:
                 z *= p_detect * mass
             else:
                 z *= 1.0 - p_detect * mass
-        z *= target_likelihood(target_index[k], drone, target_seen, False, p_detect)
+        z *= target_likelihood(world.target_index[k], drone, target_seen, False, p_detect)
         out_w[k] = z
         total += z
     if total > 0.0:
@@ -473,3 +439,5 @@ def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, target_
     else:  # an observation the belief calls impossible: prediction alone keeps the weights
         out_w[:] = w
     return entropy_of(out_w)
+
+

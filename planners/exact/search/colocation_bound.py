@@ -33,8 +33,12 @@ leaf bound).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
+
+from planners.model import Steps, World
 
 #: walks are tabulated through every subset of the candidates up to this many of them
 MAX_WALK_CANDIDATES = 16
@@ -49,9 +53,19 @@ NEARER_HORIZONS = (0.2, 0.4, 0.6, 0.8)
 DROPPED_MASS = 1e-7
 
 
+class WalkFrontiers(NamedTuple):
+    """:func:`walk_frontiers`' table, flat by start node: ``offsets[v]:offsets[v + 1]``
+    index the candidate sets (bit masks), the candidate each ends on, and its least
+    length."""
+
+    offsets: np.ndarray
+    masks: np.ndarray
+    ends: np.ndarray
+    lengths: np.ndarray
+
+
 def walk_frontiers(target_dist_t: np.ndarray, candidate_dist: np.ndarray, limit: int,
-                   node_images: np.ndarray, target_images: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                   node_images: np.ndarray, target_images: np.ndarray) -> WalkFrontiers:
     """From each node, every set of candidates (a bit mask) with the candidate a walk ends
     on, and the least steps a walk from the node through all of them ending there takes, of
     those within ``limit`` steps that no walk through one candidate more ends on as soon
@@ -81,8 +95,8 @@ def walk_frontiers(target_dist_t: np.ndarray, candidate_dist: np.ndarray, limit:
     ordered = [parts[v] for v in range(dist_t.shape[0])]
     offsets = np.zeros(len(ordered) + 1, dtype=np.int64)
     offsets[1:] = np.cumsum([len(masks) for masks, _, _ in ordered])
-    return (offsets, *(np.concatenate([part[i] for part in ordered]).astype(np.int64)
-                       for i in range(3)))
+    return WalkFrontiers(offsets, *(np.concatenate([part[i] for part in ordered]).astype(
+        np.int64) for i in range(3)))
 
 
 @njit(cache=True)
@@ -180,29 +194,31 @@ def found_row(ending, length, target_dist_t, row):
 
 
 @njit(cache=True)
-def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_next,
-                     action_mask, target_dist_t, frontiers, steps, enough, dropped_mass):
-    """For each horizon ``horizons[i]`` (at most the step limit) and each first move from
-    ``drone`` after ``t`` steps, the most any one walk that begins with it collects by that
-    step (``collected[i, a]``; where ``by_move[i]`` is False, over any one walk, the same for
-    every move). On each step a walk collects the most candidate weight a walk as long,
-    ending where it stands, can have stood on (:func:`found_row` over ``frontiers``,
-    :func:`walk_frontiers`' four arrays), and what meeting a responder there could save: the
-    probability that a responder stands on the walk's node and did not on the step before
-    (on the first step, whether or not it did), times the horizon less the meeting's step
+def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, model, target_dist_t,
+                     frontiers, step_move, enough, dropped_mass):
+    """For each horizon ``horizons[i]`` (at most the step limit) and each first move from ``drone``
+    after ``t`` steps, the most any one walk that begins with it collects by that step
+    (``collected[i, a]``; where ``by_move[i]`` is False, over any one walk, the same for every
+    move). On each step a walk collects the most candidate weight a walk as long, ending where
+    it stands, can have stood on (:func:`found_row` over ``frontiers``, the
+    :class:`WalkFrontiers` of :func:`walk_frontiers`), and what meeting a responder there could
+    save: the probability that a responder stands on the walk's node and did not on the step
+    before (on the first step, whether or not it did), times the horizon less the meeting's step
     and the walk from there to the target (nothing at the target, where meeting is finding),
-    summed over the responders. A move's bound is the horizon less what its walks collect.
-    The belief is ``w`` and each responder's segments (``off[r]``, ``codes``, ``probs`` in
-    the layout the search stores), predicted with the responders' steps as
-    :func:`responder_steps` tabulates them (``steps``); the horizons share the responders'
-    prediction, which costs most. Step by step, the walks collect more: once every move's
-    best collects its ``enough[i, a]``, horizon ``i`` is left (``counted[i]`` False, with
-    what was collected so far, each at least that); ``counted[i]`` is True once counted to
-    the horizon. A move the drone does not have is left at 0 (and not waited for). A
-    predicted state of less probability than ``dropped_mass`` is left off, and every walk
-    credited on each later step with half the probability left off times the most a meeting
-    then saves (0: every state followed; a walk never collects less than then)."""
-    step_prob, step_code, step_node, step_move = steps
+    summed over the responders. A move's bound is the horizon less what its walks collect. The
+    belief is ``w`` and each responder's segments (``off[r]``, ``codes``, ``probs`` in the
+    layout the search stores), predicted with the model's step table (``model.steps``;
+    ``step_move``: the drone's move along each step, :func:`walk_moves`); the horizons share the
+    responders' prediction, which costs most. Step by step, the walks collect more: once every
+    move's best collects its ``enough[i, a]``, horizon ``i`` is left (``counted[i]`` False, with
+    what was collected so far, each at least that); ``counted[i]`` is True once counted to the
+    horizon. A move the drone does not have is left at 0 (and not waited for). A predicted state
+    of less probability than ``dropped_mass`` is left off, and every walk credited on each later
+    step with half the probability left off times the most a meeting then saves (0: every state
+    followed; a walk never collects less than then)."""
+    steps, world = model.steps, model.world
+    step_prob, step_code, step_node = steps.prob, steps.code, steps.node
+    action_next, action_mask = world.action_next, world.action_mask
     n_nodes, n_actions = action_next.shape
     n_targets = w.shape[0]
     n_resp = off.shape[0]
@@ -242,7 +258,8 @@ def walk_collections(t, drone, w, off, codes, probs, horizons, by_move, action_n
     for i in range(n_h):
         live[i] = horizons[i] > t + 1
         counted[i] = True
-    offsets, masks, ends, lengths = frontiers
+    offsets, masks, ends, lengths = frontiers.offsets, frontiers.masks, frontiers.ends, \
+        frontiers.lengths
     # what the walks can have found, a row per step as the count reaches it: row f < n_actions
     # for move f's (walks from its node, one step shorter), the last for any move's
     any_by_move = False
@@ -389,17 +406,13 @@ def _by_move(collected, by_move, drone, action_mask):
             collected[a] = collected[0] if action_mask[drone, a] else 0.0
 
 
-def responder_steps(state_steps: tuple[np.ndarray, np.ndarray, np.ndarray],
-                    action_next: np.ndarray, action_mask: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Each responder's step from each of its state codes, flat for :func:`walk_collections`:
-    the filter model's ``state_steps`` (``[r, code, slot]`` the step's probability, the next
-    state's code and node, the steps that can happen first) and the drone's legal move along
-    the same edge (-1: the drone has none)."""
-    step_prob, step_code, step_node = state_steps
-    n_nodes, n_actions = action_next.shape
+def walk_moves(steps: Steps, world: World) -> np.ndarray:
+    """``[r, code, slot]``: the drone's legal move along the same edge as each responder step
+    of the step table (-1: the drone has none), for :func:`walk_collections`."""
+    n_nodes, n_actions = world.action_next.shape
     move_to = np.full((n_nodes, n_nodes), -1, dtype=np.int64)
     for a in range(n_actions - 1, -1, -1):  # the stay where a blocked move stays too
-        legal = np.ones(n_nodes, dtype=bool) if a == 0 else action_mask[:, a].astype(bool)
-        move_to[np.flatnonzero(legal), action_next[legal, a]] = a
-    nodes = (np.arange(step_prob.shape[1]) % n_nodes)[None, :, None]
-    return step_prob, step_code, step_node, move_to[nodes, step_node]
+        legal = np.ones(n_nodes, dtype=bool) if a == 0 else world.action_mask[:, a]
+        move_to[np.flatnonzero(legal), world.action_next[legal, a]] = a
+    nodes = (np.arange(steps.prob.shape[1]) % n_nodes)[None, :, None]
+    return np.ascontiguousarray(move_to[nodes, steps.node])

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -35,8 +36,9 @@ from planners.beliefs.registry import make_belief
 from planners.exact.search import graph_kernels as gk
 from planners.exact.search.colocation_bound import (
     MAX_WALK_CANDIDATES,
-    responder_steps,
+    WalkFrontiers,
     walk_frontiers,
+    walk_moves,
 )
 from planners.exact.search.graph_arrays import GraphArrays
 from planners.exact.search.symmetry import Symmetries, scenario_symmetries
@@ -48,6 +50,7 @@ from planners.exact.solver import (
     start_bounds,
     start_policy_tree,
 )
+from planners.model import Model
 from responders import ResponderModel
 
 #: a node whose bounds are this close is solved (the root's is the result's precision)
@@ -67,37 +70,42 @@ MAX_BATCH_GROWTH = 8.0
 INTERRUPTED = "interrupted"
 
 
-def problem_arrays(fm: FilterModel, limit: int, symmetries: Symmetries,
-                   colocation: bool = True) -> tuple:
-    """The read-only arrays the kernels take, in the order :mod:`graph_kernels` reads them;
-    with ``colocation``, the co-location bound's too, where it holds (see
-    :func:`colocation_applies`)."""
+class SolverProblem(NamedTuple):
+    """What the bound search's kernels read (by field name): the episode's compiled model,
+    the step limit, the scenario's symmetries and, where it holds, the co-location bound's
+    tables (placeholders where it does not)."""
+
+    model: Model
+    limit: int
+    #: whether the co-location bound holds and is tabulated (see :func:`colocation_applies`)
+    colocation: bool
+    #: ``[node, k]`` graph distance to candidate ``k``
+    target_dist_t: np.ndarray
+    #: ``[g, node]``, ``[g, k]``: each node's and candidate's image under symmetry ``g``
+    sym_nodes: np.ndarray
+    sym_targets: np.ndarray
+    frontiers: WalkFrontiers
+    #: ``[r, code, slot]`` the drone's move along each responder step (:func:`walk_moves`)
+    walk_moves: np.ndarray
+
+
+def solver_problem(fm: FilterModel, limit: int, symmetries: Symmetries,
+                   colocation: bool = True) -> SolverProblem:
+    """The problem the kernels read; with ``colocation``, the co-location bound's tables
+    too, where it holds (see :func:`colocation_applies`)."""
     tb = fm.tables
-    stacked = fm.stacked
+    model = fm.model
     colocation = colocation and colocation_applies(fm)
     none = np.zeros(1, dtype=np.int64)
     frontiers = walk_frontiers(tb.target_dist.T, tb.candidate_dist, limit,
                                symmetries.nodes, symmetries.targets) if colocation \
-        else (none, none, none, none)
-    steps = responder_steps(fm.state_steps, tb.action_next, tb.action_mask) if colocation \
-        else (np.zeros((1, 1, 1)), *(np.zeros((1, 1, 1), dtype=np.int64) for _ in range(3)))
-    ball_start, ball_nodes = fm.ball
-    candidate_of = np.full(tb.n_nodes, -1, dtype=np.int64)
-    for k in range(len(tb.target_index) - 1, -1, -1):
-        candidate_of[tb.target_index[k]] = k
-    as_int = np.int64
-    return (np.array([limit, tb.n_actions, tb.n_nodes, colocation], dtype=as_int),
-            np.ascontiguousarray(tb.action_next, dtype=as_int),
-            np.ascontiguousarray(tb.action_mask, dtype=np.bool_),
-            np.ascontiguousarray(tb.target_dist.T, dtype=as_int),
-            np.ascontiguousarray(tb.candidate_dist, dtype=as_int),
-            np.ascontiguousarray(tb.next_hop, dtype=as_int),
-            np.ascontiguousarray(tb.target_index, dtype=as_int),
-            candidate_of,
-            ball_start.astype(as_int), ball_nodes.astype(as_int),
-            stacked["prob"], stacked["next_node"], stacked["next_mode"], stacked["n_modes"],
-            np.array([fm.detection_prob]), symmetries.nodes, symmetries.targets, frontiers,
-            steps)
+        else WalkFrontiers(none, none, none, none)
+    moves = walk_moves(model.steps, model.world) if colocation \
+        else np.zeros((1, 1, 1), dtype=np.int64)
+    return SolverProblem(model=model, limit=int(limit), colocation=bool(colocation),
+                         target_dist_t=np.ascontiguousarray(tb.target_dist.T, dtype=np.int64),
+                         sym_nodes=symmetries.nodes, sym_targets=symmetries.targets,
+                         frontiers=frontiers, walk_moves=moves)
 
 
 def colocation_applies(fm: FilterModel) -> bool:
@@ -175,7 +183,7 @@ class CompiledSolver:
         self.root = make_belief("cF", scenario, list(models), sensor_range=sensor_range,
                                 detection_prob=detection_prob)
         self.symmetries = scenario_symmetries(self.root, identity_only=not symmetric)
-        self.problem = problem_arrays(self.root.fm, self.limit, self.symmetries, colocation)
+        self.problem = solver_problem(self.root.fm, self.limit, self.symmetries, colocation)
         self.memory_bytes = int(memory_gib * 2 ** 30)
         self.node_budget = node_budget
         self.tolerance = tolerance

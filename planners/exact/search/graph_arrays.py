@@ -16,6 +16,7 @@ from __future__ import annotations
 import mmap
 import sys
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,6 +44,24 @@ def _mapping(nbytes: int) -> mmap.mmap:
 def _view(memory: mmap.mmap, shape: tuple[int, ...], dtype: np.dtype) -> np.ndarray:
     count = int(np.prod(shape))
     return np.frombuffer(memory, dtype=dtype, count=count).reshape(shape)
+
+
+class SearchGraph(NamedTuple):
+    """The graph's arrays as the kernels read them, by field name (their columns:
+    :mod:`planners.exact.search.graph_kernels`)."""
+
+    node_int: np.ndarray
+    node_real: np.ndarray
+    node_w: np.ndarray
+    node_off: np.ndarray
+    state_code: np.ndarray
+    state_prob: np.ndarray
+    act_int: np.ndarray
+    act_real: np.ndarray
+    out_child: np.ndarray
+    out_real: np.ndarray
+    table: np.ndarray
+    counts: np.ndarray
 
 
 @dataclass
@@ -84,10 +103,11 @@ class GraphArrays:
                   for name, (shape, dtype) in shapes.items()}
         return cls(**arrays, counts=np.zeros(4, dtype=np.int64), memory=memory)
 
-    def as_tuple(self) -> tuple:
-        return (self.node_int, self.node_real, self.node_w, self.node_off, self.state_code,
-                self.state_prob, self.act_int, self.act_real, self.out_child, self.out_real,
-                self.table, self.counts)
+    def as_tuple(self) -> SearchGraph:
+        """The arrays as the kernels read them (made anew: hold none across a growth)."""
+        return SearchGraph(self.node_int, self.node_real, self.node_w, self.node_off,
+                           self.state_code, self.state_prob, self.act_int, self.act_real,
+                           self.out_child, self.out_real, self.table, self.counts)
 
     def nbytes(self) -> int:
         return sum(a.nbytes for a in self.as_tuple())

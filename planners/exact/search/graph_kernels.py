@@ -1,7 +1,7 @@
 """Compiled kernels of the bound search over the drone's exact beliefs: a graph of belief
 nodes held in flat arrays, grown by expanding a node (every legal move, every observation it
 can bring) and tightened by backing bounds up from children. Plain arrays in, plain arrays
-out; :mod:`planners.exact.search.graph_arrays` holds and grows the arrays, and
+out, read by field name; :mod:`planners.exact.search.graph_arrays` holds and grows the arrays, and
 :mod:`planners.exact.search.compiled_solver` drives the kernels and reads the result.
 
 A child is kept lazily, as its parent's outcome row: probability and the bounds of a leaf
@@ -12,9 +12,10 @@ up in the hash table, so that equal beliefs reached by different histories are o
 only when a search goes into it. Most children are never entered, so the graph holds beliefs
 only for the nodes searched.
 
-The problem is a tuple of read-only arrays, the co-location bound's as two tuples of them
-(built by :func:`planners.exact.search.compiled_solver.problem_arrays`); the graph a tuple
-of arrays it fills:
+The problem is a :class:`~planners.exact.search.compiled_solver.SolverProblem` (the episode's
+compiled model, the step limit, the symmetries and the co-location bound's tables), the
+graph a :class:`~planners.exact.search.graph_arrays.SearchGraph` of arrays the kernels fill;
+both are read by field name:
 
 - ``node_int[n]``: the columns named below (time, drone node, first action row or -1 when not
   expanded, action rows, best move, the tour's first move, hash, the trials gone through it),
@@ -36,8 +37,9 @@ of arrays it fills:
 
 A belief is stored canonically: a responder's segment is empty where the target's weight is
 0, so that equal beliefs are equal arrays, and it is stored as its image of least hash under
-the scenario's symmetries (the problem's last two arrays: per symmetry, each node's and each
-candidate's image), so that mirror images are one node. Two beliefs are the same node when
+the scenario's symmetries (the problem's ``sym_nodes`` and ``sym_targets``: per symmetry, each
+node's and each candidate's image), so that mirror images are one node. Two beliefs are the
+same node when
 time, drone node, offsets and codes are equal and every probability agrees within
 :data:`SAME_PROBABILITY`.
 """
@@ -47,18 +49,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.beliefs.kernels import (
-    decode_state,
-    responder_likelihood,
-    sort_in_place,
-    target_likelihood,
-)
+from planners.beliefs.kernels import decode_state, sort_in_place, target_likelihood
 from planners.exact.search.colocation_bound import (
     DROPPED_MASS,
     NEARER_HORIZONS,
     walk_collections,
 )
 from planners.exact.values.tour_value import tour_charge
+from planners.model.predict import predict_segment, responder_likelihood
 
 #: probabilities that differ by no more than this are one (sums in another order)
 SAME_PROBABILITY = 1e-12
@@ -107,7 +105,8 @@ def belief_hash(t, drone, w, off, codes, probs):
 @njit(cache=True)
 def _same(graph, n, t, drone, w, off, codes, probs):
     """Whether stored node ``n`` holds this belief."""
-    node_int, _, node_w, node_off, state_code, state_prob = graph[:6]
+    node_int, node_w, node_off = graph.node_int, graph.node_w, graph.node_off
+    state_code, state_prob = graph.state_code, graph.state_prob
     if node_int[n, T] != t or node_int[n, DRONE] != drone:
         return False
     for k in range(w.shape[0]):
@@ -131,12 +130,12 @@ def _same(graph, n, t, drone, w, off, codes, probs):
 def find_node(graph, t, drone, w, off, codes, probs, h):
     """The stored node holding this belief (hash ``h``), or -1, and the table slot where it
     is or would go."""
-    table = graph[10]
+    table = graph.table
     mask = table.shape[0] - 1
     slot = h & mask
     while table[slot] != 0:
         n = table[slot] - 1
-        if graph[0][n, HASH] == h and _same(graph, n, t, drone, w, off, codes, probs):
+        if graph.node_int[n, HASH] == h and _same(graph, n, t, drone, w, off, codes, probs):
             return n, slot
         slot = (slot + 1) & mask
     return -1, slot
@@ -145,7 +144,7 @@ def find_node(graph, t, drone, w, off, codes, probs, h):
 @njit(cache=True)
 def rehash(graph):
     """Refill the hash table (after it was replaced by a larger one) with the nodes."""
-    node_int, table, counts = graph[0], graph[10], graph[11]
+    node_int, table, counts = graph.node_int, graph.table, graph.counts
     table[:] = 0
     mask = table.shape[0] - 1
     for n in range(counts[0]):
@@ -161,10 +160,12 @@ def leaf_bounds(problem, t, drone, w, order):
     (the drone told the target); above, the best candidate tour (a policy the drone can
     follow); at the step limit, the limit. Returns lower, upper (the tour's cost), the tour's
     success and first move."""
-    limit = problem[0][0]
+    limit = problem.limit
     if t >= limit:
         return float(limit), float(limit), 0.0, 0
-    target_dist_t, candidate_dist, next_hop = problem[3], problem[4], problem[5]
+    world = problem.model.world
+    target_dist_t, candidate_dist, next_hop = problem.target_dist_t, world.candidate_dist, \
+        world.next_hop
     lower = 0.0
     for k in range(w.shape[0]):
         if w[k] > 0:
@@ -185,8 +186,8 @@ def raised_leaf_lower(problem, t, drone, w, off, codes, probs, lower, upper, mov
     nearer horizon with all moves' walks at once, in one count that shares the responders'
     prediction (the best of them holds)."""
     move_lower[:] = -np.inf
-    limit = problem[0][0]
-    if not problem[0][3] or t >= limit:
+    limit = problem.limit
+    if not problem.colocation or t >= limit:
         return lower
     n_h = 1 + len(NEARER_HORIZONS)
     horizons = np.empty(n_h, dtype=np.int64)
@@ -206,7 +207,7 @@ def _colocation_to(problem, t, drone, w, off, codes, probs, lower, horizons, by_
     move's walks, or all moves' at once), each move's raising ``move_lower[a]`` where
     higher; returns the best over the horizons of the least over the moves (-inf: none
     counted, for none could raise ``lower``)."""
-    action_mask = problem[2]
+    action_mask = problem.model.world.action_mask
     n_actions = action_mask.shape[1]
     n_h = horizons.shape[0]
     # counted step by step, each horizon's walks stop once each takes its move's bound to
@@ -217,8 +218,8 @@ def _colocation_to(problem, t, drone, w, off, codes, probs, lower, horizons, by_
             if a == 0 or action_mask[drone, a]:
                 enough[i, a] = horizons[i] - lower
     counted, collected = walk_collections(t, drone, w, off, codes, probs, horizons,
-                                          by_move, problem[1], action_mask,
-                                          problem[3], problem[17], problem[18], enough,
+                                          by_move, problem.model, problem.target_dist_t,
+                                          problem.frontiers, problem.walk_moves, enough,
                                           DROPPED_MASS)
     best = -np.inf
     for i in range(n_h):
@@ -238,8 +239,9 @@ def mirror_belief(problem, g, w, off, codes, probs, w_out, off_out, codes_out, p
     """The belief's image under the scenario's symmetry ``g`` (a row of ``problem``'s
     symmetry maps): target ``k``'s weight and segment become target ``g(k)``'s, every state's
     believed target and node theirs under ``g``, each segment sorted again."""
-    n_nodes = problem[0][2]
-    node_map, target_map, n_modes = problem[15][g], problem[16][g], problem[13]
+    n_nodes = problem.model.world.n_nodes
+    node_map, target_map = problem.sym_nodes[g], problem.sym_targets[g]
+    n_modes = problem.model.steps.n_modes
     n_targets = w.shape[0]
     for k in range(n_targets):
         w_out[target_map[k]] = w[k]
@@ -274,7 +276,7 @@ def canonicalize(problem, t, drone, w, off, codes, probs):
     symmetries (the first of them; symmetry 0 is the identity), written over the arguments.
     Equal beliefs, and a belief and its images, thus become one node, whose value they share.
     Returns the symmetry, the image's drone node and its hash."""
-    n_symmetries = problem[15].shape[0]
+    n_symmetries = problem.sym_nodes.shape[0]
     best, best_drone, best_hash = 0, drone, belief_hash(t, drone, w, off, codes, probs)
     if n_symmetries == 1:
         return best, best_drone, best_hash
@@ -306,8 +308,10 @@ def add_node(problem, graph, t, drone, w, off, codes, probs):
     found, or added with the bounds of a leaf (a belief at the step limit is exact), as
     :func:`canonicalize` writes it over the arguments. Returns its id, or -(status) when an
     array is full."""
-    node_int, node_real, node_w, node_off, state_code, state_prob = graph[:6]
-    table, counts = graph[10], graph[11]
+    node_int, node_real, node_w, node_off = graph.node_int, graph.node_real, graph.node_w, \
+        graph.node_off
+    state_code, state_prob = graph.state_code, graph.state_prob
+    table, counts = graph.table, graph.counts
     _, drone, h = canonicalize(problem, t, drone, w, off, codes, probs)
     n, slot = find_node(graph, t, drone, w, off, codes, probs, h)
     if n >= 0:
@@ -350,37 +354,29 @@ def add_node(problem, graph, t, drone, w, off, codes, probs):
 
 
 @njit(cache=True)
-def predict_factor(offsets, codes, probs, weights, prob_t, next_node_t, next_mode_t, n_nodes,
-                   n_modes, scratch):
-    """One responder's factor predicted one step by its model; targets without weight are
-    skipped. ``scratch`` is a zeroed buffer of size B*M*N, returned zeroed. Returns the
-    predicted states of target ``k`` as ``codes[off[k]:off[k + 1]]`` (sorted) with their
-    probabilities. The prediction does not depend on the drone's move, so a node's moves
-    share it. (The filter's ``predict_observe`` does prediction and one observation in one
-    pass; a move's every view from one prediction is cheaper here.)"""
+def predict_factor(offsets, codes, probs, weights, steps, r, scratch):
+    """Responder ``r``'s factor predicted one step by the step table ``steps``; targets
+    without weight are skipped. ``scratch`` is a zeroed buffer of one responder's codes,
+    returned zeroed. Returns the predicted states of target ``k`` as ``codes[off[k]:off[k +
+    1]]`` (sorted) with their probabilities. The prediction does not depend on the drone's
+    move, so a node's moves share it. (The filter's ``predict_observe`` does prediction and
+    one observation in one pass; a move's every view from one prediction is cheaper here.)"""
     n_targets = offsets.shape[0] - 1
-    n_slots = prob_t.shape[3]
+    n_slots = steps.prob.shape[2]
     touched = np.empty(codes.shape[0] * n_slots, dtype=np.int64)
     pred_off = np.zeros(n_targets + 1, dtype=np.int64)
     pred_mass = np.empty(codes.shape[0] * n_slots)
+    no_view = np.empty(0, dtype=np.int64)
+    no_range = np.empty(0, dtype=np.bool_)
     count = 0
     for k in range(n_targets):
         pred_off[k] = count
         if not weights[k] > 0:
             continue
         first = count
-        for e in range(offsets[k], offsets[k + 1]):
-            p = probs[e]
-            b, m, i = decode_state(codes[e], n_nodes, n_modes)
-            for s in range(n_slots):
-                q = prob_t[b, m, i, s]
-                if q == 0.0:
-                    continue
-                nc = (b * n_modes + next_mode_t[b, m, i, s]) * n_nodes + next_node_t[b, m, i, s]
-                if scratch[nc] == 0.0:
-                    touched[count] = nc
-                    count += 1
-                scratch[nc] += p * q
+        count = predict_segment(steps, r, codes, probs, offsets[k], offsets[k + 1], False, -1,
+                                no_range, 1.0, False, no_view, pred_mass, scratch, touched,
+                                count)
         sort_in_place(touched, first, count)
         for e in range(first, count):
             pred_mass[e] = scratch[touched[e]]
@@ -412,19 +408,16 @@ def view_likelihoods(pred_off, pred_codes, pred_mass, n_nodes, view_nodes, p_det
 def predict_node(problem, graph, n, scratch):
     """Each responder's factor of stored node ``n`` predicted one step (see
     :func:`predict_factor`): a list of (offsets, codes, probabilities)."""
-    n_nodes = problem[0][2]
-    prob_t, next_node_t, next_mode_t, n_modes = problem[10], problem[11], problem[12], \
-        problem[13]
-    node_int, node_w, node_off, state_code, state_prob = graph[0], graph[2], graph[3], \
-        graph[4], graph[5]
+    steps = problem.model.steps
+    node_int, node_w, node_off = graph.node_int, graph.node_w, graph.node_off
+    state_code, state_prob = graph.state_code, graph.state_prob
     n_targets = node_w.shape[1]
     predicted = []
     for r in range(node_off.shape[1]):
         start = node_int[n, SEG + r]
         size = node_off[n, r, n_targets]
         predicted.append(predict_factor(node_off[n, r], state_code[start:start + size],
-                                        state_prob[start:start + size], node_w[n], prob_t[r],
-                                        next_node_t[r], next_mode_t[r], n_nodes, n_modes[r],
+                                        state_prob[start:start + size], node_w[n], steps, r,
                                         scratch))
     return predicted
 
@@ -434,9 +427,9 @@ def views_of_move(problem, predicted, d2, in_range):
     """Each predicted factor's view likelihoods from ``d2`` (see :func:`view_likelihoods`),
     and the number of views; ``in_range`` is set to ``d2``'s sensor range (the caller clears
     it)."""
-    n_nodes = problem[0][2]
-    ball_start, ball_nodes = problem[8], problem[9]
-    p_detect = problem[14][0]
+    n_nodes = problem.model.world.n_nodes
+    ball_start, ball_nodes = problem.model.reach.start, problem.model.reach.nodes
+    p_detect = problem.model.reach.p_detect
     lo, hi = ball_start[d2], ball_start[d2 + 1]
     view_nodes = ball_nodes[lo:hi]
     for j in range(lo, hi):
@@ -455,10 +448,10 @@ def write_child(problem, graph, predicted, zs, d2, in_range, combo, n_views, chi
     ``r``'s view is its digit base ``n_views``): the predicted factors weighted by what is
     seen and normalised per target, written at the arena's end with their offsets into
     ``child_off``. Returns the end row, or -1 when the arena is full."""
-    n_nodes = problem[0][2]
-    ball_start, ball_nodes = problem[8], problem[9]
-    p_detect = problem[14][0]
-    state_code, state_prob, counts = graph[4], graph[5], graph[11]
+    n_nodes = problem.model.world.n_nodes
+    ball_start, ball_nodes = problem.model.reach.start, problem.model.reach.nodes
+    p_detect = problem.model.reach.p_detect
+    state_code, state_prob, counts = graph.state_code, graph.state_prob, graph.counts
     n_targets = child_w.shape[0]
     e = counts[1]
     rest = combo
@@ -494,10 +487,12 @@ def move_outcomes(problem, t, d2, w, zs, n_views, in_range, combos, totals, weig
     (responder ``r``'s view is its digit base ``n_views``), probability and target weights
     (into ``combos``, ``totals``, ``weights``); returns how many, and the expected cost and
     success of the outcomes that end the episode (the target seen, or the step limit)."""
-    limit = problem[0][0]
-    target_dist_t, target_index, candidate_of = problem[3], problem[6], problem[7]
-    ball_start, ball_nodes = problem[8], problem[9]
-    p_detect = problem[14][0]
+    limit = problem.limit
+    world = problem.model.world
+    target_dist_t, target_index, candidate_of = problem.target_dist_t, world.target_index, \
+        world.candidate_of
+    ball_start, ball_nodes = problem.model.reach.start, problem.model.reach.nodes
+    p_detect = problem.model.reach.p_detect
     n_targets = w.shape[0]
     n_resp = len(zs)
     lo, hi = ball_start[d2], ball_start[d2 + 1]
@@ -559,18 +554,20 @@ def expand(problem, graph, n):
     with the bounds of a leaf, each move's row with the move's own co-location bound (kept
     with the node). Returns WORKING, or the status of the array that is full (nothing of
     ``n`` is kept)."""
-    action_next, action_mask = problem[1], problem[2]
-    ball_start, ball_nodes = problem[8], problem[9]
-    n_actions, n_nodes = problem[0][1], problem[0][2]
-    node_int, node_real, node_w = graph[0], graph[1], graph[2]
-    act_int, act_real, out_child, out_real, _, counts = graph[6:]
+    action_next, action_mask = problem.model.world.action_next, problem.model.world.action_mask
+    ball_start, ball_nodes = problem.model.reach.start, problem.model.reach.nodes
+    n_actions, n_nodes = problem.model.world.action_next.shape[1], problem.model.world.n_nodes
+    node_int, node_real, node_w = graph.node_int, graph.node_real, graph.node_w
+    act_int, act_real, out_child, out_real = graph.act_int, graph.act_real, \
+        graph.out_child, graph.out_real
+    counts = graph.counts
     n_targets = node_w.shape[1]
     t = node_int[n, T]
     drone = node_int[n, DRONE]
     w = node_w[n].copy()
     first_act, first_out = counts[2], counts[3]
     in_range = np.zeros(n_nodes, dtype=np.bool_)
-    scratch = np.zeros(problem[10].shape[1] * problem[10].shape[2] * n_nodes)
+    scratch = np.zeros(problem.model.steps.prob.shape[1])
     order = np.empty(n_targets, dtype=np.int64)
     predicted = predict_node(problem, graph, n, scratch)
     for a in range(n_actions):
@@ -613,16 +610,16 @@ def materialize(problem, graph, n, row, j):
     """Outcome row ``j`` (of node ``n``'s action row ``row``) as a node: the child's states
     computed again from ``n``'s, then found or added. Returns its id, or -(status) when an
     array is full."""
-    node_int, node_w = graph[0], graph[2]
-    act_int, out_child = graph[6], graph[8]
+    node_int, node_w = graph.node_int, graph.node_w
+    act_int, out_child = graph.act_int, graph.out_child
     if out_child[j] >= 0:
         return out_child[j]
     n_targets = node_w.shape[1]
-    n_nodes = problem[0][2]
+    n_nodes = problem.model.world.n_nodes
     t = node_int[n, T]
-    d2 = problem[1][node_int[n, DRONE], act_int[row, 0]]
+    d2 = problem.model.world.action_next[node_int[n, DRONE], act_int[row, 0]]
     in_range = np.zeros(n_nodes, dtype=np.bool_)
-    scratch = np.zeros(problem[10].shape[1] * problem[10].shape[2] * n_nodes)
+    scratch = np.zeros(problem.model.steps.prob.shape[1])
     predicted = predict_node(problem, graph, n, scratch)
     zs, n_views = views_of_move(problem, predicted, d2, in_range)
     combos, totals, weights = _outcome_buffers(n_views, len(zs), n_targets)
@@ -630,13 +627,13 @@ def materialize(problem, graph, n, row, j):
     i = j - act_int[row, 1]
     w = weights[i].copy()
     child_off = np.zeros((len(zs), n_targets + 1), dtype=np.int64)
-    start = graph[11][1]
+    start = graph.counts[1]
     end = write_child(problem, graph, predicted, zs, d2, in_range, combos[i], n_views, w,
                       child_off)
     if end < 0:
         return -STATES_FULL
-    child = add_node(problem, graph, t + 1, d2, w, child_off, graph[4][start:end],
-                     graph[5][start:end])
+    child = add_node(problem, graph, t + 1, d2, w, child_off, graph.state_code[start:end],
+                     graph.state_prob[start:end])
     if child >= 0:
         out_child[j] = child
     return child
@@ -653,8 +650,9 @@ def backup(graph, n, tol):
     to the weighted gap) among those whose gap exceeds ``tol`` (-1: none). (One loop with the
     arrays at hand: a helper taking arrays would pay an atomic reference count per array at
     every outcome, which was most of this function's time.)"""
-    node_int, node_real, act_int, act_real, out_child, out_real = graph[0], graph[1], \
-        graph[6], graph[7], graph[8], graph[9]
+    node_int, node_real, act_int, act_real = graph.node_int, graph.node_real, graph.act_int, \
+        graph.act_real
+    out_child, out_real = graph.out_child, graph.out_real
     best_lo = np.inf
     best_lo_hi = np.inf
     explore = -1
@@ -707,8 +705,8 @@ def run_trials(problem, graph, root, max_trials, max_expansions, tol, share, pat
     were expanded (in the middle of a trial, whose path is backed up), or when an array is
     full. ``path`` holds at least the step limit + 1 node ids. Returns the status, the trials
     begun and the nodes expanded."""
-    node_int, node_real = graph[0], graph[1]
-    limit = problem[0][0]
+    node_int, node_real = graph.node_int, graph.node_real
+    limit = problem.limit
     trials = 0
     expanded = 0
     status = WORKING
@@ -757,7 +755,7 @@ def expand_to_depth(problem, graph, root, depth):
     """Expand every node reachable from ``root`` (added first, at time 0) before time
     ``depth``, breadth first, then back bounds up from the deepest: the search limited to
     ``depth`` moves with every move searched. Resumable after an array was full."""
-    node_int, act_int, counts = graph[0], graph[6], graph[11]
+    node_int, act_int, counts = graph.node_int, graph.act_int, graph.counts
     n = root
     while n < counts[0]:
         if node_int[n, T] < depth:

@@ -8,10 +8,11 @@ import pytest
 from airsar_marl import Scenario, make_scenario, square_grid
 from evaluation.episode import episode_seed, run_episode
 from planners.drone_policy import EpisodeSetup
+from planners.model.tables import compile_world
 from planners.policies.registry import make_policy
 from planners.pomcp import POMCPConfig, POMCPPlanner
 from planners.pomcp import search_kernel as sk
-from planners.pomcp.planner import legal_action_table
+from planners.pomcp.tree_arrays import SearchSettings
 
 GAMMA = 0.95
 
@@ -61,12 +62,12 @@ def test_rr_es_adds_the_responder_bonus_exactly():
     assert deeper.info["root_values"][2] > 0.5
 
 
-def _picks(policy, here, k, visited, dist, leaf, n=1):
+def _picks(policy, here, k, visited, world, leaf, n=1):
     """``n`` successive rollout-target choices, the generator's state carried along."""
     rng, out = np.uint64(12345), []
     weights = np.asarray(leaf, dtype=float)[None, :]
     for _ in range(n):
-        goal, rng = sk.pick_rollout_target(policy, here, k, np.uint64(visited), dist, rng,
+        goal, rng = sk.pick_rollout_target(policy, here, k, np.uint64(visited), world, rng,
                                            weights, 0)
         out.append(goal)
     return out
@@ -76,27 +77,28 @@ def test_rollout_target_choice():
     sc = make_scenario("small")
     tb = sc.tables
     dist = tb.target_dist
+    world = compile_world(tb)
     here = tb.index[(1, 1)]
     flat = np.full(4, 0.25)
     # stRS: the sampled state's own target
-    assert _picks(sk.R_SAMPLED, here, 3, 0, dist, flat) == [3]
+    assert _picks(sk.R_SAMPLED, here, 3, 0, world, flat) == [3]
     # dnRS: the nearest unvisited candidate; (0, 0) is nearest, then skip it when visited
     k00 = sc.targets.index((0, 0))
-    assert _picks(sk.R_NEAREST, here, 0, 0, dist, flat) == [k00]
-    (nxt,) = _picks(sk.R_NEAREST, here, 0, 1 << k00, dist, flat)
+    assert _picks(sk.R_NEAREST, here, 0, 0, world, flat) == [k00]
+    (nxt,) = _picks(sk.R_NEAREST, here, 0, 1 << k00, world, flat)
     assert nxt != k00 and dist[nxt, here] == min(dist[g, here] for g in range(4) if g != k00)
     # snRS: unvisited candidates with P proportional to 1 / distance
     n = 20000
-    counts = np.bincount(_picks(sk.R_STOCH_NEAREST, here, 0, 0, dist, flat, n), minlength=4)
+    counts = np.bincount(_picks(sk.R_STOCH_NEAREST, here, 0, 0, world, flat, n), minlength=4)
     p = 1 / dist[:, here]
     p /= p.sum()
     assert np.all(np.abs(counts - n * p) <= 5 * np.sqrt(n * p * (1 - p)))
     # dpRS: the most probable unvisited candidate under the leaf's belief
     leaf = np.array([0.1, 0.5, 0.3, 0.1])
-    assert _picks(sk.R_PROBABLE, here, 0, 0, dist, leaf) == [1]
-    assert _picks(sk.R_PROBABLE, here, 0, 0b10, dist, leaf) == [2]
+    assert _picks(sk.R_PROBABLE, here, 0, 0, world, leaf) == [1]
+    assert _picks(sk.R_PROBABLE, here, 0, 0b10, world, leaf) == [2]
     # spRS: one drawn with its probability, among the unvisited
-    counts = np.bincount(_picks(sk.R_SAMPLE_PROBABLE, here, 0, 0b100, dist, leaf, n),
+    counts = np.bincount(_picks(sk.R_SAMPLE_PROBABLE, here, 0, 0b100, world, leaf, n),
                          minlength=4)
     p = np.array([0.1, 0.5, 0.0, 0.1]) / 0.7
     assert counts[2] == 0
@@ -106,26 +108,24 @@ def test_rollout_target_choice():
 def test_rollout_actions():
     sc = make_scenario("small")
     tb = sc.tables
-    legal = legal_action_table(tb)
+    world = compile_world(tb)
     corner = tb.index[(0, 0)]
     # rRS draws uniformly from each node's legal actions, packed first
-    assert sorted(legal["legal_actions"][corner, :legal["n_legal"][corner]]) == [0, 2, 3]
-    assert all(legal["n_legal"][i] == tb.action_mask[i].sum() for i in range(tb.n_nodes))
+    assert sorted(world.legal_actions[corner, :world.n_legal[corner]]) == [0, 2, 3]
+    assert all(world.n_legal[i] == tb.action_mask[i].sum() for i in range(tb.n_nodes))
     # bRA takes the precomputed best move toward the goal
     here, goal = tb.index[(2, 2)], sc.targets.index((0, 0))
     assert tb.target_dist[goal, tb.step(here, int(tb.next_hop[goal, here]))] == 3
     # sRA: moves weighted by 1 / distance after the move: N, W -> 3; E, S -> 5
     rng, counts, n = np.uint64(99), np.zeros(tb.n_actions), 20000
     for _ in range(n):
-        action, rng = sk.stochastic_move(here, goal, tb.action_next, tb.action_mask,
-                                         tb.target_dist, rng)
+        action, rng = sk.stochastic_move(here, goal, world, rng)
         counts[action] += 1
     p = np.array([0, 1 / 3, 1 / 5, 1 / 5, 1 / 3])
     p /= p.sum()
     assert np.all(np.abs(counts - n * p) <= 5 * np.sqrt(n * p * (1 - p)) + 1)
     beside = tb.index[(0, 1)]  # a move that reaches the goal is taken
-    assert sk.stochastic_move(beside, goal, tb.action_next, tb.action_mask, tb.target_dist,
-                              rng)[0] == 4
+    assert sk.stochastic_move(beside, goal, world, rng)[0] == 4
 
 
 def test_subtree_reuse_keeps_the_right_child():
@@ -427,7 +427,7 @@ def test_lazy_node_weights_equal_the_full_update(scenario):
     for _ in range(3):  # grow and reuse the tree a few times
         action = planner.act(np.array([here, -1, -1]))
         here = tb.step(here, action)
-    tree, tables = planner.tree, planner._tables
+    tree, model = planner.tree, planner.belief.fm.model
     n_targets, n_resp = len(sc.targets), 1
     out_w, out_koff = np.zeros(n_targets), np.zeros((n_resp, n_targets + 1), dtype=np.int64)
     out_start, used = np.zeros(n_resp, dtype=np.int64), np.zeros(1, dtype=np.int64)
@@ -444,13 +444,9 @@ def test_lazy_node_weights_equal_the_full_update(scenario):
         used[0] = 0
         tbf.update_into(tree.node_w[parent], tree.node_koff[parent], tree.node_start[parent],
                         tree.pool_codes, tree.pool_probs, int(tree.node_step[h, 1]),
-                        tree.node_step[h, 3:].copy(), int(tree.node_step[h, 2]),
-                        tables["target_index"], tables["prob2"], tables["next_node2"],
-                        tables["next_mode2"], tables["mode_stride"], tables["n_nodes"],
-                        tables["n_modes"], tables["ball_start"], tables["ball_nodes"], 1.0, 0,
-                        0.0, False, planner._scratch.copy(), planner._in_range.copy(),
-                        planner._touched.copy(), planner._work.copy(), out_w, out_koff[0:1],
-                        out_start, out_codes, out_probs, used)
+                        tree.node_step[h, 3:].copy(), int(tree.node_step[h, 2]), True, model, 0,
+                        0.0, False, type(planner._work)(*(a.copy() for a in planner._work)),
+                        out_w, out_koff[0:1], out_start, out_codes, out_probs, used)
         np.testing.assert_allclose(tree.node_w[h], out_w, rtol=1e-12, atol=1e-15)
         if tree.node_full[h]:  # made from its parent's shared prediction: the same states
             start = int(tree.node_start[h, 0])
@@ -510,9 +506,15 @@ def test_a_tour_leaf_is_the_return_of_the_most_weight_per_step_tour():
     drone = tb.index[(2, 1)]
     weights = np.array([0.55, 0.25, 0.15, 0.05])
     node_w = weights[None, :]
+    world = compile_world(tb)
+
+    def settings(discount, step_reward, find_reward, fail_reward):
+        return SearchSettings(14, discount, 1.0, 0, 0, 0.0, step_reward, find_reward,
+                              fail_reward, True, 0, 0, 0.0, 0, 0.0, 0)
+
     for left, penalty in ((16, 16.0), (9, 5.0), (5, 3.0)):
-        got = sk.greedy_tour_return(node_w, 0, drone, np.uint64(0), tb.target_dist,
-                                 tb.target_index, left, 1.0, -1.0, 0.0, -penalty)
+        got = sk.greedy_tour_return(node_w, 0, drone, np.uint64(0), world, left,
+                                    settings(1.0, -1.0, 0.0, -penalty))
 
         def charged(order, left=left, penalty=penalty):
             arrival, here, cost = 0, drone, 0.0
@@ -533,6 +535,6 @@ def test_a_tour_leaf_is_the_return_of_the_most_weight_per_step_tour():
         assert -got >= best - 1e-9  # never better than the best tour
         assert tour_value(tb, drone, weights, 0, left, penalty).expected_cost >= best - 1e-9
     # a discounted objective: each candidate's share earns discount ** (arrival - 1)
-    value = sk.greedy_tour_return(node_w, 0, drone, np.uint64(0b1110), tb.target_dist,
-                               tb.target_index, 14, 0.95, 0.0, 1.0, 0.0)
+    value = sk.greedy_tour_return(node_w, 0, drone, np.uint64(0b1110), world, 14,
+                                  settings(0.95, 0.0, 1.0, 0.0))
     assert value == pytest.approx(0.95 ** (tb.target_dist[0, drone] - 1))

@@ -71,7 +71,7 @@ def test_a_symmetry_s_images_give_each_node_the_walks_counted_from_it(name):
     solver = CompiledSolver(scenario, ["goal_seeker"])
     assert len(solver.symmetries) == 2
     tb = scenario.tables
-    mapped = solver.problem[17]
+    mapped = solver.problem.frontiers
     counted = walk_frontiers(tb.target_dist.T, tb.candidate_dist, solver.limit,
                              np.arange(tb.n_nodes)[None], np.arange(len(tb.target_index))[None])
     for v in range(tb.n_nodes):
@@ -200,8 +200,8 @@ def count_to(solver: CompiledSolver, belief, t: int, horizons, by_move, enough=N
         enough = np.full((len(horizons), solver.tables.n_actions), np.inf)
     return walk_collections(t, int(belief.drone), w, off, codes, probs,
                             np.array(horizons, dtype=np.int64), np.array(by_move, dtype=bool),
-                            p[1], p[2], p[3], p[17], p[18], np.array(enough, dtype=float),
-                            dropped_mass)
+                            p.model, p.target_dist_t, p.frontiers, p.walk_moves,
+                            np.array(enough, dtype=float), dropped_mass)
 
 
 def test_next_to_the_responders_a_nearer_horizon_keeps_the_bound_above_the_told_drone():
@@ -224,7 +224,7 @@ def test_counted_to_any_horizon_each_move_s_bound_is_below_its_value(case, seed,
     at least any move's (each step, the most weight of walks that began with any move)."""
     scenario, models, sensor = case
     solver = CompiledSolver(scenario, models, **sensor)
-    assume(solver.problem[0][3])  # (the bound holds with a range-0 sensor)
+    assume(solver.problem.colocation)  # (the bound holds with a range-0 sensor)
     reference = BeliefSolver(scenario, models, **sensor)
     for belief, t in walk_beliefs(solver, np.random.default_rng(seed)):
         h = min(t + horizon, solver.limit)
@@ -246,7 +246,7 @@ def test_one_count_to_several_horizons_is_a_count_to_each(case, seed):
     collects its ``enough``."""
     scenario, models, sensor = case
     solver = CompiledSolver(scenario, models, **sensor)
-    assume(solver.problem[0][3])
+    assume(solver.problem.colocation)
     rng = np.random.default_rng(seed)
     for belief, t in walk_beliefs(solver, rng):
         drone = int(belief.drone)
@@ -284,7 +284,7 @@ def test_walks_collect_at_least_as_much_with_states_left_off(case, seed, dropped
     stays below the optimum, however much is left off."""
     scenario, models, sensor = case
     solver = CompiledSolver(scenario, models, **sensor)
-    assume(solver.problem[0][3])
+    assume(solver.problem.colocation)
     assert_no_walk_collects_less(solver, seed, dropped_mass)
 
 
@@ -295,7 +295,7 @@ def test_on_medium_scenarios_walks_collect_at_least_as_much_with_states_left_off
     """Step limits of 8-12: many steps after a state is left off, each crediting it."""
     scenario, models = case
     solver = CompiledSolver(scenario, models)
-    assume(solver.problem[0][3])
+    assume(solver.problem.colocation)
     assert_no_walk_collects_less(solver, seed, dropped_mass)
 
 
