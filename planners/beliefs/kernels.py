@@ -147,8 +147,19 @@ def sample_segments(targets, offsets, codes, probs, uniforms, out):
         if counts[k + 1] == counts[k]:
             continue
         lo, hi = offsets[k], offsets[k + 1]
-        cum = np.cumsum(probs[lo:hi])
-        last = cum[cum.shape[0] - 1]
+        cum = np.empty(hi - lo)  # the running sum, in order (as np.cumsum sums)
+        running = 0.0
+        for e in range(lo, hi):
+            running += probs[e]
+            cum[e - lo] = running
+        last = running
         for e in range(counts[k], counts[k + 1]):
-            pick = np.searchsorted(cum, uniforms[e] * last, side="right")
-            out[order[e]] = codes[lo + min(pick, hi - lo - 1)]
+            u = uniforms[e] * last
+            left, right = 0, hi - lo  # the first running sum above u (a binary search)
+            while left < right:
+                mid = (left + right) >> 1
+                if cum[mid] <= u:
+                    left = mid + 1
+                else:
+                    right = mid
+            out[order[e]] = codes[lo + min(left, hi - lo - 1)]

@@ -269,7 +269,9 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     lazy = use_beliefs and n_states == 0 and own_node and not want_bh and \
         bonus_mode != BONUS_COMPLETE
     half = roll_codes.shape[0] // 2  # chES's rollout beliefs alternate between two halves
-    here = -1
+    # (the variables that change type-stably start typed, not as literals: numba would
+    # compile the helpers they are passed to once per literal)
+    here = np.int64(-1)
     resp = np.empty(n_responders, dtype=np.int64)  # each responder's state code
     seen = np.empty(n_responders, dtype=np.int64)
     path_q = np.empty(max_depth + 1, dtype=np.int64)
@@ -292,12 +294,12 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
         k = sample_targets[e]
         for r in range(n_responders):
             resp[r] = sample_codes[e, r]
-        drone, visited, h, depth, n_path = root_drone, root_visited, 0, 0, 0
+        drone, visited, h, depth, n_path = root_drone, root_visited, np.int64(0), 0, 0
         target_node = target_index[k]
         tail, scale = 0.0, 1.0
         in_tree = True
         hit_target = False
-        goal = -1
+        goal = np.int64(-1)
         while depth < max_depth:
             # -- the action: UCB1 in the tree, the rollout policy below it ---------------------
             if in_tree and h_first_q[h] < 0:  # a leaf: expand it, estimate it by a rollout
@@ -309,7 +311,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     q_child[q] = -1
                 counters[1] += n_actions
                 in_tree = False
-                here = -1  # chES: the rollout's belief is the leaf's, in the tree's pool
+                here = np.int64(-1)  # chES: the rollout's belief is the leaf's, in the pool
                 if leaf_tour:  # the leaf's value from its belief, no rollout
                     tail = greedy_tour_return(node_w, h, drone, visited, world,
                                               max_depth - depth, settings)
@@ -356,7 +358,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
             drone = action_next[drone, action]
             n_steps += 1
             any_seen = False
-            target_seen = -1
+            target_seen = np.int64(-1)
             for r in range(n_responders + 1):  # each responder moves, then all are looked for
                 if r < n_responders:
                     c = resp[r]
@@ -406,13 +408,13 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     if here < 0:
                         gh, bh = update_into(
                             node_w[h], node_koff[h], node_start[h], pool_codes, pool_probs,
-                            drone, seen, target_seen, True, model, n_states, 0.0, want_bh,
-                            work, roll_w[there], roll_koff[there], roll_start[there],
+                            drone, seen, target_seen, model, n_states, 0.0, want_bh, work,
+                            roll_w[there], roll_koff[there], roll_start[there],
                             roll_codes, roll_probs, roll_used)
                     else:
                         gh, bh = update_into(
                             roll_w[here], roll_koff[here], roll_start[here], roll_codes,
-                            roll_probs, drone, seen, target_seen, True, model, n_states, 0.0,
+                            roll_probs, drone, seen, target_seen, model, n_states, 0.0,
                             want_bh, work, roll_w[there], roll_koff[there], roll_start[there],
                             roll_codes, roll_probs, roll_used)
                     here = there

@@ -55,17 +55,17 @@ def expand_belief(parent, child, drone, seen, target_seen, model, n_states, drop
     if n_states > 0:
         gh, bh = update_into(
             b.node_w[parent], b.node_koff[parent], b.node_start[parent], b.pool_codes,
-            b.pool_probs, drone, seen, target_seen, True, model, n_states, 0.0, want_bh, work,
+            b.pool_probs, drone, seen, target_seen, model, n_states, 0.0, want_bh, work,
             b.node_w[child], b.node_koff[child], b.node_start[child], b.pool_codes,
             b.pool_probs, b.pool_used)
         b.node_h[child, 0] = gh
         b.node_h[child, 1] = bh
         return
-    if not b.node_full[parent] & 2:
+    if not b.node_full[parent] & 2:  # (n_states is 0 here: the prediction is not truncated)
         update_into(b.node_w[parent], b.node_koff[parent], b.node_start[parent], b.pool_codes,
-                    b.pool_probs, drone, seen, target_seen, False, model, 0, drop_below,
-                    False, work, b.pred_w[parent], b.pred_koff[parent], b.pred_start[parent],
-                    b.pool_codes, b.pool_probs, b.pool_used)
+                    b.pool_probs, np.int64(-1), seen, target_seen, model, n_states,
+                    drop_below, want_bh, work, b.pred_w[parent], b.pred_koff[parent],
+                    b.pred_start[parent], b.pool_codes, b.pool_probs, b.pool_used)
         b.node_full[parent] |= 2
     gh, bh = observe_into(
         b.pred_w[parent], b.pred_koff[parent], b.pred_start[parent], b.pool_codes,
@@ -162,13 +162,13 @@ def observe_into(w, koff, start, codes, probs, drone, seen, target_seen, model, 
 
 
 @njit(cache=True)
-def update_into(w, koff, start, codes, probs, drone, seen, target_seen, observed, model,
-                n_states, drop_below, want_bh, work, out_w, out_koff, out_start, out_codes,
-                out_probs, out_used):
+def update_into(w, koff, start, codes, probs, drone, seen, target_seen, model, n_states,
+                drop_below, want_bh, work, out_w, out_koff, out_start, out_codes, out_probs,
+                out_used):
     """One filter update, allocation-free: the belief ``w`` with, for responder ``r``, target
     ``k``'s states at ``codes/probs[start[r] + koff[r, k] : start[r] + koff[r, k + 1]]``, is
-    predicted, weighted by the observation (``observed``; else the prediction alone),
-    normalised and (``n_states`` > 0) truncated; the result is appended to
+    predicted, weighted by the observation (``drone`` -1: none, the prediction alone, without
+    bH), normalised and (``n_states`` > 0) truncated; the result is appended to
     ``out_codes/out_probs`` at ``out_used[0]``, its layout written to ``out_w``, ``out_koff``
     and ``out_start``. As in the drone's own filter, an observation the belief calls
     impossible falls back to prediction alone, and the entropies (gH, and bH when
@@ -186,6 +186,8 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, observed
     steps = model.steps
     scratch, in_range, touched = work.scratch, work.in_range, work.touched
     p_detect = reach.p_detect
+    observed = drone >= 0
+    want_bh = want_bh and observed
     if observed:
         for e in range(reach.start[drone], reach.start[drone + 1]):
             in_range[reach.nodes[e]] = True

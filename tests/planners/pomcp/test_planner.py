@@ -444,8 +444,8 @@ def test_lazy_node_weights_equal_the_full_update(scenario):
         used[0] = 0
         tbf.update_into(tree.node_w[parent], tree.node_koff[parent], tree.node_start[parent],
                         tree.pool_codes, tree.pool_probs, int(tree.node_step[h, 1]),
-                        tree.node_step[h, 3:].copy(), int(tree.node_step[h, 2]), True, model, 0,
-                        0.0, False, type(planner._work)(*(a.copy() for a in planner._work)),
+                        tree.node_step[h, 3:].copy(), int(tree.node_step[h, 2]), model, 0, 0.0,
+                        False, type(planner._work)(*(a.copy() for a in planner._work)),
                         out_w, out_koff[0:1], out_start, out_codes, out_probs, used)
         np.testing.assert_allclose(tree.node_w[h], out_w, rtol=1e-12, atol=1e-15)
         if tree.node_full[h]:  # made from its parent's shared prediction: the same states
