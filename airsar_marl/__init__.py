@@ -30,20 +30,24 @@ from airsar_marl.presets import (
     scenario_from_graph,
 )
 from airsar_marl.scenario import Scenario, ScenarioWarning
+from airsar_marl.sensor import DEFAULT_SENSOR, SENSOR_KINDS, Sensor
 from airsar_marl.tables import GraphTables, bfs_distances
 
 __version__ = "0.1.0"
 
 __all__ = [
     "CONNECTIVITIES",
+    "DEFAULT_SENSOR",
     "DRONE",
     "PRESETS",
+    "SENSOR_KINDS",
     "UNSEEN",
     "GraphTables",
     "MapError",
     "Scenario",
     "ScenarioWarning",
     "SearchRescueEnv",
+    "Sensor",
     "WorldState",
     "bfs_distances",
     "building_grid",

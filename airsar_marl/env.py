@@ -29,6 +29,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from airsar_marl.presets import make_scenario
 from airsar_marl.render import Renderer
 from airsar_marl.scenario import Scenario
+from airsar_marl.sensor import Sensor
 
 DRONE = "drone_0"
 UNSEEN = -1
@@ -77,8 +78,10 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         scenario: a preset name, a map file path, a networkx graph or a :class:`Scenario`.
         n_responders: how many responders (each draws its start from the scenario's prior).
         max_cycles: the step limit (default: the scenario's ``max_steps``).
-        sensor_range: how many hops away agents and the target are seen (0: same node only).
-        detection_prob: chance that something in range is seen, drawn each step.
+        sensor: the drone's :class:`~airsar_marl.sensor.Sensor` (default: its own node, always
+            seen).
+        sensor_range, detection_prob: shorthands that set the sensor's range (hops) and
+            detection probability (``sensor_range=2`` is ``sensor=Sensor(range=2)``).
         render_mode: ``"human"`` (prints the text map), ``"ansi"``, ``"rgb_array"`` or None.
         end_on_responder_find: also end (with reward 1) when a responder reaches the target.
 
@@ -96,21 +99,22 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         scenario: str | os.PathLike | Scenario | nx.Graph = "small",
         n_responders: int = 1,
         max_cycles: int | None = None,
-        sensor_range: int = 0,
-        detection_prob: float = 1.0,
+        sensor: Sensor | None = None,
         render_mode: str | None = None,
         end_on_responder_find: bool = False,
+        *,
+        sensor_range: int | None = None,
+        detection_prob: float | None = None,
     ) -> None:
-        EzPickle.__init__(self, scenario, n_responders, max_cycles, sensor_range, detection_prob,
-                          render_mode, end_on_responder_find)
+        EzPickle.__init__(self, scenario, n_responders, max_cycles, sensor, render_mode,
+                          end_on_responder_find, sensor_range=sensor_range,
+                          detection_prob=detection_prob)
         _check_int("n_responders", n_responders, 1)
-        _check_int("sensor_range", sensor_range, 0)
         if max_cycles is not None:
             _check_int("max_cycles", max_cycles, 1)
-        if isinstance(detection_prob, bool) or not isinstance(detection_prob, (int, float)) or \
-                not 0.0 <= float(detection_prob) <= 1.0:
-            raise ValueError(f"detection_prob must be a probability in [0, 1], "
-                             f"got {detection_prob!r}")
+        if sensor is not None and not isinstance(sensor, Sensor):
+            raise ValueError(f"sensor must be a Sensor, got {sensor!r}")
+        self.sensor = Sensor.of(sensor, range=sensor_range, detection_prob=detection_prob)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
@@ -118,8 +122,6 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         self.tables = self.scenario.tables
         self.n_responders = int(n_responders)
         self.max_cycles = int(max_cycles) if max_cycles is not None else self.scenario.max_steps
-        self.sensor_range = int(sensor_range)
-        self.detection_prob = float(detection_prob)
         self.render_mode = render_mode
         self.end_on_responder_find = bool(end_on_responder_find)
 
@@ -243,9 +245,9 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
 
     # -- sensing -----------------------------------------------------------------------------
     def _sees(self, observer: int, seen: int) -> bool:
-        if not self.tables.within(observer, seen, self.sensor_range):
+        if not self.sensor.in_range(self.tables, observer, seen):
             return False
-        return self.detection_prob >= 1.0 or bool(self.np_random.random() < self.detection_prob)
+        return self.sensor.exact or bool(self.np_random.random() < self.sensor.detection_prob)
 
     def _observe(self) -> tuple[dict, dict]:
         nodes, mask_table = self.tables.nodes, self.tables.action_mask

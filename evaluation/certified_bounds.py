@@ -24,7 +24,7 @@ from multiprocessing.process import BaseProcess
 from multiprocessing.synchronize import Event as ProcessEvent
 from typing import Any
 
-from airsar_marl import Scenario
+from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor
 from evaluation.policy_labels import entry_label
 from planners.exact.policy_value import PolicyBound, PolicyEvaluation
 from planners.exact.search.compiled_solver import (
@@ -101,9 +101,8 @@ class CertifiedBounds:
 
 
 def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str | dict], *,
-                     sensor_range: int = 0, detection_prob: float = 1.0,
-                     limit: int | None = None, time_budget_s: float | None = None,
-                     memory_gib: float = DEFAULT_MEMORY_GIB,
+                     sensor: Sensor = DEFAULT_SENSOR, limit: int | None = None,
+                     time_budget_s: float | None = None, memory_gib: float = DEFAULT_MEMORY_GIB,
                      config: BoundsConfig | None = None) -> CertifiedBounds:
     """Certified bounds on the optimal expected steps of ``scenario`` under ``models`` (the
     responders' models, as the drone assumes them): the optimum where the search ends
@@ -111,10 +110,9 @@ def certified_bounds(scenario: Scenario, models: Sequence[ResponderModel | str |
     search's lower bound and the least upper bound of the search and ``config``'s policies
     within ``time_budget_s`` seconds in all."""
     config = config or BoundsConfig()
-    valued = _PolicyValues(config.policies, scenario, models, sensor_range, detection_prob,
-                           limit)
-    solver = CompiledSolver(scenario, models, sensor_range=sensor_range,
-                            detection_prob=detection_prob, limit=limit, memory_gib=memory_gib)
+    valued = _PolicyValues(config.policies, scenario, models, sensor, limit)
+    solver = CompiledSolver(scenario, models, sensor=sensor, limit=limit,
+                            memory_gib=memory_gib)
     if time_budget_s is not None:
         valued.warm_up()
     start = time.perf_counter()  # as the search's clock: after its and the policies' compiling
@@ -202,8 +200,8 @@ class _PolicyValues:
     bad value) is refused at once, before any budget is spent."""
 
     def __init__(self, entries: Sequence[Mapping[str, Any]], scenario: Scenario,
-                 models: Sequence[ResponderModel | str | dict], sensor_range: int,
-                 detection_prob: float, limit: int | None) -> None:
+                 models: Sequence[ResponderModel | str | dict], sensor: Sensor,
+                 limit: int | None) -> None:
         for entry in entries:
             try:
                 policy_from_entry(entry)
@@ -211,8 +209,7 @@ class _PolicyValues:
                 raise ValueError(f"bound policy: {exc}") from None
         self._entries = entries
         self._world = (scenario, models)
-        self._sensor = {"sensor_range": sensor_range, "detection_prob": detection_prob,
-                        "limit": limit}
+        self._setting = {"sensor": sensor, "limit": limit}
         self.bounds: list[PolicyBound] = []
         self.refused: list[str] = []
 
@@ -241,7 +238,7 @@ class _PolicyValues:
             label = entry_label(entry)
             try:
                 evaluations.append(PolicyEvaluation(*self._world, policy_from_entry(entry),
-                                                    label=label, **self._sensor))
+                                                    label=label, **self._setting))
             except _UNBUILDABLE as exc:
                 self.refused.append(f"{label}: {exc}")
         for i, evaluation in enumerate(evaluations):

@@ -9,7 +9,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from airsar_marl import DRONE, Scenario, SearchRescueEnv, WorldState, responder_name
+from airsar_marl import (
+    DEFAULT_SENSOR,
+    DRONE,
+    Scenario,
+    SearchRescueEnv,
+    Sensor,
+    WorldState,
+    responder_name,
+)
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from responders import ResponderModel, ResponderPolicy, from_config
 
@@ -93,8 +101,7 @@ class Episode:
     def __init__(self, scenario: Scenario, policy: DronePolicy | None,
                  responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
                  assumed_models: Sequence[ResponderModel | str | dict] | None = None,
-                 sensor_range: int = 0, detection_prob: float = 1.0,
-                 max_steps: int | None = None) -> None:
+                 sensor: Sensor = DEFAULT_SENSOR, max_steps: int | None = None) -> None:
         self.humans = human_agents(responder_models, policy)
         models = [None if is_human(m) else from_config(m) for m in responder_models]
         if policy is not None:
@@ -107,8 +114,7 @@ class Episode:
                                  "plays")
         self.scenario, self.policy, self.seed = scenario, policy, seed
         self.env = SearchRescueEnv(scenario=scenario, n_responders=len(models),
-                                   max_cycles=max_steps, sensor_range=sensor_range,
-                                   detection_prob=detection_prob)
+                                   max_cycles=max_steps, sensor=sensor)
         env_seed, responder_seed, policy_seed = _split(seed)
         self.obs, self.infos = self.env.reset(seed=env_seed)
         true_target = self.env.tables.nodes[WorldState.decode(self.env.state()).target]
@@ -118,8 +124,7 @@ class Episode:
             if mate is not None:
                 mate.reset(self.obs[responder_name(r)], self._rng)
         if policy is not None:
-            policy.reset(EpisodeSetup(scenario, assumed, sensor_range, detection_prob,
-                                      policy_seed,
+            policy.reset(EpisodeSetup(scenario, assumed, sensor, policy_seed,
                                       true_target if policy.needs_true_target else None,
                                       max_steps=self.env.max_cycles))
         self.trajectory = [tuple(int(x) for x in self.env.state())]
@@ -188,8 +193,7 @@ class Episode:
 def run_episode(scenario: Scenario, policy: DronePolicy | None,
                 responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
                 assumed_models: Sequence[ResponderModel | str | dict] | None = None,
-                sensor_range: int = 0, detection_prob: float = 1.0,
-                max_steps: int | None = None,
+                sensor: Sensor = DEFAULT_SENSOR, max_steps: int | None = None,
                 on_step: Callable[[SearchRescueEnv, DronePolicy | None], None] | None = None,
                 human_actions: Sequence[Mapping[str, int]] | None = None) -> EpisodeResult:
     """Play one episode: responders act by ``responder_models``; the drone by ``policy``,
@@ -198,8 +202,7 @@ def run_episode(scenario: Scenario, policy: DronePolicy | None,
     played (see :class:`Episode`), ``human_actions`` gives their actions step by step, and
     the episode stops where they run out."""
     episode = Episode(scenario, policy, responder_models, seed=seed,
-                      assumed_models=assumed_models, sensor_range=sensor_range,
-                      detection_prob=detection_prob, max_steps=max_steps)
+                      assumed_models=assumed_models, sensor=sensor, max_steps=max_steps)
     if episode.humans and human_actions is None:
         raise ValueError(f"{', '.join(episode.humans)} played by a person: give their "
                          "recorded actions (human_actions)")

@@ -38,7 +38,7 @@ from pydantic import ConfigDict, Field, ValidationError
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 import responders
-from airsar_marl import Scenario, ScenarioWarning
+from airsar_marl import DEFAULT_SENSOR, Scenario, ScenarioWarning, Sensor
 from evaluation.episode import episode_seed
 from evaluation.scenarios import load_scenario, resolve_scenario_entries
 from evaluation.training import TrainConfig
@@ -105,8 +105,8 @@ class ExperimentFile:
     assumed: list[bool | ModelSpec] = Field(default_factory=lambda: [True], min_length=1)
     max_steps: int | None = Field(default=None, ge=1)
     quick_trials: int | None = Field(default=None, ge=1)
-    sensor_range: int = Field(default=EpisodeSetup.sensor_range, ge=0)
-    detection_prob: float = Field(default=EpisodeSetup.detection_prob, gt=0.0, le=1.0)
+    sensor_range: int = Field(default=DEFAULT_SENSOR.range, ge=0)
+    detection_prob: float = Field(default=DEFAULT_SENSOR.detection_prob, gt=0.0, le=1.0)
     train: dict[str, Any] = Field(default_factory=dict)
     quick_train: dict[str, Any] = Field(default_factory=dict)
     optimum: bool = False
@@ -439,9 +439,14 @@ class _MeaningCheck:
         """Build every policy, and reset it on every scenario for every team size (its belief
         and planner parameters are checked there)."""
         sizes = {len(team): team for team in teams}
-        sensor = {k: self.data[k] for k in ("sensor_range", "detection_prob")
-                  if isinstance(self.data.get(k), int | float)
-                  and not isinstance(self.data.get(k), bool)}
+        given = {k: self.data[k] for k in ("sensor_range", "detection_prob")
+                 if isinstance(self.data.get(k), int | float)
+                 and not isinstance(self.data.get(k), bool)}
+        try:
+            sensor = Sensor.of(range=given.get("sensor_range"),
+                               detection_prob=given.get("detection_prob"))
+        except ValueError:
+            sensor = Sensor()  # (the bad sensor is named where its fields are checked)
         for i, entry in self._entries("policies"):
             if not isinstance(entry, str | Mapping):
                 continue
@@ -457,8 +462,8 @@ class _MeaningCheck:
                 continue
             for scenario_key, scenario in scenarios:
                 for team in sizes.values():
-                    setup = EpisodeSetup(scenario, tuple(team), seed=0,
-                                         true_target=scenario.targets[0], **sensor)
+                    setup = EpisodeSetup(scenario, tuple(team), sensor, seed=0,
+                                         true_target=scenario.targets[0])
                     try:
                         policy.reset(setup)
                     except Exception as exc:

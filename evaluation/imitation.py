@@ -47,10 +47,8 @@ def demonstrations(env: BeliefFeatureEnv, teacher: str, episodes: int, seed: int
     for k in range(episodes):
         episode_seed = TEACHER_SEED + seed + k
         observed, _ = env.reset(seed=episode_seed)
-        policy.reset(EpisodeSetup(env.scenario, tuple(env.assumed),
-                                  sensor_range=inner.sensor_range,
-                                  detection_prob=inner.detection_prob, seed=episode_seed,
-                                  max_steps=env.limit))
+        policy.reset(EpisodeSetup(env.scenario, tuple(env.assumed), inner.sensor,
+                                  seed=episode_seed, max_steps=env.limit))
         rewards = []
         done = False
         while not done:

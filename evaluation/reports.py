@@ -28,6 +28,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from airsar_marl import Sensor
 from evaluation.certified_bounds import GRADING_BUDGET_S, certified_bounds
 from evaluation.policy_labels import policy_labels, pomcp_config
 from evaluation.statistics import (
@@ -383,9 +384,9 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = GRADING_BUDGET_S) ->
         sc = load_scenario(spec["scenario"])
         limit = spec["max_steps"] or sc.max_steps
         try:
-            best = certified_bounds(sc, spec["responders"],
-                                    sensor_range=spec["sensor_range"] or 0,
-                                    detection_prob=spec["detection_prob"] or 1.0, limit=limit,
+            sensor = Sensor.of(range=spec["sensor_range"],
+                               detection_prob=spec["detection_prob"])
+            best = certified_bounds(sc, spec["responders"], sensor=sensor, limit=limit,
                                     time_budget_s=time_budget_s).result
         except SolverBudgetError:
             continue

@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from airsar_marl import SearchRescueEnv
+from airsar_marl import SearchRescueEnv, Sensor
 from evaluation.episode import (
     HUMAN_POLICY,
     EpisodeResult,
@@ -42,8 +42,10 @@ def config_policy(config: Mapping[str, Any]) -> DronePolicy | None:
 def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
     """A configuration's options of :class:`evaluation.episode.Episode` and
     :func:`evaluation.episode.run_episode`, besides the scenario, policy and responders."""
-    return {"assumed_models": config["assumed"], "sensor_range": config["sensor_range"],
-            "detection_prob": config["detection_prob"], "max_steps": config["max_steps"]}
+    return {"assumed_models": config["assumed"],
+            "sensor": Sensor(range=config["sensor_range"],
+                             detection_prob=config["detection_prob"]),
+            "max_steps": config["max_steps"]}
 
 
 def simulation_count(entry: Mapping[str, Any]) -> int | None:

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from airsar_marl import DEFAULT_SENSOR, Sensor
 from evaluation.episode import run_episodes
 from evaluation.scenarios import load_scenario, resolve_scenario_entry
 from evaluation.statistics import Z95
@@ -91,8 +92,8 @@ class TrainConfig:
     assumed: tuple[Any, ...] | None = None
     features: str = "belief"
     belief: str = "cF"
-    sensor_range: int = 0
-    detection_prob: float = 1.0
+    sensor_range: int = DEFAULT_SENSOR.range
+    detection_prob: float = DEFAULT_SENSOR.detection_prob
     timesteps: int = 60_000
     seed: int = 0
     seeds: int = 1
@@ -166,13 +167,16 @@ class TrainConfig:
             return self.team
         return list(self.assumed) * (self.n_responders // len(self.assumed))
 
+    @property
+    def sensor(self) -> Sensor:
+        return Sensor(range=self.sensor_range, detection_prob=self.detection_prob)
+
     def make_env(self, **env_kwargs: Any) -> BeliefFeatureEnv:
         """One training environment."""
         scenario = self.scenario
         if isinstance(scenario, dict):
             scenario = load_scenario(scenario)
-        inner = DroneGymEnv(scenario, self.team, sensor_range=self.sensor_range,
-                            detection_prob=self.detection_prob, **env_kwargs)
+        inner = DroneGymEnv(scenario, self.team, sensor=self.sensor, **env_kwargs)
         return BeliefFeatureEnv(inner, self.features, self.assumed_team, self.belief,
                                 self.shaping, self.gamma, self.failure_penalty)
 
@@ -333,8 +337,8 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
     probe = config.make_env()
     scenario, limit = probe.scenario, probe.limit
     status = prepare_run_folder(out, config, existing)
-    signature = episode_signature(scenario, config.n_responders, config.sensor_range,
-                                  config.detection_prob, config.features)
+    signature = episode_signature(scenario, config.n_responders, config.sensor,
+                                  config.features)
     update = config.n_steps * config.n_envs
     if config.timesteps % update:
         say(f"PPO trains in whole updates of n_steps x envs = {update:,} steps: "
@@ -513,8 +517,7 @@ def optimum(config: TrainConfig, scenario: Any) -> float | None:
 
     if config.optimum_budget_s <= 0 or not is_solvable(scenario):
         return None
-    solver = CompiledSolver(scenario, config.assumed_team, sensor_range=config.sensor_range,
-                          detection_prob=config.detection_prob)
+    solver = CompiledSolver(scenario, config.assumed_team, sensor=config.sensor)
     result = solver.solve(time_budget_s=config.optimum_budget_s)
     return result.value if result.exact else None
 
@@ -523,8 +526,7 @@ def evaluate(config: TrainConfig, policy: Any, scenario: Any) -> dict[str, float
     """Success rate and mean steps of ``policy`` on the training run's evaluation episodes."""
     results = run_episodes(scenario, policy, config.team, config.eval_episodes,
                            seed=EVAL_SEED + config.seed, assumed_models=config.assumed_team,
-                           sensor_range=config.sensor_range,
-                           detection_prob=config.detection_prob)
+                           sensor=config.sensor)
     steps = np.array([r.steps for r in results], dtype=np.float64)
     return {"success": round(float(np.mean([r.success for r in results])), 4),
             "steps": round(float(steps.mean()), 3),

@@ -14,7 +14,7 @@ from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from airsar_marl import Scenario
+from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
 from responders import DEFAULT_MODEL, ResponderModel
@@ -29,7 +29,7 @@ class EpisodeSetup:
     Attributes:
         scenario: the world (known to the drone).
         assumed_models: the drone's model of each responder (one per responder).
-        sensor_range, detection_prob: the drone's sensor, as the environment's.
+        sensor: the drone's sensor, as the environment's.
         seed: for the policy's own random draws.
         true_target: only for the oracle baseline; None otherwise.
         max_steps: the episode's step limit (None: the scenario's); a policy that plans for
@@ -38,8 +38,7 @@ class EpisodeSetup:
 
     scenario: Scenario
     assumed_models: tuple[ResponderModel | str | dict, ...]
-    sensor_range: int = 0
-    detection_prob: float = 1.0
+    sensor: Sensor = DEFAULT_SENSOR
     seed: int = 0
     true_target: Node | None = None
     max_steps: int | None = None
@@ -96,8 +95,8 @@ class DronePolicy(ABC):
 
     def reset(self, setup: EpisodeSetup | Scenario, seed: int = 0, **options: Any) -> None:
         """Start an episode: ``reset(EpisodeSetup(...))``, or ``reset(scenario, seed,
-        assumed_models=..., n_responders=1, sensor_range=0, detection_prob=1.0)`` (the
-        assumed models default to the paper's goal seeker for every responder)."""
+        assumed_models=..., n_responders=1, sensor=Sensor())`` (the assumed models default
+        to the paper's goal seeker for every responder)."""
         self.setup = self._adjust(self.episode_setup(setup, seed, **options))
         self._last_action = None
         self._pending_update = True  # the start observation, before the first move
@@ -128,8 +127,7 @@ class DronePolicy(ABC):
     def _make_belief(self, setup: EpisodeSetup) -> Belief | None:
         """The belief the policy keeps (default: the exact filter ``cF``)."""
         return make_belief("cF", setup.scenario, list(setup.assumed_models),
-                           sensor_range=setup.sensor_range,
-                           detection_prob=setup.detection_prob)
+                           sensor=setup.sensor)
 
     def observe(self, observation: Any) -> None:
         """Bring the belief up to date with ``observation`` now, before the next ``act``

@@ -30,8 +30,9 @@ class DroneGymEnv(gymnasium.Env):
         responders: one model spec (name, config dict or model) for the whole team, or one per
             responder; the team size is the number of specs given, or ``n_responders``.
         n_responders: team size when ``responders`` is a single spec (default 1).
-        **env_kwargs: ``max_cycles``, ``sensor_range``, ``detection_prob``, ``render_mode``,
-            ``end_on_responder_find``, passed to the environment.
+        **env_kwargs: ``max_cycles``, ``sensor`` (or ``sensor_range`` and
+            ``detection_prob``), ``render_mode``, ``end_on_responder_find``, passed to the
+            environment.
 
     Observation and action spaces are the drone's. ``reset(seed=s)`` fixes the environment and
     the responders' draws alike. ``info`` is the drone's; the responders' true positions are

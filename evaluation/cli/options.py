@@ -16,10 +16,10 @@ from typing import Any, TypeVar
 import click
 import pandas as pd
 
-from airsar_marl import CONNECTIVITIES, PRESETS, resolve_scenario
+from airsar_marl import CONNECTIVITIES, PRESETS, Sensor, resolve_scenario
 from evaluation.experiment import ExperimentError
 from evaluation.runner import BACKENDS
-from planners import BELIEFS, POLICIES, EpisodeSetup, belief_parameters
+from planners import BELIEFS, POLICIES, belief_parameters
 from planners.policies.lookahead import DEPTHS, Lookahead
 from planners.policies.registry import DEFAULT_POLICY
 from planners.pomcp import (
@@ -118,12 +118,12 @@ def responders_count_option(what: str = "Team size.") -> Callable[[F], F]:
 
 
 def sensor_options(command: F) -> F:
-    """``--sensor-range`` and ``--detection-prob``, with the episode setup's defaults."""
+    """``--sensor-range`` and ``--detection-prob``, with the sensor's defaults."""
     return apply(command, [
-        click.option("--sensor-range", default=default_of(EpisodeSetup, "sensor_range"),
+        click.option("--sensor-range", default=default_of(Sensor, "range"),
                      show_default=True, type=click.IntRange(min=0),
                      help="The drone sees within this many hops (0: its own node)."),
-        click.option("--detection-prob", default=default_of(EpisodeSetup, "detection_prob"),
+        click.option("--detection-prob", default=default_of(Sensor, "detection_prob"),
                      show_default=True, type=click.FloatRange(0.0, 1.0, min_open=True),
                      help="Probability that the drone sees what is in range."),
     ])

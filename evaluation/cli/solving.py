@@ -8,6 +8,7 @@ import sys
 
 import click
 
+from airsar_marl import Sensor
 from evaluation import INTERRUPTED_STATUS
 from evaluation.certified_bounds import BoundsConfig, certified_bounds
 from evaluation.cli.options import (
@@ -81,7 +82,8 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
             except ValueError as exc:
                 raise ValueError(f"{exc}; give --time-budget for certified bounds") from None
         bounds = certified_bounds(sc, [model_spec(responder)] * n_responders,
-                                  sensor_range=sensor_range, detection_prob=detection_prob,
+                                  sensor=Sensor(range=sensor_range,
+                                                detection_prob=detection_prob),
                                   time_budget_s=time_budget, memory_gib=memory_gib,
                                   config=config)
     except (SolverBudgetError, ValueError) as exc:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 import airsar_marl
-from airsar_marl import DRONE, WorldState, responder_name
+from airsar_marl import DEFAULT_SENSOR, DRONE, WorldState, responder_name
 from airsar_marl.graphs import layout_positions
 from evaluation.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
 from evaluation.experiment import Experiment, config_hash
@@ -26,7 +26,6 @@ from evaluation.scenarios import load_scenario, scenario_entry
 from evaluation.store import ResultsStore
 from evaluation.tasks import config_policy, episode_options, warm_up
 from planners.beliefs.base import DroneObservation
-from planners.drone_policy import EpisodeSetup
 from responders import DEFAULT_MODEL
 
 ROLES = ("responder", "drone")
@@ -71,8 +70,8 @@ class PlaySettings:
     experiment: str = "play"
     step_time_limit_s: float = 30.0
     drone_intent: bool = True
-    sensor_range: int = EpisodeSetup.sensor_range
-    detection_prob: float = EpisodeSetup.detection_prob
+    sensor_range: int = DEFAULT_SENSOR.range
+    detection_prob: float = DEFAULT_SENSOR.detection_prob
     max_steps: int | None = None
 
     def __post_init__(self) -> None:

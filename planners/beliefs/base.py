@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from airsar_marl import UNSEEN, Scenario
+from airsar_marl import DEFAULT_SENSOR, UNSEEN, Scenario, Sensor
 from planners.model import Model, compile_model
 from responders import CompiledModel, Mixture, ResponderModel, from_config
 
@@ -63,20 +63,20 @@ class BeliefState:
 
 class FilterModel:
     """The assumptions shared by a belief and all its copies: scenario, one compiled responder
-    model per responder, sensor range and detection probability. Holds the scratch buffers
-    and in-range masks the updates reuse."""
+    model per responder, and the sensor. Holds the scratch buffers and in-range masks the
+    updates reuse."""
 
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict],
-                 sensor_range: int = 0, detection_prob: float = 1.0) -> None:
+                 sensor: Sensor = DEFAULT_SENSOR) -> None:
         if isinstance(models, (str, dict, ResponderModel)):
             raise ValueError("models must be a sequence with one responder model per responder")
         if len(models) == 0:
             raise ValueError("models is empty: give one responder model per responder")
-        if isinstance(sensor_range, bool) or not isinstance(sensor_range, int) or \
-                sensor_range < 0:
-            raise ValueError(f"sensor_range must be an integer >= 0, got {sensor_range!r}")
-        if not 0.0 < float(detection_prob) <= 1.0:
-            raise ValueError(f"detection_prob must be in (0, 1], got {detection_prob!r}")
+        if not isinstance(sensor, Sensor):
+            raise ValueError(f"sensor must be a Sensor, got {sensor!r}")
+        if not sensor.detection_prob > 0.0:
+            raise ValueError(f"a belief needs a sensor that can see: detection_prob "
+                             f"{sensor.detection_prob!r} must be in (0, 1]")
         self.scenario = scenario
         self.tables = scenario.tables
         self.models = tuple(from_config(m) for m in models)
@@ -84,8 +84,7 @@ class FilterModel:
         self.n_responders = len(self.models)
         self.n_targets = len(scenario.targets)
         self.n_nodes = self.tables.n_nodes
-        self.sensor_range = sensor_range
-        self.detection_prob = float(detection_prob)
+        self.sensor = sensor
         self.true_belief = scenario.believed_target == "true"
         self.scratch = [np.zeros(self.n_targets * c.n_modes * self.n_nodes) for c in self.compiled]
         self._masks: dict[int, np.ndarray] = {}
@@ -111,8 +110,7 @@ class FilterModel:
     def model(self) -> Model:
         """The compiled model the kernels read: the world, the responders' step table by
         state code, the sensor's reach and the prior."""
-        return compile_model(self.tables, self.compiled, self.prior, self.sensor_range,
-                             self.detection_prob)
+        return compile_model(self.tables, self.compiled, self.prior, self.sensor)
 
     @property
     def ball(self) -> tuple[np.ndarray, np.ndarray]:
@@ -124,7 +122,7 @@ class FilterModel:
         mask = self._masks.get(drone)
         if mask is None:
             mask = np.zeros(self.n_nodes, dtype=np.bool_)
-            mask[list(self.tables.ball(drone, self.sensor_range))] = True
+            mask[list(self.tables.ball(drone, self.sensor.range))] = True
             mask.flags.writeable = False
             if len(self._masks) < 100_000:
                 self._masks[drone] = mask
@@ -146,9 +144,9 @@ class FilterModel:
         detection probability of 1 too)."""
         targets = self.tables.target_index
         if seen_target >= 0:
-            found = 1.0 if seen_target == drone else self.detection_prob
+            found = 1.0 if seen_target == drone else self.sensor.detection_prob
             return np.where(targets == seen_target, found, 0.0)
-        likelihood = np.where(self.in_range(drone)[targets], 1.0 - self.detection_prob, 1.0)
+        likelihood = np.where(self.in_range(drone)[targets], 1.0 - self.sensor.detection_prob, 1.0)
         return np.where(targets == drone, 0.0, likelihood)
 
     def initial_segments(self, r: int, start_weights: dict[int, float] | None = None
@@ -230,8 +228,8 @@ class Belief(ABC):
         fm = self.fm
         seen = obs.responders[r]
         if seen >= 0:
-            return np.where(nodes == seen, fm.detection_prob, 0.0)
-        likelihood = np.where(fm.in_range(obs.drone)[nodes], 1.0 - fm.detection_prob, 1.0)
+            return np.where(nodes == seen, fm.sensor.detection_prob, 0.0)
+        likelihood = np.where(fm.in_range(obs.drone)[nodes], 1.0 - fm.sensor.detection_prob, 1.0)
         return None if np.all(likelihood == 1.0) else likelihood
 
     @abstractmethod

@@ -155,7 +155,7 @@ class CompleteFilter(Belief):
         factor = self.factors[r]
         off, codes, probs, z = kernels.predict_observe(
             factor.offsets, factor.codes, factor.probs, self.w > 0, fm.model.steps, r, seen,
-            fm.detection_prob, in_range, fm.scratch[r])
+            fm.sensor.detection_prob, in_range, fm.scratch[r])
         return Segments(off, codes, probs), z
 
     def _absorb(self, obs: DroneObservation, predicted: list[Segments],
@@ -259,7 +259,7 @@ class CompleteFilter(Belief):
                 in_range = fm.in_range(drone) if use_evidence else np.zeros(fm.n_nodes, bool)
                 off, codes, probs, z = kernels.predict_observe(
                     factor.offsets, factor.codes, factor.probs, possible, fm.model.steps, r, -1,
-                    fm.detection_prob, in_range, fm.scratch[r])
+                    fm.sensor.detection_prob, in_range, fm.scratch[r])
                 factor = Segments(off, codes, probs)
             if np.all(z[possible] > 0):
                 return factor

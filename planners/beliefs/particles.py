@@ -73,7 +73,7 @@ class ParticleBelief(Belief):
         seen = np.array(obs.responders, dtype=np.int64)
         uniforms = self.rng.random(self.codes.shape)
         codes, weights = kernels.sample_particles(self.codes, uniforms, fm.model.steps, seen,
-                                                  fm.detection_prob, in_range)
+                                                  fm.sensor.detection_prob, in_range)
         target_lik = fm.target_likelihood(obs.drone, obs.target)
         self.likelihood = self.likelihood * target_lik
         weights = weights * target_lik[self.targets]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import inspect
 from collections.abc import Sequence
 
-from airsar_marl import Scenario
+from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor
 from planners.beliefs.base import Belief, FilterModel
 from planners.beliefs.exact_filter import CompleteFilter, TruncatedFilter
 from planners.beliefs.particles import ParticleBelief
@@ -33,11 +33,11 @@ def _belief_class(name: str) -> type[Belief]:
 
 
 def make_belief(name: str, scenario: Scenario,
-                models: Sequence[ResponderModel | str | dict], *, sensor_range: int = 0,
-                detection_prob: float = 1.0, **params: object) -> Belief:
+                models: Sequence[ResponderModel | str | dict], *, sensor: Sensor = DEFAULT_SENSOR,
+                **params: object) -> Belief:
     """A belief over ``scenario`` assuming ``models`` (one per responder).
 
-    ``sensor_range`` and ``detection_prob`` must match the environment's. ``params`` are the
+    ``sensor`` must be the environment's. ``params`` are the
     belief's own (see :func:`belief_parameters`): ``aF`` takes ``n_states`` (N_s, 20);
     ``cF`` and ``aF`` take ``recognizer_beta`` (1); ``particles`` takes ``n_particles``
     (1000) and ``seed`` or ``rng``.
@@ -48,5 +48,5 @@ def make_belief(name: str, scenario: Scenario,
     if unknown:
         raise ValueError(f"belief {name!r} has no parameter {unknown[0]!r}; its parameters: "
                          f"{', '.join(allowed)}")
-    fm = FilterModel(scenario, models, sensor_range=sensor_range, detection_prob=detection_prob)
+    fm = FilterModel(scenario, models, sensor)
     return cls(fm, **params)  # type: ignore[arg-type]

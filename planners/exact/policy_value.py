@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from airsar_marl import Scenario
+from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
 from planners.drone_policy import DronePolicy, EpisodeSetup
@@ -48,8 +48,8 @@ class PolicyBound:
 
 
 class PolicyEvaluation:
-    """``PolicyEvaluation(scenario, models, policy, sensor_range=0, detection_prob=1.0,
-    limit=None, tour_switch=True)``: ``policy`` (a :class:`DronePolicy`, reset here) valued
+    """``PolicyEvaluation(scenario, models, policy, sensor=Sensor(), limit=None,
+    tour_switch=True)``: ``policy`` (a :class:`DronePolicy`, reset here) valued
     exactly under the exact filter over ``models`` (the responders' true models, which the
     policy is told it assumes), with that sensor and step limit (default: the scenario's).
     :meth:`run` follows more histories; it may be called again to follow more. With
@@ -62,17 +62,15 @@ class PolicyEvaluation:
     range."""
 
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict],
-                 policy: DronePolicy, *, sensor_range: int = 0, detection_prob: float = 1.0,
+                 policy: DronePolicy, *, sensor: Sensor = DEFAULT_SENSOR,
                  limit: int | None = None, label: str | None = None,
                  tour_switch: bool = True) -> None:
         self.tables = scenario.tables
         self.limit = int(scenario.max_steps if limit is None else limit)
         self.label = label or policy.name
         self.tour_switch = tour_switch
-        belief = make_belief("cF", scenario, list(models), sensor_range=sensor_range,
-                             detection_prob=detection_prob)
-        policy.reset(EpisodeSetup(scenario, tuple(models), sensor_range, detection_prob,
-                                  max_steps=self.limit))
+        belief = make_belief("cF", scenario, list(models), sensor=sensor)
+        policy.reset(EpisodeSetup(scenario, tuple(models), sensor, max_steps=self.limit))
         # per history (node): its parent, step, probability, the tour's value and success,
         # the expected cost and success of the outcomes that end the episode there, its
         # children (outcome probability, node), and its value and success as played

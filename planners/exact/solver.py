@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from airsar_marl import Scenario
+from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
@@ -121,13 +121,12 @@ class BeliefSolver:
     ``memoise=False`` searches every history (for tests); ``node_budget`` bounds the work."""
 
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict], *,
-                 sensor_range: int = 0, detection_prob: float = 1.0, limit: int | None = None,
+                 sensor: Sensor = DEFAULT_SENSOR, limit: int | None = None,
                  memoise: bool = True, node_budget: int = DEFAULT_NODE_BUDGET) -> None:
         self.scenario = scenario
         self.tables = scenario.tables
         self.limit = int(scenario.max_steps if limit is None else limit)
-        self.root = make_belief("cF", scenario, list(models), sensor_range=sensor_range,
-                                detection_prob=detection_prob)
+        self.root = make_belief("cF", scenario, list(models), sensor=sensor)
         #: what the drone may see before its first move: (observation, probability, belief)
         self.starts = self.root.start_outcomes()
         self.memoise = memoise

@@ -11,7 +11,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from airsar_marl import Scenario
+from airsar_marl import Scenario, Sensor
 
 #: the files of a trained drone's folder
 MODEL_FILE, CONFIG_FILE = "model.zip", "config.json"
@@ -34,11 +34,11 @@ def scenario_signature(scenario: Scenario) -> dict[str, Any]:
             "max_steps": scenario.max_steps, "graph": digest}
 
 
-def episode_signature(scenario: Scenario, n_responders: int, sensor_range: int,
-                      detection_prob: float, feature_set: str) -> dict[str, Any]:
+def episode_signature(scenario: Scenario, n_responders: int, sensor: Sensor,
+                      feature_set: str) -> dict[str, Any]:
     """Everything a model must have been trained for to play an episode."""
     return {"scenario": scenario_signature(scenario), "n_responders": int(n_responders),
-            "sensor_range": int(sensor_range), "detection_prob": float(detection_prob),
+            "sensor_range": sensor.range, "detection_prob": sensor.detection_prob,
             "features": feature_set}
 
 

@@ -50,8 +50,7 @@ class LearnedDrone(DronePolicy):
     def _adjust(self, setup: EpisodeSetup) -> EpisodeSetup:
         folder = self.folder or ModelFolder.shipped(setup.scenario.name)
         config = folder.config
-        wanted = episode_signature(setup.scenario, len(setup.assumed_models),
-                                   setup.sensor_range, setup.detection_prob,
+        wanted = episode_signature(setup.scenario, len(setup.assumed_models), setup.sensor,
                                    config["features"])
         why = mismatch(config["trained_for"], wanted)
         if why is not None:
@@ -61,8 +60,7 @@ class LearnedDrone(DronePolicy):
 
     def _make_belief(self, setup: EpisodeSetup) -> Belief:
         return make_belief(self._folder_now.config.get("belief", "cF"), setup.scenario,
-                           list(setup.assumed_models), sensor_range=setup.sensor_range,
-                           detection_prob=setup.detection_prob)
+                           list(setup.assumed_models), sensor=setup.sensor)
 
     def _start(self, setup: EpisodeSetup) -> None:
         folder = self._folder_now

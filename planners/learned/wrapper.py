@@ -87,8 +87,7 @@ class BeliefFeatureEnv(gymnasium.Wrapper):
         observation, info = self.env.reset(seed=seed, options=options)
         inner = self.env.env
         self.belief = make_belief(self.belief_name, self.scenario, self.assumed,
-                                  sensor_range=inner.sensor_range,
-                                  detection_prob=inner.detection_prob)
+                                  sensor=inner.sensor)
         self.belief.observe_start(observation)
         self._steps = 0
         return self._observe(observation), info

@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from airsar_marl.sensor import Sensor
 from airsar_marl.tables import GraphTables
 from responders import CompiledModel
 
@@ -121,21 +122,20 @@ def compile_steps(responders: Sequence[CompiledModel], n_targets: int, n_nodes: 
                    for a in (prob, cum, code, node)), n_modes=n_modes)
 
 
-def compile_reach(tables: GraphTables, sensor_range: int, detection_prob: float) -> Reach:
-    balls = [sorted(tables.ball(i, sensor_range)) for i in range(tables.n_nodes)]
+def compile_reach(tables: GraphTables, sensor: Sensor) -> Reach:
+    balls = [sorted(sensor.reach(tables, i)) for i in range(tables.n_nodes)]
     start = np.zeros(tables.n_nodes + 1, dtype=np.int64)
     start[1:] = np.cumsum([len(b) for b in balls])
     nodes = np.array([j for b in balls for j in b], dtype=np.int64)
-    p = float(detection_prob)
-    return Reach(start=start, nodes=nodes, p_detect=p, exact=p >= 1.0, hops=int(sensor_range),
-                 own_node=sensor_range == 0)
+    return Reach(start=start, nodes=nodes, p_detect=sensor.detection_prob, exact=sensor.exact,
+                 hops=sensor.range, own_node=sensor.range == 0)
 
 
 def compile_model(tables: GraphTables, responders: Sequence[CompiledModel],
-                  prior: np.ndarray, sensor_range: int, detection_prob: float) -> Model:
+                  prior: np.ndarray, sensor: Sensor) -> Model:
     """The model the kernels read, from the scenario's tables, the drone's compiled
     responder models (one per responder) and the sensor."""
     return Model(world=compile_world(tables),
                  steps=compile_steps(responders, len(tables.target_index), tables.n_nodes),
-                 reach=compile_reach(tables, sensor_range, detection_prob),
+                 reach=compile_reach(tables, sensor),
                  prior=np.ascontiguousarray(prior, dtype=np.float64))

@@ -43,12 +43,10 @@ class OptimalPolicy(DronePolicy):
         except ValueError as exc:
             raise ValueError(f"policy optimal: {exc}") from None
         models = tuple(from_config(m) for m in setup.assumed_models)
-        key = (id(sc), models, setup.sensor_range, setup.detection_prob, setup.limit,
-               self.node_budget)
+        key = (id(sc), models, setup.sensor, setup.limit, self.node_budget)
         solver = _SOLVERS.get(key)
         if solver is None or solver.scenario is not sc:
-            solver = CompiledSolver(sc, models, sensor_range=setup.sensor_range,
-                                    detection_prob=setup.detection_prob, limit=setup.limit,
+            solver = CompiledSolver(sc, models, sensor=setup.sensor, limit=setup.limit,
                                     node_budget=self.node_budget)
             _SOLVERS[key] = solver
         self.solver = solver

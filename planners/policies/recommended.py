@@ -60,9 +60,9 @@ def recommended_config(setup: EpisodeSetup) -> tuple[str, dict[str, Any]]:
     """The policy name and parameters ``recommended`` plays in an episode of ``setup``."""
     tb = setup.scenario.tables
     visible = 1
-    if setup.sensor_range > 0:  # the widest view any node gives
-        visible = max(len(tb.ball(i, setup.sensor_range)) for i in range(tb.n_nodes))
-    if len(setup.assumed_models) == 1 and setup.sensor_range == 0 and \
+    if setup.sensor.range > 0:  # the widest view any node gives
+        visible = max(len(setup.sensor.reach(tb, i)) for i in range(tb.n_nodes))
+    if len(setup.assumed_models) == 1 and setup.sensor.range == 0 and \
             tb.n_nodes >= WATCH_MIN_NODES and len(tb.target_index) <= WATCH_MAX_CANDIDATES:
         return "watch", {}
     if move_outcomes(len(setup.assumed_models), visible) <= MAX_OUTCOMES:

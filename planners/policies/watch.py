@@ -166,7 +166,7 @@ class Watch(DronePolicy):
         stopped."""
         fm = belief.fm
         tb = fm.tables
-        views = [sorted(tb.ball(int(node), fm.sensor_range)) for node in path]
+        views = [sorted(fm.sensor.reach(tb, int(node))) for node in path]
         view_start = np.cumsum([0, *(len(v) for v in views)])
         view_nodes = np.array([j for v in views for j in v], dtype=np.int64)
         last_dist = bfs_distances(tb.neighbors, int(path[-1])).astype(np.int64)

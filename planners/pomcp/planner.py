@@ -224,8 +224,7 @@ class POMCPPlanner(DronePolicy):
 
     def _make_belief(self, setup: EpisodeSetup) -> Belief:
         return make_belief(self.config.belief, setup.scenario, list(setup.assumed_models),
-                           sensor_range=setup.sensor_range,
-                           detection_prob=setup.detection_prob, **self.config.belief_params)
+                           sensor=setup.sensor, **self.config.belief_params)
 
     def _start(self, setup: EpisodeSetup) -> None:
         self._counts = []

@@ -9,7 +9,7 @@ import json
 import pytest
 from click.testing import CliRunner
 
-from airsar_marl import Scenario, make_scenario, square_grid
+from airsar_marl import Scenario, Sensor, make_scenario, square_grid
 from evaluation.certified_bounds import (
     BoundsConfig,
     _PolicyValues,
@@ -72,7 +72,7 @@ def test_the_policies_are_warmed_up_on_a_tiny_scenario_but_those_that_cannot_pla
     learned drone, which has no network shipped for the tiny scenario (it has one for
     ``building``)."""
     entries = ({"name": "watch"}, {"name": "learned"}, {"name": "lookahead", "depth": 1})
-    valued = _PolicyValues(entries, make_scenario("building"), ["goal_seeker"], 0, 1.0, 60)
+    valued = _PolicyValues(entries, make_scenario("building"), ["goal_seeker"], Sensor(), 60)
     assert valued.warm_up() == ("watch", "lookahead depth=1")
     assert valued.bounds == [] and valued.refused == []
 

@@ -1,6 +1,7 @@
 """Imports point one way, read from the code itself (every import, at module level or inside a
 function): ``evaluation → planners → responders → airsar_marl`` between the packages, and
-``policies → learned → pomcp → exact → drone_policy → beliefs`` between the planners' rooms."""
+``policies → learned → pomcp → exact → drone_policy → beliefs → model`` between the planners'
+rooms."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from shared_data import REPO
 #: the packages, lowest first: a module may import its own package and those below it
 PACKAGES = ("airsar_marl", "responders", "planners", "evaluation")
 #: the planners' rooms, lowest first (the package's face, planners/__init__.py, hands names on)
-PLANNER_ROOMS = ("beliefs", "drone_policy", "exact", "pomcp", "learned", "policies")
+PLANNER_ROOMS = ("model", "beliefs", "drone_policy", "exact", "pomcp", "learned", "policies")
 
 
 def module_name(path: Path) -> str:

@@ -6,7 +6,7 @@ import networkx as nx
 from hypothesis import assume
 from hypothesis import strategies as st
 
-from airsar_marl import Scenario, square_grid
+from airsar_marl import Scenario, Sensor, square_grid
 from planners.exact.values.tour_value import seen_target_value
 
 
@@ -111,9 +111,9 @@ def random_scenarios(draw):
         targets = tuple(sorted(orbit(draw(st.sampled_from(others)), maps)))
         starts = tuple(sorted(orbit(draw(st.sampled_from(others)), maps)))
         assume(2 <= len(targets) <= 4 and len(starts) <= 4)
-    sensor = {"sensor_range": draw(st.sampled_from([0, 0, 1])),
-              "detection_prob": draw(st.sampled_from([1.0, 1.0, 0.7]))}
-    plain = sensor == {"sensor_range": 0, "detection_prob": 1.0}
+    sensor = Sensor(range=draw(st.sampled_from([0, 0, 1])),
+                    detection_prob=draw(st.sampled_from([1.0, 1.0, 0.7])))
+    plain = sensor == Sensor()
     scenario = Scenario(graph, drone, starts, targets, draw(st.integers(3, 6 if plain else 4)),
                         name="random",
                         **draw(prior_options(len(targets), len(starts))))
@@ -121,7 +121,7 @@ def random_scenarios(draw):
         models = [draw(st.sampled_from(RANDOM_MODELS + LONE_MODELS))]
     else:
         models = list(draw(st.lists(st.sampled_from(RANDOM_MODELS), min_size=2, max_size=2)))
-    return scenario, models, sensor
+    return scenario, models, {"sensor": sensor}
 
 
 @st.composite

@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from airsar_marl import Scenario, square_grid
+from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor, square_grid
 from planners.beliefs.base import Belief, DroneObservation, FilterModel
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import make_belief
@@ -111,7 +111,7 @@ def solver_problem(fm: FilterModel, limit: int, symmetries: Symmetries,
 def colocation_applies(fm: FilterModel) -> bool:
     """Whether the co-location bound holds and is tabulated: a range-0 sensor, and at most
     :data:`MAX_WALK_CANDIDATES` candidates."""
-    return fm.sensor_range == 0 and fm.n_targets <= MAX_WALK_CANDIDATES
+    return fm.sensor.range == 0 and fm.n_targets <= MAX_WALK_CANDIDATES
 
 
 def canonical(belief: CompleteFilter) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -166,7 +166,7 @@ class CompiledSolver:
     ``trial_share`` of its start's (0: only where a node is solved)."""
 
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict], *,
-                 sensor_range: int = 0, detection_prob: float = 1.0, limit: int | None = None,
+                 sensor: Sensor = DEFAULT_SENSOR, limit: int | None = None,
                  memory_gib: float = DEFAULT_MEMORY_GIB, node_budget: int = DEFAULT_NODE_BUDGET,
                  tolerance: float = DEFAULT_TOLERANCE, symmetric: bool = True,
                  colocation: bool = True, trial_share: float = DEFAULT_TRIAL_SHARE) -> None:
@@ -180,8 +180,7 @@ class CompiledSolver:
         self.limit = int(scenario.max_steps if limit is None else limit)
         if self.limit < 1:
             raise ValueError(f"the step limit must be at least 1, got {self.limit}")
-        self.root = make_belief("cF", scenario, list(models), sensor_range=sensor_range,
-                                detection_prob=detection_prob)
+        self.root = make_belief("cF", scenario, list(models), sensor=sensor)
         self.symmetries = scenario_symmetries(self.root, identity_only=not symmetric)
         self.problem = solver_problem(self.root.fm, self.limit, self.symmetries, colocation)
         self.memory_bytes = int(memory_gib * 2 ** 30)

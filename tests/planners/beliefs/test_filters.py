@@ -13,6 +13,7 @@ import planners
 import responders
 from airsar_marl import (
     DRONE,
+    Sensor,
     WorldState,
     make_scenario,
     parallel_env,
@@ -82,7 +83,7 @@ CASES = [
 def test_cf_equals_brute_force_enumeration(where, models, steps, sensor_range, p_det, seed):
     sc = make_scenario("small") if where == "small" else tiny_random_scenario()
     trace = play(sc, models, steps, seed, sensor_range, p_det)
-    belief = make_belief("cF", sc, models, sensor_range=sensor_range, detection_prob=p_det)
+    belief = make_belief("cF", sc, models, sensor=Sensor(range=sensor_range, detection_prob=p_det))
     for action, obs, _ in trace:
         belief.update(action, obs)
     model_objs = [responders.from_config(m) for m in models]
@@ -123,7 +124,7 @@ def test_the_start_observation_is_absorbed_as_brute_force_does(where, models, st
     start = start_observation(sc, len(models), seed, sensor_range, p_det)
     trace = play(sc, models, steps, seed, sensor_range, p_det)
     params = {"n_states": 10_000} if name == "aF" else {}
-    belief = make_belief(name, sc, models, sensor_range=sensor_range, detection_prob=p_det,
+    belief = make_belief(name, sc, models, sensor=Sensor(range=sensor_range, detection_prob=p_det),
                          **params).observe_start(start)
     assert 0 < belief.observation_probability <= 1
     for action, obs, _ in trace:
@@ -139,8 +140,8 @@ def test_the_start_observations_probabilities_are_the_priors():
     """Two starts beside the drone, a range-1 sensor missing with probability 0.4: unseen
     0.4, seen at either 0.3, and seen, the responder is where it was seen."""
     sc = make_scenario("small")
-    outcomes = make_belief("cF", sc, ["goal_seeker"], sensor_range=1,
-                           detection_prob=0.6).start_outcomes()
+    outcomes = make_belief("cF", sc, ["goal_seeker"],
+                           sensor=Sensor(range=1, detection_prob=0.6)).start_outcomes()
     tb = sc.tables
     by_seen = {obs.responders: p for obs, p, _ in outcomes}
     assert by_seen == pytest.approx({(-1,): 0.4, (tb.index[(1, 2)],): 0.3,
@@ -173,7 +174,7 @@ def test_a_start_observation_that_shows_nothing_changes_nothing(name):
 
 def test_particles_absorb_the_start_observation():
     sc = make_scenario("small")
-    belief = make_belief("particles", sc, ["goal_seeker"], sensor_range=1, seed=3)
+    belief = make_belief("particles", sc, ["goal_seeker"], sensor=Sensor(range=1), seed=3)
     seen = sc.tables.index[(2, 1)]
     belief.observe_start([sc.tables.index[sc.drone_start], seen, -1])
     assert belief.responder_weights(0)[seen] == 1.0
@@ -183,7 +184,7 @@ def test_particles_absorb_the_start_observation():
 def test_the_start_observation_comes_once_before_any_move():
     sc = make_scenario("small")
     drone = sc.tables.index[sc.drone_start]
-    belief = make_belief("cF", sc, ["goal_seeker"], sensor_range=1)
+    belief = make_belief("cF", sc, ["goal_seeker"], sensor=Sensor(range=1))
     with pytest.raises(ValueError, match="puts the drone at node index 0, but it starts at"):
         belief.observe_start([0, -1, -1])
     belief.update(0, [drone, -1, -1])
@@ -252,8 +253,8 @@ def test_factored_form_equals_the_joint_filter(models):
 def test_af_with_many_states_equals_cf(models):
     sc = make_scenario("building")
     trace = play(sc, models, 25, seed=3, sensor_range=1)
-    exact = make_belief("cF", sc, models, sensor_range=1)
-    approx = make_belief("aF", sc, models, sensor_range=1, n_states=10**6)
+    exact = make_belief("cF", sc, models, sensor=Sensor(range=1))
+    approx = make_belief("aF", sc, models, sensor=Sensor(range=1), n_states=10**6)
     for action, obs, _ in trace:
         exact.update(action, obs)
         approx.update(action, obs)
@@ -333,7 +334,7 @@ def test_beliefs_survive_a_model_that_calls_observations_impossible(name, true_m
     sc = make_scenario("building")
     trace = play(sc, [true_model, "goal_seeker"], 60, seed=2, sensor_range=1)
     assumed = [{"model": "goal_seeker", "p_direct": 1.0, "p_still": 0.0}] * 2
-    belief = make_belief(name, sc, assumed, sensor_range=1)
+    belief = make_belief(name, sc, assumed, sensor=Sensor(range=1))
     for action, obs, _ in trace:
         belief.update(action, obs)
         w = belief.target_weights()
@@ -353,7 +354,7 @@ def test_every_belief_stays_a_distribution_containing_the_truth(seed, model, n, 
     sc = make_scenario("small")
     models = [model] * n
     trace = play(sc, models, 14, seed, sensor_range)
-    beliefs = {name: make_belief(name, sc, models, sensor_range=sensor_range)
+    beliefs = {name: make_belief(name, sc, models, sensor=Sensor(range=sensor_range))
                for name in ("cF", "aF", "particles")}
     for action, obs, state in trace:
         for name, belief in beliefs.items():
@@ -452,7 +453,7 @@ def test_outcomes_of_a_factored_filter_equal_updating_by_each(belief_name, team,
 
     sc = make_scenario("small")
     params = {"n_states": 8} if belief_name == "aF" else {}
-    belief = make_belief(belief_name, sc, ["goal_seeker"] * team, sensor_range=sensor_range,
+    belief = make_belief(belief_name, sc, ["goal_seeker"] * team, sensor=Sensor(range=sensor_range),
                          **params)
     tb = sc.tables
     here = belief.drone
@@ -532,7 +533,7 @@ def test_outcome_probabilities_sum_to_one_and_equal_enumeration_with_detection_b
     sc = make_scenario("small")
     trace = play(sc, models, 2, seed, sensor_range, p_det)
     params = {"n_states": 10_000} if name == "aF" else {}
-    belief = make_belief(name, sc, models, sensor_range=sensor_range, detection_prob=p_det,
+    belief = make_belief(name, sc, models, sensor=Sensor(range=sensor_range, detection_prob=p_det),
                          **params)
     for action, obs, _ in trace:
         belief.update(action, obs)

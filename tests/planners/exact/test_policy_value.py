@@ -11,7 +11,7 @@ from collections import defaultdict
 import numpy as np
 import pytest
 
-from airsar_marl import Scenario, square_grid
+from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor, square_grid
 from planners.drone_policy import EpisodeSetup
 from planners.exact.policy_value import PolicyEvaluation
 from planners.exact.search.compiled_solver import CompiledSolver
@@ -34,7 +34,7 @@ def far_start(limit=5):
                     name="far-start")
 
 
-def brute_value(scenario, models, policy, sensor_range=0, detection_prob=1.0):
+def brute_value(scenario, models, policy, sensor=DEFAULT_SENSOR):
     """The expected steps and success of ``policy`` (charged as the solver charges: the step
     limit when the drone does not stand on the target in time; seen from afar, it walks
     straight there) from the environment's dynamics: a joint distribution over the target
@@ -43,7 +43,8 @@ def brute_value(scenario, models, policy, sensor_range=0, detection_prob=1.0):
     tb = scenario.tables
     limit = scenario.max_steps
     models = [from_config(m) for m in models]
-    policy.reset(EpisodeSetup(scenario, tuple(models), sensor_range, detection_prob))
+    policy.reset(EpisodeSetup(scenario, tuple(models), sensor))
+    sensor_range, detection_prob = sensor.range, sensor.detection_prob
     nodes = tb.nodes
     start: dict[tuple, float] = defaultdict(float)
     for g, pg in zip(scenario.targets, scenario.target_prior, strict=True):
@@ -127,16 +128,18 @@ CASES = [
     (grid3(limit=5), ["random_walk"], {"name": "follow"}, {}),
     (grid3(limit=4), ["goal_seeker", "random_walk"], {"name": "lookahead", "depth": 1}, {}),
     (grid4(limit=6), ["goal_seeker"], {"name": "watch"}, {}),
-    (grid4(limit=5), ["noisy_rational"], {"name": "greedy"}, {"detection_prob": 0.7}),
+    (grid4(limit=5), ["noisy_rational"], {"name": "greedy"},
+     {"sensor": Sensor(detection_prob=0.7)}),
     (grid3(limit=5), ["sweeper"], {"name": "lookahead", "depth": 1}, {}),
     (far_start(limit=5), ["goal_seeker"], {"name": "lookahead", "depth": 1},
-     {"sensor_range": 1, "detection_prob": 0.8}),
+     {"sensor": Sensor(range=1, detection_prob=0.8)}),
     # seen before the first move: the responder (one start or two), the candidates too
-    (grid3(limit=5), ["goal_seeker"], {"name": "lookahead", "depth": 1}, {"sensor_range": 1}),
+    (grid3(limit=5), ["goal_seeker"], {"name": "lookahead", "depth": 1},
+     {"sensor": Sensor(range=1)}),
     (grid3(limit=5, responders=((1, 0), (0, 1))), ["goal_seeker"],
-     {"name": "lookahead", "depth": 1}, {"sensor_range": 1, "detection_prob": 0.8}),
+     {"name": "lookahead", "depth": 1}, {"sensor": Sensor(range=1, detection_prob=0.8)}),
     (grid3(limit=4, responders=((1, 0), (2, 1))), ["goal_seeker"], {"name": "optimal"},
-     {"sensor_range": 2, "detection_prob": 0.7}),
+     {"sensor": Sensor(range=2, detection_prob=0.7)}),
 ]
 
 
@@ -185,10 +188,10 @@ def test_the_optimal_policys_value_is_the_optimum_with_a_start_worth_seeing():
     followed down every history, is worth the solver's optimum, which is the mean of the
     optima of the two scenarios with one start each."""
     both = grid3(limit=5, responders=((1, 0), (0, 1)))
-    optimum = CompiledSolver(both, ["goal_seeker"], sensor_range=1).solve().value
+    optimum = CompiledSolver(both, ["goal_seeker"], sensor=Sensor(range=1)).solve().value
     each = [CompiledSolver(grid3(limit=5, responders=(start,)), ["goal_seeker"],
-                           sensor_range=1).solve().value for start in ((1, 0), (0, 1))]
-    played = PolicyEvaluation(both, ["goal_seeker"], make_policy("optimal"), sensor_range=1,
+                           sensor=Sensor(range=1)).solve().value for start in ((1, 0), (0, 1))]
+    played = PolicyEvaluation(both, ["goal_seeker"], make_policy("optimal"), sensor=Sensor(range=1),
                               tour_switch=False).run()
     assert optimum == pytest.approx(sum(each) / 2, abs=1e-9)
     assert played.upper == pytest.approx(optimum, abs=1e-9) and played.open_prob == 0

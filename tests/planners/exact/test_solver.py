@@ -9,7 +9,7 @@ import functools
 import numpy as np
 import pytest
 
-from airsar_marl import Scenario, make_scenario, square_grid
+from airsar_marl import Scenario, Sensor, make_scenario, square_grid
 from evaluation.episode import run_episodes
 from planners import make_policy
 from planners.exact.search.compiled_solver import CompiledSolver
@@ -108,14 +108,13 @@ def test_the_optimal_policy_plays_its_value(detection_prob):
     detection probability below 1 too (standing on the target ends the episode, seen or not,
     and the solver's beliefs know it)."""
     scenario = grid3(limit=6) if detection_prob < 1 else corridor(limit=6)
-    solver = BeliefSolver(scenario, ["goal_seeker"], sensor_range=1 if detection_prob < 1 else 0,
-                          detection_prob=detection_prob)
+    sensor = Sensor(range=1 if detection_prob < 1 else 0, detection_prob=detection_prob)
+    solver = BeliefSolver(scenario, ["goal_seeker"], sensor=sensor)
     result = solver.solve()
     episodes = 400
     policy = make_policy("optimal")
     played = run_episodes(scenario, policy, ["goal_seeker"], episodes, seed=1,
-                          sensor_range=1 if detection_prob < 1 else 0,
-                          detection_prob=detection_prob)
+                          sensor=sensor)
     assert policy.solver.solve().value == pytest.approx(result.value)
     steps = np.array([r.steps for r in played], dtype=float)
     tolerance = 4 * steps.std(ddof=1) / np.sqrt(episodes)  # 4 standard errors
@@ -131,10 +130,11 @@ def test_on_a_symmetric_map_the_optimal_policy_plays_the_optimum(sensor_range):
     with a range-1 sensor the drone also sees, before its first move, which start the
     responder took."""
     scenario = make_scenario("small")
-    value = CompiledSolver(scenario, ["goal_seeker"], sensor_range=sensor_range).solve().value
+    value = CompiledSolver(scenario, ["goal_seeker"],
+                           sensor=Sensor(range=sensor_range)).solve().value
     episodes = 400
     played = run_episodes(scenario, make_policy("optimal"), ["goal_seeker"], episodes,
-                          seed=5, sensor_range=sensor_range)
+                          seed=5, sensor=Sensor(range=sensor_range))
     steps = np.array([r.steps for r in played], dtype=float)
     assert abs(steps.mean() - value) < 4 * steps.std(ddof=1) / np.sqrt(episodes)
 

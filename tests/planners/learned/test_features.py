@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from airsar_marl import make_scenario
+from airsar_marl import Sensor, make_scenario
 from planners import make_belief
 from planners.exact import tour_value
 from planners.learned import BeliefFeatureEnv, BeliefFeatures, episode_signature, mismatch
@@ -122,20 +122,20 @@ def test_refusals():
 
 def test_mismatch_names_what_differs():
     small, large = make_scenario("small"), make_scenario("large")
-    base = episode_signature(small, 1, 0, 1.0, "belief")
+    base = episode_signature(small, 1, Sensor(), "belief")
     assert mismatch(base, base) is None
-    assert "scenario 'small'" in mismatch(base, episode_signature(large, 1, 0, 1.0, "belief"))
-    assert "team of 1, not 2" in mismatch(base, episode_signature(small, 2, 0, 1.0, "belief"))
-    assert "sensor range 0, not 1" in mismatch(base, episode_signature(small, 1, 1, 1.0,
+    assert "scenario 'small'" in mismatch(base, episode_signature(large, 1, Sensor(), "belief"))
+    assert "team of 1, not 2" in mismatch(base, episode_signature(small, 2, Sensor(), "belief"))
+    assert "sensor range 0, not 1" in mismatch(base, episode_signature(small, 1, Sensor(range=1),
                                                                        "belief"))
     assert "'belief' features, not 'onehot'" in mismatch(
-        base, episode_signature(small, 1, 0, 1.0, "onehot"))
-    eight = episode_signature(make_scenario("small", connectivity=8), 1, 0, 1.0, "belief")
+        base, episode_signature(small, 1, Sensor(), "onehot"))
+    eight = episode_signature(make_scenario("small", connectivity=8), 1, Sensor(), "belief")
     assert mismatch(base, eight).endswith(
         "not for this world of the same name: the same nodes joined by other edges (as on a "
         "grid of another connectivity)")
     longer = dataclasses.replace(small, max_steps=20)
-    assert mismatch(base, episode_signature(longer, 1, 0, 1.0, "belief")).endswith(
+    assert mismatch(base, episode_signature(longer, 1, Sensor(), "belief")).endswith(
         "of the same name: 16 steps in training, 20 here")
 
 

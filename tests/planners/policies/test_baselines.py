@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import responders
-from airsar_marl import DRONE, WorldState, make_scenario, parallel_env
+from airsar_marl import DRONE, Sensor, WorldState, make_scenario, parallel_env
 from evaluation.episode import episode_seed, run_episode
 from planners import make_belief
 from planners.drone_policy import EpisodeSetup
@@ -130,7 +130,7 @@ def test_a_policy_absorbs_what_it_sees_before_its_first_move(name):
     sc = make_scenario("small")
     tb = sc.tables
     policy = make_policy(name)
-    policy.reset(sc, seed=0, sensor_range=1)
+    policy.reset(sc, seed=0, sensor=Sensor(range=1))
     seen = tb.index[(2, 1)]
     policy.observe(np.array([tb.index[(2, 2)], seen, -1]))
     assert policy.belief.responder_weights(0)[seen] == pytest.approx(1.0)

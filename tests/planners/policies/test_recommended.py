@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from airsar_marl import make_scenario
+from airsar_marl import Sensor, make_scenario
 from evaluation.episode import run_episode
 from planners import EpisodeSetup, Lookahead, POMCPPlanner, make_policy, recommended_config
 from planners.policies.recommended import MAX_OUTCOMES, POMCP_DEADLINE, move_outcomes
@@ -18,7 +18,7 @@ def test_the_choice_follows_what_a_move_can_show(team, sensor_range, expected):
     lookahead branches on each responder unseen or seen at each, so its cost grows as
     (1 + seen nodes) ** team; with a range-0 sensor, 2 ** team."""
     sc = make_scenario("large")
-    setup = EpisodeSetup(sc, ("goal_seeker",) * team, sensor_range=sensor_range)
+    setup = EpisodeSetup(sc, ("goal_seeker",) * team, sensor=Sensor(range=sensor_range))
     name, params = recommended_config(setup)
     assert name == expected
     visible = {0: 1, 1: 5, 2: 13}[sensor_range]
@@ -64,7 +64,7 @@ def test_on_a_big_map_with_few_candidates_it_plays_the_watch_planner():
     assert recommended_config(EpisodeSetup(many, ("goal_seeker",)))[0] == "lookahead"
     # a team, or a sensor that sees further, keeps the rules measured for them
     assert recommended_config(EpisodeSetup(few, ("goal_seeker",) * 2))[0] == "lookahead"
-    assert recommended_config(EpisodeSetup(few, ("goal_seeker",), sensor_range=1))[0] == \
+    assert recommended_config(EpisodeSetup(few, ("goal_seeker",), sensor=Sensor(range=1)))[0] == \
         "lookahead"
     policy = make_policy("recommended")
     result = run_episode(few, policy, ["goal_seeker"], seed=3)

@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from airsar_marl import Scenario, make_scenario, square_grid
+from airsar_marl import Scenario, Sensor, make_scenario, square_grid
 from evaluation.episode import episode_seed, run_episode
 from planners.drone_policy import EpisodeSetup
 from planners.model.tables import compile_world
@@ -160,7 +160,7 @@ def test_no_crash_when_the_responder_is_not_as_assumed(rollout, belief):
                                       rollout_action="sRA", belief=belief,
                                       exploration="rrES"),
                       ["random_walk", "sweeper"], seed=episode_seed(2, 0),
-                      assumed_models=["goal_seeker", "goal_seeker"], sensor_range=1)
+                      assumed_models=["goal_seeker", "goal_seeker"], sensor=Sensor(range=1))
     tb = sc.tables
     drone = [state[0] for state in run.trajectory]
     assert len(drone) == run.steps + 1 and drone[0] == tb.index[sc.drone_start]

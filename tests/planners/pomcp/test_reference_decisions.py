@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from airsar_marl import make_scenario
+from airsar_marl import Sensor, make_scenario
 from evaluation.episode import run_episode
 from planners.pomcp import POMCPPlanner
 
@@ -45,7 +45,8 @@ def test_decisions_equal_the_reference_kernel(case):
 
     result = run_episode(scenario, planner, ["goal_seeker"] * case["responders"],
                          seed=case["seed"], max_steps=case["max_steps"], on_step=record,
-                         **case["sensor"])
+                         sensor=Sensor.of(range=case["sensor"].get("sensor_range"),
+                                          detection_prob=case["sensor"].get("detection_prob")))
     assert [list(s) for s in result.trajectory] == case["trajectory"]
     assert len(decisions) == len(case["decisions"])
     for step, (got, want) in enumerate(zip(decisions, case["decisions"], strict=True)):

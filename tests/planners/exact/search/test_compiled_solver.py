@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from airsar_marl import Scenario, make_scenario, square_grid
+from airsar_marl import Scenario, Sensor, make_scenario, square_grid
 from planners.exact.search import graph_kernels as gk
 from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.solver import BeliefSolver, SolverBudgetError
@@ -37,15 +37,15 @@ CASES = [
     (grid3(limit=6), ["goal_seeker"], {}),
     (grid3(limit=6), [{"model": "goal_seeker", "p_still": 0.0}], {}),
     (grid3(limit=5), ["goal_seeker", "random_walk"], {}),
-    (grid3(limit=5), ["goal_seeker"], {"sensor_range": 1}),
-    (grid3(limit=6), ["goal_seeker"], {"detection_prob": 0.7}),
+    (grid3(limit=5), ["goal_seeker"], {"sensor": Sensor(range=1)}),
+    (grid3(limit=6), ["goal_seeker"], {"sensor": Sensor(detection_prob=0.7)}),
     (grid4(limit=7), ["goal_seeker"], {}),
 ]
 #: starts where the drone sees something before its first move: which of two responder
 #: starts, a missed detection, a candidate in range
 START_CASES = [
-    (grid3(limit=4, responders=((1, 0), (0, 1))), ["goal_seeker"], {"sensor_range": 1}),
-    (corridor(drone=1, limit=5), ["goal_seeker"], {"sensor_range": 1, "detection_prob": 0.7}),
+    (grid3(limit=4, responders=((1, 0), (0, 1))), ["goal_seeker"], {"sensor": Sensor(range=1)}),
+    (corridor(drone=1, limit=5), ["goal_seeker"], {"sensor": Sensor(range=1, detection_prob=0.7)}),
 ]
 
 
@@ -109,7 +109,7 @@ def test_on_random_scenarios_the_compiled_optimum_is_the_reference_solvers(case)
 @pytest.mark.parametrize(("scenario", "models", "sensor"), [
     (corridor(limit=6), ["goal_seeker"], {}), (corridor(limit=6), ["random_walk"], {}),
     (grid3(limit=5), ["goal_seeker"], {}), (grid3(limit=4), ["goal_seeker", "random_walk"], {}),
-    (grid3(limit=5), ["goal_seeker"], {"sensor_range": 1}), *START_CASES])
+    (grid3(limit=5), ["goal_seeker"], {"sensor": Sensor(range=1)}), *START_CASES])
 def test_depth_limited_bounds_equal_brute_force_at_every_depth(scenario, models, sensor):
     """From the start, over what the drone sees before its first move; where the
     co-location bound raises the leaves' lower bounds, between those and the optimum."""
@@ -423,8 +423,8 @@ def test_solve_takes_the_sensor_on_the_command_line(tmp_path):
 
     path = tmp_path / "corridor.txt"
     path.write_text("T..DR..T\n")
-    for flags, sensor in ((["--sensor-range", "1"], {"sensor_range": 1}),
-                          (["--detection-prob", "0.8"], {"detection_prob": 0.8})):
+    for flags, sensor in ((["--sensor-range", "1"], {"sensor": Sensor(range=1)}),
+                          (["--detection-prob", "0.8"], {"sensor": Sensor(detection_prob=0.8)})):
         out = CliRunner().invoke(main, ["solve", str(path), "--json", *flags])
         expected = BeliefSolver(make_scenario(str(path)), ["goal_seeker"], **sensor).solve()
         assert json.loads(out.stdout)["value"] == pytest.approx(expected.value, abs=1e-9)

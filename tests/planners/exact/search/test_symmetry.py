@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from airsar_marl import Scenario, make_scenario
+from airsar_marl import Scenario, Sensor, make_scenario
 from planners.beliefs.registry import make_belief
 from planners.exact.search import graph_kernels as gk
 from planners.exact.search.compiled_solver import CompiledSolver, canonical
@@ -51,7 +51,7 @@ def test_anything_that_breaks_a_symmetry_leaves_the_identity_alone():
     assert len(symmetries(three)) == 1
     assert len(symmetries(small, ["sweeper"])) == 1  # its modes name its start and tour
     assert len(symmetries(small, ["goal_seeker", "random_walk"])) == 2
-    assert len(symmetries(small, sensor_range=1, detection_prob=0.8)) == 2
+    assert len(symmetries(small, sensor=Sensor(range=1, detection_prob=0.8))) == 2
 
 
 def test_a_belief_mapped_by_a_mirror_twice_is_itself_and_the_start_its_own_image():
@@ -79,7 +79,7 @@ def test_a_belief_mapped_by_a_mirror_twice_is_itself_and_the_start_its_own_image
     (make_scenario("small"), [{"model": "goal_seeker", "p_still": 0.0}], {}),
     (grid4(limit=7), ["goal_seeker"], {}),
     (grid4(limit=6), ["goal_seeker", "random_walk"], {}),
-    (grid4(limit=6), ["goal_seeker"], {"sensor_range": 1, "detection_prob": 0.7}),
+    (grid4(limit=6), ["goal_seeker"], {"sensor": Sensor(range=1, detection_prob=0.7)}),
 ])
 def test_merging_mirror_images_keeps_the_optimum_with_fewer_nodes(scenario, models, sensor):
     # (trials to a solved node, without the co-location bound: searches large enough to tell)
