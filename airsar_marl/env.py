@@ -80,8 +80,9 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         max_cycles: the step limit (default: the scenario's ``max_steps``).
         sensor: the drone's :class:`~airsar_marl.sensor.Sensor` (default: its own node, always
             seen).
-        sensor_range, detection_prob: shorthands that set the sensor's range (hops) and
-            detection probability (``sensor_range=2`` is ``sensor=Sensor(range=2)``).
+        sensor_range: shorthand for the sensor's range in hops (``sensor_range=2`` is
+            ``sensor=Sensor(range=2)``).
+        detection_prob: shorthand for the sensor's detection probability.
         render_mode: ``"human"`` (prints the text map), ``"ansi"``, ``"rgb_array"`` or None.
         end_on_responder_find: also end (with reward 1) when a responder reaches the target.
 

@@ -13,17 +13,34 @@ start from a critic that agrees with the actor.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from planners.drone_policy import EpisodeSetup
+from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.learned import BeliefFeatureEnv
-from planners.policies.registry import make_policy
+from planners.policies.registry import policy_from_entry
 
 #: the teacher's episodes take seeds TEACHER_SEED + the run's seed + k
 TEACHER_SEED = 2_000_000
+
+
+def teacher(spec: str | Mapping[str, Any]) -> DronePolicy:
+    """The planner a teacher spec names: a registered name (``recommended``) or a policy
+    entry with its parameters (``{"name": "lookahead", "depth": 1}``), so that a recipe can
+    name the drone it copies whatever ``recommended`` plays later."""
+    entry = {"name": spec} if isinstance(spec, str) else dict(spec)
+    if "name" not in entry:
+        raise ValueError(f"imitate={spec!r}: a policy name or entry with a 'name'")
+    return policy_from_entry(entry)
+
+
+def teacher_label(spec: str | Mapping[str, Any]) -> str:
+    if isinstance(spec, str):
+        return spec
+    return " ".join([str(spec["name"]), *(f"{k}={v}" for k, v in spec.items() if k != "name")])
 
 
 @dataclass(frozen=True)
@@ -37,11 +54,11 @@ class Demonstrations:
     returns: np.ndarray
 
 
-def demonstrations(env: BeliefFeatureEnv, teacher: str, episodes: int, seed: int,
-                   gamma: float) -> Demonstrations:
-    """``episodes`` episodes of ``env`` played by the policy ``teacher`` (a registered name,
-    e.g. ``recommended``), which assumes the environment's assumed models."""
-    policy = make_policy(teacher)
+def demonstrations(env: BeliefFeatureEnv, spec: str | Mapping[str, Any], episodes: int,
+                   seed: int, gamma: float) -> Demonstrations:
+    """``episodes`` episodes of ``env`` played by the teacher ``spec`` names (see
+    :func:`teacher`), which assumes the environment's assumed models."""
+    policy = teacher(spec)
     inner = env.env.env
     features, masks, actions, returns = [], [], [], []
     for k in range(episodes):

@@ -28,6 +28,7 @@ import pandas as pd
 
 from airsar_marl import DEFAULT_SENSOR, Sensor
 from evaluation.episode import run_episodes
+from evaluation.imitation import teacher, teacher_label
 from evaluation.scenarios import load_scenario, resolve_scenario_entry
 from evaluation.statistics import Z95
 from evaluation.store import scenario_label
@@ -80,7 +81,8 @@ class TrainConfig:
             limit).
         optimum_budget_s: seconds for the certified optimum drawn on the plot, on scenarios
             small enough to solve (0: none).
-        imitate: a planner (a registered name, e.g. ``recommended``) whose moves the network
+        imitate: a planner (a registered name, e.g. ``recommended``, or a policy entry with
+            its parameters, ``{"name": "lookahead", "depth": 1}``) whose moves the network
             copies first (behaviour cloning on ``imitation_episodes`` of its episodes,
             ``imitation_epochs`` passes; :mod:`evaluation.imitation`), before PPO goes on
             from there; None: PPO from a random network.
@@ -110,7 +112,7 @@ class TrainConfig:
     eval_episodes: int = 100
     failure_penalty: float | None = None
     optimum_budget_s: float = 60.0
-    imitate: str | None = None
+    imitate: str | Mapping[str, Any] | None = None
     imitation_episodes: int = 300
     imitation_epochs: int = 20
 
@@ -151,7 +153,7 @@ class TrainConfig:
         if not self.net_arch or any(int(h) < 1 for h in self.net_arch):
             raise ValueError(f"train net_arch={self.net_arch!r}: layer sizes >= 1")
         if self.imitate is not None:
-            make_policy(self.imitate)  # an unknown teacher is refused here
+            teacher(self.imitate)  # an unknown teacher is refused here
         for spec in (*self.responders, *(self.assumed or ())):
             from_config(spec)  # an unknown model is refused here, not in a worker
 
@@ -413,7 +415,8 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
                 data = demonstrations(config.make_env(), config.imitate,
                                       config.imitation_episodes, seed, config.gamma)
                 fit = clone(model, data, config.imitation_epochs, seed)
-                say(f"seed {seed}: copied {config.imitate} on {fit['steps']:,} steps of "
+                say(f"seed {seed}: copied {teacher_label(config.imitate)} on "
+                    f"{fit['steps']:,} steps of "
                     f"{config.imitation_episodes} episodes (its move "
                     f"{100 * fit['agreement']:.0f}% of the time)")
                 callback.init_callback(model)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -24,6 +26,20 @@ from planners.learned import FEATURE_SETS
 
 def _default(name: str):
     return default_of(TrainConfig, name)
+
+
+def _policy_entry(ctx: click.Context, param: click.Parameter, value: str | None
+                  ) -> str | dict[str, Any] | None:
+    """A policy name, or a policy entry given as a JSON object."""
+    if value is None or not value.lstrip().startswith("{"):
+        return value
+    try:
+        entry = json.loads(value)
+    except json.JSONDecodeError as exc:
+        raise click.BadParameter(f"{value!r} is not a JSON object: {exc}") from None
+    if not isinstance(entry, dict) or "name" not in entry:
+        raise click.BadParameter(f"{value!r}: a policy entry needs a \"name\"")
+    return entry
 
 
 @click.command("train")
@@ -70,10 +86,11 @@ def _default(name: str):
               show_default=True, type=click.FloatRange(min=0),
               help="Seconds for the certified optimum on the plot, where the scenario is small "
                    "enough to solve (0: none).")
-@click.option("--imitate", default=None, metavar="POLICY",
-              help="A planner whose moves the network copies first (behaviour cloning, e.g. "
-                   "recommended), before PPO goes on from there (default: none, PPO from a "
-                   "random network).")
+@click.option("--imitate", default=None, metavar="POLICY", callback=_policy_entry,
+              help="A planner whose moves the network copies first (behaviour cloning), "
+                   "before PPO goes on from there: a name (recommended) or a policy entry "
+                   "with its parameters as JSON ('{\"name\": \"lookahead\", \"depth\": "
+                   "1}'); default: none, PPO from a random network.")
 @click.option("--imitation-episodes", default=_default("imitation_episodes"),
               show_default=True, type=click.IntRange(min=1),
               help="The planner's episodes to copy.")
@@ -85,7 +102,8 @@ def _default(name: str):
 def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ...],
               n_responders: int, seed: int, seeds: int, out: str, timesteps: int,
               features: str, belief: str, n_envs: int, shaping: float, eval_every: int,
-              eval_episodes: int, optimum_budget_s: float, imitate: str | None,
+              eval_episodes: int, optimum_budget_s: float,
+              imitate: str | dict[str, Any] | None,
               imitation_episodes: int, learning_rate: float, progress: bool,
               sensor_range: int, detection_prob: float, resume: bool, force: bool) -> None:
     """Train a learned drone (MaskablePPO on the features of its belief) and write into

@@ -21,8 +21,9 @@ policies:
   - sweep
   - oracle
 # the shipped small drone's recipe (about 5 minutes a drone on 2 cores): a copy of the
-# recommended drone's moves, then PPO
-train: {timesteps: 100000, imitate: recommended, imitation_episodes: 200, eval_every: 25000}
+# lookahead one move deep (recommended's choice on small), then PPO
+train: {timesteps: 100000, imitate: {name: lookahead, depth: 1}, imitation_episodes: 200,
+        eval_every: 25000}
 quick_train: {timesteps: 8192, imitation_episodes: 100, eval_every: 8192, eval_episodes: 40,
               optimum_budget_s: 0}
 optimum: true

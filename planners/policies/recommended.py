@@ -1,25 +1,20 @@
-"""``recommended``: the strongest configuration measured for a scenario's size, chosen when the
-episode starts, so that a user who names no planner gets the best drone we know within about
-10 ms per decision on a 2-core machine (20 on maps of thousands of cells).
+"""``recommended``: the strongest configuration measured for a kind of scenario, chosen when
+the episode starts, so that a user who names no planner gets the best drone we know within
+about 10 ms per decision on a 2-core machine (20 on maps of thousands of cells).
 
-On real maps (the MovingAI benchmark maps: hundreds to tens of thousands of cells, four
-candidates, one responder, the range-0 sensor) the lookahead one move deep plays the blind
-sweep move for move: a sighting there is worth walking several steps for, which no one-move
-plan sees. There it is the ``watch`` planner, which plans walks to the responder's routes and
-waits there. On the presets, whose candidates are many and close, it is the lookahead, which
-matched or beat the watch planner on ``small``, ``large`` (22.4 steps against 26.5, 100
-episodes) and ``cross``. On ``building`` the watch planner now plays better (38.5 steps against
-41.6, 300 paired episodes), but ``recommended`` keeps the lookahead there: it is the drone the
-browser study's ``building`` case and the shipped learned ``building`` drone (a copy of this
-one, then trained) were made with. Name ``watch`` to play it there.
+Where the floor plan is wide and the candidates few (at least :data:`WATCH_MIN_NODES` cells,
+at most :data:`WATCH_MAX_CANDIDATES` candidates, one responder, the range-0 sensor: ``building``
+and the MovingAI maps), a sighting is worth walking several steps for, which no one-move plan
+sees: there it is the ``watch`` planner, which plans walks to the responder's routes and waits
+there. On smaller maps, or with more candidates (``small``, ``cross``, ``large``,
+``random64``), it is the exact lookahead one move deep, whose leaves are the best candidate
+tour. Its cost grows with the observations a move can bring (each responder seen in sensor
+range or not, the target there or not), so large teams or sensors get the POMCP
+configuration, whose time is bounded by its budget. The documentation's benchmarks page has
+the measurements behind each choice and the commands that repeat them.
 
-What was measured (the paper's responder as the true and the assumed model, fresh seeds; the
-documentation's benchmarks page has the figures): the exact lookahead one move deep,
-whose leaves are the best candidate tour, matched or beat POMCP with the deadline objective and
-tour leaves at an 8 ms budget on ``small``, ``large``, ``building`` and ``random64``; deeper
-lookahead did not pay. Its cost grows with the observations a move can bring (each responder
-seen in sensor range or not, the target there or not), so large teams or sensors get the POMCP
-configuration, whose time is bounded by its budget.
+A study or a recipe that must keep its drone while this choice improves names that drone
+(``{"name": "lookahead", "depth": 1}``), not ``recommended``.
 """
 
 from __future__ import annotations
@@ -32,22 +27,17 @@ from planners.policies.watch import Watch
 from planners.pomcp.planner import POMCPPlanner
 
 #: the POMCP configuration for teams and sensors the lookahead cannot afford: a simulation
-#: count, not a time budget, so that a seed gives the same episode on any machine (100 took
-#: 7 ms a step on random64 with three responders while node beliefs were exact, and 1.5 ms
-#: with the default node-belief tolerance; 400, at 3.9 ms with four responders, did not play
-#: better there on 20 episodes)
+#: count, not a time budget, so that a seed gives the same episode on any machine
 POMCP_DEADLINE: dict[str, Any] = {"objective": "deadline", "leaf": "tour", "ucb_c": 0.1,
                                   "max_depth": None, "simulations": 100}
-#: the lookahead's limit: observations a move can bring (its cost grows with them). Per step,
-#: belief update included (2026-12-16): three responders (8) 3.8 ms on random64; four (16) 5.4
-#: on building and 6.8 on random64, five (32) 10.3 on building. Four would fit the budget, and
-#: matched POMCP there on 20-30 episodes, too few to move the limit on
+#: the lookahead's limit: observations a move can bring (its cost grows with them; 8 is three
+#: responders at range 0)
 MAX_OUTCOMES = 8
-#: the watch planner's ground: at least this many cells ...
-WATCH_MIN_NODES = 500
-#: ... and at most this many candidates (its tours are exact over orders, and the presets with
-#: more, random64's ten among them, did better with the lookahead)
-WATCH_MAX_CANDIDATES = 6
+#: the watch planner's ground: at least this many cells (``building`` has 189, ``cross`` 85) ...
+WATCH_MIN_NODES = 150
+#: ... and at most this many candidates (the candidate tours are exact up to 8; ``random64``'s
+#: ten and ``large``'s sixteen did better with the lookahead)
+WATCH_MAX_CANDIDATES = 8
 
 
 def move_outcomes(n_responders: int, visible_nodes: int) -> int:

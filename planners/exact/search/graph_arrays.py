@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import mmap
 import sys
-from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -64,25 +63,21 @@ class SearchGraph(NamedTuple):
     counts: np.ndarray
 
 
-@dataclass
 class GraphArrays:
-    """The graph's arrays, grown by doubling, and by less near the memory budget. Each is the
-    only view of its mapping (``memory``), so that the mapping can be resized under it: hold
-    none of them across a growth."""
+    """The graph's arrays (:class:`SearchGraph`'s fields, read as attributes), grown by
+    doubling, and by less near the memory budget. Each is the only view of its mapping
+    (``memory``), so that the mapping can be resized under it: hold none of them across a
+    growth."""
 
-    node_int: np.ndarray
-    node_real: np.ndarray
-    node_w: np.ndarray
-    node_off: np.ndarray
-    state_code: np.ndarray
-    state_prob: np.ndarray
-    act_int: np.ndarray
-    act_real: np.ndarray
-    out_child: np.ndarray
-    out_real: np.ndarray
-    table: np.ndarray
-    counts: np.ndarray
-    memory: dict[str, mmap.mmap] = field(default_factory=dict, repr=False)
+    def __init__(self, arrays: dict[str, np.ndarray], memory: dict[str, mmap.mmap]) -> None:
+        self.arrays = arrays
+        self.memory = memory
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        try:
+            return self.__dict__["arrays"][name]
+        except KeyError:
+            raise AttributeError(name) from None
 
     @classmethod
     def empty(cls, n_targets: int, n_responders: int, n_actions: int,
@@ -101,13 +96,11 @@ class GraphArrays:
                   for name, (shape, dtype) in shapes.items()}
         arrays = {name: _view(memory[name], shape, np.dtype(dtype))
                   for name, (shape, dtype) in shapes.items()}
-        return cls(**arrays, counts=np.zeros(4, dtype=np.int64), memory=memory)
+        return cls({**arrays, "counts": np.zeros(4, dtype=np.int64)}, memory)
 
     def as_tuple(self) -> SearchGraph:
         """The arrays as the kernels read them (made anew: hold none across a growth)."""
-        return SearchGraph(self.node_int, self.node_real, self.node_w, self.node_off,
-                           self.state_code, self.state_prob, self.act_int, self.act_real,
-                           self.out_child, self.out_real, self.table, self.counts)
+        return SearchGraph(**self.arrays)
 
     def nbytes(self) -> int:
         return sum(a.nbytes for a in self.as_tuple())
@@ -181,9 +174,9 @@ class GraphArrays:
     def _set_rows(self, name: str, rows: int) -> None:
         """Array ``name`` with ``rows`` rows, the rows it held kept (new memory is zero), its
         mapping enlarged if it is too small; unchanged if that fails."""
-        old = getattr(self, name)
+        old = self.arrays[name]
         shape, dtype = old.shape, old.dtype
-        setattr(self, name, None)
+        self.arrays[name] = None
         del old  # the mapping's only view: it can now be resized under it
         try:
             nbytes = rows * int(np.prod(shape[1:])) * dtype.itemsize
@@ -191,7 +184,7 @@ class GraphArrays:
                 _enlarge(self.memory, name, nbytes)
             shape = (rows, *shape[1:])
         finally:
-            setattr(self, name, _view(self.memory[name], shape, dtype))
+            self.arrays[name] = _view(self.memory[name], shape, dtype)
 
 
 def _enlarge(memory: dict[str, mmap.mmap], name: str, nbytes: int) -> None:

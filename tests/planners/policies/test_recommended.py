@@ -26,15 +26,29 @@ def test_the_choice_follows_what_a_move_can_show(team, sensor_range, expected):
     assert params == ({"depth": 1} if name == "lookahead" else POMCP_DEADLINE)
 
 
+@pytest.mark.parametrize(("preset", "expected"), [
+    ("small", "lookahead"), ("cross", "lookahead"), ("large", "lookahead"),
+    ("random64", "lookahead"), ("building", "watch")])
+def test_each_preset_gets_the_drone_measured_best_on_it(preset, expected):
+    """The paper's team of one, range 0: the watch planner where the plan is wide and the
+    candidates few (building), the lookahead on the small maps and where candidates are many."""
+    assert recommended_config(EpisodeSetup(make_scenario(preset), ("goal_seeker",)))[0] == \
+        expected
+
+
 def test_it_plays_the_chosen_policy_move_for_move():
-    sc = make_scenario("building")
+    sc = make_scenario("cross")
     policy = make_policy("recommended")
     mine = run_episode(sc, policy, ["goal_seeker"], seed=5, max_steps=15)
     theirs = run_episode(sc, Lookahead(depth=1), ["goal_seeker"], seed=5, max_steps=15)
     assert mine.trajectory == theirs.trajectory
     assert policy.info["policy"] == "lookahead" and "action_costs" in policy.info
+    building = make_scenario("building")
+    mine = run_episode(building, policy, ["goal_seeker"], seed=5, max_steps=15)
+    theirs = run_episode(building, make_policy("watch"), ["goal_seeker"], seed=5, max_steps=15)
+    assert mine.trajectory == theirs.trajectory and mine.played == {"name": "watch"}
     assert policy.belief is policy.chosen.belief
-    policy.reset(EpisodeSetup(sc, ("goal_seeker",) * 4))  # a team the lookahead cannot afford
+    policy.reset(EpisodeSetup(building, ("goal_seeker",) * 4))  # a team too many to branch on
     assert isinstance(policy.chosen, POMCPPlanner)
     assert {k: getattr(policy.chosen.config, k) for k in POMCP_DEADLINE} == POMCP_DEADLINE
 
