@@ -27,8 +27,7 @@ from evaluation.episode import (
 from evaluation.experiment import EpisodeTask, config_hash
 from evaluation.scenarios import load_scenario
 from planners.drone_policy import DronePolicy
-from planners.policies.registry import policy_from_entry
-from planners.pomcp.config import POMCPConfig
+from planners.policies.registry import policy_config, policy_from_entry
 
 
 def config_policy(config: Mapping[str, Any]) -> DronePolicy | None:
@@ -49,11 +48,9 @@ def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def simulation_count(entry: Mapping[str, Any]) -> int | None:
-    """The simulations per step a policy entry runs: POMCP's count (its default where the
-    entry is silent); None for a time budget or another policy."""
-    if entry["name"] != "pomcp" or entry.get("time_budget_ms") is not None:
-        return None
-    return int(entry.get("simulations", POMCPConfig().simulations))
+    """The simulations per step a policy entry runs, as its parameters say (its policy's
+    default where the entry is silent); None for a policy that runs none, or a clock."""
+    return policy_config(entry).simulations_per_step()
 
 
 def play_task(task: EpisodeTask,

@@ -22,7 +22,7 @@ from planners.beliefs import (
     efficiency_ratio,
     make_belief,
 )
-from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.drone_policy import DronePolicy, EpisodeSetup, PolicyConfig
 from planners.exact import TourValue, tour_value
 from planners.learned import LearnedDrone
 from planners.policies import (
@@ -91,6 +91,7 @@ __all__ = [
     "POMCPConfig",
     "POMCPPlanner",
     "ParticleBelief",
+    "PolicyConfig",
     "Recommended",
     "Sweep",
     "TourValue",

@@ -9,8 +9,9 @@ the new observation, and expose it (``policy.belief``) for rendering.
 from __future__ import annotations
 
 import copy
+import dataclasses
 from abc import ABC, abstractmethod
-from collections.abc import Hashable
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -49,6 +50,49 @@ class EpisodeSetup:
         return int(self.max_steps if self.max_steps is not None else self.scenario.max_steps)
 
 
+@dataclass(frozen=True)
+class PolicyConfig:
+    """A drone policy's parameters, declared once: a frozen dataclass whose fields are the
+    policy's parameters with their defaults, checked in ``__post_init__``, named as the
+    policy's :attr:`DronePolicy.Config`. ``make_policy``, experiment files and the commands
+    read a policy's parameters, defaults and simulation count from it, never from the
+    policy's name. This base declares none."""
+
+    def simulations_per_step(self) -> int | None:
+        """The simulations each decision runs where a fixed count decides them (None: the
+        policy runs none, or a clock decides)."""
+        return None
+
+    @classmethod
+    def parameters(cls) -> list[str]:
+        return [f.name for f in dataclasses.fields(cls)]
+
+    @classmethod
+    def build(cls, owner: str, args: tuple[Any, ...] = (),
+              overrides: Mapping[str, Any] | None = None) -> PolicyConfig:
+        """The configuration a policy's constructor was given: a configuration (and
+        overrides of some of its fields), or the fields' values, positionally in their
+        order and by name; an unknown or doubly given parameter is named."""
+        overrides = dict(overrides or {})
+        names = cls.parameters()
+        if len(args) == 1 and isinstance(args[0], cls):
+            base, args = args[0], ()
+        else:
+            base = None
+        if len(args) > len(names):
+            raise ValueError(f"{owner} takes {len(names)} parameter(s) ({', '.join(names)}), "
+                             f"got {len(args)} positional values")
+        for name, value in zip(names, args, strict=False):
+            if name in overrides:
+                raise ValueError(f"{owner}: parameter {name!r} given twice")
+            overrides[name] = value
+        unknown = sorted(set(overrides) - set(names))
+        if unknown:
+            raise ValueError(f"{owner} has no parameter {unknown[0]!r}; its parameters: "
+                             f"{', '.join(names) or 'none'}")
+        return dataclasses.replace(base, **overrides) if base is not None else cls(**overrides)
+
+
 class DronePolicy(ABC):
     """Base class: ``reset(setup)``, then ``act(observation) -> action`` every step.
 
@@ -83,8 +127,13 @@ class DronePolicy(ABC):
     #: Whether it reads the responders through its assumed models (the sweep does not): what
     #: a wrong assumption costs is measured only for those that do.
     uses_assumed_models: ClassVar[bool] = True
+    #: the policy's parameters (:class:`PolicyConfig`, whose fields the constructor takes)
+    Config: ClassVar[type[PolicyConfig]] = PolicyConfig
 
-    def __init__(self) -> None:
+    def __init__(self, *args: Any, **params: Any) -> None:
+        """``Policy(config)``, ``Policy(config, depth=1)`` or ``Policy(depth=1)``: the
+        policy's :attr:`Config`, built and checked once, as ``self.config``."""
+        self.config = type(self).Config.build(self.name or type(self).__name__, args, params)
         self.setup: EpisodeSetup | None = None
         self.belief: Belief | None = None
         self._last_action: int | None = None
@@ -231,8 +280,8 @@ class DelegatingPolicy(DronePolicy):
     an episode's setup (they may keep a policy between episodes: POMCP keeps its trees).
     """
 
-    def __init__(self) -> None:
-        super().__init__()
+    def __init__(self, *args: Any, **params: Any) -> None:
+        super().__init__(*args, **params)
         self.chosen: DronePolicy | None = None
         self._chosen_entry: dict[str, Any] | None = None
         self._replay: dict[str, Any] | None = None

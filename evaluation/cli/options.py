@@ -20,7 +20,7 @@ from airsar_marl import CONNECTIVITIES, PRESETS, Sensor, resolve_scenario
 from evaluation.experiment import ExperimentError
 from evaluation.runner import BACKENDS
 from planners import BELIEFS, POLICIES, belief_parameters
-from planners.policies.lookahead import DEPTHS, Lookahead
+from planners.policies.lookahead import DEPTHS, LookaheadConfig
 from planners.policies.registry import DEFAULT_POLICY
 from planners.pomcp import (
     ENTROPIES,
@@ -257,8 +257,8 @@ POLICY_OPTIONS: list[Callable[[F], F]] = [
     click.option("--model", "model", default=None, type=click.Path(file_okay=False),
                  help="For --policy learned: the trained drone's folder (airsar train --out; "
                       "default: the model shipped for the preset)."),
-    click.option("--lookahead-depth", default=default_of(Lookahead, "depth"), show_default=True,
-                 type=click.IntRange(min(DEPTHS), max(DEPTHS)),
+    click.option("--lookahead-depth", default=default_of(LookaheadConfig, "depth"),
+                 show_default=True, type=click.IntRange(min(DEPTHS), max(DEPTHS)),
                  help="Moves of exact expectimax, for --policy lookahead."),
     click.option("--sims", default=None, type=click.IntRange(min=1),
                  help="POMCP simulations per step (default: the paper's for the scenario, "
@@ -364,9 +364,8 @@ def policy_entry(options: dict[str, Any], scenario: str) -> dict[str, Any]:
     if name == "learned" and options["model"] is not None:
         policy["path"] = str(Path(options["model"]).resolve())
     if name == "pomcp":
-        policy.update(paper_configuration(scenario))  # (a map file: the building table's)
-        if options["objective"] == "deadline":
-            policy["max_depth"] = None  # (the steps left, unless --depth says otherwise)
+        # (a map file: the building table's)
+        policy.update(paper_configuration(scenario, options["objective"]))
         policy.update({key: options[option] for key, option in PAPER_OPTIONS.items()
                        if options[option] is not None})
         for key, option in (("objective", "objective"), ("leaf", "leaf"),

@@ -4,44 +4,64 @@ from the features of its own belief as it saw them in training."""
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
-from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.drone_policy import DronePolicy, EpisodeSetup, PolicyConfig
 from planners.learned.features import BeliefFeatures
 from planners.learned.model import ModelFolder, episode_signature, mismatch
 
 
+@dataclass(frozen=True)
+class LearnedConfig(PolicyConfig):
+    """The learned drone's parameters.
+
+    Attributes:
+        path: the trained drone's folder (``airsar train --out``); None: the drone shipped
+            for the episode's preset.
+        deterministic: play the network's most probable move (else draw one with the
+            episode's seed).
+        trained: marks the drone an experiment trained for the configuration it plays (its
+            folder is then ``path``).
+    """
+
+    path: str | None = None
+    deterministic: bool = True
+    trained: bool = False
+
+    def __post_init__(self) -> None:
+        if self.path is not None and not isinstance(self.path, str):
+            raise ValueError(f"learned path={self.path!r}: must be a folder path (a string)")
+        if not isinstance(self.trained, bool) or (self.trained and self.path is None):
+            raise ValueError(f"learned trained={self.trained!r}: true only with the path of "
+                             "the drone an experiment trained")
+        if not isinstance(self.deterministic, bool):
+            raise ValueError(f"learned deterministic={self.deterministic!r}: must be true or "
+                             "false")
+
+
 class LearnedDrone(DronePolicy):
-    """``LearnedDrone(path=None, deterministic=True)``: the trained drone in folder ``path``
-    (``airsar train --out``), or the one shipped for the episode's preset when ``path`` is
-    None. It keeps the filter it was trained with (the responder models it assumed then,
-    whatever the episode says) and plays its network's most probable move, or, with
-    ``deterministic=False``, a move drawn from the network's distribution with the episode's
-    seed. A model trained for another scenario, team, sensor or feature set is refused.
-    ``trained`` marks the drone an experiment trained for the configuration it plays
-    (``{name: learned, trained: true}`` in an experiment file; ``path`` is then its folder):
-    reports give every such drone one label, so a drone trained on one model is compared with
-    the one trained on another."""
+    """``LearnedDrone(path=None, deterministic=True)`` (:class:`LearnedConfig`): the trained drone
+    in folder ``path`` (``airsar train --out``), or the one shipped for the episode's
+    preset when ``path`` is None. It keeps the filter it was trained with (the responder
+    models it assumed then, whatever the episode says) and plays its network's most
+    probable move, or, with ``deterministic=False``, a move drawn from the network's
+    distribution with the episode's seed. A model trained for another scenario, team,
+    sensor or feature set is refused. ``trained`` marks the drone an experiment trained for
+    the configuration it plays (``{name: learned, trained: true}`` in an experiment file;
+    ``path`` is then its folder): reports give every such drone one label, so a drone
+    trained on one model is compared with the one trained on another."""
 
     name = "learned"
+    Config = LearnedConfig
 
-    def __init__(self, path: str | None = None, deterministic: bool = True,
-                 trained: bool = False) -> None:
-        super().__init__()
-        if path is not None and not isinstance(path, str):
-            raise ValueError(f"learned path={path!r}: must be a folder path (a string)")
-        if not isinstance(trained, bool) or (trained and path is None):
-            raise ValueError(f"learned trained={trained!r}: true only with the path of the "
-                             "drone an experiment trained")
-        if not isinstance(deterministic, bool):
-            raise ValueError(f"learned deterministic={deterministic!r}: must be true or false")
-        self.path = path
-        self.deterministic = deterministic
-        self.trained = trained
+    def __init__(self, *args: Any, **params: Any) -> None:
+        super().__init__(*args, **params)
+        path = self.config.path
         self.folder: ModelFolder | None = ModelFolder.open(path) if path is not None else None
         self._networks: dict[str, Any] = {}
         self._folder_now: ModelFolder | None = None
@@ -83,7 +103,7 @@ class LearnedDrone(DronePolicy):
         mask = self.setup.scenario.tables.action_mask[obs.drone].astype(bool)
         probs = self._moves.probabilities(features, mask) if self._moves is not None \
             else action_probabilities(self._network, features, mask)
-        if self.deterministic:
+        if self.config.deterministic:
             action = int(np.argmax(probs))
         else:
             action = int(self._rng.choice(len(probs), p=probs))

@@ -5,12 +5,13 @@ target and the informed control that is told the responders' cells."""
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 
 from planners.beliefs.base import DroneObservation
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.policies.lookahead import Lookahead
+from planners.policies.lookahead import Lookahead, LookaheadConfig
 
 
 class Sweep(DronePolicy):
@@ -89,6 +90,13 @@ class Oracle(DronePolicy):
         return self.step_toward(obs.drone, sc.tables.index[self.setup.true_target])
 
 
+@dataclass(frozen=True)
+class InformedConfig(LookaheadConfig):
+    """The informed control's parameters: the lookahead's, one move deep by default."""
+
+    depth: int = 1
+
+
 class Informed(Lookahead):
     """The informed control: told every responder's cell each step (a privileged channel, as
     the oracle is told the target), it updates its exact belief as if it saw the responders
@@ -99,9 +107,10 @@ class Informed(Lookahead):
     name = "informed"
     privileged = True
     needs_responder_cells = True
+    Config = InformedConfig
 
-    def __init__(self, depth: int = 1, failure_penalty: float | None = None) -> None:
-        super().__init__(depth=depth, failure_penalty=failure_penalty)
+    def __init__(self, *args, **params) -> None:
+        super().__init__(*args, **params)
         self._cells: tuple[int, ...] | None = None
 
     def _start(self, setup: EpisodeSetup) -> None:

@@ -12,8 +12,10 @@ run, and a yardstick for POMCP.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from planners.beliefs.base import Belief, DroneObservation
-from planners.drone_policy import DronePolicy
+from planners.drone_policy import DronePolicy, PolicyConfig
 from planners.exact.values.expectimax import move_costs
 from planners.exact.values.tour_value import check_failure_penalty, penalty_or_limit
 
@@ -21,29 +23,45 @@ from planners.exact.values.tour_value import check_failure_penalty, penalty_or_l
 DEPTHS = (1, 2, 3)
 
 
-class Lookahead(DronePolicy):
-    """``Lookahead(depth=2, failure_penalty=None)``: ``depth`` moves of exact expectimax (1 to
-    3); ``failure_penalty`` is added to the step limit for an episode that fails (default:
-    the step limit, so failing costs twice the limit). After each ``act``, ``info`` holds
-    every legal move's expected cost."""
+@dataclass(frozen=True)
+class LookaheadConfig(PolicyConfig):
+    """The lookahead's parameters.
 
-    name = "lookahead"
+    Attributes:
+        depth: moves of exact expectimax (1 to 3).
+        failure_penalty: added to the step limit for an episode that fails (None: the step
+            limit, so failing costs twice the limit).
+    """
 
-    def __init__(self, depth: int = 2, failure_penalty: float | None = None) -> None:
-        super().__init__()
+    depth: int = 2
+    failure_penalty: float | None = None
+
+    def __post_init__(self) -> None:
+        depth = self.depth
         if isinstance(depth, bool) or not isinstance(depth, int) or depth not in DEPTHS:
             raise ValueError(f"lookahead depth={depth!r}: must be an integer from "
                              f"{DEPTHS[0]} to {DEPTHS[-1]}")
-        check_failure_penalty("lookahead", failure_penalty)
-        self.depth = depth
-        self.failure_penalty = failure_penalty
+        check_failure_penalty("lookahead", self.failure_penalty)
+
+
+class Lookahead(DronePolicy):
+    """``Lookahead(depth=2, failure_penalty=None)`` (:class:`LookaheadConfig`): ``depth``
+    moves of exact expectimax. After each ``act``, ``info`` holds every legal move's expected
+    cost."""
+
+    name = "lookahead"
+    Config = LookaheadConfig
+
+    @property
+    def depth(self) -> int:
+        return self.config.depth
 
     @property
     def _penalty(self) -> float:
-        return penalty_or_limit(self.failure_penalty, self.setup.limit)
+        return penalty_or_limit(self.config.failure_penalty, self.setup.limit)
 
     def _choose(self, obs: DroneObservation) -> int:
-        costs = self.action_costs(self.belief, self.step, self.depth)
+        costs = self.action_costs(self.belief, self.step, self.config.depth)
         self.info = {"action_costs": costs}
         return min(costs, key=lambda a: (costs[a], a))
 

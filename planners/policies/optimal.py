@@ -8,8 +8,10 @@ solved yet it solves then. One solver serves every episode of the same kind in a
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from planners.beliefs.base import DroneObservation
-from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.drone_policy import DronePolicy, EpisodeSetup, PolicyConfig
 from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.solver import DEFAULT_NODE_BUDGET, SolverBudgetError, check_solvable
 from responders import from_config
@@ -19,21 +21,33 @@ from responders import from_config
 _SOLVERS: dict[tuple, CompiledSolver] = {}
 
 
+@dataclass(frozen=True)
+class OptimalConfig(PolicyConfig):
+    """The optimal drone's parameters.
+
+    Attributes:
+        node_budget: the most belief nodes its solver may store.
+    """
+
+    node_budget: int = DEFAULT_NODE_BUDGET
+
+    def __post_init__(self) -> None:
+        budget = self.node_budget
+        if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+            raise ValueError(f"optimal node_budget={budget!r}: must be a positive integer")
+
+
 class OptimalPolicy(DronePolicy):
-    """``OptimalPolicy(node_budget=...)``: refuses, naming the scenario's size, a scenario
-    too large to solve exactly (:func:`planners.exact.solver.check_solvable`) at reset, and
-    one whose belief space needs more than ``node_budget`` belief nodes to solve when it gets
-    there."""
+    """``OptimalPolicy(node_budget=...)`` (:class:`OptimalConfig`): refuses, naming the
+    scenario's size, a scenario too large to solve exactly
+    (:func:`planners.exact.solver.check_solvable`) at reset, and one whose belief space needs
+    more than ``node_budget`` belief nodes to solve when it gets there."""
 
     name = "optimal"
+    Config = OptimalConfig
 
-    def __init__(self, node_budget: int = DEFAULT_NODE_BUDGET) -> None:
-        super().__init__()
-        if isinstance(node_budget, bool) or not isinstance(node_budget, int) or \
-                node_budget < 1:
-            raise ValueError(f"optimal node_budget={node_budget!r}: must be a positive "
-                             "integer")
-        self.node_budget = node_budget
+    def __init__(self, *args, **params) -> None:
+        super().__init__(*args, **params)
         self.solver: CompiledSolver | None = None
 
     def _start(self, setup: EpisodeSetup) -> None:
@@ -43,11 +57,11 @@ class OptimalPolicy(DronePolicy):
         except ValueError as exc:
             raise ValueError(f"policy optimal: {exc}") from None
         models = tuple(from_config(m) for m in setup.assumed_models)
-        key = (id(sc), models, setup.sensor, setup.limit, self.node_budget)
+        key = (id(sc), models, setup.sensor, setup.limit, self.config.node_budget)
         solver = _SOLVERS.get(key)
         if solver is None or solver.scenario is not sc:
             solver = CompiledSolver(sc, models, sensor=setup.sensor, limit=setup.limit,
-                                    node_budget=self.node_budget)
+                                    node_budget=self.config.node_budget)
             _SOLVERS[key] = solver
         self.solver = solver
 

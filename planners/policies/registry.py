@@ -9,14 +9,13 @@ from collections.abc import Mapping
 from typing import Any
 
 from airsar_marl.plugins import Registry
-from planners.drone_policy import DronePolicy
+from planners.drone_policy import DronePolicy, PolicyConfig
 from planners.learned.policy import LearnedDrone
 from planners.policies.baselines import BASELINES
 from planners.policies.lookahead import Lookahead
 from planners.policies.optimal import OptimalPolicy
 from planners.policies.recommended import Recommended
 from planners.policies.watch import Watch
-from planners.pomcp.config import POMCPConfig
 from planners.pomcp.planner import POMCPPlanner
 
 #: the policy a user who names none gets (``airsar run``, ``airsar play``)
@@ -37,11 +36,21 @@ def register_policy(name: str, cls: type[DronePolicy]) -> type[DronePolicy]:
 
 
 def policy_parameters(name: str) -> list[str]:
-    """The parameters a policy takes by keyword (POMCP: every :class:`POMCPConfig` field)."""
+    """The parameters a policy takes: its :attr:`~planners.DronePolicy.Config`'s fields, or,
+    for a policy of one's own that declares none there, its constructor's keywords."""
     cls = POLICIES.get_class(name)
-    if cls is POMCPPlanner:
-        return [f.name for f in POMCPConfig.__dataclass_fields__.values()]
-    return [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    if cls.Config is not PolicyConfig:
+        return cls.Config.parameters()
+    return [p for p, param in inspect.signature(cls.__init__).parameters.items()
+            if p != "self" and param.kind not in (param.VAR_POSITIONAL, param.VAR_KEYWORD)]
+
+
+def policy_config(entry: Mapping[str, Any]) -> PolicyConfig:
+    """A policy entry's parameters, its policy's defaults filled in and checked (a policy
+    of one's own that declares none: the base, with no fields)."""
+    cls = POLICIES.get_class(entry["name"])
+    params = {k: v for k, v in entry.items() if k != "name"}
+    return cls.Config.build(entry["name"], (), params if cls.Config is not PolicyConfig else {})
 
 
 def make_policy(name: str, **params: object) -> DronePolicy:

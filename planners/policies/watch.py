@@ -17,48 +17,64 @@ touring the candidates from its belief, and so than the sweep.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from airsar_marl import bfs_distances
 from planners.beliefs.base import DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
-from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.drone_policy import DronePolicy, EpisodeSetup, PolicyConfig
 from planners.exact.values.tour_value import check_failure_penalty, penalty_or_limit, tour_value
 from planners.policies.watch_kernel import path_value, walks_value
 
 
-class Watch(DronePolicy):
-    """``Watch(route_cells=24, wait=16, sources=1, failure_penalty=None, floor=1e-5)``:
-    walks to the cells up to ``route_cells`` steps along each responder's likely route to each
-    candidate, from its ``sources`` most probable nodes, each followed by waiting there for as
-    long as the responder takes to arrive (``wait`` steps at least); ``failure_penalty`` is
-    added to the step limit for an episode that fails (default: the step limit); states under
-    ``floor`` of their candidate's probability are not carried along a walk. After each
-    ``act``, ``info`` holds the chosen cell (``plan``, -1 for touring now), its stopping step,
-    its value and the tour's."""
+@dataclass(frozen=True)
+class WatchConfig(PolicyConfig):
+    """The watch planner's parameters.
 
-    name = "watch"
+    Attributes:
+        route_cells: how far along each responder's likely route to each candidate the cells
+            to walk to lie, in steps.
+        wait: the least a walk waits at its cell, in steps (it waits as long as the
+            responder takes to arrive).
+        sources: from how many of each responder's most probable nodes its routes start.
+        failure_penalty: added to the step limit for an episode that fails (None: the step
+            limit).
+        floor: states under this share of their candidate's probability are not carried
+            along a walk.
+    """
 
-    def __init__(self, route_cells: int = 24, wait: int = 16,
-                 sources: int = 1, failure_penalty: float | None = None,
-                 floor: float = 1e-5) -> None:
-        super().__init__()
-        for param, value, least in (("route_cells", route_cells, 0), ("wait", wait, 0),
-                                    ("sources", sources, 1)):
+    route_cells: int = 24
+    wait: int = 16
+    sources: int = 1
+    failure_penalty: float | None = None
+    floor: float = 1e-5
+
+    def __post_init__(self) -> None:
+        for param, least in (("route_cells", 0), ("wait", 0), ("sources", 1)):
+            value = getattr(self, param)
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
                 raise ValueError(f"watch {param}={value!r}: must be an integer >= {least}")
-        check_failure_penalty("watch", failure_penalty)
-        if not (isinstance(floor, int | float) and 0 <= floor < 1):
+        check_failure_penalty("watch", self.failure_penalty)
+        floor = self.floor
+        if isinstance(floor, bool) or not (isinstance(floor, int | float) and 0 <= floor < 1):
             raise ValueError(f"watch floor={floor!r}: must be a number in [0, 1)")
-        self.route_cells = route_cells
-        self.wait = wait
-        self.failure_penalty = failure_penalty
-        self.floor = floor
-        self.sources = sources
+
+
+class Watch(DronePolicy):
+    """``Watch(route_cells=24, wait=16, sources=1, failure_penalty=None, floor=1e-5)``
+    (:class:`WatchConfig`): walks to the cells along each responder's likely route to each
+    candidate, each followed by waiting there for as long as the responder takes to arrive.
+    After each ``act``, ``info`` holds the chosen cell (``plan``, -1 for touring now), its
+    stopping step, its value and the tour's."""
+
+    name = "watch"
+    Config = WatchConfig
 
     @property
     def _penalty(self) -> float:
-        return penalty_or_limit(self.failure_penalty, self.setup.limit)
+        return penalty_or_limit(self.config.failure_penalty, self.setup.limit)
 
     def _start(self, setup: EpisodeSetup) -> None:
         fm = self.belief.fm
@@ -70,7 +86,7 @@ class Watch(DronePolicy):
         self._visited = np.zeros(fm.n_nodes, dtype=np.int64)
         self._plan, self._plan_wait = -1, 0
         self._speeds = [responder_speed(fm, r) for r in range(fm.n_responders)]
-        self._offsets = route_offsets(self.route_cells)
+        self._offsets = route_offsets(self.config.route_cells)
 
     def _shared(self) -> tuple:
         return (self._model,)
@@ -112,18 +128,18 @@ class Watch(DronePolicy):
         tb = self.setup.scenario.tables
         here = belief.drone
         cells = dict.fromkeys([here, *(int(j) for j in tb.neighbors[here] if j >= 0)],
-                              self.wait)
+                              self.config.wait)
         if self._plan >= 0:  # the walk chosen last step stays on offer, so plans only improve
             cells[self._plan] = max(self._plan_wait, cells.get(self._plan, 0))
         active = np.flatnonzero(belief.w > 0)
         for factor, speed in zip(belief.factors, self._speeds, strict=True):
             for k in active:
                 codes, probs = factor.segment(int(k))
-                for e in np.argsort(-probs, kind="stable")[:self.sources]:
+                for e in np.argsort(-probs, kind="stable")[:self.config.sources]:
                     node = int(codes[e] % tb.n_nodes)
-                    for ahead in range(self.route_cells + 1):
+                    for ahead in range(self.config.route_cells + 1):
                         if ahead in self._offsets:
-                            wait = max(self.wait, int(np.ceil(ahead / speed)) + 2)
+                            wait = max(self.config.wait, int(np.ceil(ahead / speed)) + 2)
                             cells[node] = max(wait, cells.get(node, 0))
                         action = int(tb.next_hop[k, node])
                         if action == 0:
@@ -142,7 +158,7 @@ class Watch(DronePolicy):
         return walks_value(
             belief.w, *_flat_factors(belief), self._model, tb.neighbors, belief.drone,
             tb.distances_from(belief.drone), cells, waits, self.setup.limit - self.step,
-            self.step, self.setup.limit, self._penalty, self.floor, self._scratch,
+            self.step, self.setup.limit, self._penalty, self.config.floor, self._scratch,
             self._view_pos, self._in_view, self._dist_buffer, self._visited, cutoff)
 
     def walk(self, belief: CompleteFilter, cell: int, wait: int) -> np.ndarray:
@@ -173,7 +189,7 @@ class Watch(DronePolicy):
         events = np.zeros(len(path) + 1)
         value, stop = path_value(
             belief.w, *_flat_factors(belief), self._model, path, view_start, view_nodes,
-            self.step, self.setup.limit, self._penalty, self.floor, last_dist, self._scratch,
+            self.step, self.setup.limit, self._penalty, self.config.floor, last_dist, self._scratch,
             self._view_pos, self._in_view, events, cutoff)
         return float(value), int(stop), events
 

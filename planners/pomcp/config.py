@@ -11,6 +11,7 @@ from typing import Any
 
 from planners.beliefs.exact_filter import DEFAULT_N_STATES
 from planners.beliefs.registry import BELIEFS
+from planners.drone_policy import PolicyConfig
 from planners.pomcp import search_kernel as sk
 
 #: exploration strategy -> the entropy bonus it applies (dfES and rrES apply none)
@@ -27,16 +28,23 @@ OBJECTIVES = ("discounted", "deadline")
 ENTROPIES = ("gH", "bH")
 #: how a new leaf is valued: by a rollout (the paper's), or by its belief's candidate tour
 LEAVES = ("rollout", "tour")
+#: the search depth the paper states (small, Table 1)
+PAPER_DEPTH = 14
+#: ``max_depth``'s default: :data:`PAPER_DEPTH` for the paper's discounted objective, the
+#: steps the episode has left for the deadline (a search that stops short of the deadline
+#: cannot see its cost)
+DEPTH_BY_OBJECTIVE = "by objective"
 
 
 @dataclass(frozen=True)
-class POMCPConfig:
+class POMCPConfig(PolicyConfig):
     """POMCP's parameters, with the paper's defaults where it gives them.
 
     Attributes:
         simulations: simulations per real step (paper: 1000 or 100).
-        max_depth: depth of a simulation, tree and rollout together (paper, small: 14); None:
-            the steps the episode has left.
+        max_depth: depth of a simulation, tree and rollout together; None: the steps the
+            episode has left. Default (:data:`DEPTH_BY_OBJECTIVE`): the paper's 14 for the
+            discounted objective, the steps left for the deadline.
         discount: discount of the simulated return (not given by the paper; 0.95).
         ucb_c: UCB1 exploration constant (rewards lie in [0, 1]; 1).
         exploration: ``dfES`` (task reward only), ``rrES`` (+``responder_reward`` per
@@ -72,7 +80,7 @@ class POMCPConfig:
     """
 
     simulations: int = 1000
-    max_depth: int | None = 14
+    max_depth: int | str | None = DEPTH_BY_OBJECTIVE
     discount: float = 0.95
     ucb_c: float = 1.0
     exploration: str = "dfES"
@@ -90,6 +98,9 @@ class POMCPConfig:
     objective: str = "discounted"
     failure_penalty: float | None = None
     leaf: str = "rollout"
+
+    def simulations_per_step(self) -> int | None:
+        return None if self.time_budget_ms is not None else self.simulations
 
     @property
     def tree_beliefs(self) -> bool:
@@ -110,6 +121,9 @@ class POMCPConfig:
         if isinstance(self.simulations, bool) or not isinstance(self.simulations, int) or \
                 self.simulations < 1:
             fail("simulations", self.simulations, "must be a positive integer")
+        if self.max_depth == DEPTH_BY_OBJECTIVE:
+            object.__setattr__(self, "max_depth",
+                               PAPER_DEPTH if self.objective == "discounted" else None)
         depth = self.max_depth
         if depth is not None and (isinstance(depth, bool) or not isinstance(depth, int)
                                   or depth < 1):

@@ -15,7 +15,9 @@ The paper gives its settings per environment, and not all of them:
   ``snRS`` rollout, ``bRA`` moves, ``ehES`` and ``gH``, 100 simulations, 14 steps deep.
 
 ``POMCPConfig()`` itself holds Table 1's settings, so ``make_policy("pomcp")`` in code, or an
-experiment file's ``{name: pomcp}``, is the ``small`` configuration on any scenario.
+experiment file's ``{name: pomcp}``, is the ``small`` configuration on any scenario. The depths
+are the paper's, for its discounted objective: under the deadline objective the search runs to
+the deadline (see :class:`~planners.pomcp.POMCPConfig`'s ``max_depth``).
 """
 
 from __future__ import annotations
@@ -39,7 +41,11 @@ PAPER_CONFIGURATIONS: dict[str, dict[str, Any]] = {
     "small": TABLE_1_BEST, "large": LARGE_BEST, "cross": LARGE_BEST}
 
 
-def paper_configuration(scenario_name: str) -> dict[str, Any]:
+def paper_configuration(scenario_name: str, objective: str = "discounted") -> dict[str, Any]:
     """The POMCP parameters the paper's settings give for the scenario ``scenario_name`` (a
-    preset's name; any other name takes the building table's best)."""
-    return dict(PAPER_CONFIGURATIONS.get(scenario_name, BUILDING_TABLE_BEST))
+    preset's name; any other name takes the building table's best), under ``objective``:
+    its depth only under the paper's own, discounted objective."""
+    config = dict(PAPER_CONFIGURATIONS.get(scenario_name, BUILDING_TABLE_BEST))
+    if objective != "discounted":
+        del config["max_depth"]
+    return config

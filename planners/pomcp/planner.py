@@ -22,7 +22,6 @@ from __future__ import annotations
 import dataclasses
 import time
 import warnings
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -165,17 +164,10 @@ class POMCPPlanner(DronePolicy):
 
     name = "pomcp"
 
-    def __init__(self, config: POMCPConfig | None = None, **overrides: Any) -> None:
-        super().__init__()
-        base = config or POMCPConfig()
-        known = {f.name for f in fields(POMCPConfig)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ValueError(f"POMCP has no parameter {unknown[0]!r}; its parameters: "
-                             f"{', '.join(sorted(known))}")
-        values = {f.name: getattr(base, f.name) for f in fields(POMCPConfig)}
-        values.update(overrides)
-        self.config = POMCPConfig(**values)
+    Config = POMCPConfig
+
+    def __init__(self, *args: Any, **params: Any) -> None:
+        super().__init__(*args, **params)
         self._trees: tuple[_Tree, _Tree] | None = None
         self._tree_shape: tuple | None = None
         self._counts: list[int] = []  # this episode's simulations per decision
