@@ -1,5 +1,6 @@
 """Short labels of drone-policy entries, as tables, figures, replays and summaries print
-them: a policy's name with its parameters, POMCP's by its exploration strategy and budget."""
+them: each policy's configuration labels itself (:meth:`planners.PolicyConfig.label`), with
+the parameters that differ between the configurations shown together."""
 
 from __future__ import annotations
 
@@ -10,34 +11,49 @@ from typing import Any
 
 import pandas as pd
 
-from planners.pomcp import POMCPConfig
+from airsar_marl.plugins import PluginError
+from planners.drone_policy import PolicyConfig
+from planners.policies.registry import policy_config
 
 
-def pomcp_config(policy: Mapping[str, Any]) -> POMCPConfig:
-    """A POMCP policy entry's configuration, its defaults filled in."""
-    return POMCPConfig(**{k: v for k, v in policy.items() if k != "name"})
+def entry_config(spec: Mapping[str, Any]) -> PolicyConfig:
+    """An entry's configuration; a slot no policy plays (``human``: a person flew the drone)
+    has none, and is labelled by its name and parameters."""
+    try:
+        return policy_config(spec)
+    except PluginError:
+        return PolicyConfig()
 
 
-#: POMCP parameters whose value alone names them in a short label (others read "key=value")
-_SELF_NAMING = ("entropy", "rollout", "rollout_action", "belief", "objective", "leaf")
+def _parts(spec: Mapping[str, Any]) -> tuple[str, dict[str, Any], PolicyConfig]:
+    """An entry's name as labels print it, the parameters it gives and its configuration. A
+    drone an experiment trained is labelled without its folder: ``learned (trained)``."""
+    given = {k: v for k, v in spec.items() if k != "name"}
+    name = spec["name"]
+    config = entry_config(spec)
+    if spec.get("trained"):
+        given = {k: v for k, v in given.items() if k not in ("path", "trained")}
+        name = f"{name} (trained)"
+    return name, given, config
 
 
 def policy_labels(frame: pd.DataFrame) -> pd.Series:
-    """A short, unique label for each row's drone policy: a baseline's name (with its
-    parameters, e.g. ``lookahead depth=2``); for POMCP its
-    exploration strategy and budget (``chES 1000``, or ``chES 10ms`` with a time budget), then
-    whatever else differs between the POMCP configurations in ``frame`` (``dfES 1000 dpRS
-    aF``, ``dfES 1000 max_depth=20``); the drones an experiment trained share ``learned
-    (trained)``, as a planner's configurations share a label across assumed models. The full
-    configuration stays in the ``policy`` column."""
+    """A short, unique label for each row's drone policy: its configuration's label with
+    whatever differs between that policy's configurations in ``frame`` (for POMCP, its
+    strategy and budget, then ``dpRS aF`` or ``max_depth=20`` where those differ); the drones
+    an experiment trained share ``learned (trained)``, as a planner's configurations share a
+    label across assumed models. The full configuration stays in the ``policy`` column."""
     specs = {label: json.loads(text)["policy"]
              for label, text in zip(frame["policy"], frame["config"], strict=True)}
-    pomcp = [dataclasses.asdict(pomcp_config(spec)) for spec in specs.values()
-             if spec["name"] == "pomcp"]
-    varying = [f.name for f in dataclasses.fields(POMCPConfig)
-               if f.name not in ("exploration", "simulations", "time_budget_ms")
-               and len({repr(c[f.name]) for c in pomcp}) > 1]
-    short = {label: entry_label(spec, varying) for label, spec in specs.items()}
+    configs = {label: entry_config(spec) for label, spec in specs.items()}
+    values: dict[type, list[dict[str, Any]]] = {}
+    for config in configs.values():
+        values.setdefault(type(config), []).append(dataclasses.asdict(config))
+    varying = {cls: [f.name for f in dataclasses.fields(cls) if f.name not in cls.labelled
+                     and len({repr(v[f.name]) for v in rows}) > 1]
+               for cls, rows in values.items()}
+    short = {label: entry_label(spec, varying[type(configs[label])])
+             for label, spec in specs.items()}
     seen: dict[str, int] = {}
     for label in sorted(short):  # two configurations never share a label ...
         if specs[label].get("trained"):
@@ -50,26 +66,7 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
 
 
 def entry_label(spec: Mapping[str, Any], varying: Sequence[str] = ()) -> str:
-    """One policy entry's short label: a policy's name with its parameters (``lookahead
-    depth=2``); POMCP's exploration strategy and budget (``chES 1000``, ``chES 10ms``), then
-    the POMCP parameters named in ``varying``."""
-    if spec.get("trained"):  # a drone the experiment trained: its folder is no parameter
-        spec = {**{k: v for k, v in spec.items() if k not in ("path", "trained")},
-                "name": f"{spec['name']} (trained)"}
-    if spec["name"] != "pomcp":
-        return " ".join([spec["name"], *(f"{k}={_compact(v)}" for k, v in sorted(spec.items())
-                                         if k != "name")])
-    cfg = dataclasses.asdict(pomcp_config(spec))
-    budget = f"{cfg['time_budget_ms']:g}ms" if cfg["time_budget_ms"] is not None else \
-        str(cfg["simulations"])
-    return " ".join([cfg["exploration"], budget,
-                     *(str(cfg[k]) if k in _SELF_NAMING else f"{k}={_compact(cfg[k])}"
-                       for k in varying)])
-
-
-def _compact(value: Any) -> str:
-    if isinstance(value, Mapping):
-        return ",".join(f"{k}:{_compact(v)}" for k, v in value.items()) or "{}"
-    if isinstance(value, list | tuple):
-        return "+".join(_compact(v) for v in value)
-    return str(value)
+    """One policy entry's short label (``lookahead depth=2``, ``chES 1000``), with the
+    parameters named in ``varying`` where its policy labels by them."""
+    name, given, config = _parts(spec)
+    return config.label(name, given, varying)

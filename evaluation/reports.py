@@ -30,7 +30,7 @@ import pandas as pd
 
 from airsar_marl import Sensor
 from evaluation.certified_bounds import GRADING_BUDGET_S, certified_bounds
-from evaluation.policy_labels import policy_labels, pomcp_config
+from evaluation.policy_labels import entry_config, policy_labels
 from evaluation.statistics import (
     bootstrap_interval,
     clip_interval,
@@ -38,7 +38,6 @@ from evaluation.statistics import (
     wilson,
 )
 from planners.policies.registry import POLICIES
-from planners.pomcp import ENTROPY_STRATEGIES
 
 
 def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
@@ -53,12 +52,7 @@ def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
         policy = config["policy"]
         row: dict[str, Any] = {"policy_name": policy["name"], **_policy_flags(policy["name"]),
                                "step_limit": _step_limit(config)}
-        if policy["name"] == "pomcp":
-            cfg = pomcp_config(policy)
-            row.update(simulations=cfg.simulations, exploration=cfg.exploration,
-                       entropy=cfg.entropy if cfg.exploration in ENTROPY_STRATEGIES else "-",
-                       rollout=cfg.rollout, rollout_action=cfg.rollout_action,
-                       belief=cfg.belief)
+        row.update(entry_config(policy).report_columns())
         rows.append(row)
     extra = pd.DataFrame(rows, index=out.index)
     for column in ("simulations", "exploration", "entropy", "rollout", "rollout_action",
@@ -130,7 +124,7 @@ def _column_order_of(frame: pd.DataFrame) -> dict[str, tuple]:
     strategies = ("chES", "rrES", "thES", "dfES", "ehES", "fhES")  # the paper's order
     keys = {}
     for row in frame.drop_duplicates("policy_label").itertuples():
-        if row.policy_name != "pomcp":
+        if pd.isna(row.exploration):  # (a policy without a search budget and strategy)
             keys[row.policy_label] = (1, 0, 0, row.policy_label)
         else:
             keys[row.policy_label] = (0, -int(row.simulations),
@@ -163,7 +157,7 @@ def table2(frame: pd.DataFrame) -> pd.DataFrame:
     simulation count or the time budget, and ``Sims (mean)`` what a step ran on average (the
     store's replay records give it for a time budget)."""
     frame = with_policy_columns(frame)
-    pomcp = frame[frame["policy_name"] == "pomcp"].copy()
+    pomcp = frame[frame["exploration"].notna()].copy()  # (the configurations with a strategy)
     if pomcp.empty:
         return pd.DataFrame(columns=TABLE2_COLUMNS)
     pomcp["seconds"] = pomcp["plan_ms_per_step"] * pomcp["steps"] / 1000

@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 from abc import ABC, abstractmethod
-from collections.abc import Hashable, Mapping
+from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -58,10 +58,24 @@ class PolicyConfig:
     read a policy's parameters, defaults and simulation count from it, never from the
     policy's name. This base declares none."""
 
+    #: the fields a policy's short label always shows (so never among those that vary)
+    labelled: ClassVar[tuple[str, ...]] = ()
+
     def simulations_per_step(self) -> int | None:
         """The simulations each decision runs where a fixed count decides them (None: the
         policy runs none, or a clock decides)."""
         return None
+
+    def label(self, name: str, given: Mapping[str, Any], varying: Sequence[str] = ()) -> str:
+        """The short label tables and replays print: the policy's name with the parameters
+        its entry gives (``lookahead depth=2``); ``varying`` are the fields that differ
+        between the configurations shown together (a policy may name them instead)."""
+        return " ".join([name, *(f"{k}={compact(v)}" for k, v in sorted(given.items()))])
+
+    def report_columns(self) -> dict[str, Any]:
+        """Parameters the reports tabulate as columns of their own (POMCP's: its budget,
+        strategy, rollout, belief)."""
+        return {}
 
     @classmethod
     def parameters(cls) -> list[str]:
@@ -91,6 +105,15 @@ class PolicyConfig:
             raise ValueError(f"{owner} has no parameter {unknown[0]!r}; its parameters: "
                              f"{', '.join(names) or 'none'}")
         return dataclasses.replace(base, **overrides) if base is not None else cls(**overrides)
+
+
+def compact(value: Any) -> str:
+    """A parameter's value as a label prints it."""
+    if isinstance(value, Mapping):
+        return ",".join(f"{k}:{compact(v)}" for k, v in value.items()) or "{}"
+    if isinstance(value, list | tuple):
+        return "+".join(compact(v) for v in value)
+    return str(value)
 
 
 class DronePolicy(ABC):

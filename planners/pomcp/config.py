@@ -6,12 +6,14 @@ reports take their choices from these tables, so a name is defined here once.
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 from planners.beliefs.exact_filter import DEFAULT_N_STATES
 from planners.beliefs.registry import BELIEFS
-from planners.drone_policy import PolicyConfig
+from planners.drone_policy import PolicyConfig, compact
 from planners.pomcp import search_kernel as sk
 
 #: exploration strategy -> the entropy bonus it applies (dfES and rrES apply none)
@@ -99,8 +101,29 @@ class POMCPConfig(PolicyConfig):
     failure_penalty: float | None = None
     leaf: str = "rollout"
 
+    labelled: ClassVar[tuple[str, ...]] = ("exploration", "simulations", "time_budget_ms")
+    #: parameters whose value alone names them in a label (others read ``key=value``)
+    SELF_NAMING: ClassVar[tuple[str, ...]] = ("entropy", "rollout", "rollout_action", "belief",
+                                              "objective", "leaf")
+
     def simulations_per_step(self) -> int | None:
         return None if self.time_budget_ms is not None else self.simulations
+
+    def label(self, name: str, given: Mapping[str, Any], varying: Sequence[str] = ()) -> str:
+        """The exploration strategy and the budget (``chES 1000``, ``chES 10ms``), then the
+        parameters in ``varying`` (``dfES 1000 dpRS aF``, ``dfES 1000 max_depth=20``)."""
+        budget = f"{self.time_budget_ms:g}ms" if self.time_budget_ms is not None else \
+            str(self.simulations)
+        values = dataclasses.asdict(self)
+        return " ".join([self.exploration, budget,
+                         *(str(values[k]) if k in self.SELF_NAMING else
+                           f"{k}={compact(values[k])}" for k in varying)])
+
+    def report_columns(self) -> dict[str, Any]:
+        return {"simulations": self.simulations, "exploration": self.exploration,
+                "entropy": self.entropy if self.exploration in ENTROPY_STRATEGIES else "-",
+                "rollout": self.rollout, "rollout_action": self.rollout_action,
+                "belief": self.belief}
 
     @property
     def tree_beliefs(self) -> bool:

@@ -95,3 +95,19 @@ def test_a_policy_of_one_s_own_may_declare_its_parameters_or_not():
     with pytest.raises(ValueError, match="patient has no parameter 'speed'"):
         Patient(speed=2)
     assert Plain(speed=2).config == PolicyConfig() and Plain(speed=2).speed == 2
+
+
+def test_a_configuration_labels_itself():
+    from evaluation.policy_labels import entry_label
+
+    assert entry_label({"name": "lookahead", "depth": 1}) == "lookahead depth=1"
+    assert entry_label({"name": "pomcp", "exploration": "chES", "simulations": 100}) == \
+        "chES 100"
+    assert entry_label({"name": "pomcp", "time_budget_ms": 8.0, "rollout": "dpRS"},
+                       ["rollout", "max_depth"]) == "dfES 8ms dpRS max_depth=14"
+    assert entry_label({"name": "learned", "trained": True, "path": "/x"}) == \
+        "learned (trained)"
+    assert entry_label({"name": "human"}) == "human"  # a person: no policy, no parameters
+    assert POMCPConfig(exploration="chES").report_columns()["entropy"] == "gH"
+    assert POMCPConfig().report_columns()["entropy"] == "-"
+    assert PolicyConfig().report_columns() == {}
