@@ -48,6 +48,8 @@ class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
             for name in names:
                 setattr(module, name, getattr(new, name))
         module.__doc__ = f"An alias of {', '.join(targets)} (a path of an earlier release)."
+        if any(old.startswith(module.__name__ + ".") for old in self.moved):
+            module.__path__ = []  # an old package: its old submodules import through it too
 
 
 _FINDER = _MovedModules()

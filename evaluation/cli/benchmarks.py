@@ -23,7 +23,7 @@ def bench() -> None:
 def bench_maps(specs: tuple[str, ...], repeats: int, as_json: bool) -> None:
     """Map loading, scenario and graph-table building for SPECS (presets or map files;
     default: every preset)."""
-    from evaluation.bench import bench_map
+    from evaluation.bench.timings import bench_map
 
     rows = []
     for spec in specs or tuple(PRESETS):
@@ -43,7 +43,7 @@ def bench_maps(specs: tuple[str, ...], repeats: int, as_json: bool) -> None:
 @json_option(_JSON)
 def bench_responders_cmd(scenario: str, repeats: int, as_json: bool) -> None:
     """Compile time and table size of every responder model on SCENARIO."""
-    from evaluation.bench import bench_responders
+    from evaluation.bench.timings import bench_responders
 
     try:
         rows = bench_responders(scenario, repeats)
@@ -60,7 +60,7 @@ def bench_responders_cmd(scenario: str, repeats: int, as_json: bool) -> None:
 @json_option(_JSON)
 def bench_beliefs_cmd(episodes: int, steps: int, as_json: bool) -> None:
     """One belief update (cF, aF, particles) on random64 with 6 targets, and the recogniser."""
-    from evaluation.bench import bench_beliefs
+    from evaluation.bench.timings import bench_beliefs
 
     emit(bench_beliefs(episodes, steps), as_json,
          ["case", "median_ms", "p90_ms", "updates", "mean_support"])
@@ -86,7 +86,7 @@ def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, drone_ste
     of their own, the first decision of a fresh process (compiling the kernels). Then the
     default drone's and the watch planner's time per step, on the presets and on two
     benchmark maps of 5,000-10,000 cells (skipped where the maps are not found)."""
-    from evaluation.bench import bench_drones, bench_planner, compile_times
+    from evaluation.bench.timings import bench_drones, bench_planner, compile_times
 
     rows = bench_planner(episodes, decisions)
     if not no_compile:
@@ -116,7 +116,7 @@ def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, drone_ste
 def bench_pomdp_py_cmd(episodes: int, as_json: bool) -> None:
     """Our POMCP beside pomdp_py's on the same model (small, 1000 simulations, depth 14);
     needs pip install 'airsar-marl[compare]'."""
-    from evaluation.bench import bench_pomdp_py
+    from evaluation.bench.timings import bench_pomdp_py
 
     try:
         rows = bench_pomdp_py(episodes)
@@ -132,7 +132,7 @@ def bench_pomdp_py_cmd(episodes: int, as_json: bool) -> None:
 def bench_play_cmd(episodes: int, as_json: bool) -> None:
     """What a person waits for in airsar play: a move sent to the next step shown (the
     drone's next decision and the stored row included), on a real local server."""
-    from evaluation.bench import bench_play
+    from evaluation.bench.timings import bench_play
 
     try:
         rows = bench_play(episodes)
@@ -150,7 +150,7 @@ def bench_solver_cmd(cases: tuple[str, ...], as_json: bool) -> None:
     seeker's p_still 0.5, 0 and 0.8 (5 minutes each at most), small 8-connected, building and
     large (10 minutes each at most): value, certified bounds, their gap, what gives the
     upper bound, nodes, the search's seconds and all seconds."""
-    from evaluation.bench import SOLVER_CASES, bench_solver
+    from evaluation.bench.timings import SOLVER_CASES, bench_solver
 
     known = [c[0] for c in SOLVER_CASES]
     unknown = [c for c in cases if c not in known]
@@ -168,7 +168,7 @@ def bench_solver_cmd(cases: tuple[str, ...], as_json: bool) -> None:
 @json_option(_JSON)
 def bench_sweep_cmd(episodes: int, sims: int, as_json: bool) -> None:
     """Episodes/s of a fixed sweep with 1 and with 2 local workers, and the speed-up."""
-    from evaluation.bench import bench_sweep
+    from evaluation.bench.timings import bench_sweep
 
     emit(bench_sweep(episodes, sims), as_json,
          ["case", "episodes", "seconds", "episodes_per_s", "speedup"])

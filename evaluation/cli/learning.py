@@ -19,7 +19,7 @@ from evaluation.cli.options import (
     sensor_options,
     writable_folder,
 )
-from evaluation.training import TrainConfig
+from evaluation.learning.training import TrainConfig
 from planners.beliefs.registry import EXACT_BELIEFS
 from planners.learned import FEATURE_SETS
 
@@ -110,7 +110,7 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
     --out the model, its full configuration, checkpoints and learning curves (curves.csv,
     TensorBoard logs, curves.png against the sweep and the recommended drone on the same
     evaluation episodes). Play it with airsar run --policy learned --model OUT."""
-    from evaluation.training import train
+    from evaluation.learning.training import train
 
     if resume and force:
         raise click.UsageError("--resume and --force: give one (go on with the training in "
@@ -140,7 +140,7 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
 
 def _say_interrupted(out: Path) -> None:
     """What an interrupted training left in ``out``, and how to go on."""
-    from evaluation.training import STATUS_FILE, read_status
+    from evaluation.learning.training import STATUS_FILE, read_status
 
     kept = read_status(out)
     if kept is None:  # (stopped before the folder was made)

@@ -17,8 +17,8 @@ import click
 import pandas as pd
 
 from airsar_marl import CONNECTIVITIES, PRESETS, Sensor, resolve_scenario
-from evaluation.experiment import ExperimentError
-from evaluation.runner import BACKENDS
+from evaluation.running.runner import BACKENDS
+from evaluation.specification.experiment import ExperimentError
 from planners import BELIEFS, POLICIES, belief_parameters
 from planners.policies.lookahead import DEPTHS, LookaheadConfig
 from planners.policies.registry import DEFAULT_POLICY
@@ -390,7 +390,7 @@ def _json_policy_entry(text: str) -> dict[str, Any]:
 def model_spec(text: str) -> object:
     """A model name, a JSON config object, or a ``.json`` file holding one (``airsar fit``
     writes them)."""
-    from evaluation.experiment import read_model_file
+    from evaluation.specification.experiment import read_model_file
 
     text = text.strip()
     if text.startswith("{"):

@@ -29,10 +29,10 @@ from evaluation.cli.options import (
     store_option,
     writable_file,
 )
-from evaluation.experiment import ExperimentError
-from evaluation.fit_people import CRITERIA, DEFAULT_MODELS
-from evaluation.play.protocol import DEFAULT_HOST, DEFAULT_PORT
-from evaluation.play.session import ROLES, PlaySettings
+from evaluation.people.fitting import CRITERIA, DEFAULT_MODELS
+from evaluation.people.protocol import DEFAULT_HOST, DEFAULT_PORT
+from evaluation.people.session import ROLES, PlaySettings
+from evaluation.specification.experiment import ExperimentError
 
 
 def _play(name: str):  # PlaySettings' default of ``name``
@@ -87,7 +87,7 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
     if role == "drone" and named:
         raise click.UsageError(f"{flags(named)}: the person flies the drone with --role drone")
     try:
-        from evaluation.play.server import serve
+        from evaluation.people.server import serve
     except ImportError as exc:
         raise click.ClickException(str(exc)) from None
     try:
@@ -129,7 +129,7 @@ def fit_cmd(results: str, experiment: str, models: str, per_participant: bool,
             lapses: bool, criterion: str, out: str, as_json: bool) -> None:
     """Fit responder models to the trajectories people played (airsar play) by maximum
     likelihood and rank them; write the best one's config for the drone to assume."""
-    from evaluation.fit_people import fit_people
+    from evaluation.people.fitting import fit_people
     from responders import model_label
 
     names = [m.strip() for m in models.split(",") if m.strip()]

@@ -8,8 +8,8 @@ import os
 
 import click
 
-from evaluation.certified_bounds import GRADING_BUDGET_S
 from evaluation.cli.options import json_option, writable_file, writable_folder
+from evaluation.results.certified_bounds import GRADING_BUDGET_S
 
 
 @click.command("report")
@@ -31,8 +31,8 @@ def report_cmd(results: str, experiment: str | None, out_dir: str | None, optimu
                optimum_budget_s: float, as_json: bool) -> None:
     """Print and write the paper's Table 1 and Table 2 layouts, the robustness matrix and
     plots for the episodes in RESULTS."""
-    from evaluation.reports import as_markdown, write_report
-    from evaluation.store import ResultsStore
+    from evaluation.results.reports import as_markdown, write_report
+    from evaluation.results.store import ResultsStore
 
     try:
         with ResultsStore(results) as store:
@@ -60,7 +60,7 @@ def report_cmd(results: str, experiment: str | None, out_dir: str | None, optimu
               type=click.Path(dir_okay=False), callback=writable_file, help="The GIF to write.")
 def replay_cmd(results: str, key: str, out: str) -> None:
     """Render a stored episode frame by frame (GIF), the drone's belief as a heatmap."""
-    from evaluation.replay import replay
+    from evaluation.results.replay import replay
 
     try:
         info = replay(results, key, out)

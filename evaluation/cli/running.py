@@ -29,10 +29,10 @@ from evaluation.cli.options import (
     sensor_options,
     store_option,
 )
-from evaluation.experiment import SHIPPED, Experiment, ExperimentError
-from evaluation.scenarios import scenario_entry
-from evaluation.store import ResultsStore
-from evaluation.summary import printable, run_summary, summarise
+from evaluation.results.store import ResultsStore
+from evaluation.results.summary import printable, run_summary, summarise
+from evaluation.specification.experiment import SHIPPED, Experiment, ExperimentError
+from evaluation.specification.scenarios import scenario_entry
 
 
 @click.command("run")
@@ -170,7 +170,7 @@ def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
     """Run one of the shipped experiments (the paper's, and building/random64 with POMCP,
     lookahead, sweep and oracle side by side), then print its tables. Exits with status 1
     when an episode ended in error."""
-    from evaluation.reports import as_markdown, write_report
+    from evaluation.results.reports import as_markdown, write_report
 
     try:
         experiment = Experiment.shipped(name, quick=quick)
@@ -193,10 +193,10 @@ def run_with_progress(experiment: Experiment, store: ResultsStore, backend: str,
                       workers: int | None, address: str | None = None) -> dict[str, int]:
     """Run what ``store`` lacks of ``experiment`` under a progress bar with ETA (stderr),
     after training the learned drones it trains and does not have yet."""
-    from evaluation.runner import run_experiment
+    from evaluation.running.runner import run_experiment
 
     if experiment.trainings():
-        from evaluation.training import train_experiment_drones
+        from evaluation.learning.training import train_experiment_drones
 
         try:
             train_experiment_drones(experiment, progress=True,

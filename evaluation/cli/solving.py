@@ -10,7 +10,6 @@ import click
 
 from airsar_marl import Sensor
 from evaluation import INTERRUPTED_STATUS
-from evaluation.certified_bounds import BoundsConfig, certified_bounds
 from evaluation.cli.options import (
     connectivity_option,
     default_of,
@@ -21,7 +20,8 @@ from evaluation.cli.options import (
     responders_count_option,
     sensor_options,
 )
-from evaluation.policy_labels import entry_label
+from evaluation.results.certified_bounds import BoundsConfig, certified_bounds
+from evaluation.results.policy_labels import entry_label
 from planners.exact.search.compiled_solver import DEFAULT_MEMORY_GIB, INTERRUPTED
 
 

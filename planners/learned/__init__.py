@@ -1,8 +1,8 @@
 """The learned drone: the drone's belief as features for reinforcement learning
 (:class:`BeliefFeatures`, and :class:`BeliefFeatureEnv`, a Gymnasium wrapper any RL library can
 train on), trained drones on disk (:class:`ModelFolder`) and the ``learned`` policy that plays
-one. Training itself (``airsar train``) is in :mod:`evaluation.training`; Stable-Baselines3,
-sb3-contrib and torch come with the ``learn`` extra."""
+one. Training itself (``airsar train``) is in :mod:`evaluation.learning.training`;
+Stable-Baselines3, sb3-contrib and torch come with the ``learn`` extra."""
 
 from __future__ import annotations
 

@@ -17,7 +17,7 @@ import pytest
 import responders
 from airsar_marl import make_scenario
 from airsar_marl.plugins import PluginError
-from evaluation.episode import run_episode
+from evaluation.running.episode import run_episode
 from planners import POLICIES, make_policy
 
 MODELS = '''

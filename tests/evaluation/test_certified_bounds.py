@@ -10,13 +10,13 @@ import pytest
 from click.testing import CliRunner
 
 from airsar_marl import Scenario, Sensor, make_scenario, square_grid
-from evaluation.certified_bounds import (
+from evaluation.cli import main
+from evaluation.results.certified_bounds import (
     BoundsConfig,
     _PolicyValues,
     beside_search_possible,
     certified_bounds,
 )
-from evaluation.cli import main
 
 
 def test_a_bound_policy_lowers_the_search_s_upper_bound_on_building():
@@ -87,7 +87,7 @@ def test_an_entry_no_scenario_could_value_is_refused_before_any_work(entry, mess
     def no_search(*args: object, **kwargs: object) -> None:
         raise AssertionError("the search began")
 
-    monkeypatch.setattr("evaluation.certified_bounds.CompiledSolver", no_search)
+    monkeypatch.setattr("evaluation.results.certified_bounds.CompiledSolver", no_search)
     out = CliRunner().invoke(main, ["solve", "building", "--time-budget", "600",
                                     "--bound-policy", json.dumps(entry)])
     assert out.exit_code == 1 and message in out.output, (out.output, out.exception)

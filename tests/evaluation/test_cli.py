@@ -166,7 +166,7 @@ def test_bench_sweep_and_planner_on_tiny_budgets():
                           "--drone-steps", "2", "--no-compile", "--json").stdout)
     assert {"case", "sims_per_s", "ms_per_decision", "ns_per_step", "steps_per_sim"} <= \
         set(rows[0])
-    from evaluation.bench import DRONE_CASES, PLANNER_CASES
+    from evaluation.bench.timings import DRONE_CASES, PLANNER_CASES
     drones = [r for r in rows if "median_ms" in r]
     rows = [r for r in rows if "median_ms" not in r]
     assert [r["case"] for r in rows] == [case[0] for case in PLANNER_CASES]
@@ -191,7 +191,7 @@ def test_bench_maps_json():
 
 
 def _greedy_explodes(monkeypatch):
-    from evaluation import tasks
+    from evaluation.running import tasks
 
     real = tasks.run_episode
 
@@ -250,8 +250,8 @@ def test_bench_pomdp_py_plays_the_same_model():
     assert [r["case"].split(": ")[1] for r in rows] == ["airsar POMCP", "pomdp_py POMCP"]
     assert all(r["decisions"] >= 1 and r["ms_per_decision"] > 0 for r in rows)
     from airsar_marl import make_scenario
-    from evaluation.episode import run_episode
-    from evaluation.pomdp_py_baseline import PomdpPyPOMCP
+    from evaluation.bench.pomdp_py_baseline import PomdpPyPOMCP
+    from evaluation.running.episode import run_episode
 
     sc = make_scenario("small")
     result = run_episode(sc, PomdpPyPOMCP(simulations=200), ["goal_seeker"], seed=3)
@@ -312,7 +312,7 @@ def test_policy_option_defaults_are_the_configs_defaults():
 
 
 def test_run_records_what_recommended_played(tmp_path):
-    from evaluation.store import ResultsStore
+    from evaluation.results.store import ResultsStore
 
     out = tmp_path / "r.sqlite"
     summary = json.loads(run("run", "--episodes", "2", "--out", str(out), "--json").stdout)

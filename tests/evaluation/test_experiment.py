@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from evaluation import tasks
-from evaluation.experiment import SHIPPED, Experiment, ExperimentError
-from evaluation.runner import run_experiment
-from evaluation.scenarios import MAPS_ENV
-from evaluation.store import ResultsStore
+from evaluation.results.store import ResultsStore
+from evaluation.running import tasks
+from evaluation.running.runner import run_experiment
+from evaluation.specification.experiment import SHIPPED, Experiment, ExperimentError
+from evaluation.specification.scenarios import MAPS_ENV
 from shared_data import MAPS_DIR, MISSING
 
 BASE = {

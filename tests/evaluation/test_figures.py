@@ -12,9 +12,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from evaluation.experiment import Experiment
-from evaluation.replay import FrameDrawer, episode_title, find_task
-from evaluation.reports import (
+from evaluation.results.replay import FrameDrawer, episode_title, find_task
+from evaluation.results.reports import (
     MAX_BARS,
     configuration_stats,
     configurations_figure,
@@ -22,10 +21,11 @@ from evaluation.reports import (
     robustness_figure,
     write_report,
 )
-from evaluation.runner import run_experiment
-from evaluation.scenarios import load_scenario
-from evaluation.store import ResultsStore
-from evaluation.tasks import play_task
+from evaluation.results.store import ResultsStore
+from evaluation.running.runner import run_experiment
+from evaluation.running.tasks import play_task
+from evaluation.specification.experiment import Experiment
+from evaluation.specification.scenarios import load_scenario
 from figures import pixel_size, text_flaws
 
 MAX_PIXELS = 2400

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from evaluation.fit_people import _estimate
+from evaluation.people.fitting import _estimate
 
 
 def test_a_parameter_the_likelihood_does_not_pin_down_is_said_in_words():

@@ -19,7 +19,7 @@ import pytest
 import yaml
 
 from evaluation import INTERRUPTED_STATUS
-from evaluation.store import ResultsStore
+from evaluation.results.store import ResultsStore
 
 TRIALS = 80
 #: seconds an interrupted sweep may take to exit (its workers are killed, not waited for)

@@ -7,11 +7,11 @@ from __future__ import annotations
 import pytest
 
 from airsar_marl import make_scenario
-from evaluation.episode import run_episode
-from evaluation.experiment import Experiment
-from evaluation.replay import find_task, replay_frames
-from evaluation.runner import run_experiment
-from evaluation.store import ResultsStore
+from evaluation.results.replay import find_task, replay_frames
+from evaluation.results.store import ResultsStore
+from evaluation.running.episode import run_episode
+from evaluation.running.runner import run_experiment
+from evaluation.specification.experiment import Experiment
 from planners import make_policy
 
 BUDGETED = {"name": "pomcp", "time_budget_ms": 3.0, "objective": "deadline", "leaf": "tour",

@@ -8,9 +8,8 @@ import pytest
 from click.testing import CliRunner
 
 from evaluation.cli import main
-from evaluation.experiment import Experiment
-from evaluation.policy_labels import policy_labels
-from evaluation.reports import (
+from evaluation.results.policy_labels import policy_labels
+from evaluation.results.reports import (
     as_markdown,
     assumption_loss,
     information_use,
@@ -22,9 +21,10 @@ from evaluation.reports import (
     worst_case_loss,
     write_report,
 )
-from evaluation.runner import run_experiment
-from evaluation.statistics import wilson
-from evaluation.store import ResultsStore
+from evaluation.results.statistics import wilson
+from evaluation.results.store import ResultsStore
+from evaluation.running.runner import run_experiment
+from evaluation.specification.experiment import Experiment
 
 
 @pytest.fixture(scope="module")
@@ -199,7 +199,7 @@ def test_replay_renders_the_stored_episode(fixture_store, tmp_path):
     path, frame = fixture_store
     from PIL import Image
 
-    from evaluation.replay import replay
+    from evaluation.results.replay import replay
     for policy in ("sweep", "pomcp(belief=aF,exploration=dfES,simulations=40)"):
         row = frame[frame["policy"] == policy].iloc[0]
         out = tmp_path / f"{row['config_hash']}.gif"
@@ -213,7 +213,7 @@ def test_replay_renders_the_stored_episode(fixture_store, tmp_path):
 
 def test_replay_frames_carry_title_step_legend_and_belief_bars(fixture_store):
     from airsar_marl import render
-    from evaluation.replay import episode_title, find_task, replay_frames
+    from evaluation.results.replay import episode_title, find_task, replay_frames
 
     path, frame = fixture_store
 
@@ -248,7 +248,7 @@ def test_replay_notices_a_changed_episode(fixture_store, tmp_path):
     with sqlite3.connect(copy) as db:
         db.execute("UPDATE episodes SET trajectory = '[[0, 0, 0, 0]]' WHERE config_hash = ? "
                    "AND trial = ?", (row["config_hash"], int(row["trial"])))
-    from evaluation.replay import replay
+    from evaluation.results.replay import replay
     with pytest.raises(RuntimeError, match="differs from the stored episode"):
         replay(copy, f"fixture:{row['config_hash']}:{row['trial']}", tmp_path / "x.gif")
 
@@ -357,7 +357,7 @@ def _episodes(steps_of: dict[str, list[int]], scenario: str = "small") -> pd.Dat
 
 
 def test_intervals_on_tiny_samples_lie_within_what_is_possible():
-    from evaluation.reports import configuration_stats, optimum_gap
+    from evaluation.results.reports import configuration_stats, optimum_gap
 
     frame = _episodes({"sweep": [2, 16, 16], "oracle": [2, 3, 2], "greedy": [2, 16, 3]})
     rows = robustness(frame)

@@ -9,8 +9,8 @@ from click.testing import CliRunner
 
 from airsar_marl import make_scenario
 from evaluation.cli import main
-from evaluation.episode import episode_seed, run_episodes
-from evaluation.store import ResultsStore
+from evaluation.results.store import ResultsStore
+from evaluation.running.episode import episode_seed, run_episodes
 from planners import POLICIES, DronePolicy, make_policy, register_policy
 
 

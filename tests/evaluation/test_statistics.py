@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from evaluation.statistics import (
+from evaluation.results.statistics import (
     Z95,
     bootstrap_interval,
     clip_interval,

@@ -9,10 +9,10 @@ import time
 import pytest
 
 from airsar_marl import make_scenario
-from evaluation import tasks
-from evaluation.episode import run_episode
-from evaluation.experiment import Experiment
-from evaluation.runner import run_task
+from evaluation.running import tasks
+from evaluation.running.episode import run_episode
+from evaluation.running.runner import run_task
+from evaluation.specification.experiment import Experiment
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.policies.baselines import GreedyNearest
 

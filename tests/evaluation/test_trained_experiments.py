@@ -13,10 +13,10 @@ from click.testing import CliRunner
 pytest.importorskip("sb3_contrib", reason="the learn extra (stable-baselines3, sb3-contrib)")
 
 from evaluation.cli import main
-from evaluation.experiment import Experiment, ExperimentError
-from evaluation.imitation import clone, demonstrations
-from evaluation.store import ResultsStore
-from evaluation.training import TrainConfig, train_experiment_drones
+from evaluation.learning.imitation import clone, demonstrations
+from evaluation.learning.training import TrainConfig, train_experiment_drones
+from evaluation.results.store import ResultsStore
+from evaluation.specification.experiment import Experiment, ExperimentError
 from planners.learned import ModelFolder
 
 TINY_TRAIN = {"timesteps": 512, "n_steps": 256, "eval_every": 512, "eval_episodes": 3,
@@ -88,7 +88,7 @@ def test_a_sweep_trains_what_it_lacks_then_plays_the_trained_drones(tmp_path):
 
 
 def test_the_report_labels_every_trained_drone_alike(tmp_path):
-    from evaluation.reports import assumption_loss
+    from evaluation.results.reports import assumption_loss
 
     path = tmp_path / "exp.yaml"
     path.write_text(yaml.safe_dump(experiment()))
@@ -135,7 +135,7 @@ def test_reproduce_learned_trains_one_drone_per_assumed_model(tmp_path):
 
 
 def test_training_with_imitation_starts_its_curves_from_the_copy(tmp_path):
-    from evaluation.training import train
+    from evaluation.learning.training import train
 
     config = TrainConfig(**{**TINY_TRAIN, "eval_episodes": 10}, imitate="recommended",
                          imitation_episodes=20)

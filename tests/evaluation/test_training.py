@@ -14,8 +14,8 @@ pytest.importorskip("sb3_contrib", reason="the learn extra (stable-baselines3, s
 
 from airsar_marl import make_scenario
 from evaluation.cli import main
-from evaluation.episode import run_episodes
-from evaluation.training import TrainConfig, evaluate, train
+from evaluation.learning.training import TrainConfig, evaluate, train
+from evaluation.running.episode import run_episodes
 from planners import DronePolicy
 from planners.learned import LearnedDrone, ModelFolder
 from planners.policies.registry import make_policy
@@ -167,10 +167,10 @@ def test_the_numpy_forward_pass_equals_torch():
 
 
 def test_a_person_plays_beside_the_learned_drone_and_the_episode_replays(tmp_path):
-    from evaluation.play.protocol import Move
-    from evaluation.play.session import PlayedEpisode, PlaySettings
-    from evaluation.replay import find_task, replay_frames
-    from evaluation.store import ResultsStore
+    from evaluation.people.protocol import Move
+    from evaluation.people.session import PlayedEpisode, PlaySettings
+    from evaluation.results.replay import find_task, replay_frames
+    from evaluation.results.store import ResultsStore
 
     settings = PlaySettings(scenario="building", policy={"name": "learned"})
     store = ResultsStore(tmp_path / "p.sqlite")
@@ -198,7 +198,7 @@ def _parameters(folder):
 def _interrupt_evaluation(monkeypatch, at_call: int) -> None:
     """The ``at_call``-th evaluation (the two reference drones' come first) raises
     KeyboardInterrupt, as Ctrl-C in the middle of a training does."""
-    from evaluation import training
+    from evaluation.learning import training
 
     real, calls = training.evaluate, []
 

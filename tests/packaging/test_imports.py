@@ -78,10 +78,11 @@ def test_the_rule_catches_an_upward_import():
         ["planners.pomcp.config"]
     assert upward("planners.pomcp.planner", {"planners.drone_policy",
                                              "planners.beliefs.base"}) == []
-    assert upward("evaluation.reports", {"evaluation.cli.options"}) == ["evaluation.cli.options"]
+    assert upward("evaluation.results.reports", {"evaluation.cli.options"}) == \
+        ["evaluation.cli.options"]
     assert imported_modules("from planners.pomcp import search_kernel as sk\n"
-                            "def f():\n    import evaluation.store\n") >= \
-        {"planners.pomcp", "planners.pomcp.search_kernel", "evaluation.store"}
+                            "def f():\n    import evaluation.results.store\n") >= \
+        {"planners.pomcp", "planners.pomcp.search_kernel", "evaluation.results.store"}
     assert "." in upward("planners.exact.solver", imported_modules("from . import x\n"))
     assert upward("planners.beliefs.base", {"planners"}) == ["planners"]  # the face: all rooms
 

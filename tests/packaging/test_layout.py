@@ -57,8 +57,8 @@ def test_a_wheel_installed_in_a_fresh_venv_imports_from_outside_the_checkout(fre
                                                                            tmp_path):
     python = fresh_install / "bin" / "python"
     code = ("import json, " + ", ".join(PACKAGES) + "; from importlib import resources; "
-            "from evaluation.experiment import Experiment; "
-            "page = resources.files('evaluation.play') / 'static'; "
+            "from evaluation.specification.experiment import Experiment; "
+            "page = resources.files('evaluation.people') / 'static'; "
             "print(json.dumps({'files': [m.__file__ for m in (" + ", ".join(PACKAGES) + ")], "
             "'shipped': len(Experiment.shipped('table1').tasks()), "
             "'page': sorted(p.name for p in page.iterdir())}))")

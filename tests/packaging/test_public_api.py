@@ -37,7 +37,7 @@ def _documented_imports() -> set[tuple[str, str | None]]:
 
 def test_the_docs_import_something():
     modules = {m for m, _ in _documented_imports()}
-    assert {"planners", "airsar_marl", "evaluation.episode"} <= modules
+    assert {"planners", "airsar_marl", "evaluation.running.episode"} <= modules
 
 
 @pytest.mark.parametrize(("module", "name"), sorted(_documented_imports(),
@@ -68,10 +68,11 @@ def test_every_policy_belief_and_model_class_is_importable_from_its_package_s_to
         assert cls.__module__ == "planners.policies.baselines"
 
 
-def test_the_paths_of_earlier_releases_import_with_one_warning_each():
+@pytest.mark.parametrize("package", ["planners", "evaluation"])
+def test_the_paths_of_earlier_releases_import_with_one_warning_each(package):
     """In a fresh interpreter, as a user's plugin would: each old path gives the very objects
     of the modules it moved to, and warns once, naming them."""
-    from planners import MOVED_MODULES
+    MOVED_MODULES = importlib.import_module(package).MOVED_MODULES
 
     code = f"""
 import importlib, warnings

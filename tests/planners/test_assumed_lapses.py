@@ -6,7 +6,7 @@ import pytest
 
 import responders
 from airsar_marl import make_scenario
-from evaluation.episode import run_episode
+from evaluation.running.episode import run_episode
 from planners import make_policy
 from responders import Lapse
 

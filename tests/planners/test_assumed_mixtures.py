@@ -10,7 +10,7 @@ import pytest
 
 import responders
 from airsar_marl import make_scenario
-from evaluation.episode import run_episode
+from evaluation.running.episode import run_episode
 from planners import Lookahead, POMCPPlanner, make_belief
 from planners.policies.baselines import GreedyNearest
 

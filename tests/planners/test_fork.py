@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from airsar_marl import WorldState, make_scenario
-from evaluation.episode import run_episode
+from evaluation.running.episode import run_episode
 from planners.policies.registry import POLICIES, policy_from_entry
 
 #: every built-in policy a real drone can fly (the privileged ones are told what a drone is

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from airsar_marl import Scenario, Sensor, make_scenario, square_grid
-from evaluation.episode import run_episodes
+from evaluation.running.episode import run_episodes
 from planners import make_policy
 from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.solver import BeliefSolver
@@ -174,10 +174,10 @@ def test_solve_on_the_command_line(tmp_path):
 
 
 def test_reports_give_each_configuration_its_gap_to_the_optimum(tmp_path):
-    from evaluation.experiment import Experiment
-    from evaluation.reports import optimum_gap
-    from evaluation.runner import run_experiment
-    from evaluation.store import ResultsStore
+    from evaluation.results.reports import optimum_gap
+    from evaluation.results.store import ResultsStore
+    from evaluation.running.runner import run_experiment
+    from evaluation.specification.experiment import Experiment
 
     path = tmp_path / "corridor.txt"
     path.write_text("T.DR.T\n")

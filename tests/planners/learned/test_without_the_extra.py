@@ -21,8 +21,8 @@ sys.meta_path.insert(0, Blocked())
 def test_the_learned_drone_without_the_extra_names_what_to_install():
     code = BLOCKED + """
 from airsar_marl import make_scenario
-from evaluation.episode import run_episodes
-from evaluation.experiment import Experiment
+from evaluation.running.episode import run_episodes
+from evaluation.specification.experiment import Experiment
 from planners import make_policy
 from planners.learned import LearnedDrone
 

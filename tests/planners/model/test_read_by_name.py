@@ -14,7 +14,7 @@ import pytest
 
 import planners
 from airsar_marl import make_scenario
-from evaluation.episode import run_episode
+from evaluation.running.episode import run_episode
 from planners.exact.search.compiled_solver import CompiledSolver
 from positional_reads import (
     find_tuple_params,

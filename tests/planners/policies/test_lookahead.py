@@ -9,7 +9,7 @@ import pytest
 
 import responders
 from airsar_marl import Scenario, make_scenario, square_grid
-from evaluation.episode import run_episode
+from evaluation.running.episode import run_episode
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact.values.tour_value import seen_target_value, tour_value
 from planners.policies.lookahead import Lookahead

@@ -9,7 +9,7 @@ import dataclasses
 import pytest
 
 from airsar_marl import make_scenario
-from evaluation.tasks import simulation_count
+from evaluation.running.tasks import simulation_count
 from planners import POLICIES, DronePolicy, make_policy
 from planners.drone_policy import PolicyConfig
 from planners.policies.registry import policy_config, policy_parameters
@@ -98,7 +98,7 @@ def test_a_policy_of_one_s_own_may_declare_its_parameters_or_not():
 
 
 def test_a_configuration_labels_itself():
-    from evaluation.policy_labels import entry_label
+    from evaluation.results.policy_labels import entry_label
 
     assert entry_label({"name": "lookahead", "depth": 1}) == "lookahead depth=1"
     assert entry_label({"name": "pomcp", "exploration": "chES", "simulations": 100}) == \

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from airsar_marl import Sensor, make_scenario
-from evaluation.episode import run_episode
+from evaluation.running.episode import run_episode
 from planners import EpisodeSetup, Lookahead, POMCPPlanner, make_policy, recommended_config
 from planners.policies.recommended import MAX_OUTCOMES, POMCP_DEADLINE, move_outcomes
 

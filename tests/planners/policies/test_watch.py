@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from airsar_marl import Scenario, make_scenario
-from evaluation.episode import run_episode
+from evaluation.running.episode import run_episode
 from planners.exact.values.tour_value import seen_target_value, tour_value
 from planners.policies.registry import make_policy
 from planners.policies.watch import Watch, route_offsets

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from airsar_marl import make_scenario
-from evaluation.episode import run_episodes
+from evaluation.running.episode import run_episodes
 from planners.pomcp import POMCPConfig, POMCPPlanner
 
 

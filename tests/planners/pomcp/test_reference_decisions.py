@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 
 from airsar_marl import Sensor, make_scenario
-from evaluation.episode import run_episode
+from evaluation.running.episode import run_episode
 from planners.pomcp import POMCPPlanner
 
 CASES = json.loads((Path(__file__).parent / "data" / "pomcp_reference.json").read_text())

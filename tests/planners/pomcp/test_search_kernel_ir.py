@@ -15,7 +15,7 @@ import numba
 import pytest
 
 from airsar_marl import make_scenario
-from evaluation.episode import run_episode
+from evaluation.running.episode import run_episode
 from llvm_loops import function_blocks, refcounts_in_loops
 from planners.pomcp import POMCPPlanner
 from planners.pomcp import search_kernel as sk

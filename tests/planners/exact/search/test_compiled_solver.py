@@ -392,10 +392,10 @@ def test_solve_gives_certified_bounds_for_a_scenario_too_large_to_solve():
 
 def test_reports_grade_configurations_against_bounds_where_the_optimum_is_not_solved(
         tmp_path):
-    from evaluation.experiment import Experiment
-    from evaluation.reports import optimum_gap
-    from evaluation.runner import run_experiment
-    from evaluation.store import ResultsStore
+    from evaluation.results.reports import optimum_gap
+    from evaluation.results.store import ResultsStore
+    from evaluation.running.runner import run_experiment
+    from evaluation.specification.experiment import Experiment
 
     exp = Experiment.from_dict({"name": "bounds", "seed": 0, "trials": 6,
                                 "scenarios": ["building"], "responders": ["goal_seeker"],

@@ -16,14 +16,14 @@ from hypothesis import strategies as st
 import responders
 from airsar_marl import make_scenario
 from evaluation.cli import main
-from evaluation.episode import HUMAN, episode_seed, recorded_actions, run_episode
-from evaluation.experiment import Experiment, ExperimentError
-from evaluation.fit_people import fit_table, human_trajectories
-from evaluation.play.protocol import ID_PATTERN, Move, Quit, Refused, Start, parse_message
-from evaluation.play.session import PlayedEpisode, PlaySettings
-from evaluation.replay import find_task, replay_frames
-from evaluation.scenarios import load_scenario
-from evaluation.store import ResultsStore
+from evaluation.people.fitting import fit_table, human_trajectories
+from evaluation.people.protocol import ID_PATTERN, Move, Quit, Refused, Start, parse_message
+from evaluation.people.session import PlayedEpisode, PlaySettings
+from evaluation.results.replay import find_task, replay_frames
+from evaluation.results.store import ResultsStore
+from evaluation.running.episode import HUMAN, episode_seed, recorded_actions, run_episode
+from evaluation.specification.experiment import Experiment, ExperimentError
+from evaluation.specification.scenarios import load_scenario
 from planners import make_policy
 
 

@@ -170,7 +170,7 @@ def _planner_decisions(scenario, config: dict, n_responders: int, episodes: int,
                        max_decisions: int, seed: int = 0) -> tuple[list[float], list[int], int]:
     """Wall-clock ms and simulated steps of every ``act`` of a POMCP drone over a few episodes
     (goal-seeker responders, at most ``max_decisions`` steps each), and the trees' bytes."""
-    from evaluation.episode import episode_seed, run_episode
+    from evaluation.running.episode import episode_seed, run_episode
     from planners.pomcp import POMCPPlanner
 
     planner = POMCPPlanner(**config)
@@ -227,8 +227,9 @@ def bench_planner(episodes: int = 30, max_decisions: int = 30) -> list[dict[str,
 
 
 #: The drone-policy cases of the planner benchmark: (policy entry, scenario). Map files are
-#: benchmark maps, relative to :func:`evaluation.scenarios.benchmark_maps_dir` (ht_chantry:
-#: 7,461 cells; the warehouse: 5,699).
+#: benchmark maps, relative to
+#: :func:`evaluation.specification.scenarios.benchmark_maps_dir` (ht_chantry: 7,461 cells;
+#: the warehouse: 5,699).
 DRONE_CASES = [
     *[({"name": "recommended"}, name) for name in ("small", "large", "building", "random64")],
     *[({"name": "watch"}, name) for name in ("small", "large", "building", "random64")],
@@ -241,8 +242,8 @@ def bench_drones(episodes: int = 3, max_decisions: int = 100) -> tuple[list[dict
                                                                        list[str]]:
     """Median and 90th percentile ms per step of each drone-policy case (the belief update and
     the decision), after one untimed episode; and the cases skipped (maps not found)."""
-    from evaluation.episode import episode_seed, run_episode
-    from evaluation.scenarios import benchmark_maps_dir, load_scenario, scenario_entry
+    from evaluation.running.episode import episode_seed, run_episode
+    from evaluation.specification.scenarios import benchmark_maps_dir, load_scenario, scenario_entry
 
     rows, skipped = [], []
     for entry, spec in DRONE_CASES:
@@ -292,9 +293,9 @@ def compile_times() -> dict[str, float]:
 def bench_sweep(episodes: int = 200, simulations: int = 1000) -> list[dict[str, object]]:
     """Episodes per second of one fixed sweep (small, POMCP dfES) serially and on 2 local
     processes; wall-clock time includes starting the workers."""
-    from evaluation.experiment import Experiment
-    from evaluation.runner import run_experiment
-    from evaluation.store import ResultsStore
+    from evaluation.results.store import ResultsStore
+    from evaluation.running.runner import run_experiment
+    from evaluation.specification.experiment import Experiment
 
     experiment = Experiment.from_dict({
         "name": "bench-sweep", "seed": 0, "trials": episodes, "scenarios": ["small"],
@@ -317,8 +318,8 @@ def bench_sweep(episodes: int = 200, simulations: int = 1000) -> list[dict[str, 
 def bench_pomdp_py(episodes: int = 3, max_decisions: int = 16) -> list[dict[str, object]]:
     """``small`` with 1000 simulations, depth 14, random rollouts: our planner and
     pomdp_py's POMCP on the same generative model, timed per decision the same way."""
-    from evaluation.episode import episode_seed, run_episode
-    from evaluation.pomdp_py_baseline import PomdpPyPOMCP
+    from evaluation.bench.pomdp_py_baseline import PomdpPyPOMCP
+    from evaluation.running.episode import episode_seed, run_episode
     from planners.pomcp import POMCPPlanner
 
     sc = make_scenario("small")
@@ -356,7 +357,7 @@ def bench_solver(cases: list[str] | None = None) -> list[dict[str, object]]:
     (the bound policies valued beside the search, or after it with a fifth of the budget on
     one core), or the search earlier where the graph reaches the 16 GiB it is given
     (``stopped`` says so)."""
-    from evaluation.certified_bounds import certified_bounds
+    from evaluation.results.certified_bounds import certified_bounds
 
     rows = []
     for label, scenario, connectivity, p_still, budget in SOLVER_CASES:
@@ -393,8 +394,8 @@ def bench_play(episodes: int = 5) -> list[dict[str, object]]:
     real server, with a scripted person who stays."""
     from websockets.sync.client import connect  # the play extra
 
-    from evaluation.play.server import PlayServer, address, listen, uvicorn_server
-    from evaluation.play.session import PlaySettings
+    from evaluation.people.server import PlayServer, address, listen, uvicorn_server
+    from evaluation.people.session import PlaySettings
 
     rows = []
     for label, scenario, policy in PLAY_CASES:

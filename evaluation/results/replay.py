@@ -18,11 +18,11 @@ from matplotlib.patches import Patch
 from PIL import Image
 
 from airsar_marl import Scenario, SearchRescueEnv, WorldState, render
-from evaluation.experiment import EpisodeTask
-from evaluation.policy_labels import entry_label
-from evaluation.scenarios import load_scenario
-from evaluation.store import ResultsStore, scenario_label, short_id
-from evaluation.tasks import play_task
+from evaluation.results.policy_labels import entry_label
+from evaluation.results.store import ResultsStore, scenario_label, short_id
+from evaluation.running.tasks import play_task
+from evaluation.specification.experiment import EpisodeTask
+from evaluation.specification.scenarios import load_scenario
 from planners.drone_policy import DronePolicy
 from responders import model_label
 

@@ -3,7 +3,7 @@ canvas, shipped with the package) and one WebSocket per browser tab, each tab pl
 episodes.
 
 Only the server writes the store. The page can send nothing but the messages of
-:mod:`evaluation.play.protocol`; it never names a file, and the only files served are the
+:mod:`evaluation.people.protocol`; it never names a file, and the only files served are the
 page's own. WebSockets from pages of another origin are refused, and so are requests that
 name this server by another host (DNS rebinding), so another site open in the same browser
 cannot play (or write) here.
@@ -39,7 +39,7 @@ except ImportError as exc:  # pragma: no cover - exercised without the extra
     raise ImportError(f"airsar play needs its web server ({exc.name} is missing): "
                       "pip install 'airsar-marl[play]'") from None
 
-from evaluation.play.protocol import (
+from evaluation.people.protocol import (
     DEFAULT_HOST,
     DEFAULT_PORT,
     Move,
@@ -48,8 +48,8 @@ from evaluation.play.protocol import (
     Start,
     parse_message,
 )
-from evaluation.play.session import PlayedEpisode, PlaySettings, warm_up_drone
-from evaluation.store import ResultsStore
+from evaluation.people.session import PlayedEpisode, PlaySettings, warm_up_drone
+from evaluation.results.store import ResultsStore
 
 #: Tabs that may play at once.
 MAX_CONNECTIONS = 64
@@ -77,7 +77,7 @@ class PlayServer:
         self.stopping = False
 
     def app(self) -> Starlette:
-        static = StaticFiles(packages=[("evaluation.play", "static")])
+        static = StaticFiles(packages=[("evaluation.people", "static")])
         routes = [Route("/", self.index), Mount("/static", static, name="static"),
                   WebSocketRoute("/ws", self.socket)]
 
@@ -95,7 +95,7 @@ class PlayServer:
                          middleware=[Middleware(TrustedHostMiddleware, allowed_hosts=hosts)])
 
     async def index(self, request: Request) -> HTMLResponse:
-        page = (resources.files("evaluation.play") / "static" / "index.html").read_text()
+        page = (resources.files("evaluation.people") / "static" / "index.html").read_text()
         return HTMLResponse(page, headers=_HEADERS)
 
     async def socket(self, ws: WebSocket) -> None:

@@ -25,7 +25,7 @@ from multiprocessing.synchronize import Event as ProcessEvent
 from typing import Any
 
 from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor
-from evaluation.policy_labels import entry_label
+from evaluation.results.policy_labels import entry_label
 from planners.exact.policy_value import PolicyBound, PolicyEvaluation
 from planners.exact.search.compiled_solver import (
     DEFAULT_MEMORY_GIB,

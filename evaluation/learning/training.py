@@ -27,11 +27,11 @@ import numpy as np
 import pandas as pd
 
 from airsar_marl import DEFAULT_SENSOR, Sensor
-from evaluation.episode import run_episodes
-from evaluation.imitation import teacher, teacher_label
-from evaluation.scenarios import load_scenario, resolve_scenario_entry
-from evaluation.statistics import Z95
-from evaluation.store import scenario_label
+from evaluation.learning.imitation import teacher, teacher_label
+from evaluation.results.statistics import Z95
+from evaluation.results.store import scenario_label
+from evaluation.running.episode import run_episodes
+from evaluation.specification.scenarios import load_scenario, resolve_scenario_entry
 from planners.beliefs.registry import EXACT_BELIEFS
 from planners.learned import (
     CONFIG_FILE,
@@ -84,7 +84,7 @@ class TrainConfig:
         imitate: a planner (a registered name, e.g. ``recommended``, or a policy entry with
             its parameters, ``{"name": "lookahead", "depth": 1}``) whose moves the network
             copies first (behaviour cloning on ``imitation_episodes`` of its episodes,
-            ``imitation_epochs`` passes; :mod:`evaluation.imitation`), before PPO goes on
+            ``imitation_epochs`` passes; :mod:`evaluation.learning.imitation`), before PPO goes on
             from there; None: PPO from a random network.
     """
 
@@ -410,7 +410,7 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
                 tensorboard_log=str(out / TENSORBOARD_DIR), verbose=0)
             callback = Evaluate(seed, started)
             if config.imitate is not None:
-                from evaluation.imitation import clone, demonstrations
+                from evaluation.learning.imitation import clone, demonstrations
 
                 data = demonstrations(config.make_env(), config.imitate,
                                       config.imitation_episodes, seed, config.gamma)

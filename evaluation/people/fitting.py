@@ -21,8 +21,8 @@ from typing import Any
 import pandas as pd
 
 from airsar_marl import Scenario, WorldState
-from evaluation.scenarios import load_scenario
-from evaluation.store import ResultsStore
+from evaluation.results.store import ResultsStore
+from evaluation.specification.scenarios import load_scenario
 from responders import (
     Lapse,
     ResponderModel,

@@ -10,8 +10,8 @@ from typing import Any
 
 import pandas as pd
 
-from evaluation.policy_labels import entry_label
-from evaluation.statistics import mean_interval, wilson
+from evaluation.results.policy_labels import entry_label
+from evaluation.results.statistics import mean_interval, wilson
 
 #: what identifies a configuration in a summary (``id``: its short id, which ``replay`` takes)
 KEYS = ["id", "scenario", "policy", "responder", "assumed", "n_responders"]

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from airsar_marl import make_scenario
-from evaluation.store import ResultsStore
+from evaluation.results.store import ResultsStore
 from play_server import chromium, play_server
 
 pytestmark = pytest.mark.slow

@@ -29,9 +29,9 @@ import numpy as np
 import pandas as pd
 
 from airsar_marl import Sensor
-from evaluation.certified_bounds import GRADING_BUDGET_S, certified_bounds
-from evaluation.policy_labels import entry_config, policy_labels
-from evaluation.statistics import (
+from evaluation.results.certified_bounds import GRADING_BUDGET_S, certified_bounds
+from evaluation.results.policy_labels import entry_config, policy_labels
+from evaluation.results.statistics import (
     bootstrap_interval,
     clip_interval,
     mean_bounds,
@@ -77,7 +77,7 @@ def _step_limit(config: Mapping[str, Any]) -> float:
 @functools.lru_cache(maxsize=256)
 def _scenario_limit(spec: str) -> int:
     """The step limit of a scenario entry (JSON): the most steps an episode can take."""
-    from evaluation.scenarios import load_scenario
+    from evaluation.specification.scenarios import load_scenario
 
     return int(load_scenario(json.loads(spec)).max_steps)
 
@@ -350,14 +350,14 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = GRADING_BUDGET_S) ->
     """How far each configuration is from the best possible drone: for every world in the
     store (scenario, true responders as the drone's assumed models, sensor, step limit), the
     certified bounds on the optimum of E[steps] that
-    :func:`evaluation.certified_bounds.certified_bounds` finds within ``time_budget_s`` (the
+    :func:`evaluation.results.certified_bounds.certified_bounds` finds within ``time_budget_s`` (the
     bound search, its upper bound lowered by the bound policies' exact values; equal where it
     is solved: then ``optimum`` is the value),
     and each configuration's mean steps above the lower bound with a 95% t interval: what it
     may lose against the optimum at most (``gap``), and at least (``gap_to_upper``, above the
     upper bound; negative when the bounds are apart). Privileged baselines (the oracle, told
     the target) are left out: the optimum is for a drone that is not told it."""
-    from evaluation.scenarios import load_scenario
+    from evaluation.specification.scenarios import load_scenario
     from planners.exact import SolverBudgetError
 
     columns = ["scenario", "policy", "responder", "assumed", "episodes", "steps", "exact",

@@ -17,15 +17,15 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from airsar_marl import SearchRescueEnv, Sensor
-from evaluation.episode import (
+from evaluation.running.episode import (
     HUMAN_POLICY,
     EpisodeResult,
     human_agents,
     recorded_actions,
     run_episode,
 )
-from evaluation.experiment import EpisodeTask, config_hash
-from evaluation.scenarios import load_scenario
+from evaluation.specification.experiment import EpisodeTask, config_hash
+from evaluation.specification.scenarios import load_scenario
 from planners.drone_policy import DronePolicy
 from planners.policies.registry import policy_config, policy_from_entry
 
@@ -39,8 +39,8 @@ def config_policy(config: Mapping[str, Any]) -> DronePolicy | None:
 
 
 def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
-    """A configuration's options of :class:`evaluation.episode.Episode` and
-    :func:`evaluation.episode.run_episode`, besides the scenario, policy and responders."""
+    """A configuration's options of :class:`evaluation.running.episode.Episode` and
+    :func:`evaluation.running.episode.run_episode`, besides the scenario, policy and responders."""
     return {"assumed_models": config["assumed"],
             "sensor": Sensor(range=config["sensor_range"],
                              detection_prob=config["detection_prob"]),
@@ -57,7 +57,7 @@ def play_task(task: EpisodeTask,
               on_step: Callable[[SearchRescueEnv, DronePolicy | None], None] | None = None,
               recorded: Sequence[Sequence[int]] | None = None) -> EpisodeResult:
     """Play the episode a task names, as its configuration says (``on_step`` as in
-    :func:`evaluation.episode.run_episode`). An episode a person played needs its stored
+    :func:`evaluation.running.episode.run_episode`). An episode a person played needs its stored
     trajectory (``recorded``): the person's moves are read off it."""
     config = task.config
     scenario = load_scenario(config["scenario"])

@@ -39,9 +39,9 @@ from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 import responders
 from airsar_marl import DEFAULT_SENSOR, Scenario, ScenarioWarning, Sensor
-from evaluation.episode import episode_seed
-from evaluation.scenarios import load_scenario, resolve_scenario_entries
-from evaluation.training import TrainConfig
+from evaluation.learning.training import TrainConfig
+from evaluation.running.episode import episode_seed
+from evaluation.specification.scenarios import load_scenario, resolve_scenario_entries
 from planners.drone_policy import EpisodeSetup
 from planners.policies.registry import make_policy
 
@@ -87,7 +87,7 @@ class ExperimentFile:
         sensor_range, detection_prob: the drone's sensor.
         train: how the experiment trains the learned drones it names as ``{name: learned,
             trained: true}`` (``airsar train``'s settings, the fields of
-            :class:`evaluation.training.TrainConfig`; the scenario, team, sensor and models
+            :class:`evaluation.learning.training.TrainConfig`; the scenario, team, sensor and models
             come from each configuration: the drone is trained with its assumed models as the
             true ones).
         quick_train: what ``--quick`` changes in ``train`` (e.g. fewer timesteps).
@@ -263,7 +263,7 @@ class Experiment:
 
     def training_settings(self, scenario_spec: Mapping[str, Any], assumed: Sequence[Any]
                           ) -> dict[str, Any]:
-        """The :class:`evaluation.training.TrainConfig` fields of the learned drone trained
+        """The :class:`evaluation.learning.training.TrainConfig` fields of the learned drone trained
         for one world: the experiment's ``train`` settings, and the world's scenario, sensor
         and the drone's assumed models as the true ones in training."""
         return {**self.spec.train, "scenario": dict(scenario_spec),
@@ -289,7 +289,7 @@ class Experiment:
     def tasks(self) -> list[EpisodeTask]:
         """Every episode of the experiment.
 
-        An episode's seed is :func:`evaluation.episode.episode_seed` of the master seed and
+        An episode's seed is :func:`evaluation.running.episode.episode_seed` of the master seed and
         the trial, whatever the configuration: every policy and every world meets the same
         random numbers (common random numbers, so comparisons are paired), and
         ``run_episodes(..., seed=master)`` in Python plays exactly these episodes.

@@ -1,7 +1,7 @@
 """A person's episode: the live episode, what the page is shown, the person's moves checked
 and timed, and the stored row kept up to date after every step.
 
-Nothing here knows about the web: the server (:mod:`evaluation.play.server`) turns page
+Nothing here knows about the web: the server (:mod:`evaluation.people.server`) turns page
 messages into calls of :class:`PlayedEpisode` and sends back what they return.
 """
 
@@ -19,12 +19,12 @@ import numpy as np
 import airsar_marl
 from airsar_marl import DEFAULT_SENSOR, DRONE, WorldState, responder_name
 from airsar_marl.graphs import layout_positions
-from evaluation.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
-from evaluation.experiment import Experiment, config_hash
-from evaluation.play.protocol import Move, Refused, check_id
-from evaluation.scenarios import load_scenario, scenario_entry
-from evaluation.store import ResultsStore
-from evaluation.tasks import config_policy, episode_options, warm_up
+from evaluation.people.protocol import Move, Refused, check_id
+from evaluation.results.store import ResultsStore
+from evaluation.running.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
+from evaluation.running.tasks import config_policy, episode_options, warm_up
+from evaluation.specification.experiment import Experiment, config_hash
+from evaluation.specification.scenarios import load_scenario, scenario_entry
 from planners.beliefs.base import DroneObservation
 from responders import DEFAULT_MODEL
 

@@ -21,9 +21,9 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import airsar_marl
-from evaluation.experiment import EpisodeTask, Experiment
-from evaluation.store import ResultsStore
-from evaluation.tasks import play_task, simulation_count, warm_up
+from evaluation.results.store import ResultsStore
+from evaluation.running.tasks import play_task, simulation_count, warm_up
+from evaluation.specification.experiment import EpisodeTask, Experiment
 
 BACKENDS = ("serial", "local", "ray")
 
