@@ -8,12 +8,11 @@ from typing import Any, ClassVar
 
 import gymnasium
 import networkx as nx
-import numpy as np
 
-from airsar_marl import DRONE, Scenario, SearchRescueEnv, responder_name
+from airsar_marl import DRONE, Scenario, SearchRescueEnv, Sensor
 from responders.base import ResponderModel
-from responders.policy import ResponderPolicy
 from responders.registry import DEFAULT_MODEL, from_config
+from responders.team_episode import TeamEpisode
 
 ModelSpec = str | Mapping[str, object] | ResponderModel
 
@@ -34,9 +33,11 @@ class DroneGymEnv(gymnasium.Env):
             ``detection_prob``), ``render_mode``, ``end_on_responder_find``, passed to the
             environment.
 
-    Observation and action spaces are the drone's. ``reset(seed=s)`` fixes the environment and
-    the responders' draws alike. ``info`` is the drone's; the responders' true positions are
-    under ``info["privileged"]`` (for diagnostics, never for a learning agent to read).
+    Observation and action spaces are the drone's. ``reset(seed=s)`` plays the episode of seed
+    ``s`` (:class:`~responders.team_episode.TeamEpisode`): the same world and responders as
+    the evaluation's episode of that seed. ``info`` is the drone's; the responders' true
+    positions are under ``info["privileged"]`` (for diagnostics, never for a learning agent to
+    read).
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -54,34 +55,33 @@ class DroneGymEnv(gymnasium.Env):
                 raise ValueError(f"n_responders={n_responders} but {len(specs)} responder "
                                  "models were given")
         self.models = [from_config(spec) for spec in specs]
-        self.env = SearchRescueEnv(scenario=scenario, n_responders=len(self.models),
-                                   **env_kwargs)
-        self.scenario = self.env.scenario
-        self.policies = [ResponderPolicy(m, self.scenario) for m in self.models]
+        options = dict(env_kwargs)
+        sensor = Sensor.of(options.pop("sensor", None), range=options.pop("sensor_range", None),
+                           detection_prob=options.pop("detection_prob", None))
+        self.team = TeamEpisode(scenario, self.models, sensor=sensor,
+                                max_steps=options.pop("max_cycles", None), **options)
+        self.env = self.team.env
+        self.scenario = self.team.scenario
         self.observation_space = self.env.observation_space(DRONE)
         self.action_space = self.env.action_space(DRONE)
         self.render_mode = self.env.render_mode
-        self._observations: dict = {}
-        self._responder_rng: np.random.Generator | None = None
+
+    @property
+    def drone_seed(self) -> int:
+        """The seed a drone policy playing this episode takes (as in the evaluation's)."""
+        return self.team.drone_seed
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """The episode of ``seed``: the same world and responders as the evaluation's
+        episode of that seed (without one, the next from the generator ``seed`` began)."""
         super().reset(seed=seed)
-        env_seed, responder_seed = (int(x) for x in self.np_random.integers(2**63, size=2))
-        self._responder_rng = np.random.default_rng(responder_seed)
-        self._observations, infos = self.env.reset(seed=env_seed, options=options)
-        for k, policy in enumerate(self.policies):
-            policy.reset(self._observations[responder_name(k)], self._responder_rng)
-        return self._observations[DRONE], self._info(infos)
+        episode = seed if seed is not None else int(self.np_random.integers(2**63))
+        observations, infos = self.team.reset(episode, options)
+        return observations[DRONE], self._info(infos)
 
     def step(self, action: Any):
-        if self._responder_rng is None:
-            raise RuntimeError("call reset() before step()")
-        actions = {DRONE: action}
-        for k, policy in enumerate(self.policies):
-            agent = responder_name(k)
-            actions[agent] = policy.act(self._observations[agent], self._responder_rng)
-        self._observations, rewards, terms, truncs, infos = self.env.step(actions)
-        return (self._observations[DRONE], rewards[DRONE], terms[DRONE], truncs[DRONE],
+        rewards, terms, truncs, infos = self.team.step({DRONE: action})
+        return (self.team.obs[DRONE], rewards[DRONE], terms[DRONE], truncs[DRONE],
                 self._info(infos))
 
     def _info(self, infos: dict) -> dict:

@@ -59,13 +59,12 @@ def demonstrations(env: BeliefFeatureEnv, spec: str | Mapping[str, Any], episode
     """``episodes`` episodes of ``env`` played by the teacher ``spec`` names (see
     :func:`teacher`), which assumes the environment's assumed models."""
     policy = teacher(spec)
-    inner = env.env.env
+    drone_env = env.env
     features, masks, actions, returns = [], [], [], []
     for k in range(episodes):
-        episode_seed = TEACHER_SEED + seed + k
-        observed, _ = env.reset(seed=episode_seed)
-        policy.reset(EpisodeSetup(env.scenario, tuple(env.assumed), inner.sensor,
-                                  seed=episode_seed, max_steps=env.limit))
+        observed, _ = env.reset(seed=TEACHER_SEED + seed + k)
+        policy.reset(EpisodeSetup(env.scenario, tuple(env.assumed), drone_env.env.sensor,
+                                  seed=drone_env.drone_seed, max_steps=env.limit))
         rewards = []
         done = False
         while not done:

@@ -19,7 +19,8 @@ from airsar_marl import (
     responder_name,
 )
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from responders import ResponderModel, ResponderPolicy, from_config
+from responders import ResponderModel, from_config
+from responders.team_episode import TeamEpisode
 
 
 @dataclass(frozen=True)
@@ -62,12 +63,6 @@ def episode_seed(master_seed: int, episode: int) -> int:
     do not depend on the order or place episodes run in, nor on the policy)."""
     seq = np.random.SeedSequence(master_seed, spawn_key=(episode,))
     return int(seq.generate_state(1, np.uint32)[0])
-
-
-def _split(seed: int) -> tuple[int, int, int]:
-    """Independent seeds for the environment, the responders and the drone policy."""
-    return tuple(int(s.generate_state(1, np.uint32)[0])
-                 for s in np.random.SeedSequence(seed).spawn(3))
 
 
 #: A responder slot played by a person (``airsar play``): its moves come from outside.
@@ -113,18 +108,12 @@ class Episode:
                 raise ValueError("the drone needs an assumed model for a responder a person "
                                  "plays")
         self.scenario, self.policy, self.seed = scenario, policy, seed
-        self.env = SearchRescueEnv(scenario=scenario, n_responders=len(models),
-                                   max_cycles=max_steps, sensor=sensor)
-        env_seed, responder_seed, policy_seed = _split(seed)
-        self.obs, self.infos = self.env.reset(seed=env_seed)
+        self.core = TeamEpisode(scenario, models, sensor=sensor, max_steps=max_steps)
+        self.env = self.core.env
+        self.core.reset(seed)
         true_target = self.env.tables.nodes[WorldState.decode(self.env.state()).target]
-        self._rng = np.random.default_rng(responder_seed)
-        self._teammates = [None if m is None else ResponderPolicy(m, scenario) for m in models]
-        for r, mate in enumerate(self._teammates):
-            if mate is not None:
-                mate.reset(self.obs[responder_name(r)], self._rng)
         if policy is not None:
-            policy.reset(EpisodeSetup(scenario, assumed, sensor, policy_seed,
+            policy.reset(EpisodeSetup(scenario, assumed, sensor, self.core.drone_seed,
                                       true_target if policy.needs_true_target else None,
                                       max_steps=self.env.max_cycles))
         self.trajectory = [tuple(int(x) for x in self.env.state())]
@@ -136,7 +125,15 @@ class Episode:
 
     @property
     def done(self) -> bool:
-        return not self.env.agents
+        return self.core.done
+
+    @property
+    def obs(self) -> dict:
+        return self.core.obs
+
+    @property
+    def infos(self) -> dict:
+        return self.core.infos
 
     def drone_action(self) -> int | None:
         """The drone policy's action for this step (decided once; None when a person flies
@@ -160,10 +157,7 @@ class Episode:
         actions = dict(human_actions)
         if self.policy is not None:
             actions[DRONE] = self.drone_action()
-        for r, mate in enumerate(self._teammates):
-            if mate is not None:
-                actions[responder_name(r)] = mate.act(self.obs[responder_name(r)], self._rng)
-        self.obs, rewards, terms, _, self.infos = self.env.step(actions)
+        rewards, terms, _, _ = self.core.step(actions)
         self._drone_action = None
         self.reward += rewards[DRONE]
         self.success = bool(terms[DRONE])

@@ -96,3 +96,26 @@ def test_policy_notices_an_unexpected_move():
 def test_team_size_must_match():
     with pytest.raises(ValueError, match="n_responders=3 but 2 responder models"):
         DroneGymEnv("small", ["goal_seeker", "lazy"], n_responders=3)
+
+
+def test_an_episode_of_a_seed_is_the_evaluation_s_episode_of_that_seed():
+    """One episode core, one seeding: the drone's Gymnasium environment reset with a seed
+    plays the world and responders that ``run_episode`` plays with it, move for move, and
+    tells the drone policy the same seed."""
+    from evaluation.running.episode import run_episode
+    from planners import make_policy
+
+    sc = make_scenario("building")
+    for seed in (0, 7):
+        played = run_episode(sc, make_policy("sweep"), ["noisy_rational", "goal_seeker"],
+                             seed=seed)
+        env = DroneGymEnv(sc, ["noisy_rational", "goal_seeker"])
+        env.reset(seed=seed)
+        states = [tuple(int(x) for x in env.env.state())]
+        for before, after in zip(played.trajectory, played.trajectory[1:], strict=False):
+            drone_before, drone_after = before[0], after[0]
+            action = next(a for a in range(sc.tables.n_actions)
+                          if sc.tables.step(drone_before, a) == drone_after)
+            env.step(action)
+            states.append(tuple(int(x) for x in env.env.state()))
+        assert states == [tuple(s) for s in played.trajectory]
