@@ -137,8 +137,10 @@ def test_reproduce_learned_trains_one_drone_per_assumed_model(tmp_path):
 def test_training_with_imitation_starts_its_curves_from_the_copy(tmp_path):
     from evaluation.learning.training import train
 
+    # (20 episodes of the teacher, about 200 moves, leave a copy that agrees on 82% of them:
+    # too few for a network to play every candidate's route; 40 copy it)
     config = TrainConfig(**{**TINY_TRAIN, "eval_episodes": 10}, imitate="recommended",
-                         imitation_episodes=20)
+                         imitation_episodes=40)
     curves = train(config, tmp_path / "m", say=lambda _: None)
     first = curves.iloc[0]
     assert first["timesteps"] == 0
