@@ -22,7 +22,7 @@ MOVED_MODULES: dict[str, tuple[str, ...]] = {
     "evaluation.summary": ("evaluation.results.summary",),
     "evaluation.policy_labels": ("evaluation.results.policy_labels",),
     "evaluation.reports": ("evaluation.results.reports",),
-    "evaluation.replay": ("evaluation.results.replay",),
+    "evaluation.replay": ("evaluation.running.replay",),
     "evaluation.certified_bounds": ("evaluation.results.certified_bounds",),
     "evaluation.training": ("evaluation.learning.training",),
     "evaluation.imitation": ("evaluation.learning.imitation",),

@@ -170,7 +170,8 @@ def _planner_decisions(scenario, config: dict, n_responders: int, episodes: int,
                        max_decisions: int, seed: int = 0) -> tuple[list[float], list[int], int]:
     """Wall-clock ms and simulated steps of every ``act`` of a POMCP drone over a few episodes
     (goal-seeker responders, at most ``max_decisions`` steps each), and the trees' bytes."""
-    from evaluation.running.episode import episode_seed, run_episode
+    from evaluation.running.episode import run_episode
+    from evaluation.specification.seeds import episode_seed
     from planners.pomcp import POMCPPlanner
 
     planner = POMCPPlanner(**config)
@@ -242,8 +243,9 @@ def bench_drones(episodes: int = 3, max_decisions: int = 100) -> tuple[list[dict
                                                                        list[str]]:
     """Median and 90th percentile ms per step of each drone-policy case (the belief update and
     the decision), after one untimed episode; and the cases skipped (maps not found)."""
-    from evaluation.running.episode import episode_seed, run_episode
+    from evaluation.running.episode import run_episode
     from evaluation.specification.scenarios import benchmark_maps_dir, load_scenario, scenario_entry
+    from evaluation.specification.seeds import episode_seed
 
     rows, skipped = [], []
     for entry, spec in DRONE_CASES:
@@ -319,7 +321,8 @@ def bench_pomdp_py(episodes: int = 3, max_decisions: int = 16) -> list[dict[str,
     """``small`` with 1000 simulations, depth 14, random rollouts: our planner and
     pomdp_py's POMCP on the same generative model, timed per decision the same way."""
     from evaluation.bench.pomdp_py_baseline import PomdpPyPOMCP
-    from evaluation.running.episode import episode_seed, run_episode
+    from evaluation.running.episode import run_episode
+    from evaluation.specification.seeds import episode_seed
     from planners.pomcp import POMCPPlanner
 
     sc = make_scenario("small")

@@ -60,7 +60,7 @@ def report_cmd(results: str, experiment: str | None, out_dir: str | None, optimu
               type=click.Path(dir_okay=False), callback=writable_file, help="The GIF to write.")
 def replay_cmd(results: str, key: str, out: str) -> None:
     """Render a stored episode frame by frame (GIF), the drone's belief as a heatmap."""
-    from evaluation.results.replay import replay
+    from evaluation.running.replay import replay
 
     try:
         info = replay(results, key, out)

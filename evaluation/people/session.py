@@ -21,10 +21,11 @@ from airsar_marl import DEFAULT_SENSOR, DRONE, WorldState, responder_name
 from airsar_marl.graphs import layout_positions
 from evaluation.people.protocol import Move, Refused, check_id
 from evaluation.results.store import ResultsStore
-from evaluation.running.episode import HUMAN, HUMAN_POLICY, Episode, episode_seed
+from evaluation.running.episode import HUMAN, HUMAN_POLICY, Episode
 from evaluation.running.tasks import config_policy, episode_options, warm_up
 from evaluation.specification.experiment import Experiment, config_hash
 from evaluation.specification.scenarios import load_scenario, scenario_entry
+from evaluation.specification.seeds import episode_seed
 from planners.beliefs.base import DroneObservation
 from responders import DEFAULT_MODEL
 

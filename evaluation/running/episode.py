@@ -7,8 +7,6 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
 from airsar_marl import (
     DEFAULT_SENSOR,
     DRONE,
@@ -18,6 +16,7 @@ from airsar_marl import (
     WorldState,
     responder_name,
 )
+from evaluation.specification.seeds import episode_seed
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from responders import ResponderModel, from_config
 from responders.team_episode import TeamEpisode
@@ -55,14 +54,6 @@ class EpisodeResult:
     def plan_ms_per_step(self) -> float:
         """Mean wall-clock time the drone spent per step (belief update and decision)."""
         return sum(self.step_ms) / max(len(self.step_ms), 1)
-
-
-def episode_seed(master_seed: int, episode: int) -> int:
-    """Episode ``episode``'s seed under master seed ``master_seed``: the one derivation of
-    ``airsar run``, sweeps and :func:`run_episodes` (from these two numbers only, so results
-    do not depend on the order or place episodes run in, nor on the policy)."""
-    seq = np.random.SeedSequence(master_seed, spawn_key=(episode,))
-    return int(seq.generate_state(1, np.uint32)[0])
 
 
 #: A responder slot played by a person (``airsar play``): its moves come from outside.

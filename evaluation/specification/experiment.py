@@ -40,8 +40,8 @@ from pydantic.dataclasses import dataclass as pydantic_dataclass
 import responders
 from airsar_marl import DEFAULT_SENSOR, Scenario, ScenarioWarning, Sensor
 from evaluation.learning.training import TrainConfig
-from evaluation.running.episode import episode_seed
 from evaluation.specification.scenarios import load_scenario, resolve_scenario_entries
+from evaluation.specification.seeds import episode_seed
 from planners.drone_policy import EpisodeSetup
 from planners.policies.registry import make_policy
 

@@ -12,7 +12,6 @@ import pandas as pd
 import pytest
 import yaml
 
-from evaluation.results.replay import FrameDrawer, episode_title, find_task
 from evaluation.results.reports import (
     MAX_BARS,
     configuration_stats,
@@ -22,6 +21,7 @@ from evaluation.results.reports import (
     write_report,
 )
 from evaluation.results.store import ResultsStore
+from evaluation.running.replay import FrameDrawer, episode_title, find_task
 from evaluation.running.runner import run_experiment
 from evaluation.running.tasks import play_task
 from evaluation.specification.experiment import Experiment

@@ -7,9 +7,9 @@ from __future__ import annotations
 import pytest
 
 from airsar_marl import make_scenario
-from evaluation.results.replay import find_task, replay_frames
 from evaluation.results.store import ResultsStore
 from evaluation.running.episode import run_episode
+from evaluation.running.replay import find_task, replay_frames
 from evaluation.running.runner import run_experiment
 from evaluation.specification.experiment import Experiment
 from planners import make_policy

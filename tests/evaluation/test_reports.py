@@ -199,7 +199,7 @@ def test_replay_renders_the_stored_episode(fixture_store, tmp_path):
     path, frame = fixture_store
     from PIL import Image
 
-    from evaluation.results.replay import replay
+    from evaluation.running.replay import replay
     for policy in ("sweep", "pomcp(belief=aF,exploration=dfES,simulations=40)"):
         row = frame[frame["policy"] == policy].iloc[0]
         out = tmp_path / f"{row['config_hash']}.gif"
@@ -213,7 +213,7 @@ def test_replay_renders_the_stored_episode(fixture_store, tmp_path):
 
 def test_replay_frames_carry_title_step_legend_and_belief_bars(fixture_store):
     from airsar_marl import render
-    from evaluation.results.replay import episode_title, find_task, replay_frames
+    from evaluation.running.replay import episode_title, find_task, replay_frames
 
     path, frame = fixture_store
 
@@ -248,7 +248,7 @@ def test_replay_notices_a_changed_episode(fixture_store, tmp_path):
     with sqlite3.connect(copy) as db:
         db.execute("UPDATE episodes SET trajectory = '[[0, 0, 0, 0]]' WHERE config_hash = ? "
                    "AND trial = ?", (row["config_hash"], int(row["trial"])))
-    from evaluation.results.replay import replay
+    from evaluation.running.replay import replay
     with pytest.raises(RuntimeError, match="differs from the stored episode"):
         replay(copy, f"fixture:{row['config_hash']}:{row['trial']}", tmp_path / "x.gif")
 

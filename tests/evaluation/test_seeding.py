@@ -10,7 +10,8 @@ from click.testing import CliRunner
 from airsar_marl import make_scenario
 from evaluation.cli import main
 from evaluation.results.store import ResultsStore
-from evaluation.running.episode import episode_seed, run_episodes
+from evaluation.running.episode import run_episodes
+from evaluation.specification.seeds import episode_seed
 from planners import POLICIES, DronePolicy, make_policy, register_policy
 
 

@@ -169,8 +169,8 @@ def test_the_numpy_forward_pass_equals_torch():
 def test_a_person_plays_beside_the_learned_drone_and_the_episode_replays(tmp_path):
     from evaluation.people.protocol import Move
     from evaluation.people.session import PlayedEpisode, PlaySettings
-    from evaluation.results.replay import find_task, replay_frames
     from evaluation.results.store import ResultsStore
+    from evaluation.running.replay import find_task, replay_frames
 
     settings = PlaySettings(scenario="building", policy={"name": "learned"})
     store = ResultsStore(tmp_path / "p.sqlite")

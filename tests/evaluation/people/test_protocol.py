@@ -17,8 +17,8 @@ from click.testing import CliRunner
 import responders
 from evaluation.cli import main
 from evaluation.results.store import ResultsStore
-from evaluation.running.episode import episode_seed
 from evaluation.specification.scenarios import load_scenario
+from evaluation.specification.seeds import episode_seed
 from play_server import need_web_extra, play_server, recv, socket_url
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")

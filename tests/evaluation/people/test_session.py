@@ -19,11 +19,12 @@ from evaluation.cli import main
 from evaluation.people.fitting import fit_table, human_trajectories
 from evaluation.people.protocol import ID_PATTERN, Move, Quit, Refused, Start, parse_message
 from evaluation.people.session import PlayedEpisode, PlaySettings
-from evaluation.results.replay import find_task, replay_frames
 from evaluation.results.store import ResultsStore
-from evaluation.running.episode import HUMAN, episode_seed, recorded_actions, run_episode
+from evaluation.running.episode import HUMAN, recorded_actions, run_episode
+from evaluation.running.replay import find_task, replay_frames
 from evaluation.specification.experiment import Experiment, ExperimentError
 from evaluation.specification.scenarios import load_scenario
+from evaluation.specification.seeds import episode_seed
 from planners import make_policy
 
 

@@ -8,7 +8,8 @@ import pytest
 
 import responders
 from airsar_marl import DRONE, Sensor, WorldState, make_scenario, parallel_env
-from evaluation.running.episode import episode_seed, run_episode
+from evaluation.running.episode import run_episode
+from evaluation.specification.seeds import episode_seed
 from planners import make_belief
 from planners.drone_policy import EpisodeSetup
 from planners.policies.baselines import Informed

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from airsar_marl import Scenario, Sensor, make_scenario, square_grid
-from evaluation.running.episode import episode_seed, run_episode
+from evaluation.running.episode import run_episode
+from evaluation.specification.seeds import episode_seed
 from planners.drone_policy import EpisodeSetup
 from planners.model.tables import compile_world
 from planners.policies.registry import make_policy
