@@ -9,7 +9,7 @@ from typing import Any, ClassVar
 import gymnasium
 import networkx as nx
 
-from airsar_marl import DRONE, Scenario, SearchRescueEnv, Sensor
+from airsar_marl import DRONE, Scenario, SearchRescueEnv
 from responders.base import ResponderModel
 from responders.registry import DEFAULT_MODEL, from_config
 from responders.team_episode import TeamEpisode
@@ -55,11 +55,7 @@ class DroneGymEnv(gymnasium.Env):
                 raise ValueError(f"n_responders={n_responders} but {len(specs)} responder "
                                  "models were given")
         self.models = [from_config(spec) for spec in specs]
-        options = dict(env_kwargs)
-        sensor = Sensor.of(options.pop("sensor", None), range=options.pop("sensor_range", None),
-                           detection_prob=options.pop("detection_prob", None))
-        self.team = TeamEpisode(scenario, self.models, sensor=sensor,
-                                max_steps=options.pop("max_cycles", None), **options)
+        self.team = TeamEpisode(scenario, self.models, **env_kwargs)
         self.env = self.team.env
         self.scenario = self.team.scenario
         self.observation_space = self.env.observation_space(DRONE)

@@ -17,7 +17,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from airsar_marl import DEFAULT_SENSOR, Scenario, SearchRescueEnv, Sensor, responder_name
+from airsar_marl import Scenario, SearchRescueEnv, responder_name
 from responders.base import ResponderModel
 from responders.policy import ResponderPolicy
 
@@ -34,12 +34,10 @@ class TeamEpisode:
     None) and draws every model-driven responder's."""
 
     def __init__(self, scenario: str | os.PathLike | Scenario | nx.Graph,
-                 models: Sequence[ResponderModel | None], *,
-                 sensor: Sensor = DEFAULT_SENSOR, max_steps: int | None = None,
-                 render_mode: str | None = None, end_on_responder_find: bool = False) -> None:
-        self.env = SearchRescueEnv(scenario=scenario, n_responders=len(models),
-                                   max_cycles=max_steps, sensor=sensor, render_mode=render_mode,
-                                   end_on_responder_find=end_on_responder_find)
+                 models: Sequence[ResponderModel | None], **env_options: Any) -> None:
+        """``env_options``: the environment's (``max_cycles``, ``sensor`` or its shorthands,
+        ``render_mode``, ``end_on_responder_find``)."""
+        self.env = SearchRescueEnv(scenario=scenario, n_responders=len(models), **env_options)
         self.scenario = self.env.scenario
         self.teammates = [None if m is None else ResponderPolicy(m, self.scenario)
                           for m in models]

@@ -45,15 +45,15 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
     label across assumed models. The full configuration stays in the ``policy`` column."""
     specs = {label: json.loads(text)["policy"]
              for label, text in zip(frame["policy"], frame["config"], strict=True)}
-    configs = {label: entry_config(spec) for label, spec in specs.items()}
+    parts = {label: _parts(spec) for label, spec in specs.items()}
     values: dict[type, list[dict[str, Any]]] = {}
-    for config in configs.values():
+    for _, _, config in parts.values():
         values.setdefault(type(config), []).append(dataclasses.asdict(config))
     varying = {cls: [f.name for f in dataclasses.fields(cls) if f.name not in cls.labelled
                      and len({repr(v[f.name]) for v in rows}) > 1]
                for cls, rows in values.items()}
-    short = {label: entry_label(spec, varying[type(configs[label])])
-             for label, spec in specs.items()}
+    short = {label: config.label(name, given, varying[type(config)])
+             for label, (name, given, config) in parts.items()}
     seen: dict[str, int] = {}
     for label in sorted(short):  # two configurations never share a label ...
         if specs[label].get("trained"):

@@ -99,7 +99,7 @@ class Episode:
                 raise ValueError("the drone needs an assumed model for a responder a person "
                                  "plays")
         self.scenario, self.policy, self.seed = scenario, policy, seed
-        self.core = TeamEpisode(scenario, models, sensor=sensor, max_steps=max_steps)
+        self.core = TeamEpisode(scenario, models, sensor=sensor, max_cycles=max_steps)
         self.env = self.core.env
         self.core.reset(seed)
         true_target = self.env.tables.nodes[WorldState.decode(self.env.state()).target]

@@ -112,11 +112,6 @@ class FilterModel:
         state code, the sensor's reach and the prior."""
         return compile_model(self.tables, self.compiled, self.prior, self.sensor)
 
-    @property
-    def ball(self) -> tuple[np.ndarray, np.ndarray]:
-        """The sensor's reach as CSR arrays: ``nodes[start[i]:start[i+1]]`` are in range of i."""
-        return self.model.reach.start, self.model.reach.nodes
-
     def in_range(self, drone: int) -> np.ndarray:
         """Boolean mask of the nodes the drone senses from node index ``drone``."""
         mask = self._masks.get(drone)

@@ -94,7 +94,7 @@ def _keeps_model(fm: FilterModel, node_map: np.ndarray, target_map: np.ndarray) 
                     if mapped.keys() != there.keys() or any(
                             abs(p - there[key]) > 1e-12 for key, p in mapped.items()):
                         return False
-    ball_start, ball_nodes = fm.ball
+    ball_start, ball_nodes = fm.model.reach.start, fm.model.reach.nodes
     for i in range(n_nodes):
         view = set(node_map[ball_nodes[ball_start[i]:ball_start[i + 1]]].tolist())
         j = node_map[i]
