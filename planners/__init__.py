@@ -22,7 +22,7 @@ from planners.beliefs import (
     efficiency_ratio,
     make_belief,
 )
-from planners.drone_policy import DronePolicy, EpisodeSetup, PolicyConfig
+from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact import TourValue, tour_value
 from planners.learned import LearnedDrone
 from planners.policies import (
@@ -37,6 +37,7 @@ from planners.policies import (
 )
 from planners.policies.baselines import FollowResponder, GreedyNearest, Informed, Oracle, Sweep
 from planners.policies.optimal import OptimalPolicy
+from planners.policy_config import PolicyConfig, command_option
 from planners.pomcp import POMCPConfig, POMCPPlanner
 
 #: the module paths of earlier releases and the modules that hold their names now
@@ -98,6 +99,7 @@ __all__ = [
     "TruncatedFilter",
     "Watch",
     "belief_parameters",
+    "command_option",
     "efficiency_ratio",
     "make_belief",
     "make_policy",

@@ -9,15 +9,15 @@ the new observation, and expose it (``policy.belief``) for rendering.
 from __future__ import annotations
 
 import copy
-import dataclasses
 from abc import ABC, abstractmethod
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
+from planners.policy_config import PolicyConfig
 from responders import DEFAULT_MODEL, ResponderModel
 
 Node = Hashable
@@ -48,72 +48,6 @@ class EpisodeSetup:
     def limit(self) -> int:
         """The step limit in force: ``max_steps``, or the scenario's."""
         return int(self.max_steps if self.max_steps is not None else self.scenario.max_steps)
-
-
-@dataclass(frozen=True)
-class PolicyConfig:
-    """A drone policy's parameters, declared once: a frozen dataclass whose fields are the
-    policy's parameters with their defaults, checked in ``__post_init__``, named as the
-    policy's :attr:`DronePolicy.Config`. ``make_policy``, experiment files and the commands
-    read a policy's parameters, defaults and simulation count from it, never from the
-    policy's name. This base declares none."""
-
-    #: the fields a policy's short label always shows (so never among those that vary)
-    labelled: ClassVar[tuple[str, ...]] = ()
-
-    def simulations_per_step(self) -> int | None:
-        """The simulations each decision runs where a fixed count decides them (None: the
-        policy runs none, or a clock decides)."""
-        return None
-
-    def label(self, name: str, given: Mapping[str, Any], varying: Sequence[str] = ()) -> str:
-        """The short label tables and replays print: the policy's name with the parameters
-        its entry gives (``lookahead depth=2``); ``varying`` are the fields that differ
-        between the configurations shown together (a policy may name them instead)."""
-        return " ".join([name, *(f"{k}={compact(v)}" for k, v in sorted(given.items()))])
-
-    def report_columns(self) -> dict[str, Any]:
-        """Parameters the reports tabulate as columns of their own (POMCP's: its budget,
-        strategy, rollout, belief)."""
-        return {}
-
-    @classmethod
-    def parameters(cls) -> list[str]:
-        return [f.name for f in dataclasses.fields(cls)]
-
-    @classmethod
-    def build(cls, owner: str, args: tuple[Any, ...] = (),
-              overrides: Mapping[str, Any] | None = None) -> PolicyConfig:
-        """The configuration a policy's constructor was given: a configuration (and
-        overrides of some of its fields), or the fields' values, positionally in their
-        order and by name; an unknown or doubly given parameter is named."""
-        overrides = dict(overrides or {})
-        names = cls.parameters()
-        if len(args) == 1 and isinstance(args[0], cls):
-            base, args = args[0], ()
-        else:
-            base = None
-        if len(args) > len(names):
-            raise ValueError(f"{owner} takes {len(names)} parameter(s) ({', '.join(names)}), "
-                             f"got {len(args)} positional values")
-        for name, value in zip(names, args, strict=False):
-            if name in overrides:
-                raise ValueError(f"{owner}: parameter {name!r} given twice")
-            overrides[name] = value
-        unknown = sorted(set(overrides) - set(names))
-        if unknown:
-            raise ValueError(f"{owner} has no parameter {unknown[0]!r}; its parameters: "
-                             f"{', '.join(names) or 'none'}")
-        return dataclasses.replace(base, **overrides) if base is not None else cls(**overrides)
-
-
-def compact(value: Any) -> str:
-    """A parameter's value as a label prints it."""
-    if isinstance(value, Mapping):
-        return ",".join(f"{k}:{compact(v)}" for k, v in value.items()) or "{}"
-    if isinstance(value, list | tuple):
-        return "+".join(compact(v) for v in value)
-    return str(value)
 
 
 class DronePolicy(ABC):

@@ -1,6 +1,6 @@
 """Options shared by the ``airsar`` commands, declared once, with defaults and choices read
-from the configs and tables that define them (POMCP's :class:`~planners.pomcp.POMCPConfig`,
-the beliefs, the lookahead, the episode setup), so a default lives in one place."""
+from the configs that define them (each drone policy's ``Config``, the sensor, the episode
+setup), so a default lives in one place."""
 
 from __future__ import annotations
 
@@ -19,26 +19,12 @@ import pandas as pd
 from airsar_marl import CONNECTIVITIES, PRESETS, Sensor, resolve_scenario
 from evaluation.running.runner import BACKENDS
 from evaluation.specification.experiment import ExperimentError
-from planners import BELIEFS, POLICIES, belief_parameters
-from planners.policies.lookahead import DEPTHS, LookaheadConfig
+from planners import POLICIES
 from planners.policies.registry import DEFAULT_POLICY
-from planners.pomcp import (
-    ENTROPIES,
-    EXPLORATION,
-    LEAVES,
-    OBJECTIVES,
-    ROLLOUT_ACTIONS,
-    ROLLOUTS,
-    POMCPConfig,
-    paper_configuration,
-)
+from planners.policy_config import CommandParameter
 from responders import DEFAULT_MODEL
 
 F = TypeVar("F", bound=Callable[..., Any])
-
-#: POMCP's defaults, the paper's where it gives them
-POMCP_DEFAULTS = POMCPConfig()
-
 
 def default_of(cls: type, name: str) -> Any:
     """The default of field or keyword parameter ``name`` of a dataclass or a class."""
@@ -219,89 +205,66 @@ def backend_options(default: str | None) -> Callable[[F], F]:
 
 
 # -- the drone policy -------------------------------------------------------------------------
-#: the options that configure POMCP, by parameter name
-POMCP_OPTIONS = ("sims", "depth", "objective", "leaf", "ucb_c", "strategy", "entropy",
-                 "rollout", "rollout_action", "belief", "n_states", "node_belief_tolerance",
-                 "time_budget_ms")
-#: the options that configure the lookahead
-LOOKAHEAD_OPTIONS = ("lookahead_depth",)
-#: the options that configure the learned drone
-LEARNED_OPTIONS = ("model",)
-_N_STATES = belief_parameters("aF")["n_states"]
+def policy_command_parameters() -> dict[str, dict[str, CommandParameter]]:
+    """Each policy known now, with its command-line parameters by their option's destination
+    (the flag without its dashes): what its ``Config`` declares with ``command_option``."""
+    return {name: {p.option.flag_of(p.name).removeprefix("--").replace("-", "_"): p
+                   for p in POLICIES.get_class(name).Config.command_parameters()}
+            for name in POLICIES}
 
 
-def _choice(names: Sequence[str], default: str, what: str | None = None
-            ) -> dict[str, Any]:
-    return {"default": default, "show_default": True, "type": click.Choice(list(names)),
-            **({"help": what} if what else {})}
+def option_owners() -> dict[str, str]:
+    """Each policy option's destination -> the first policy that declares it (the one its
+    flag asks for when --policy is not given)."""
+    owners: dict[str, str] = {}
+    for name, parameters in policy_command_parameters().items():
+        for dest in parameters:
+            owners.setdefault(dest, name)
+    return owners
 
 
-def _paper_choice(names: Sequence[str], what: str, paper: str) -> dict[str, Any]:
-    """A POMCP option whose default is the paper's configuration for the scenario."""
-    return {"default": None, "type": click.Choice(list(names)),
-            "help": f"{what} (default: the paper's for the scenario, {paper})."}
+def _policy_option(dest: str, parameter: CommandParameter) -> Callable[[F], F]:
+    """The click option a policy's parameter declares: its type, range or choices from the
+    declaration and the field's type, its default the field's (none where the scenario's
+    decides it)."""
+    option = parameter.option
+    bounds = {"min": option.minimum, "max": option.maximum, "min_open": option.min_open,
+              "max_open": option.max_open}
+    if option.choices:
+        kind: Any = click.Choice(list(option.choices))
+    elif option.folder:
+        kind = click.Path(file_okay=False, resolve_path=True)
+    elif parameter.kind is int:
+        kind = click.IntRange(**bounds)
+    elif parameter.kind is float:
+        kind = click.FloatRange(**bounds)
+    else:
+        kind = click.BOOL if parameter.kind is bool else str
+    default = None if option.scenario_default else parameter.default
+    return click.option(option.flag_of(parameter.name), dest, default=default,
+                        show_default=default is not None, type=kind, help=option.help)
 
 
-POLICY_OPTIONS: list[Callable[[F], F]] = [
-    click.option("--policy", "policy_name", default=DEFAULT_POLICY, show_default=True,
-                 help="The drone policy: recommended (the strongest configuration measured "
-                      "for the scenario), pomcp (the paper's configuration unless its options "
-                      "say otherwise), lookahead, watch, learned (a trained drone, --model), "
-                      "a baseline (sweep, greedy, follow, and the "
-                      "privileged oracle and informed, told the target or the responders' "
-                      "cells), "
-                      "optimal, a registered policy of your own or a package.module:Class "
-                      "reference; or a JSON policy entry with its parameters ('{\"name\": "
-                      "\"watch\", \"route_cells\": 8}'). POMCP options without --policy run "
-                      "POMCP."),
-    click.option("--model", "model", default=None, type=click.Path(file_okay=False),
-                 help="For --policy learned: the trained drone's folder (airsar train --out; "
-                      "default: the model shipped for the preset)."),
-    click.option("--lookahead-depth", default=default_of(LookaheadConfig, "depth"),
-                 show_default=True, type=click.IntRange(min(DEPTHS), max(DEPTHS)),
-                 help="Moves of exact expectimax, for --policy lookahead."),
-    click.option("--sims", default=None, type=click.IntRange(min=1),
-                 help="POMCP simulations per step (default: the paper's for the scenario, "
-                      "1000 on small, 100 elsewhere)."),
-    click.option("--depth", default=None, type=click.IntRange(min=1),
-                 help="POMCP simulation depth (default: the paper's for the scenario, 14, or "
-                      "the step limit on large and cross; the steps left for the deadline "
-                      "objective)."),
-    click.option("--objective", **_choice(
-        OBJECTIVES, POMCP_DEFAULTS.objective,
-        "POMCP's objective: the paper's discounted reward, or the steps to find the target "
-        "with a failure penalty at the step limit.")),
-    click.option("--leaf", **_choice(
-        LEAVES, POMCP_DEFAULTS.leaf,
-        "How POMCP values a new leaf: a rollout, or the belief's candidate tour.")),
-    click.option("--ucb-c", default=POMCP_DEFAULTS.ucb_c, show_default=True,
-                 type=click.FloatRange(min=0),
-                 help="POMCP's UCB1 constant (about 0.1 suits --objective deadline)."),
-    click.option("--strategy", **_paper_choice(EXPLORATION, "POMCP's exploration strategy",
-                                               "dfES on small, chES on large and cross, ehES "
-                                               "elsewhere")),
-    click.option("--entropy", **_paper_choice(ENTROPIES, "The entropy the entropy "
-                                                         "strategies read", "gH")),
-    click.option("--rollout", **_paper_choice(ROLLOUTS, "POMCP's rollout policy",
-                                              "rRS on the grids, snRS elsewhere")),
-    click.option("--rollout-action", **_paper_choice(ROLLOUT_ACTIONS,
-                                                     "The rollout's action rule", "bRA")),
-    click.option("--belief", **_paper_choice(BELIEFS, "POMCP's belief", "cF")),
-    click.option("--n-states", default=_N_STATES, show_default=True,
-                 type=click.IntRange(min=1), help="N_s of the aF belief."),
-    click.option("--node-belief-tolerance", default=POMCP_DEFAULTS.node_belief_tolerance,
-                 show_default=True, type=click.FloatRange(0.0, 1.0, max_open=True),
-                 help="Tree nodes' beliefs drop predicted states under this fraction of "
-                      "their target's mass (0: exact; the drone's own belief stays exact)."),
-    click.option("--time-budget-ms", default=None, type=click.FloatRange(min=0, min_open=True),
-                 help="Plan for this long per step instead of --sims simulations."),
-]
+#: what ``--policy`` takes
+POLICY_OPTION = click.option(
+    "--policy", "policy_name", default=DEFAULT_POLICY, show_default=True,
+    help="The drone policy: recommended (the strongest configuration measured for the "
+         "scenario), pomcp (the paper's configuration unless its options say otherwise), "
+         "lookahead, watch, learned (a trained drone, --model), a baseline (sweep, greedy, "
+         "follow, and the privileged oracle and informed, told the target or the responders' "
+         "cells), optimal, a registered policy of your own or a package.module:Class "
+         "reference; or a JSON policy entry with its parameters ('{\"name\": \"watch\", "
+         "\"route_cells\": 8}'). A policy's options without --policy run that policy.")
 
 
 def policy_options(command: F) -> F:
-    """The drone policy's options (--policy, --lookahead-depth and POMCP's), the same on
-    ``run`` and ``play``; :func:`policy_entry` turns them into a policy entry."""
-    return apply(command, POLICY_OPTIONS)
+    """``--policy`` and the options every policy known now declares in its configuration,
+    the same on ``run`` and ``play``; :func:`policy_entry` turns them into a policy
+    entry."""
+    parameters = policy_command_parameters()
+    return apply(command, [POLICY_OPTION,
+                           *[_policy_option(dest, parameters[owner][dest])
+                             for dest, owner in option_owners().items()]])
 
 
 def given(*names: str) -> list[str]:
@@ -317,69 +280,49 @@ def flags(names: Sequence[str]) -> str:
 
 
 def policy_asked(policy_name: str) -> str:
-    """The policy the options ask for: POMCP options alone ask for POMCP, --lookahead-depth
-    alone for the lookahead, --model alone for the learned drone; options of another policy
-    than the one named are an error."""
-    options = {"pomcp": given(*POMCP_OPTIONS), "lookahead": given(*LOOKAHEAD_OPTIONS),
-               "learned": given(*LEARNED_OPTIONS)}
-    asked = [name for name, named in options.items() if named]
+    """The policy the options ask for: one policy's options alone ask for it (POMCP's for
+    POMCP, --lookahead-depth for the lookahead, --model for the learned drone); options that
+    the policy named does not take are an error."""
+    owners = option_owners()
+    options = given(*owners)
     if not given("policy_name"):
+        asked = list(dict.fromkeys(owners[dest] for dest in options))
         if len(asked) > 1:
-            raise click.UsageError(f"{flags([o for n in asked for o in options[n]])}: options "
-                                   f"of different policies ({', '.join(asked)}); name one "
-                                   "with --policy")
+            raise click.UsageError(f"{flags(options)}: options of different policies "
+                                   f"({', '.join(asked)}); name one with --policy")
         return asked[0] if asked else policy_name
-    for name in asked:
-        if name != policy_name:
-            raise click.UsageError(f"{flags(options[name])}: options of --policy {name}, not "
-                                   f"--policy {policy_name}")
+    taken = policy_command_parameters().get(policy_name, {})
+    foreign = [dest for dest in options if dest not in taken]
+    if foreign:
+        owner = owners[foreign[0]]
+        raise click.UsageError(f"{flags([d for d in foreign if owners[d] == owner])}: "
+                               f"options of --policy {owner}, not --policy {policy_name}")
     return policy_name
-
-
-#: POMCP's options that the paper's configuration for a scenario sets, by parameter name
-PAPER_OPTIONS = {"simulations": "sims", "max_depth": "depth", "exploration": "strategy",
-                 "entropy": "entropy", "rollout": "rollout", "rollout_action": "rollout_action",
-                 "belief": "belief"}
 
 
 def policy_entry(options: dict[str, Any], scenario: str) -> dict[str, Any]:
     """The policy entry (``{"name": ..., parameters}``) the options of
-    :func:`policy_options` ask for on ``scenario`` (the --scenario given): parameters that
-    keep their defaults are left out, but POMCP's, which are the paper's configuration for
-    the scenario (:func:`planners.pomcp.paper_configuration`) where the options are silent.
-    A ``--policy`` given as a JSON entry is taken as it is, and no other policy option may
-    come with it."""
+    :func:`policy_options` ask for on ``scenario`` (the --scenario given): the options given,
+    and what the policy's configuration fills in for the scenario
+    (:meth:`~planners.policy_config.PolicyConfig.command_entry`: POMCP's, the paper's
+    configuration where the options are silent). A ``--policy`` given as a JSON entry is
+    taken as it is, and no other policy option may come with it."""
     text = options["policy_name"]
     as_json = text.lstrip().startswith("{")
     try:
         policy = _json_policy_entry(text) if as_json else {"name": policy_asked(text)}
-        POLICIES.get_class(policy["name"])
+        config = POLICIES.get_class(policy["name"]).Config
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="--policy") from None
     if as_json:
         return policy
-    name = policy["name"]
-    if name == "lookahead":
-        policy["depth"] = options["lookahead_depth"]
-    if name == "learned" and options["model"] is not None:
-        policy["path"] = str(Path(options["model"]).resolve())
-    if name == "pomcp":
-        # (a map file: the building table's)
-        policy.update(paper_configuration(scenario, options["objective"]))
-        policy.update({key: options[option] for key, option in PAPER_OPTIONS.items()
-                       if options[option] is not None})
-        for key, option in (("objective", "objective"), ("leaf", "leaf"),
-                            ("ucb_c", "ucb_c"), ("time_budget_ms", "time_budget_ms"),
-                            ("node_belief_tolerance", "node_belief_tolerance")):
-            if options[option] != getattr(POMCP_DEFAULTS, key):
-                policy[key] = options[option]
-        if policy["belief"] == "aF":
-            policy["belief_params"] = {"n_states": options["n_states"]}
-    return policy
+    parameters = policy_command_parameters().get(policy["name"], {})
+    values = {parameters[dest].name: options[dest] for dest in given(*parameters)}
+    return {**policy, **config.command_entry(values, scenario)}
 
 
 def _json_policy_entry(text: str) -> dict[str, Any]:
-    besides = given(*POMCP_OPTIONS, *LOOKAHEAD_OPTIONS, *LEARNED_OPTIONS)
+    besides = given(*option_owners())
     if besides:
         raise click.UsageError(f"{flags(besides)}: with --policy as a JSON entry, give the "
                                "policy's parameters in the entry")

@@ -8,9 +8,6 @@ import os
 import click
 
 from evaluation.cli.options import (
-    LEARNED_OPTIONS,
-    LOOKAHEAD_OPTIONS,
-    POMCP_OPTIONS,
     as_flag_errors,
     connectivity_option,
     default_of,
@@ -19,6 +16,7 @@ from evaluation.cli.options import (
     given,
     json_option,
     model_spec,
+    option_owners,
     policy_entry,
     policy_options,
     responder_option,
@@ -83,7 +81,7 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
     """Serve a study in the browser: a person plays a responder (or the drone) while the
     drone plans live; every episode goes to --out, finished or abandoned. Several people
     can play at once, each in their own tab. Needs pip install 'airsar-marl[play]'."""
-    named = given("policy_name", *LOOKAHEAD_OPTIONS, *POMCP_OPTIONS, *LEARNED_OPTIONS)
+    named = given("policy_name", *option_owners())
     if role == "drone" and named:
         raise click.UsageError(f"{flags(named)}: the person flies the drone with --role drone")
     try:

@@ -12,8 +12,8 @@ from typing import Any
 import pandas as pd
 
 from airsar_marl.plugins import PluginError
-from planners.drone_policy import PolicyConfig
 from planners.policies.registry import policy_config
+from planners.policy_config import PolicyConfig
 
 
 def entry_config(spec: Mapping[str, Any]) -> PolicyConfig:

@@ -43,7 +43,7 @@ from evaluation.learning.training import TrainConfig
 from evaluation.specification.scenarios import load_scenario, resolve_scenario_entries
 from evaluation.specification.seeds import episode_seed
 from planners.drone_policy import EpisodeSetup
-from planners.policies.registry import make_policy
+from planners.policies.registry import POLICIES, make_policy
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -498,8 +498,15 @@ class _MeaningCheck:
 
 
 def is_trained_entry(entry: Any) -> bool:
-    """Whether a policy entry names a learned drone the experiment trains."""
-    return isinstance(entry, Mapping) and entry.get("name") == "learned" and "trained" in entry
+    """Whether a policy entry names a drone the experiment trains: a policy whose
+    configuration is trainable, its entry marked ``trained``."""
+    if not isinstance(entry, Mapping) or "trained" not in entry or \
+            not isinstance(entry.get("name"), str):
+        return False
+    try:
+        return POLICIES.get_class(entry["name"]).Config.trainable
+    except ValueError:  # an unknown policy: said where the entry is checked
+        return False
 
 
 def _message(exc: BaseException) -> str:

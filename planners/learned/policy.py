@@ -4,16 +4,17 @@ from the features of its own belief as it saw them in training."""
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
-from planners.drone_policy import DronePolicy, EpisodeSetup, PolicyConfig
+from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.learned.features import BeliefFeatures
 from planners.learned.model import ModelFolder, episode_signature, mismatch
+from planners.policy_config import PolicyConfig, command_option
 
 
 @dataclass(frozen=True)
@@ -29,9 +30,13 @@ class LearnedConfig(PolicyConfig):
             folder is then ``path``).
     """
 
-    path: str | None = None
+    path: str | None = field(default=None, metadata=command_option(
+        "For --policy learned: the trained drone's folder (airsar train --out; default: the "
+        "model shipped for the preset).", flag="--model", folder=True))
     deterministic: bool = True
     trained: bool = False
+
+    trainable: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         if self.path is not None and not isinstance(self.path, str):

@@ -12,12 +12,13 @@ run, and a yardstick for POMCP.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from planners.beliefs.base import Belief, DroneObservation
-from planners.drone_policy import DronePolicy, PolicyConfig
+from planners.drone_policy import DronePolicy
 from planners.exact.values.expectimax import move_costs
 from planners.exact.values.tour_value import check_failure_penalty, penalty_or_limit
+from planners.policy_config import PolicyConfig, command_option
 
 #: the depths the lookahead takes (its cost grows about tenfold a move)
 DEPTHS = (1, 2, 3)
@@ -33,7 +34,9 @@ class LookaheadConfig(PolicyConfig):
             limit, so failing costs twice the limit).
     """
 
-    depth: int = 2
+    depth: int = field(default=2, metadata=command_option(
+        "Moves of exact expectimax, for --policy lookahead.", flag="--lookahead-depth",
+        minimum=min(DEPTHS), maximum=max(DEPTHS)))
     failure_penalty: float | None = None
 
     def __post_init__(self) -> None:

@@ -11,9 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from planners.beliefs.base import DroneObservation
-from planners.drone_policy import DronePolicy, EpisodeSetup, PolicyConfig
+from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.solver import DEFAULT_NODE_BUDGET, SolverBudgetError, check_solvable
+from planners.policy_config import PolicyConfig
 from responders import from_config
 
 #: the process's solvers, by scenario, assumed models, sensor, step limit and budget (each

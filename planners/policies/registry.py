@@ -9,13 +9,14 @@ from collections.abc import Mapping
 from typing import Any
 
 from airsar_marl.plugins import Registry
-from planners.drone_policy import DronePolicy, PolicyConfig
+from planners.drone_policy import DronePolicy
 from planners.learned.policy import LearnedDrone
 from planners.policies.baselines import BASELINES
 from planners.policies.lookahead import Lookahead
 from planners.policies.optimal import OptimalPolicy
 from planners.policies.recommended import Recommended
 from planners.policies.watch import Watch
+from planners.policy_config import PolicyConfig
 from planners.pomcp.planner import POMCPPlanner
 
 #: the policy a user who names none gets (``airsar run``, ``airsar play``)

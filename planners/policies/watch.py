@@ -24,9 +24,10 @@ import numpy as np
 from airsar_marl import bfs_distances
 from planners.beliefs.base import DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
-from planners.drone_policy import DronePolicy, EpisodeSetup, PolicyConfig
+from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact.values.tour_value import check_failure_penalty, penalty_or_limit, tour_value
 from planners.policies.watch_kernel import path_value, walks_value
+from planners.policy_config import PolicyConfig
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,15 @@ from typing import Any, ClassVar
 
 from planners.beliefs.exact_filter import DEFAULT_N_STATES
 from planners.beliefs.registry import BELIEFS
-from planners.drone_policy import PolicyConfig, compact
+from planners.policy_config import (
+    CommandOption,
+    CommandParameter,
+    PolicyConfig,
+    command_option,
+    compact,
+)
 from planners.pomcp import search_kernel as sk
+from planners.pomcp.paper import paper_configuration
 
 #: exploration strategy -> the entropy bonus it applies (dfES and rrES apply none)
 EXPLORATION = {"dfES": sk.BONUS_NONE, "rrES": sk.BONUS_NONE, "chES": sk.BONUS_COMPLETE,
@@ -81,25 +88,51 @@ class POMCPConfig(PolicyConfig):
             allows, most weight per step first, under the objective; no rollout).
     """
 
-    simulations: int = 1000
-    max_depth: int | str | None = DEPTH_BY_OBJECTIVE
+    simulations: int = field(default=1000, metadata=command_option(
+        "POMCP simulations per step (default: the paper's for the scenario, 1000 on small, "
+        "100 elsewhere).", flag="--sims", minimum=1, scenario_default=True))
+    max_depth: int | str | None = field(default=DEPTH_BY_OBJECTIVE, metadata=command_option(
+        "POMCP simulation depth (default: the paper's for the scenario, 14, or the step "
+        "limit on large and cross; the steps left for the deadline objective).",
+        flag="--depth", minimum=1, scenario_default=True))
     discount: float = 0.95
-    ucb_c: float = 1.0
-    exploration: str = "dfES"
+    ucb_c: float = field(default=1.0, metadata=command_option(
+        "POMCP's UCB1 constant (about 0.1 suits --objective deadline).", minimum=0))
+    exploration: str = field(default="dfES", metadata=command_option(
+        "POMCP's exploration strategy (default: the paper's for the scenario, dfES on "
+        "small, chES on large and cross, ehES elsewhere).", flag="--strategy",
+        choices=tuple(EXPLORATION), scenario_default=True))
     responder_reward: float = 0.1
-    entropy: str = "gH"
+    entropy: str = field(default="gH", metadata=command_option(
+        "The entropy the entropy strategies read (default: the paper's for the scenario, "
+        "gH).", choices=ENTROPIES, scenario_default=True))
     entropy_weight: float = 0.2
-    rollout: str = "rRS"
-    rollout_action: str = "bRA"
-    belief: str = "cF"
+    rollout: str = field(default="rRS", metadata=command_option(
+        "POMCP's rollout policy (default: the paper's for the scenario, rRS on the grids, "
+        "snRS elsewhere).", choices=tuple(ROLLOUTS), scenario_default=True))
+    rollout_action: str = field(default="bRA", metadata=command_option(
+        "The rollout's action rule (default: the paper's for the scenario, bRA).",
+        choices=tuple(ROLLOUT_ACTIONS), scenario_default=True))
+    belief: str = field(default="cF", metadata=command_option(
+        "POMCP's belief (default: the paper's for the scenario, cF).",
+        choices=tuple(BELIEFS), scenario_default=True))
     belief_params: dict[str, Any] = field(default_factory=dict)
-    node_belief_tolerance: float = 1e-4
-    time_budget_ms: float | None = None
+    node_belief_tolerance: float = field(default=1e-4, metadata=command_option(
+        "Tree nodes' beliefs drop predicted states under this fraction of their target's "
+        "mass (0: exact; the drone's own belief stays exact).", minimum=0.0, maximum=1.0,
+        max_open=True))
+    time_budget_ms: float | None = field(default=None, metadata=command_option(
+        "Plan for this long per step instead of --sims simulations.", minimum=0,
+        min_open=True))
     root_samples: int = 1024
     assumed_models: tuple[str | dict, ...] | None = None
-    objective: str = "discounted"
+    objective: str = field(default="discounted", metadata=command_option(
+        "POMCP's objective: the paper's discounted reward, or the steps to find the target "
+        "with a failure penalty at the step limit.", choices=OBJECTIVES))
     failure_penalty: float | None = None
-    leaf: str = "rollout"
+    leaf: str = field(default="rollout", metadata=command_option(
+        "How POMCP values a new leaf: a rollout, or the belief's candidate tour.",
+        choices=LEAVES))
 
     labelled: ClassVar[tuple[str, ...]] = ("exploration", "simulations", "time_budget_ms")
     #: parameters whose value alone names them in a label (others read ``key=value``)
@@ -124,6 +157,27 @@ class POMCPConfig(PolicyConfig):
                 "entropy": self.entropy if self.exploration in ENTROPY_STRATEGIES else "-",
                 "rollout": self.rollout, "rollout_action": self.rollout_action,
                 "belief": self.belief}
+
+    #: ``--n-states``: the aF belief's N_s, handed on in ``belief_params``
+    N_STATES_OPTION: ClassVar[CommandParameter] = CommandParameter(
+        "n_states", CommandOption("N_s of the aF belief.", minimum=1), DEFAULT_N_STATES, int)
+
+    @classmethod
+    def command_parameters(cls) -> list[CommandParameter]:
+        return [*super().command_parameters(), cls.N_STATES_OPTION]
+
+    @classmethod
+    def command_entry(cls, given: Mapping[str, Any], scenario: str) -> dict[str, Any]:
+        """The paper's configuration for ``scenario`` under the objective asked for
+        (:func:`~planners.pomcp.paper_configuration`), the options given replacing their
+        part of it; ``--n-states`` goes to the aF belief's parameters."""
+        given = dict(given)
+        n_states = given.pop("n_states", DEFAULT_N_STATES)
+        entry = {**paper_configuration(scenario, given.get("objective", cls.objective)),
+                 **given}
+        if entry["belief"] == "aF":
+            entry["belief_params"] = {"n_states": n_states}
+        return entry
 
     @property
     def tree_beliefs(self) -> bool:

@@ -278,11 +278,12 @@ def test_run_without_a_policy_plays_the_recommended_one():
 
 
 def test_policy_option_defaults_are_the_configs_defaults():
-    """Each default lives in one place: the command line reads POMCP's, the beliefs', the
-    lookahead's and the sensor's from the configs that define them."""
+    """Each default lives in one place: the command line's policy options are the fields
+    each policy's configuration declares, with its defaults and choices; the sensor's come
+    from the sensor."""
     from evaluation.cli.options import (
-        PAPER_OPTIONS,
-        POMCP_DEFAULTS,
+        option_owners,
+        policy_command_parameters,
         policy_options,
         sensor_options,
     )
@@ -300,15 +301,59 @@ def test_policy_option_defaults_are_the_configs_defaults():
     choices = {p.name: list(p.type.choices) for p in probe.params
                if isinstance(p.type, click.Choice)}
     config = POMCPConfig()
-    assert config == POMCP_DEFAULTS
     assert (defaults["ucb_c"], defaults["objective"], defaults["leaf"]) == \
         (config.ucb_c, config.objective, config.leaf)
     # the paper's part comes from its configuration for the scenario
-    assert all(defaults[option] is None for option in PAPER_OPTIONS.values())
+    assert all(defaults[o] is None for o in ("sims", "depth", "strategy", "entropy", "rollout",
+                                             "rollout_action", "belief"))
     assert defaults["n_states"] == belief_parameters("aF")["n_states"]
     assert defaults["lookahead_depth"] == Lookahead().depth
     assert choices["strategy"] == list(EXPLORATION) and choices["rollout"] == list(ROLLOUTS)
     assert (defaults["sensor_range"], defaults["detection_prob"]) == (0, 1.0)
+    # every option a policy declares, and no other
+    owners = option_owners()
+    assert set(owners) == {p.name for p in probe.params} - \
+        {"policy_name", "sensor_range", "detection_prob"}
+    assert (owners["lookahead_depth"], owners["model"], owners["sims"]) == \
+        ("lookahead", "learned", "pomcp")
+    assert policy_command_parameters()["lookahead"]["lookahead_depth"].name == "depth"
+
+
+def test_a_policy_of_one_s_own_gets_its_options_from_its_config():
+    """A policy's options come from its configuration's declarations alone: a new policy
+    that declares one gets a flag that asks for it, with its range checked."""
+    import dataclasses
+
+    from evaluation.cli import options
+    from planners import POLICIES, DronePolicy
+    from planners.policy_config import PolicyConfig, command_option
+
+    @dataclasses.dataclass(frozen=True)
+    class SpiralConfig(PolicyConfig):
+        turns: int = dataclasses.field(default=3, metadata=command_option(
+            "Turns of the spiral.", minimum=1))
+
+    class Spiral(DronePolicy):
+        name = "spiral"
+        Config = SpiralConfig
+
+        def _choose(self, obs):
+            return 0
+
+    with POLICIES.scoped() as scoped:
+        scoped.register("spiral", Spiral)
+
+        @click.command()
+        @options.policy_options
+        def probe(**given):
+            click.echo(json.dumps(options.policy_entry(given, "small")))
+
+        ok = CliRunner().invoke(probe, ["--turns", "5"])
+        assert ok.exit_code == 0 and json.loads(ok.output) == {"name": "spiral", "turns": 5}
+        bad = CliRunner().invoke(probe, ["--turns", "0"])
+        assert bad.exit_code == 2 and "--turns" in bad.output
+        other = CliRunner().invoke(probe, ["--policy", "sweep", "--turns", "2"])
+        assert other.exit_code == 2 and "--turns: options of --policy spiral" in other.output
 
 
 def test_run_records_what_recommended_played(tmp_path):

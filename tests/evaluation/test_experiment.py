@@ -207,11 +207,12 @@ def test_failures_are_recorded_retried_once_and_the_sweep_goes_on(tmp_path, monk
     def flaky(scenario, policy, *args, seed, **kwargs):
         if kwargs["max_steps"] != tasks.WARM_UP_STEPS:  # a configuration's warm-up aside
             calls.append(seed)
-        if policy.name == "greedy":
-            raise RuntimeError("greedy exploded")
+            if policy.name == "greedy":
+                raise RuntimeError("greedy exploded")
         return real(scenario, policy, *args, seed=seed, **kwargs)
 
     monkeypatch.setattr(tasks, "run_episode", flaky)
+    monkeypatch.setattr(tasks, "_WARMED", {})  # warmed by an earlier test or not, the same
     exp = Experiment.from_dict({**BASE, "policies": ["sweep", "greedy"]})
     with ResultsStore(tmp_path / "r.sqlite") as store:
         counts = run_experiment(exp, store, backend="serial")

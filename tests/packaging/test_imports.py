@@ -15,7 +15,8 @@ from shared_data import REPO
 #: the packages, lowest first: a module may import its own package and those below it
 PACKAGES = ("airsar_marl", "responders", "planners", "evaluation")
 #: the planners' rooms, lowest first (the package's face, planners/__init__.py, hands names on)
-PLANNER_ROOMS = ("model", "beliefs", "drone_policy", "exact", "pomcp", "learned", "policies")
+PLANNER_ROOMS = ("model", "beliefs", "policy_config", "drone_policy", "exact", "pomcp", "learned",
+                 "policies")
 
 
 def module_name(path: Path) -> str:

@@ -11,8 +11,8 @@ import pytest
 from airsar_marl import make_scenario
 from evaluation.running.tasks import simulation_count
 from planners import POLICIES, DronePolicy, make_policy
-from planners.drone_policy import PolicyConfig
 from planners.policies.registry import policy_config, policy_parameters
+from planners.policy_config import PolicyConfig
 from planners.pomcp import POMCPConfig, POMCPPlanner, paper_configuration
 from planners.pomcp.config import PAPER_DEPTH
 
