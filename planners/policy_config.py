@@ -85,6 +85,12 @@ class PolicyConfig:
         between the configurations shown together (a policy may name them instead)."""
         return " ".join([name, *(f"{k}={compact(v)}" for k, v in sorted(given.items()))])
 
+    @property
+    def shares_label(self) -> bool:
+        """Whether configurations that differ still share one label (the drones an
+        experiment trained, one per assumed model, are one ``learned (trained)``)."""
+        return False
+
     def report_columns(self) -> dict[str, Any]:
         """Parameters the reports tabulate as columns of their own (POMCP's: its budget,
         strategy, rollout, belief)."""

@@ -26,15 +26,8 @@ def entry_config(spec: Mapping[str, Any]) -> PolicyConfig:
 
 
 def _parts(spec: Mapping[str, Any]) -> tuple[str, dict[str, Any], PolicyConfig]:
-    """An entry's name as labels print it, the parameters it gives and its configuration. A
-    drone an experiment trained is labelled without its folder: ``learned (trained)``."""
-    given = {k: v for k, v in spec.items() if k != "name"}
-    name = spec["name"]
-    config = entry_config(spec)
-    if spec.get("trained"):
-        given = {k: v for k, v in given.items() if k not in ("path", "trained")}
-        name = f"{name} (trained)"
-    return name, given, config
+    """An entry's name, the parameters it gives and its configuration."""
+    return spec["name"], {k: v for k, v in spec.items() if k != "name"}, entry_config(spec)
 
 
 def policy_labels(frame: pd.DataFrame) -> pd.Series:
@@ -56,8 +49,8 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
              for label, (name, given, config) in parts.items()}
     seen: dict[str, int] = {}
     for label in sorted(short):  # two configurations never share a label ...
-        if specs[label].get("trained"):
-            continue  # ... but the drones an experiment trained, one per assumed model
+        if parts[label][2].shares_label:
+            continue  # ... but those that share one (the drones an experiment trained)
         name = short[label]
         seen[name] = seen.get(name, 0) + 1
         if seen[name] > 1:

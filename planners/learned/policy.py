@@ -4,6 +4,7 @@ from the features of its own belief as it saw them in training."""
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -37,6 +38,18 @@ class LearnedConfig(PolicyConfig):
     trained: bool = False
 
     trainable: ClassVar[bool] = True
+
+    @property
+    def shares_label(self) -> bool:
+        return self.trained
+
+    def label(self, name: str, given: Mapping[str, Any], varying: Sequence[str] = ()) -> str:
+        """A drone an experiment trained is labelled without its folder: ``learned
+        (trained)``."""
+        if not self.trained:
+            return super().label(name, given, varying)
+        rest = {k: v for k, v in given.items() if k not in ("path", "trained")}
+        return super().label(f"{name} (trained)", rest, varying)
 
     def __post_init__(self) -> None:
         if self.path is not None and not isinstance(self.path, str):
