@@ -31,7 +31,12 @@ from evaluation.cli.options import (
 )
 from evaluation.results.store import ResultsStore
 from evaluation.results.summary import printable, run_summary, summarise
-from evaluation.specification.experiment import SHIPPED, Experiment, ExperimentError
+from evaluation.specification.experiment import (
+    SHIPPED,
+    EpisodeTask,
+    Experiment,
+    ExperimentError,
+)
 from evaluation.specification.scenarios import scenario_entry
 
 
@@ -81,30 +86,32 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
         raise click.ClickException(str(exc)) from None
     if backend is None:
         backend = "local" if workers and workers > 1 else "serial"
+    tasks = experiment.tasks()
 
     def print_summary(interrupted: bool = False) -> int:
-        return _summarise_run(store, experiment, seed, as_json, out, interrupted)
+        return _summarise_run(store, tasks, seed, as_json, out, interrupted)
 
-    with store, says_what_it_kept(experiment, store, then=lambda: print_summary(True)):
-        run_with_progress(experiment, store, backend, workers, address)
+    with store, says_what_it_kept(tasks, store, then=lambda: print_summary(True)):
+        train_missing(experiment)
+        run_with_progress(tasks, store, backend, workers, address)
         errors = print_summary()
     if errors:
         sys.exit(1)
 
 
-def _summarise_run(store: ResultsStore, experiment: Experiment, seed: int, as_json: bool,
+def _summarise_run(store: ResultsStore, tasks: list[EpisodeTask], seed: int, as_json: bool,
                    out: str | None, interrupted: bool) -> int:
     """Print the summary of the run's finished episodes (an interrupted run's too); returns
     how many ended in error."""
-    key = experiment.tasks()[0].config_hash  # --out may hold other runs too
-    every = store.frame(experiment.spec.name, include_errors=True)
-    every = every[every["config_hash"] == key]
+    first = tasks[0]  # one configuration; --out may hold other runs too
+    every = store.frame(first.experiment, include_errors=True)
+    every = every[every["config_hash"] == first.config_hash]
     errors = say_errors(every, out)
     if (every["status"] == "ok").sum() == 0:
         if not interrupted:
             raise click.ClickException(f"every episode ended in error ({errors})")
         return errors
-    summary = run_summary(every, experiment.configs[0], seed)
+    summary = run_summary(every, first.config, seed)
     if as_json:
         click.echo(json.dumps(summary))
     else:
@@ -145,9 +152,10 @@ def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
         experiment = experiment.with_models_dir(models_dir(store.path, experiment))
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
-    name = experiment.spec.name
-    with store, says_what_it_kept(experiment, store):
-        counts = run_with_progress(experiment, store, backend, workers, address)
+    name, tasks = experiment.spec.name, experiment.tasks()
+    with store, says_what_it_kept(tasks, store):
+        train_missing(experiment)
+        counts = run_with_progress(tasks, store, backend, workers, address)
         every = store.frame(name, include_errors=True)
     click.echo(f"{name}: ran {counts['ok']} episode(s), {counts['error']} error(s), "
                f"{counts['skipped']} already in {out}", err=True)
@@ -178,8 +186,10 @@ def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
         experiment = experiment.with_models_dir(models_dir(store.path, experiment))
     except (ExperimentError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
-    with store, says_what_it_kept(experiment, store):
-        run_with_progress(experiment, store, backend, workers, address)
+    tasks = experiment.tasks()
+    with store, says_what_it_kept(tasks, store):
+        train_missing(experiment)
+        run_with_progress(tasks, store, backend, workers, address)
         frame = store.frame(experiment.spec.name)
         errors = say_errors(store.frame(experiment.spec.name, include_errors=True), store.path)
     tables = write_report(frame, os.path.splitext(store.path)[0] + "-report",
@@ -189,23 +199,28 @@ def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
         sys.exit(1)
 
 
-def run_with_progress(experiment: Experiment, store: ResultsStore, backend: str,
+def train_missing(experiment: Experiment) -> None:
+    """Train the learned drones ``experiment`` trains and does not have yet, saying so on
+    stderr."""
+    if not experiment.trainings():
+        return
+    from evaluation.learning.training import train_experiment_drones
+
+    try:
+        train_experiment_drones(experiment, progress=True,
+                                say=lambda line: click.echo(line, err=True))
+    except (ValueError, ImportError) as exc:
+        raise click.ClickException(str(exc)) from None
+
+
+def run_with_progress(tasks: list[EpisodeTask], store: ResultsStore, backend: str,
                       workers: int | None, address: str | None = None) -> dict[str, int]:
-    """Run what ``store`` lacks of ``experiment`` under a progress bar with ETA (stderr),
-    after training the learned drones it trains and does not have yet."""
-    from evaluation.running.runner import run_experiment
+    """Run what ``store`` lacks of ``tasks`` (one experiment's) under a progress bar with
+    ETA (stderr)."""
+    from evaluation.running.runner import finished_tasks, run_tasks
 
-    if experiment.trainings():
-        from evaluation.learning.training import train_experiment_drones
-
-        try:
-            train_experiment_drones(experiment, progress=True,
-                                    say=lambda line: click.echo(line, err=True))
-        except (ValueError, ImportError) as exc:
-            raise click.ClickException(str(exc)) from None
-    name = experiment.spec.name
-    total = len(experiment.tasks())
-    before = len(store.finished(name))
+    name, total = tasks[0].experiment, len(tasks)
+    before = len(finished_tasks(tasks, store))
     if before:
         click.echo(f"{name}: {before} of {total} episodes already in {store.path}, "
                    f"{total - before} to run", err=True)
@@ -213,23 +228,25 @@ def run_with_progress(experiment: Experiment, store: ResultsStore, backend: str,
                            show_eta=True) as bar:
         bar.update(before)
         try:
-            return run_experiment(experiment, store, backend=backend, workers=workers,
-                                  address=address, on_result=lambda row: bar.update(1))
+            return run_tasks(tasks, store, backend=backend, workers=workers, address=address,
+                             on_result=lambda row: bar.update(1))
         except ValueError as exc:
             raise click.ClickException(str(exc)) from None
 
 
 @contextlib.contextmanager
-def says_what_it_kept(experiment: Experiment, store: ResultsStore,
+def says_what_it_kept(tasks: list[EpisodeTask], store: ResultsStore,
                       then: Callable[[], object] | None = None) -> Iterator[None]:
     """An interrupt (Ctrl-C, SIGTERM) inside ends the command with a line saying how many
-    episodes finished and how to resume, after ``then`` (e.g. the summary of those
-    episodes), and the interrupt's exit status."""
+    of ``tasks`` (one experiment's episodes) finished and how to resume, after ``then``
+    (e.g. the summary of those episodes), and the interrupt's exit status."""
     try:
         yield
     except KeyboardInterrupt:
-        name, total = experiment.spec.name, len(experiment.tasks())
-        kept = len(store.finished(name))
+        from evaluation.running.runner import finished_tasks
+
+        name, total = tasks[0].experiment, len(tasks)
+        kept = len(finished_tasks(tasks, store))
         if then is not None and kept:
             then()
         if store.path == ":memory:":

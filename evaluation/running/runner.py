@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -53,16 +53,24 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
 def run_experiment(experiment: Experiment, store: ResultsStore, backend: str = "local",
                    workers: int | None = None, address: str | None = None,
                    on_result: Callable[[dict[str, Any]], None] | None = None) -> dict[str, int]:
-    """Run every episode not yet in ``store``; returns counts of what this call ran.
+    """Run every episode of ``experiment`` not yet in ``store``; returns counts of what this
+    call ran (:func:`run_tasks` of its tasks)."""
+    return run_tasks(experiment.tasks(), store, backend, workers, address, on_result)
+
+
+def run_tasks(tasks: Sequence[EpisodeTask], store: ResultsStore, backend: str = "local",
+              workers: int | None = None, address: str | None = None,
+              on_result: Callable[[dict[str, Any]], None] | None = None) -> dict[str, int]:
+    """Run every one of ``tasks`` not yet in ``store``; returns counts of what this call ran.
 
     ``backend``: ``serial``, ``local`` (processes, ``workers`` of them; default one per core)
     or ``ray`` (an existing cluster at ``address``, or a local Ray with ``workers`` CPUs).
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-    done = store.finished(experiment.spec.name)
-    todo = [t for t in experiment.tasks() if (t.config_hash, t.trial) not in done]
-    counts = {"ok": 0, "error": 0, "skipped": len(experiment.tasks()) - len(todo)}
+    done = {id(t) for t in finished_tasks(tasks, store)}
+    todo = [t for t in tasks if id(t) not in done]
+    counts = {"ok": 0, "error": 0, "skipped": len(tasks) - len(todo)}
 
     def record(row: dict[str, Any]) -> None:
         store.write(row)
@@ -82,6 +90,13 @@ def run_experiment(experiment: Experiment, store: ResultsStore, backend: str = "
     else:
         _run_local(todo, workers or multiprocessing.cpu_count(), record)
     return counts
+
+
+def finished_tasks(tasks: Sequence[EpisodeTask], store: ResultsStore) -> list[EpisodeTask]:
+    """Those of ``tasks`` whose episode ``store`` holds, finished without error."""
+    done = {(name, *key) for name in {t.experiment for t in tasks}
+            for key in store.finished(name)}
+    return [t for t in tasks if (t.experiment, t.config_hash, t.trial) in done]
 
 
 def _error_row(task: EpisodeTask, message: str) -> dict[str, Any]:
