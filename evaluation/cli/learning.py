@@ -19,7 +19,7 @@ from evaluation.cli.options import (
     sensor_options,
     writable_folder,
 )
-from evaluation.learning.training import TrainConfig
+from evaluation.specification.training_config import TrainConfig
 from planners.beliefs.registry import EXACT_BELIEFS
 from planners.learned import FEATURE_SETS
 

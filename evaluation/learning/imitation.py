@@ -19,28 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from planners.drone_policy import DronePolicy, EpisodeSetup
+from evaluation.specification.training_config import teacher
+from planners.drone_policy import EpisodeSetup
 from planners.learned import BeliefFeatureEnv
-from planners.policies.registry import policy_from_entry
 
 #: the teacher's episodes take seeds TEACHER_SEED + the run's seed + k
 TEACHER_SEED = 2_000_000
-
-
-def teacher(spec: str | Mapping[str, Any]) -> DronePolicy:
-    """The planner a teacher spec names: a registered name (``recommended``) or a policy
-    entry with its parameters (``{"name": "lookahead", "depth": 1}``), so that a recipe can
-    name the drone it copies whatever ``recommended`` plays later."""
-    entry = {"name": spec} if isinstance(spec, str) else dict(spec)
-    if "name" not in entry:
-        raise ValueError(f"imitate={spec!r}: a policy name or entry with a 'name'")
-    return policy_from_entry(entry)
-
-
-def teacher_label(spec: str | Mapping[str, Any]) -> str:
-    if isinstance(spec, str):
-        return spec
-    return " ".join([str(spec["name"]), *(f"{k}={v}" for k, v in spec.items() if k != "name")])
 
 
 @dataclass(frozen=True)

@@ -39,9 +39,9 @@ from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 import responders
 from airsar_marl import DEFAULT_SENSOR, Scenario, ScenarioWarning, Sensor
-from evaluation.learning.training import TrainConfig
 from evaluation.specification.scenarios import load_scenario, resolve_scenario_entries
 from evaluation.specification.seeds import episode_seed
+from evaluation.specification.training_config import TrainConfig
 from planners.drone_policy import EpisodeSetup
 from planners.policies.registry import POLICIES, make_policy
 
@@ -87,9 +87,9 @@ class ExperimentFile:
         sensor_range, detection_prob: the drone's sensor.
         train: how the experiment trains the learned drones it names as ``{name: learned,
             trained: true}`` (``airsar train``'s settings, the fields of
-            :class:`evaluation.learning.training.TrainConfig`; the scenario, team, sensor and models
-            come from each configuration: the drone is trained with its assumed models as the
-            true ones).
+            :class:`~evaluation.specification.training_config.TrainConfig`; the scenario, team,
+            sensor and models come from each configuration: the drone is trained with its
+            assumed models as the true ones).
         quick_train: what ``--quick`` changes in ``train`` (e.g. fewer timesteps).
         optimum: whether ``airsar reproduce``'s report grades each configuration against the
             certified optimum (on the worlds small enough to solve).
@@ -263,9 +263,10 @@ class Experiment:
 
     def training_settings(self, scenario_spec: Mapping[str, Any], assumed: Sequence[Any]
                           ) -> dict[str, Any]:
-        """The :class:`evaluation.learning.training.TrainConfig` fields of the learned drone trained
-        for one world: the experiment's ``train`` settings, and the world's scenario, sensor
-        and the drone's assumed models as the true ones in training."""
+        """The :class:`~evaluation.specification.training_config.TrainConfig` fields of the
+        learned drone trained for one world: the experiment's ``train`` settings, and the
+        world's scenario, sensor and the drone's assumed models as the true ones in
+        training."""
         return {**self.spec.train, "scenario": dict(scenario_spec),
                 "responders": list(assumed), "n_responders": len(assumed),
                 "sensor_range": self.spec.sensor_range,

@@ -16,15 +16,15 @@ import numpy as np
 from planners.beliefs.base import DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.beliefs.registry import EXACT_BELIEFS, make_belief
+from planners.learned.drone_env import DroneGymEnv, ModelSpec
 from planners.learned.features import BeliefFeatures
-from responders.gym_env import DroneGymEnv, ModelSpec
 
 #: the reward's shaping weight and the learner's discount, unless told otherwise
 DEFAULT_SHAPING, DEFAULT_GAMMA = 0.0, 0.99
 
 
 class BeliefFeatureEnv(gymnasium.Wrapper):
-    """A :class:`responders.DroneGymEnv` whose observation is the feature vector of the
+    """A :class:`~planners.learned.DroneGymEnv` whose observation is the feature vector of the
     drone's belief.
 
     Args:

@@ -68,7 +68,7 @@ def test_every_policy_belief_and_model_class_is_importable_from_its_package_s_to
         assert cls.__module__ == "planners.policies.baselines"
 
 
-@pytest.mark.parametrize("package", ["planners", "evaluation"])
+@pytest.mark.parametrize("package", ["responders", "planners", "evaluation"])
 def test_the_paths_of_earlier_releases_import_with_one_warning_each(package):
     """In a fresh interpreter, as a user's plugin would: each old path gives the very objects
     of the modules it moved to, and warns once, naming them."""
@@ -101,3 +101,23 @@ print("ok", len(moved))
                           cwd=REPO)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["ok", str(len(MOVED_MODULES))]
+
+
+def test_names_a_package_gave_in_earlier_releases_still_import_with_a_warning():
+    """``responders.DroneGymEnv`` (the drone's Gymnasium environment, now beside the other
+    wrappers in ``planners.learned``) is the very class, with a warning naming where it
+    lives."""
+    import warnings
+
+    import responders
+    from airsar_marl.moved_modules import MovedModuleWarning
+
+    for name, where in responders.MOVED_NAMES.items():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            old = getattr(responders, name)
+        assert old is getattr(importlib.import_module(where), name)
+        assert any(issubclass(w.category, MovedModuleWarning) and where in str(w.message)
+                   for w in caught)
+    with pytest.raises(AttributeError, match="no attribute 'Nothing'"):
+        responders.Nothing  # noqa: B018

@@ -10,20 +10,21 @@ from gymnasium.utils.env_checker import check_env
 
 import responders
 from airsar_marl import DRONE, make_scenario, parallel_env
-from responders import DroneGymEnv, ResponderPolicy
+from planners.learned import GYM_ID, DroneGymEnv
+from responders import ResponderPolicy
 
 
 @pytest.mark.parametrize("spec", ["goal_seeker", {"model": "noisy_rational", "gamma": 0.1},
                                   "sweeper", "misinformed"])
 def test_passes_gymnasium_env_checker(spec):
     check_env(DroneGymEnv("small", spec), skip_render_check=True)
-    with_spec = gymnasium.make(responders.GYM_ID, scenario="small", responders=spec,
+    with_spec = gymnasium.make(GYM_ID, scenario="small", responders=spec,
                                render_mode="rgb_array").unwrapped
     check_env(with_spec)  # with a spec it also renders in every declared mode
 
 
 def test_gymnasium_make_builds_it():
-    env = gymnasium.make(responders.GYM_ID, scenario="small", responders="lazy",
+    env = gymnasium.make(GYM_ID, scenario="small", responders="lazy",
                          render_mode="ansi")
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # every render mode is declared and checked
