@@ -512,9 +512,11 @@ def _copy_belief(koff, start, codes, probs, out_koff, out_start, out_codes, out_
         n = koff[r, koff.shape[1] - 1]
         dest = out_used[0]
         out_start[r] = dest
-        out_koff[r, :] = koff[r, :]
-        out_codes[dest:dest + n] = codes[start[r]:start[r] + n]
-        out_probs[dest:dest + n] = probs[start[r]:start[r] + n]
+        for k in range(koff.shape[1]):
+            out_koff[r, k] = koff[r, k]
+        for e in range(n):
+            out_codes[dest + e] = codes[start[r] + e]
+            out_probs[dest + e] = probs[start[r] + e]
         out_used[0] = dest + n
 
 
@@ -544,18 +546,22 @@ def copy_subtree(root, tree, beliefs, copy_beliefs, out_tree, out_beliefs):
         out_tree.h_visits[new] = h_visits[old]
         out_tree.h_obs[new] = h_obs[old]
         if copy_beliefs:
-            out.node_w[new, :] = b.node_w[old, :]
-            out.node_h[new, :] = b.node_h[old, :]
+            for k in range(b.node_w.shape[1]):
+                out.node_w[new, k] = b.node_w[old, k]
+            for k in range(b.node_h.shape[1]):
+                out.node_h[new, k] = b.node_h[old, k]
             # the new root's belief is the drone's own, so its prediction is made again
             out.node_full[new] = b.node_full[old] if old != root else b.node_full[old] & 1
-            out.node_step[new, :] = b.node_step[old, :]
+            for k in range(b.node_step.shape[1]):
+                out.node_step[new, k] = b.node_step[old, k]
             out.node_step[new, 0] = new_of[b.node_step[old, 0]] if old != root else -1
             if b.node_full[old] & 1:
                 _copy_belief(b.node_koff[old], b.node_start[old], b.pool_codes, b.pool_probs,
                              out.node_koff[new], out.node_start[new], out.pool_codes,
                              out.pool_probs, out.pool_used)
             if out.node_full[new] & 2:
-                out.pred_w[new, :] = b.pred_w[old, :]
+                for k in range(b.pred_w.shape[1]):
+                    out.pred_w[new, k] = b.pred_w[old, k]
                 _copy_belief(b.pred_koff[old], b.pred_start[old], b.pool_codes, b.pool_probs,
                              out.pred_koff[new], out.pred_start[new], out.pool_codes,
                              out.pool_probs, out.pool_used)

@@ -150,11 +150,14 @@ def observe_into(w, koff, start, codes, probs, drone, seen, target_seen, model, 
         for r in range(koff.shape[0]):
             out_start[r] = at
             n = koff[r, koff.shape[1] - 1]
-            out_codes[at:at + n] = codes[start[r]:start[r] + n]
-            out_probs[at:at + n] = probs[start[r]:start[r] + n]
-            out_koff[r, :] = koff[r, :]
+            for e in range(n):
+                out_codes[at + e] = codes[start[r] + e]
+                out_probs[at + e] = probs[start[r] + e]
+            for k in range(koff.shape[1]):
+                out_koff[r, k] = koff[r, k]
             at += n
-        out_w[:] = w
+        for k in range(w.shape[0]):
+            out_w[k] = w[k]
         total = out_w.sum()
     out_used[0] = at
     return _conclude(w, total, want_bh, n_states, work, out_w, out_koff, out_start,
@@ -178,7 +181,7 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, model, n
     zeroed); ``work.touched`` and ``work.work`` hold as many codes.
 
     A target's new states come out in ascending code order (sorted by insertion, by a scan
-    of a dense code range, or by quicksort, by size): the order, so every sum, is the same.
+    of a dense code range, or by heap sort, by size): the order, so every sum, is the same.
     """
     n_targets = w.shape[0]
     n_responders = koff.shape[0]
@@ -231,7 +234,7 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, model, n
                             touched[n] = c
                             n += 1
                 else:
-                    touched[:count].sort()
+                    _heap_sort(touched, count)
                 z = 0.0
                 for e in range(count):
                     z += row[touched[e]]
@@ -265,6 +268,33 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, model, n
                      out_codes, out_probs, out_used)
 
 
+@njit(cache=True)
+def _heap_sort(a, n):
+    """Sort ``a[:n]`` in place, ascending (numba's own sort takes longer to compile than the
+    update that calls it): a heap is built, then its top moved to the end, ``n - 1`` times."""
+    for phase in range(2 * n - 1):
+        if phase < n // 2:  # building: sift down each parent, the last first
+            root, size = n // 2 - 1 - phase, n
+        elif phase >= n:  # sorting: the top goes to the end, and the rest is a heap again
+            size = 2 * n - 1 - phase
+            a[0], a[size] = a[size], a[0]
+            root = 0
+        else:
+            continue
+        value = a[root]
+        while True:
+            child = 2 * root + 1
+            if child >= size:
+                break
+            if child + 1 < size and a[child + 1] > a[child]:
+                child += 1
+            if not a[child] > value:
+                break
+            a[root] = a[child]
+            root = child
+        a[root] = value
+
+
 @njit(cache=True, inline="always")
 def _conclude(w, total, want_bh, n_states, work, out_w, out_koff, out_start, out_codes,
               out_probs, out_used):
@@ -274,7 +304,8 @@ def _conclude(w, total, want_bh, n_states, work, out_w, out_koff, out_start, out
     if total > 0.0:
         out_w /= total
     else:
-        out_w[:] = w
+        for k in range(n_targets):
+            out_w[k] = w[k]
     g_entropy = entropy_of(out_w)
     b_entropy = 0.0
     if want_bh:
@@ -327,7 +358,8 @@ def _truncate_in_place(w, koff, start, codes, probs, used, n_states, order, join
             start[r] = write
             write += n
         else:
-            # the n_states best entries by (-joint, index), kept sorted in order[:size]
+            # the n_states best values (joint[:size], best first; of equal values, the
+            # earlier), then the entries that hold them, in index order, into order[:size]
             size = 0
             for k in range(n_targets):
                 for e in range(koff[r, k], koff[r, k + 1]):
@@ -337,13 +369,24 @@ def _truncate_in_place(w, koff, start, codes, probs, used, n_states, order, join
                     slot = size if size < n_states else n_states - 1
                     while slot > 0 and joint[slot - 1] < value:
                         joint[slot] = joint[slot - 1]
-                        order[slot] = order[slot - 1]
                         slot -= 1
                     joint[slot] = value
-                    order[slot] = e
                     if size < n_states:
                         size += 1
-            order[:size].sort()
+            threshold = joint[size - 1]
+            at_threshold = 0  # how many kept values equal the threshold: the earliest ones
+            for j in range(size):
+                if joint[j] == threshold:
+                    at_threshold += 1
+            j = 0
+            for k in range(n_targets):
+                for e in range(koff[r, k], koff[r, k + 1]):
+                    value = w[k] * probs[lo + e]
+                    if value > threshold or (value == threshold and at_threshold > 0):
+                        if not value > threshold:
+                            at_threshold -= 1
+                        order[j] = e
+                        j += 1
             new_koff[:] = 0
             k = 0
             for j in range(size):  # the kept mass per target, in index order
@@ -361,7 +404,8 @@ def _truncate_in_place(w, koff, start, codes, probs, used, n_states, order, join
                 probs[write + j] = probs[lo + e] / kept[k]
             for k in range(n_targets):
                 new_koff[k + 1] += new_koff[k]
-            koff[r, :] = new_koff
+            for k in range(n_targets + 1):
+                koff[r, k] = new_koff[k]
             start[r] = write
             write += size
         for k in range(n_targets):
@@ -439,7 +483,8 @@ def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, model, 
         for k in range(n_targets):
             out_w[k] /= total
     else:  # an observation the belief calls impossible: prediction alone keeps the weights
-        out_w[:] = w
+        for k in range(n_targets):
+            out_w[k] = w[k]
     return entropy_of(out_w)
 
 
