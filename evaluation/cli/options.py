@@ -26,6 +26,7 @@ from responders import DEFAULT_MODEL
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+
 def default_of(cls: type, name: str) -> Any:
     """The default of field or keyword parameter ``name`` of a dataclass or a class."""
     if dataclasses.is_dataclass(cls):
