@@ -8,8 +8,9 @@ Observation of every agent (one shape for all, so vector wrappers work): a dict 
 ``observation``, an int64 vector ``[self, others..., target]`` of node indices (-1 = unseen), and
 ``action_mask``, int8 over the actions (1 = the move has an edge). "Others" are the other agents
 in ``possible_agents`` order. The drone's target slot is the true target when in sensor range;
-a responder's is the target it believes in. Node indices map to nodes through
-``env.tables.nodes``; ``infos`` give the same facts as nodes.
+a responder's is the target it believes in. With hazards (``hazards=``), every agent also gets
+``hazards``, int8 over the node indices: 1 where a hazard is marked (known to the whole team).
+Node indices map to nodes through ``env.tables.nodes``; ``infos`` give the same facts as nodes.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
+from airsar_marl.hazards import Hazards, parse_hazards
 from airsar_marl.presets import make_scenario
 from airsar_marl.render import Renderer
 from airsar_marl.scenario import Scenario
@@ -85,10 +87,21 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         detection_prob: shorthand for the sensor's detection probability.
         render_mode: ``"human"`` (prints the text map), ``"ansi"``, ``"rgb_array"`` or None.
         end_on_responder_find: also end (with reward 1) when a responder reaches the target.
+        hazards: a hazard layer (:class:`~airsar_marl.hazards.Hazards`, or what
+            :func:`~airsar_marl.hazards.parse_hazards` reads: ``"default"``,
+            ``"uniform:0.05"``, ...); None: no hazards, and the episodes of before.
 
     Reward 1 to every agent when the drone reaches the target; the episode then terminates for
     all. Truncation at ``max_cycles``. ``reset(options=...)`` accepts ``target``,
     ``responder_starts`` and ``believed_targets`` (nodes) to fix the initial state.
+
+    Hazards are drawn at each reset (after the rest of the initial state, from the
+    environment's generator). After every move, a responder that stands on a hazard it has not
+    been harmed by is harmed by it (once per responder and hazard, marked or not: a responder
+    may ignore a mark), and the hazard is marked; then the drone senses the hazards in its
+    sensor's reach (each with its detection probability) and marks them. ``infos`` say who was
+    harmed (``harmed``: the hazard's node, this step) and how often (``harm``); the
+    environment keeps ``harms``, the episode's (step, responder, node) records.
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -106,10 +119,11 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         *,
         sensor_range: int | None = None,
         detection_prob: float | None = None,
+        hazards: Hazards | str | Mapping[str, Any] | None = None,
     ) -> None:
         EzPickle.__init__(self, scenario, n_responders, max_cycles, sensor, render_mode,
                           end_on_responder_find, sensor_range=sensor_range,
-                          detection_prob=detection_prob)
+                          detection_prob=detection_prob, hazards=hazards)
         _check_int("n_responders", n_responders, 1)
         if max_cycles is not None:
             _check_int("max_cycles", max_cycles, 1)
@@ -121,6 +135,8 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                              f"None, got {render_mode!r}")
         self.scenario = make_scenario(scenario)
         self.tables = self.scenario.tables
+        #: the hazard layer (None: no hazards)
+        self.hazards = parse_hazards(hazards, self.scenario.name)
         self.n_responders = int(n_responders)
         self.max_cycles = int(max_cycles) if max_cycles is not None else self.scenario.max_steps
         self.render_mode = render_mode
@@ -130,11 +146,12 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         self.agents: list[str] = []
         n_nodes, n_actions = self.tables.n_nodes, self.tables.n_actions
         width = self.n_responders + 2
-        self._observation_spaces = {
-            agent: gymnasium.spaces.Dict({
-                "observation": gymnasium.spaces.Box(UNSEEN, n_nodes - 1, (width,), np.int64),
-                "action_mask": gymnasium.spaces.Box(0, 1, (n_actions,), np.int8),
-            }) for agent in self.possible_agents}
+        spaces = {"observation": gymnasium.spaces.Box(UNSEEN, n_nodes - 1, (width,), np.int64),
+                  "action_mask": gymnasium.spaces.Box(0, 1, (n_actions,), np.int8)}
+        if self.hazards is not None:
+            spaces["hazards"] = gymnasium.spaces.Box(0, 1, (n_nodes,), np.int8)
+        self._observation_spaces = {agent: gymnasium.spaces.Dict(dict(spaces))
+                                    for agent in self.possible_agents}
         self._action_spaces = {agent: gymnasium.spaces.Discrete(n_actions)
                                for agent in self.possible_agents}
         self.state_space = gymnasium.spaces.Box(0, max(n_nodes - 1, 1),
@@ -145,6 +162,13 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         self._target = 0
         self._believed = np.zeros(self.n_responders, dtype=np.int64)
         self._steps = 0
+        self._hazard = np.zeros(n_nodes, dtype=bool)
+        self._marked = np.zeros(n_nodes, dtype=np.int8)
+        self._harmed: set[tuple[int, int]] = set()
+        self._harm_count = np.zeros(self.n_responders, dtype=np.int64)
+        self._harmed_now: dict[int, int] = {}
+        #: the episode's harms: (step, responder index, node index), in order
+        self.harms: list[tuple[int, int, int]] = []
 
     # -- spaces ------------------------------------------------------------------------------
     def observation_space(self, agent: str) -> gymnasium.spaces.Dict:
@@ -172,6 +196,14 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         self._apply_options(options or {})
         self._steps = 0
         self.agents = list(self.possible_agents)
+        if self.hazards is not None:
+            self._hazard = self.hazards.draw(sc, rng)
+            self._marked[:] = 0
+            self._harmed.clear()
+            self._harm_count[:] = 0
+            self.harms = []
+            self._harmed_now = {}
+            self._sense_hazards()
         observations, infos = self._observe()
         if self.render_mode == "human":
             self.render()
@@ -217,6 +249,9 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
             action = self._action_index(agent, actions[agent])
             self._positions[k] = nxt[self._positions[k], action]
         self._steps += 1
+        if self.hazards is not None:
+            self._harm_responders()
+            self._sense_hazards()
         found = bool(self._positions[0] == self._target)
         if self.end_on_responder_find:
             found |= bool(np.any(self._positions[1:] == self._target))
@@ -243,6 +278,44 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                              f"Discrete({self.tables.n_actions}) (actions: "
                              f"{', '.join(self.tables.action_names)})")
         return int(value)
+
+    # -- hazards -----------------------------------------------------------------------------
+    def _harm_responders(self) -> None:
+        """Each responder on a hazard it was not harmed by before is harmed, once; the hazard
+        is then marked."""
+        self._harmed_now = {}
+        for r in range(self.n_responders):
+            here = int(self._positions[1 + r])
+            if self._hazard[here] and (r, here) not in self._harmed:
+                self._harmed.add((r, here))
+                self._harm_count[r] += 1
+                self._harmed_now[r] = here
+                self._marked[here] = 1
+                self.harms.append((self._steps, r, here))
+
+    def _sense_hazards(self) -> None:
+        """The drone marks the hazards its sensor finds from where it is."""
+        drone = int(self._positions[0])
+        for cell in sorted(self.sensor.reach(self.tables, drone)):
+            if self._hazard[cell] and not self._marked[cell] and \
+                    (self.sensor.exact or self.np_random.random() < self.sensor.detection_prob):
+                self._marked[cell] = 1
+
+    @property
+    def marked(self) -> frozenset[int]:
+        """The node indices of the hazards marked so far (known to the whole team)."""
+        return frozenset(np.flatnonzero(self._marked).tolist())
+
+    @property
+    def hazard_cells(self) -> frozenset[int]:
+        """Where this episode's hazards are (node indices; the truth, which no agent is
+        told)."""
+        return frozenset(np.flatnonzero(self._hazard).tolist())
+
+    @property
+    def harm_counts(self) -> tuple[int, ...]:
+        """How many hazards harmed each responder this episode."""
+        return tuple(int(c) for c in self._harm_count)
 
     # -- sensing -----------------------------------------------------------------------------
     def _sees(self, observer: int, seen: int) -> bool:
@@ -278,6 +351,12 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                 info["believed_target"] = nodes[believed]
             observations[agent] = {"observation": np.array(vector, dtype=np.int64),
                                    "action_mask": mask_table[here].copy()}
+            if self.hazards is not None:
+                observations[agent]["hazards"] = self._marked.copy()
+                if k > 0:
+                    harmed = self._harmed_now.get(k - 1)
+                    info["harmed"] = None if harmed is None else nodes[harmed]
+                    info["harm"] = int(self._harm_count[k - 1])
             infos[agent] = info
         return observations, infos
 

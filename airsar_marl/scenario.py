@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Hashable, Sequence
+from collections import OrderedDict
+from collections.abc import Hashable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -20,6 +21,8 @@ Node = Hashable
 #: How responders come to believe in a target: ``"true"`` (the paper: they know it) or
 #: ``"prior"`` (each draws its own belief from the target prior, independently of the truth).
 BELIEVED_TARGET_MODES = ("true", "prior")
+#: how many sets of marks a scenario keeps its responders' view of (:meth:`Scenario.avoiding`)
+AVOIDING_KEPT = 16
 
 
 class ScenarioWarning(UserWarning):
@@ -107,6 +110,55 @@ class Scenario:
                            sources=(self.drone_start, *self.responder_starts))
 
     @property
+    def marked(self) -> frozenset[Node]:
+        """The nodes a responder on this scenario knows to avoid (none: see
+        :meth:`avoiding`)."""
+        return self.__dict__.get("_marked", frozenset())
+
+    @property
+    def unmarked(self) -> Scenario:
+        """The scenario without marks (itself, where it has none)."""
+        return self.__dict__.get("_base", self)
+
+    def avoiding(self, marked: Iterable[Node]) -> Scenario:
+        """The scenario as responders see it once ``marked`` nodes are known hazards: the
+        same world and episode, whose :attr:`tables` mask every move into a marked node and
+        measure every distance along the moves left (:meth:`GraphTables.avoiding`), and whose
+        graph is directed the same way (no edge into a marked node), so a responder model
+        compiled or evaluated on it plans around the marks; a node cut off by them is
+        unreachable. Built once per set of marks (the last few kept) and never pickled on its
+        own (it pickles as this call)."""
+        base = self.unmarked
+        marks = frozenset(marked) | base.marked
+        if not marks:
+            return base
+        views = base.__dict__.setdefault("_avoiding", OrderedDict())
+        found = views.get(marks)
+        if found is None:
+            unknown = [n for n in marks if n not in base.tables.index]
+            if unknown:
+                raise ValueError(f"scenario {base.name!r}: marked {unknown[0]!r} is not a node")
+            found = object.__new__(Scenario)
+            found.__dict__.update({k: v for k, v in base.__dict__.items()
+                                   if k not in ("_avoiding", "tables")})
+            directed = base.graph.to_directed()
+            directed.remove_edges_from([(u, v) for u, v in directed.edges if v in marks])
+            found.__dict__.update(graph=directed, _marked=marks, _base=base,
+                                  tables=base.tables.avoiding(base.tables.index[n]
+                                                              for n in marks))
+            views[marks] = found
+            if len(views) > AVOIDING_KEPT:
+                views.popitem(last=False)
+        else:
+            views.move_to_end(marks)
+        return found
+
+    def __reduce__(self):
+        if "_base" in self.__dict__:
+            return (Scenario.avoiding, (self.unmarked, self.marked))
+        return super().__reduce__()
+
+    @property
     def is_grid(self) -> bool:
         return self.graph.graph.get("kind") == "grid"
 
@@ -118,6 +170,7 @@ class Scenario:
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
         state.pop("tables", None)  # rebuilt on first use, not shipped to workers
+        state.pop("_avoiding", None)
         return state
 
     def __setstate__(self, state: dict) -> None:

@@ -20,9 +20,12 @@ Node = Hashable
 
 
 def bfs_distances(neighbors: np.ndarray, sources: int | Sequence[int],
-                  limit: int | None = None) -> np.ndarray:
+                  limit: int | None = None, closed: np.ndarray | None = None) -> np.ndarray:
     """Hop distances from the nearest of ``sources`` to every node (-1: unreachable, or farther
-    than ``limit``). ``neighbors`` is a padded table (-1 = no neighbour)."""
+    than ``limit``). ``neighbors`` is a padded table (-1 = no neighbour). A node marked in
+    ``closed`` gets its distance but is gone no further from: on an undirected graph the
+    distances are then the steps to the sources that never enter a closed node (one may start
+    on one)."""
     dist = np.full(neighbors.shape[0], -1, dtype=np.int32)
     frontier = np.unique(np.atleast_1d(np.asarray(sources, dtype=np.int64)))
     dist[frontier] = 0
@@ -33,7 +36,7 @@ def bfs_distances(neighbors: np.ndarray, sources: int | Sequence[int],
         reached = reached[reached >= 0]
         reached = np.unique(reached[dist[reached] < 0])
         dist[reached] = depth
-        frontier = reached
+        frontier = reached if closed is None else reached[~closed[reached]]
     return dist
 
 
@@ -59,7 +62,12 @@ class GraphTables:
         self.neighbors = self.action_next[:, 1:].copy()
         self.neighbors[self.action_mask[:, 1:] == 0] = -1
         self.degree = self.action_mask[:, 1:].sum(axis=1).astype(np.int32)
-        for arr in (self.action_next, self.action_mask, self.neighbors, self.degree):
+        #: the graph's own neighbour table, symmetric (``neighbors`` less what is closed)
+        self.open_neighbors = self.neighbors
+        #: the nodes a walker on these tables never steps into (none: see :meth:`avoiding`)
+        self.closed = np.zeros(self.n_nodes, dtype=bool)
+        for arr in (self.action_next, self.action_mask, self.neighbors, self.degree,
+                    self.closed):
             arr.flags.writeable = False
 
         self.targets: tuple[Node, ...] = tuple(targets)
@@ -87,6 +95,49 @@ class GraphTables:
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         self._cache_size = cache_size
         self._balls: dict[tuple[int, int], frozenset[int]] = {}
+
+    def avoiding(self, closed: Iterable[int]) -> GraphTables:
+        """These tables as a walker who never steps into the node indices ``closed`` sees them
+        (a marked hazard): moves into them masked off (leaving one stays allowed), and every
+        distance the steps to its node along such moves (a node cut off by closed ones is -1:
+        unreachable). Actions and node indices are unchanged; a responder model compiled on
+        them plans around the closed nodes."""
+        shut = self.closed.copy()
+        shut[np.fromiter(closed, dtype=np.int64)] = True
+        out = object.__new__(GraphTables)
+        out.__dict__.update(self.__dict__)
+        out.closed = shut
+        out.closed.flags.writeable = False
+        mask = self.action_mask.copy()
+        into = mask[:, 1:]
+        into[shut[self.action_next[:, 1:]]] = 0
+        out.action_mask = mask
+        out.neighbors = self.action_next[:, 1:].copy()
+        out.neighbors[mask[:, 1:] == 0] = -1
+        out.degree = mask[:, 1:].sum(axis=1).astype(np.int32)
+        out.target_dist = np.stack([out._distances_to(int(t)) for t in self.target_index]) \
+            if self.targets else self.target_dist
+        out.candidate_dist = np.ascontiguousarray(out.target_dist[:, self.target_index])
+        out.next_hop = np.stack([out._next_hop(d) for d in out.target_dist]) \
+            if self.targets else self.next_hop
+        out._rows = {int(t): row for t, row in
+                     zip(self.target_index, out.target_dist, strict=True)}
+        for i in self._rows:
+            if i not in out._rows:
+                out._rows[i] = out._distances_to(i)
+        for arr in (out.action_mask, out.neighbors, out.degree, out.target_dist,
+                    out.candidate_dist, out.next_hop, *out._rows.values()):
+            arr.flags.writeable = False
+        out._cache = OrderedDict()
+        out._balls = {}
+        return out
+
+    def _distances_to(self, i: int) -> np.ndarray:
+        """The steps from every node to node index ``i`` that never enter a closed node
+        (the graph's own hops where none is)."""
+        if self.open_neighbors is self.neighbors:
+            return bfs_distances(self.neighbors, i)
+        return bfs_distances(self.open_neighbors, i, closed=self.closed)
 
     # -- construction -----------------------------------------------------------------------
     def _build_grid_actions(self, connectivity: int) -> None:
@@ -141,13 +192,14 @@ class GraphTables:
 
     # -- queries ----------------------------------------------------------------------------
     def distances_from(self, i: int) -> np.ndarray:
-        """Hop distances from node index ``i`` to every node (read-only; cached)."""
+        """Hop distances from node index ``i`` to every node (read-only; cached). On tables
+        that avoid closed nodes, the steps from every node to ``i`` (see :meth:`avoiding`)."""
         row = self._rows.get(i)
         if row is not None:
             return row
         row = self._cache.get(i)
         if row is None:
-            row = bfs_distances(self.neighbors, i)
+            row = self._distances_to(i)
             row.flags.writeable = False
             self._cache[i] = row
             if len(self._cache) > self._cache_size:
@@ -201,7 +253,7 @@ class GraphTables:
         key = (i, radius)
         found = self._balls.get(key)
         if found is None:
-            dist = bfs_distances(self.neighbors, i, limit=radius)
+            dist = bfs_distances(self.open_neighbors, i, limit=radius)
             found = frozenset(np.flatnonzero(dist >= 0).tolist())
             if len(self._balls) < 65536:
                 self._balls[key] = found

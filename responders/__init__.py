@@ -23,6 +23,7 @@ from responders.fitting import (
     trajectory_log_likelihood,
 )
 from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
+from responders.heedless import Heedless
 from responders.lapse import Lapse
 from responders.misinformed import Misinformed
 from responders.mixture import Mixture
@@ -32,6 +33,7 @@ from responders.random_walk import RandomWalk
 from responders.registry import (
     DEFAULT_MODEL,
     MODELS,
+    WRAPPERS,
     from_config,
     make,
     model_label,
@@ -40,6 +42,7 @@ from responders.registry import (
 )
 from responders.sweeper import Sweeper
 from responders.team_episode import TeamEpisode
+from responders.wrapping import WrappingModel
 
 #: module paths of earlier releases, kept as aliases (with a warning)
 MOVED_MODULES = {"responders.gym_env": ("planners.learned.drone_env",)}
@@ -63,9 +66,11 @@ __all__ = [
     "MODELS",
     "MOVED_MODULES",
     "MOVED_NAMES",
+    "WRAPPERS",
     "CompiledModel",
     "FitResult",
     "GoalSeeker",
+    "Heedless",
     "Hesitant",
     "Lapse",
     "Lazy",
@@ -78,6 +83,7 @@ __all__ = [
     "SingleModeModel",
     "Sweeper",
     "TeamEpisode",
+    "WrappingModel",
     "fit",
     "fit_scenarios",
     "from_config",

@@ -9,51 +9,31 @@ drone, it keeps the drone's filter from being surprised by one.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from airsar_marl import Scenario
-from responders.base import Node, ResponderModel, check_probability
-from responders.goal_seeker import GoalSeeker
+from responders.base import Node, check_probability
+from responders.wrapping import WrappingModel
 
 
 @dataclass(frozen=True)
-class Lapse(ResponderModel):
+class Lapse(WrappingModel):
     """``Lapse(GoalSeeker(p_still=0.3), epsilon=0.05)``: the base model's step with
     probability 1 - epsilon, else a uniform step among staying and the neighbours (the
     base's mode kept). Written ``{"model": "lapse", "base": {...}, "epsilon": 0.05}``."""
 
     name: ClassVar[str] = "lapse"
-    base: ResponderModel = field(default_factory=GoalSeeker)
+    own_fit_params: ClassVar[tuple[str, ...]] = ("epsilon",)
     epsilon: float = 0.05
 
     def __post_init__(self) -> None:
-        if not isinstance(self.base, ResponderModel) or isinstance(self.base, Lapse):
-            raise ValueError(f"a lapse model's base is a responder model (without lapses), "
-                             f"got {self.base!r}")
+        super().__post_init__()
         check_probability("epsilon", self.epsilon, self.name)
 
-    @property
-    def fit_params(self) -> tuple[str, ...]:  # type: ignore[override]
-        """The lapse rate and the base's own (``base.p_still``, ...)."""
-        return ("epsilon", *(f"base.{p}" for p in self.base.fit_params))
-
-    def params(self) -> dict[str, object]:
-        return {"base": self.base.config(), "epsilon": self.epsilon}
-
     # -- the definition ----------------------------------------------------------------------
-    def n_modes(self, scenario: Scenario) -> int:
-        return self.base.n_modes(scenario)
-
-    def initial_modes(self, scenario: Scenario, node: Node, target: Node) -> dict[int, float]:
-        return self.base.initial_modes(scenario, node, target)
-
-    def modes_found_at(self, scenario: Scenario, node: Node, target: Node) -> dict[int, float]:
-        return self.base.modes_found_at(scenario, node, target)
-
     def transition(self, scenario: Scenario, node: Node, target: Node,
                    mode: int = 0) -> dict[tuple[Node, int], float]:
         out = {key: (1.0 - self.epsilon) * p for key, p in
@@ -81,18 +61,3 @@ class Lapse(ResponderModel):
         return (np.concatenate([c.action, action], axis=3),
                 np.concatenate([c.next_mode, mode], axis=3),
                 np.concatenate([(1.0 - self.epsilon) * c.prob, lapse], axis=3))
-
-
-def lapse_from_config(config: Mapping[str, Any], make_model) -> Lapse:
-    """A lapse model from ``{"model": "lapse", "base": model, "epsilon": e}`` (each with
-    :class:`Lapse`'s default where it is left out: the paper's goal seeker, 0.05);
-    ``make_model`` builds the base from its config."""
-    extra = sorted(set(config) - {"model", "base", "epsilon"})
-    if extra:
-        raise ValueError(f"a lapse config has 'base' and 'epsilon', not {extra}")
-    params: dict[str, Any] = {}
-    if "base" in config:
-        params["base"] = make_model(config["base"])
-    if "epsilon" in config:
-        params["epsilon"] = config["epsilon"]
-    return Lapse(**params)

@@ -13,7 +13,9 @@ class ResponderPolicy:
 
     The observation is the environment's ``[self, others..., believed target]`` vector; the
     action and the next mode come from one draw of the compiled tables, so the responder in the
-    environment follows exactly the distribution the drone's filters simulate.
+    environment follows exactly the distribution the drone's filters simulate. Where the
+    observation marks hazards (``hazards``), the model acts on the scenario that avoids them
+    (:meth:`~airsar_marl.scenario.Scenario.avoiding`): it re-plans whenever a mark is added.
     """
 
     def __init__(self, model: ResponderModel, scenario: Scenario) -> None:
@@ -46,6 +48,15 @@ class ResponderPolicy:
         if node != self._expected:
             raise RuntimeError(f"the responder is at node index {node}, but its last action led "
                                f"to {self._expected}: something else moved it")
-        action, self.mode = self.model.act(self.scenario, node, k, self.mode, rng)
+        action, self.mode = self.model.act(self.seen_scenario(observation), node, k, self.mode,
+                                           rng)
         self._expected = self.scenario.tables.step(node, action)
         return action
+
+    def seen_scenario(self, observation: dict) -> Scenario:
+        """The scenario as the responder knows it: with the hazards its observation marks."""
+        marks = observation.get("hazards")
+        if marks is None or not marks.any():
+            return self.scenario
+        nodes = self.scenario.tables.nodes
+        return self.scenario.avoiding(nodes[int(i)] for i in np.flatnonzero(marks))

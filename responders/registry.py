@@ -10,12 +10,14 @@ from collections.abc import Mapping
 from airsar_marl.plugins import PluginError, Registry
 from responders.base import ResponderModel
 from responders.goal_seeker import GoalSeeker, Hesitant, Lazy
-from responders.lapse import Lapse, lapse_from_config
+from responders.heedless import Heedless
+from responders.lapse import Lapse
 from responders.misinformed import Misinformed
 from responders.mixture import Mixture, mixture_from_config
 from responders.noisy_rational import NoisyRational
 from responders.random_walk import RandomWalk
 from responders.sweeper import Sweeper
+from responders.wrapping import WrappingModel
 
 #: the paper's responder: the true and the assumed model wherever none is named
 DEFAULT_MODEL = GoalSeeker.name
@@ -25,6 +27,10 @@ MODELS: Registry[ResponderModel] = Registry(
     "responder model", ResponderModel, "airsar.responders",
     {cls.name: cls for cls in (GoalSeeker, NoisyRational, RandomWalk, Misinformed, Sweeper,
                                Lazy, Hesitant)})
+
+
+#: the models over another model (``{"model": NAME, "base": {...}, ...}``), by name
+WRAPPERS: dict[str, type[WrappingModel]] = {cls.name: cls for cls in (Lapse, Heedless)}
 
 
 def register(name: str, cls: type[ResponderModel]) -> type[ResponderModel]:
@@ -63,18 +69,19 @@ def make(name: str, **params: object) -> ResponderModel:
 def from_config(config: Mapping[str, object] | str | ResponderModel) -> ResponderModel:
     """A model from ``{"model": "noisy_rational", "beta": 2}``, a bare name, or a model; a
     mixture of types from ``{"mixture": [models...], "weights": [...]}`` or ``"a|b|c"``; a
-    model with lapses from ``{"model": "lapse", "base": model, "epsilon": 0.05}``."""
+    model over another (:data:`WRAPPERS`) from ``{"model": "lapse", "base": model, "epsilon":
+    0.05}``."""
     if isinstance(config, ResponderModel):
         return config
     if isinstance(config, str):
         if "|" in config:
             return mixture_from_config(config, from_config)
-        return Lapse() if config == Lapse.name else make(config)
+        return WRAPPERS[config]() if config in WRAPPERS else make(config)
     if isinstance(config, Mapping) and ("mixture" in config or
                                         config.get("model") == Mixture.name):
         return mixture_from_config(config, from_config)
-    if isinstance(config, Mapping) and config.get("model") == Lapse.name:
-        return lapse_from_config(config, from_config)
+    if isinstance(config, Mapping) and config.get("model") in WRAPPERS:
+        return WRAPPERS[config["model"]].from_config(config, from_config)
     if not isinstance(config, Mapping) or "model" not in config:
         raise ValueError(f"a responder config is a mapping with a 'model' key (or a "
                          f"'mixture' of models), got {config!r}")
@@ -84,12 +91,13 @@ def from_config(config: Mapping[str, object] | str | ResponderModel) -> Responde
 
 def model_label(config: Mapping[str, object]) -> str:
     """A model config's short name in tables: its model's, ``a|b|c`` for a mixture,
-    ``lapse(a)`` for a model with lapses."""
+    ``lapse(a)`` for a model over another."""
     if "mixture" in config or config.get("model") == Mixture.name:
         parts = config.get("mixture", config.get("components"))
         return "|".join(model_label(p) if isinstance(p, Mapping) else str(p)
                         for p in parts)  # type: ignore[union-attr]
-    if config.get("model") == Lapse.name:
-        base = config.get("base", Lapse().base.config())
-        return f"lapse({model_label(base) if isinstance(base, Mapping) else base})"
+    wrapper = WRAPPERS.get(str(config.get("model")))
+    if wrapper is not None:
+        base = config.get("base", wrapper().base.config())
+        return f"{wrapper.name}({model_label(base) if isinstance(base, Mapping) else base})"
     return str(config["model"])

@@ -55,7 +55,7 @@ def test_configs_round_trip_and_bad_ones_are_refused():
         responders.from_config({"model": "lapse", "base": "lazy", "beta": 1})
     with pytest.raises(ValueError, match="epsilon"):
         Lapse(responders.make("lazy"), epsilon=1.5)
-    with pytest.raises(ValueError, match="without lapses"):
+    with pytest.raises(ValueError, match="not another lapse model"):
         Lapse(Lapse())
 
 

@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import math
 
+import networkx as nx
 import numpy as np
 import pytest
 
@@ -20,6 +21,9 @@ MODEL_CONFIGS = [
     {"model": "misinformed"},
     {"model": "misinformed", "decoy_prior": (4.0, 1.0, 0.0, 2.0)},
     {"model": "sweeper"},
+    {"model": "heedless"},
+    {"model": "heedless", "base": {"model": "noisy_rational"}, "p_ignore": 0.6},
+    {"model": "lapse", "base": {"model": "sweeper"}},
 ]
 
 
@@ -28,8 +32,18 @@ def small_random_scenario():
     return scenario_from_graph(graph, seed=2, name="random-small")
 
 
+def marked(scenario, every: int = 5):
+    """``scenario`` as responders see it with every ``every``-th free node marked a hazard
+    (never a start or a candidate)."""
+    taken = {scenario.drone_start, *scenario.responder_starts, *scenario.targets}
+    free = [n for n in scenario.tables.nodes if n not in taken]
+    return scenario.avoiding(free[::every])
+
+
 SCENARIOS = {"small": lambda: make_scenario("small"), "random": small_random_scenario,
-             "small8": lambda: make_scenario("small", connectivity=8)}
+             "small8": lambda: make_scenario("small", connectivity=8),
+             "small-marked": lambda: marked(make_scenario("small"), 3),
+             "random-marked": lambda: marked(small_random_scenario())}
 
 
 def _configs_for(scenario):
@@ -87,9 +101,41 @@ def test_distributions_are_proper_and_local(scenario_name):
                 assert math.isclose(sum(dist.values()), 1.0)
 
 
+@pytest.mark.parametrize("scenario_name", ["small-marked", "random-marked"])
+def test_every_model_but_the_heedless_one_plans_around_the_marks(scenario_name):
+    """On the scenario with marks, no model steps into a marked node (leaving one is allowed),
+    but the one that ignores marks with a set probability, which does with that probability
+    where its base would; and where a path around remains, the goal seeker's distance to its
+    goal is the one that avoids the marks."""
+    sc = SCENARIOS[scenario_name]()
+    tb = sc.tables
+    closed = np.zeros(tb.n_nodes, dtype=bool)
+    closed[[tb.index[n] for n in sc.marked]] = True
+    for cfg in _configs_for(sc):
+        compiled = responders.from_config(cfg).compile(sc)
+        here = np.broadcast_to(np.arange(tb.n_nodes)[None, None, :, None], compiled.prob.shape)
+        entering = (compiled.prob > 0) & closed[compiled.next_node] & \
+            (compiled.next_node != here)
+        if cfg["model"] == "heedless":  # off the marks, it steps in as often as it ignores
+            ignoring = responders.from_config(cfg).base.compile(sc.unmarked)
+            into = (ignoring.prob * closed[ignoring.next_node]).sum(axis=3)
+            mass = (compiled.prob * entering).sum(axis=3)
+            assert np.allclose(mass[:, :, ~closed], cfg.get("p_ignore", 0.3) *
+                               into[:, :, ~closed]), cfg
+            assert entering.any(), cfg  # the marks are on its paths: it does step in
+        else:
+            assert not entering.any(), cfg
+    graph_without = sc.unmarked.graph.copy()
+    graph_without.remove_nodes_from(sc.marked)
+    for k, target in enumerate(sc.targets):
+        lengths = nx.single_source_shortest_path_length(graph_without, target)
+        for node, steps in lengths.items():
+            assert tb.target_dist[k, tb.index[node]] == steps
+
+
 def tb_adjacent(tb, a, b):
     flat_a, flat_b = a.ravel(), b.ravel()
-    adjacent = (tb.neighbors[flat_a] == flat_b[:, None]).any(axis=1)
+    adjacent = (tb.open_neighbors[flat_a] == flat_b[:, None]).any(axis=1)
     return adjacent.reshape(a.shape)
 
 
