@@ -93,7 +93,8 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
 
     Reward 1 to every agent when the drone reaches the target; the episode then terminates for
     all. Truncation at ``max_cycles``. ``reset(options=...)`` accepts ``target``,
-    ``responder_starts`` and ``believed_targets`` (nodes) to fix the initial state.
+    ``responder_starts`` and ``believed_targets`` (nodes) to fix the initial state, and with
+    hazards ``hazards`` (the nodes that hold one) and ``marked`` (those known from the start).
 
     Hazards are drawn at each reset (after the rest of the initial state, from the
     environment's generator). After every move, a responder that stands on a hazard it has not
@@ -199,6 +200,7 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         if self.hazards is not None:
             self._hazard = self.hazards.draw(sc, rng)
             self._marked[:] = 0
+            self._apply_hazard_options(options or {})
             self._harmed.clear()
             self._harm_count[:] = 0
             self.harms = []
@@ -233,6 +235,26 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                     what = "a candidate target" if allowed is not None else "a node of the map"
                     raise ValueError(f"reset option {key}: {node!r} is not {what}")
             column[:] = [tb.index[node] for node in nodes]
+
+    def _apply_hazard_options(self, options: Mapping[str, Any]) -> None:
+        """``hazards`` (the nodes that hold one, replacing the draw) and ``marked`` (hazards
+        known from the start)."""
+        tb = self.tables
+        for key in ("hazards", "marked"):
+            if key not in options:
+                continue
+            cells = np.zeros(tb.n_nodes, dtype=bool)
+            for node in options[key]:
+                if node not in tb.index:
+                    raise ValueError(f"reset option {key}: {node!r} is not a node of the map")
+                cells[tb.index[node]] = True
+            if key == "hazards":
+                self._hazard = cells
+            elif np.any(cells & ~self._hazard):
+                node = tb.nodes[int(np.flatnonzero(cells & ~self._hazard)[0])]
+                raise ValueError(f"reset option marked: {node!r} holds no hazard")
+            else:
+                self._marked[cells] = 1
 
     def step(self, actions: Mapping[str, Any]):
         if not self.agents:
