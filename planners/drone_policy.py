@@ -15,7 +15,9 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor
+from airsar_marl.hazards import Hazards
 from planners.beliefs.base import Belief, DroneObservation
+from planners.beliefs.hazard_map import HazardMap, marks_of
 from planners.beliefs.registry import make_belief
 from planners.policy_config import PolicyConfig
 from responders import DEFAULT_MODEL, ResponderModel
@@ -35,6 +37,8 @@ class EpisodeSetup:
         true_target: only for the oracle baseline; None otherwise.
         max_steps: the episode's step limit (None: the scenario's); a policy that plans for
             the deadline reads :attr:`limit`.
+        hazards: the episode's hazard layer (its prior is known to the drone); None: no
+            hazards.
     """
 
     scenario: Scenario
@@ -43,6 +47,7 @@ class EpisodeSetup:
     seed: int = 0
     true_target: Node | None = None
     max_steps: int | None = None
+    hazards: Hazards | None = None
 
     @property
     def limit(self) -> int:
@@ -98,6 +103,7 @@ class DronePolicy(ABC):
         self.info: dict[str, Any] = {}
         #: decisions taken this episode: the step the next ``act`` decides
         self.step = 0
+        self.hazard_map: HazardMap | None = None
 
     def reset(self, setup: EpisodeSetup | Scenario, seed: int = 0, **options: Any) -> None:
         """Start an episode: ``reset(EpisodeSetup(...))``, or ``reset(scenario, seed,
@@ -108,6 +114,9 @@ class DronePolicy(ABC):
         self._pending_update = True  # the start observation, before the first move
         self.step = 0
         self.belief = self._make_belief(self.setup)
+        #: P(hazard) per cell (with hazards; None without)
+        self.hazard_map = None if self.setup.hazards is None else \
+            HazardMap(self.setup.hazards, self.setup.scenario, self.setup.sensor)
         self._start(self.setup)
 
     @staticmethod
@@ -145,12 +154,21 @@ class DronePolicy(ABC):
     def _update_belief(self, observation: Any) -> None:
         """Absorb ``observation`` into the belief, once per step: the start observation
         (what the drone sees before its first move), then each move's."""
-        if self.belief is None or not self._pending_update:
+        if not self._pending_update:
+            return
+        marks = marks_of(observation)
+        if self.hazard_map is not None and marks is not None:
+            obs = DroneObservation.parse(observation, len(self.setup.assumed_models),
+                                         self.setup.scenario.tables.n_nodes)
+            self.hazard_map.observe(obs.drone, marks, obs.responders)
+        if self.belief is None:
             return
         if self._last_action is None:
             self.belief.observe_start(observation)
         else:
             self.belief.update(self._last_action, observation)
+        if marks is not None:  # the responders' next steps heed what is marked now
+            self.belief.adopt_marks(marks)
 
     def act(self, observation: Any) -> int:
         if self.setup is None:

@@ -16,6 +16,7 @@ from airsar_marl import (
     WorldState,
     responder_name,
 )
+from airsar_marl.hazards import Hazards
 from evaluation.specification.seeds import episode_seed
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from responders import ResponderModel, from_config
@@ -38,6 +39,9 @@ class EpisodeResult:
             (``recommended``: the configuration it chose); None otherwise.
         replay: what a replay needs beyond the seed (POMCP with a time budget: each
             decision's simulation count); None when the seed replays the episode.
+        harms: how often a responder stepped into a hazard (each responder counted once per
+            hazard; 0 without hazards).
+        harm_steps: the step of each harm, in order.
     """
 
     seed: int
@@ -49,6 +53,8 @@ class EpisodeResult:
     step_ms: tuple[float, ...]
     played: dict | None = None
     replay: dict | None = None
+    harms: int = 0
+    harm_steps: tuple[int, ...] = ()
 
     @property
     def plan_ms_per_step(self) -> float:
@@ -87,7 +93,8 @@ class Episode:
     def __init__(self, scenario: Scenario, policy: DronePolicy | None,
                  responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
                  assumed_models: Sequence[ResponderModel | str | dict] | None = None,
-                 sensor: Sensor = DEFAULT_SENSOR, max_steps: int | None = None) -> None:
+                 sensor: Sensor = DEFAULT_SENSOR, max_steps: int | None = None,
+                 hazards: Hazards | None = None) -> None:
         self.humans = human_agents(responder_models, policy)
         models = [None if is_human(m) else from_config(m) for m in responder_models]
         if policy is not None:
@@ -99,14 +106,16 @@ class Episode:
                 raise ValueError("the drone needs an assumed model for a responder a person "
                                  "plays")
         self.scenario, self.policy, self.seed = scenario, policy, seed
-        self.core = TeamEpisode(scenario, models, sensor=sensor, max_cycles=max_steps)
+        self.core = TeamEpisode(scenario, models, sensor=sensor, max_cycles=max_steps,
+                                hazards=hazards)
         self.env = self.core.env
         self.core.reset(seed)
         true_target = self.env.tables.nodes[WorldState.decode(self.env.state()).target]
         if policy is not None:
             policy.reset(EpisodeSetup(scenario, assumed, sensor, self.core.drone_seed,
                                       true_target if policy.needs_true_target else None,
-                                      max_steps=self.env.max_cycles))
+                                      max_steps=self.env.max_cycles,
+                                      hazards=self.env.hazards))
         self.trajectory = [tuple(int(x) for x in self.env.state())]
         self._tell_cells()
         self.robs, self.reward, self.success = 0, 0.0, False
@@ -172,22 +181,26 @@ class Episode:
         return EpisodeResult(self.seed, self.success, self.env.steps, self.robs, self.reward,
                              tuple(self.trajectory), tuple(self.step_ms),
                              None if self.policy is None else self.policy.played,
-                             None if self.policy is None else self.policy.replay_record())
+                             None if self.policy is None else self.policy.replay_record(),
+                             len(self.env.harms), tuple(s for s, _, _ in self.env.harms))
 
 
 def run_episode(scenario: Scenario, policy: DronePolicy | None,
                 responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
                 assumed_models: Sequence[ResponderModel | str | dict] | None = None,
                 sensor: Sensor = DEFAULT_SENSOR, max_steps: int | None = None,
+                hazards: Hazards | None = None,
                 on_step: Callable[[SearchRescueEnv, DronePolicy | None], None] | None = None,
                 human_actions: Sequence[Mapping[str, int]] | None = None) -> EpisodeResult:
     """Play one episode: responders act by ``responder_models``; the drone by ``policy``,
     which assumes ``assumed_models`` (default: the true ones). ``on_step(env, policy)`` is
     called after the reset and after every step (replays render frames there). Where people
     played (see :class:`Episode`), ``human_actions`` gives their actions step by step, and
-    the episode stops where they run out."""
+    the episode stops where they run out. ``hazards``: the episode's hazard layer (None:
+    none)."""
     episode = Episode(scenario, policy, responder_models, seed=seed,
-                      assumed_models=assumed_models, sensor=sensor, max_steps=max_steps)
+                      assumed_models=assumed_models, sensor=sensor, max_steps=max_steps,
+                      hazards=hazards)
     if episode.humans and human_actions is None:
         raise ValueError(f"{', '.join(episode.humans)} played by a person: give their "
                          "recorded actions (human_actions)")

@@ -67,7 +67,11 @@ class FilterModel:
     updates reuse."""
 
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict],
-                 sensor: Sensor = DEFAULT_SENSOR) -> None:
+                 sensor: Sensor = DEFAULT_SENSOR, marked: frozenset[int] = frozenset()
+                 ) -> None:
+        """``marked``: the node indices of the hazards the responders know (the drone shared
+        them): the models are compiled on the scenario that avoids them, so the belief
+        predicts the responders as they plan; the drone's own moves ignore them."""
         if isinstance(models, (str, dict, ResponderModel)):
             raise ValueError("models must be a sequence with one responder model per responder")
         if len(models) == 0:
@@ -80,7 +84,11 @@ class FilterModel:
         self.scenario = scenario
         self.tables = scenario.tables
         self.models = tuple(from_config(m) for m in models)
-        self.compiled: tuple[CompiledModel, ...] = tuple(m.compile(scenario) for m in self.models)
+        self.marked = frozenset(int(i) for i in marked)
+        seen_by_them = scenario.avoiding(scenario.tables.nodes[i] for i in self.marked) \
+            if self.marked else scenario
+        self.compiled: tuple[CompiledModel, ...] = tuple(m.compile(seen_by_them)
+                                                         for m in self.models)
         self.n_responders = len(self.models)
         self.n_targets = len(scenario.targets)
         self.n_nodes = self.tables.n_nodes
@@ -89,6 +97,22 @@ class FilterModel:
         self.scratch = [np.zeros(self.n_targets * c.n_modes * self.n_nodes) for c in self.compiled]
         self._masks: dict[int, np.ndarray] = {}
         self.prior = np.asarray(scenario.target_prior, dtype=np.float64)
+
+    def with_marks(self, marked: frozenset[int]) -> FilterModel:
+        """The same assumptions once the responders know the hazards ``marked`` (node
+        indices): built once per set of marks (the last few kept)."""
+        marked = frozenset(int(i) for i in marked)
+        if marked == self.marked:
+            return self
+        views = self.__dict__.setdefault("_with_marks", {})
+        found = views.get(marked)
+        if found is None:
+            found = FilterModel(self.scenario, self.models, self.sensor, marked)
+            found._masks = self._masks  # the sensor's reach does not change
+            if len(views) >= 8:
+                views.pop(next(iter(views)))
+            views[marked] = found
+        return found
 
     @cached_property
     def stacked(self) -> dict[str, np.ndarray]:
@@ -226,6 +250,13 @@ class Belief(ABC):
             return np.where(nodes == seen, fm.sensor.detection_prob, 0.0)
         likelihood = np.where(fm.in_range(obs.drone)[nodes], 1.0 - fm.sensor.detection_prob, 1.0)
         return None if np.all(likelihood == 1.0) else likelihood
+
+    def adopt_marks(self, marked: frozenset[int]) -> Belief:
+        """From now on predict the responders as they plan once they know the hazards
+        ``marked`` (node indices): the drone shared them, so it knows what they know. The
+        states kept are the same; only their next steps change. Returns ``self``."""
+        self.fm = self.fm.with_marks(marked)
+        return self
 
     @abstractmethod
     def observe_start(self, observation: Any) -> Belief:

@@ -1,0 +1,82 @@
+"""The drone's belief over where the hazards are: one Bernoulli per cell.
+
+Cells hold hazards independently, each by its prior (:class:`airsar_marl.hazards.Hazards`), and
+everything the drone learns about a cell concerns that cell alone, so the belief stays a product
+of one probability per cell, updated exactly:
+
+- a marked cell holds a hazard (the drone sensed it, or a responder was harmed there);
+- a cell in the sensor's reach that is not marked was missed: with detection probability ``d``
+  its probability ``p`` becomes ``p (1 - d) / (p (1 - d) + 1 - p)`` (0 when ``d`` is 1), each
+  step anew, as the environment draws each step anew;
+- a cell a responder is seen standing on, unmarked, holds none (a hazard there would have
+  harmed it and been marked).
+
+What the absence of a harm says about the cells a responder may have crossed unseen is not
+used: it would tie the map to the belief over the responders.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+from airsar_marl import Scenario, Sensor
+from airsar_marl.hazards import Hazards
+
+
+def marks_of(observation: Any) -> frozenset[int] | None:
+    """The marked cells (node indices) an environment observation carries; None where it
+    carries no hazard map (hazards off)."""
+    if not isinstance(observation, Mapping) or "hazards" not in observation:
+        return None
+    return frozenset(np.flatnonzero(np.asarray(observation["hazards"])).tolist())
+
+
+class HazardMap:
+    """P(hazard) per node index, from the layer's prior and what the drone has learnt."""
+
+    def __init__(self, hazards: Hazards, scenario: Scenario, sensor: Sensor) -> None:
+        self.hazards = hazards
+        self.tables = scenario.tables
+        self.sensor = sensor
+        self._p = hazards.prior(scenario).astype(np.float64, copy=True)
+        self.marked: frozenset[int] = frozenset()
+
+    @property
+    def probabilities(self) -> np.ndarray:
+        """P(hazard) in each cell (a read-only view)."""
+        view = self._p.view()
+        view.flags.writeable = False
+        return view
+
+    def observe(self, drone: int, marked: Iterable[int],
+                responders_seen: Iterable[int] = ()) -> HazardMap:
+        """Absorb one step: the drone at node index ``drone`` (its sensor's reach missed what
+        is not marked there), the ``marked`` cells, and the cells responders were seen on
+        (-1 entries ignored)."""
+        marked = frozenset(marked)
+        d = self.sensor.detection_prob
+        for cell in self.sensor.reach(self.tables, drone):
+            if cell not in marked:
+                p = self._p[cell]
+                self._p[cell] = 0.0 if d >= 1.0 else p * (1 - d) / (p * (1 - d) + 1 - p)
+        for cell in responders_seen:
+            if cell >= 0 and cell not in marked:
+                self._p[cell] = 0.0
+        if marked:
+            self._p[list(marked)] = 1.0
+        self.marked = marked
+        return self
+
+    def copy(self) -> HazardMap:
+        out = object.__new__(HazardMap)
+        out.__dict__.update(self.__dict__)
+        out._p = self._p.copy()
+        return out
+
+    def expected_hazards(self, cells: Iterable[int]) -> float:
+        """The expected number of unmarked hazards among ``cells``."""
+        idx = [c for c in cells if c not in self.marked]
+        return float(self._p[idx].sum()) if idx else 0.0
