@@ -17,6 +17,7 @@ import click
 import pandas as pd
 
 from airsar_marl import CONNECTIVITIES, PRESETS, Sensor, resolve_scenario
+from airsar_marl.hazards import NO_HAZARDS, parse_hazards
 from evaluation.running.runner import BACKENDS
 from evaluation.specification.experiment import ExperimentError
 from planners import POLICIES
@@ -71,6 +72,7 @@ def known_scenario(ctx: click.Context, param: click.Parameter, value: str) -> st
 FLAGS_OF_FIELDS = {"responders": "--responder", "assumed": "--assumed",
                    "scenarios": "--scenario", "policies": "--policy",
                    "sensor_range": "--sensor-range", "detection_prob": "--detection-prob",
+                   "hazards": "--hazards",
                    "trials": "--episodes", "seed": "--seed", "max_steps": "--max-steps"}
 
 
@@ -114,6 +116,24 @@ def sensor_options(command: F) -> F:
                      show_default=True, type=click.FloatRange(0.0, 1.0, min_open=True),
                      help="Probability that the drone sees what is in range."),
     ])
+
+
+def hazards_option() -> Callable[[F], F]:
+    """``--hazards``: the hazard layer (:func:`airsar_marl.hazards.parse_hazards`)."""
+    return click.option(
+        "--hazards", default=NO_HAZARDS, show_default=True, callback=known_hazards,
+        help="Hazards the responders cannot see and the drone senses: none, default (the "
+             "scenario's), uniform:DENSITY, clusters:DENSITY[:COUNT[:RADIUS]], or a .json "
+             "file of [node, prior] pairs.")
+
+
+def known_hazards(ctx: click.Context, param: click.Parameter, value: str) -> str:
+    """Refuse, as a bad value of its option, a hazard spec that does not read."""
+    try:
+        parse_hazards(value, "any")
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), ctx, param) from None
+    return value
 
 
 def writable_file(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:

@@ -12,12 +12,14 @@ from collections.abc import Callable, Iterator
 import click
 import pandas as pd
 
+from airsar_marl.hazards import NO_HAZARDS
 from evaluation import INTERRUPTED_STATUS
 from evaluation.cli.options import (
     as_flag_errors,
     backend_options,
     connectivity_option,
     echo_frame,
+    hazards_option,
     json_option,
     model_spec,
     policy_entry,
@@ -30,7 +32,7 @@ from evaluation.cli.options import (
     store_option,
 )
 from evaluation.results.store import ResultsStore
-from evaluation.results.summary import printable, run_summary, summarise
+from evaluation.results.summary import HARM_COLUMNS, printable, run_summary, summarise
 from evaluation.specification.experiment import (
     SHIPPED,
     EpisodeTask,
@@ -51,6 +53,7 @@ from evaluation.specification.scenarios import scenario_entry
 @click.option("--episodes", default=100, show_default=True, type=click.IntRange(min=1))
 @seed_option()
 @sensor_options
+@hazards_option()
 @connectivity_option()
 @backend_options(default=None)
 @store_option(what="Store the episodes in this results store (resumable).")
@@ -58,7 +61,8 @@ from evaluation.specification.scenarios import scenario_entry
               help="The experiment name in --out (default: run).")
 @json_option("Print one JSON summary object.")
 def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: int, seed: int,
-            sensor_range: int, detection_prob: float, connectivity: str, backend: str | None,
+            sensor_range: int, detection_prob: float, hazards: str, connectivity: str,
+            backend: str | None,
             workers: int | None, address: str | None, out: str | None, out_name: str | None,
             as_json: bool, scenario: str, **planner) -> None:
     """Evaluate one drone policy against one responder model.
@@ -78,7 +82,9 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
             "responders": [[true_spec] * n_responders],
             "assumed": [True if assumed is None else model_spec(assumed)],
             "policies": [policy], "sensor_range": sensor_range,
-            "detection_prob": detection_prob}, source="airsar run", base_dir=".")
+            "detection_prob": detection_prob,
+            **({} if hazards == NO_HAZARDS else {"hazards": hazards})},
+            source="airsar run", base_dir=".")
         store = ResultsStore(out or ":memory:")
     except ExperimentError as exc:  # (what the options asked for: named by the options)
         raise as_flag_errors(exc) from None
@@ -127,7 +133,8 @@ def _print_run_table(summary: dict) -> None:
            "assumed": model_label(summary["assumed"]),
            **{key: summary[key] for key in ("episodes", "errors", "success_rate",
                                             "success_ci95", "mean_steps", "steps_sem",
-                                            "robs_total", "plan_ms_per_step")}}
+                                            "robs_total", "plan_ms_per_step")},
+           **{key: summary[key] for key in HARM_COLUMNS if key in summary}}
     click.echo(printable(pd.DataFrame([row])).to_string(
         index=False, na_rep="-", float_format=lambda x: f"{x:.3f}"))
 

@@ -25,6 +25,7 @@ from typing import Any
 import pandas as pd
 
 from airsar_marl import CONNECTIVITIES
+from airsar_marl.hazards import parse_hazards
 from responders import model_label
 
 SCHEMA = """
@@ -42,6 +43,7 @@ CREATE TABLE IF NOT EXISTS episodes (
     total_reward REAL,
     plan_ms_per_step REAL,
     sims_per_s REAL,
+    harms INTEGER,
     trajectory TEXT,
     human TEXT,
     played TEXT,
@@ -52,7 +54,8 @@ CREATE TABLE IF NOT EXISTS episodes (
     PRIMARY KEY (experiment, config_hash, trial)
 )
 """
-METRICS = ("success", "steps", "robs", "total_reward", "plan_ms_per_step", "sims_per_s")
+METRICS = ("success", "steps", "robs", "total_reward", "plan_ms_per_step", "sims_per_s",
+           "harms")
 #: Row statuses: finished, failed (with a traceback), or played by a person and not finished.
 STATUSES = ("ok", "error", "abandoned")
 #: Fields of a played episode's configuration that become columns of :meth:`frame`.
@@ -72,9 +75,10 @@ class ResultsStore:
             self._db.execute("PRAGMA synchronous=NORMAL")
             self._db.execute(SCHEMA)
             columns = {row[1] for row in self._db.execute("PRAGMA table_info(episodes)")}
-            for column in ("human", "played", "replay"):  # stores from before they were kept
+            for column, kind in (("human", "TEXT"), ("played", "TEXT"), ("replay", "TEXT"),
+                                 ("harms", "INTEGER")):  # stores from before they were kept
                 if column not in columns:
-                    self._db.execute(f"ALTER TABLE episodes ADD COLUMN {column} TEXT")
+                    self._db.execute(f"ALTER TABLE episodes ADD COLUMN {column} {kind}")
         except sqlite3.DatabaseError as exc:
             raise ValueError(f"{self.path}: not a results store ({exc})") from None
 
@@ -170,6 +174,7 @@ class ResultsStore:
                               for c in configs]
         frame["assumed"] = ["+".join(model_label(m) for m in c["assumed"]) for c in configs]
         frame["n_responders"] = [len(c["responders"]) for c in configs]
+        frame["hazards"] = [hazards_label(c.get("hazards")) for c in configs]
         frame["id"] = [short_id(h) for h in frame["config_hash"]]
         for field in PLAY_FIELDS:
             frame[field] = [c.get("play", {}).get(field) for c in configs]
@@ -214,6 +219,12 @@ def scenario_label(spec: Mapping[str, Any]) -> str:
     extra = ",".join(f"{k}={v}" for k, v in sorted(spec.items()) if k not in ("preset", "map")
                      and not (k == "connectivity" and v == CONNECTIVITIES[0]))  # the default
     return f"{base}({extra})" if extra else base
+
+
+def hazards_label(spec: Mapping[str, Any] | None) -> str:
+    """A configuration's hazard layer as a label (``-`` without hazards)."""
+    layer = parse_hazards(spec)
+    return "-" if layer is None else layer.label()
 
 
 def policy_label(spec: Mapping[str, Any]) -> str:

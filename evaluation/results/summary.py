@@ -1,6 +1,8 @@
 """What ``airsar run`` and ``airsar sweep`` print: per configuration, the episodes and errors,
 the success rate with its Wilson interval, the mean steps with its standard error, RObs and
-the planning time, from the store's frame (every status, so errors are counted)."""
+the planning time, from the store's frame (every status, so errors are counted); with
+hazards, the harm per episode (with its standard error) and the share of episodes with any
+harm (with its Wilson interval)."""
 
 from __future__ import annotations
 
@@ -20,7 +22,27 @@ COLUMNS = [*KEYS, "episodes", "errors", "success_rate", "success_ci95", "mean_st
 #: how a printed summary names its columns (the JSON keeps the names above);
 #: ``plan_ms_per_step`` is all the drone spends on a step: its belief update and its decision
 HEADERS = {"success_rate": "success", "success_ci95": "success 95% CI", "mean_steps": "steps",
-           "steps_sem": "± sem", "robs_total": "RObs", "plan_ms_per_step": "drone ms/step"}
+           "steps_sem": "± sem", "robs_total": "RObs", "plan_ms_per_step": "drone ms/step",
+           "harm_per_episode": "harm/ep", "harm_sem": "± sem ", "harmed_share": "harmed",
+           "harmed_ci95": "harmed 95% CI"}
+#: the columns a summary of episodes with hazards adds
+HARM_COLUMNS = ["hazards", "harm_per_episode", "harm_sem", "harmed_share", "harmed_ci95"]
+
+
+def with_hazards(frame: pd.DataFrame) -> bool:
+    """Whether any of the frame's configurations has hazards."""
+    return "hazards" in frame and bool((frame["hazards"] != "-").any())
+
+
+def harm(finished: pd.DataFrame) -> dict[str, Any]:
+    """Harm per episode (mean, standard error) and the share of episodes with any harm (with
+    its Wilson interval), over finished episodes."""
+    counts = finished["harms"].fillna(0).astype(float)
+    mean, error, _ = mean_interval(counts)
+    harmed = int((counts > 0).sum())
+    return {"harm_per_episode": mean, "harm_sem": error,
+            "harmed_share": harmed / len(counts) if len(counts) else float("nan"),
+            "harmed_ci95": tuple(round(x, 4) for x in wilson(harmed, len(counts)))}
 
 
 def summarise(frame: pd.DataFrame) -> pd.DataFrame:
@@ -28,12 +50,15 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
     steps (and its standard error), RObs, planning time (metrics over finished episodes)."""
     if frame.empty:
         return pd.DataFrame(columns=COLUMNS)
+    hazards = with_hazards(frame)
+    keys = [*KEYS, "hazards"] if hazards else KEYS
+    columns = [*COLUMNS, *HARM_COLUMNS] if hazards else COLUMNS
     rows = []
-    for key, group in frame.groupby(KEYS, sort=True):
+    for key, group in frame.groupby(keys, sort=True):
         finished = group[group["status"] == "ok"]
         none = finished.empty  # every episode of the configuration ended in error
         mean, error, _ = mean_interval(finished["steps"])
-        rows.append({**dict(zip(KEYS, key, strict=True)), "episodes": len(finished),
+        rows.append({**dict(zip(keys, key, strict=True)), "episodes": len(finished),
                      "errors": int((group["status"] == "error").sum()),
                      "success_rate": float("nan") if none else
                      float(finished["success"].mean()),
@@ -42,17 +67,19 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
                      "mean_steps": mean, "steps_sem": error,
                      "robs_total": int(finished["robs"].sum()),
                      "plan_ms_per_step": float("nan") if none else
-                     float(finished["plan_ms_per_step"].mean())})
-    return pd.DataFrame(rows, columns=COLUMNS)
+                     float(finished["plan_ms_per_step"].mean()),
+                     **(harm(finished) if hazards else {})})
+    return pd.DataFrame(rows, columns=columns)
 
 
 def printable(summary: pd.DataFrame) -> pd.DataFrame:
     """A summary as ``run`` and ``sweep`` print it: the same columns under the same names,
     the success interval as ``lo-hi``."""
     shown = summary.copy()
-    if "success_ci95" in shown:
-        shown["success_ci95"] = [f"{lo:.2f}-{hi:.2f}" if lo == lo else "-"
-                                 for lo, hi in shown["success_ci95"]]
+    for column in ("success_ci95", "harmed_ci95"):
+        if column in shown:
+            shown[column] = [f"{lo:.2f}-{hi:.2f}" if lo == lo else "-"
+                             for lo, hi in shown[column]]
     return shown.rename(columns=HEADERS)
 
 
@@ -92,6 +119,8 @@ def run_summary(every: pd.DataFrame, config: Mapping[str, Any], seed: int) -> di
         "plan_ms_per_step": float(frame["plan_ms_per_step"].mean()),
         "sims_per_s": None if frame["sims_per_s"].isna().all() else
         float(frame["sims_per_s"].mean()),
+        **({"hazards": frame["hazards"].iloc[0], **harm(frame)} if with_hazards(frame)
+           else {}),
     }
 
 

@@ -40,6 +40,7 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
         result = play_task(task)
         sims = simulation_count(result.played or task.config["policy"])
         row.update(status="ok", success=result.success, steps=result.steps, robs=result.robs,
+                   harms=result.harms if "hazards" in task.config else None,
                    total_reward=result.total_reward, plan_ms_per_step=result.plan_ms_per_step,
                    sims_per_s=(sims / result.plan_ms_per_step * 1000
                                if sims and result.plan_ms_per_step > 0 else None),

@@ -17,6 +17,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from airsar_marl import SearchRescueEnv, Sensor
+from airsar_marl.hazards import parse_hazards
 from evaluation.running.episode import (
     HUMAN_POLICY,
     EpisodeResult,
@@ -44,7 +45,8 @@ def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
     return {"assumed_models": config["assumed"],
             "sensor": Sensor(range=config["sensor_range"],
                              detection_prob=config["detection_prob"]),
-            "max_steps": config["max_steps"]}
+            "max_steps": config["max_steps"],
+            "hazards": parse_hazards(config.get("hazards"))}
 
 
 def simulation_count(entry: Mapping[str, Any]) -> int | None:

@@ -39,6 +39,7 @@ from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 import responders
 from airsar_marl import DEFAULT_SENSOR, Scenario, ScenarioWarning, Sensor
+from airsar_marl.hazards import Hazards, parse_hazards
 from evaluation.specification.scenarios import load_scenario, resolve_scenario_entries
 from evaluation.specification.seeds import episode_seed
 from evaluation.specification.training_config import TrainConfig
@@ -85,6 +86,9 @@ class ExperimentFile:
         max_steps: step limit (default: each scenario's).
         quick_trials: trials for a first look (``airsar reproduce --quick``).
         sensor_range, detection_prob: the drone's sensor.
+        hazards: the hazard layer of every scenario (``default``, ``uniform:0.05``,
+            ``clusters:0.05:4``, a ``.json`` prior map, or the fields of
+            :class:`airsar_marl.hazards.Hazards`); None: no hazards.
         train: how the experiment trains the learned drones it names as ``{name: learned,
             trained: true}`` (``airsar train``'s settings, the fields of
             :class:`~evaluation.specification.training_config.TrainConfig`; the scenario, team,
@@ -107,6 +111,7 @@ class ExperimentFile:
     quick_trials: int | None = Field(default=None, ge=1)
     sensor_range: int = Field(default=DEFAULT_SENSOR.range, ge=0)
     detection_prob: float = Field(default=DEFAULT_SENSOR.detection_prob, gt=0.0, le=1.0)
+    hazards: str | dict[str, Any] | None = None
     train: dict[str, Any] = Field(default_factory=dict)
     quick_train: dict[str, Any] = Field(default_factory=dict)
     optimum: bool = False
@@ -257,9 +262,20 @@ class Experiment:
                                 "sensor_range": spec.sensor_range,
                                 "detection_prob": spec.detection_prob,
                             }
+                            layer = self.hazards_of(scenario_spec)
+                            if layer is not None:  # (no key without: the hashes of before)
+                                config["hazards"] = layer.config()
                             if config not in out:  # e.g. assumed: [true, <the true model>]
                                 out.append(config)
         return out
+
+    def hazards_of(self, scenario_spec: Mapping[str, Any]) -> Hazards | None:
+        """The hazard layer of one scenario: the file's, its default read for the scenario
+        (a preset's, or the maps')."""
+        hazards = self.spec.hazards
+        if isinstance(hazards, str) and hazards.lower().endswith(".json"):
+            hazards = str(self.base_dir / hazards)
+        return parse_hazards(hazards, str(scenario_spec.get("preset", "map")))
 
     def training_settings(self, scenario_spec: Mapping[str, Any], assumed: Sequence[Any]
                           ) -> dict[str, Any]:
@@ -365,7 +381,24 @@ class _MeaningCheck:
         scenarios = self._scenarios()
         teams = self._models(scenarios)
         self._policies(scenarios, teams)
+        self._hazards(scenarios)
         return self.found
+
+    def _hazards(self, scenarios: list[tuple[str, Scenario]]) -> None:
+        """The hazard layer read, and its prior laid on every scenario."""
+        spec = self.data.get("hazards")
+        if spec is None or not isinstance(spec, str | Mapping):
+            return
+        if isinstance(spec, str) and spec.lower().endswith(".json"):
+            spec = str(self.base_dir / spec)
+        for where, scenario in scenarios:
+            try:
+                layer = parse_hazards(spec, scenario.name)
+                if layer is not None:
+                    layer.prior(scenario)
+            except ValueError as exc:
+                self.found.append(f"hazards = {self.data['hazards']!r} on {where}: {exc}")
+                return
 
     def _scenarios(self) -> list[tuple[str, Scenario]]:
         loaded = []
