@@ -34,6 +34,9 @@ Node = Hashable
 HAZARD_LAYOUTS = ("uniform", "clusters")
 #: no cell's prior exceeds this (a cluster's centre on a small map would otherwise be certain)
 MAX_PRIOR = 0.9
+#: the mission's cost of one harm, in steps to the survivor (the safety task's objective:
+#: steps plus this per harm)
+DEFAULT_HARM_COST = 20.0
 #: what ``--hazards`` says for no hazards, and for the scenario's default
 NO_HAZARDS, DEFAULT_HAZARDS = "none", "default"
 

@@ -12,9 +12,11 @@ from airsar_marl.plugins import Registry
 from planners.drone_policy import DronePolicy
 from planners.learned.policy import LearnedDrone
 from planners.policies.baselines import BASELINES
+from planners.policies.escort import Escort
 from planners.policies.lookahead import Lookahead
 from planners.policies.optimal import OptimalPolicy
 from planners.policies.recommended import Recommended
+from planners.policies.scout import Scout
 from planners.policies.watch import Watch
 from planners.policy_config import PolicyConfig
 from planners.pomcp.planner import POMCPPlanner
@@ -26,7 +28,8 @@ DEFAULT_POLICY = Recommended.name
 POLICIES: Registry[DronePolicy] = Registry(
     "drone policy", DronePolicy, "airsar.policies",
     {"recommended": Recommended, "pomcp": POMCPPlanner, "lookahead": Lookahead,
-     "watch": Watch, "optimal": OptimalPolicy, "learned": LearnedDrone, **BASELINES})
+     "watch": Watch, "scout": Scout, "optimal": OptimalPolicy, "learned": LearnedDrone,
+     "escort": Escort, **BASELINES})
 
 
 def register_policy(name: str, cls: type[DronePolicy]) -> type[DronePolicy]:

@@ -157,7 +157,7 @@ class Watch(DronePolicy):
         as much as a walk before it: values are exact below those, and the best walk is."""
         tb = belief.fm.tables
         return walks_value(
-            belief.w, *_flat_factors(belief), self._model, tb.neighbors, belief.drone,
+            belief.w, *_flat_factors(belief), belief.fm.model, tb.neighbors, belief.drone,
             tb.distances_from(belief.drone), cells, waits, self.setup.limit - self.step,
             self.step, self.setup.limit, self._penalty, self.config.floor, self._scratch,
             self._view_pos, self._in_view, self._dist_buffer, self._visited, cutoff)
@@ -189,7 +189,7 @@ class Watch(DronePolicy):
         last_dist = bfs_distances(tb.neighbors, int(path[-1])).astype(np.int64)
         events = np.zeros(len(path) + 1)
         value, stop = path_value(
-            belief.w, *_flat_factors(belief), self._model, path, view_start, view_nodes,
+            belief.w, *_flat_factors(belief), belief.fm.model, path, view_start, view_nodes,
             self.step, self.setup.limit, self._penalty, self.config.floor, last_dist, self._scratch,
             self._view_pos, self._in_view, events, cutoff)
         return float(value), int(stop), events
