@@ -36,6 +36,7 @@ nav:
       - Responders: concepts/responders.md
       - Beliefs: concepts/beliefs.md
       - Planners: concepts/planners.md
+      - Safety: concepts/safety.md
       - Evaluation: concepts/evaluation.md
       - Architecture: concepts/architecture.md
   - How-tos:

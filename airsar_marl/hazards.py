@@ -36,7 +36,7 @@ HAZARD_LAYOUTS = ("uniform", "clusters")
 MAX_PRIOR = 0.9
 #: the mission's cost of one harm, in steps to the survivor (the safety task's objective:
 #: steps plus this per harm)
-DEFAULT_HARM_COST = 20.0
+DEFAULT_HARM_COST = 50.0
 #: what ``--hazards`` says for no hazards, and for the scenario's default
 NO_HAZARDS, DEFAULT_HAZARDS = "none", "default"
 

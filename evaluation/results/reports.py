@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from airsar_marl import Sensor
+from airsar_marl.hazards import DEFAULT_HARM_COST
 from evaluation.results.certified_bounds import GRADING_BUDGET_S, certified_bounds
 from evaluation.results.policy_labels import entry_config, policy_labels
 from evaluation.results.statistics import (
@@ -202,6 +203,7 @@ def _mean_simulations(group: pd.DataFrame, simulations: int, budget_ms: float | 
 def robustness(frame: pd.DataFrame) -> pd.DataFrame:
     """One row per (policy, true responder model, assumed model): episodes, success rate with
     its Wilson interval, mean steps with a 95% t interval. Policies by their short labels."""
+    hazards = "hazards" in frame and bool((frame["hazards"] != "-").any())
     frame = with_policy_columns(frame)
     rows = []
     keys = ["scenario", "policy_label", "responder", "assumed"]
@@ -210,14 +212,20 @@ def robustness(frame: pd.DataFrame) -> pd.DataFrame:
         wins = int(group["success"].sum())
         lo, hi = wilson(wins, n)
         steps_lo, steps_hi = mean_bounds(group["steps"], 0, group["step_limit"].max())
-        rows.append({"scenario": scenario, "policy": policy, "true": true,
-                     "assumed": assumed, "episodes": n,
-                     "success": wins / n, "success_lo": lo, "success_hi": hi,
-                     "steps": float(group["steps"].mean()), "steps_lo": steps_lo,
-                     "steps_hi": steps_hi})
+        row = {"scenario": scenario, "policy": policy, "true": true,
+               "assumed": assumed, "episodes": n,
+               "success": wins / n, "success_lo": lo, "success_hi": hi,
+               "steps": float(group["steps"].mean()), "steps_lo": steps_lo,
+               "steps_hi": steps_hi}
+        if hazards:  # harm per episode, as its own matrix
+            harm = group["harms"].fillna(0).astype(float)
+            row["harm"] = float(harm.mean())
+            row["harm_lo"], row["harm_hi"] = mean_bounds(harm, 0, np.inf)
+        rows.append(row)
     return pd.DataFrame(rows, columns=["scenario", "policy", "true", "assumed", "episodes",
                                        "success", "success_lo", "success_hi", "steps",
-                                       "steps_lo", "steps_hi"])
+                                       "steps_lo", "steps_hi",
+                                       *(("harm", "harm_lo", "harm_hi") if hazards else ())])
 
 
 def information_use(frame: pd.DataFrame, resamples: int = 2000, seed: int = 0) -> pd.DataFrame:
@@ -585,6 +593,9 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
     tables["worst_case_loss"] = worst_case_loss(tables["assumption_loss"])
     if optimum:
         tables["optimum_gap"] = optimum_gap(frame, optimum_budget_s)
+    from evaluation.results.safety_report import plot_safety_fronts, safety
+
+    tables["safety"] = safety(frame)
     for name, table in tables.items():
         if not table.empty:
             table.to_csv(out / f"{name}.csv", index=False)
@@ -599,6 +610,7 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
             if part["true"].nunique() > 1 or part["assumed"].nunique() > 1:  # a matrix
                 plot_robustness(rows, scenario, policy,
                                 out / f"robustness_{_file_name(scenario, policy)}.png")
+        plot_safety_fronts(frame, out)
     return tables
 
 
@@ -635,6 +647,12 @@ SECTIONS = {
                     "itself where it is solved; 95% t intervals); gap_to_upper: above the "
                     "upper bound. Privileged baselines such as the oracle are left out",
                     "no world in the store could be bounded within the solver's budgets"),
+    "safety": ("Safety: harm per episode and the share of episodes with harm beside success "
+               f"and steps (95% t and Wilson intervals), the mission's cost (steps + "
+               f"{DEFAULT_HARM_COST:g} per "
+               f"harm), and harm and steps over the survivor-only drone's (recommended) on "
+               "the same episodes (paired bootstrap intervals)",
+               "no episodes with hazards"),
     "configurations": ("Configurations: each label, its id (replay ID:TRIAL) and its full "
                        "configuration; privileged ones are told what a real drone is not",
                        "no finished episodes"),

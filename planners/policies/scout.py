@@ -63,7 +63,7 @@ class ScoutConfig(WatchConfig):
 
 
 class Scout(Watch):
-    """``Scout(harm_cost=20, horizon=40, ...)`` (:class:`ScoutConfig`): the watch planner's
+    """``Scout(harm_cost=50, horizon=40, ...)`` (:class:`ScoutConfig`): the watch planner's
     search for the survivor, with the harm each path leaves the responders priced in. After
     each ``act``, ``info`` holds the chosen path's kind and its survivor cost and harm."""
 
