@@ -96,10 +96,11 @@ class Scout(Watch):
         for kind, path, survivor in options:
             if len(path) == 0:
                 continue
-            if survivor is None:
-                survivor = self.walk_events(belief, path)[0]
             views = [self.setup.sensor.reach(tb, int(node)) for node in path]
             harm = path_harm(threat, views, detection)
+            if survivor is None:  # valued exactly only where it could beat the best so far
+                cutoff = np.inf if best is None else best[0] - cfg.harm_cost * harm
+                survivor = self.walk_events(belief, path, cutoff)[0]
             total = survivor + cfg.harm_cost * harm
             if best is None or total < best[0] - 1e-9:
                 best = (total, kind, path, survivor, harm)
