@@ -14,6 +14,7 @@ from evaluation.cli.options import (
     echo_frame,
     flags,
     given,
+    hazards_option,
     json_option,
     model_spec,
     option_owners,
@@ -69,6 +70,7 @@ def _play(name: str):  # PlaySettings' default of ``name``
               help="Show a person playing a responder the drone's belief and its next move "
                    "(a study condition; the drone itself is always shown).")
 @sensor_options
+@hazards_option()
 @click.option("--max-steps", default=None, type=click.IntRange(min=1),
               help="The step limit (default: the scenario's).")
 @connectivity_option()
@@ -76,7 +78,7 @@ def _play(name: str):  # PlaySettings' default of ``name``
 def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_responders: int,
              out: str, experiment: str, host: str, port: int, participant: str | None,
              condition: str | None, seed: int, step_time_limit: float, drone_intent: bool,
-             sensor_range: int, detection_prob: float, max_steps: int | None,
+             sensor_range: int, detection_prob: float, hazards: str, max_steps: int | None,
              connectivity: str, no_browser: bool, **planner) -> None:
     """Serve a study in the browser: a person plays a responder (or the drone) while the
     drone plans live; every episode goes to --out, finished or abandoned. Several people
@@ -96,7 +98,7 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
             assumed=None if assumed is None else model_spec(assumed),
             n_responders=n_responders, participant=participant, condition=condition,
             seed=seed, experiment=experiment, step_time_limit_s=step_time_limit,
-            drone_intent=drone_intent, sensor_range=sensor_range,
+            drone_intent=drone_intent, sensor_range=sensor_range, hazards=hazards,
             detection_prob=detection_prob, max_steps=max_steps)
         serve(settings, out, host=host, port=port, open_browser=not no_browser)
     except ExperimentError as exc:  # (what the options asked for: named by the options)

@@ -19,6 +19,7 @@ import numpy as np
 import airsar_marl
 from airsar_marl import DEFAULT_SENSOR, DRONE, WorldState, responder_name
 from airsar_marl.graphs import layout_positions
+from airsar_marl.hazards import NO_HAZARDS
 from evaluation.people.protocol import Move, Refused, check_id
 from evaluation.results.store import ResultsStore
 from evaluation.running.episode import HUMAN, HUMAN_POLICY, Episode
@@ -52,6 +53,8 @@ class PlaySettings:
             trial n of a sweep with this seed, so participants meet the same worlds in turn.
         experiment: the experiment name in the store.
         step_time_limit_s: how long a person may take over a step; then they stay.
+        hazards: the hazard layer (``--hazards``); a person playing a responder sees the
+            hazards marked so far, and is told when it steps into one.
         drone_intent: show a person playing a responder the drone's belief and its next move
             (False hides them, e.g. as a study condition; the drone is shown either way).
         sensor_range, detection_prob, max_steps: as in experiments (max_steps None: the
@@ -74,6 +77,7 @@ class PlaySettings:
     sensor_range: int = DEFAULT_SENSOR.range
     detection_prob: float = DEFAULT_SENSOR.detection_prob
     max_steps: int | None = None
+    hazards: str | None = None
 
     def __post_init__(self) -> None:
         if self.role not in ROLES:
@@ -100,7 +104,9 @@ class PlaySettings:
             # a drone the person flies has no policy; the placeholder only passes validation
             "policies": [dict(self.policy) if self.role == "responder" else "sweep"],
             "sensor_range": self.sensor_range, "detection_prob": self.detection_prob,
-            "max_steps": self.max_steps}, source="airsar play", base_dir=".")
+            "max_steps": self.max_steps,
+            **({} if self.hazards in (None, NO_HAZARDS) else {"hazards": self.hazards})},
+            source="airsar play", base_dir=".")
         config = experiment.configs[0]
         if self.role == "responder":
             config["responders"] = [dict(HUMAN), *config["responders"][1:]]
@@ -200,7 +206,8 @@ class PlayedEpisode:
             "candidates": [int(i) for i in tb.target_index],
             "actions": list(tb.action_names), "role": self.config["play"]["role"],
             "you": self.agent, "max_steps": int(self.episode.env.max_cycles),
-            "drone_intent": self.config["play"]["drone_intent"]}
+            "drone_intent": self.config["play"]["drone_intent"],
+            "hazards": self.episode.env.hazards is not None}
         if sc.is_grid:
             rows, cols = sc.graph.graph["shape"]
             message.update(rows=int(rows), cols=int(cols),
@@ -264,6 +271,10 @@ class PlayedEpisode:
                                                         for r, node in
                                                         enumerate(state.responders)}}
             picture["target"] = state.believed[self.config["play"]["slot"]]
+        env = self.episode.env
+        if env.hazards is not None:  # what the team's tablets show, and who was harmed
+            picture["hazards"] = sorted(env.marked)
+            picture["harm"] = {responder_name(r): c for r, c in enumerate(env.harm_counts)}
         return picture
 
     def _state(self) -> WorldState:
@@ -365,6 +376,7 @@ class PlayedEpisode:
             row.update(status="ok" if finished else "abandoned",
                        success=result.success if finished else None, steps=result.steps,
                        robs=result.robs, total_reward=result.total_reward,
+                       harms=result.harms if "hazards" in self.config else None,
                        plan_ms_per_step=result.plan_ms_per_step if result.step_ms else None,
                        trajectory=[list(s) for s in result.trajectory], played=result.played,
                        replay=result.replay)

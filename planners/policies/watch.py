@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from airsar_marl import bfs_distances
 from planners.beliefs.base import DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.drone_policy import DronePolicy, EpisodeSetup
@@ -186,7 +185,7 @@ class Watch(DronePolicy):
         views = [sorted(fm.sensor.reach(tb, int(node))) for node in path]
         view_start = np.cumsum([0, *(len(v) for v in views)])
         view_nodes = np.array([j for v in views for j in v], dtype=np.int64)
-        last_dist = bfs_distances(tb.neighbors, int(path[-1])).astype(np.int64)
+        last_dist = tb.distances_from(int(path[-1])).astype(np.int64)
         events = np.zeros(len(path) + 1)
         value, stop = path_value(
             belief.w, *_flat_factors(belief), belief.fm.model, path, view_start, view_nodes,

@@ -5,6 +5,7 @@
 const COLOURS = {
   wall: "#3c3c3c", free: "#f5f5f5", edge: "#b4b4b4", candidate: "#f0c828",
   target: "#1eaa3c", drone: "#1e5adc", responder: "#f07814", heat: "220, 40, 40",
+  hazard: "#8b1a1a",
   you: "#111111", reach: "rgba(30, 90, 220, 0.35)",
 };
 const ROOM_TINTS = ["#e8f0fb", "#fbeee4", "#eaf6e6", "#f6e9f5", "#fdf7dd", "#e6f5f4",
@@ -123,6 +124,9 @@ function legend() {
       items.push([COLOURS.drone, "the drone's next move (arrow)", false]);
     }
   }
+  if (page.map.hazards) {
+    items.push([COLOURS.hazard, "a hazard the drone marked (or someone stepped into)", true]);
+  }
   items.push([COLOURS.wall, "wall", true]);
   const list = $("legend");
   list.replaceChildren(...items.map(([colour, label, filled]) => {
@@ -139,6 +143,10 @@ function newState(msg) {
   page.state = msg;
   page.waiting = false;
   $("step").textContent = msg.step;
+  if (msg.harm && msg.harm[msg.you] > (page.harm || 0)) {
+    say(`You stepped into a hazard (${msg.harm[msg.you]} so far).`);
+  }
+  page.harm = msg.harm ? msg.harm[msg.you] || 0 : 0;
   $("trial").textContent = msg.trial;
   startClock(msg.time_limit_s);
   draw();
@@ -246,6 +254,7 @@ function draw() {
   if (st.target !== null && st.target !== undefined) {
     box(g, st.target, size, null, COLOURS.target, 4);
   }
+  for (const node of st.hazards || []) cross(g, centre(node), size, COLOURS.hazard);
   for (const node of Object.values(st.moves)) {
     if (node !== st.node) disc(g, centre(node), size * 0.12 + 1, COLOURS.reach, null);
   }
@@ -287,6 +296,16 @@ function box(g, i, size, fill, stroke, width = 2) {
     const inset = g.lineWidth / 2;
     g.strokeRect(x - half + inset, y - half + inset, 2 * half - 2 * inset, 2 * half - 2 * inset);
   }
+}
+
+function cross(g, [x, y], size, colour) {
+  const half = (page.map.grid ? size : 14) * 0.35;
+  g.strokeStyle = colour;
+  g.lineWidth = Math.max(2, size / 7);
+  g.beginPath();
+  g.moveTo(x - half, y - half); g.lineTo(x + half, y + half);
+  g.moveTo(x + half, y - half); g.lineTo(x - half, y + half);
+  g.stroke();
 }
 
 function disc(g, [x, y], radius, fill, stroke, width = 1) {

@@ -298,3 +298,28 @@ def test_fitted_model_files_drive_sweeps_and_refuse_bad_files(tmp_path):
     assert config["assumed"][0]["p_still"] == 0.2
     bad = CliRunner().invoke(main, ["run", "--assumed", str(tmp_path / "broken.json")])
     assert bad.exit_code != 0 and "not valid JSON" in bad.output
+
+
+def test_a_person_playing_a_responder_sees_the_marked_hazards_and_harm_is_recorded(tmp_path):
+    """With hazards, the person's view carries the marked cells and everyone's harm so far,
+    and the stored row the episode's harm; walking straight into a hazard the drone has not
+    marked harms the person once."""
+    settings = PlaySettings(scenario="building", seed=4, hazards="uniform:0.3",
+                            sensor_range=1, policy={"name": "scout"})
+    episode, store = _played(tmp_path, settings)
+    assert episode.map_message()["hazards"] is True
+    harmed_seen = 0
+    while not episode.done:
+        view = episode.view()
+        env = episode.episode.env
+        assert view["hazards"] == sorted(env.marked)
+        assert view["harm"]["responder_0"] == env.harm_counts[0]
+        harmed_seen = max(harmed_seen, view["harm"]["responder_0"])
+        # the person walks onto a hazard it cannot see where one lies beside it, else stays
+        risky = [name for name, node in view["moves"].items()
+                 if node in env.hazard_cells and node not in env.marked]
+        episode.move(Move(view["step"], action=risky[0] if risky else "stay"))
+    row = store.frame("play").iloc[0]
+    assert row["hazards"] == "uniform 0.3"
+    assert harmed_seen >= 1  # it did walk into one
+    assert int(row["harms"]) == len(episode.episode.env.harms) >= harmed_seen
