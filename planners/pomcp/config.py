@@ -83,6 +83,9 @@ class POMCPConfig(PolicyConfig):
             the penalty).
         failure_penalty: the cost of failing, in steps, for ``deadline`` (None: the step
             limit, so failing costs twice the limit).
+        harm_cost: with hazards, what one harm costs, in steps to the survivor: a simulated
+            responder's step into a cell the simulated drone has not sensed costs it times the
+            cell's hazard probability (0: the survivor alone, the paper's).
         leaf: how a new leaf is valued: ``rollout`` (the paper's: by the rollout policy) or
             ``tour`` (by the belief at the leaf: the return of touring the candidates it still
             allows, most weight per step first, under the objective; no rollout).
@@ -130,6 +133,9 @@ class POMCPConfig(PolicyConfig):
         "POMCP's objective: the paper's discounted reward, or the steps to find the target "
         "with a failure penalty at the step limit.", choices=OBJECTIVES))
     failure_penalty: float | None = None
+    harm_cost: float = field(default=0.0, metadata=command_option(
+        "What one harm costs, in steps, when POMCP plans for the responders' safety too "
+        "(with hazards; 0: the survivor alone).", minimum=0))
     leaf: str = field(default="rollout", metadata=command_option(
         "How POMCP values a new leaf: a rollout, or the belief's candidate tour.",
         choices=LEAVES))
@@ -235,6 +241,9 @@ class POMCPConfig(PolicyConfig):
         if isinstance(tolerance, bool) or not isinstance(tolerance, int | float) or \
                 not 0.0 <= tolerance < 1.0:
             fail("node_belief_tolerance", tolerance, "must be a number in [0, 1)")
+        cost = self.harm_cost
+        if isinstance(cost, bool) or not isinstance(cost, int | float) or not cost >= 0:
+            fail("harm_cost", cost, "must be a number >= 0")
         if self.time_budget_ms is not None and not self.time_budget_ms > 0:
             fail("time_budget_ms", self.time_budget_ms, "must be positive")
         if self.root_samples < 1:

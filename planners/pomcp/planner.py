@@ -33,6 +33,7 @@ from planners.exact.values.tour_value import tour_value
 from planners.pomcp import search_kernel as sk
 from planners.pomcp.config import EXPLORATION, ROLLOUT_ACTIONS, ROLLOUTS, POMCPConfig
 from planners.pomcp.tree_arrays import (
+    HarmArrays,
     NodeBeliefs,
     RolloutBeliefs,
     SearchSettings,
@@ -226,6 +227,7 @@ class POMCPPlanner(DronePolicy):
             raise ValueError(f"POMCP handles at most 64 candidate targets, scenario "
                              f"{setup.scenario.name!r} has {len(setup.scenario.targets)}")
         self.rng = np.random.default_rng(setup.seed)
+        self._harm: HarmArrays | None = None
         self._rng_state = np.array([self.rng.integers(1, 2**63)], dtype=np.uint64)
         max_h = 4 * self.config.simulations + 16 if self.config.time_budget_ms is None else \
             1 << 18
@@ -298,7 +300,9 @@ class POMCPPlanner(DronePolicy):
             leaf_tour=cfg.leaf == "tour", bonus_mode=EXPLORATION[cfg.exploration],
             entropy_kind=0 if cfg.entropy == "gH" else 1,
             entropy_weight=float(cfg.entropy_weight), n_states=int(cfg.n_states),
-            drop_below=float(cfg.node_belief_tolerance), pool_reserve=int(self._reserve))
+            drop_below=float(cfg.node_belief_tolerance), pool_reserve=int(self._reserve),
+            harm_reward=self._harm_reward(discount))
+        harm = self._harm_arrays()
         model = self.belief.fm.model
         budget = self._simulation_budget()
         done = 0
@@ -307,7 +311,8 @@ class POMCPPlanner(DronePolicy):
             todo = budget - done if budget is not None else 32
             status = sk.search(todo, obs.drone, np.uint64(visited), targets, codes, done,
                                tree.arrays(), tree.belief_arrays(), settings, model,
-                               self._work, self._rollout_beliefs, self._rng_state, _LOG_TABLE)
+                               self._work, self._rollout_beliefs, harm, self._rng_state,
+                               _LOG_TABLE)
             done = int(tree.counters[2])
             if status == 1:  # the tree is full: start afresh rather than stop planning
                 kept = tree.counters[2:].copy()
@@ -358,6 +363,30 @@ class POMCPPlanner(DronePolicy):
             raise ValueError(f"the replay record holds {len(self._schedule)} decisions; the "
                              f"episode asks for decision {self.step + 1}")
         return self._schedule[self.step]
+
+    def _harm_reward(self, discount: float) -> float:
+        """What one harm costs in the objective's reward: ``harm_cost`` steps (under the
+        deadline objective a step costs 1 / (limit + penalty); under the discounted one a
+        step's delay costs about 1 - discount of finding); 0 without hazards."""
+        cfg = self.config
+        if self.hazard_map is None or cfg.harm_cost == 0:
+            return 0.0
+        if cfg.objective == "discounted":
+            return float(cfg.harm_cost * (1.0 - discount))
+        limit = self.setup.limit
+        penalty = float(limit if cfg.failure_penalty is None else cfg.failure_penalty)
+        return float(cfg.harm_cost / (limit + penalty))
+
+    def _harm_arrays(self) -> HarmArrays:
+        """The hazard map for this decision's simulations, and a fresh record of what each
+        simulation has sensed."""
+        n = self.setup.scenario.tables.n_nodes
+        if self._harm is None or self._harm.p.shape[0] != n:
+            self._harm = HarmArrays(np.zeros(n), np.full(n, -1, dtype=np.int64))
+        if self.hazard_map is not None and self.config.harm_cost > 0:
+            self._harm.p[:] = self.hazard_map.probabilities
+            self._harm.sensed[:] = -1
+        return self._harm
 
     def _objective(self) -> tuple[int, float, tuple[float, float, float]]:
         """This decision's simulation depth, discount and (step, find, fail) rewards."""

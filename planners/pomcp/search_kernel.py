@@ -212,7 +212,7 @@ def stochastic_move(drone, goal, world, rng):
 
 @njit(cache=True)
 def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sample_offset,
-           tree, beliefs, settings, model, work, rollout, rng_state, log_table):
+           tree, beliefs, settings, model, work, rollout, harm, rng_state, log_table):
     """Run ``n_sims`` simulations from the root (history node 0).
 
     ``tree`` (:class:`~planners.pomcp.tree_arrays.TreeArrays`) is searched and grown; its
@@ -228,6 +228,12 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     finding the target ``find_reward``, and a simulation that reaches ``max_depth`` without it
     ``fail_reward``: the paper's objective is (0, 1, 0) discounted; planning for a deadline,
     a step cost, no reward for finding and a failure penalty, undiscounted.
+    With hazards (``settings.harm_reward`` > 0, ``harm``: :class:`HarmArrays`), a simulated
+    responder's step into a node costs ``harm_reward`` times the node's hazard probability,
+    unless the simulated drone sensed the node earlier in the simulation (it would have marked
+    it, and the responder planned around it) or the responder was charged there already; the
+    simulated responders keep the routes of the decision's marks (they do not plan again
+    around what the simulation senses: what it senses is charged as avoided instead).
     ``rng_state[0]`` is the generator's state, read at the start and written back at the end.
     Returns 0 when done, 1 when the tree is full, 2 when the belief pool is full (the caller
     grows it and goes on).
@@ -256,6 +262,9 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     entropy_kind, entropy_weight = settings.entropy_kind, settings.entropy_weight
     n_states, drop_below, pool_reserve = settings.n_states, settings.drop_below, \
         settings.pool_reserve
+    harm_reward = settings.harm_reward
+    hazard_p, sensed = harm.p, harm.sensed
+    n_nodes = world.n_nodes
     roll_w, roll_koff, roll_start = rollout.w, rollout.koff, rollout.start
     roll_codes, roll_probs, roll_used = rollout.codes, rollout.probs, rollout.used
     n_actions = action_next.shape[1]
@@ -295,6 +304,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
         for r in range(n_responders):
             resp[r] = sample_codes[e, r]
         drone, visited, h, depth, n_path = root_drone, root_visited, np.int64(0), 0, 0
+        stamp = sample_offset + sim  # this simulation's mark in ``sensed``
         target_node = target_index[k]
         tail, scale = 0.0, 1.0
         in_tree = True
@@ -359,6 +369,7 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
             n_steps += 1
             any_seen = False
             target_seen = np.int64(-1)
+            harmed = 0.0
             for r in range(n_responders + 1):  # each responder moves, then all are looked for
                 if r < n_responders:
                     c = resp[r]
@@ -372,6 +383,10 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     resp[r] = step_code[r, c, s]
                     j = step_node[r, c, s]
                     seen[r] = -1
+                    if harm_reward > 0.0 and j != c % n_nodes and hazard_p[j] > 0.0 and \
+                            sensed[j] != stamp:
+                        harmed += hazard_p[j]
+                        sensed[j] = stamp
                 else:  # the last one looked for is the target
                     j = target_node
                 hit = j == drone
@@ -389,7 +404,15 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     any_seen = True
                 elif hit:
                     target_seen = j
-            reward = (observe_bonus if any_seen else 0.0) + step_reward
+            if harm_reward > 0.0:  # the drone senses after the step: later steps are safe
+                for b in range(ball_start[drone], ball_start[drone + 1]):
+                    if sensor_exact:
+                        sensed[ball_nodes[b]] = stamp
+                    else:
+                        rng, u = _xorshift(rng)
+                        if u < p_detect:
+                            sensed[ball_nodes[b]] = stamp
+            reward = (observe_bonus if any_seen else 0.0) + step_reward - harm_reward * harmed
             found = drone == target_node
             hit_target |= found
             if not found and target_seen < 0 and sensor_exact:

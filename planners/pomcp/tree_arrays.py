@@ -65,6 +65,16 @@ class RolloutBeliefs(NamedTuple):
     used: np.ndarray
 
 
+class HarmArrays(NamedTuple):
+    """The safety objective's arrays: P(an unmarked hazard) per node (the drone's hazard map;
+    a marked one, 1, harms a responder that ignores it), and per node the simulation that
+    last sensed it or saw it harm (a simulation charges a responder's step into a node it has
+    not sensed, once)."""
+
+    p: np.ndarray
+    sensed: np.ndarray
+
+
 class SearchSettings(NamedTuple):
     """One decision's settings, as the kernel's ids (see :mod:`planners.pomcp.config`)."""
 
@@ -85,3 +95,5 @@ class SearchSettings(NamedTuple):
     drop_below: float
     #: room a simulation may need in the belief pool
     pool_reserve: int
+    #: what a simulated harm costs, in the objective's reward (0: the survivor alone)
+    harm_reward: float = 0.0

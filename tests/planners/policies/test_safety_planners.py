@@ -111,3 +111,28 @@ def test_without_hazards_the_scout_is_the_watch_planner():
             path.append(int(episode.env.state()[0]))
         moves.append(path)
     assert moves[0] == moves[1]
+
+
+def test_pomcp_planning_with_the_harm_cost_keeps_the_responder_out_of_the_hazard():
+    """POMCP for the deadline with belief-valued leaves, with and without the harm cost on
+    the same 40 episodes: its simulations charge a simulated responder's step into a cell the
+    simulated drone has not sensed, so it goes to check H first."""
+    deadline = {"simulations": 300, "objective": "deadline", "ucb_c": 0.1, "leaf": "tour",
+                "max_depth": None}
+    harm = {}
+    for cost in (0.0, 50.0):
+        harm[cost] = sum(scouting_episode("pomcp", seed, harm_cost=cost, **deadline)
+                         .env.harm_counts[0] for seed in range(40))
+    assert harm[50.0] <= 0.6 * harm[0.0], harm
+
+
+def test_without_hazards_the_harm_cost_changes_nothing():
+    sc = detour()
+    paths = []
+    for cost in (0.0, 50.0):
+        episode = Episode(sc, make_policy("pomcp", simulations=200, harm_cost=cost),
+                          ["goal_seeker"], seed=2)
+        while not episode.done:
+            episode.step()
+        paths.append(episode.trajectory)
+    assert paths[0] == paths[1]
