@@ -183,11 +183,12 @@ class GraphTables:
         self.action_next, self.action_mask = nxt, mask
 
     def _next_hop(self, dist: np.ndarray) -> np.ndarray:
-        """The first action (in action order) that lowers the distance; 0 at the target."""
+        """The first action (in action order) that lowers the distance; 0 at the target and
+        where it cannot be reached."""
         closer = (dist[self.action_next[:, 1:]] == dist[:, None] - 1) & \
-            (self.action_mask[:, 1:] == 1)
+            (self.action_mask[:, 1:] == 1) & (dist[:, None] > 0)
         hop = (np.argmax(closer, axis=1) + 1).astype(np.int8)
-        hop[dist == 0] = 0
+        hop[~closer.any(axis=1)] = 0
         return hop
 
     # -- queries ----------------------------------------------------------------------------
