@@ -124,7 +124,8 @@ class Scenario:
         """The scenario as responders see it once ``marked`` nodes are known hazards: the
         same world and episode, whose :attr:`tables` mask every move into a marked node and
         measure every distance along the moves left (:meth:`GraphTables.avoiding`), and whose
-        graph is directed the same way (no edge into a marked node), so a responder model
+        graph (built when first read) is directed the same way (no edge into a marked node),
+        so a responder model
         compiled or evaluated on it plans around the marks; a node cut off by them is
         unreachable. Built once per set of marks (the last few kept) and never pickled on its
         own (it pickles as this call)."""
@@ -140,10 +141,8 @@ class Scenario:
                 raise ValueError(f"scenario {base.name!r}: marked {unknown[0]!r} is not a node")
             found = object.__new__(Scenario)
             found.__dict__.update({k: v for k, v in base.__dict__.items()
-                                   if k not in ("_avoiding", "tables")})
-            directed = base.graph.to_directed()
-            directed.remove_edges_from([(u, v) for u, v in directed.edges if v in marks])
-            found.__dict__.update(graph=directed, _marked=marks, _base=base,
+                                   if k not in ("_avoiding", "tables", "graph")})
+            found.__dict__.update(_marked=marks, _base=base,
                                   tables=base.tables.avoiding(base.tables.index[n]
                                                               for n in marks))
             views[marks] = found
@@ -152,6 +151,17 @@ class Scenario:
         else:
             views.move_to_end(marks)
         return found
+
+    def __getattr__(self, name: str):
+        """The graph of a view that avoids marks, built when first asked for (what a model's
+        plain-Python ``transition`` reads; the compiled tables do not need it)."""
+        if name == "graph" and "_base" in self.__dict__:
+            marks = self.__dict__["_marked"]
+            directed = self.__dict__["_base"].graph.to_directed()
+            directed.remove_edges_from([(u, v) for u, v in directed.in_edges(marks)])
+            self.__dict__["graph"] = directed
+            return directed
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def __reduce__(self):
         if "_base" in self.__dict__:
