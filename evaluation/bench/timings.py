@@ -24,6 +24,7 @@ from airsar_marl import (
     parallel_env,
     responder_name,
     scenario_from_graph,
+    square_grid,
 )
 from planners.pomcp import EXPLORATION
 
@@ -98,6 +99,41 @@ def bench_responders(spec: str, repeats: int = 5) -> list[dict[str, object]]:
                      "modes": compiled.n_modes, "slots": compiled.n_slots,
                      "compile_ms": round(timing.median_ms, 2),
                      "tables_mib": round(compiled.nbytes() / 2**20, 2), "repeats": repeats})
+    return rows
+
+
+def bench_replanning(side: int = 100, marks: int = 8) -> list[dict[str, object]]:
+    """What a new mark costs on a ``side`` x ``side`` open grid (10,000 cells by default):
+    the responders' view of the scenario that avoids the marks so far, the goal seeker's
+    tables compiled on it, and the drone's filter model with them (its step table); each
+    median over ``marks`` marks added one by one at random free cells."""
+    from planners import make_belief
+
+    sc = scenario_from_graph(square_grid(side, side), seed=1, name=f"grid{side}")
+    fm = make_belief("cF", sc, ["goal_seeker"]).fm
+    rng = np.random.default_rng(0)
+    taken = {sc.drone_start, *sc.responder_starts, *sc.targets}
+    free = [n for n in sc.tables.nodes if n not in taken]
+    parts: dict[str, list[float]] = {"view": [], "responder model": [], "filter model": []}
+    marked: list = []
+    for _ in range(marks):
+        marked.append(free[int(rng.integers(len(free)))])
+        start = time.perf_counter()
+        view = sc.avoiding(marked)
+        after_view = time.perf_counter()
+        responders.make("goal_seeker").compile(view)
+        after_model = time.perf_counter()
+        _ = fm.with_marks(frozenset(sc.tables.index[m] for m in marked)).model
+        done = time.perf_counter()
+        parts["view"].append(after_view - start)
+        parts["responder model"].append(after_model - after_view)
+        parts["filter model"].append(done - after_model)
+    rows = [{"case": f"{sc.name} ({sc.tables.n_nodes} cells): {name}",
+             "median_ms": round(1000 * statistics.median(values), 2), "marks": marks}
+            for name, values in parts.items()]
+    total = [sum(v) for v in zip(*parts.values(), strict=True)]
+    rows.append({"case": f"{sc.name} ({sc.tables.n_nodes} cells): a mark in all",
+                 "median_ms": round(1000 * statistics.median(total), 2), "marks": marks})
     return rows
 
 

@@ -54,6 +54,21 @@ def bench_responders_cmd(scenario: str, repeats: int, as_json: bool) -> None:
         click.echo(f"(medians of {repeats} runs)")
 
 
+@bench.command("replanning")
+@click.option("--side", default=100, show_default=True, type=click.IntRange(min=4),
+              help="The open grid's side (side x side cells).")
+@click.option("--marks", default=8, show_default=True, type=click.IntRange(min=1))
+@json_option(_JSON)
+def bench_replanning_cmd(side: int, marks: int, as_json: bool) -> None:
+    """What a new hazard mark costs: the responders' view that avoids the marks, their
+    model's tables on it, and the drone's filter model (medians)."""
+    from evaluation.bench.timings import bench_replanning
+
+    emit(bench_replanning(side, marks), as_json, ["case", "median_ms"])
+    if not as_json:
+        click.echo(f"(medians over {marks} marks added one by one)")
+
+
 @bench.command("beliefs")
 @click.option("--episodes", default=3, show_default=True, type=click.IntRange(min=1))
 @click.option("--steps", default=100, show_default=True, type=click.IntRange(min=1))

@@ -79,6 +79,14 @@ def test_bench_responders_and_beliefs_json():
     assert all(r["median_ms"] > 0 for r in rows)
 
 
+def test_bench_replanning_json():
+    rows = json.loads(run("bench", "replanning", "--side", "12", "--marks", "2",
+                          "--json").output)
+    assert [r["case"].split(": ")[1] for r in rows] == ["view", "responder model",
+                                                         "filter model", "a mark in all"]
+    assert rows[-1]["median_ms"] >= max(r["median_ms"] for r in rows[:-1]) > 0
+
+
 def test_run_baselines_json():
     out = json.loads(run("run", "--policy", "sweep", "--episodes", "20", "--json").stdout)
     assert out["episodes"] == 20 and out["success_rate"] == 1.0
