@@ -13,7 +13,6 @@ report says which and why.
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import textwrap
@@ -31,67 +30,15 @@ import pandas as pd
 from airsar_marl import Sensor
 from airsar_marl.hazards import DEFAULT_HARM_COST
 from evaluation.results.certified_bounds import GRADING_BUDGET_S, certified_bounds
-from evaluation.results.policy_labels import entry_config, policy_labels
+from evaluation.results.episode_frame import with_policy_columns
+from evaluation.results.safety_report import plot_safety_fronts, safety
 from evaluation.results.statistics import (
     bootstrap_interval,
     clip_interval,
     mean_bounds,
     wilson,
 )
-from planners.policies.registry import POLICIES
-
-
-def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
-    """The store's frame plus the drone policy's parameters as columns (POMCP defaults filled
-    in): policy_name, simulations, exploration, entropy, rollout, rollout_action, belief, and
-    ``policy_label``, a short name for the policy (see :func:`policy_labels`); and
-    ``step_limit``, the most steps an episode of the configuration can take."""
-    out = frame.copy()
-    rows = []
-    for text in out["config"]:
-        config = json.loads(text)
-        policy = config["policy"]
-        row: dict[str, Any] = {"policy_name": policy["name"], **_policy_flags(policy["name"]),
-                               "step_limit": _step_limit(config)}
-        row.update(entry_config(policy).report_columns())
-        rows.append(row)
-    extra = pd.DataFrame(rows, index=out.index)
-    for column in ("simulations", "exploration", "entropy", "rollout", "rollout_action",
-                   "belief"):
-        if column not in extra:
-            extra[column] = None
-    out = pd.concat([out, extra], axis=1)
-    out["policy_label"] = policy_labels(out)
-    return out
-
-
-def _step_limit(config: Mapping[str, Any]) -> float:
-    """The most steps an episode of a stored configuration can take (inf where the
-    configuration does not say its scenario)."""
-    if config.get("max_steps"):
-        return float(config["max_steps"])
-    if "scenario" not in config:
-        return float("inf")
-    return float(_scenario_limit(json.dumps(config["scenario"], sort_keys=True)))
-
-
-@functools.lru_cache(maxsize=256)
-def _scenario_limit(spec: str) -> int:
-    """The step limit of a scenario entry (JSON): the most steps an episode can take."""
-    from evaluation.specification.scenarios import load_scenario
-
-    return int(load_scenario(json.loads(spec)).max_steps)
-
-
-def _policy_flags(name: str) -> dict[str, bool]:
-    """Whether a policy is privileged (told what a real drone is not) and whether it reads its
-    assumed models; a person flying the drone is neither."""
-    try:
-        cls = POLICIES.get_class(name)
-    except ValueError:
-        return {"privileged": False, "uses_assumed_models": False}
-    return {"privileged": bool(cls.privileged),
-            "uses_assumed_models": bool(cls.uses_assumed_models)}
+from evaluation.results.summary import with_hazards
 
 
 def table1(frame: pd.DataFrame) -> pd.DataFrame:
@@ -203,7 +150,7 @@ def _mean_simulations(group: pd.DataFrame, simulations: int, budget_ms: float | 
 def robustness(frame: pd.DataFrame) -> pd.DataFrame:
     """One row per (policy, true responder model, assumed model): episodes, success rate with
     its Wilson interval, mean steps with a 95% t interval. Policies by their short labels."""
-    hazards = "hazards" in frame and bool((frame["hazards"] != "-").any())
+    hazards = with_hazards(frame)
     frame = with_policy_columns(frame)
     rows = []
     keys = ["scenario", "policy_label", "responder", "assumed"]
@@ -593,9 +540,8 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
     tables["worst_case_loss"] = worst_case_loss(tables["assumption_loss"])
     if optimum:
         tables["optimum_gap"] = optimum_gap(frame, optimum_budget_s)
-    from evaluation.results.safety_report import plot_safety_fronts, safety
-
-    tables["safety"] = safety(frame)
+    if with_hazards(frame):
+        tables["safety"] = safety(frame)
     for name, table in tables.items():
         if not table.empty:
             table.to_csv(out / f"{name}.csv", index=False)

@@ -26,9 +26,10 @@ import numpy as np
 import pandas as pd
 
 from airsar_marl.hazards import DEFAULT_HARM_COST
+from evaluation.results.episode_frame import with_policy_columns
 from evaluation.results.policy_labels import entry_config
-from evaluation.results.reports import with_policy_columns
 from evaluation.results.statistics import mean_bounds, wilson
+from evaluation.results.summary import with_hazards
 
 #: the drone whose harm and steps the others' are measured against: the default drone, which
 #: looks for the survivor alone
@@ -46,7 +47,7 @@ def safety(frame: pd.DataFrame, reference: str = SURVIVOR_ONLY,
     success, steps, harm per episode, the share of episodes with harm, the mission's cost
     (steps + ``harm_cost`` x harm), and the ratios of harm and of steps to the drone
     ``reference`` (a policy name) on the same episodes (NaN where it did not play them)."""
-    if frame.empty or "hazards" not in frame or not (frame["hazards"] != "-").any():
+    if frame.empty or not with_hazards(frame):
         return pd.DataFrame(columns=COLUMNS)
     frame = with_policy_columns(frame[frame["hazards"] != "-"])
     rng = np.random.default_rng(seed)
