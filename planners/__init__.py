@@ -27,8 +27,10 @@ from planners.exact import TourValue, tour_value
 from planners.learned import LearnedDrone
 from planners.policies import (
     POLICIES,
+    Escort,
     Lookahead,
     Recommended,
+    Scout,
     Watch,
     make_policy,
     policy_from_entry,
@@ -81,6 +83,7 @@ __all__ = [
     "DroneObservation",
     "DronePolicy",
     "EpisodeSetup",
+    "Escort",
     "FilterModel",
     "FollowResponder",
     "GreedyNearest",
@@ -94,6 +97,7 @@ __all__ = [
     "ParticleBelief",
     "PolicyConfig",
     "Recommended",
+    "Scout",
     "Sweep",
     "TourValue",
     "TruncatedFilter",

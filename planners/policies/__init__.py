@@ -1,10 +1,11 @@
 """The drone policies by name: the baselines, the belief lookahead, the watch planner, the
-optimal drone, the recommended configuration and the registry that builds any of them (POMCP, in
-:mod:`planners.pomcp`, joins it there)."""
+safety planners (the scout, the escort), the optimal drone, the recommended configuration and
+the registry that builds any of them (POMCP, in :mod:`planners.pomcp`, joins it there)."""
 
 from __future__ import annotations
 
 from planners.policies.baselines import BASELINES
+from planners.policies.escort import Escort
 from planners.policies.lookahead import Lookahead
 from planners.policies.optimal import OptimalPolicy
 from planners.policies.recommended import Recommended, recommended_config
@@ -15,8 +16,9 @@ from planners.policies.registry import (
     policy_parameters,
     register_policy,
 )
+from planners.policies.scout import Scout
 from planners.policies.watch import Watch
 
-__all__ = ["BASELINES", "POLICIES", "Lookahead", "OptimalPolicy", "Recommended",
-           "Watch", "make_policy", "policy_from_entry", "policy_parameters",
+__all__ = ["BASELINES", "POLICIES", "Escort", "Lookahead", "OptimalPolicy", "Recommended",
+           "Scout", "Watch", "make_policy", "policy_from_entry", "policy_parameters",
            "recommended_config", "register_policy"]
