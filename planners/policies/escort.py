@@ -15,6 +15,7 @@ from planners.beliefs.base import DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.drone_policy import DronePolicy
 from planners.exact.values.tour_value import tour_value
+from planners.policies.route_risk import likely_route
 
 
 class Escort(DronePolicy):
@@ -48,21 +49,9 @@ class Escort(DronePolicy):
         marked = self.hazard_map.marked
         best, best_risk = None, 0.0
         k = int(np.argmax(belief.w))
-        for r, factor in enumerate(belief.factors):
-            their = belief.fm.compiled[r].scenario.tables
-            codes, probs = factor.segment(k)
-            if len(codes) == 0:
-                continue
-            node = int(codes[int(np.argmax(probs))] % belief.fm.n_nodes)
-            route, first = [], None
-            while len(route) <= self.setup.limit:
-                action = int(their.next_hop[k, node])
-                if action == 0:
-                    break
-                node = int(their.action_next[node, action])
-                route.append(node)
-                if first is None and p[node] > 0 and node not in marked:
-                    first = node
+        for r in range(len(belief.factors)):
+            route = likely_route(belief, r, k, self.setup.limit)[1:]
+            first = next((c for c in route if p[c] > 0 and c not in marked), None)
             risk = float(sum(p[c] for c in route if c not in marked))
             if first is not None and risk > best_risk:
                 best, best_risk = first, risk

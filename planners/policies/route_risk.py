@@ -27,6 +27,23 @@ from planners.beliefs.hazard_map import HazardMap
 INTENTIONS = ("belief", "uniform")
 
 
+def likely_route(belief: CompleteFilter, r: int, k: int, limit: int) -> list[int]:
+    """Responder ``r``'s route to candidate ``k`` as it plans it (around the marks it knows),
+    from its most probable node under ``k``: that node, then up to ``limit`` steps; empty
+    where the belief holds no state of it under ``k``."""
+    codes, probs = belief.factors[r].segment(int(k))
+    if len(codes) == 0:
+        return []
+    their = belief.fm.compiled[r].scenario.tables
+    route = [int(codes[int(np.argmax(probs))] % belief.fm.n_nodes)]
+    while len(route) <= limit:
+        action = int(their.next_hop[k, route[-1]])
+        if action == 0:
+            break
+        route.append(int(their.action_next[route[-1], action]))
+    return route
+
+
 def entries_ahead(belief: CompleteFilter, horizon: int, intention: str = "belief"
                   ) -> np.ndarray:
     """``[t, node]``: the expected number of steps into each node (from another) that the

@@ -25,7 +25,7 @@ from airsar_marl.hazards import DEFAULT_HARM_COST
 from planners.beliefs.base import DroneObservation
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.exact.values.tour_value import tour_value
-from planners.policies.route_risk import INTENTIONS, path_harm, threatened_harm
+from planners.policies.route_risk import INTENTIONS, likely_route, path_harm, threatened_harm
 from planners.policies.watch import Watch, WatchConfig
 from planners.policy_config import command_option
 
@@ -126,25 +126,14 @@ class Scout(Watch):
         """For each responder and each candidate it may head for (the most probable first,
         at most three), from its most probable node: fly to a cell of its route (as it plans
         it, around the marks) and on along the route, ahead of it."""
-        tb = self.setup.scenario.tables
         routes = []
         order = np.argsort(-belief.w, kind="stable")[:3]
-        for r, factor in enumerate(belief.factors):
-            their = belief.fm.compiled[r].scenario.tables
+        for r in range(len(belief.factors)):
             for k in order:
-                if not belief.w[k] > 0:
-                    continue
-                codes, probs = factor.segment(int(k))
-                if len(codes) == 0:
-                    continue
-                node = int(codes[int(np.argmax(probs))] % tb.n_nodes)
-                route = [node]
-                while len(route) <= self.config.horizon:
-                    action = int(their.next_hop[k, route[-1]])
-                    if action == 0:
-                        break
-                    route.append(int(their.action_next[route[-1], action]))
-                routes.append(route)
+                if belief.w[k] > 0:
+                    route = likely_route(belief, r, int(k), self.config.horizon)
+                    if route:
+                        routes.append(route)
         paths = []
         for route in routes:
             at_risk = [j for j, c in enumerate(route) if threat[:, c].sum() > 1e-9]
