@@ -69,14 +69,3 @@ class HazardMap:
             self._p[list(marked)] = 1.0
         self.marked = marked
         return self
-
-    def copy(self) -> HazardMap:
-        out = object.__new__(HazardMap)
-        out.__dict__.update(self.__dict__)
-        out._p = self._p.copy()
-        return out
-
-    def expected_hazards(self, cells: Iterable[int]) -> float:
-        """The expected number of unmarked hazards among ``cells``."""
-        idx = [c for c in cells if c not in self.marked]
-        return float(self._p[idx].sum()) if idx else 0.0
