@@ -9,7 +9,9 @@ Observation of every agent (one shape for all, so vector wrappers work): a dict 
 ``action_mask``, int8 over the actions (1 = the move has an edge). "Others" are the other agents
 in ``possible_agents`` order. The drone's target slot is the true target when in sensor range;
 a responder's is the target it believes in. With hazards (``hazards=``), every agent also gets
-``hazards``, int8 over the node indices: 1 where a hazard is marked (known to the whole team).
+``hazards``, int8 over the node indices: 1 where a hazard is marked (known to the whole team),
+and ``harmed``, int64 per responder: the node a responder was harmed on this step (-1: none),
+as a harmed responder reports it to the team.
 Node indices map to nodes through ``env.tables.nodes``; ``infos`` give the same facts as nodes.
 """
 
@@ -151,6 +153,8 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                   "action_mask": gymnasium.spaces.Box(0, 1, (n_actions,), np.int8)}
         if self.hazards is not None:
             spaces["hazards"] = gymnasium.spaces.Box(0, 1, (n_nodes,), np.int8)
+            spaces["harmed"] = gymnasium.spaces.Box(UNSEEN, n_nodes - 1, (self.n_responders,),
+                                                    np.int64)
         self._observation_spaces = {agent: gymnasium.spaces.Dict(dict(spaces))
                                     for agent in self.possible_agents}
         self._action_spaces = {agent: gymnasium.spaces.Discrete(n_actions)
@@ -349,6 +353,8 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         nodes, mask_table = self.tables.nodes, self.tables.action_mask
         positions = [int(p) for p in self._positions]
         observations, infos = {}, {}
+        reports = None if self.hazards is None else np.array(
+            [self._harmed_now.get(r, UNSEEN) for r in range(self.n_responders)], dtype=np.int64)
         for k, agent in enumerate(self.possible_agents):
             if agent not in self.agents:
                 continue
@@ -375,6 +381,7 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                                    "action_mask": mask_table[here].copy()}
             if self.hazards is not None:
                 observations[agent]["hazards"] = self._marked.copy()
+                observations[agent]["harmed"] = reports.copy()
                 if k > 0:
                     harmed = self._harmed_now.get(k - 1)
                     info["harmed"] = None if harmed is None else nodes[harmed]

@@ -16,8 +16,8 @@ from typing import Any, ClassVar
 
 from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor
 from airsar_marl.hazards import Hazards
-from planners.beliefs.base import Belief, DroneObservation
-from planners.beliefs.hazard_map import HazardMap, marks_of
+from planners.beliefs.base import Belief, DroneObservation, with_responders_at
+from planners.beliefs.hazard_map import HazardMap, harm_reports_of, marks_of
 from planners.beliefs.registry import make_belief
 from planners.policy_config import PolicyConfig
 from responders import DEFAULT_MODEL, ResponderModel
@@ -156,6 +156,10 @@ class DronePolicy(ABC):
         (what the drone sees before its first move), then each move's."""
         if not self._pending_update:
             return
+        reports = harm_reports_of(observation)
+        if reports is not None and any(c >= 0 for c in reports):
+            # a harmed responder reports where it is: the belief learns it as a sighting
+            observation = with_responders_at(observation, reports)
         marks = marks_of(observation)
         if self.hazard_map is not None and marks is not None:
             obs = DroneObservation.parse(observation, len(self.setup.assumed_models),

@@ -50,6 +50,20 @@ class DroneObservation:
         return np.array([self.drone, *self.responders, self.target], dtype=np.int64)
 
 
+def with_responders_at(observation: Any, cells: Sequence[int]) -> Any:
+    """``observation`` (the environment's dict, or its vector) with each responder slot whose
+    ``cells`` entry is a node index (not -1) saying the responder is there, as if seen; the
+    dict's other entries (the action mask, the hazard marks) kept."""
+    vector = np.array(observation["observation"] if isinstance(observation, dict)
+                      else observation, dtype=np.int64)
+    given = np.asarray(cells, dtype=np.int64)
+    if given.shape != (vector.shape[0] - 2,):
+        raise ValueError(f"{len(given)} responder cells for an observation of "
+                         f"{vector.shape[0] - 2} responders")
+    vector[1:-1] = np.where(given >= 0, given, vector[1:-1])
+    return {**observation, "observation": vector} if isinstance(observation, dict) else vector
+
+
 @dataclass(frozen=True)
 class BeliefState:
     """One sampled state: target index, and per responder node index, mode, believed target

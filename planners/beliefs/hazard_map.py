@@ -34,6 +34,14 @@ def marks_of(observation: Any) -> frozenset[int] | None:
     return frozenset(np.flatnonzero(np.asarray(observation["hazards"])).tolist())
 
 
+def harm_reports_of(observation: Any) -> tuple[int, ...] | None:
+    """Where each responder reported a harm this step (node indices, -1: none), as an
+    environment observation carries it; None where it carries none (hazards off)."""
+    if not isinstance(observation, Mapping) or "harmed" not in observation:
+        return None
+    return tuple(int(c) for c in np.asarray(observation["harmed"]))
+
+
 class HazardMap:
     """P(hazard) per node index, from the layer's prior and what the drone has learnt."""
 

@@ -4,12 +4,11 @@ target and the informed control that is told the responders' cells."""
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from planners.beliefs.base import DroneObservation
+from planners.beliefs.base import DroneObservation, with_responders_at
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.policies.lookahead import Lookahead, LookaheadConfig
 
@@ -121,9 +120,7 @@ class Informed(Lookahead):
 
     def _update_belief(self, observation) -> None:
         if self._cells is not None:  # the sensor's view, with every responder seen
-            seen = DroneObservation.parse(observation, len(self._cells),
-                                          self.setup.scenario.tables.n_nodes)
-            observation = dataclasses.replace(seen, responders=self._cells).vector()
+            observation = with_responders_at(observation, self._cells)
         super()._update_belief(observation)
 
 
