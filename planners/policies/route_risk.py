@@ -46,9 +46,10 @@ def likely_route(belief: CompleteFilter, r: int, k: int, limit: int) -> list[int
 
 def entries_ahead(belief: CompleteFilter, horizon: int, intention: str = "belief"
                   ) -> np.ndarray:
-    """``[t, node]``: the expected number of steps into each node (from another) that the
-    responders take at step ``t + 1`` from now, over ``horizon`` steps, under the belief's
-    model (the marks it knows)."""
+    """``[k, t, node]``: the expected number of steps into each node (from another) that the
+    responders take at step ``t + 1`` from now with the survivor at candidate ``k`` (weighted
+    by the candidate's probability), over ``horizon`` steps, under the belief's model (the
+    marks it knows)."""
     if intention not in INTENTIONS:
         raise ValueError(f"intention={intention!r}: one of {', '.join(INTENTIONS)}")
     fm = belief.fm
@@ -57,44 +58,51 @@ def entries_ahead(belief: CompleteFilter, horizon: int, intention: str = "belief
     active = belief.w > 0
     weights = np.where(active, belief.w, 0.0) if intention == "belief" else \
         active / max(active.sum(), 1)
-    out = np.zeros((horizon, n_nodes))
+    out = np.zeros((len(weights), horizon, n_nodes))
     for r, factor in enumerate(belief.factors):
-        mass = np.zeros(steps.prob.shape[1])
         for k in np.flatnonzero(weights > 0):
             codes, probs = factor.segment(int(k))
+            mass = np.zeros(steps.prob.shape[1])
             np.add.at(mass, codes, weights[k] * probs)
-        for t in range(horizon):
-            here = np.flatnonzero(mass > 0)
-            if here.size == 0:
-                break
-            moved = mass[here, None] * steps.prob[r, here]
-            to_node = steps.node[r, here]
-            entering = (to_node != (here % n_nodes)[:, None]) & (moved > 0)
-            np.add.at(out[t], to_node[entering], moved[entering])
-            mass = np.zeros_like(mass)
-            live = moved > 0
-            np.add.at(mass, steps.code[r, here][live], moved[live])
+            for t in range(horizon):
+                here = np.flatnonzero(mass > 0)
+                if here.size == 0:
+                    break
+                moved = mass[here, None] * steps.prob[r, here]
+                to_node = steps.node[r, here]
+                entering = (to_node != (here % n_nodes)[:, None]) & (moved > 0)
+                np.add.at(out[k, t], to_node[entering], moved[entering])
+                mass = np.zeros_like(mass)
+                live = moved > 0
+                np.add.at(mass, steps.code[r, here][live], moved[live])
     return out
 
 
 def threatened_harm(belief: CompleteFilter, hazard_map: HazardMap, horizon: int,
                     intention: str = "belief") -> np.ndarray:
-    """``[t, node]``: the expected harm each node threatens at step ``t + 1``: the
-    responders' entries into it times its probability of an unmarked hazard."""
+    """``[k, t, node]``: the expected harm each node threatens at step ``t + 1`` with the
+    survivor at candidate ``k``: the responders' entries into it times its probability of an
+    unmarked hazard."""
     p = hazard_map.probabilities.copy()
     if hazard_map.marked:
         p[list(hazard_map.marked)] = 0.0
-    return entries_ahead(belief, horizon, intention) * p[None, :]
+    return entries_ahead(belief, horizon, intention) * p[None, None, :]
 
 
-def path_harm(threat: np.ndarray, views: Sequence[Sequence[int]], detection: float) -> float:
+def path_harm(threat: np.ndarray, views: Sequence[Sequence[int]], detection: float,
+              ends: Sequence[int] | None = None) -> float:
     """The expected harm left when the drone senses ``views[s]`` after its step ``s + 1``
-    (what its sensor reaches from the path's cells): an entry at step ``t`` into a cell is
-    averted by each sensing of the cell at an earlier step, each with probability
-    ``detection``; after the path, the drone senses nothing more."""
-    horizon = threat.shape[0]
+    (what its sensor reaches from the path's cells), of ``threat`` (``[k, t, node]``): an
+    entry at step ``t`` into a cell is averted by each sensing of the cell at an earlier step,
+    each with probability ``detection``; after the path, the drone senses nothing more. With
+    the survivor at candidate ``k`` the episode ends at the path's step ``ends[k] + 1`` (where
+    it reaches the candidate; past the path: never), and no harm comes after."""
+    horizon = threat.shape[1]
     left = threat.copy()
     for s, view in enumerate(views[:horizon - 1]):
         cells = np.fromiter(view, dtype=np.int64)
-        left[s + 1:, cells] *= 1.0 - detection
+        left[:, s + 1:, cells] *= 1.0 - detection
+    if ends is not None:
+        for k, end in enumerate(ends):
+            left[k, end + 1:] = 0.0
     return float(left.sum())

@@ -4,7 +4,8 @@ the cells on each responder's likely route before the responder gets there.
 Each decision it values a set of paths by the mission's cost: the expected steps to the survivor
 (exactly under its belief, as the watch planner values its walks), plus ``harm_cost`` times the
 expected harm the path leaves (:mod:`planners.policies.route_risk`: where the belief says the
-responders are heading, what the hazard map says lies there, and what the path senses first).
+responders are heading, what the hazard map says lies there, what the path senses first, and
+where it ends the episode by finding the survivor).
 The paths are:
 
 - the tour of the candidates (the survivor alone);
@@ -97,7 +98,7 @@ class Scout(Watch):
             if len(path) == 0:
                 continue
             views = [self.setup.sensor.reach(tb, int(node)) for node in path]
-            harm = path_harm(threat, views, detection)
+            harm = path_harm(threat, views, detection, self._arrivals(path))
             if survivor is None:  # valued exactly only where it could beat the best so far
                 cutoff = np.inf if best is None else best[0] - cfg.harm_cost * harm
                 survivor = self.walk_events(belief, path, cutoff)[0]
@@ -109,6 +110,13 @@ class Scout(Watch):
                      "survivor_cost": survivor, "harm": harm,
                      "threat": float(threat.sum())}
         return self.step_toward(obs.drone, int(path[0]))
+
+    def _arrivals(self, path: np.ndarray) -> list[int]:
+        """For each candidate, the index of the path's first step onto it (where the episode
+        ends if the survivor is there), or the horizon where the path never reaches it."""
+        index = {int(node): s for s, node in reversed(list(enumerate(path)))}
+        return [index.get(int(node), self.config.horizon)
+                for node in self.setup.scenario.tables.target_index]
 
     def tour_path(self, here: int, tour: tuple[int, ...]) -> np.ndarray:
         """The drone's nodes touring the candidates ``tour`` (in order) from ``here``, over
@@ -136,7 +144,7 @@ class Scout(Watch):
                         routes.append(route)
         paths = []
         for route in routes:
-            at_risk = [j for j, c in enumerate(route) if threat[:, c].sum() > 1e-9]
+            at_risk = [j for j, c in enumerate(route) if threat[:, :, c].sum() > 1e-9]
             if not at_risk:
                 continue
             picks = np.unique(np.linspace(0, len(at_risk) - 1,

@@ -95,6 +95,23 @@ def test_harm_is_counted_once_per_responder_and_hazard():
     assert infos["responder_1"]["harm"] == 2 and infos["responder_1"]["harmed"] is None
 
 
+def test_every_agent_hears_where_a_responder_was_harmed_on_the_step_it_was():
+    sc = detour_scenario()
+    env = SearchRescueEnv(sc, n_responders=2, hazards=Hazards(density=0.0))
+    obs, _ = env.reset(seed=1, options={"hazards": ["a"], "responder_starts": ["S", "S"]})
+    tb = sc.tables
+    assert all(o["harmed"].tolist() == [-1, -1] for o in obs.values())
+    into_a = next(a for a in range(tb.n_actions) if tb.action_next[tb.index["S"], a]
+                  == tb.index["a"] and tb.action_mask[tb.index["S"], a])
+    obs, *_ = env.step({DRONE: 0, "responder_0": 0, "responder_1": into_a})
+    assert all(o["harmed"].tolist() == [-1, tb.index["a"]] for o in obs.values())
+    assert all(env.observation_space(agent).contains(o) for agent, o in obs.items())
+    obs, *_ = env.step({DRONE: 0, "responder_0": into_a, "responder_1": 0})
+    assert all(o["harmed"].tolist() == [tb.index["a"], -1] for o in obs.values())
+    obs, *_ = env.step({DRONE: 0, "responder_0": 0, "responder_1": 0})  # harmed before
+    assert all(o["harmed"].tolist() == [-1, -1] for o in obs.values())
+
+
 def test_the_drone_marks_the_hazards_in_its_sensor_s_reach():
     sc = detour_scenario()
     env = SearchRescueEnv(sc, hazards=Hazards(density=0.0), sensor=Sensor(range=2))

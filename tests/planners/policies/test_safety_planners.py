@@ -9,13 +9,15 @@ import numpy as np
 import pytest
 
 import responders
-from airsar_marl import Sensor
+from airsar_marl import DRONE, Sensor
 from airsar_marl.hazards import Hazards
 from airsar_marl.presets import scenario_from_graph
 from evaluation.running.episode import Episode
 from planners import make_belief, make_policy
 from planners.beliefs.hazard_map import HazardMap
+from planners.drone_policy import EpisodeSetup
 from planners.policies.route_risk import entries_ahead, path_harm, threatened_harm
+from responders.team_episode import TeamEpisode
 
 
 def detour():
@@ -47,21 +49,34 @@ def test_the_entries_ahead_are_the_chain_s_own(marked, intention):
                 for (j, _), p in compiled.successors(k, 0, i).items():
                     nxt[j] += dist[i] * p
                     if j != i:
-                        want[t, j] += weights[k] * dist[i] * p
+                        want[k, t, j] += weights[k] * dist[i] * p
             dist = nxt
     np.testing.assert_allclose(got, want, atol=1e-12)
     if marked:
-        assert got[:, tb.index["H"]].sum() == 0.0
+        assert got[:, :, tb.index["H"]].sum() == 0.0
 
 
 def test_the_harm_a_path_leaves():
-    threat = np.zeros((4, 3))
-    threat[2, 1] = 0.5  # an entry into node 1 at step 3 threatens 0.5
-    threat[0, 2] = 0.2  # into node 2 at step 1: too soon for any path
+    threat = np.zeros((1, 4, 3))
+    threat[0, 2, 1] = 0.5  # an entry into node 1 at step 3 threatens 0.5
+    threat[0, 0, 2] = 0.2  # into node 2 at step 1: too soon for any path
     assert path_harm(threat, [[0], [0], [0]], 1.0) == pytest.approx(0.7)
     assert path_harm(threat, [[0], [1], [0]], 1.0) == pytest.approx(0.2)  # sensed at step 2
     assert path_harm(threat, [[0], [0], [1]], 1.0) == pytest.approx(0.7)  # at step 3: late
     assert path_harm(threat, [[1], [1]], 0.5) == pytest.approx(0.2 + 0.5 * 0.25)
+
+
+def test_no_harm_comes_after_the_path_finds_the_survivor():
+    threat = np.zeros((2, 4, 3))
+    threat[:, 2, 1] = 0.25  # under either candidate, an entry into node 1 at step 3
+    threat[:, 1, 2] = 0.1  # and into node 2 at step 2
+    never = 4
+    assert path_harm(threat, [[0]] * 3, 1.0, [never, never]) == pytest.approx(0.7)
+    # the path reaches candidate 0 on its step 2: the episode ends there under candidate 0
+    assert path_harm(threat, [[0]] * 3, 1.0, [1, never]) == pytest.approx(0.1 + 0.35)
+    # on its step 3: the entry at step 3 still harms (harm comes before the find)
+    assert path_harm(threat, [[0]] * 3, 1.0, [2, never]) == pytest.approx(0.7)
+    assert path_harm(threat, [[0]] * 3, 1.0, [0, 0]) == 0.0
 
 
 def scouting_episode(policy_name, seed, **params):
@@ -93,11 +108,11 @@ def test_the_threat_counts_only_unmarked_hazard_probability():
     layer = Hazards(prior_map=(("H", 0.8), ("a", 0.5)))
     hazard_map = HazardMap(layer, sc, Sensor())
     threat = threatened_harm(belief, hazard_map, 8)
-    assert threat[:, tb.index["H"]].sum() > 0 and threat[:, tb.index["c"]].sum() == 0
+    assert threat[..., tb.index["H"]].sum() > 0 and threat[..., tb.index["c"]].sum() == 0
     hazard_map.observe(tb.index["D"], {tb.index["H"]})
     belief.adopt_marks(frozenset({tb.index["H"]}))
     after = threatened_harm(belief, hazard_map, 8)
-    assert after[:, tb.index["H"]].sum() == 0.0
+    assert after[..., tb.index["H"]].sum() == 0.0
 
 
 def test_without_hazards_the_scout_is_the_watch_planner():
@@ -136,3 +151,27 @@ def test_without_hazards_the_harm_cost_changes_nothing():
             episode.step()
         paths.append(episode.trajectory)
     assert paths[0] == paths[1]
+
+
+def test_a_harm_report_tells_the_drone_where_the_responder_is():
+    """The responder walks S, a, H and is harmed at H on step 2, where the drone cannot be
+    (3 moves away). The drone's model lets the responder stand still half the time, so only
+    the report tells it where the responder is: from then on its belief has it at H, heading
+    for T."""
+    sc = detour()
+    tb = sc.tables
+    team = TeamEpisode(sc, [responders.make("goal_seeker", p_still=0.0, p_direct=1.0)],
+                       hazards=Hazards(density=0.0))
+    team.reset(3, options={"hazards": ["H"], "target": "T"})
+    policy = make_policy("watch")
+    assumed = responders.make("goal_seeker", p_still=0.5, p_direct=1.0)
+    policy.reset(EpisodeSetup(sc, (assumed,), Sensor(), 3, max_steps=sc.max_steps,
+                              hazards=team.env.hazards))
+    for _ in range(2):
+        team.step({DRONE: policy.act(team.obs[DRONE])})
+    assert team.env.harms == [(2, 0, tb.index["H"])]
+    policy.observe(team.obs[DRONE])
+    k = sc.targets.index("T")
+    codes, _ = policy.belief.factors[0].segment(k)
+    assert set((codes % tb.n_nodes).tolist()) == {tb.index["H"]}
+    assert policy.belief.target_weights()[k] == pytest.approx(1.0)
