@@ -20,6 +20,7 @@ policies:
   - recommended
   - scout
   - {name: scout, harm_cost: 10}
+  - {name: scout, harm_cost: 100}
   - {name: scout, harm_cost: 200}
   - {name: scout, intention: uniform}
   - escort

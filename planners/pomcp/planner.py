@@ -228,6 +228,7 @@ class POMCPPlanner(DronePolicy):
                              f"{setup.scenario.name!r} has {len(setup.scenario.targets)}")
         self.rng = np.random.default_rng(setup.seed)
         self._harm: HarmArrays | None = None
+        self._searched_marks: frozenset[int] = frozenset()
         self._rng_state = np.array([self.rng.integers(1, 2**63)], dtype=np.uint64)
         max_h = 4 * self.config.simulations + 16 if self.config.time_budget_ms is None else \
             1 << 18
@@ -263,7 +264,9 @@ class POMCPPlanner(DronePolicy):
     def _reuse(self, obs: DroneObservation) -> None:
         """Keep the subtree under the last real action and this observation."""
         tree, spare = self._trees
-        if self._last_action is None:
+        marks = frozenset() if self.hazard_map is None else self.hazard_map.marked
+        fresh_marks, self._searched_marks = marks != self._searched_marks, marks
+        if self._last_action is None or fresh_marks:  # new marks: the responders' new routes
             tree.clear()
             return
         code = sk.observation_code(np.array(obs.responders, dtype=np.int64), obs.target)

@@ -175,3 +175,25 @@ def test_a_harm_report_tells_the_drone_where_the_responder_is():
     codes, _ = policy.belief.factors[0].segment(k)
     assert set((codes % tb.n_nodes).tolist()) == {tb.index["H"]}
     assert policy.belief.target_weights()[k] == pytest.approx(1.0)
+
+
+def test_pomcp_searches_afresh_after_a_new_mark():
+    """The subtree POMCP keeps from its last search was grown with the responders' old routes:
+    after a step that adds a mark it starts a new tree; otherwise it reuses the subtree."""
+    deadline = {"simulations": 200, "objective": "deadline", "leaf": "tour",
+                "max_depth": None}
+    fresh, reused = [], []
+    for seed in range(12):
+        policy = make_policy("pomcp", harm_cost=50.0, **deadline)
+        sc = detour()
+        episode = Episode(sc, policy, [responders.make("goal_seeker", p_still=0.5)],
+                          seed=seed, hazards=Hazards(prior_map=(("H", 0.8), ("b", 0.5))))
+        marks = episode.env.marked
+        while not episode.done:
+            episode.drone_action()
+            (fresh if episode.env.marked != marks else reused).append(
+                policy.info["reused_visits"])
+            marks = episode.env.marked
+            episode.step()
+    assert fresh and all(v == 0 for v in fresh)
+    assert any(v > 0 for v in reused)
