@@ -137,6 +137,40 @@ def bench_replanning(side: int = 100, marks: int = 8) -> list[dict[str, object]]
     return rows
 
 
+def bench_visibility(side: int = 100, radius: float = 10.0, repeats: int = 3,
+                     maps: tuple[str, ...] = ()) -> list[dict[str, object]]:
+    """Line of sight precomputed for every cell within ``radius``: on a ``side`` x ``side``
+    open grid (10,000 cells by default) and on each map file of ``maps``; medians of
+    ``repeats`` runs, compiled before the first."""
+    from airsar_marl.graphs import grid_from_mask
+    from airsar_marl.maps import load_map
+    from airsar_marl.tables import GraphTables
+    from airsar_marl.visibility import grid_visibility
+
+    open_grid = np.ones((side, side), dtype=bool)
+    worlds = [(f"open grid {side}x{side}", open_grid, grid_from_mask(open_grid))]
+    for path in maps:
+        graph = load_map(path)
+        rows, cols = graph.graph["shape"]
+        free = np.zeros((rows, cols), dtype=bool)
+        free[tuple(np.array(list(graph.nodes)).T)] = True
+        worlds.append((os.path.basename(path), free, graph))
+    out = []
+    for name, free, graph in worlds:
+        tables = GraphTables(graph)
+        grid_visibility(tables, free, 1)  # compiled, or read from the cache
+        times = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            vis = grid_visibility(tables, free, radius)
+            times.append(time.perf_counter() - start)
+        out.append({"case": f"{name} ({tables.n_nodes} cells), radius {radius:g}",
+                    "median_s": round(statistics.median(times), 3),
+                    "cells_in_view": round(len(vis.seen) / tables.n_nodes, 1),
+                    "repeats": repeats})
+    return out
+
+
 def random64_six_targets(seed: int = 0):
     """``random64`` with one candidate per room (6), the setting of the beliefs benchmark."""
     base = make_scenario("random64", seed=seed)

@@ -69,6 +69,29 @@ def bench_replanning_cmd(side: int, marks: int, as_json: bool) -> None:
         click.echo(f"(medians over {marks} marks added one by one)")
 
 
+@bench.command("visibility")
+@click.option("--side", default=100, show_default=True, type=click.IntRange(min=2),
+              help="The open grid's side (side x side cells).")
+@click.option("--radius", default=10.0, show_default=True, type=click.FloatRange(min=0))
+@click.option("--repeats", default=3, show_default=True, type=click.IntRange(min=1))
+@click.option("--map", "maps", multiple=True, type=click.Path(exists=True, dir_okay=False),
+              help="A map file to time as well (MovingAI or ASCII); repeatable.")
+@json_option(_JSON)
+def bench_visibility_cmd(side: int, radius: float, repeats: int, maps: tuple[str, ...],
+                         as_json: bool) -> None:
+    """Line of sight precomputed for every cell of an open grid (and of each --map) within
+    --radius cells (medians)."""
+    from evaluation.bench.timings import bench_visibility
+
+    try:
+        rows = bench_visibility(side, radius, repeats, maps)
+    except (ValueError, MapError) as exc:
+        raise click.ClickException(str(exc)) from None
+    emit(rows, as_json, ["case", "median_s", "cells_in_view"])
+    if not as_json:
+        click.echo(f"(medians of {repeats} runs)")
+
+
 @bench.command("beliefs")
 @click.option("--episodes", default=3, show_default=True, type=click.IntRange(min=1))
 @click.option("--steps", default=100, show_default=True, type=click.IntRange(min=1))

@@ -79,6 +79,14 @@ def test_bench_responders_and_beliefs_json():
     assert all(r["median_ms"] > 0 for r in rows)
 
 
+def test_bench_visibility_json():
+    rows = json.loads(run("bench", "visibility", "--side", "6", "--radius", "2",
+                          "--repeats", "1", "--json").stdout)
+    assert rows[0]["case"] == "open grid 6x6 (36 cells), radius 2"
+    # an open 6 x 6 grid: each cell sees the cells within 2 of it (13 in the middle)
+    assert 6 < rows[0]["cells_in_view"] < 13
+
+
 def test_bench_replanning_json():
     rows = json.loads(run("bench", "replanning", "--side", "12", "--marks", "2",
                           "--json").output)
