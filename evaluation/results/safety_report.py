@@ -117,11 +117,11 @@ def plot_safety_fronts(frame: pd.DataFrame, out_dir: str | os.PathLike) -> list[
             family, cost = costs.get(row["policy"], (None, None))
             if family is not None:
                 fronts.setdefault(family, []).append((cost, row["harm"], row["steps"]))
+        fronts = {family: points for family, points in fronts.items() if len(points) > 1}
         for family, points in fronts.items():
-            if len(points) > 1:
-                points.sort()
-                ax.plot([p[1] for p in points], [p[2] for p in points], "-", lw=1,
-                        label=f"{family} over harm_cost")
+            points.sort()
+            ax.plot([p[1] for p in points], [p[2] for p in points], "-", lw=1,
+                    label=f"{family} over harm_cost")
         ax.set_xlabel("harm per episode")
         ax.set_ylabel("steps to the survivor (mean)")
         ax.set_title(f"{scenario}, hazards {hazards}", fontsize=9)
@@ -144,8 +144,9 @@ def _harm_costs(frame: pd.DataFrame) -> dict[str, tuple[str, float]]:
         entry = json.loads(text)["policy"]
         cost = getattr(entry_config(entry), "harm_cost", None)
         if cost is not None:
-            rest = {k: v for k, v in entry.items() if k not in ("harm_cost",)}
-            out[label] = (json.dumps(rest, sort_keys=True), float(cost))
+            rest = {k: v for k, v in sorted(entry.items()) if k not in ("harm_cost", "name")}
+            family = " ".join([str(entry.get("name")), *(f"{k}={v}" for k, v in rest.items())])
+            out[label] = (family, float(cost))
     return out
 
 
