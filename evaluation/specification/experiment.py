@@ -40,7 +40,12 @@ from pydantic.dataclasses import dataclass as pydantic_dataclass
 import responders
 from airsar_marl import DEFAULT_SENSOR, Scenario, ScenarioWarning, Sensor
 from airsar_marl.hazards import Hazards, parse_hazards
-from evaluation.specification.scenarios import load_scenario, resolve_scenario_entries
+from evaluation.specification.scenarios import (
+    BenchmarkMapsMissing,
+    load_scenario,
+    resolve_scenario_entries,
+    resolve_scenarios,
+)
 from evaluation.specification.seeds import episode_seed
 from evaluation.specification.training_config import TrainConfig
 from planners.drone_policy import EpisodeSetup
@@ -239,8 +244,7 @@ class Experiment:
         """Every configuration (without the trial), in a fixed order."""
         out = []
         spec = self.spec
-        specs = [resolved for scenario in spec.scenarios
-                 for resolved in resolve_scenario_entries(scenario, self.base_dir)]
+        specs = [resolved for _, resolved in resolve_scenarios(spec.scenarios, self.base_dir)]
         for scenario_spec in specs:
             for entry in spec.responders:
                 teams = [list(entry)] if isinstance(entry, list) else \
@@ -401,7 +405,7 @@ class _MeaningCheck:
                 return
 
     def _scenarios(self) -> list[tuple[str, Scenario]]:
-        loaded = []
+        loaded, missing = [], []
         for i, entry in self._entries("scenarios"):
             if not isinstance(entry, str | Mapping):
                 continue
@@ -415,8 +419,12 @@ class _MeaningCheck:
                         warnings.warn(f"{where}: {warning.message}", ScenarioWarning,
                                       stacklevel=4)
                     loaded.append((f"scenarios[{i}]", scenario))
+            except BenchmarkMapsMissing as exc:  # left out (and said) if others remain
+                missing.append(f"{where}: {_message(exc)}")
             except Exception as exc:  # a map that does not parse, a bad option, ...
                 self.found.append(f"{where}: {_message(exc)}")
+        if missing and not loaded:
+            self.found += missing
         return loaded
 
     def _compile(self, where: str, spec: Any, scenarios: list[tuple[str, Scenario]]

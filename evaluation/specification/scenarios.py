@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +24,10 @@ def benchmark_maps_dir() -> Path:
     return Path(os.environ.get(MAPS_ENV, os.path.join("..", "shared", "maps")))
 
 
+class BenchmarkMapsMissing(ValueError):
+    """The benchmark maps' folder is not there (they are not part of the package)."""
+
+
 def resolve_scenario_entries(entry: str | Mapping[str, Any], base_dir: Path
                              ) -> list[dict[str, Any]]:
     """A scenario entry resolved, as :func:`resolve_scenario_entry` does; ``{"benchmark":
@@ -35,7 +39,7 @@ def resolve_scenario_entries(entry: str | Mapping[str, Any], base_dir: Path
     options = {k: v for k, v in entry.items() if k != "benchmark"}
     folder = benchmark_maps_dir()
     if not folder.is_dir():
-        raise ValueError(f"benchmark maps not found at {str(folder.resolve())!r}: set "
+        raise BenchmarkMapsMissing(f"benchmark maps not found at {str(folder.resolve())!r}: set "
                          f"{MAPS_ENV} to the folder of the MovingAI maps")
     found = sorted(folder.glob(str(entry["benchmark"])))
     found = [p for p in found if p.is_file()]
@@ -43,6 +47,27 @@ def resolve_scenario_entries(entry: str | Mapping[str, Any], base_dir: Path
         raise ValueError(f"no benchmark map matches {entry['benchmark']!r} in "
                          f"{str(folder.resolve())!r}")
     return [{"map": str(p.resolve()), **options} for p in found]
+
+
+def resolve_scenarios(entries: Sequence[str | Mapping[str, Any]], base_dir: Path
+                      ) -> list[tuple[int, dict[str, Any]]]:
+    """Every entry resolved (:func:`resolve_scenario_entries`), with its position. Where the
+    benchmark maps are missing, their entries are left out with a :class:`ScenarioWarning`
+    that says why, if any other entry remains; otherwise that is the error."""
+    out, missing = [], None
+    for i, entry in enumerate(entries):
+        try:
+            out += [(i, spec) for spec in resolve_scenario_entries(entry, base_dir)]
+        except BenchmarkMapsMissing as exc:
+            missing = missing or (i, exc)
+    if missing is not None:
+        if not out:
+            raise missing[1]
+        skipped = [i for i, e in enumerate(entries) if isinstance(e, Mapping) and
+                   "benchmark" in e]
+        warnings.warn(f"scenarios {skipped} left out: {missing[1]}", ScenarioWarning,
+                      stacklevel=2)
+    return out
 
 
 def scenario_entry(name: str, **options: Any) -> dict[str, Any]:

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from airsar_marl import ScenarioWarning
 from evaluation.results.store import ResultsStore
 from evaluation.running import tasks
 from evaluation.running.runner import run_experiment
@@ -354,3 +355,14 @@ def test_a_benchmark_entry_runs_on_every_map_the_folder_holds(tmp_path, monkeypa
     monkeypatch.setenv(MAPS_ENV, str(tmp_path / "absent"))
     with pytest.raises(ExperimentError, match=r"benchmark maps not found at .*set AIRSAR_MAPS"):
         Experiment.from_dict({**BASE, "scenarios": [{"benchmark": "**/*.map"}]})
+
+
+def test_without_the_benchmark_maps_an_experiment_runs_on_its_other_worlds(tmp_path,
+                                                                           monkeypatch):
+    monkeypatch.setenv(MAPS_ENV, str(tmp_path / "absent"))
+    exp = Experiment.from_dict({**BASE, "scenarios": ["small", {"benchmark": "**/*.map"}],
+                                "policies": ["sweep"]})
+    with pytest.warns(ScenarioWarning, match=r"scenarios \[1\] left out: benchmark maps "
+                                             r"not found at .*set AIRSAR_MAPS"):
+        configs = exp.configs
+    assert [c["scenario"] for c in configs] == [{"preset": "small"}]
