@@ -244,8 +244,7 @@ class Experiment:
         """Every configuration (without the trial), in a fixed order."""
         out = []
         spec = self.spec
-        specs = [resolved for _, resolved in resolve_scenarios(spec.scenarios, self.base_dir)]
-        for scenario_spec in specs:
+        for scenario_spec in resolve_scenarios(spec.scenarios, self.base_dir):
             for entry in spec.responders:
                 teams = [list(entry)] if isinstance(entry, list) else \
                     [[entry] * n for n in spec.n_responders]

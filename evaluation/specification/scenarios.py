@@ -39,8 +39,8 @@ def resolve_scenario_entries(entry: str | Mapping[str, Any], base_dir: Path
     options = {k: v for k, v in entry.items() if k != "benchmark"}
     folder = benchmark_maps_dir()
     if not folder.is_dir():
-        raise BenchmarkMapsMissing(f"benchmark maps not found at {str(folder.resolve())!r}: set "
-                         f"{MAPS_ENV} to the folder of the MovingAI maps")
+        raise BenchmarkMapsMissing(f"benchmark maps not found at {str(folder.resolve())!r}: "
+                                   f"set {MAPS_ENV} to the folder of the MovingAI maps")
     found = sorted(folder.glob(str(entry["benchmark"])))
     found = [p for p in found if p.is_file()]
     if not found:
@@ -50,22 +50,21 @@ def resolve_scenario_entries(entry: str | Mapping[str, Any], base_dir: Path
 
 
 def resolve_scenarios(entries: Sequence[str | Mapping[str, Any]], base_dir: Path
-                      ) -> list[tuple[int, dict[str, Any]]]:
-    """Every entry resolved (:func:`resolve_scenario_entries`), with its position. Where the
+                      ) -> list[dict[str, Any]]:
+    """Every entry resolved (:func:`resolve_scenario_entries`), in order. Where the
     benchmark maps are missing, their entries are left out with a :class:`ScenarioWarning`
     that says why, if any other entry remains; otherwise that is the error."""
-    out, missing = [], None
+    out, skipped, reason = [], [], None
     for i, entry in enumerate(entries):
         try:
-            out += [(i, spec) for spec in resolve_scenario_entries(entry, base_dir)]
+            out += resolve_scenario_entries(entry, base_dir)
         except BenchmarkMapsMissing as exc:
-            missing = missing or (i, exc)
-    if missing is not None:
+            skipped.append(i)
+            reason = exc
+    if reason is not None:
         if not out:
-            raise missing[1]
-        skipped = [i for i, e in enumerate(entries) if isinstance(e, Mapping) and
-                   "benchmark" in e]
-        warnings.warn(f"scenarios {skipped} left out: {missing[1]}", ScenarioWarning,
+            raise reason
+        warnings.warn(f"scenarios {skipped} left out: {reason}", ScenarioWarning,
                       stacklevel=2)
     return out
 
