@@ -9,6 +9,7 @@ are blocked. The radius is Euclidean, in cells, between centres.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,3 +133,24 @@ def grid_visibility(tables: GraphTables, free: np.ndarray, radius: float) -> Vis
     owner = np.repeat(np.arange(len(cells)), np.diff(start))
     distance = np.hypot(*(cells[seen] - cells[owner]).T)
     return Visibility(float(radius), start, seen, distance)
+
+
+_CACHE: weakref.WeakKeyDictionary[GraphTables, dict[float, Visibility]] = \
+    weakref.WeakKeyDictionary()
+
+
+def line_of_sight(tables: GraphTables, radius: float) -> Visibility:
+    """The line of sight within ``radius`` cells on the grid map ``tables`` describes (its
+    graph's nodes are the map's open cells), computed once per map and radius."""
+    graph = tables.graph
+    if graph.graph.get("kind") != "grid" or "shape" not in graph.graph:
+        raise ValueError("line of sight needs a grid map (a map file, or a preset: they are "
+                         "grids); this graph has no cells to see across")
+    per_radius = _CACHE.setdefault(tables, {})
+    key = float(radius)
+    if key not in per_radius:
+        free = np.zeros(tuple(graph.graph["shape"]), dtype=bool)
+        cells = np.array(tables.nodes, dtype=np.int64).reshape(-1, 2)
+        free[cells[:, 0], cells[:, 1]] = True
+        per_radius[key] = grid_visibility(tables, free, radius)
+    return per_radius[key]

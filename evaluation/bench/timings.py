@@ -141,28 +141,23 @@ def bench_visibility(side: int = 100, radius: float = 10.0, repeats: int = 3,
                      maps: tuple[str, ...] = ()) -> list[dict[str, object]]:
     """Line of sight precomputed for every cell within ``radius``: on a ``side`` x ``side``
     open grid (10,000 cells by default) and on each map file of ``maps``; medians of
-    ``repeats`` runs, compiled before the first."""
+    ``repeats`` runs (each on fresh tables, so never from the cache), compiled before the
+    first."""
     from airsar_marl.graphs import grid_from_mask
     from airsar_marl.maps import load_map
     from airsar_marl.tables import GraphTables
-    from airsar_marl.visibility import grid_visibility
+    from airsar_marl.visibility import line_of_sight
 
-    open_grid = np.ones((side, side), dtype=bool)
-    worlds = [(f"open grid {side}x{side}", open_grid, grid_from_mask(open_grid))]
-    for path in maps:
-        graph = load_map(path)
-        rows, cols = graph.graph["shape"]
-        free = np.zeros((rows, cols), dtype=bool)
-        free[tuple(np.array(list(graph.nodes)).T)] = True
-        worlds.append((os.path.basename(path), free, graph))
+    worlds = [(f"open grid {side}x{side}", grid_from_mask(np.ones((side, side), dtype=bool)))]
+    worlds += [(os.path.basename(path), load_map(path)) for path in maps]
     out = []
-    for name, free, graph in worlds:
-        tables = GraphTables(graph)
-        grid_visibility(tables, free, 1)  # compiled, or read from the cache
+    for name, graph in worlds:
+        line_of_sight(GraphTables(graph), 1)  # compiled, or read from numba's cache
         times = []
         for _ in range(repeats):
+            tables = GraphTables(graph)
             start = time.perf_counter()
-            vis = grid_visibility(tables, free, radius)
+            vis = line_of_sight(tables, radius)
             times.append(time.perf_counter() - start)
         out.append({"case": f"{name} ({tables.n_nodes} cells), radius {radius:g}",
                     "median_s": round(statistics.median(times), 3),

@@ -5,14 +5,17 @@ from __future__ import annotations
 
 from fractions import Fraction
 
+import networkx as nx
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from airsar_marl import make_scenario
 from airsar_marl.graphs import grid_from_mask
+from airsar_marl.maps import parse_ascii
 from airsar_marl.tables import GraphTables
-from airsar_marl.visibility import grid_visibility, view_offsets
+from airsar_marl.visibility import grid_visibility, line_of_sight, view_offsets
 
 
 def meets(p0, p1, cell) -> bool:
@@ -130,3 +133,18 @@ def test_an_open_cell_no_node_stands_for_is_seen_through():
     tables = GraphTables(graph)
     vis = grid_visibility(tables, mask, 3)
     assert vis.sees(tables.index[(0, 0)], tables.index[(0, 2)])
+
+
+def test_a_map_s_line_of_sight_is_its_open_cells_and_is_computed_once():
+    graph = parse_ascii("...#.\n.#...\n.....")
+    tables = GraphTables(graph)
+    free = np.array([[c != "#" for c in row] for row in ("...#.", ".#...", ".....")])
+    vis = line_of_sight(tables, 3)
+    assert line_of_sight(tables, 3) is vis and line_of_sight(tables, 2) is not vis
+    np.testing.assert_array_equal(vis.seen, grid_visibility(tables, free, 3).seen)
+
+
+def test_line_of_sight_needs_a_grid():
+    assert len(line_of_sight(make_scenario("building").tables, 3).of(0)) > 1  # a grid preset
+    with pytest.raises(ValueError, match="line of sight needs a grid map"):
+        line_of_sight(GraphTables(nx.path_graph(4)), 3)
