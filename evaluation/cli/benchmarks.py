@@ -3,12 +3,27 @@ each command's help says what it times."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import click
 
 from airsar_marl import PRESETS, MapError
 from evaluation.cli.options import emit, json_option
 
 _JSON = "Print one JSON list of objects."
+
+
+def _print_rows(compute: Callable[[], list[dict]], as_json: bool, columns: list[str],
+                note: str) -> None:
+    """The rows ``compute`` gives, as a table with ``note`` under it or as JSON; bad input
+    (a map, a scenario) is the command's error."""
+    try:
+        rows = compute()
+    except (ValueError, MapError) as exc:
+        raise click.ClickException(str(exc)) from None
+    emit(rows, as_json, columns)
+    if not as_json:
+        click.echo(note)
 
 
 @click.group()
@@ -25,16 +40,10 @@ def bench_maps(specs: tuple[str, ...], repeats: int, as_json: bool) -> None:
     default: every preset)."""
     from evaluation.bench.timings import bench_map
 
-    rows = []
-    for spec in specs or tuple(PRESETS):
-        try:
-            rows.append(bench_map(spec, repeats))
-        except (ValueError, MapError) as exc:
-            raise click.ClickException(str(exc)) from None
-    emit(rows, as_json, ["case", "nodes", "targets", "load_ms", "scenario_ms", "tables_ms",
-                         "tables_mib", "peak_python_mib"])
-    if not as_json:
-        click.echo(f"(medians of {repeats} runs; scenario includes loading the map)")
+    _print_rows(lambda: [bench_map(spec, repeats) for spec in specs or tuple(PRESETS)],
+                as_json, ["case", "nodes", "targets", "load_ms", "scenario_ms", "tables_ms",
+                          "tables_mib", "peak_python_mib"],
+                f"(medians of {repeats} runs; scenario includes loading the map)")
 
 
 @bench.command("responders")
@@ -45,13 +54,9 @@ def bench_responders_cmd(scenario: str, repeats: int, as_json: bool) -> None:
     """Compile time and table size of every responder model on SCENARIO."""
     from evaluation.bench.timings import bench_responders
 
-    try:
-        rows = bench_responders(scenario, repeats)
-    except (ValueError, MapError) as exc:
-        raise click.ClickException(str(exc)) from None
-    emit(rows, as_json, ["case", "modes", "slots", "compile_ms", "tables_mib"])
-    if not as_json:
-        click.echo(f"(medians of {repeats} runs)")
+    _print_rows(lambda: bench_responders(scenario, repeats), as_json,
+                ["case", "modes", "slots", "compile_ms", "tables_mib"],
+                f"(medians of {repeats} runs)")
 
 
 @bench.command("replanning")
@@ -64,9 +69,8 @@ def bench_replanning_cmd(side: int, marks: int, as_json: bool) -> None:
     model's tables on it, and the drone's filter model (medians)."""
     from evaluation.bench.timings import bench_replanning
 
-    emit(bench_replanning(side, marks), as_json, ["case", "median_ms"])
-    if not as_json:
-        click.echo(f"(medians over {marks} marks added one by one)")
+    _print_rows(lambda: bench_replanning(side, marks), as_json, ["case", "median_ms"],
+                f"(medians over {marks} marks added one by one)")
 
 
 @bench.command("visibility")
@@ -83,13 +87,8 @@ def bench_visibility_cmd(side: int, radius: float, repeats: int, maps: tuple[str
     --radius cells (medians)."""
     from evaluation.bench.timings import bench_visibility
 
-    try:
-        rows = bench_visibility(side, radius, repeats, maps)
-    except (ValueError, MapError) as exc:
-        raise click.ClickException(str(exc)) from None
-    emit(rows, as_json, ["case", "median_s", "cells_in_view"])
-    if not as_json:
-        click.echo(f"(medians of {repeats} runs)")
+    _print_rows(lambda: bench_visibility(side, radius, repeats, maps), as_json,
+                ["case", "median_s", "cells_in_view"], f"(medians of {repeats} runs)")
 
 
 @bench.command("beliefs")
