@@ -29,7 +29,7 @@ import numpy as np
 from planners.beliefs.base import Belief, DroneObservation
 from planners.beliefs.registry import make_belief
 from planners.drone_policy import DronePolicy, EpisodeSetup
-from planners.exact.values.tour_value import tour_value
+from planners.exact.values.tour_value import penalty_or_limit, tour_value
 from planners.pomcp import search_kernel as sk
 from planners.pomcp.config import EXPLORATION, ROLLOUT_ACTIONS, ROLLOUTS, POMCPConfig
 from planners.pomcp.tree_arrays import (
@@ -377,8 +377,7 @@ class POMCPPlanner(DronePolicy):
         if cfg.objective == "discounted":
             return float(cfg.harm_cost * (1.0 - discount))
         limit = self.setup.limit
-        penalty = float(limit if cfg.failure_penalty is None else cfg.failure_penalty)
-        return float(cfg.harm_cost / (limit + penalty))
+        return float(cfg.harm_cost / (limit + penalty_or_limit(cfg.failure_penalty, limit)))
 
     def _harm_arrays(self) -> HarmArrays:
         """The hazard map for this decision's simulations, and a fresh record of what each
@@ -400,7 +399,7 @@ class POMCPPlanner(DronePolicy):
             return depth, cfg.discount, (0.0, 1.0, 0.0)
         depth = min(depth, left)
         limit = self.setup.limit
-        penalty = float(limit if cfg.failure_penalty is None else cfg.failure_penalty)
+        penalty = penalty_or_limit(cfg.failure_penalty, limit)
         scale = limit + penalty
         fail = -penalty / scale if depth == left else 0.0
         return depth, 1.0, (-1.0 / scale, 0.0, fail)
