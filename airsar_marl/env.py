@@ -322,9 +322,11 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
     def _sense_hazards(self) -> None:
         """The drone marks the hazards its sensor finds from where it is."""
         drone = int(self._positions[0])
-        for cell in sorted(self.sensor.reach(self.tables, drone)):
-            if self._hazard[cell] and not self._marked[cell] and \
-                    (self.sensor.exact or self.np_random.random() < self.sensor.detection_prob):
+        views = self.sensor.views(self.tables)
+        lo, hi = views.start[drone], views.start[drone + 1]
+        for cell, chance in zip(views.nodes[lo:hi].tolist(), views.detect[lo:hi].tolist(),
+                                strict=True):
+            if self._hazard[cell] and not self._marked[cell] and self._draw(chance):
                 self._marked[cell] = 1
 
     @property
@@ -344,10 +346,18 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         return tuple(int(c) for c in self._harm_count)
 
     # -- sensing -----------------------------------------------------------------------------
-    def _sees(self, observer: int, seen: int) -> bool:
-        if not self.sensor.in_range(self.tables, observer, seen):
-            return False
-        return self.sensor.exact or bool(self.np_random.random() < self.sensor.detection_prob)
+    def _draw(self, chance: float) -> bool:
+        """Whether a sighting of the given chance happens (drawn only when uncertain)."""
+        if chance <= 0.0 or chance >= 1.0:
+            return chance >= 1.0
+        return bool(self.np_random.random() < chance)
+
+    def _sees(self, observer: int, seen: int, survivor: bool = False) -> bool:
+        """Whether the agent at ``observer`` sees the one at ``seen`` this step (confirms the
+        survivor there, with ``survivor``)."""
+        views = self.sensor.views(self.tables)
+        return self._draw(views.confirmation(observer, seen) if survivor else
+                          views.detection(observer, seen))
 
     def _observe(self) -> tuple[dict, dict]:
         nodes, mask_table = self.tables.nodes, self.tables.action_mask
@@ -367,7 +377,7 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                 seen = self._sees(here, positions[j])
                 vector.append(positions[j] if seen else UNSEEN)
                 sightings[other] = nodes[positions[j]] if seen else None
-            target_seen = self._sees(here, self._target)
+            target_seen = self._sees(here, self._target, survivor=True)
             sightings["target"] = nodes[self._target] if target_seen else None
             info: dict[str, Any] = {"position": nodes[here], "sightings": sightings,
                                     "step": self._steps}

@@ -105,7 +105,8 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
               eval_episodes: int, optimum_budget_s: float,
               imitate: str | dict[str, Any] | None,
               imitation_episodes: int, learning_rate: float, progress: bool,
-              sensor_range: int, detection_prob: float, resume: bool, force: bool) -> None:
+              sensor_range: int, detection_prob: float, sensor: dict, resume: bool,
+              force: bool) -> None:
     """Train a learned drone (MaskablePPO on the features of its belief) and write into
     --out the model, its full configuration, checkpoints and learning curves (curves.csv,
     TensorBoard logs, curves.png against the sweep and the recommended drone on the same
@@ -122,6 +123,7 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
             n_responders=n_responders,
             assumed=tuple(model_spec(a) for a in assumed) or None, features=features,
             belief=belief, sensor_range=sensor_range, detection_prob=detection_prob,
+            sensor=sensor,
             timesteps=timesteps, seed=seed, seeds=seeds, n_envs=n_envs, shaping=shaping,
             eval_every=eval_every, eval_episodes=eval_episodes,
             optimum_budget_s=optimum_budget_s, imitate=imitate,

@@ -5,6 +5,7 @@ setup), so a default lives in one place."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import inspect
 import json
 import os
@@ -16,8 +17,9 @@ from typing import Any, TypeVar
 import click
 import pandas as pd
 
-from airsar_marl import CONNECTIVITIES, PRESETS, Sensor, resolve_scenario
+from airsar_marl import CONNECTIVITIES, PRESETS, SENSOR_KINDS, Sensor, resolve_scenario
 from airsar_marl.hazards import NO_HAZARDS, parse_hazards
+from airsar_marl.sensor import parse_falloff
 from evaluation.running.runner import BACKENDS
 from evaluation.specification.experiment import ExperimentError
 from planners import POLICIES
@@ -72,6 +74,7 @@ def known_scenario(ctx: click.Context, param: click.Parameter, value: str) -> st
 FLAGS_OF_FIELDS = {"responders": "--responder", "assumed": "--assumed",
                    "scenarios": "--scenario", "policies": "--policy",
                    "sensor_range": "--sensor-range", "detection_prob": "--detection-prob",
+                   "sensor": "--sensor",
                    "hazards": "--hazards",
                    "trials": "--episodes", "seed": "--seed", "max_steps": "--max-steps"}
 
@@ -107,15 +110,55 @@ def responders_count_option(what: str = "Team size.") -> Callable[[F], F]:
 
 
 def sensor_options(command: F) -> F:
-    """``--sensor-range`` and ``--detection-prob``, with the sensor's defaults."""
-    return apply(command, [
+    """The sensor's options, with its defaults: ``--sensor-range`` and ``--detection-prob``
+    as the command's keywords of those names, and the camera's (``--sensor``, ``--falloff``,
+    ``--confirm-range``, ``--confirm-prob``) folded into one keyword, ``sensor``: the
+    :class:`~airsar_marl.sensor.Sensor` fields they set apart from the defaults (an
+    experiment's ``sensor:``)."""
+    @functools.wraps(command)
+    def folded(*args: Any, sensor_kind: str, falloff: str, confirm_range: int | None,
+               confirm_prob: float | None, **kwargs: Any) -> Any:
+        kind_of, scale = parse_falloff(falloff)
+        try:
+            sensor = Sensor(kind=sensor_kind, falloff=kind_of, falloff_scale=scale,
+                            confirm_range=confirm_range, confirm_prob=confirm_prob)
+        except ValueError as exc:
+            raise click.UsageError(str(exc)) from None
+        return command(*args, sensor=sensor.other_fields(), **kwargs)
+
+    return apply(folded, [
+        click.option("--sensor", "sensor_kind", type=click.Choice(SENSOR_KINDS),
+                     default=default_of(Sensor, "kind"), show_default=True,
+                     help="How the drone senses: hops (every node within --sensor-range "
+                          "hops) or los (a camera: the cells of a grid map within "
+                          "--sensor-range cells in line of sight)."),
         click.option("--sensor-range", default=default_of(Sensor, "range"),
                      show_default=True, type=click.IntRange(min=0),
-                     help="The drone sees within this many hops (0: its own node)."),
+                     help="The drone sees within this many hops, or cells for --sensor los "
+                          "(0: its own node)."),
         click.option("--detection-prob", default=default_of(Sensor, "detection_prob"),
                      show_default=True, type=click.FloatRange(0.0, 1.0, min_open=True),
-                     help="Probability that the drone sees what is in range."),
+                     help="Probability that the drone sees a responder in view (at distance "
+                          "0, with --falloff)."),
+        click.option("--falloff", default=default_of(Sensor, "falloff"), show_default=True,
+                     callback=known_falloff,
+                     help="How detection falls with distance: constant, linear:SCALE (to 0 "
+                          "at SCALE) or exponential:SCALE (by e every SCALE)."),
+        click.option("--confirm-range", type=click.IntRange(min=0), default=None,
+                     help="How far the survivor is confirmed (default: --sensor-range)."),
+        click.option("--confirm-prob", type=click.FloatRange(0.0, 1.0, min_open=True),
+                     default=None,
+                     help="Probability that the survivor in its range is confirmed (default: "
+                          "--detection-prob)."),
     ])
+
+
+def known_falloff(ctx: click.Context, param: click.Parameter, value: str) -> str:
+    try:
+        parse_falloff(value)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), ctx, param) from None
+    return value
 
 
 def hazards_option() -> Callable[[F], F]:

@@ -78,8 +78,8 @@ def _play(name: str):  # PlaySettings' default of ``name``
 def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_responders: int,
              out: str, experiment: str, host: str, port: int, participant: str | None,
              condition: str | None, seed: int, step_time_limit: float, drone_intent: bool,
-             sensor_range: int, detection_prob: float, hazards: str, max_steps: int | None,
-             connectivity: str, no_browser: bool, **planner) -> None:
+             sensor_range: int, detection_prob: float, sensor: dict, hazards: str,
+             max_steps: int | None, connectivity: str, no_browser: bool, **planner) -> None:
     """Serve a study in the browser: a person plays a responder (or the drone) while the
     drone plans live; every episode goes to --out, finished or abandoned. Several people
     can play at once, each in their own tab. Needs pip install 'airsar-marl[play]'."""
@@ -99,7 +99,7 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
             n_responders=n_responders, participant=participant, condition=condition,
             seed=seed, experiment=experiment, step_time_limit_s=step_time_limit,
             drone_intent=drone_intent, sensor_range=sensor_range, hazards=hazards,
-            detection_prob=detection_prob, max_steps=max_steps)
+            detection_prob=detection_prob, sensor=sensor, max_steps=max_steps)
         serve(settings, out, host=host, port=port, open_browser=not no_browser)
     except ExperimentError as exc:  # (what the options asked for: named by the options)
         raise as_flag_errors(exc) from None

@@ -61,8 +61,8 @@ from evaluation.specification.scenarios import scenario_entry
               help="The experiment name in --out (default: run).")
 @json_option("Print one JSON summary object.")
 def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: int, seed: int,
-            sensor_range: int, detection_prob: float, hazards: str, connectivity: str,
-            backend: str | None,
+            sensor_range: int, detection_prob: float, sensor: dict, hazards: str,
+            connectivity: str, backend: str | None,
             workers: int | None, address: str | None, out: str | None, out_name: str | None,
             as_json: bool, scenario: str, **planner) -> None:
     """Evaluate one drone policy against one responder model.
@@ -82,7 +82,7 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
             "responders": [[true_spec] * n_responders],
             "assumed": [True if assumed is None else model_spec(assumed)],
             "policies": [policy], "sensor_range": sensor_range,
-            "detection_prob": detection_prob,
+            "detection_prob": detection_prob, **({"sensor": sensor} if sensor else {}),
             **({} if hazards == NO_HAZARDS else {"hazards": hazards})},
             source="airsar run", base_dir=".")
         store = ResultsStore(out or ":memory:")

@@ -57,7 +57,8 @@ from planners.exact.search.compiled_solver import DEFAULT_MEMORY_GIB, INTERRUPTE
 @json_option("Print value (null unless solved), lower, upper, upper_from, success_prob, "
              "seconds, nodes and each bound policy's bound as JSON.")
 def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: int,
-              sensor_range: int, detection_prob: float, time_budget: float | None,
+              sensor_range: int, detection_prob: float, sensor: dict,
+              time_budget: float | None,
               memory_gib: float, bound_policies: tuple[str, ...], policy_share: float,
               moves: int, as_json: bool) -> None:
     """The optimal expected steps of SCENARIO (a preset or a map file), certified: a search
@@ -83,7 +84,7 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
                 raise ValueError(f"{exc}; give --time-budget for certified bounds") from None
         bounds = certified_bounds(sc, [model_spec(responder)] * n_responders,
                                   sensor=Sensor(range=sensor_range,
-                                                detection_prob=detection_prob),
+                                                detection_prob=detection_prob, **sensor),
                                   time_budget_s=time_budget, memory_gib=memory_gib,
                                   config=config)
     except (SolverBudgetError, ValueError) as exc:

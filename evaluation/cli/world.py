@@ -9,7 +9,7 @@ import click
 import networkx as nx
 import numpy as np
 
-from airsar_marl import DRONE, MapError, load_map, make_scenario, parallel_env
+from airsar_marl import DRONE, MapError, Sensor, load_map, make_scenario, parallel_env
 from evaluation.cli.options import (
     connectivity_option,
     json_option,
@@ -80,7 +80,7 @@ def env_group() -> None:
               help="Print every frame (default: only for a single episode).")
 @json_option("Print the summary as one JSON object.")
 def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_range: int,
-             detection_prob: float, connectivity: str, show: bool | None,
+             detection_prob: float, sensor: dict, connectivity: str, show: bool | None,
              as_json: bool) -> None:
     """Play episodes with every agent taking uniformly random legal moves.
 
@@ -89,8 +89,9 @@ def env_demo(scenario: str, n_responders: int, episodes: int, seed: int, sensor_
     """
     try:
         sc = make_scenario(scenario, connectivity=int(connectivity))
-        env = parallel_env(scenario=sc, n_responders=n_responders, sensor_range=sensor_range,
-                           detection_prob=detection_prob, render_mode="ansi")
+        env = parallel_env(scenario=sc, n_responders=n_responders,
+                           sensor=Sensor(range=sensor_range, detection_prob=detection_prob,
+                                         **sensor), render_mode="ansi")
     except (ValueError, MapError) as exc:
         raise click.ClickException(str(exc)) from None
     show = episodes == 1 and not as_json if show is None else show

@@ -201,7 +201,7 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
     probe = config.make_env()
     scenario, limit = probe.scenario, probe.limit
     status = prepare_run_folder(out, config, existing)
-    signature = episode_signature(scenario, config.n_responders, config.sensor,
+    signature = episode_signature(scenario, config.n_responders, config.drone_sensor,
                                   config.features)
     update = config.n_steps * config.n_envs
     if config.timesteps % update:
@@ -382,7 +382,7 @@ def optimum(config: TrainConfig, scenario: Any) -> float | None:
 
     if config.optimum_budget_s <= 0 or not is_solvable(scenario):
         return None
-    solver = CompiledSolver(scenario, config.assumed_team, sensor=config.sensor)
+    solver = CompiledSolver(scenario, config.assumed_team, sensor=config.drone_sensor)
     result = solver.solve(time_budget_s=config.optimum_budget_s)
     return result.value if result.exact else None
 
@@ -391,7 +391,7 @@ def evaluate(config: TrainConfig, policy: Any, scenario: Any) -> dict[str, float
     """Success rate and mean steps of ``policy`` on the training run's evaluation episodes."""
     results = run_episodes(scenario, policy, config.team, config.eval_episodes,
                            seed=EVAL_SEED + config.seed, assumed_models=config.assumed_team,
-                           sensor=config.sensor)
+                           sensor=config.drone_sensor)
     steps = np.array([r.steps for r in results], dtype=np.float64)
     return {"success": round(float(np.mean([r.success for r in results])), 4),
             "steps": round(float(steps.mean()), 3),

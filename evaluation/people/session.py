@@ -57,8 +57,8 @@ class PlaySettings:
             hazards marked so far, and is told when it steps into one.
         drone_intent: show a person playing a responder the drone's belief and its next move
             (False hides them, e.g. as a study condition; the drone is shown either way).
-        sensor_range, detection_prob, max_steps: as in experiments (max_steps None: the
-            scenario's).
+        sensor_range, detection_prob, sensor, max_steps: as in experiments (max_steps None:
+            the scenario's).
     """
 
     scenario: str = "small"
@@ -76,6 +76,7 @@ class PlaySettings:
     drone_intent: bool = True
     sensor_range: int = DEFAULT_SENSOR.range
     detection_prob: float = DEFAULT_SENSOR.detection_prob
+    sensor: Mapping[str, Any] = field(default_factory=dict)
     max_steps: int | None = None
     hazards: str | None = None
 
@@ -104,6 +105,7 @@ class PlaySettings:
             # a drone the person flies has no policy; the placeholder only passes validation
             "policies": [dict(self.policy) if self.role == "responder" else "sweep"],
             "sensor_range": self.sensor_range, "detection_prob": self.detection_prob,
+            **({"sensor": dict(self.sensor)} if self.sensor else {}),
             "max_steps": self.max_steps,
             **({} if self.hazards in (None, NO_HAZARDS) else {"hazards": self.hazards})},
             source="airsar play", base_dir=".")

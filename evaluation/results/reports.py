@@ -27,7 +27,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from airsar_marl import Sensor
 from airsar_marl.hazards import DEFAULT_HARM_COST
 from evaluation.results.certified_bounds import GRADING_BUDGET_S, certified_bounds
 from evaluation.results.episode_frame import with_policy_columns
@@ -39,6 +38,7 @@ from evaluation.results.statistics import (
     wilson,
 )
 from evaluation.results.summary import with_hazards
+from evaluation.specification.experiment import config_sensor
 
 
 def table1(frame: pd.DataFrame) -> pd.DataFrame:
@@ -325,7 +325,8 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = GRADING_BUDGET_S) ->
     for text in frame["config"].unique():
         config = json.loads(text)
         world = json.dumps({k: config.get(k) for k in ("scenario", "responders", "max_steps",
-                                                        "sensor_range", "detection_prob")},
+                                                        "sensor_range", "detection_prob",
+                                                        "sensor")},
                            sort_keys=True)
         worlds.setdefault(world, []).append(text)
     for world, texts in worlds.items():
@@ -333,8 +334,7 @@ def optimum_gap(frame: pd.DataFrame, time_budget_s: float = GRADING_BUDGET_S) ->
         sc = load_scenario(spec["scenario"])
         limit = spec["max_steps"] or sc.max_steps
         try:
-            sensor = Sensor.of(range=spec["sensor_range"],
-                               detection_prob=spec["detection_prob"])
+            sensor = config_sensor({k: v for k, v in spec.items() if v is not None})
             best = certified_bounds(sc, spec["responders"], sensor=sensor, limit=limit,
                                     time_budget_s=time_budget_s).result
         except SolverBudgetError:

@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from airsar_marl import SearchRescueEnv, Sensor
+from airsar_marl import SearchRescueEnv
 from airsar_marl.hazards import parse_hazards
 from evaluation.running.episode import (
     HUMAN_POLICY,
@@ -25,7 +25,7 @@ from evaluation.running.episode import (
     recorded_actions,
     run_episode,
 )
-from evaluation.specification.experiment import EpisodeTask, config_hash
+from evaluation.specification.experiment import EpisodeTask, config_hash, config_sensor
 from evaluation.specification.scenarios import load_scenario
 from planners.drone_policy import DronePolicy
 from planners.policies.registry import policy_config, policy_from_entry
@@ -43,8 +43,7 @@ def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
     """A configuration's options of :class:`evaluation.running.episode.Episode` and
     :func:`evaluation.running.episode.run_episode`, besides the scenario, policy and responders."""
     return {"assumed_models": config["assumed"],
-            "sensor": Sensor(range=config["sensor_range"],
-                             detection_prob=config["detection_prob"]),
+            "sensor": config_sensor(config),
             "max_steps": config["max_steps"],
             "hazards": parse_hazards(config.get("hazards"))}
 

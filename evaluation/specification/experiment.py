@@ -91,6 +91,9 @@ class ExperimentFile:
         max_steps: step limit (default: each scenario's).
         quick_trials: trials for a first look (``airsar reproduce --quick``).
         sensor_range, detection_prob: the drone's sensor.
+        sensor: the sensor's other fields (:class:`airsar_marl.sensor.Sensor`: ``kind: los``
+            for a camera, ``falloff``, ``falloff_scale``, ``confirm_range``,
+            ``confirm_prob``); empty: the default ``hops`` sensor.
         hazards: the hazard layer of every scenario (``default``, ``uniform:0.05``,
             ``clusters:0.05:4``, a ``.json`` prior map, or the fields of
             :class:`airsar_marl.hazards.Hazards`); None: no hazards.
@@ -116,6 +119,7 @@ class ExperimentFile:
     quick_trials: int | None = Field(default=None, ge=1)
     sensor_range: int = Field(default=DEFAULT_SENSOR.range, ge=0)
     detection_prob: float = Field(default=DEFAULT_SENSOR.detection_prob, gt=0.0, le=1.0)
+    sensor: dict[str, Any] = Field(default_factory=dict)
     hazards: str | dict[str, Any] | None = None
     train: dict[str, Any] = Field(default_factory=dict)
     quick_train: dict[str, Any] = Field(default_factory=dict)
@@ -152,7 +156,13 @@ def config_hash(config: Mapping[str, Any]) -> str:
 #: configuration (:meth:`Experiment.training_settings`), never from its ``train:`` (the
 #: assumed models are the true ones in training, so ``assumed`` is not given at all)
 PER_CONFIGURATION = ("scenario", "responders", "n_responders", "assumed", "sensor_range",
-                     "detection_prob")
+                     "detection_prob", "sensor")
+
+
+def config_sensor(config: Mapping[str, Any]) -> Sensor:
+    """The drone's sensor a configuration (or training settings) names."""
+    return Sensor.of(range=config.get("sensor_range"),
+                     detection_prob=config.get("detection_prob"), **config.get("sensor", {}))
 
 
 class Experiment:
@@ -265,6 +275,8 @@ class Experiment:
                                 "sensor_range": spec.sensor_range,
                                 "detection_prob": spec.detection_prob,
                             }
+                            if spec.sensor:  # (no key without: the hashes of before)
+                                config["sensor"] = dict(spec.sensor)
                             layer = self.hazards_of(scenario_spec)
                             if layer is not None:  # (no key without: the hashes of before)
                                 config["hazards"] = layer.config()
@@ -286,10 +298,13 @@ class Experiment:
         learned drone trained for one world: the experiment's ``train`` settings, and the
         world's scenario, sensor and the drone's assumed models as the true ones in
         training."""
-        return {**self.spec.train, "scenario": dict(scenario_spec),
-                "responders": list(assumed), "n_responders": len(assumed),
-                "sensor_range": self.spec.sensor_range,
-                "detection_prob": self.spec.detection_prob}
+        settings = {**self.spec.train, "scenario": dict(scenario_spec),
+                    "responders": list(assumed), "n_responders": len(assumed),
+                    "sensor_range": self.spec.sensor_range,
+                    "detection_prob": self.spec.detection_prob}
+        if self.spec.sensor:  # (no key without: the folders of before)
+            settings["sensor"] = dict(self.spec.sensor)
+        return settings
 
     def trained_folder(self, scenario_spec: Mapping[str, Any], assumed: Sequence[Any]) -> Path:
         """The model folder of the learned drone trained for one world: named by a hash of
@@ -385,7 +400,34 @@ class _MeaningCheck:
         teams = self._models(scenarios)
         self._policies(scenarios, teams)
         self._hazards(scenarios)
+        self._sensor(scenarios)
         return self.found
+
+    def _given_sensor(self) -> Sensor | None:
+        """The sensor the file names (None, and said, where its fields are wrong; the
+        range's and detection probability's types are the schema's to report)."""
+        given = {k: self.data[k] for k in ("sensor_range", "detection_prob")
+                 if isinstance(self.data.get(k), int | float)
+                 and not isinstance(self.data.get(k), bool)}
+        rest = self.data.get("sensor") or {}
+        if not isinstance(rest, Mapping):
+            return None
+        try:
+            return config_sensor({**given, "sensor": rest})
+        except ValueError as exc:
+            if rest:
+                self.found.append(f"sensor = {dict(rest)!r}: {exc}")
+            return None
+
+    def _sensor(self, scenarios: list[tuple[str, Scenario]]) -> None:
+        """The sensor built on every scenario (a camera needs a grid map)."""
+        sensor = self._given_sensor()
+        for where, scenario in scenarios if sensor is not None else ():
+            try:
+                sensor.views(scenario.tables)
+            except ValueError as exc:
+                self.found.append(f"sensor = {sensor.other_fields()!r} on {where}: {exc}")
+                return
 
     def _hazards(self, scenarios: list[tuple[str, Scenario]]) -> None:
         """The hazard layer read, and its prior laid on every scenario."""
@@ -480,14 +522,7 @@ class _MeaningCheck:
         """Build every policy, and reset it on every scenario for every team size (its belief
         and planner parameters are checked there)."""
         sizes = {len(team): team for team in teams}
-        given = {k: self.data[k] for k in ("sensor_range", "detection_prob")
-                 if isinstance(self.data.get(k), int | float)
-                 and not isinstance(self.data.get(k), bool)}
-        try:
-            sensor = Sensor.of(range=given.get("sensor_range"),
-                               detection_prob=given.get("detection_prob"))
-        except ValueError:
-            sensor = Sensor()  # (the bad sensor is named where its fields are checked)
+        sensor = self._given_sensor() or Sensor()  # (a bad one is named where it is checked)
         for i, entry in self._entries("policies"):
             if not isinstance(entry, str | Mapping):
                 continue

@@ -5,7 +5,7 @@ names."""
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -56,7 +56,8 @@ class TrainConfig:
         assumed: the models the drone's filter assumes (default: the true ones).
         features: the feature set (``belief`` or ``onehot``).
         belief: ``cF``, or ``aF`` on big maps.
-        sensor_range, detection_prob: the drone's sensor.
+        sensor_range, detection_prob, sensor: the drone's sensor (``sensor``: its other
+            fields, as in experiments).
         timesteps: environment steps per seed.
         seed: the first seed; ``seeds`` seeds are trained, ``seed``, ``seed + 1``, ...
         n_envs: environments stepped side by side (in their own processes when more than 1).
@@ -85,6 +86,7 @@ class TrainConfig:
     belief: str = "cF"
     sensor_range: int = DEFAULT_SENSOR.range
     detection_prob: float = DEFAULT_SENSOR.detection_prob
+    sensor: Mapping[str, Any] = field(default_factory=dict)
     timesteps: int = 60_000
     seed: int = 0
     seeds: int = 1
@@ -116,6 +118,11 @@ class TrainConfig:
         elif not isinstance(self.scenario, str):
             raise ValueError(f"train scenario={self.scenario!r}: a preset, a map file or an "
                              "experiment's scenario entry")
+        if not isinstance(self.sensor, Mapping):
+            raise ValueError(f"train sensor={self.sensor!r}: the sensor's other fields, as a "
+                             f"mapping (kind: los, ...)")
+        object.__setattr__(self, "sensor", dict(self.sensor))
+        self.drone_sensor  # noqa: B018 (a bad sensor is said here)
         positive = ("n_responders", "timesteps", "seeds", "n_envs", "n_steps", "batch_size",
                     "n_epochs", "eval_every", "eval_episodes", "imitation_episodes",
                     "imitation_epochs")
@@ -159,14 +166,15 @@ class TrainConfig:
         return list(self.assumed) * (self.n_responders // len(self.assumed))
 
     @property
-    def sensor(self) -> Sensor:
-        return Sensor(range=self.sensor_range, detection_prob=self.detection_prob)
+    def drone_sensor(self) -> Sensor:
+        return Sensor(range=self.sensor_range, detection_prob=self.detection_prob,
+                      **self.sensor)
 
     def make_env(self, **env_kwargs: Any) -> BeliefFeatureEnv:
         """One training environment."""
         scenario = self.scenario
         if isinstance(scenario, dict):
             scenario = load_scenario(scenario)
-        inner = DroneGymEnv(scenario, self.team, sensor=self.sensor, **env_kwargs)
+        inner = DroneGymEnv(scenario, self.team, sensor=self.drone_sensor, **env_kwargs)
         return BeliefFeatureEnv(inner, self.features, self.assumed_team, self.belief,
                                 self.shaping, self.gamma, self.failure_penalty)

@@ -150,16 +150,21 @@ class FilterModel:
         state code, the sensor's reach and the prior."""
         return compile_model(self.tables, self.compiled, self.prior, self.sensor)
 
-    def in_range(self, drone: int) -> np.ndarray:
-        """Boolean mask of the nodes the drone senses from node index ``drone``."""
+    def detection_at(self, drone: int) -> np.ndarray:
+        """Every node's chance of a responder there being seen from node index ``drone``
+        (0: out of view), read-only."""
         mask = self._masks.get(drone)
         if mask is None:
-            mask = np.zeros(self.n_nodes, dtype=np.bool_)
-            mask[list(self.tables.ball(drone, self.sensor.range))] = True
+            mask = self.sensor.views(self.tables).detection_map(drone, self.n_nodes)
             mask.flags.writeable = False
-            if len(self._masks) < 100_000:
+            if (len(self._masks) + 1) * self.n_nodes <= 8_000_000:  # (64 MB)
                 self._masks[drone] = mask
         return mask
+
+    def confirmation_of_targets(self, drone: int) -> np.ndarray:
+        """Each candidate's chance of the survivor there being confirmed from ``drone``."""
+        views = self.sensor.views(self.tables)
+        return np.array([views.confirmation(drone, int(t)) for t in self.tables.target_index])
 
     def code(self, r: int, believed: int, mode: int, node: int) -> int:
         return (believed * self.compiled[r].n_modes + mode) * self.n_nodes + node
@@ -176,11 +181,11 @@ class FilterModel:
         likelihood 1 there, and a step that goes on rules the drone's node out (below a
         detection probability of 1 too)."""
         targets = self.tables.target_index
+        confirm = self.confirmation_of_targets(drone)
         if seen_target >= 0:
-            found = 1.0 if seen_target == drone else self.sensor.detection_prob
+            found = np.ones(len(targets)) if seen_target == drone else confirm
             return np.where(targets == seen_target, found, 0.0)
-        likelihood = np.where(self.in_range(drone)[targets], 1.0 - self.sensor.detection_prob, 1.0)
-        return np.where(targets == drone, 0.0, likelihood)
+        return np.where(targets == drone, 0.0, 1.0 - confirm)
 
     def initial_segments(self, r: int, start_weights: dict[int, float] | None = None
                          ) -> list[dict[int, float]]:
@@ -260,9 +265,10 @@ class Belief(ABC):
         ``nodes``); None when that says nothing (every likelihood 1)."""
         fm = self.fm
         seen = obs.responders[r]
-        if seen >= 0:
-            return np.where(nodes == seen, fm.sensor.detection_prob, 0.0)
-        likelihood = np.where(fm.in_range(obs.drone)[nodes], 1.0 - fm.sensor.detection_prob, 1.0)
+        detect = fm.detection_at(obs.drone)[nodes]
+        if seen >= 0:  # (out of view: told or reported, so certain)
+            return np.where(nodes == seen, np.where(detect > 0.0, detect, 1.0), 0.0)
+        likelihood = 1.0 - detect
         return None if np.all(likelihood == 1.0) else likelihood
 
     def adopt_marks(self, marked: frozenset[int]) -> Belief:
@@ -341,9 +347,11 @@ class Belief(ABC):
         return self._views_from(self.fm.tables.step(self.drone, action))
 
     def _views_from(self, drone: int) -> tuple[int, list[int], list[int]]:
-        in_range = self.fm.in_range(drone)
-        targets = [-1, *(int(t) for t in self.fm.tables.target_index if in_range[t])]
-        return drone, [-1, *np.flatnonzero(in_range).tolist()], targets
+        seeing = self.fm.detection_at(drone)
+        confirming = self.fm.confirmation_of_targets(drone)
+        targets = [-1, *(int(t) for t, p in zip(self.fm.tables.target_index, confirming,
+                                                strict=True) if p > 0.0)]
+        return drone, [-1, *np.flatnonzero(seeing).tolist()], targets
 
     def start_outcomes(self) -> list[tuple[DroneObservation, float, Belief]]:
         """What the drone can see before its first move, as :meth:`outcomes` gives a move's:

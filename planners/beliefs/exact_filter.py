@@ -102,8 +102,8 @@ class CompleteFilter(Belief):
     # -- updating ----------------------------------------------------------------------------
     def update(self, action: int, observation: Any) -> CompleteFilter:
         obs = self._parse(action, observation)
-        in_range = self.fm.in_range(obs.drone)
-        factors = [self._predict_observe(r, seen, in_range)
+        detect = self.fm.detection_at(obs.drone)
+        factors = [self._predict_observe(r, seen, detect)
                    for r, seen in enumerate(obs.responders)]
         return self._absorb(obs, [f for f, _ in factors], [z for _, z in factors])
 
@@ -130,8 +130,8 @@ class CompleteFilter(Belief):
         # once per thing the drone may see of it, and the team's outcomes combine those.
         fm = self.fm
         drone, views, targets = self.views(action)
-        in_range = fm.in_range(drone)
-        per_responder = [{seen: self._predict_observe(r, seen, in_range) for seen in views}
+        detect = fm.detection_at(drone)
+        per_responder = [{seen: self._predict_observe(r, seen, detect) for seen in views}
                          for r in range(fm.n_responders)]
         out = []
         for target in targets:
@@ -147,7 +147,7 @@ class CompleteFilter(Belief):
                 out.append((obs, after.observation_probability, after))
         return out
 
-    def _predict_observe(self, r: int, seen: int, in_range: np.ndarray
+    def _predict_observe(self, r: int, seen: int, detect: np.ndarray
                          ) -> tuple[Segments, np.ndarray]:
         """Responder ``r``'s factor one step on, weighted by being seen at ``seen`` (-1:
         not seen), and each target's likelihood of that."""
@@ -155,7 +155,7 @@ class CompleteFilter(Belief):
         factor = self.factors[r]
         off, codes, probs, z = kernels.predict_observe(
             factor.offsets, factor.codes, factor.probs, self.w > 0, fm.model.steps, r, seen,
-            fm.sensor.detection_prob, in_range, fm.scratch[r])
+            detect, fm.scratch[r])
         return Segments(off, codes, probs), z
 
     def _absorb(self, obs: DroneObservation, predicted: list[Segments],
@@ -256,10 +256,10 @@ class CompleteFilter(Belief):
             factor = start
             z = np.ones(fm.n_targets)
             for drone in self.drone_path[since + 1:]:
-                in_range = fm.in_range(drone) if use_evidence else np.zeros(fm.n_nodes, bool)
+                detect = fm.detection_at(drone) if use_evidence else np.zeros(fm.n_nodes)
                 off, codes, probs, z = kernels.predict_observe(
                     factor.offsets, factor.codes, factor.probs, possible, fm.model.steps, r, -1,
-                    fm.sensor.detection_prob, in_range, fm.scratch[r])
+                    detect, fm.scratch[r])
                 factor = Segments(off, codes, probs)
             if np.all(z[possible] > 0):
                 return factor

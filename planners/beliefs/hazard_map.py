@@ -65,9 +65,11 @@ class HazardMap:
         is not marked there), the ``marked`` cells, and the cells responders were seen on
         (-1 entries ignored)."""
         marked = frozenset(marked)
-        d = self.sensor.detection_prob
-        for cell in self.sensor.reach(self.tables, drone):
-            if cell not in marked:
+        views = self.sensor.views(self.tables)
+        lo, hi = views.start[drone], views.start[drone + 1]
+        for cell, d in zip(views.nodes[lo:hi].tolist(), views.detect[lo:hi].tolist(),
+                           strict=True):
+            if cell not in marked and d > 0.0:
                 p = self._p[cell]
                 self._p[cell] = 0.0 if d >= 1.0 else p * (1 - d) / (p * (1 - d) + 1 - p)
         for cell in responders_seen:

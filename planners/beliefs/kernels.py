@@ -23,19 +23,20 @@ def decode_state(c, n_nodes, n_modes):
 
 
 @njit(cache=True, inline="always")
-def target_likelihood(node, drone, seen_target, in_range, p_detect):
+def target_likelihood(node, drone, seen_target, confirm):
     """P(what the drone at ``drone`` saw of the target, ``seen_target`` (-1: nothing) | the
-    target at ``node``, in sensor range or not). Standing on the target ends the episode,
+    target at ``node``, which the drone confirms with chance ``confirm`` (0: out of view)).
+    Standing on the target ends the episode,
     seen or not: seen at the drone's own node it has likelihood 1, and a step that goes on
     rules the drone's node out. (``FilterModel.target_likelihood`` is this, for every
     candidate at once.)"""
     if seen_target >= 0:
         if node != seen_target:
             return 0.0
-        return 1.0 if seen_target == drone else p_detect
+        return 1.0 if seen_target == drone else confirm
     if node == drone:
         return 0.0
-    return 1.0 - p_detect if in_range else 1.0
+    return 1.0 - confirm
 
 
 @njit(cache=True)
@@ -54,13 +55,12 @@ def sort_in_place(keys, lo, hi):
 
 
 @njit(cache=True)
-def predict_observe(offsets, codes, probs, active, steps, r, seen_node, p_detect, in_range,
-                    scratch):
+def predict_observe(offsets, codes, probs, active, steps, r, seen_node, detect, scratch):
     """Responder ``r``'s factor, for every target segment: predict one step with the step
     table ``steps``, then weight by the drone's observation of that responder.
 
     ``offsets[k]:offsets[k+1]`` delimit target ``k``'s states; ``seen_node`` is where the
-    responder was seen (-1: unseen); ``in_range[j]`` says whether node ``j`` is in sensor range.
+    responder was seen (-1: unseen); ``detect[j]`` is the chance that the drone sees node ``j``.
     ``scratch`` is a zeroed buffer of one responder's codes, returned zeroed. Returns the new
     segments (normalised) and each segment's observation likelihood ``z[k]`` (0: impossible).
     """
@@ -79,7 +79,7 @@ def predict_observe(offsets, codes, probs, active, steps, r, seen_node, p_detect
         if not active[k]:
             continue
         count = predict_segment(steps, r, codes, probs, offsets[k], offsets[k + 1], True,
-                                seen_node, in_range, p_detect, False, no_view, no_mass,
+                                seen_node, detect, False, no_view, no_mass,
                                 scratch, touched, 0)
         sort_in_place(touched, 0, count)
         total = 0.0
@@ -98,12 +98,13 @@ def predict_observe(offsets, codes, probs, active, steps, r, seen_node, p_detect
 
 
 @njit(cache=True)
-def sample_particles(codes, uniforms, steps, seen, p_detect, in_range):
+def sample_particles(codes, uniforms, steps, seen, detect):
     """Move every particle one step by the step table ``steps`` and weight it by the
     drone's responder observations.
 
     ``codes[p, r]`` is particle ``p``'s responder ``r``; ``uniforms[p, r]`` drive the draws;
-    ``seen[r]`` is where responder ``r`` was seen (-1: unseen). Returns the new codes and the
+    ``seen[r]`` is where responder ``r`` was seen (-1: unseen), ``detect[j]`` the chance
+    that the drone sees node ``j``. Returns the new codes and the
     weights.
     """
     n_particles, n_responders = codes.shape
@@ -122,7 +123,7 @@ def sample_particles(codes, uniforms, steps, seen, p_detect, in_range):
                 s -= 1
             j = step_node[r, c, s]
             new_codes[p, r] = step_code[r, c, s]
-            weights[p] *= responder_likelihood(j, seen[r], in_range[j], p_detect)
+            weights[p] *= responder_likelihood(j, seen[r], detect[j])
     return new_codes, weights
 
 

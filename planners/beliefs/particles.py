@@ -69,11 +69,11 @@ class ParticleBelief(Belief):
     def update(self, action: int, observation: Any) -> ParticleBelief:
         obs = self._parse(action, observation)
         fm = self.fm
-        in_range = fm.in_range(obs.drone)
+        detect = fm.detection_at(obs.drone)
         seen = np.array(obs.responders, dtype=np.int64)
         uniforms = self.rng.random(self.codes.shape)
         codes, weights = kernels.sample_particles(self.codes, uniforms, fm.model.steps, seen,
-                                                  fm.sensor.detection_prob, in_range)
+                                                  detect)
         target_lik = fm.target_likelihood(obs.drone, obs.target)
         self.likelihood = self.likelihood * target_lik
         weights = weights * target_lik[self.targets]

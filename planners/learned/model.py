@@ -39,7 +39,7 @@ def episode_signature(scenario: Scenario, n_responders: int, sensor: Sensor,
     """Everything a model must have been trained for to play an episode."""
     return {"scenario": scenario_signature(scenario), "n_responders": int(n_responders),
             "sensor_range": sensor.range, "detection_prob": sensor.detection_prob,
-            "features": feature_set}
+            "sensor": sensor.other_fields(), "features": feature_set}
 
 
 def mismatch(trained: dict[str, Any], wanted: dict[str, Any]) -> str | None:
@@ -60,6 +60,9 @@ def mismatch(trained: dict[str, Any], wanted: dict[str, Any]) -> str | None:
                                                                             "probability")):
         if trained[key] != wanted[key]:
             return f"it was trained with {what} {trained[key]}, not {wanted[key]}"
+    if trained.get("sensor", {}) != wanted.get("sensor", {}):
+        return f"it was trained with the sensor's {trained.get('sensor') or 'defaults'}, " \
+               f"not {wanted.get('sensor') or 'the defaults'}"
     if trained["features"] != wanted["features"]:
         return f"it was trained on the {trained['features']!r} features, not " \
                f"{wanted['features']!r}"

@@ -59,14 +59,16 @@ class Steps(NamedTuple):
 class Reach(NamedTuple):
     """The sensor compiled: what the drone senses from each node, and how surely."""
 
-    #: ``nodes[start[i]:start[i + 1]]`` are the nodes in range of node ``i``, ascending
+    #: ``nodes[start[i]:start[i + 1]]`` are the nodes sensed from node ``i``, ascending
     start: np.ndarray
     nodes: np.ndarray
-    #: the probability of detecting what is in range
-    p_detect: float
-    #: whether what is in range is always detected (``p_detect`` 1)
+    #: each entry's chance that a responder (or hazard) there is seen (0: out of its view)
+    detect: np.ndarray
+    #: each entry's chance that the survivor there is confirmed (0: out of its view)
+    confirm: np.ndarray
+    #: whether whatever is in view is always seen (every ``detect`` and ``confirm`` 0 or 1)
     exact: bool
-    #: the range in hops
+    #: a bound on the hops from a node to any node it senses
     hops: int
     #: whether the drone senses its own node alone (range 0)
     own_node: bool
@@ -123,12 +125,10 @@ def compile_steps(responders: Sequence[CompiledModel], n_targets: int, n_nodes: 
 
 
 def compile_reach(tables: GraphTables, sensor: Sensor) -> Reach:
-    balls = [sorted(sensor.reach(tables, i)) for i in range(tables.n_nodes)]
-    start = np.zeros(tables.n_nodes + 1, dtype=np.int64)
-    start[1:] = np.cumsum([len(b) for b in balls])
-    nodes = np.array([j for b in balls for j in b], dtype=np.int64)
-    return Reach(start=start, nodes=nodes, p_detect=sensor.detection_prob, exact=sensor.exact,
-                 hops=sensor.range, own_node=sensor.range == 0)
+    views = sensor.views(tables)
+    return Reach(start=views.start, nodes=views.nodes, detect=views.detect,
+                 confirm=views.confirm, exact=sensor.exact, hops=views.hops,
+                 own_node=views.hops == 0)
 
 
 def compile_model(tables: GraphTables, responders: Sequence[CompiledModel],

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from planners.drone_policy import DelegatingPolicy, DronePolicy, EpisodeSetup
 from planners.policies.lookahead import Lookahead
 from planners.policies.watch import Watch
@@ -49,10 +51,9 @@ def move_outcomes(n_responders: int, visible_nodes: int) -> int:
 def recommended_config(setup: EpisodeSetup) -> tuple[str, dict[str, Any]]:
     """The policy name and parameters ``recommended`` plays in an episode of ``setup``."""
     tb = setup.scenario.tables
-    visible = 1
-    if setup.sensor.range > 0:  # the widest view any node gives
-        visible = max(len(setup.sensor.reach(tb, i)) for i in range(tb.n_nodes))
-    if len(setup.assumed_models) == 1 and setup.sensor.range == 0 and \
+    views = setup.sensor.views(tb)
+    visible = int(np.diff(views.start).max())  # the widest view any node gives
+    if len(setup.assumed_models) == 1 and views.hops == 0 and \
             tb.n_nodes >= WATCH_MIN_NODES and len(tb.target_index) <= WATCH_MAX_CANDIDATES:
         return "watch", {}
     if move_outcomes(len(setup.assumed_models), visible) <= MAX_OUTCOMES:

@@ -89,19 +89,20 @@ def threatened_harm(belief: CompleteFilter, hazard_map: HazardMap, horizon: int,
     return entries_ahead(belief, horizon, intention) * p[None, None, :]
 
 
-def path_harm(threat: np.ndarray, views: Sequence[Sequence[int]], detection: float,
+def path_harm(threat: np.ndarray, views: Sequence[tuple[Sequence[int], Sequence[float]]],
               ends: Sequence[int] | None = None) -> float:
     """The expected harm left when the drone senses ``views[s]`` after its step ``s + 1``
-    (what its sensor reaches from the path's cells), of ``threat`` (``[k, t, node]``): an
-    entry at step ``t`` into a cell is averted by each sensing of the cell at an earlier step,
-    each with probability ``detection``; after the path, the drone senses nothing more. With
+    (the cells its sensor reaches from the path's cell, and the chance it sees a hazard on
+    each), of ``threat`` (``[k, t, node]``): an entry at step ``t`` into a cell is averted by
+    each sensing of the cell at an earlier step, with its chance; after the path, the drone
+    senses nothing more. With
     the survivor at candidate ``k`` the episode ends at the path's step ``ends[k] + 1`` (where
     it reaches the candidate; past the path: never), and no harm comes after."""
     horizon = threat.shape[1]
     left = threat.copy()
-    for s, view in enumerate(views[:horizon - 1]):
-        cells = np.fromiter(view, dtype=np.int64)
-        left[:, s + 1:, cells] *= 1.0 - detection
+    for s, (cells, chances) in enumerate(views[:horizon - 1]):
+        cells = np.asarray(cells, dtype=np.int64)
+        left[:, s + 1:, cells] *= 1.0 - np.asarray(chances, dtype=np.float64)
     if ends is not None:
         for k, end in enumerate(ends):
             left[k, end + 1:] = 0.0

@@ -83,7 +83,6 @@ class Scout(Watch):
         if not threat.sum() > 1e-9:
             return super()._choose(obs)
         tb = self.setup.scenario.tables
-        detection = self.setup.sensor.detection_prob
         limit, penalty = self.setup.limit, self._penalty
         tour = tour_value(tb, obs.drone, belief.target_weights(), self.step, limit, penalty)
         options = [("tour", self.tour_path(obs.drone, tour.tour), tour.expected_cost)]
@@ -93,12 +92,14 @@ class Scout(Watch):
             if len(path):
                 options.append(("watch", path, None))
         options += [("route", path, None) for path in self.route_paths(belief, threat)]
+        sensed = self.setup.sensor.views(tb)
         best = None
         for kind, path, survivor in options:
             if len(path) == 0:
                 continue
-            views = [self.setup.sensor.reach(tb, int(node)) for node in path]
-            harm = path_harm(threat, views, detection, self._arrivals(path))
+            views = [(sensed.of(node), sensed.detect[sensed.start[node]:sensed.start[node + 1]])
+                     for node in path.tolist()]
+            harm = path_harm(threat, views, self._arrivals(path))
             if survivor is None:  # valued exactly only where it could beat the best so far
                 cutoff = np.inf if best is None else best[0] - cfg.harm_cost * harm
                 survivor = self.walk_events(belief, path, cutoff)[0]

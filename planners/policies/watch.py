@@ -81,7 +81,7 @@ class Watch(DronePolicy):
         self._model = fm.model
         self._scratch = np.zeros(self._model.steps.prob.shape[1])  # (one responder's codes)
         self._view_pos = np.full(fm.n_nodes, -1, dtype=np.int64)
-        self._in_view = np.zeros(fm.n_nodes, dtype=np.bool_)
+        self._detect = np.zeros(fm.n_nodes)
         self._dist_buffer = np.full(fm.n_nodes, -1, dtype=np.int64)
         self._visited = np.zeros(fm.n_nodes, dtype=np.int64)
         self._plan, self._plan_wait = -1, 0
@@ -159,7 +159,7 @@ class Watch(DronePolicy):
             belief.w, *_flat_factors(belief), belief.fm.model, tb.neighbors, belief.drone,
             tb.distances_from(belief.drone), cells, waits, self.setup.limit - self.step,
             self.step, self.setup.limit, self._penalty, self.config.floor, self._scratch,
-            self._view_pos, self._in_view, self._dist_buffer, self._visited, cutoff)
+            self._view_pos, self._detect, self._dist_buffer, self._visited, cutoff)
 
     def walk(self, belief: CompleteFilter, cell: int, wait: int) -> np.ndarray:
         """The walk :meth:`walk_values` values for ``cell``: the drone's node after each step,
@@ -182,15 +182,12 @@ class Watch(DronePolicy):
         stopped."""
         fm = belief.fm
         tb = fm.tables
-        views = [sorted(fm.sensor.reach(tb, int(node))) for node in path]
-        view_start = np.cumsum([0, *(len(v) for v in views)])
-        view_nodes = np.array([j for v in views for j in v], dtype=np.int64)
         last_dist = tb.distances_from(int(path[-1])).astype(np.int64)
         events = np.zeros(len(path) + 1)
         value, stop = path_value(
-            belief.w, *_flat_factors(belief), belief.fm.model, path, view_start, view_nodes,
-            self.step, self.setup.limit, self._penalty, self.config.floor, last_dist, self._scratch,
-            self._view_pos, self._in_view, events, cutoff)
+            belief.w, *_flat_factors(belief), belief.fm.model, path, self.step,
+            self.setup.limit, self._penalty, self.config.floor, last_dist, self._scratch,
+            self._view_pos, self._detect, events, cutoff)
         return float(value), int(stop), events
 
 

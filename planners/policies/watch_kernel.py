@@ -20,19 +20,19 @@ from planners.model.predict import predict_segment
 
 
 @njit(cache=True)
-def _predict_unseen(offsets, codes, probs, active, steps, r, n_nodes, p_detect, in_view,
-                    view_pos, n_views, scratch, seen_mass, frozen, floor, last_dist, budget,
+def _predict_unseen(offsets, codes, probs, active, steps, r, n_nodes, detect, view_pos,
+                    n_views, scratch, seen_mass, frozen, floor, last_dist, budget,
                     out_offsets, out_codes, out_probs, touched):
     """Responder ``r``'s factor one step on, its mass not seen kept (unnormalised: each
     target's states hold what is left of its probability); ``seen_mass[k, v]`` receives the
     mass seen at the drone's ``v``-th view node (``view_pos[j]``: that position of node ``j``,
-    -1 out of view; ``in_view[j]``: whether it is in view). States that can no longer be seen
-    are not moved on: their mass joins ``frozen[k]``. Those are the states at nodes more than
-    ``budget`` steps from the path's last cell (``last_dist[i]``: node ``i``'s distance, -1
-    beyond the search), which is exact, and those under ``floor`` times their target's mass,
-    which changes the value by less than ``floor`` times the states dropped. (The states
-    moved on are gathered at the front of their segment, in their order: the factor is the
-    walk's own copy.)
+    -1 out of view; ``detect[j]``: the chance of seeing a responder there). States that can
+    no longer be seen are not moved on: their mass joins ``frozen[k]``. Those are the states at
+    nodes more than ``budget`` steps from the path's last cell (``last_dist[i]``: node ``i``'s
+    distance, -1 beyond the search), which is exact, and those under ``floor`` times their
+    target's mass, which changes the value by less than ``floor`` times the states dropped. (The
+    states moved on are gathered at the front of their segment, in their order: the factor is
+    the walk's own copy.)
 
     The factor one step on goes to ``out_offsets``, ``out_codes`` and ``out_probs`` (each
     target's states in the order first reached; room for every slot of every state), and
@@ -58,8 +58,8 @@ def _predict_unseen(offsets, codes, probs, active, steps, r, n_nodes, p_detect, 
             codes[moved] = codes[e]
             probs[moved] = p
             moved += 1
-        count = predict_segment(steps, r, codes, probs, offsets[k], moved, True, -1, in_view,
-                                p_detect, True, view_pos, seen_mass[k], scratch, touched, 0)
+        count = predict_segment(steps, r, codes, probs, offsets[k], moved, True, -1, detect,
+                                True, view_pos, seen_mass[k], scratch, touched, 0)
         for e in range(count):
             nc = touched[e]
             out_codes[n_out] = nc
@@ -71,9 +71,8 @@ def _predict_unseen(offsets, codes, probs, active, steps, r, n_nodes, p_detect, 
 
 
 @njit(cache=True)
-def path_value(w0, offsets0, codes0, probs0, model, path, view_start, view_nodes, steps_taken,
-               limit, failure_penalty, floor, last_dist, scratch, view_pos, in_view, events,
-               cutoff):
+def path_value(w0, offsets0, codes0, probs0, model, path, steps_taken, limit, failure_penalty,
+               floor, last_dist, scratch, view_pos, detect, events, cutoff):
     """The expected cost of walking ``path`` (the drone's node after each step) and then
     touring, for the best stopping step: returns that cost and the step (1..len(path)).
 
@@ -85,19 +84,20 @@ def path_value(w0, offsets0, codes0, probs0, model, path, view_start, view_nodes
     are left early (``inf``: followed to the end).
 
     Responder ``r``'s factor is ``codes0/probs0[offsets0[r, k]:offsets0[r, k + 1]]`` for
-    target ``k``; its steps are the model's (:class:`planners.model.Model`). The drone's view
-    after step ``t`` is ``view_nodes[view_start[t]:view_start[t + 1]]`` (the sensor's reach
-    around it); ``last_dist`` holds each node's distance from the path's last cell (-1:
-    farther than the path is long). States that can no longer be seen are not moved on (see
+    target ``k``; its steps are the model's (:class:`planners.model.Model`), and the drone's
+    view after step ``t`` is the sensor's from ``path[t]`` (``model.reach``); ``last_dist``
+    holds each node's distance from the path's last cell (-1: farther than the path is
+    long). States that can no longer be seen are not moved on (see
     :func:`_predict_unseen`). ``scratch`` (zeros, one responder's state space), ``view_pos``
-    (-1 for every node) and ``in_view`` (False for every node) are returned as they came.
+    (-1 for every node) and ``detect`` (0 for every node) are returned as they came.
     ``events[t]`` receives the probability that the walk ends on step ``t + 1`` (the drone
     sees something first then) and ``events[len(path)]`` that it sees nothing.
     """
     world, steps = model.world, model.steps
     n_nodes, target_index, target_dist = world.n_nodes, world.target_index, world.target_dist
     cand_dist = world.candidate_dist
-    p_detect, sensor_range = model.reach.p_detect, model.reach.hops
+    reach = model.reach
+    sensor_range = reach.hops
     n_resp = offsets0.shape[0]
     n_targets = w0.shape[0]
     w = w0.copy()
@@ -121,7 +121,7 @@ def path_value(w0, offsets0, codes0, probs0, model, path, view_start, view_nodes
     order = np.empty(n_targets, dtype=np.int64)
     max_views = 0
     for t in range(path.shape[0]):
-        max_views = max(max_views, view_start[t + 1] - view_start[t])
+        max_views = max(max_views, reach.start[path[t] + 1] - reach.start[path[t]])
     seen_mass = np.zeros((n_resp, n_targets, max_views))
     z_unseen = np.zeros((n_resp, n_targets))
     frozen = np.zeros((n_resp, n_targets))
@@ -137,10 +137,11 @@ def path_value(w0, offsets0, codes0, probs0, model, path, view_start, view_nodes
     for t in range(path.shape[0]):
         drone = path[t]
         now = steps_taken + t + 1
-        n_views = view_start[t + 1] - view_start[t]
+        lo = reach.start[drone]
+        n_views = reach.start[drone + 1] - lo
         for v in range(n_views):
-            view_pos[view_nodes[view_start[t] + v]] = v
-            in_view[view_nodes[view_start[t] + v]] = True
+            view_pos[reach.nodes[lo + v]] = v
+            detect[reach.nodes[lo + v]] = reach.detect[lo + v]
         active = w > 0
         for r in range(n_resp):
             room = factor_offsets[r][n_targets] * n_slots  # (offsets from 0)
@@ -151,7 +152,7 @@ def path_value(w0, offsets0, codes0, probs0, model, path, view_start, view_nodes
                 touched = np.empty(2 * room, dtype=np.int64)
             _predict_unseen(
                 factor_offsets[r], factor_codes[r], factor_probs[r], active, steps, r, n_nodes,
-                p_detect, in_view, view_pos, n_views, scratch, seen_mass[r], frozen[r], floor,
+                detect, view_pos, n_views, scratch, seen_mass[r], frozen[r], floor,
                 last_dist, path.shape[0] - t + sensor_range, spare_offsets[r], spare_codes[r],
                 spare_probs[r], touched)
             factor_offsets[r], spare_offsets[r] = spare_offsets[r], factor_offsets[r]
@@ -168,11 +169,12 @@ def path_value(w0, offsets0, codes0, probs0, model, path, view_start, view_nodes
                 for v in range(n_views):
                     seen_mass[r, k, v] /= mass[r, k]
                 mass[r, k] = left
-        for k in range(n_targets):
-            detected[k] = p_detect if view_pos[target_index[k]] >= 0 else 0.0
+        for k in range(n_targets):  # the chance of confirming each candidate
+            v = view_pos[target_index[k]]
+            detected[k] = reach.confirm[lo + v] if v >= 0 else 0.0
         for v in range(n_views):
-            view_pos[view_nodes[view_start[t] + v]] = -1
-            in_view[view_nodes[view_start[t] + v]] = False
+            view_pos[reach.nodes[lo + v]] = -1
+            detect[reach.nodes[lo + v]] = 0.0
         step_cost = 0.0
         for k in range(n_targets):  # the target seen: walk to it
             if w[k] > 0 and detected[k] > 0:
@@ -262,7 +264,7 @@ def _bounded_bfs(neighbors, source, radius, dist, visited):
 @njit(cache=True)
 def walks_value(w, offsets, codes, probs, model, neighbors, drone, dist_drone, cells, waits,
                 steps_left, steps_taken, limit, failure_penalty, floor, scratch, view_pos,
-                in_view, dist_buffer, visited, cutoff):
+                detect, dist_buffer, visited, cutoff):
     """Every walk's value (:func:`path_value`) and best stopping step: the walk to
     ``cells[p]`` from the drone's node ``drone`` along the shortest path whose every move is
     the first closer one in move order (as the drone's policies walk; ``neighbors`` is in
@@ -293,18 +295,9 @@ def walks_value(w, offsets, codes, probs, model, neighbors, drone, dist_drone, c
                     node = nxt
                     break
             path[t] = node
-        view_start = np.zeros(length + 1, dtype=np.int64)
-        for t in range(length):
-            view_start[t + 1] = view_start[t] + reach.start[path[t] + 1] - reach.start[path[t]]
-        view_nodes = np.empty(view_start[length], dtype=np.int64)
-        for t in range(length):
-            lo = reach.start[path[t]]
-            view_nodes[view_start[t]:view_start[t + 1]] = \
-                reach.nodes[lo:lo + view_start[t + 1] - view_start[t]]
         values[p], stops[p] = path_value(
-            w, offsets, codes, probs, model, path, view_start, view_nodes, steps_taken, limit,
-            failure_penalty, floor, dist_buffer, scratch, view_pos, in_view,
-            np.empty(length + 1), cutoff)
+            w, offsets, codes, probs, model, path, steps_taken, limit, failure_penalty, floor,
+            dist_buffer, scratch, view_pos, detect, np.empty(length + 1), cutoff)
         cutoff = min(cutoff, values[p])
         for e in range(count):
             dist_buffer[visited[e]] = -1

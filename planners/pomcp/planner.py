@@ -250,7 +250,7 @@ class POMCPPlanner(DronePolicy):
             for tree in self._trees:
                 tree.clear()
         self._work = Workspace(np.zeros((fm.n_responders, max(codes))),
-                               np.zeros(tb.n_nodes, dtype=np.bool_),
+                               np.zeros(tb.n_nodes), np.zeros(tb.n_nodes),
                                np.zeros(max(codes), dtype=np.int64), np.zeros(max(codes)))
         # chES's rollouts carry a belief, alternating between two halves of one buffer
         carries = cfg.exploration == "chES"

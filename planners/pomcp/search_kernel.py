@@ -243,8 +243,8 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
     target_index, candidate_of = world.target_index, world.candidate_of
     legal_actions, n_legal = world.legal_actions, world.n_legal
     step_prob, step_cum, step_code, step_node = steps.prob, steps.cum, steps.code, steps.node
-    ball_start, ball_nodes, p_detect = reach.start, reach.nodes, reach.p_detect
-    sensor_exact, own_node = reach.exact, reach.own_node
+    ball_start, ball_nodes = reach.start, reach.nodes
+    ball_detect, ball_confirm, own_node = reach.detect, reach.confirm, reach.own_node
     h_visits, h_first_q, h_obs, h_sibling = tree.h_visits, tree.h_first_q, tree.h_obs, \
         tree.h_sibling
     q_visits, q_value, q_child, counters = tree.q_visits, tree.q_value, tree.q_child, \
@@ -389,16 +389,15 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                         sensed[j] = stamp
                 else:  # the last one looked for is the target
                     j = target_node
-                hit = j == drone
-                if not own_node:
-                    hit = False
-                    for b in range(ball_start[drone], ball_start[drone + 1]):
-                        if ball_nodes[b] == j:
-                            hit = True
-                            break
-                if hit and not sensor_exact:
+                chance = 0.0  # of seeing it (a responder) or confirming it (the target)
+                for b in range(ball_start[drone], ball_start[drone + 1]):
+                    if ball_nodes[b] == j:
+                        chance = ball_detect[b] if r < n_responders else ball_confirm[b]
+                        break
+                hit = chance >= 1.0
+                if 0.0 < chance < 1.0:
                     rng, u = _xorshift(rng)
-                    hit = u < p_detect
+                    hit = u < chance
                 if hit and r < n_responders:
                     seen[r] = j
                     any_seen = True
@@ -406,20 +405,20 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                     target_seen = j
             if harm_reward > 0.0:  # the drone senses after the step: later steps are safe
                 for b in range(ball_start[drone], ball_start[drone + 1]):
-                    if sensor_exact:
+                    if ball_detect[b] >= 1.0:
                         sensed[ball_nodes[b]] = stamp
-                    else:
+                    elif ball_detect[b] > 0.0:
                         rng, u = _xorshift(rng)
-                        if u < p_detect:
+                        if u < ball_detect[b]:
                             sensed[ball_nodes[b]] = stamp
             reward = (observe_bonus if any_seen else 0.0) + step_reward - harm_reward * harmed
             found = drone == target_node
             hit_target |= found
-            if not found and target_seen < 0 and sensor_exact:
-                # candidates in sensor range are now known empty
+            if not found and target_seen < 0:
+                # candidates the sensor always confirms are now known empty
                 for b in range(ball_start[drone], ball_start[drone + 1]):
                     g = candidate_of[ball_nodes[b]]
-                    if g >= 0:
+                    if g >= 0 and ball_confirm[b] >= 1.0:
                         visited |= _bit(g)
             if not in_tree:  # -- a rollout step -------------------------------------------
                 if found:

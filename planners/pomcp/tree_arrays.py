@@ -46,10 +46,12 @@ class NodeBeliefs(NamedTuple):
 
 class Workspace(NamedTuple):
     """Buffers a belief update reuses, returned as they came (``scratch`` zeroed per
-    responder's code, ``in_range`` False per node)."""
+    responder's code; ``detect`` and ``confirm`` zeroed per node: the chance of seeing a
+    responder there, and of confirming the survivor, from where the drone is)."""
 
     scratch: np.ndarray
-    in_range: np.ndarray
+    detect: np.ndarray
+    confirm: np.ndarray
     touched: np.ndarray
     work: np.ndarray
 

@@ -77,8 +77,8 @@ def expand_belief(parent, child, drone, seen, target_seen, model, n_states, drop
 
 
 @njit(cache=True, inline="always")
-def _reweigh(w, koff, start, codes, probs, seen, n_nodes, in_range, p_detect, out_w,
-             out_koff, out_start, out_codes, out_probs, at):
+def _reweigh(w, koff, start, codes, probs, seen, n_nodes, detect, out_w, out_koff, out_start,
+             out_codes, out_probs, at):
     """A predicted belief weighted by whether each responder was seen, normalised per target
     (what ``_propagate`` does with evidence, on states already moved). Returns the next free
     position."""
@@ -102,11 +102,9 @@ def _reweigh(w, koff, start, codes, probs, seen, n_nodes, in_range, p_detect, ou
                 if seen_r >= 0:
                     if j != seen_r:
                         continue
-                    mass = probs[e] * p_detect
-                elif in_range[j]:
-                    mass = probs[e] * (1.0 - p_detect)
+                    mass = probs[e] * (detect[j] if detect[j] > 0.0 else 1.0)  # (as told)
                 else:
-                    mass = probs[e]
+                    mass = probs[e] * (1.0 - detect[j])
                 if mass == 0.0:
                     continue
                 out_codes[at] = c
@@ -121,11 +119,11 @@ def _reweigh(w, koff, start, codes, probs, seen, n_nodes, in_range, p_detect, ou
 
 
 @njit(cache=True, inline="always")
-def _observe_target(out_w, drone, target_seen, target_index, in_range, p_detect):
+def _observe_target(out_w, drone, target_seen, target_index, confirm):
     """The target weights times the likelihood of what the drone saw of the target."""
     for k in range(out_w.shape[0]):
         t = target_index[k]
-        out_w[k] *= target_likelihood(t, drone, target_seen, in_range[t], p_detect)
+        out_w[k] *= target_likelihood(t, drone, target_seen, confirm[t])
 
 
 @njit(cache=True)
@@ -134,17 +132,18 @@ def observe_into(w, koff, start, codes, probs, drone, seen, target_seen, model, 
     """``update_into`` from a belief already predicted: weighted by the observation,
     normalised, appended, with its entropies (and aF's truncation)."""
     reach = model.reach
-    in_range = work.in_range
+    detect, confirm = work.detect, work.confirm
     for e in range(reach.start[drone], reach.start[drone + 1]):
-        in_range[reach.nodes[e]] = True
+        detect[reach.nodes[e]] = reach.detect[e]
+        confirm[reach.nodes[e]] = reach.confirm[e]
     base = out_used[0]
-    at = _reweigh(w, koff, start, codes, probs, seen, model.world.n_nodes, in_range,
-                  reach.p_detect, out_w, out_koff, out_start, out_codes, out_probs, base)
-    _observe_target(out_w, drone, target_seen, model.world.target_index, in_range,
-                    reach.p_detect)
+    at = _reweigh(w, koff, start, codes, probs, seen, model.world.n_nodes, detect, out_w,
+                  out_koff, out_start, out_codes, out_probs, base)
+    _observe_target(out_w, drone, target_seen, model.world.target_index, confirm)
     total = out_w.sum()
     for e in range(reach.start[drone], reach.start[drone + 1]):
-        in_range[reach.nodes[e]] = False
+        detect[reach.nodes[e]] = 0.0
+        confirm[reach.nodes[e]] = 0.0
     if not total > 0.0:  # impossible: the prediction alone
         at = base
         for r in range(koff.shape[0]):
@@ -187,13 +186,13 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, model, n
     n_responders = koff.shape[0]
     reach = model.reach
     steps = model.steps
-    scratch, in_range, touched = work.scratch, work.in_range, work.touched
-    p_detect = reach.p_detect
+    scratch, detect, confirm, touched = work.scratch, work.detect, work.confirm, work.touched
     observed = drone >= 0
     want_bh = want_bh and observed
     if observed:
         for e in range(reach.start[drone], reach.start[drone + 1]):
-            in_range[reach.nodes[e]] = True
+            detect[reach.nodes[e]] = reach.detect[e]
+            confirm[reach.nodes[e]] = reach.confirm[e]
     base = out_used[0]
     total = 0.0
     at = base
@@ -212,8 +211,8 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, model, n
                     out_w[k] *= 0.0
                     continue
                 count = predict_segment(steps, r, codes, probs, start[r] + koff[r, k],
-                                        start[r] + koff[r, k + 1], evidence, seen_r, in_range,
-                                        p_detect, False, touched, out_probs, row, touched, 0)
+                                        start[r] + koff[r, k + 1], evidence, seen_r, detect,
+                                        False, touched, out_probs, row, touched, 0)
                 # (no tally: the view arguments are placeholders)
                 lo_code, hi_code = 1 << 62, -1
                 for e in range(count):
@@ -255,14 +254,14 @@ def update_into(w, koff, start, codes, probs, drone, seen, target_seen, model, n
                 out_w[k] *= z
             out_koff[r, n_targets] = at - out_start[r]
         if evidence:
-            _observe_target(out_w, drone, target_seen, model.world.target_index, in_range,
-                            p_detect)
+            _observe_target(out_w, drone, target_seen, model.world.target_index, confirm)
         total = out_w.sum()
         if total > 0.0:
             break
     if observed:
         for e in range(reach.start[drone], reach.start[drone + 1]):
-            in_range[reach.nodes[e]] = False
+            detect[reach.nodes[e]] = 0.0
+            confirm[reach.nodes[e]] = 0.0
     out_used[0] = at
     return _conclude(w, total, want_bh, n_states, work, out_w, out_koff, out_start,
                      out_codes, out_probs, out_used)
@@ -442,7 +441,7 @@ def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, model, 
     world, steps = model.world, model.steps
     n_nodes = world.n_nodes
     action_next, action_mask = world.action_next, world.action_mask
-    p_detect = model.reach.p_detect
+    p_detect = model.reach.detect[model.reach.start[drone]]  # (its own node alone)
     step_prob, step_node = steps.prob, steps.node
     n_actions = action_next.shape[1]
     n_slots = step_prob.shape[2]
@@ -476,7 +475,7 @@ def weights_into(w, koff, start, codes, probs, drone, seen, target_seen, model, 
                 z *= p_detect * mass
             else:
                 z *= 1.0 - p_detect * mass
-        z *= target_likelihood(world.target_index[k], drone, target_seen, False, p_detect)
+        z *= target_likelihood(world.target_index[k], drone, target_seen, 0.0)
         out_w[k] = z
         total += z
     if total > 0.0:

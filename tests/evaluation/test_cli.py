@@ -6,6 +6,7 @@ import click
 import pytest
 from click.testing import CliRunner
 
+from airsar_marl import SENSOR_KINDS, Sensor
 from evaluation.cli import main
 
 
@@ -325,11 +326,16 @@ def test_policy_option_defaults_are_the_configs_defaults():
     assert defaults["n_states"] == belief_parameters("aF")["n_states"]
     assert defaults["lookahead_depth"] == Lookahead().depth
     assert choices["strategy"] == list(EXPLORATION) and choices["rollout"] == list(ROLLOUTS)
-    assert (defaults["sensor_range"], defaults["detection_prob"]) == (0, 1.0)
+    sensor = Sensor()
+    assert (defaults["sensor_range"], defaults["detection_prob"], defaults["sensor_kind"],
+            defaults["falloff"], defaults["confirm_range"], defaults["confirm_prob"]) == \
+        (sensor.range, sensor.detection_prob, sensor.kind, sensor.falloff, None, None)
+    assert choices["sensor_kind"] == list(SENSOR_KINDS)
     # every option a policy declares, and no other
     owners = option_owners()
-    assert set(owners) == {p.name for p in probe.params} - \
-        {"policy_name", "sensor_range", "detection_prob"}
+    sensor_params = {"sensor_range", "detection_prob", "sensor_kind", "falloff",
+                     "confirm_range", "confirm_prob"}
+    assert set(owners) == {p.name for p in probe.params} - {"policy_name"} - sensor_params
     assert (owners["lookahead_depth"], owners["model"], owners["sims"]) == \
         ("lookahead", "learned", "pomcp")
     assert policy_command_parameters()["lookahead"]["lookahead_depth"].name == "depth"

@@ -367,7 +367,7 @@ def predict_factor(offsets, codes, probs, weights, steps, r, scratch):
     pred_off = np.zeros(n_targets + 1, dtype=np.int64)
     pred_mass = np.empty(codes.shape[0] * n_slots)
     no_view = np.empty(0, dtype=np.int64)
-    no_range = np.empty(0, dtype=np.bool_)
+    no_view_chance = np.empty(0)
     count = 0
     for k in range(n_targets):
         pred_off[k] = count
@@ -375,7 +375,7 @@ def predict_factor(offsets, codes, probs, weights, steps, r, scratch):
             continue
         first = count
         count = predict_segment(steps, r, codes, probs, offsets[k], offsets[k + 1], False, -1,
-                                no_range, 1.0, False, no_view, pred_mass, scratch, touched,
+                                no_view_chance, False, no_view, pred_mass, scratch, touched,
                                 count)
         sort_in_place(touched, first, count)
         for e in range(first, count):
@@ -386,10 +386,10 @@ def predict_factor(offsets, codes, probs, weights, steps, r, scratch):
 
 
 @njit(cache=True)
-def view_likelihoods(pred_off, pred_codes, pred_mass, n_nodes, view_nodes, p_detect, in_range):
+def view_likelihoods(pred_off, pred_codes, pred_mass, n_nodes, view_nodes, detect):
     """How likely each thing the drone may see of a responder is, given its predicted factor
     and the target: ``z[v, k]`` for view 0 unseen and view ``v`` seen at
-    ``view_nodes[v - 1]`` (0: impossible)."""
+    ``view_nodes[v - 1]`` (0: impossible); ``detect[j]`` is the chance of seeing node ``j``."""
     n_targets = pred_off.shape[0] - 1
     n_views = 1 + view_nodes.shape[0]
     z = np.zeros((n_views, n_targets))
@@ -399,7 +399,7 @@ def view_likelihoods(pred_off, pred_codes, pred_mass, n_nodes, view_nodes, p_det
             total = 0.0
             for e in range(pred_off[k], pred_off[k + 1]):
                 j = pred_codes[e] % n_nodes
-                total += pred_mass[e] * responder_likelihood(j, seen, in_range[j], p_detect)
+                total += pred_mass[e] * responder_likelihood(j, seen, detect[j])
             z[v, k] = total
     return z
 
@@ -423,26 +423,26 @@ def predict_node(problem, graph, n, scratch):
 
 
 @njit(cache=True)
-def views_of_move(problem, predicted, d2, in_range):
+def views_of_move(problem, predicted, d2, view):
     """Each predicted factor's view likelihoods from ``d2`` (see :func:`view_likelihoods`),
-    and the number of views; ``in_range`` is set to ``d2``'s sensor range (the caller clears
-    it)."""
+    and the number of views; ``view[0]`` (``view[1]``) is set to the chance of seeing a
+    responder (confirming the survivor) at each node from ``d2`` (the caller clears it)."""
     n_nodes = problem.model.world.n_nodes
-    ball_start, ball_nodes = problem.model.reach.start, problem.model.reach.nodes
-    p_detect = problem.model.reach.p_detect
-    lo, hi = ball_start[d2], ball_start[d2 + 1]
-    view_nodes = ball_nodes[lo:hi]
+    reach = problem.model.reach
+    lo, hi = reach.start[d2], reach.start[d2 + 1]
+    view_nodes = reach.nodes[lo:hi]
     for j in range(lo, hi):
-        in_range[ball_nodes[j]] = True
+        view[0, reach.nodes[j]] = reach.detect[j]
+        view[1, reach.nodes[j]] = reach.confirm[j]
     zs = []
     for pred_off, pred_codes, pred_mass in predicted:
         zs.append(view_likelihoods(pred_off, pred_codes, pred_mass, n_nodes, view_nodes,
-                                   p_detect, in_range))
+                                   view[0]))
     return zs, 1 + hi - lo
 
 
 @njit(cache=True)
-def write_child(problem, graph, predicted, zs, d2, in_range, combo, n_views, child_w,
+def write_child(problem, graph, predicted, zs, d2, view, combo, n_views, child_w,
                 child_off):
     """The states of the child seen from ``d2`` as view combination ``combo`` (responder
     ``r``'s view is its digit base ``n_views``): the predicted factors weighted by what is
@@ -450,7 +450,7 @@ def write_child(problem, graph, predicted, zs, d2, in_range, combo, n_views, chi
     ``child_off``. Returns the end row, or -1 when the arena is full."""
     n_nodes = problem.model.world.n_nodes
     ball_start, ball_nodes = problem.model.reach.start, problem.model.reach.nodes
-    p_detect = problem.model.reach.p_detect
+    detect = view[0]
     state_code, state_prob, counts = graph.state_code, graph.state_prob, graph.counts
     n_targets = child_w.shape[0]
     e = counts[1]
@@ -467,7 +467,7 @@ def write_child(problem, graph, predicted, zs, d2, in_range, combo, n_views, chi
             if child_w[k] > 0:
                 for i in range(pred_off[k], pred_off[k + 1]):
                     j = pred_codes[i] % n_nodes
-                    mass = pred_mass[i] * responder_likelihood(j, seen, in_range[j], p_detect)
+                    mass = pred_mass[i] * responder_likelihood(j, seen, detect[j])
                     if mass == 0.0:
                         continue
                     if e >= state_code.shape[0]:
@@ -481,7 +481,7 @@ def write_child(problem, graph, predicted, zs, d2, in_range, combo, n_views, chi
 
 
 @njit(cache=True)
-def move_outcomes(problem, t, d2, w, zs, n_views, in_range, combos, totals, weights):
+def move_outcomes(problem, t, d2, w, zs, n_views, view, combos, totals, weights):
     """What a move to ``d2`` can show, from target weights ``w`` and each responder's view
     likelihoods ``zs``: the outcomes that go on, in a fixed order, as their view combination
     (responder ``r``'s view is its digit base ``n_views``), probability and target weights
@@ -492,7 +492,7 @@ def move_outcomes(problem, t, d2, w, zs, n_views, in_range, combos, totals, weig
     target_dist_t, target_index, candidate_of = problem.target_dist_t, world.target_index, \
         world.candidate_of
     ball_start, ball_nodes = problem.model.reach.start, problem.model.reach.nodes
-    p_detect = problem.model.reach.p_detect
+    confirm = view[1]
     n_targets = w.shape[0]
     n_resp = len(zs)
     lo, hi = ball_start[d2], ball_start[d2 + 1]
@@ -504,11 +504,12 @@ def move_outcomes(problem, t, d2, w, zs, n_views, in_range, combos, totals, weig
     # what is seen of the target: nothing (-1), or a candidate in range
     for tv in range(-1, hi - lo):
         seen_target = -1 if tv < 0 else ball_nodes[lo + tv]
-        if seen_target >= 0 and candidate_of[seen_target] < 0:
+        if seen_target >= 0 and (candidate_of[seen_target] < 0 or (
+                confirm[seen_target] == 0.0 and seen_target != d2)):
             continue
         for k in range(n_targets):
             tl[k] = target_likelihood(target_index[k], d2, seen_target,
-                                      in_range[target_index[k]], p_detect)
+                                      confirm[target_index[k]])
         for combo in range(n_views ** n_resp):
             rest = combo
             for k in range(n_targets):
@@ -566,7 +567,7 @@ def expand(problem, graph, n):
     drone = node_int[n, DRONE]
     w = node_w[n].copy()
     first_act, first_out = counts[2], counts[3]
-    in_range = np.zeros(n_nodes, dtype=np.bool_)
+    view = np.zeros((2, n_nodes))
     scratch = np.zeros(problem.model.steps.prob.shape[1])
     order = np.empty(n_targets, dtype=np.int64)
     predicted = predict_node(problem, graph, n, scratch)
@@ -574,12 +575,13 @@ def expand(problem, graph, n):
         if a > 0 and not action_mask[drone, a]:
             continue
         d2 = action_next[drone, a]
-        zs, n_views = views_of_move(problem, predicted, d2, in_range)
+        zs, n_views = views_of_move(problem, predicted, d2, view)
         combos, totals, weights = _outcome_buffers(n_views, len(zs), n_targets)
         n_out, found_cost, found_success = move_outcomes(problem, t, d2, w, zs, n_views,
-                                                         in_range, combos, totals, weights)
+                                                         view, combos, totals, weights)
         for j in range(ball_start[d2], ball_start[d2 + 1]):
-            in_range[ball_nodes[j]] = False
+            view[0, ball_nodes[j]] = 0.0
+            view[1, ball_nodes[j]] = 0.0
         row = counts[2]
         if row >= act_int.shape[0] or counts[3] + n_out > out_child.shape[0]:
             counts[2], counts[3] = first_act, first_out
@@ -618,17 +620,17 @@ def materialize(problem, graph, n, row, j):
     n_nodes = problem.model.world.n_nodes
     t = node_int[n, T]
     d2 = problem.model.world.action_next[node_int[n, DRONE], act_int[row, 0]]
-    in_range = np.zeros(n_nodes, dtype=np.bool_)
+    view = np.zeros((2, n_nodes))
     scratch = np.zeros(problem.model.steps.prob.shape[1])
     predicted = predict_node(problem, graph, n, scratch)
-    zs, n_views = views_of_move(problem, predicted, d2, in_range)
+    zs, n_views = views_of_move(problem, predicted, d2, view)
     combos, totals, weights = _outcome_buffers(n_views, len(zs), n_targets)
-    move_outcomes(problem, t, d2, node_w[n], zs, n_views, in_range, combos, totals, weights)
+    move_outcomes(problem, t, d2, node_w[n], zs, n_views, view, combos, totals, weights)
     i = j - act_int[row, 1]
     w = weights[i].copy()
     child_off = np.zeros((len(zs), n_targets + 1), dtype=np.int64)
     start = graph.counts[1]
-    end = write_child(problem, graph, predicted, zs, d2, in_range, combos[i], n_views, w,
+    end = write_child(problem, graph, predicted, zs, d2, view, combos[i], n_views, w,
                       child_off)
     if end < 0:
         return -STATES_FULL

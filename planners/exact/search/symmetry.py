@@ -94,13 +94,16 @@ def _keeps_model(fm: FilterModel, node_map: np.ndarray, target_map: np.ndarray) 
                     if mapped.keys() != there.keys() or any(
                             abs(p - there[key]) > 1e-12 for key, p in mapped.items()):
                         return False
-    ball_start, ball_nodes = fm.model.reach.start, fm.model.reach.nodes
-    for i in range(n_nodes):
-        view = set(node_map[ball_nodes[ball_start[i]:ball_start[i + 1]]].tolist())
-        j = node_map[i]
-        if view != set(ball_nodes[ball_start[j]:ball_start[j + 1]].tolist()):
-            return False
-    return True
+    reach = fm.model.reach
+
+    def view(i: int, image: np.ndarray) -> dict[int, tuple[float, float]]:
+        lo, hi = reach.start[i], reach.start[i + 1]
+        return dict(zip(image[reach.nodes[lo:hi]].tolist(),
+                        zip(reach.detect[lo:hi].tolist(), reach.confirm[lo:hi].tolist(),
+                            strict=True), strict=True))
+
+    same = np.arange(n_nodes)
+    return all(view(i, node_map) == view(int(node_map[i]), same) for i in range(n_nodes))
 
 
 def _distribution(prob, next_node, next_mode, r, b, m, i) -> dict:

@@ -56,14 +56,19 @@ def test_the_entries_ahead_are_the_chain_s_own(marked, intention):
         assert got[:, :, tb.index["H"]].sum() == 0.0
 
 
+def _views(cells_per_step, chance):
+    """Each step's sensed cells, each seen with the same ``chance``."""
+    return [(cells, [chance] * len(cells)) for cells in cells_per_step]
+
+
 def test_the_harm_a_path_leaves():
     threat = np.zeros((1, 4, 3))
     threat[0, 2, 1] = 0.5  # an entry into node 1 at step 3 threatens 0.5
     threat[0, 0, 2] = 0.2  # into node 2 at step 1: too soon for any path
-    assert path_harm(threat, [[0], [0], [0]], 1.0) == pytest.approx(0.7)
-    assert path_harm(threat, [[0], [1], [0]], 1.0) == pytest.approx(0.2)  # sensed at step 2
-    assert path_harm(threat, [[0], [0], [1]], 1.0) == pytest.approx(0.7)  # at step 3: late
-    assert path_harm(threat, [[1], [1]], 0.5) == pytest.approx(0.2 + 0.5 * 0.25)
+    assert path_harm(threat, _views([[0], [0], [0]], 1.0)) == pytest.approx(0.7)
+    assert path_harm(threat, _views([[0], [1], [0]], 1.0)) == pytest.approx(0.2)  # sensed at step 2
+    assert path_harm(threat, _views([[0], [0], [1]], 1.0)) == pytest.approx(0.7)  # at step 3: late
+    assert path_harm(threat, _views([[1], [1]], 0.5)) == pytest.approx(0.2 + 0.5 * 0.25)
 
 
 def test_no_harm_comes_after_the_path_finds_the_survivor():
@@ -71,12 +76,12 @@ def test_no_harm_comes_after_the_path_finds_the_survivor():
     threat[:, 2, 1] = 0.25  # under either candidate, an entry into node 1 at step 3
     threat[:, 1, 2] = 0.1  # and into node 2 at step 2
     never = 4
-    assert path_harm(threat, [[0]] * 3, 1.0, [never, never]) == pytest.approx(0.7)
+    assert path_harm(threat, _views([[0]] * 3, 1.0), [never, never]) == pytest.approx(0.7)
     # the path reaches candidate 0 on its step 2: the episode ends there under candidate 0
-    assert path_harm(threat, [[0]] * 3, 1.0, [1, never]) == pytest.approx(0.1 + 0.35)
+    assert path_harm(threat, _views([[0]] * 3, 1.0), [1, never]) == pytest.approx(0.1 + 0.35)
     # on its step 3: the entry at step 3 still harms (harm comes before the find)
-    assert path_harm(threat, [[0]] * 3, 1.0, [2, never]) == pytest.approx(0.7)
-    assert path_harm(threat, [[0]] * 3, 1.0, [0, 0]) == 0.0
+    assert path_harm(threat, _views([[0]] * 3, 1.0), [2, never]) == pytest.approx(0.7)
+    assert path_harm(threat, _views([[0]] * 3, 1.0), [0, 0]) == 0.0
 
 
 def scouting_episode(policy_name, seed, **params):

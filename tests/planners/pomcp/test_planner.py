@@ -360,8 +360,8 @@ def test_node_beliefs_drop_the_improbable_predicted_states(scenario):
     belief, tree = planner.belief, planner.tree
     fm, factor = belief.fm, belief.factors[0]
     off, codes, probs, _ = kernels.predict_observe(
-        factor.offsets, factor.codes, factor.probs, belief.w > 0, fm.model.steps, 0, -1, 1.0,
-        np.zeros(fm.n_nodes, dtype=bool), fm.scratch[0])
+        factor.offsets, factor.codes, factor.probs, belief.w > 0, fm.model.steps, 0, -1,
+        np.zeros(fm.n_nodes), fm.scratch[0])
     kept = np.zeros(len(codes), dtype=bool)
     for k in range(len(sc.targets)):
         segment = slice(off[k], off[k + 1])
