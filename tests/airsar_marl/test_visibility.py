@@ -3,8 +3,6 @@ symmetry, walls, and the radius."""
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 import networkx as nx
 import numpy as np
 import pytest
@@ -16,36 +14,7 @@ from airsar_marl.graphs import grid_from_mask
 from airsar_marl.maps import parse_ascii
 from airsar_marl.tables import GraphTables
 from airsar_marl.visibility import grid_visibility, line_of_sight, view_offsets
-
-
-def meets(p0, p1, cell) -> bool:
-    """Whether the closed segment p0-p1 meets the closed unit square around ``cell``'s centre:
-    Liang-Barsky clipping in exact fractions."""
-    lo, hi = Fraction(0), Fraction(1)
-    for axis in (0, 1):
-        start, delta = Fraction(p0[axis]), Fraction(p1[axis] - p0[axis])
-        low, high = Fraction(cell[axis]) - Fraction(1, 2), Fraction(cell[axis]) + Fraction(1, 2)
-        if delta == 0:
-            if not low <= start <= high:
-                return False
-            continue
-        t0, t1 = (low - start) / delta, (high - start) / delta
-        lo, hi = max(lo, min(t0, t1)), min(hi, max(t0, t1))
-    return lo <= hi
-
-
-def brute_force(mask: np.ndarray, radius: float) -> dict[tuple, set[tuple]]:
-    """Every free cell's view: the free cells within the radius whose segment meets no
-    blocked cell of the grid (the grid's border is a wall)."""
-    rows, cols = mask.shape
-    free = [tuple(int(x) for x in c) for c in np.argwhere(mask)]
-    blocked = [(r, c) for r in range(-1, rows + 1) for c in range(-1, cols + 1)
-               if not (0 <= r < rows and 0 <= c < cols) or not mask[r, c]]
-    view = {}
-    for a in free:
-        view[a] = {b for b in free if np.hypot(a[0] - b[0], a[1] - b[1]) <= radius + 1e-9
-                   and not any(meets(a, b, w) for w in blocked)}
-    return view
+from reference_sight import brute_force_view as brute_force
 
 
 def computed(mask: np.ndarray, radius: float) -> dict[tuple, set[tuple]]:
