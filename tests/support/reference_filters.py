@@ -10,28 +10,39 @@ from functools import cache
 import numpy as np
 
 
-def _obs_likelihood(tb, drone, node, seen, sensor_range, p_detect):
-    """P(the drone's reading of one thing at ``node``: ``seen`` (-1 unseen) | drone)."""
-    in_range = tb.within(drone, node, sensor_range)
+def hop_chances(tb, sensor_range, p_detect):
+    """``chance(drone, node, survivor)`` of a hop sensor of one detection probability."""
+    def chance(drone, node, survivor=False):
+        return p_detect if tb.within(drone, node, sensor_range) else 0.0
+    return chance
+
+
+def _obs_likelihood(drone, node, seen, chance, survivor=False):
+    """P(the drone's reading of one thing at ``node``: ``seen`` (-1 unseen) | drone), the
+    thing seen with ``chance(drone, node, survivor)``."""
+    p = chance(drone, node, survivor)
     if seen >= 0:
-        return p_detect if (node == seen and in_range) else 0.0
-    return 1.0 - p_detect if in_range else 1.0
+        return p if node == seen else 0.0
+    return 1.0 - p
 
 
-def _target_likelihood(tb, drone, node, seen, sensor_range, p_detect):
+def _target_likelihood(drone, node, seen, chance):
     """As ``_obs_likelihood`` for the target, which ends the episode when the drone stands on
     it, seen or not: a step that goes on rules the drone's node out."""
     if node == drone:
         return 1.0 if seen == node else 0.0
-    return _obs_likelihood(tb, drone, node, seen, sensor_range, p_detect)
+    return _obs_likelihood(drone, node, seen, chance, survivor=True)
 
 
 def brute_force_posterior(scenario, models, observations, sensor_range=0, p_detect=1.0,
-                          start=None):
+                          start=None, chance=None):
     """P(target k, final responder (node, mode)s | observations) by enumerating every joint
     history. ``observations`` are the drone's observation vectors after each step; ``start``
-    the one before its first move (none: not observed)."""
+    the one before its first move (none: not observed). ``chance`` (default: the hop sensor
+    of ``sensor_range`` and ``p_detect``) is the sensor's, as
+    :func:`reference_sight.sight_chances` gives it."""
     tb = scenario.tables
+    chance = chance or hop_chances(tb, sensor_range, p_detect)
     R = len(models)
     targets = scenario.targets
 
@@ -58,25 +69,22 @@ def brute_force_posterior(scenario, models, observations, sensor_range=0, p_dete
             weight = pk * float(np.prod([p for _, p in combo]))
             if start is not None:
                 drone, seen, seen_target = start[0], start[1:-1], start[-1]
-                weight *= _target_likelihood(tb, drone, tb.target_index[k], seen_target,
-                                             sensor_range, p_detect)
+                weight *= _target_likelihood(drone, tb.target_index[k], seen_target, chance)
                 for r, (node, _) in enumerate(states):
-                    weight *= _obs_likelihood(tb, drone, node, seen[r], sensor_range, p_detect)
+                    weight *= _obs_likelihood(drone, node, seen[r], chance)
             if weight == 0.0:
                 continue
             frontier = [(states, weight)]
             for obs in observations:
                 drone, seen, seen_target = obs[0], obs[1:-1], obs[-1]
-                lt = _target_likelihood(tb, drone, tb.target_index[k], seen_target,
-                                        sensor_range, p_detect)
+                lt = _target_likelihood(drone, tb.target_index[k], seen_target, chance)
                 nxt = []
                 for states_now, w in frontier:
                     per_r = [step(r, n, target, m) for r, (n, m) in enumerate(states_now)]
                     for moves in itertools.product(*per_r):
                         like = lt
                         for r, (node, _, _) in enumerate(moves):
-                            like *= _obs_likelihood(tb, drone, node, seen[r], sensor_range,
-                                                    p_detect)
+                            like *= _obs_likelihood(drone, node, seen[r], chance)
                         if like == 0.0:
                             continue
                         p = w * like * float(np.prod([q for _, _, q in moves]))
@@ -106,21 +114,20 @@ def joint_from_belief(belief):
 
 
 def brute_force_outcomes(scenario, models, observations, next_drone, sensor_range=0,
-                         p_detect=1.0, start=None):
+                         p_detect=1.0, start=None, chance=None):
     """P(what the drone sees at node index ``next_drone`` after its next move | the
     ``observations`` so far), by enumeration: every joint history's posterior
     (:func:`brute_force_posterior`), every joint move of the responders from it, and every
     reading of the sensor there. Keys: (responders seen (-1 unseen) ..., target seen)."""
     tb = scenario.tables
-    post = brute_force_posterior(scenario, models, observations, sensor_range, p_detect,
-                                 start=start)
+    chance = chance or hop_chances(tb, sensor_range, p_detect)
+    post = brute_force_posterior(scenario, models, observations, start=start, chance=chance)
 
     def readings(node, is_target):
         if is_target and node == next_drone:
             return [(node, 1.0)]  # standing on it: found
-        if tb.within(next_drone, node, sensor_range):
-            return [(node, p_detect), (-1, 1.0 - p_detect)]
-        return [(-1, 1.0)]
+        p = chance(next_drone, node, is_target)
+        return [(node, p), (-1, 1.0 - p)] if p > 0 else [(-1, 1.0)]
 
     out = {}
     for (k, states), w in post.items():

@@ -37,8 +37,14 @@ def brute_force_view(mask: np.ndarray, radius: float) -> dict[tuple, set[tuple]]
     view = {}
     for a in free:
         view[a] = {b for b in free if np.hypot(a[0] - b[0], a[1] - b[1]) <= radius + 1e-9
-                   and not any(meets(a, b, w) for w in blocked)}
+                   and not any(meets(a, b, w) for w in blocked if _near(a, b, w))}
     return view
+
+
+def _near(a, b, cell) -> bool:
+    """Whether ``cell`` lies in the segment's bounding box grown by one (no other cell can
+    meet it: a shortcut, not a rule)."""
+    return all(min(a[i], b[i]) - 1 <= cell[i] <= max(a[i], b[i]) + 1 for i in (0, 1))
 
 
 def fallen_off(sensor, prob: float, distance: float) -> float:

@@ -31,11 +31,14 @@ def tiny_random_scenario():
     return scenario_from_graph(graph, targets=3, seed=1, name="tiny-random")
 
 
-def play(scenario, models, steps, seed, sensor_range=0, detection_prob=1.0, drone_actions=None):
+def play(scenario, models, steps, seed, sensor_range=0, detection_prob=1.0, drone_actions=None,
+         sensor=None):
     """Drone observations from the environment with responders acting by ``models``; the
-    drone moves by ``drone_actions`` (or at random)."""
-    env = parallel_env(scenario=scenario, n_responders=len(models), sensor_range=sensor_range,
-                       detection_prob=detection_prob, max_cycles=10_000)
+    drone moves by ``drone_actions`` (or at random); ``sensor`` instead of the range and
+    detection probability."""
+    sensor = sensor or Sensor(range=sensor_range, detection_prob=detection_prob)
+    env = parallel_env(scenario=scenario, n_responders=len(models), sensor=sensor,
+                       max_cycles=10_000)
     obs, _ = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     policies = [responders.ResponderPolicy(responders.from_config(m), scenario) for m in models]
@@ -546,4 +549,62 @@ def test_outcome_probabilities_sum_to_one_and_equal_enumeration_with_detection_b
         expected = brute_force_outcomes(sc, model_objs, [o for _, o, _ in trace],
                                         int(tb.step(belief.drone, int(action))),
                                         sensor_range, p_det)
+        assert got == pytest.approx(expected, abs=1e-12)
+
+
+CAMERAS = [
+    Sensor(kind="los", range=4, detection_prob=0.8, confirm_range=2),
+    Sensor(kind="los", range=3, detection_prob=0.9, falloff="linear", falloff_scale=5.0,
+           confirm_range=1, confirm_prob=0.7),
+    Sensor(kind="los", range=3, falloff="exponential", falloff_scale=4.0),
+]
+
+
+@pytest.mark.parametrize("sensor", CAMERAS, ids=["camera", "linear", "exponential"])
+@pytest.mark.parametrize(("name", "models"), [("cF", ["goal_seeker"]),
+                                              ("cF", ["noisy_rational", "goal_seeker"]),
+                                              ("aF", ["hesitant"])])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_under_a_camera_the_filters_are_brute_force_enumeration(sensor, name, models, seed):
+    """Line of sight across the rooms, a chance that falls with distance, the survivor
+    confirmed nearer: the start observation and every step's, as enumerating every history
+    with the sensor's own definition (line of sight by exact clipping) gives them."""
+    from reference_sight import sight_chances
+
+    sc = tiny_random_scenario()
+    env = parallel_env(scenario=sc, n_responders=len(models), sensor=sensor, max_cycles=10_000)
+    start = env.reset(seed=seed)[0][DRONE]["observation"].copy()
+    trace = play(sc, models, 5 if len(models) == 1 else 3, seed, sensor=sensor)
+    params = {"n_states": 100_000} if name == "aF" else {}
+    belief = make_belief(name, sc, models, sensor=sensor, **params).observe_start(start)
+    for action, obs, _ in trace:
+        belief.update(action, obs)
+    chance = sight_chances(sc, sensor)
+    reference = brute_force_posterior(sc, [responders.from_config(m) for m in models],
+                                      [o for _, o, _ in trace], start=start, chance=chance)
+    assert belief.rebuilds == 0
+    assert_joint_equal(belief, reference)
+
+
+@pytest.mark.parametrize("sensor", CAMERAS[:2], ids=["camera", "linear"])
+@pytest.mark.parametrize("seed", [0, 2])
+def test_under_a_camera_the_outcomes_sum_to_one_and_equal_enumeration(sensor, seed):
+    from reference_filters import brute_force_outcomes
+    from reference_sight import sight_chances
+
+    sc = tiny_random_scenario()
+    models = ["goal_seeker"]
+    trace = play(sc, models, 3, seed, sensor=sensor)
+    belief = make_belief("cF", sc, models, sensor=sensor)
+    for action, obs, _ in trace:
+        belief.update(action, obs)
+    chance = sight_chances(sc, sensor)
+    tb = sc.tables
+    for action in np.flatnonzero(tb.action_mask[belief.drone]):
+        outcomes = belief.outcomes(int(action))
+        assert sum(p for _, p, _ in outcomes) == pytest.approx(1.0, abs=1e-12)
+        got = {(*obs.responders, obs.target): p for obs, p, _ in outcomes}
+        expected = brute_force_outcomes(sc, [responders.from_config(m) for m in models],
+                                        [o for _, o, _ in trace],
+                                        int(tb.step(belief.drone, int(action))), chance=chance)
         assert got == pytest.approx(expected, abs=1e-12)

@@ -12,12 +12,14 @@ import numpy as np
 import pytest
 
 from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor, square_grid
+from airsar_marl.graphs import grid_from_mask
 from planners.drone_policy import EpisodeSetup
 from planners.exact.policy_value import PolicyEvaluation
 from planners.exact.search.compiled_solver import CompiledSolver
 from planners.exact.values.tour_value import tour_value
 from planners.policies.lookahead import Lookahead
 from planners.policies.registry import make_policy
+from reference_sight import sight_chances
 from responders import from_config
 from solver_cases import grid4
 
@@ -34,6 +36,17 @@ def far_start(limit=5):
                     name="far-start")
 
 
+def walled(limit=5):
+    """A 4x5 room with two walls, for the camera: the drone at the left, the responder
+    behind a wall from it."""
+    mask = np.array([[1, 1, 1, 1, 1],
+                     [1, 0, 0, 1, 1],
+                     [1, 1, 1, 1, 1],
+                     [1, 1, 0, 1, 1]], dtype=bool)
+    return Scenario(grid_from_mask(mask), (2, 0), ((0, 3),), ((0, 0), (0, 4), (3, 4)), limit,
+                    name="walled")
+
+
 def brute_value(scenario, models, policy, sensor=DEFAULT_SENSOR):
     """The expected steps and success of ``policy`` (charged as the solver charges: the step
     limit when the drone does not stand on the target in time; seen from afar, it walks
@@ -44,7 +57,7 @@ def brute_value(scenario, models, policy, sensor=DEFAULT_SENSOR):
     limit = scenario.max_steps
     models = [from_config(m) for m in models]
     policy.reset(EpisodeSetup(scenario, tuple(models), sensor))
-    sensor_range, detection_prob = sensor.range, sensor.detection_prob
+    chance = sight_chances(scenario, sensor)
     nodes = tb.nodes
     start: dict[tuple, float] = defaultdict(float)
     for g, pg in zip(scenario.targets, scenario.target_prior, strict=True):
@@ -73,12 +86,10 @@ def brute_value(scenario, models, policy, sensor=DEFAULT_SENSOR):
             after = tuple(node for node, _ in states)
             views = []
             for r in range(len(models)):
-                if tb.within(drone, after[r], sensor_range):
-                    views.append(((after[r], detection_prob), (-1, 1 - detection_prob)))
-                else:
-                    views.append(((-1, 1.0),))
-            target_views = ((g, detection_prob), (-1, 1 - detection_prob)) \
-                if tb.within(drone, g, sensor_range) else ((-1, 1.0),)
+                p_seen = chance(drone, after[r])
+                views.append(((after[r], p_seen), (-1, 1 - p_seen)))
+            p_confirmed = chance(drone, g, True)
+            target_views = ((g, p_confirmed), (-1, 1 - p_confirmed))
             for (seen_g, pt) in target_views:
                 for seen in itertools.product(*views):
                     q = p * pt
@@ -140,6 +151,17 @@ CASES = [
      {"name": "lookahead", "depth": 1}, {"sensor": Sensor(range=1, detection_prob=0.8)}),
     (grid3(limit=4, responders=((1, 0), (2, 1))), ["goal_seeker"], {"name": "optimal"},
      {"sensor": Sensor(range=2, detection_prob=0.7)}),
+    # a camera: line of sight, a chance that falls with distance, the survivor confirmed nearer
+    (walled(limit=5), ["goal_seeker"], {"name": "lookahead", "depth": 1},
+     {"sensor": Sensor(kind="los", range=3, detection_prob=0.8, confirm_range=1)}),
+    (walled(limit=6), ["goal_seeker"], {"name": "watch"},
+     {"sensor": Sensor(kind="los", range=3, detection_prob=0.9, falloff="linear",
+                       falloff_scale=4.0, confirm_range=1)}),
+    (walled(limit=5), ["noisy_rational"], {"name": "greedy"},
+     {"sensor": Sensor(kind="los", range=2, falloff="exponential", falloff_scale=3.0)}),
+    (walled(limit=4), ["goal_seeker"], {"name": "optimal"},
+     {"sensor": Sensor(kind="los", range=2, detection_prob=0.7, confirm_range=1,
+                       confirm_prob=0.9)}),
 ]
 
 
