@@ -338,3 +338,44 @@ def test_world_state_of_a_real_episode():
     assert tb.nodes[state.target] in env.scenario.targets
     with pytest.raises(ValueError, match="no agent 'responder_2'"):
         state.position("responder_2")
+
+
+CAMERA = airsar_marl.Sensor(kind="los", range=8, detection_prob=0.9, confirm_range=2)
+
+
+@pytest.mark.parametrize(("scenario", "n"), [("building", 2), ("random64", 1)])
+def test_pettingzoo_s_api_tests_pass_with_a_camera(scenario, n):
+    make = functools.partial(parallel_env, scenario=scenario, n_responders=n, sensor=CAMERA,
+                             hazards="default")
+    parallel_api_test(make(), num_cycles=200)
+    api_test(parallel_to_aec(make()), num_cycles=100)
+    parallel_seed_test(make, 100)
+    seed_test(functools.partial(airsar_marl.env, scenario=scenario, n_responders=n,
+                                sensor=CAMERA), 100)
+
+
+def test_the_camera_sees_a_responder_across_the_room_and_not_behind_a_wall():
+    """With the drone and the responder held in place, a responder in view is seen on about
+    nine steps in ten, one behind a wall never; the survivor is confirmed within 2 on about
+    nine in ten, and never farther."""
+    from airsar_marl.maps import parse_ascii
+
+    graph = parse_ascii("......\n......\n.####.\n......")
+    sensor = airsar_marl.Sensor(kind="los", range=8, detection_prob=0.9, confirm_range=2)
+    trials = 400
+    for responder, seen_rate in (((0, 5), 0.9), ((3, 1), 0.0)):
+        for seed in (0, 2):  # the survivor 2 cells away, then beyond the wall
+            sc = airsar_marl.Scenario(graph, (0, 0), (responder,), ((3, 5), (0, 2)), 1000,
+                                      name="room")
+            env = parallel_env(scenario=sc, n_responders=1, sensor=sensor, max_cycles=1000)
+            obs, _ = env.reset(seed=seed)
+            target = sc.tables.nodes[int(env.state()[2])]
+            confirm_rate = 0.9 if target == (0, 2) else 0.0  # 2 cells away, or beyond a wall
+            seen = confirmed = 0
+            for _ in range(trials):
+                obs, *_ = env.step({DRONE: 0, "responder_0": 0})
+                seen += obs[DRONE]["observation"][1] != UNSEEN
+                confirmed += obs[DRONE]["observation"][2] != UNSEEN
+            for rate, count in ((seen_rate, seen), (confirm_rate, confirmed)):
+                sd = np.sqrt(rate * (1 - rate) / trials)
+                assert abs(count / trials - rate) <= 4 * sd + 1e-12
