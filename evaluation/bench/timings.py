@@ -18,7 +18,9 @@ import numpy as np
 import planners
 import responders
 from airsar_marl import (
+    DEFAULT_SENSOR,
     DRONE,
+    Sensor,
     load_map,
     make_scenario,
     parallel_env,
@@ -292,14 +294,21 @@ def bench_planner(episodes: int = 30, max_decisions: int = 30) -> list[dict[str,
     return rows
 
 
-#: The drone-policy cases of the planner benchmark: (policy entry, scenario). Map files are
-#: benchmark maps, relative to
+#: the camera of the planner benchmark's camera cases: line of sight within 8 cells, a
+#: responder seen with probability 0.9, the survivor confirmed within 2
+BENCH_CAMERA = Sensor(kind="los", range=8, detection_prob=0.9, confirm_range=2)
+
+#: The drone-policy cases of the planner benchmark: (policy entry, scenario, sensor). Map
+#: files are benchmark maps, relative to
 #: :func:`evaluation.specification.scenarios.benchmark_maps_dir` (ht_chantry: 7,461 cells;
 #: the warehouse: 5,699).
 DRONE_CASES = [
-    *[({"name": "recommended"}, name) for name in ("small", "large", "building", "random64")],
-    *[({"name": "watch"}, name) for name in ("small", "large", "building", "random64")],
-    *[({"name": policy}, path) for policy in ("recommended", "watch")
+    *[({"name": "recommended"}, name, DEFAULT_SENSOR)
+      for name in ("small", "large", "building", "random64")],
+    *[({"name": "watch"}, name, DEFAULT_SENSOR)
+      for name in ("small", "large", "building", "random64")],
+    *[({"name": policy}, path, sensor) for sensor in (DEFAULT_SENSOR, BENCH_CAMERA)
+      for policy in ("recommended", "watch")
       for path in ("dao2-buildings/ht_chantry.map", "warehouse/warehouse-10-20-10-2-1.map")],
 ]
 
@@ -313,7 +322,7 @@ def bench_drones(episodes: int = 3, max_decisions: int = 100) -> tuple[list[dict
     from evaluation.specification.seeds import episode_seed
 
     rows, skipped = [], []
-    for entry, spec in DRONE_CASES:
+    for entry, spec, sensor in DRONE_CASES:
         path = benchmark_maps_dir() / spec
         if spec.endswith(".map") and not path.is_file():
             skipped.append(f"{entry['name']} on {spec}: no map at {path}")
@@ -321,12 +330,14 @@ def bench_drones(episodes: int = 3, max_decisions: int = 100) -> tuple[list[dict
         scenario = load_scenario(scenario_entry(str(path) if spec.endswith(".map") else spec))
         policy = planners.policy_from_entry(entry)
         limit = min(max_decisions, scenario.max_steps)
-        run_episode(scenario, policy, ["goal_seeker"], seed=1, max_steps=min(limit, 3))
+        run_episode(scenario, policy, ["goal_seeker"], seed=1, max_steps=min(limit, 3),
+                    sensor=sensor)
         times: list[float] = []
         for e in range(episodes):
             times += run_episode(scenario, policy, ["goal_seeker"], seed=episode_seed(0, e),
-                                 max_steps=limit).step_ms
-        rows.append({"case": f"{entry['name']} on {Path(spec).stem}",
+                                 max_steps=limit, sensor=sensor).step_ms
+        camera = ", camera" if sensor == BENCH_CAMERA else ""
+        rows.append({"case": f"{entry['name']} on {Path(spec).stem}{camera}",
                      "nodes": scenario.tables.n_nodes,
                      "median_ms": round(statistics.median(times), 2),
                      "p90_ms": round(float(np.percentile(times, 90)), 2),

@@ -209,7 +209,8 @@ class PlayedEpisode:
             "actions": list(tb.action_names), "role": self.config["play"]["role"],
             "you": self.agent, "max_steps": int(self.episode.env.max_cycles),
             "drone_intent": self.config["play"]["drone_intent"],
-            "hazards": self.episode.env.hazards is not None}
+            "hazards": self.episode.env.hazards is not None,
+            "view": self.episode.env.sensor.views(tb).hops > 0}
         if sc.is_grid:
             rows, cols = sc.graph.graph["shape"]
             message.update(rows=int(rows), cols=int(cols),
@@ -274,6 +275,10 @@ class PlayedEpisode:
                                                         enumerate(state.responders)}}
             picture["target"] = state.believed[self.config["play"]["slot"]]
         env = self.episode.env
+        views = env.sensor.views(self.tables)
+        if views.hops > 0:  # what the drone's sensor covers from where it is
+            lo, hi = views.start[state.drone], views.start[state.drone + 1]
+            picture["view"] = views.nodes[lo:hi][views.detect[lo:hi] > 0].tolist()
         if env.hazards is not None:  # what the team's tablets show, and who was harmed
             picture["hazards"] = sorted(env.marked)
             picture["harm"] = {responder_name(r): c for r, c in enumerate(env.harm_counts)}

@@ -5,7 +5,7 @@
 const COLOURS = {
   wall: "#3c3c3c", free: "#f5f5f5", edge: "#b4b4b4", candidate: "#f0c828",
   target: "#1eaa3c", drone: "#1e5adc", responder: "#f07814", heat: "220, 40, 40",
-  hazard: "#8b1a1a",
+  hazard: "#8b1a1a", view: "rgba(30, 90, 220, 0.16)",
   you: "#111111", reach: "rgba(30, 90, 220, 0.35)",
 };
 const ROOM_TINTS = ["#e8f0fb", "#fbeee4", "#eaf6e6", "#f6e9f5", "#fdf7dd", "#e6f5f4",
@@ -123,6 +123,9 @@ function legend() {
         "survivor is", true]);
       items.push([COLOURS.drone, "the drone's next move (arrow)", false]);
     }
+  }
+  if (page.map.view) {
+    items.push([COLOURS.view, "what the drone's sensor covers now", true]);
   }
   if (page.map.hazards) {
     items.push([COLOURS.hazard, "a hazard the drone marked (or someone stepped into)", true]);
@@ -242,6 +245,7 @@ function draw() {
     m.points.forEach((_, i) => disc(g, centre(i), 4, COLOURS.free, "#999"));
   }
   if (!st) return;
+  for (const node of st.view || []) box(g, node, size, COLOURS.view, null);
   const peak = st.belief ? Math.max(...st.belief, 1e-9) : 0;
   m.candidates.forEach((i, k) => {
     if (st.belief && st.belief[k] > 0) box(g, i, size, `rgba(${COLOURS.heat}, ${0.75 *

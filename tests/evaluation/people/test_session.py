@@ -323,3 +323,24 @@ def test_a_person_playing_a_responder_sees_the_marked_hazards_and_harm_is_record
     assert row["hazards"] == "uniform 0.3"
     assert harmed_seen >= 1  # it did walk into one
     assert int(row["harms"]) == len(episode.episode.env.harms) >= harmed_seen
+
+
+def test_a_person_is_shown_what_the_drone_s_camera_covers(tmp_path):
+    """With a camera, each view carries the cells the drone's sensor covers from where it
+    is (line of sight: nothing behind a wall), and the stored configuration the camera."""
+    settings = PlaySettings(scenario="building", seed=2, sensor_range=6, detection_prob=0.9,
+                            sensor={"kind": "los", "confirm_range": 2},
+                            policy={"name": "sweep"})
+    episode, store = _played(tmp_path, settings)
+    assert episode.map_message()["view"] is True
+    env = episode.episode.env
+    for _ in range(3):
+        view = episode.view()
+        drone = view["agents"]["drone_0"]
+        assert view["view"] == sorted(env.sensor.reach(env.tables, drone))
+        assert drone in view["view"]
+        episode.move(Move(view["step"], action="stay"))
+    config = json.loads(store.frame("play", statuses=("abandoned",)).iloc[0]["config"])
+    assert config["sensor"] == {"kind": "los", "confirm_range": 2}
+    plain = PlaySettings(scenario="small", seed=2)
+    assert _played(tmp_path, plain, store=store)[0].map_message()["view"] is False
