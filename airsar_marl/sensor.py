@@ -172,6 +172,20 @@ class Sensor:
                 if name not in ("range", "detection_prob") and
                 getattr(self, name) != getattr(DEFAULT_SENSOR, name)}
 
+    def label(self) -> str:
+        """A short name of the sensor for experiment and file names: ``los8-d0.9-c2`` is the
+        camera of range 8, detection probability 0.9, the survivor confirmed within 2."""
+        parts = [f"{self.kind}{self.range}"]
+        if self.detection_prob != 1.0:
+            parts.append(f"d{self.detection_prob:g}")
+        if self.falloff != "constant":
+            parts.append(f"{self.falloff}{self.falloff_scale:g}")
+        if self.confirm_range is not None:
+            parts.append(f"c{self.confirm_range}")
+        if self.confirm_prob is not None:
+            parts.append(f"cp{self.confirm_prob:g}")
+        return "-".join(parts)
+
     @classmethod
     def of(cls, sensor: Sensor | None = None, **fields: object) -> Sensor:
         """``sensor`` (default: the default sensor) with the fields given instead, where not

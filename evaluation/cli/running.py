@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterator
 import click
 import pandas as pd
 
+from airsar_marl import DEFAULT_SENSOR, Sensor
 from airsar_marl.hazards import NO_HAZARDS
 from evaluation import INTERRUPTED_STATUS
 from evaluation.cli.options import (
@@ -180,15 +181,21 @@ def sweep_cmd(experiment_file: str, out: str, backend: str, workers: int | None,
 @click.option("--quick", is_flag=True, help="Fewer trials, for a first look.")
 @store_option(what="The results store (default: NAME.sqlite, or NAME-quick.sqlite).")
 @backend_options(default="local")
+@sensor_options
 def reproduce_cmd(name: str, quick: bool, out: str | None, backend: str,
-                  workers: int | None, address: str | None) -> None:
+                  workers: int | None, address: str | None, sensor_range: int,
+                  detection_prob: float, sensor: dict) -> None:
     """Run one of the shipped experiments (the paper's, and building/random64 with POMCP,
-    lookahead, sweep and oracle side by side), then print its tables. Exits with status 1
+    lookahead, sweep and oracle side by side), then print its tables. A sensor given
+    (--sensor los --sensor-range 8 ...) replaces the experiment's, and its label joins the
+    experiment's name (maps-los8-d0.9-c2), so its results keep apart. Exits with status 1
     when an episode ended in error."""
     from evaluation.results.reports import as_markdown, write_report
 
+    given = Sensor(range=sensor_range, detection_prob=detection_prob, **sensor)
     try:
-        experiment = Experiment.shipped(name, quick=quick)
+        experiment = Experiment.shipped(name, quick=quick,
+                                        sensor=None if given == DEFAULT_SENSOR else given)
         store = ResultsStore(out or f"{experiment.spec.name}.sqlite")
         experiment = experiment.with_models_dir(models_dir(store.path, experiment))
     except (ExperimentError, ValueError) as exc:

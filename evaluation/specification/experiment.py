@@ -211,9 +211,12 @@ class Experiment:
         return cls.from_dict(data, source=source, base_dir=path.parent)
 
     @classmethod
-    def shipped(cls, name: str, quick: bool = False) -> Experiment:
+    def shipped(cls, name: str, quick: bool = False, sensor: Sensor | None = None
+                ) -> Experiment:
         """One of the paper's experiments shipped with the package (``table1``, ``table2``,
-        ``large``); ``quick`` runs its ``quick_trials`` instead of all trials."""
+        ``large``); ``quick`` runs its ``quick_trials`` instead of all trials; ``sensor``
+        replaces the file's (the experiment then takes the sensor's label into its name,
+        ``maps-los8-d0.9-c2``, so its results keep apart)."""
         if name not in SHIPPED:
             raise ExperimentError(name, [f"no shipped experiment {name!r}; available: "
                                          f"{', '.join(SHIPPED)}"])
@@ -223,6 +226,10 @@ class Experiment:
             data = {**data, "trials": data["quick_trials"], "name": f"{data['name']}-quick"}
         if quick and data.get("quick_train"):
             data = {**data, "train": {**data.get("train", {}), **data["quick_train"]}}
+        if sensor is not None:
+            data = {**data, "name": f"{data['name']}-{sensor.label()}",
+                    "sensor_range": sensor.range, "detection_prob": sensor.detection_prob,
+                    "sensor": sensor.other_fields()}
         return cls.from_dict(data, source=f"{name}.yaml (shipped)", base_dir=".")
 
     @classmethod

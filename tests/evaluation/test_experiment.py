@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from airsar_marl import ScenarioWarning
+from airsar_marl import ScenarioWarning, Sensor
 from evaluation.results.store import ResultsStore
 from evaluation.running import tasks
 from evaluation.running.runner import run_experiment
@@ -58,6 +58,10 @@ def problems(**changes) -> list[str]:
     ({"assumed": ["psychic"]}, "assumed[0] = 'psychic'"),
     ({"detection_prob": 1.5}, "detection_prob = 1.5"),
     ({"n_responders": [0]}, "n_responders[0] = 0"),
+    ({"sensor": {"kind": "sonar"}}, "sensor = {'kind': 'sonar'}: sensor kind='sonar'"),
+    ({"sensor": {"falloff": "linear"}}, "a linear falloff needs falloff_scale"),
+    ({"sensor": {"colour": "red"}}, "a sensor has no field 'colour'"),
+    ({"sensor": {"confirm_range": -1}}, "confirm_range"),
 ])
 def test_documented_errors_name_key_value_and_rule(changes, fragment):
     found = problems(**changes)
@@ -366,3 +370,17 @@ def test_without_the_benchmark_maps_an_experiment_runs_on_its_other_worlds(tmp_p
                                              r"not found at .*set AIRSAR_MAPS"):
         configs = exp.configs
     assert [c["scenario"] for c in configs] == [{"preset": "small"}]
+
+
+def test_a_camera_goes_into_every_configuration_and_a_shipped_experiment_takes_one():
+    camera = {"kind": "los", "confirm_range": 2}
+    exp = Experiment.from_dict({**BASE, "sensor_range": 8, "detection_prob": 0.9,
+                                "sensor": camera})
+    assert all(c["sensor"] == camera and c["sensor_range"] == 8 for c in exp.configs)
+    assert "sensor" not in Experiment.from_dict(BASE).configs[0]  # the hashes of before
+    assert tasks.episode_options(exp.configs[0])["sensor"] == Sensor(
+        kind="los", range=8, detection_prob=0.9, confirm_range=2)
+    given = Sensor(kind="los", range=8, detection_prob=0.9, confirm_range=2)
+    shipped = Experiment.shipped("building", quick=True, sensor=given)
+    assert shipped.spec.name == "building-quick-los8-d0.9-c2"
+    assert {tasks.episode_options(c)["sensor"] for c in shipped.configs} == {given}
