@@ -3,10 +3,11 @@ the episode starts, so that a user who names no planner gets the best drone we k
 about 10 ms per decision on a 2-core machine (20 on maps of thousands of cells).
 
 Where the floor plan is wide and the candidates few (at least :data:`WATCH_MIN_NODES` cells,
-at most :data:`WATCH_MAX_CANDIDATES` candidates, one responder, the range-0 sensor: ``building``
-and the MovingAI maps), a sighting is worth walking several steps for, which no one-move plan
-sees: there it is the ``watch`` planner, which plans walks to the responder's routes and waits
-there. On smaller maps, or with more candidates (``small``, ``cross``, ``large``,
+at most :data:`WATCH_MAX_CANDIDATES` candidates, one responder, the range-0 sensor or a camera,
+``los``: ``building`` and the MovingAI maps), a sighting is worth walking several steps for,
+which no one-move plan sees: there it is the ``watch`` planner, which plans walks to the
+responder's routes and waits there (its cost grows with the camera's view, one responder at a
+time). On smaller maps, or with more candidates (``small``, ``cross``, ``large``,
 ``random64``), it is the exact lookahead one move deep, whose leaves are the best candidate
 tour. Its cost grows with the observations a move can bring (each responder seen in sensor
 range or not, the target there or not), so large teams or sensors get the POMCP
@@ -53,7 +54,8 @@ def recommended_config(setup: EpisodeSetup) -> tuple[str, dict[str, Any]]:
     tb = setup.scenario.tables
     views = setup.sensor.views(tb)
     visible = int(np.diff(views.start).max())  # the widest view any node gives
-    if len(setup.assumed_models) == 1 and views.hops == 0 and \
+    watches = views.hops == 0 or setup.sensor.kind == "los"
+    if len(setup.assumed_models) == 1 and watches and \
             tb.n_nodes >= WATCH_MIN_NODES and len(tb.target_index) <= WATCH_MAX_CANDIDATES:
         return "watch", {}
     if move_outcomes(len(setup.assumed_models), visible) <= MAX_OUTCOMES:

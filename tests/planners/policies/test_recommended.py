@@ -80,6 +80,11 @@ def test_on_a_big_map_with_few_candidates_it_plays_the_watch_planner():
     assert recommended_config(EpisodeSetup(few, ("goal_seeker",) * 2))[0] == "lookahead"
     assert recommended_config(EpisodeSetup(few, ("goal_seeker",), sensor=Sensor(range=1)))[0] == \
         "lookahead"
+    # a camera: the watch planner for one responder, POMCP for a team
+    camera = Sensor(kind="los", range=8, detection_prob=0.9, confirm_range=2)
+    assert recommended_config(EpisodeSetup(few, ("goal_seeker",), sensor=camera))[0] == "watch"
+    assert recommended_config(EpisodeSetup(few, ("goal_seeker",) * 2, sensor=camera))[0] == \
+        "pomcp"
     policy = make_policy("recommended")
     result = run_episode(few, policy, ["goal_seeker"], seed=3)
     assert result.played == {"name": "watch"} and policy.chosen.name == "watch"
