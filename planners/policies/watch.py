@@ -43,6 +43,10 @@ class WatchConfig(PolicyConfig):
             limit).
         floor: states under this share of their candidate's probability are not carried
             along a walk.
+        max_outcomes: the sightings a step may bring (each responder unseen or seen at each
+            node in view) that are valued one by one; beyond, as a camera's view over a team
+            brings, two or more responders seen at once are toured as one outcome, an upper
+            bound on their cost (one responder alone is always valued exactly).
     """
 
     route_cells: int = 24
@@ -50,9 +54,11 @@ class WatchConfig(PolicyConfig):
     sources: int = 1
     failure_penalty: float | None = None
     floor: float = 1e-5
+    max_outcomes: int = 4096
 
     def __post_init__(self) -> None:
-        for param, least in (("route_cells", 0), ("wait", 0), ("sources", 1)):
+        for param, least in (("route_cells", 0), ("wait", 0), ("sources", 1),
+                             ("max_outcomes", 1)):
             value = getattr(self, param)
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
                 raise ValueError(f"watch {param}={value!r}: must be an integer >= {least}")
@@ -63,7 +69,8 @@ class WatchConfig(PolicyConfig):
 
 
 class Watch(DronePolicy):
-    """``Watch(route_cells=24, wait=16, sources=1, failure_penalty=None, floor=1e-5)``
+    """``Watch(route_cells=24, wait=16, sources=1, failure_penalty=None, floor=1e-5,
+    max_outcomes=4096)``
     (:class:`WatchConfig`): walks to the cells along each responder's likely route to each
     candidate, each followed by waiting there for as long as the responder takes to arrive.
     After each ``act``, ``info`` holds the chosen cell (``plan``, -1 for touring now), its
@@ -82,6 +89,7 @@ class Watch(DronePolicy):
         self._scratch = np.zeros(self._model.steps.prob.shape[1])  # (one responder's codes)
         self._view_pos = np.full(fm.n_nodes, -1, dtype=np.int64)
         self._detect = np.zeros(fm.n_nodes)
+        self.merged = np.zeros(0)  # (walk_events': the sightings valued as one, per step)
         self._dist_buffer = np.full(fm.n_nodes, -1, dtype=np.int64)
         self._visited = np.zeros(fm.n_nodes, dtype=np.int64)
         self._plan, self._plan_wait = -1, 0
@@ -159,7 +167,8 @@ class Watch(DronePolicy):
             belief.w, *_flat_factors(belief), belief.fm.model, tb.neighbors, belief.drone,
             tb.distances_from(belief.drone), cells, waits, self.setup.limit - self.step,
             self.step, self.setup.limit, self._penalty, self.config.floor, self._scratch,
-            self._view_pos, self._detect, self._dist_buffer, self._visited, cutoff)
+            self._view_pos, self._detect, self._dist_buffer, self._visited,
+            self.config.max_outcomes, cutoff)
 
     def walk(self, belief: CompleteFilter, cell: int, wait: int) -> np.ndarray:
         """The walk :meth:`walk_values` values for ``cell``: the drone's node after each step,
@@ -179,15 +188,18 @@ class Watch(DronePolicy):
         and the probability that the walk ends on each step (the drone first sees a
         responder or the target then; last, that it sees nothing all along). With a finite
         ``cutoff``, as :meth:`walk_values` follows it: the probabilities stop where it
-        stopped."""
+        stopped. (:attr:`merged` then holds, per step, the probability of the sightings
+        valued as one outcome: see :class:`WatchConfig`'s ``max_outcomes``.)"""
         fm = belief.fm
         tb = fm.tables
         last_dist = tb.distances_from(int(path[-1])).astype(np.int64)
         events = np.zeros(len(path) + 1)
+        self.merged = np.zeros(len(path))
         value, stop = path_value(
             belief.w, *_flat_factors(belief), belief.fm.model, path, self.step,
             self.setup.limit, self._penalty, self.config.floor, last_dist, self._scratch,
-            self._view_pos, self._detect, events, cutoff)
+            self._view_pos, self._detect, events, self.merged, self.config.max_outcomes,
+            cutoff)
         return float(value), int(stop), events
 
 

@@ -72,7 +72,8 @@ def _predict_unseen(offsets, codes, probs, active, steps, r, n_nodes, detect, vi
 
 @njit(cache=True)
 def path_value(w0, offsets0, codes0, probs0, model, path, steps_taken, limit, failure_penalty,
-               floor, last_dist, scratch, view_pos, detect, events, cutoff):
+               floor, last_dist, scratch, view_pos, detect, events, merged, max_outcomes,
+               cutoff):
     """The expected cost of walking ``path`` (the drone's node after each step) and then
     touring, for the best stopping step: returns that cost and the step (1..len(path)).
 
@@ -92,6 +93,14 @@ def path_value(w0, offsets0, codes0, probs0, model, path, steps_taken, limit, fa
     (-1 for every node) and ``detect`` (0 for every node) are returned as they came.
     ``events[t]`` receives the probability that the walk ends on step ``t + 1`` (the drone
     sees something first then) and ``events[len(path)]`` that it sees nothing.
+
+    A step's sightings are valued one by one, each by the tour from its posterior, while
+    they number at most ``max_outcomes`` (each responder unseen or seen at each node in
+    view). Beyond, as a camera's view over a team brings, the sightings of one responder
+    alone still are, and those of two or more at once are toured as one outcome: the tour of
+    a mixture costs at least the mixture of its parts' tours, so the value is an upper bound,
+    above the exact one by at most the probability of those sightings (``merged[t]`` on step
+    ``t + 1``, 0 when exact) times the failure cost, ``limit + failure_penalty``.
     """
     world, steps = model.world, model.steps
     n_nodes, target_index, target_dist = world.n_nodes, world.target_index, world.target_dist
@@ -182,9 +191,53 @@ def path_value(w0, offsets0, codes0, probs0, model, path, steps_taken, limit, fa
                 charged = arrival if arrival <= limit else limit + failure_penalty
                 step_cost += w[k] * detected[k] * charged
         # a responder seen (any sighting but "none"): tour from the posterior
+        merged[t] = 0.0
+        one_by_one = False  # (n_views + 1) ** n_resp, counted without overflowing
+        count = 1
+        for _ in range(n_resp):
+            count *= n_views + 1
+            if count > max_outcomes:
+                one_by_one = True
+                break
+        if one_by_one:
+            for r in range(n_resp):  # responder r seen at its v-th view node, no other
+                for v in range(n_views):
+                    total = 0.0
+                    for k in range(n_targets):
+                        value = w[k] * (1.0 - detected[k]) * seen_mass[r, k, v]
+                        for q in range(n_resp):
+                            if q != r:
+                                value *= z_unseen[q, k]
+                        u[k] = value
+                        total += value
+                    if total > 0.0:
+                        _, cost, _ = tour_charge(u, target_dist[:, drone], cand_dist, now,
+                                                 limit, failure_penalty, order)
+                        step_cost += total * cost
+            total = 0.0  # two or more seen at once: one outcome
+            for k in range(n_targets):
+                everything, nobody, alone = 1.0, 1.0, 0.0
+                for q in range(n_resp):
+                    seen_q = 0.0
+                    for v in range(n_views):
+                        seen_q += seen_mass[q, k, v]
+                    everything *= z_unseen[q, k] + seen_q
+                    nobody *= z_unseen[q, k]
+                    only = seen_q
+                    for q2 in range(n_resp):
+                        if q2 != q:
+                            only *= z_unseen[q2, k]
+                    alone += only
+                u[k] = w[k] * (1.0 - detected[k]) * max(0.0, everything - nobody - alone)
+                total += u[k]
+            if total > 0.0:
+                _, cost, _ = tour_charge(u, target_dist[:, drone], cand_dist, now, limit,
+                                         failure_penalty, order)
+                step_cost += total * cost
+                merged[t] = quiet * total
         for r in range(n_resp):
             choice[r] = 0
-        while True:
+        while not one_by_one:
             r = 0
             while r < n_resp:  # next combination: per responder, unseen (0) or view v + 1
                 choice[r] += 1
@@ -264,7 +317,7 @@ def _bounded_bfs(neighbors, source, radius, dist, visited):
 @njit(cache=True)
 def walks_value(w, offsets, codes, probs, model, neighbors, drone, dist_drone, cells, waits,
                 steps_left, steps_taken, limit, failure_penalty, floor, scratch, view_pos,
-                detect, dist_buffer, visited, cutoff):
+                detect, dist_buffer, visited, max_outcomes, cutoff):
     """Every walk's value (:func:`path_value`) and best stopping step: the walk to
     ``cells[p]`` from the drone's node ``drone`` along the shortest path whose every move is
     the first closer one in move order (as the drone's policies walk; ``neighbors`` is in
@@ -297,7 +350,8 @@ def walks_value(w, offsets, codes, probs, model, neighbors, drone, dist_drone, c
             path[t] = node
         values[p], stops[p] = path_value(
             w, offsets, codes, probs, model, path, steps_taken, limit, failure_penalty, floor,
-            dist_buffer, scratch, view_pos, detect, np.empty(length + 1), cutoff)
+            dist_buffer, scratch, view_pos, detect, np.empty(length + 1), np.empty(length),
+            max_outcomes, cutoff)
         cutoff = min(cutoff, values[p])
         for e in range(count):
             dist_buffer[visited[e]] = -1

@@ -9,7 +9,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from airsar_marl import Scenario, make_scenario
+from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor, make_scenario
 from evaluation.running.episode import run_episode
 from planners.exact.values.tour_value import seen_target_value, tour_value
 from planners.policies.registry import make_policy
@@ -54,13 +54,19 @@ def enumerate_walk(policy: Watch, path: np.ndarray) -> tuple[list[float], float,
     return events, quiet_prob, best
 
 
-@pytest.mark.parametrize(("scenario", "responders", "steps_in"),
-                         [("small", 1, 0), ("small", 2, 3), ("cross", 1, 2)])
-def test_walk_outcomes_sum_to_one_and_equal_enumeration(scenario, responders, steps_in):
+CAMERA = Sensor(kind="los", range=4, detection_prob=0.9, falloff="linear", falloff_scale=6.0,
+                confirm_range=1)
+
+
+@pytest.mark.parametrize(("scenario", "responders", "steps_in", "sensor"),
+                         [("small", 1, 0, DEFAULT_SENSOR), ("small", 2, 3, DEFAULT_SENSOR),
+                          ("cross", 1, 2, DEFAULT_SENSOR), ("building", 1, 2, CAMERA),
+                          ("cross", 2, 1, Sensor(kind="los", range=2, detection_prob=0.8))])
+def test_walk_outcomes_sum_to_one_and_equal_enumeration(scenario, responders, steps_in, sensor):
     sc = make_scenario(scenario)
     tb = sc.tables
     policy = Watch(floor=0.0)  # no state dropped: exact
-    policy.reset(sc, seed=5, n_responders=responders)
+    policy.reset(sc, seed=5, n_responders=responders, sensor=sensor)
     here = tb.index[sc.drone_start]
     for _ in range(steps_in):  # a few steps seeing nothing, so the belief is not the prior
         here = tb.step(here, policy.act(np.array([here] + [-1] * responders + [-1])))
@@ -78,6 +84,38 @@ def test_walk_outcomes_sum_to_one_and_equal_enumeration(scenario, responders, st
         values, _ = policy.walk_values(policy.belief, np.array([cell]), np.array([6]))
         assert values[0] == pytest.approx(value, rel=1e-12)
         assert all(tb.distance(int(a), int(b)) <= 1 for a, b in itertools.pairwise(path))
+
+
+@pytest.mark.parametrize(("scenario", "steps_in"), [("building", 2), ("cross", 1)])
+def test_a_team_s_simultaneous_sightings_toured_as_one_bound_the_value_from_above(
+        scenario, steps_in):
+    """Under a camera over two responders, valuing the sightings of both at once as one
+    outcome (``max_outcomes`` 1) costs no less than the exact walk, and no more than the
+    probability of those sightings times the failure cost."""
+    sc = make_scenario(scenario)
+    tb = sc.tables
+    camera = Sensor(kind="los", range=3, detection_prob=0.9)
+    exact, merged = Watch(floor=0.0), Watch(floor=0.0, max_outcomes=1)
+    for policy in (exact, merged):
+        policy.reset(sc, seed=2, n_responders=2, sensor=camera)
+    here = tb.index[sc.drone_start]
+    for _ in range(steps_in):
+        action = exact.act(np.array([here, -1, -1, -1]))
+        merged.act(np.array([here, -1, -1, -1]))
+        here = tb.step(here, action)
+    for policy in (exact, merged):
+        policy.observe(np.array([here, -1, -1, -1]))
+    failure = exact.setup.limit + exact._penalty
+    gaps = 0.0
+    for cell in list(exact.watch_cells(exact.belief))[:5]:
+        path = exact.walk(exact.belief, cell, 6)
+        value, _, events = exact.walk_events(exact.belief, path)
+        bound, _, bound_events = merged.walk_events(merged.belief, path)
+        assert not exact.merged.any() and merged.merged.sum() > 0
+        assert value - 1e-9 <= bound <= value + merged.merged.sum() * failure + 1e-9
+        np.testing.assert_allclose(bound_events, events, atol=1e-12)  # (when it ends: exact)
+        gaps += bound - value
+    assert gaps > 0  # the bound is not the exact value
 
 
 @pytest.mark.parametrize(("scenario", "steps_in"), [("building", 0), ("building", 4), ("cross", 2),
