@@ -302,20 +302,24 @@ def test_entropy_bonus_once_the_tree_is_grown(exploration, per_visit, first_visi
 
 def _root_children(planner, tb, root):
     """Each child of the tree's root: the move, where it takes the drone, what was seen of
-    the one responder there (-1: nothing) and the child's node."""
+    the one responder there (-1: nothing) and of the target, and the child's node."""
+    sensor = planner.setup.sensor
     for action in range(tb.n_actions):
         drone = tb.step(root, action)
-        for seen in (-1, drone):
-            child = planner.tree.child(action, int(sk.observation_code(np.array([seen]), -1)))
-            if child >= 0:
-                yield action, drone, seen, child
+        view = sorted(sensor.reach(tb, drone))
+        for seen in (-1, *view):
+            for target in (-1, *(int(t) for t in tb.target_index if t in view)):
+                child = planner.tree.child(
+                    action, int(sk.observation_code(np.array([seen]), target)))
+                if child >= 0:
+                    yield action, drone, seen, target, child
 
 
 def _check_children(planner, tb, root):
     tree = planner.tree
     checked = 0
-    for action, drone, seen, child in _root_children(planner, tb, root):
-        reference = planner.belief.copy().update(action, np.array([drone, seen, -1]))
+    for action, drone, seen, target, child in _root_children(planner, tb, root):
+        reference = planner.belief.copy().update(action, np.array([drone, seen, target]))
         if reference.rebuilds > planner.belief.rebuilds:
             continue  # the real filter rebuilt (aF); the tree falls back to prediction
         assert np.allclose(tree.node_w[child], reference.target_weights())
@@ -343,6 +347,21 @@ def test_tree_node_beliefs_equal_the_filters(belief):
     assert _check_children(planner, tb, here) >= 3
 
 
+def test_tree_node_beliefs_equal_the_filters_under_a_camera():
+    """Responders seen across a room with a chance that falls with distance, the survivor
+    confirmed nearer: every child the search grew holds the filter's update."""
+    sc = make_scenario("building")
+    tb = sc.tables
+    camera = Sensor(kind="los", range=4, detection_prob=0.8, falloff="exponential",
+                    falloff_scale=6.0, confirm_range=2, confirm_prob=0.9)
+    planner = POMCPPlanner(simulations=1500, exploration="thES", entropy="bH",
+                           node_belief_tolerance=0.0)
+    planner.reset(EpisodeSetup(sc, ("goal_seeker",), sensor=camera, seed=2))
+    root = tb.index[sc.drone_start]
+    planner.act(np.array([root, -1, -1]))
+    assert _check_children(planner, tb, root) >= 10
+
+
 @pytest.mark.parametrize("scenario", ["small", "large"])
 def test_node_beliefs_drop_the_improbable_predicted_states(scenario):
     """With a tolerance, a tree node's belief is its parent's exact prediction without the
@@ -368,7 +387,7 @@ def test_node_beliefs_drop_the_improbable_predicted_states(scenario):
         kept[segment] = probs[segment] >= tolerance
     dropped = 0
     checked = 0
-    for _, drone, seen, child in _root_children(planner, tb, root):
+    for _, drone, seen, _, child in _root_children(planner, tb, root):
         weights = np.zeros(len(sc.targets))
         states = []
         for k in range(len(sc.targets)):
