@@ -147,6 +147,65 @@ class CompleteFilter(Belief):
                 out.append((obs, after.observation_probability, after))
         return out
 
+    def outcome_weights(self, action: int, max_outcomes: int
+                        ) -> tuple[int, list[tuple[int, float, np.ndarray]], float]:
+        """What :meth:`outcomes` gives, for what needs only the beliefs' target weights (a
+        lookahead's last move): where ``action`` takes the drone, and per outcome what it saw
+        of the target (-1: nothing), its probability and the target weights after it. Each
+        responder's factor is predicted once and its likelihood of every view read off the
+        prediction, so a camera's hundreds of views cost one pass each.
+
+        While the outcomes number at most ``max_outcomes`` they are every combination of
+        what the drone sees of each responder; beyond, those of one responder seen alone
+        are, and those of two or more seen at once are one outcome of their summed weights:
+        a tour of their mixture costs at least the mixture of their tours, so a leaf valued
+        by its best tour is valued from above. The last value returned is that outcome's
+        probability (0: none merged)."""
+        fm = self.fm
+        drone, views, targets = self.views(action)
+        detect = fm.detection_at(drone)
+        position = np.zeros(fm.n_nodes, dtype=np.int64)  # view v + 1 of a node (0: out)
+        position[np.array(views[1:], dtype=np.int64)] = np.arange(1, len(views))
+        zs = []  # per responder: z[v, k], P(view v | target k), view 0 unseen
+        for r, factor in enumerate(self.factors):
+            off, codes, probs, _ = kernels.predict_observe(
+                factor.offsets, factor.codes, factor.probs, self.w > 0, fm.model.steps, r, -1,
+                np.zeros(fm.n_nodes), fm.scratch[r])
+            nodes = codes % fm.n_nodes
+            owner = np.repeat(np.arange(fm.n_targets), np.diff(off))
+            z = np.zeros((len(views), fm.n_targets))
+            z[0] = np.bincount(owner, probs * (1.0 - detect[nodes]), minlength=fm.n_targets)
+            seen = position[nodes] > 0
+            np.add.at(z, (position[nodes[seen]], owner[seen]), probs[seen] * detect[nodes[seen]])
+            zs.append(z)
+        n_views, n_resp = len(views), fm.n_responders
+        if n_views ** n_resp <= max_outcomes:
+            combos = [np.prod([zs[r][v] for r, v in enumerate(seen)], axis=0)
+                      for seen in itertools.product(range(n_views), repeat=n_resp)]
+            merged = None
+        else:
+            nobody = np.prod([z[0] for z in zs], axis=0)
+            combos = [nobody]
+            alone = np.zeros(fm.n_targets)
+            for r, z in enumerate(zs):
+                others = np.prod([q[0] for i, q in enumerate(zs) if i != r], axis=0)
+                combos += [z[v] * others for v in range(1, n_views)]
+                alone += z[1:].sum(axis=0) * others
+            everything = np.prod([z.sum(axis=0) for z in zs], axis=0)
+            merged = np.maximum(0.0, everything - nobody - alone)
+        out, merged_prob = [], 0.0
+        for target in targets:
+            target_lik = fm.target_likelihood(drone, target)
+            for i, likelihood in enumerate([*combos, *([] if merged is None else [merged])]):
+                weights = self.w * target_lik * likelihood
+                total = weights.sum()
+                if not (total > 0 and np.isfinite(total)):
+                    continue
+                out.append((target, float(total), weights / total))
+                if i == len(combos):
+                    merged_prob += float(total)
+        return drone, out, merged_prob
+
     def _predict_observe(self, r: int, seen: int, detect: np.ndarray
                          ) -> tuple[Segments, np.ndarray]:
         """Responder ``r``'s factor one step on, weighted by being seen at ``seen`` (-1:

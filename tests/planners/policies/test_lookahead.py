@@ -170,3 +170,58 @@ def test_walking_to_a_seen_target_is_a_tour_of_that_one_candidate(steps_taken, l
                                penalty)
             assert (walk.tour, walk.expected_cost, walk.success_prob) == \
                 (alone.tour, alone.expected_cost, alone.success_prob)
+
+
+def _camera_belief(scenario: str, n_responders: int, sensor, steps: int = 2):
+    """The exact filter a few unseeing steps into an episode under ``sensor``."""
+    from planners.beliefs import make_belief
+
+    sc = make_scenario(scenario)
+    tb = sc.tables
+    belief = make_belief("cF", sc, ["goal_seeker"] * n_responders, sensor=sensor)
+    for _ in range(steps):
+        action = int(np.flatnonzero(tb.action_mask[belief.drone])[-1])
+        drone = tb.step(belief.drone, action)
+        belief.update(action, np.array([drone] + [-1] * n_responders + [-1]))
+    return sc, belief
+
+
+def test_a_last_move_under_a_camera_is_valued_from_its_outcomes_weights_exactly(monkeypatch):
+    """Under a camera, the leaves valued from the outcomes' target weights alone are the
+    values of every outcome's belief."""
+    from airsar_marl import Sensor
+    from planners.exact.values import expectimax
+
+    camera = Sensor(kind="los", range=6, detection_prob=0.9, falloff="linear",
+                    falloff_scale=8.0, confirm_range=2)
+    sc, belief = _camera_belief("building", 1, camera)
+    tb = sc.tables
+    monkeypatch.setattr(expectimax, "LEAF_WEIGHTS_FROM", 0)  # the target weights alone
+    fast = expectimax.move_costs(tb, belief, 2, sc.max_steps, 0.0, 1)
+    assert all(expectimax._values_leaves_by_weights(belief, a) for a in fast)
+    monkeypatch.setattr(expectimax, "LEAF_WEIGHTS_FROM", 10 ** 9)  # every outcome's belief
+    slow = expectimax.move_costs(tb, belief, 2, sc.max_steps, 0.0, 1)
+    assert fast.keys() == slow.keys()
+    for action, cost in slow.items():
+        assert fast[action] == pytest.approx(cost, rel=1e-9)
+
+
+@pytest.mark.parametrize("scenario", ["building", "cross"])
+def test_a_team_seen_at_once_valued_as_one_outcome_bounds_the_move_from_above(scenario):
+    """Two responders under a camera: valuing the sightings of both at once as one outcome
+    costs no less than valuing each, and no more than their probability times the failure
+    cost."""
+    from airsar_marl import Sensor
+    from planners.exact.values.expectimax import _leaf_move_cost
+
+    sc, belief = _camera_belief(scenario, 2, Sensor(kind="los", range=3, detection_prob=0.9))
+    tb = sc.tables
+    limit, penalty = sc.max_steps, 10.0
+    gaps = 0.0
+    for action in np.flatnonzero(tb.action_mask[belief.drone]).tolist():
+        exact, none = _leaf_move_cost(tb, belief, action, 2, limit, penalty, 10 ** 9)
+        bound, merged = _leaf_move_cost(tb, belief, action, 2, limit, penalty, 1)
+        assert none == 0.0 and merged > 0
+        assert exact - 1e-9 <= bound <= exact + merged * (limit + penalty) + 1e-9
+        gaps += bound - exact
+    assert gaps > 0
