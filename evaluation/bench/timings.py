@@ -30,6 +30,9 @@ from airsar_marl import (
 )
 from planners.pomcp import EXPLORATION
 
+#: the camera of the benchmarks' camera cases: line of sight within 8 cells, a
+#: responder seen with probability 0.9, the survivor confirmed within 2
+BENCH_CAMERA = Sensor(kind="los", range=8, detection_prob=0.9, confirm_range=2)
 
 @dataclass(frozen=True)
 class Timing:
@@ -176,10 +179,12 @@ def random64_six_targets(seed: int = 0):
                                max_steps=base.max_steps, seed=seed, name="random64-6")
 
 
-def _episode_observations(scenario, model, n_responders: int, seed: int, steps: int):
+def _episode_observations(scenario, model, n_responders: int, seed: int, steps: int,
+                          sensor: Sensor = DEFAULT_SENSOR):
     """(action, drone observation) pairs of one episode: a random drone, responders by
     ``model``; only the observations a belief would be updated with."""
-    env = parallel_env(scenario=scenario, n_responders=n_responders, max_cycles=steps)
+    env = parallel_env(scenario=scenario, n_responders=n_responders, max_cycles=steps,
+                       sensor=sensor)
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     policies = [responders.ResponderPolicy(model, scenario) for _ in range(n_responders)]
@@ -198,27 +203,33 @@ def _episode_observations(scenario, model, n_responders: int, seed: int, steps: 
 
 def bench_beliefs(episodes: int = 3, steps: int = 100) -> list[dict[str, object]]:
     """Median time of one belief update on random64 with 6 targets, over every step of
-    ``episodes`` episodes (a random drone; goal-seeker responders), and of the recogniser."""
+    ``episodes`` episodes (a random drone; goal-seeker responders), with the range-0 sensor
+    and with the camera (:data:`BENCH_CAMERA`), and of the recogniser."""
     sc = random64_six_targets()
     model = responders.make("goal_seeker")
     rows = []
-    cases = [("cF", 1, {}), ("cF", 2, {}), ("cF", 3, {}), ("aF", 1, {}), ("aF", 3, {}),
-             ("particles", 1, {"n_particles": 1000})]
-    traces = {n: [_episode_observations(sc, model, n, seed, steps) for seed in range(episodes)]
-              for n in (1, 2, 3)}
+    cases = [("cF", 1, {}, DEFAULT_SENSOR), ("cF", 2, {}, DEFAULT_SENSOR),
+             ("cF", 3, {}, DEFAULT_SENSOR), ("aF", 1, {}, DEFAULT_SENSOR),
+             ("aF", 3, {}, DEFAULT_SENSOR), ("particles", 1, {"n_particles": 1000}, DEFAULT_SENSOR),
+             ("cF", 1, {}, BENCH_CAMERA), ("cF", 3, {}, BENCH_CAMERA),
+             ("particles", 1, {"n_particles": 1000}, BENCH_CAMERA)]
+    traces = {(n, sensor): [_episode_observations(sc, model, n, seed, steps, sensor)
+                            for seed in range(episodes)]
+              for _, n, _, sensor in cases}
     warm = planners.make_belief("cF", sc, [model])  # compile the kernels outside the timing
-    warm.update(*traces[1][0][0])
-    for name, n, params in cases:
+    warm.update(*traces[1, DEFAULT_SENSOR][0][0])
+    for name, n, params, sensor in cases:
         times, support = [], []
-        for trace in traces[n]:
-            belief = planners.make_belief(name, sc, [model] * n, **params)
+        for trace in traces[n, sensor]:
+            belief = planners.make_belief(name, sc, [model] * n, sensor=sensor, **params)
             for action, obs in trace:
                 start = time.perf_counter()
                 belief.update(action, obs)
                 times.append((time.perf_counter() - start) * 1000)
                 if hasattr(belief, "factors"):
                     support.append(sum(len(f.codes) for f in belief.factors))
-        rows.append({"case": f"{name} update, {n} responder(s)", "belief": name,
+        camera = ", camera" if sensor == BENCH_CAMERA else ""
+        rows.append({"case": f"{name} update, {n} responder(s){camera}", "belief": name,
                      "responders": n, "median_ms": round(statistics.median(times), 4),
                      "p90_ms": round(float(np.percentile(times, 90)), 4),
                      "updates": len(times),
@@ -293,10 +304,6 @@ def bench_planner(episodes: int = 30, max_decisions: int = 30) -> list[dict[str,
                      "decisions": len(times), "tree_mib": round(tree_bytes / 2**20, 1)})
     return rows
 
-
-#: the camera of the planner benchmark's camera cases: line of sight within 8 cells, a
-#: responder seen with probability 0.9, the survivor confirmed within 2
-BENCH_CAMERA = Sensor(kind="los", range=8, detection_prob=0.9, confirm_range=2)
 
 #: The drone-policy cases of the planner benchmark: (policy entry, scenario, sensor). Map
 #: files are benchmark maps, relative to

@@ -87,7 +87,12 @@ def solve_cmd(scenario: str, connectivity: str, responder: str, n_responders: in
                                                 detection_prob=detection_prob, **sensor),
                                   time_budget_s=time_budget, memory_gib=memory_gib,
                                   config=config)
-    except (SolverBudgetError, ValueError) as exc:
+    except SolverBudgetError as exc:
+        hint = "" if time_budget is not None else \
+            " (a sensor that sees far, as a camera does, grows it fast): give --time-budget " \
+            "for certified bounds"
+        raise click.ClickException(f"{exc}{hint}") from None
+    except ValueError as exc:
         raise click.ClickException(str(exc)) from None
     result = bounds.result
     summary = {"scenario": sc.name, "value": result.value, "lower": result.lower,
