@@ -33,6 +33,7 @@ nav:
   - Getting started: getting-started.md
   - Concepts:
       - The world: concepts/world.md
+      - The drone's sensor: concepts/sensing.md
       - Responders: concepts/responders.md
       - Beliefs: concepts/beliefs.md
       - Planners: concepts/planners.md
