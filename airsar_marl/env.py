@@ -7,8 +7,9 @@ each sees; responder behaviour models and planners act from outside (``responder
 Observation of every agent (one shape for all, so vector wrappers work): a dict with
 ``observation``, an int64 vector ``[self, others..., target]`` of node indices (-1 = unseen), and
 ``action_mask``, int8 over the actions (1 = the move has an edge). "Others" are the other agents
-in ``possible_agents`` order. The drone's target slot is the true target when in sensor range;
-a responder's is the target it believes in. With hazards (``hazards=``), every agent also gets
+in ``possible_agents`` order; every agent sees the others with the drone's sensor. The drone's
+target slot is the true target when its sensor confirms it; a responder's is the target it
+believes in. With hazards (``hazards=``), every agent also gets
 ``hazards``, int8 over the node indices: 1 where a hazard is marked (known to the whole team),
 and ``harmed``, int64 per responder: the node a responder was harmed on this step (-1: none),
 as a harmed responder reports it to the team.
@@ -83,8 +84,8 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         n_responders: how many responders (each draws its start from the scenario's prior).
         max_cycles: the step limit (default: the scenario's ``max_steps``).
         sensor: the drone's :class:`~airsar_marl.sensor.Sensor` (default: its own node, always
-            seen).
-        sensor_range: shorthand for the sensor's range in hops (``sensor_range=2`` is
+            seen; ``Sensor(kind="los", ...)``: a camera, line of sight on a grid map).
+        sensor_range: shorthand for the sensor's range (``sensor_range=2`` is
             ``sensor=Sensor(range=2)``).
         detection_prob: shorthand for the sensor's detection probability.
         render_mode: ``"human"`` (prints the text map), ``"ansi"``, ``"rgb_array"`` or None.
@@ -102,7 +103,8 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
     environment's generator). After every move, a responder that stands on a hazard it has not
     been harmed by is harmed by it (once per responder and hazard, marked or not: a responder
     may ignore a mark), and the hazard is marked; then the drone senses the hazards in its
-    sensor's reach (each with its detection probability) and marks them. ``infos`` say who was
+    sensor's reach (each with the chance a responder there has of being seen) and marks
+    them. ``infos`` say who was
     harmed (``harmed``: the hazard's node, this step) and how often (``harm``); the
     environment keeps ``harms``, the episode's (step, responder, node) records.
     """
