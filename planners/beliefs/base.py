@@ -110,6 +110,7 @@ class FilterModel:
         self.true_belief = scenario.believed_target == "true"
         self.scratch = [np.zeros(self.n_targets * c.n_modes * self.n_nodes) for c in self.compiled]
         self._masks: dict[int, np.ndarray] = {}
+        self._confirms: dict[int, np.ndarray] = {}
         self.prior = np.asarray(scenario.target_prior, dtype=np.float64)
 
     def with_marks(self, marked: frozenset[int]) -> FilterModel:
@@ -123,6 +124,7 @@ class FilterModel:
         if found is None:
             found = FilterModel(self.scenario, self.models, self.sensor, marked)
             found._masks = self._masks  # the sensor's reach does not change
+            found._confirms = self._confirms
             if len(views) >= 8:
                 views.pop(next(iter(views)))
             views[marked] = found
@@ -162,9 +164,17 @@ class FilterModel:
         return mask
 
     def confirmation_of_targets(self, drone: int) -> np.ndarray:
-        """Each candidate's chance of the survivor there being confirmed from ``drone``."""
-        views = self.sensor.views(self.tables)
-        return np.array([views.confirmation(drone, int(t)) for t in self.tables.target_index])
+        """Each candidate's chance of the survivor there being confirmed from ``drone``,
+        read-only."""
+        found = self._confirms.get(drone)
+        if found is None:
+            views = self.sensor.views(self.tables)
+            found = np.array([views.confirmation(drone, int(t))
+                              for t in self.tables.target_index])
+            found.flags.writeable = False
+            if len(self._confirms) < 100_000:
+                self._confirms[drone] = found
+        return found
 
     def code(self, r: int, believed: int, mode: int, node: int) -> int:
         return (believed * self.compiled[r].n_modes + mode) * self.n_nodes + node

@@ -390,10 +390,15 @@ def search(n_sims, root_drone, root_visited, sample_targets, sample_codes, sampl
                 else:  # the last one looked for is the target
                     j = target_node
                 chance = 0.0  # of seeing it (a responder) or confirming it (the target)
-                for b in range(ball_start[drone], ball_start[drone + 1]):
-                    if ball_nodes[b] == j:
+                if own_node:  # (the drone's node alone: no scan)
+                    if j == drone:
+                        b = ball_start[drone]
                         chance = ball_detect[b] if r < n_responders else ball_confirm[b]
-                        break
+                else:
+                    for b in range(ball_start[drone], ball_start[drone + 1]):
+                        if ball_nodes[b] == j:
+                            chance = ball_detect[b] if r < n_responders else ball_confirm[b]
+                            break
                 hit = chance >= 1.0
                 if 0.0 < chance < 1.0:
                     rng, u = _xorshift(rng)
