@@ -188,7 +188,7 @@ def test_bench_sweep_and_planner_on_tiny_budgets():
     rows = [r for r in rows if "median_ms" not in r]
     assert [r["case"] for r in rows] == [case[0] for case in PLANNER_CASES]
     # the drone policies: every preset case, and the map cases where the maps are
-    assert len(drones) >= sum(not spec.endswith(".map") for _, spec in DRONE_CASES)
+    assert len(drones) >= sum(not spec.endswith(".map") for _, spec, _ in DRONE_CASES)
     assert all(r["median_ms"] > 0 and 0 < r["steps"] <= 2 * 3 for r in drones)
     assert all(r["ms_per_decision"] > 0 and r["ns_per_step"] > 0 for r in rows)
     assert all(r["steps_per_sim"] >= 1 for r in rows)

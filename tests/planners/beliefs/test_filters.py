@@ -200,7 +200,9 @@ def dense_joint_filter(sc, models, trace, sensor_range=0, p_det=1.0):
     """A joint (not factored) filter over (k, states...) using the Python definitions."""
     tb = sc.tables
 
-    from reference_filters import _obs_likelihood
+    from reference_filters import _obs_likelihood, hop_chances
+
+    chance = hop_chances(tb, sensor_range, p_det)
 
     @functools.cache
     def moves_of(r, n, k, m):
@@ -227,10 +229,10 @@ def dense_joint_filter(sc, models, trace, sensor_range=0, p_det=1.0):
         for (k, states), w in belief.items():
             moves = [moves_of(r, n, k, m) for r, (n, m) in enumerate(states)]
             for combo in itertools.product(*moves):
-                like = _obs_likelihood(tb, drone, tb.target_index[k], seen_target,
-                                       sensor_range, p_det)
+                like = _obs_likelihood(drone, tb.target_index[k], seen_target, chance,
+                                       survivor=True)
                 for r, ((n2, _), _) in enumerate(combo):
-                    like *= _obs_likelihood(tb, drone, n2, seen[r], sensor_range, p_det)
+                    like *= _obs_likelihood(drone, n2, seen[r], chance)
                 p = w * like * float(np.prod([q for _, q in combo]))
                 if p > 0:
                     key = (k, tuple(s for s, _ in combo))
