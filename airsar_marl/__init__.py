@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from airsar_marl.env import (
     DRONE,
+    SHARE_MODES,
     UNSEEN,
     SearchRescueEnv,
     WorldState,
+    drone_name,
     env,
     parallel_env,
     responder_name,
@@ -41,6 +43,7 @@ __all__ = [
     "DRONE",
     "PRESETS",
     "SENSOR_KINDS",
+    "SHARE_MODES",
     "UNSEEN",
     "GraphTables",
     "MapError",
@@ -53,6 +56,7 @@ __all__ = [
     "building_grid",
     "choose_targets",
     "cross_grid",
+    "drone_name",
     "env",
     "expand_edge_lengths",
     "grid_from_mask",

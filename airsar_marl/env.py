@@ -38,15 +38,22 @@ from airsar_marl.sensor import Sensor
 
 DRONE = "drone_0"
 UNSEEN = -1
+#: what a fleet's drones share: ``all``, every sighting reaches every drone at once (and each
+#: knows where the others are); ``none``, each drone knows what it sees itself
+SHARE_MODES = ("all", "none")
 
 
 def responder_name(k: int) -> str:
     return f"responder_{k}"
 
 
+def drone_name(k: int) -> str:
+    return f"drone_{k}"
+
+
 @dataclass(frozen=True)
 class WorldState:
-    """The state vector of :meth:`SearchRescueEnv.state` decoded (node indices): where the
+    """The state vector of :meth:`SearchRescueEnv.state` decoded (node indices): where each
     drone and each responder are, the target, and the target each responder believes in.
     Stored trajectories are lists of such vectors."""
 
@@ -54,30 +61,40 @@ class WorldState:
     responders: tuple[int, ...]
     target: int
     believed: tuple[int, ...]
+    #: every drone's node, ``drone_0``'s first (``(drone,)`` for one drone)
+    drones: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.drones:
+            object.__setattr__(self, "drones", (self.drone,))
 
     @classmethod
-    def decode(cls, vector: Sequence[int] | np.ndarray) -> WorldState:
-        """``[drone, responders..., target, believed targets...]`` as a state."""
+    def decode(cls, vector: Sequence[int] | np.ndarray, n_drones: int = 1) -> WorldState:
+        """``[drones..., responders..., target, believed targets...]`` as a state."""
         values = [int(v) for v in vector]
-        n = (len(values) - 2) // 2
-        if len(values) < 4 or len(values) != 2 + 2 * n:
-            raise ValueError(f"a state vector is [drone, responders..., target, believed...] "
-                             f"with as many believed targets as responders, got {values}")
-        return cls(values[0], tuple(values[1:1 + n]), values[1 + n], tuple(values[2 + n:]))
+        n = (len(values) - 1 - n_drones) // 2
+        if n < 1 or len(values) != n_drones + 1 + 2 * n:
+            raise ValueError(f"a state vector of {n_drones} drone(s) is [drones..., "
+                             f"responders..., target, believed...] with as many believed "
+                             f"targets as responders, got {values}")
+        drones, rest = tuple(values[:n_drones]), values[n_drones:]
+        return cls(drones[0], tuple(rest[:n]), rest[n], tuple(rest[n + 1:]), drones)
 
     def position(self, agent: str) -> int:
-        """The node index of ``drone_0`` or ``responder_r``."""
-        if agent == DRONE:
-            return self.drone
+        """The node index of ``drone_k`` or ``responder_r``."""
+        for k, node in enumerate(self.drones):
+            if agent == drone_name(k):
+                return node
         for r, node in enumerate(self.responders):
             if agent == responder_name(r):
                 return node
-        raise ValueError(f"no agent {agent!r} in a state of {len(self.responders)} "
-                         "responder(s)")
+        raise ValueError(f"no agent {agent!r} in a state of {len(self.drones)} drone(s) and "
+                         f"{len(self.responders)} responder(s)")
 
 
 class SearchRescueEnv(ParallelEnv, EzPickle):
-    """A drone and ``n_responders`` responders search for one target on a scenario's graph.
+    """A drone (or a fleet of ``n_drones``) and ``n_responders`` responders search for one
+    target on a scenario's graph.
 
     Args:
         scenario: a preset name, a map file path, a networkx graph or a :class:`Scenario`.
@@ -93,8 +110,14 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         hazards: a hazard layer (:class:`~airsar_marl.hazards.Hazards`, or what
             :func:`~airsar_marl.hazards.parse_hazards` reads: ``"default"``,
             ``"uniform:0.05"``, ...); None: no hazards, and the episodes of before.
+        n_drones: the fleet's size (``drone_0 ... drone_{n-1}``, all starting on the
+            scenario's drone start, each with the sensor; flying over one another is allowed).
+        share: what the fleet shares (:data:`SHARE_MODES`): ``all``, every drone's
+            observation holds what any drone saw this step (the responders, the survivor) and
+            where the other drones are; ``none``, each its own sightings, the other drones
+            included.
 
-    Reward 1 to every agent when the drone reaches the target; the episode then terminates for
+    Reward 1 to every agent when a drone reaches the target; the episode then terminates for
     all. Truncation at ``max_cycles``. ``reset(options=...)`` accepts ``target``,
     ``responder_starts`` and ``believed_targets`` (nodes) to fix the initial state, and with
     hazards ``hazards`` (the nodes that hold one) and ``marked`` (those known from the start).
@@ -125,11 +148,18 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         sensor_range: int | None = None,
         detection_prob: float | None = None,
         hazards: Hazards | str | Mapping[str, Any] | None = None,
+        n_drones: int = 1,
+        share: str = "all",
     ) -> None:
         EzPickle.__init__(self, scenario, n_responders, max_cycles, sensor, render_mode,
                           end_on_responder_find, sensor_range=sensor_range,
-                          detection_prob=detection_prob, hazards=hazards)
+                          detection_prob=detection_prob, hazards=hazards, n_drones=n_drones,
+                          share=share)
         _check_int("n_responders", n_responders, 1)
+        _check_int("n_drones", n_drones, 1)
+        if share not in SHARE_MODES:
+            raise ValueError(f"share={share!r}: must be one of {', '.join(SHARE_MODES)} (what "
+                             f"the fleet's drones share)")
         if max_cycles is not None:
             _check_int("max_cycles", max_cycles, 1)
         if sensor is not None and not isinstance(sensor, Sensor):
@@ -143,14 +173,17 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         #: the hazard layer (None: no hazards)
         self.hazards = parse_hazards(hazards, self.scenario.name)
         self.n_responders = int(n_responders)
+        self.n_drones = int(n_drones)
+        self.share = share
         self.max_cycles = int(max_cycles) if max_cycles is not None else self.scenario.max_steps
         self.render_mode = render_mode
         self.end_on_responder_find = bool(end_on_responder_find)
 
-        self.possible_agents = [DRONE] + [responder_name(k) for k in range(self.n_responders)]
+        self.possible_agents = [drone_name(k) for k in range(self.n_drones)] + \
+            [responder_name(k) for k in range(self.n_responders)]
         self.agents: list[str] = []
         n_nodes, n_actions = self.tables.n_nodes, self.tables.n_actions
-        width = self.n_responders + 2
+        width = self.n_drones + self.n_responders + 1
         spaces = {"observation": gymnasium.spaces.Box(UNSEEN, n_nodes - 1, (width,), np.int64),
                   "action_mask": gymnasium.spaces.Box(0, 1, (n_actions,), np.int8)}
         if self.hazards is not None:
@@ -161,11 +194,11 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                                     for agent in self.possible_agents}
         self._action_spaces = {agent: gymnasium.spaces.Discrete(n_actions)
                                for agent in self.possible_agents}
-        self.state_space = gymnasium.spaces.Box(0, max(n_nodes - 1, 1),
-                                                (2 + 2 * self.n_responders,), np.int64)
+        self.state_space = gymnasium.spaces.Box(
+            0, max(n_nodes - 1, 1), (self.n_drones + 1 + 2 * self.n_responders,), np.int64)
         self._renderer: Renderer | None = None
         self.np_random: np.random.Generator | None = None
-        self._positions = np.zeros(1 + self.n_responders, dtype=np.int64)
+        self._positions = np.zeros(self.n_drones + self.n_responders, dtype=np.int64)
         self._target = 0
         self._believed = np.zeros(self.n_responders, dtype=np.int64)
         self._steps = 0
@@ -193,8 +226,9 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         target_k = int(rng.choice(len(sc.targets), p=sc.target_prior))
         starts_k = rng.choice(len(sc.responder_starts), size=n, p=sc.responder_start_prior)
         self._target = int(tb.target_index[target_k])
-        self._positions[0] = tb.index[sc.drone_start]
-        self._positions[1:] = [tb.index[sc.responder_starts[int(k)]] for k in starts_k]
+        d = self.n_drones
+        self._positions[:d] = tb.index[sc.drone_start]
+        self._positions[d:] = [tb.index[sc.responder_starts[int(k)]] for k in starts_k]
         if sc.believed_target == "prior":
             believed_k = rng.choice(len(sc.targets), size=n, p=sc.target_prior)
             self._believed[:] = tb.target_index[believed_k]
@@ -228,7 +262,7 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
             self._target = tb.index[target]
             if sc.believed_target == "true":
                 self._believed[:] = self._target
-        for key, column, allowed in (("responder_starts", self._positions[1:], None),
+        for key, column, allowed in (("responder_starts", self._positions[self.n_drones:], None),
                                      ("believed_targets", self._believed, sc.targets)):
             if key not in options:
                 continue
@@ -280,9 +314,9 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         if self.hazards is not None:
             self._harm_responders()
             self._sense_hazards()
-        found = bool(self._positions[0] == self._target)
+        found = bool(np.any(self._positions[:self.n_drones] == self._target))
         if self.end_on_responder_find:
-            found |= bool(np.any(self._positions[1:] == self._target))
+            found |= bool(np.any(self._positions[self.n_drones:] == self._target))
         timed_out = not found and self._steps >= self.max_cycles
         observations, infos = self._observe()
         rewards = {a: 1.0 if found else 0.0 for a in self.agents}
@@ -313,7 +347,7 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         is then marked."""
         self._harmed_now = {}
         for r in range(self.n_responders):
-            here = int(self._positions[1 + r])
+            here = int(self._positions[self.n_drones + r])
             if self._hazard[here] and (r, here) not in self._harmed:
                 self._harmed.add((r, here))
                 self._harm_count[r] += 1
@@ -322,14 +356,14 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                 self.harms.append((self._steps, r, here))
 
     def _sense_hazards(self) -> None:
-        """The drone marks the hazards its sensor finds from where it is."""
-        drone = int(self._positions[0])
+        """Each drone, in turn, marks the hazards its sensor finds from where it is."""
         views = self.sensor.views(self.tables)
-        lo, hi = views.start[drone], views.start[drone + 1]
-        for cell, chance in zip(views.nodes[lo:hi].tolist(), views.detect[lo:hi].tolist(),
-                                strict=True):
-            if self._hazard[cell] and not self._marked[cell] and self._draw(chance):
-                self._marked[cell] = 1
+        for drone in self._positions[:self.n_drones].tolist():
+            lo, hi = views.start[drone], views.start[drone + 1]
+            for cell, chance in zip(views.nodes[lo:hi].tolist(), views.detect[lo:hi].tolist(),
+                                    strict=True):
+                if self._hazard[cell] and not self._marked[cell] and self._draw(chance):
+                    self._marked[cell] = 1
 
     @property
     def marked(self) -> frozenset[int]:
@@ -364,29 +398,36 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
     def _observe(self) -> tuple[dict, dict]:
         nodes, mask_table = self.tables.nodes, self.tables.action_mask
         positions = [int(p) for p in self._positions]
-        observations, infos = {}, {}
+        d = self.n_drones
         reports = None if self.hazards is None else np.array(
             [self._harmed_now.get(r, UNSEEN) for r in range(self.n_responders)], dtype=np.int64)
-        for k, agent in enumerate(self.possible_agents):
-            if agent not in self.agents:
-                continue
+        live = [(k, agent) for k, agent in enumerate(self.possible_agents) if agent in self.agents]
+        seen: dict[int, list[bool]] = {}  # each live agent's own sightings, every agent's slot
+        for k, _ in live:  # (drawn in agent order)
+            seen[k] = [j == k or self._sees(positions[k], positions[j])
+                       for j in range(len(positions))]
+            seen[k].append(self._sees(positions[k], self._target, survivor=True))
+        if self.share == "all" and d > 1:  # the fleet's sightings, and its drones' cells
+            team = [any(seen[k][j] for k in seen if k < d) or j < d
+                    for j in range(len(positions) + 1)]
+            for k in seen:
+                if k < d:
+                    seen[k] = team
+        where = [*positions, self._target]
+        observations, infos = {}, {}
+        for k, agent in live:
             here = positions[k]
-            vector = [here]
-            sightings: dict[str, Any] = {}
-            for j, other in enumerate(self.possible_agents):
-                if j == k:
-                    continue
-                seen = self._sees(here, positions[j])
-                vector.append(positions[j] if seen else UNSEEN)
-                sightings[other] = nodes[positions[j]] if seen else None
-            target_seen = self._sees(here, self._target, survivor=True)
-            sightings["target"] = nodes[self._target] if target_seen else None
+            others = [j for j in range(len(positions)) if j != k]
+            vector = [here, *(where[j] if seen[k][j] else UNSEEN for j in others)]
+            sightings: dict[str, Any] = {self.possible_agents[j]: nodes[where[j]] if seen[k][j]
+                                         else None for j in others}
+            sightings["target"] = nodes[self._target] if seen[k][-1] else None
             info: dict[str, Any] = {"position": nodes[here], "sightings": sightings,
                                     "step": self._steps}
-            if k == 0:
-                vector.append(self._target if target_seen else UNSEEN)
+            if k < d:
+                vector.append(self._target if seen[k][-1] else UNSEEN)
             else:
-                believed = int(self._believed[k - 1])
+                believed = int(self._believed[k - d])
                 vector.append(believed)
                 info["believed_target"] = nodes[believed]
             observations[agent] = {"observation": np.array(vector, dtype=np.int64),
@@ -394,10 +435,10 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
             if self.hazards is not None:
                 observations[agent]["hazards"] = self._marked.copy()
                 observations[agent]["harmed"] = reports.copy()
-                if k > 0:
-                    harmed = self._harmed_now.get(k - 1)
+                if k >= d:
+                    harmed = self._harmed_now.get(k - d)
                     info["harmed"] = None if harmed is None else nodes[harmed]
-                    info["harm"] = int(self._harm_count[k - 1])
+                    info["harm"] = int(self._harm_count[k - d])
             infos[agent] = info
         return observations, infos
 
@@ -407,7 +448,7 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
         return self._steps
 
     def state(self) -> np.ndarray:
-        """``[drone, responders..., target, believed targets...]`` as node indices
+        """``[drones..., responders..., target, believed targets...]`` as node indices
         (:meth:`WorldState.decode` reads it)."""
         return np.concatenate([self._positions, [self._target], self._believed]).astype(np.int64)
 
@@ -425,7 +466,8 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                              f"got {mode!r}")
         if self._renderer is None:
             self._renderer = Renderer(self.scenario)
-        drone, responders = int(self._positions[0]), [int(p) for p in self._positions[1:]]
+        drone = int(self._positions[0])
+        responders = [int(p) for p in self._positions[self.n_drones:]]
         if mode == "rgb_array":
             return self._renderer.rgb(drone, responders, self._target, heatmap=heatmap)
         text = self._renderer.ansi(drone, responders, self._target, step=self._steps)

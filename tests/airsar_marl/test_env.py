@@ -379,3 +379,73 @@ def test_the_camera_sees_a_responder_across_the_room_and_not_behind_a_wall():
             for rate, count in ((seen_rate, seen), (confirm_rate, confirmed)):
                 sd = np.sqrt(rate * (1 - rate) / trials)
                 assert abs(count / trials - rate) <= 4 * sd + 1e-12
+
+
+FLEETS = [("small", 2, 1), ("building", 3, 2), ("cross", 4, 3), ("random64", 2, 3)]
+
+
+@pytest.mark.parametrize(("scenario", "drones", "n"), FLEETS)
+@pytest.mark.parametrize("share", ["all", "none"])
+def test_pettingzoo_s_api_tests_pass_with_a_fleet(scenario, drones, n, share):
+    make = functools.partial(parallel_env, scenario=scenario, n_responders=n, n_drones=drones,
+                             share=share, sensor_range=1, detection_prob=0.8)
+    parallel_api_test(make(), num_cycles=200)
+    api_test(parallel_to_aec(make()), num_cycles=100)
+    parallel_seed_test(make, 100)
+    state_test(airsar_marl.env(scenario=scenario, n_responders=n, n_drones=drones, share=share),
+               make())
+
+
+def test_a_fleet_s_agents_state_and_end():
+    env = parallel_env(scenario="small", n_responders=2, n_drones=3)
+    obs, _ = env.reset(seed=1)
+    assert env.possible_agents == ["drone_0", "drone_1", "drone_2", "responder_0",
+                                   "responder_1"]
+    state = WorldState.decode(env.state(), n_drones=3)
+    start = env.tables.index[env.scenario.drone_start]
+    assert state.drones == (start,) * 3 and state.drone == start and len(state.responders) == 2
+    assert state.position("drone_2") == start
+    assert obs["drone_1"]["observation"].shape == (3 + 2 + 1,)
+    # any drone on the target ends the episode for everyone
+    tb = env.tables
+    here = start
+    for _ in range(tb.distance(start, state.target)):
+        action = tb.first_step(here, state.target)
+        here = tb.step(here, action)
+        _, rewards, terms, _, _ = env.step(
+            {"drone_0": 0, "drone_1": action, "drone_2": 0, "responder_0": 0, "responder_1": 0})
+    assert here == state.target
+    assert all(terms.values()) and all(r == 1.0 for r in rewards.values()) and not env.agents
+
+
+@pytest.mark.parametrize("share", ["all", "none"])
+def test_what_a_fleet_shares(share):
+    """Under ``all`` every drone's observation is the fleet's: a responder one drone sees is
+    seen by all, and each knows where the others are; under ``none`` each sees for itself."""
+    from airsar_marl.maps import parse_ascii
+
+    graph = parse_ascii("......\n.####.\n......")
+    sc = airsar_marl.Scenario(graph, (0, 0), ((2, 5),), ((2, 0), (2, 2)), 100, name="ring")
+    env = parallel_env(scenario=sc, n_responders=1, n_drones=2, share=share, sensor_range=1)
+    env.reset(seed=0)
+    tb = env.tables
+    east = next(a for a, name in enumerate(tb.action_names) if name == "E")
+    south = next(a for a, name in enumerate(tb.action_names) if name == "S")
+    # drone_1 flies round to beside the responder; drone_0 stays at the start
+    for action in [east] * 5 + [south]:
+        obs, *_ = env.step({"drone_0": 0, "drone_1": action, "responder_0": 0})
+    responder = tb.index[(2, 5)]
+    assert obs["drone_1"]["observation"][2] == responder  # [self, drone_0, responder_0, target]
+    if share == "all":
+        assert obs["drone_0"]["observation"][2] == responder
+        assert obs["drone_0"]["observation"][1] == tb.index[(1, 5)]
+    else:
+        assert obs["drone_0"]["observation"][2] == UNSEEN
+        assert obs["drone_0"]["observation"][1] == UNSEEN  # too far to see itself
+
+
+def test_bad_fleets_are_refused():
+    with pytest.raises(ValueError, match="n_drones must be an integer >= 1"):
+        parallel_env(n_drones=0)
+    with pytest.raises(ValueError, match="share='some': must be one of all, none"):
+        parallel_env(n_drones=2, share="some")
