@@ -27,27 +27,41 @@ Node = Hashable
 @dataclass(frozen=True)
 class DroneObservation:
     """The drone's observation as node indices: its node, each responder's (-1: unseen) and
-    the target's (-1: unseen)."""
+    the target's (-1: unseen); in a fleet that shares its sightings, the other drones' nodes
+    too (``fleet``): the sightings are then the fleet's, pooled."""
 
     drone: int
     responders: tuple[int, ...]
     target: int
+    fleet: tuple[int, ...] = ()
 
     @classmethod
-    def parse(cls, observation: Any, n_responders: int, n_nodes: int) -> DroneObservation:
+    def parse(cls, observation: Any, n_responders: int, n_nodes: int, n_drones: int = 1,
+              pooled: bool = True) -> DroneObservation:
+        """A drone's observation vector, ``[drone, other drones..., responders..., target]``;
+        ``pooled``: the fleet shares its sightings (the other drones' slots are their nodes),
+        else the drone's own (they are its sightings of them, and left aside)."""
         vector = observation["observation"] if isinstance(observation, dict) else observation
         values = np.asarray(vector)
-        if values.shape != (n_responders + 2,) or not np.issubdtype(values.dtype, np.integer):
-            raise ValueError(f"expected the drone's observation: {n_responders + 2} integers "
-                             f"[drone, responders..., target], got {vector!r}")
+        width = n_drones + n_responders + 1
+        if values.shape != (width,) or not np.issubdtype(values.dtype, np.integer):
+            others = "other drones..., " if n_drones > 1 else ""
+            raise ValueError(f"expected the drone's observation: {width} integers "
+                             f"[drone, {others}responders..., target], got {vector!r}")
         ints = [int(v) for v in values]
         if not 0 <= ints[0] < n_nodes or any(not UNSEEN <= v < n_nodes for v in ints[1:]):
             raise ValueError(f"observation {ints} has node indices outside 0..{n_nodes - 1}")
-        return cls(ints[0], tuple(ints[1:-1]), ints[-1])
+        fleet = tuple(ints[1:n_drones]) if pooled else ()
+        if any(v < 0 for v in fleet):
+            raise ValueError(f"observation {ints}: a fleet that shares its sightings knows "
+                             f"where its drones are, but a drone's slot is -1")
+        return cls(ints[0], tuple(ints[n_drones:-1]), ints[-1], fleet)
 
     def vector(self) -> np.ndarray:
-        """The observation as the environment gives it: ``[drone, responders..., target]``."""
-        return np.array([self.drone, *self.responders, self.target], dtype=np.int64)
+        """The observation as the environment gives it: ``[drone, fleet..., responders...,
+        target]``."""
+        return np.array([self.drone, *self.fleet, *self.responders, self.target],
+                        dtype=np.int64)
 
 
 def with_responders_at(observation: Any, cells: Sequence[int]) -> Any:
@@ -62,6 +76,14 @@ def with_responders_at(observation: Any, cells: Sequence[int]) -> Any:
                          f"{vector.shape[0] - 2} responders")
     vector[1:-1] = np.where(given >= 0, given, vector[1:-1])
     return {**observation, "observation": vector} if isinstance(observation, dict) else vector
+
+
+def _pooled(chances: Sequence[np.ndarray]) -> np.ndarray:
+    """The chance that at least one of several independent looks sees: 1 - prod(1 - p)."""
+    missed = np.ones_like(chances[0])
+    for p in chances:
+        missed = missed * (1.0 - p)
+    return 1.0 - missed
 
 
 @dataclass(frozen=True)
@@ -81,11 +103,14 @@ class FilterModel:
     updates reuse."""
 
     def __init__(self, scenario: Scenario, models: Sequence[ResponderModel | str | dict],
-                 sensor: Sensor = DEFAULT_SENSOR, marked: frozenset[int] = frozenset()
-                 ) -> None:
+                 sensor: Sensor = DEFAULT_SENSOR, marked: frozenset[int] = frozenset(),
+                 n_drones: int = 1, pooled: bool = True) -> None:
         """``marked``: the node indices of the hazards the responders know (the drone shared
         them): the models are compiled on the scenario that avoids them, so the belief
-        predicts the responders as they plan; the drone's own moves ignore them."""
+        predicts the responders as they plan; the drone's own moves ignore them.
+        ``n_drones``: the fleet's size; ``pooled``: its drones share their sightings (one
+        team belief, updated with every drone's at once), else each drone's belief reads
+        its own."""
         if isinstance(models, (str, dict, ResponderModel)):
             raise ValueError("models must be a sequence with one responder model per responder")
         if len(models) == 0:
@@ -112,6 +137,7 @@ class FilterModel:
         self._masks: dict[int, np.ndarray] = {}
         self._confirms: dict[int, np.ndarray] = {}
         self.prior = np.asarray(scenario.target_prior, dtype=np.float64)
+        self.n_drones, self.pooled = int(n_drones), bool(pooled)
 
     def with_marks(self, marked: frozenset[int]) -> FilterModel:
         """The same assumptions once the responders know the hazards ``marked`` (node
@@ -122,7 +148,8 @@ class FilterModel:
         views = self.__dict__.setdefault("_with_marks", {})
         found = views.get(marked)
         if found is None:
-            found = FilterModel(self.scenario, self.models, self.sensor, marked)
+            found = FilterModel(self.scenario, self.models, self.sensor, marked,
+                                self.n_drones, self.pooled)
             found._masks = self._masks  # the sensor's reach does not change
             found._confirms = self._confirms
             if len(views) >= 8:
@@ -152,9 +179,12 @@ class FilterModel:
         state code, the sensor's reach and the prior."""
         return compile_model(self.tables, self.compiled, self.prior, self.sensor)
 
-    def detection_at(self, drone: int) -> np.ndarray:
+    def detection_at(self, drone: int, fleet: Sequence[int] = ()) -> np.ndarray:
         """Every node's chance of a responder there being seen from node index ``drone``
-        (0: out of view), read-only."""
+        (0: out of view), read-only; with ``fleet``, by at least one of the drones there
+        too (each looks for itself)."""
+        if fleet:
+            return _pooled([self.detection_at(d) for d in (drone, *fleet)])
         mask = self._masks.get(drone)
         if mask is None:
             mask = self.sensor.views(self.tables).detection_map(drone, self.n_nodes)
@@ -163,9 +193,11 @@ class FilterModel:
                 self._masks[drone] = mask
         return mask
 
-    def confirmation_of_targets(self, drone: int) -> np.ndarray:
-        """Each candidate's chance of the survivor there being confirmed from ``drone``,
-        read-only."""
+    def confirmation_of_targets(self, drone: int, fleet: Sequence[int] = ()) -> np.ndarray:
+        """Each candidate's chance of the survivor there being confirmed from ``drone`` (or
+        by at least one of ``fleet`` too), read-only."""
+        if fleet:
+            return _pooled([self.confirmation_of_targets(d) for d in (drone, *fleet)])
         found = self._confirms.get(drone)
         if found is None:
             views = self.sensor.views(self.tables)
@@ -185,17 +217,19 @@ class FilterModel:
         believed, mode = divmod(bm, self.compiled[r].n_modes)
         return believed, mode, node
 
-    def target_likelihood(self, drone: int, seen_target: int) -> np.ndarray:
+    def target_likelihood(self, drone: int, seen_target: int, fleet: Sequence[int] = ()
+                          ) -> np.ndarray:
         """P(the drone's target observation | target k), for every k. Standing on the target
         ends the episode, seen or not: the target "seen" at the drone's own node has
         likelihood 1 there, and a step that goes on rules the drone's node out (below a
         detection probability of 1 too)."""
         targets = self.tables.target_index
-        confirm = self.confirmation_of_targets(drone)
-        if seen_target >= 0:
-            found = np.ones(len(targets)) if seen_target == drone else confirm
+        confirm = self.confirmation_of_targets(drone, fleet)
+        drones = np.array([drone, *fleet])
+        if seen_target >= 0:  # (standing on it, any drone: found, seen or not)
+            found = np.ones(len(targets)) if seen_target in drones else confirm
             return np.where(targets == seen_target, found, 0.0)
-        return np.where(targets == drone, 0.0, 1.0 - confirm)
+        return np.where(np.isin(targets, drones), 0.0, 1.0 - confirm)
 
     def initial_segments(self, r: int, start_weights: dict[int, float] | None = None
                          ) -> list[dict[int, float]]:
@@ -249,7 +283,8 @@ class Belief(ABC):
         return self.fm.scenario
 
     def _parse(self, action: int, observation: Any) -> DroneObservation:
-        obs = DroneObservation.parse(observation, self.fm.n_responders, self.fm.n_nodes)
+        obs = DroneObservation.parse(observation, self.fm.n_responders, self.fm.n_nodes,
+                                     self.fm.n_drones, self.fm.pooled)
         if not 0 <= int(action) < self.fm.tables.n_actions:
             raise ValueError(f"drone action {action!r} is outside "
                              f"0..{self.fm.tables.n_actions - 1}")
@@ -260,7 +295,8 @@ class Belief(ABC):
         return obs
 
     def _parse_start(self, observation: Any) -> DroneObservation:
-        obs = DroneObservation.parse(observation, self.fm.n_responders, self.fm.n_nodes)
+        obs = DroneObservation.parse(observation, self.fm.n_responders, self.fm.n_nodes,
+                                     self.fm.n_drones, self.fm.pooled)
         if self.steps:
             raise ValueError(f"the start observation comes before the first move, but this "
                              f"belief has absorbed {self.steps} moves")
@@ -275,7 +311,7 @@ class Belief(ABC):
         ``nodes``); None when that says nothing (every likelihood 1)."""
         fm = self.fm
         seen = obs.responders[r]
-        detect = fm.detection_at(obs.drone)[nodes]
+        detect = fm.detection_at(obs.drone, obs.fleet)[nodes]
         if seen >= 0:  # (out of view: told or reported, so certain)
             return np.where(nodes == seen, np.where(detect > 0.0, detect, 1.0), 0.0)
         likelihood = 1.0 - detect

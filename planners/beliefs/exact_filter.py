@@ -102,7 +102,7 @@ class CompleteFilter(Belief):
     # -- updating ----------------------------------------------------------------------------
     def update(self, action: int, observation: Any) -> CompleteFilter:
         obs = self._parse(action, observation)
-        detect = self.fm.detection_at(obs.drone)
+        detect = self.fm.detection_at(obs.drone, obs.fleet)
         factors = [self._predict_observe(r, seen, detect)
                    for r, seen in enumerate(obs.responders)]
         return self._absorb(obs, [f for f, _ in factors], [z for _, z in factors])
@@ -120,7 +120,7 @@ class CompleteFilter(Belief):
                 factors.append(observed)
                 z.append(z_r)
         if all(f is g for f, g in zip(factors, self.factors, strict=True)) and \
-                np.all(self.fm.target_likelihood(obs.drone, obs.target) == 1.0):
+                np.all(self.fm.target_likelihood(obs.drone, obs.target, obs.fleet) == 1.0):
             self.observation_probability = 1.0  # nothing in range: nothing learnt
             return self
         return self._absorb(obs, factors, z, moved=False)
@@ -222,7 +222,7 @@ class CompleteFilter(Belief):
         """The update's second half: the responders' predicted factors and likelihoods, and
         the target's, make the new belief (rebuilt when the observation is impossible).
         ``moved`` False: the start observation, before any move."""
-        target_lik = self.fm.target_likelihood(obs.drone, obs.target)
+        target_lik = self.fm.target_likelihood(obs.drone, obs.target, obs.fleet)
         self.likelihood = self.likelihood * target_lik
         new_w = self.w * target_lik * np.prod(z, axis=0)
         if moved:

@@ -47,7 +47,7 @@ class ParticleBelief(Belief):
     def observe_start(self, observation: Any) -> ParticleBelief:
         obs = self._parse_start(observation)
         fm = self.fm
-        target_lik = fm.target_likelihood(obs.drone, obs.target)
+        target_lik = fm.target_likelihood(obs.drone, obs.target, obs.fleet)
         weights = target_lik[self.targets]
         for r in range(fm.n_responders):
             likelihood = self._start_likelihoods(obs, self.codes[:, r] % fm.n_nodes, r)
@@ -69,12 +69,12 @@ class ParticleBelief(Belief):
     def update(self, action: int, observation: Any) -> ParticleBelief:
         obs = self._parse(action, observation)
         fm = self.fm
-        detect = fm.detection_at(obs.drone)
+        detect = fm.detection_at(obs.drone, obs.fleet)
         seen = np.array(obs.responders, dtype=np.int64)
         uniforms = self.rng.random(self.codes.shape)
         codes, weights = kernels.sample_particles(self.codes, uniforms, fm.model.steps, seen,
                                                   detect)
-        target_lik = fm.target_likelihood(obs.drone, obs.target)
+        target_lik = fm.target_likelihood(obs.drone, obs.target, obs.fleet)
         self.likelihood = self.likelihood * target_lik
         weights = weights * target_lik[self.targets]
         self.drone = obs.drone

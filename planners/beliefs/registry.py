@@ -5,7 +5,7 @@ from __future__ import annotations
 import inspect
 from collections.abc import Sequence
 
-from airsar_marl import DEFAULT_SENSOR, Scenario, Sensor
+from airsar_marl import DEFAULT_SENSOR, SHARE_MODES, Scenario, Sensor
 from planners.beliefs.base import Belief, FilterModel
 from planners.beliefs.exact_filter import CompleteFilter, TruncatedFilter
 from planners.beliefs.particles import ParticleBelief
@@ -34,10 +34,12 @@ def _belief_class(name: str) -> type[Belief]:
 
 def make_belief(name: str, scenario: Scenario,
                 models: Sequence[ResponderModel | str | dict], *, sensor: Sensor = DEFAULT_SENSOR,
-                **params: object) -> Belief:
+                n_drones: int = 1, share: str = "all", **params: object) -> Belief:
     """A belief over ``scenario`` assuming ``models`` (one per responder).
 
-    ``sensor`` must be the environment's. ``params`` are the
+    ``sensor`` must be the environment's, and ``n_drones`` and ``share`` its fleet's: under
+    ``all`` the belief is the fleet's, updated with every drone's sightings at once (any
+    drone's observation carries them); under ``none``, one drone's own. ``params`` are the
     belief's own (see :func:`belief_parameters`): ``aF`` takes ``n_states`` (N_s, 20);
     ``cF`` and ``aF`` take ``recognizer_beta`` (1); ``particles`` takes ``n_particles``
     (1000) and ``seed`` or ``rng``.
@@ -48,5 +50,7 @@ def make_belief(name: str, scenario: Scenario,
     if unknown:
         raise ValueError(f"belief {name!r} has no parameter {unknown[0]!r}; its parameters: "
                          f"{', '.join(allowed)}")
-    fm = FilterModel(scenario, models, sensor)
+    if share not in SHARE_MODES:
+        raise ValueError(f"share={share!r}: must be one of {', '.join(SHARE_MODES)}")
+    fm = FilterModel(scenario, models, sensor, n_drones=n_drones, pooled=share == "all")
     return cls(fm, **params)  # type: ignore[arg-type]

@@ -19,29 +19,39 @@ def hop_chances(tb, sensor_range, p_detect):
 
 def _obs_likelihood(drone, node, seen, chance, survivor=False):
     """P(the drone's reading of one thing at ``node``: ``seen`` (-1 unseen) | drone), the
-    thing seen with ``chance(drone, node, survivor)``."""
-    p = chance(drone, node, survivor)
+    thing seen with ``chance(drone, node, survivor)``; ``drone`` may be a fleet's nodes (a
+    tuple), whose pooled reading sees what any of them sees."""
+    drones = drone if isinstance(drone, tuple) else (drone,)
+    missed = 1.0
+    for d in drones:
+        missed *= 1.0 - chance(d, node, survivor)
     if seen >= 0:
-        return p if node == seen else 0.0
-    return 1.0 - p
+        return 1.0 - missed if node == seen else 0.0
+    return missed
 
 
 def _target_likelihood(drone, node, seen, chance):
-    """As ``_obs_likelihood`` for the target, which ends the episode when the drone stands on
-    it, seen or not: a step that goes on rules the drone's node out."""
-    if node == drone:
+    """As ``_obs_likelihood`` for the target, which ends the episode when a drone stands on
+    it, seen or not: a step that goes on rules the drones' nodes out."""
+    if node in (drone if isinstance(drone, tuple) else (drone,)):
         return 1.0 if seen == node else 0.0
     return _obs_likelihood(drone, node, seen, chance, survivor=True)
 
 
 def brute_force_posterior(scenario, models, observations, sensor_range=0, p_detect=1.0,
-                          start=None, chance=None):
+                          start=None, chance=None, n_drones=1):
     """P(target k, final responder (node, mode)s | observations) by enumerating every joint
     history. ``observations`` are the drone's observation vectors after each step; ``start``
     the one before its first move (none: not observed). ``chance`` (default: the hop sensor
     of ``sensor_range`` and ``p_detect``) is the sensor's, as
-    :func:`reference_sight.sight_chances` gives it."""
+    :func:`reference_sight.sight_chances` gives it. With ``n_drones`` above 1 the
+    observations are a fleet's pooled ones, ``[drones..., responders..., target]``."""
     tb = scenario.tables
+
+    def split(obs):
+        drones = tuple(int(d) for d in obs[:n_drones])
+        return (drones if n_drones > 1 else drones[0]), obs[n_drones:-1], obs[-1]
+
     chance = chance or hop_chances(tb, sensor_range, p_detect)
     R = len(models)
     targets = scenario.targets
@@ -68,7 +78,7 @@ def brute_force_posterior(scenario, models, observations, sensor_range=0, p_dete
             states = tuple(s for s, _ in combo)
             weight = pk * float(np.prod([p for _, p in combo]))
             if start is not None:
-                drone, seen, seen_target = start[0], start[1:-1], start[-1]
+                drone, seen, seen_target = split(start)
                 weight *= _target_likelihood(drone, tb.target_index[k], seen_target, chance)
                 for r, (node, _) in enumerate(states):
                     weight *= _obs_likelihood(drone, node, seen[r], chance)
@@ -76,7 +86,7 @@ def brute_force_posterior(scenario, models, observations, sensor_range=0, p_dete
                 continue
             frontier = [(states, weight)]
             for obs in observations:
-                drone, seen, seen_target = obs[0], obs[1:-1], obs[-1]
+                drone, seen, seen_target = split(obs)
                 lt = _target_likelihood(drone, tb.target_index[k], seen_target, chance)
                 nxt = []
                 for states_now, w in frontier:

@@ -610,3 +610,73 @@ def test_under_a_camera_the_outcomes_sum_to_one_and_equal_enumeration(sensor, se
                                         [o for _, o, _ in trace],
                                         int(tb.step(belief.drone, int(action))), chance=chance)
         assert got == pytest.approx(expected, abs=1e-12)
+
+
+def play_fleet(scenario, models, n_drones, steps, seed, sensor, share="all"):
+    """A fleet's episode, every drone and responder moving at random (the responders by
+    their models): drone_0's moves and observations."""
+    env = parallel_env(scenario=scenario, n_responders=len(models), sensor=sensor,
+                       n_drones=n_drones, share=share, max_cycles=10_000)
+    obs, _ = env.reset(seed=seed)
+    start = obs[DRONE]["observation"].copy()
+    rng = np.random.default_rng(seed)
+    policies = [responders.ResponderPolicy(responders.from_config(m), scenario) for m in models]
+    for r, policy in enumerate(policies):
+        policy.reset(obs[responder_name(r)], rng)
+    trace = []
+    for _ in range(steps):
+        actions = {f"drone_{k}": int(rng.choice(np.flatnonzero(obs[f"drone_{k}"]["action_mask"])))
+                   for k in range(n_drones)}
+        for r, policy in enumerate(policies):
+            actions[responder_name(r)] = policy.act(obs[responder_name(r)], rng)
+        obs, _, term, _, _ = env.step(actions)
+        trace.append((actions[DRONE], obs[DRONE]["observation"].copy()))
+        if term[DRONE]:
+            break
+    return start, trace
+
+
+@pytest.mark.parametrize("sensor", [Sensor(range=1, detection_prob=0.7), CAMERAS[0]],
+                         ids=["hops", "camera"])
+@pytest.mark.parametrize(("name", "models", "n_drones"), [("cF", ["goal_seeker"], 2),
+                                                          ("cF", ["noisy_rational"], 3),
+                                                          ("aF", ["goal_seeker"], 2)])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_fleet_s_team_belief_is_enumeration_with_every_drone_s_sightings(
+        sensor, name, models, n_drones, seed):
+    """Sightings shared: one belief, updated with every drone's at once, is the posterior of
+    enumerating every history under the pooled reading (seen when any drone sees, the
+    survivor found when any drone stands on it)."""
+    from reference_sight import sight_chances
+
+    sc = tiny_random_scenario()
+    start, trace = play_fleet(sc, models, n_drones, 5, seed, sensor)
+    params = {"n_states": 100_000} if name == "aF" else {}
+    belief = make_belief(name, sc, models, sensor=sensor, n_drones=n_drones, share="all",
+                         **params).observe_start(start)
+    for action, obs in trace:
+        belief.update(action, obs)
+    reference = brute_force_posterior(sc, [responders.from_config(m) for m in models],
+                                      [o for _, o in trace], start=start,
+                                      chance=sight_chances(sc, sensor), n_drones=n_drones)
+    assert belief.rebuilds == 0
+    assert_joint_equal(belief, reference)
+    assert any((o[1:n_drones] != o[0]).any() for _, o in trace)  # the drones parted
+
+
+def test_without_sharing_each_drone_s_belief_reads_its_own_sightings():
+    """Under ``none`` a drone's belief leaves the other drones' slots aside: it equals the
+    one-drone filter fed the same sightings."""
+    sc = tiny_random_scenario()
+    sensor = Sensor(range=1, detection_prob=0.8)
+    start, trace = play_fleet(sc, ["goal_seeker"], 2, 6, 3, sensor, share="none")
+    mine = make_belief("cF", sc, ["goal_seeker"], sensor=sensor, n_drones=2, share="none")
+    alone = make_belief("cF", sc, ["goal_seeker"], sensor=sensor)
+    mine.observe_start(start)
+    alone.observe_start(np.delete(start, 1))
+    for action, obs in trace:
+        mine.update(action, obs)
+        alone.update(action, np.delete(obs, 1))
+    np.testing.assert_allclose(mine.target_weights(), alone.target_weights(), atol=1e-15)
+    with pytest.raises(ValueError, match="share='some'"):
+        make_belief("cF", sc, ["goal_seeker"], n_drones=2, share="some")
