@@ -39,6 +39,10 @@ class EpisodeSetup:
             the deadline reads :attr:`limit`.
         hazards: the episode's hazard layer (its prior is known to the drone); None: no
             hazards.
+        n_drones: the fleet the drone flies in (1: alone); its observation holds a slot for
+            each other drone.
+        share: what the fleet shares (``airsar_marl.SHARE_MODES``): under ``all`` the drone's
+            observation, and so its belief, is the fleet's.
     """
 
     scenario: Scenario
@@ -48,11 +52,25 @@ class EpisodeSetup:
     true_target: Node | None = None
     max_steps: int | None = None
     hazards: Hazards | None = None
+    n_drones: int = 1
+    share: str = "all"
 
     @property
     def limit(self) -> int:
         """The step limit in force: ``max_steps``, or the scenario's."""
         return int(self.max_steps if self.max_steps is not None else self.scenario.max_steps)
+
+    def make_belief(self, name: str = "cF", **params: object) -> Belief:
+        """The belief ``name`` of this episode: its scenario, the assumed models, the sensor
+        and the fleet's sharing."""
+        return make_belief(name, self.scenario, list(self.assumed_models), sensor=self.sensor,
+                           n_drones=self.n_drones, share=self.share, **params)
+
+    def parse(self, observation: Any) -> DroneObservation:
+        """The drone's observation vector (or the environment's dict) of this episode."""
+        return DroneObservation.parse(observation, len(self.assumed_models),
+                                      self.scenario.tables.n_nodes, self.n_drones,
+                                      self.share == "all")
 
 
 class DronePolicy(ABC):
@@ -141,8 +159,7 @@ class DronePolicy(ABC):
 
     def _make_belief(self, setup: EpisodeSetup) -> Belief | None:
         """The belief the policy keeps (default: the exact filter ``cF``)."""
-        return make_belief("cF", setup.scenario, list(setup.assumed_models),
-                           sensor=setup.sensor)
+        return setup.make_belief("cF")
 
     def observe(self, observation: Any) -> None:
         """Bring the belief up to date with ``observation`` now, before the next ``act``
@@ -162,8 +179,7 @@ class DronePolicy(ABC):
             observation = with_responders_at(observation, reports)
         marks = marks_of(observation)
         if self.hazard_map is not None and marks is not None:
-            obs = DroneObservation.parse(observation, len(self.setup.assumed_models),
-                                         self.setup.scenario.tables.n_nodes)
+            obs = self.setup.parse(observation)
             self.hazard_map.observe(obs.drone, marks, obs.responders)
         if self.belief is None:
             return
@@ -178,7 +194,7 @@ class DronePolicy(ABC):
         if self.setup is None:
             raise RuntimeError("call reset() before act()")
         tb = self.setup.scenario.tables
-        obs = DroneObservation.parse(observation, len(self.setup.assumed_models), tb.n_nodes)
+        obs = self.setup.parse(observation)
         self.observe(observation)  # a no-op when observe() already ran for this step
         action = int(self._choose(obs))
         self._pending_update = True

@@ -34,6 +34,9 @@ class DroneObservation:
     responders: tuple[int, ...]
     target: int
     fleet: tuple[int, ...] = ()
+    #: the observation's slots of the other drones as they came (their nodes, or the drone's
+    #: sightings of them, -1 unseen, when the fleet does not share)
+    drone_slots: tuple[int, ...] = ()
 
     @classmethod
     def parse(cls, observation: Any, n_responders: int, n_nodes: int, n_drones: int = 1,
@@ -51,16 +54,17 @@ class DroneObservation:
         ints = [int(v) for v in values]
         if not 0 <= ints[0] < n_nodes or any(not UNSEEN <= v < n_nodes for v in ints[1:]):
             raise ValueError(f"observation {ints} has node indices outside 0..{n_nodes - 1}")
-        fleet = tuple(ints[1:n_drones]) if pooled else ()
+        slots = tuple(ints[1:n_drones])
+        fleet = slots if pooled else ()
         if any(v < 0 for v in fleet):
             raise ValueError(f"observation {ints}: a fleet that shares its sightings knows "
                              f"where its drones are, but a drone's slot is -1")
-        return cls(ints[0], tuple(ints[n_drones:-1]), ints[-1], fleet)
+        return cls(ints[0], tuple(ints[n_drones:-1]), ints[-1], fleet, slots)
 
     def vector(self) -> np.ndarray:
-        """The observation as the environment gives it: ``[drone, fleet..., responders...,
-        target]``."""
-        return np.array([self.drone, *self.fleet, *self.responders, self.target],
+        """The observation as the environment gives it: ``[drone, other drones...,
+        responders..., target]``."""
+        return np.array([self.drone, *self.drone_slots, *self.responders, self.target],
                         dtype=np.int64)
 
 

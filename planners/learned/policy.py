@@ -11,7 +11,6 @@ from typing import Any, ClassVar
 import numpy as np
 
 from planners.beliefs.base import Belief, DroneObservation
-from planners.beliefs.registry import make_belief
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.learned.features import BeliefFeatures
 from planners.learned.model import ModelFolder, episode_signature, mismatch
@@ -97,8 +96,7 @@ class LearnedDrone(DronePolicy):
         return dataclasses.replace(setup, assumed_models=tuple(config["assumed"]))
 
     def _make_belief(self, setup: EpisodeSetup) -> Belief:
-        return make_belief(self._folder_now.config.get("belief", "cF"), setup.scenario,
-                           list(setup.assumed_models), sensor=setup.sensor)
+        return setup.make_belief(self._folder_now.config.get("belief", "cF"))
 
     def _start(self, setup: EpisodeSetup) -> None:
         folder = self._folder_now

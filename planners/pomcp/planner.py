@@ -27,7 +27,6 @@ from typing import Any
 import numpy as np
 
 from planners.beliefs.base import Belief, DroneObservation
-from planners.beliefs.registry import make_belief
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact.values.tour_value import penalty_or_limit, tour_value
 from planners.pomcp import search_kernel as sk
@@ -216,8 +215,7 @@ class POMCPPlanner(DronePolicy):
         return dataclasses.replace(setup, assumed_models=tuple(models))
 
     def _make_belief(self, setup: EpisodeSetup) -> Belief:
-        return make_belief(self.config.belief, setup.scenario, list(setup.assumed_models),
-                           sensor=setup.sensor, **self.config.belief_params)
+        return setup.make_belief(self.config.belief, **self.config.belief_params)
 
     def _start(self, setup: EpisodeSetup) -> None:
         self._counts = []

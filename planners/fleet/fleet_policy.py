@@ -1,0 +1,90 @@
+"""A fleet's policy: what decides every drone's move each step, and the simplest fleet,
+drones that each plan as if alone."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from airsar_marl import drone_name
+from planners.drone_policy import DronePolicy, EpisodeSetup
+
+
+def drone_seeds(seed: int, n_drones: int) -> list[int]:
+    """Each drone's own seed: the fleet's for ``drone_0`` (so a fleet of one plays the lone
+    drone's episode), independent streams for the others."""
+    rest = np.random.SeedSequence(seed).spawn(n_drones)[1:]
+    return [int(seed), *(int(s.generate_state(1, np.uint32)[0]) for s in rest)]
+
+
+class FleetPolicy(ABC):
+    """Base class: ``reset(setup)`` (its ``n_drones`` and ``share`` say the fleet), then
+    ``act(observations) -> actions`` every step, both keyed by drone name."""
+
+    name: str = "fleet"
+    #: the drone policies the fleet flies, ``drone_0``'s first (empty for a fleet that
+    #: decides jointly)
+    drones: list[DronePolicy]
+
+    def __init__(self) -> None:
+        self.drones = []
+        self.setup: EpisodeSetup | None = None
+
+    def reset(self, setup: EpisodeSetup) -> None:
+        """Start an episode: ``setup`` holds the true target for the drones told it (the
+        fleet passes it on to those alone)."""
+        self.setup = setup
+        self._start(setup)
+
+    @abstractmethod
+    def _start(self, setup: EpisodeSetup) -> None:
+        """Build the fleet for the episode of ``setup``."""
+
+    @abstractmethod
+    def act(self, observations: Mapping[str, Any]) -> dict[str, int]:
+        """Every drone's action, from every drone's observation."""
+
+
+class IndependentDrones(FleetPolicy):
+    """Every drone flies its own drone policy, planning as if alone. Under ``share=all`` its
+    belief is the fleet's (what any drone sees), under ``none`` its own. ``policies``: one
+    entry for every drone, or one per drone."""
+
+    name = "independent"
+
+    def __init__(self, policies: Sequence[DronePolicy | str | dict] | DronePolicy | str | dict
+                 = "recommended") -> None:
+        super().__init__()
+        self._entries = [policies] if isinstance(policies, DronePolicy | str | dict) \
+            else list(policies)
+        if not self._entries:
+            raise ValueError("independent drones need a drone policy (or one per drone)")
+
+    def _policies(self, setup: EpisodeSetup) -> list[DronePolicy]:
+        """One fresh drone policy per drone."""
+        from planners.policies.registry import policy_from_entry
+
+        n = setup.n_drones
+        if len(self._entries) not in (1, n):
+            raise ValueError(f"{len(self._entries)} drone policies for a fleet of {n}: give "
+                             f"one for every drone, or one per drone")
+        entries = self._entries * n if len(self._entries) == 1 else self._entries
+        return [copy.deepcopy(entry) if isinstance(entry, DronePolicy) else policy_from_entry(
+            {"name": entry} if isinstance(entry, str) else dict(entry)) for entry in entries]
+
+    def _start(self, setup: EpisodeSetup) -> None:
+        self.drones = self._policies(setup)
+        for drone, seed in zip(self.drones, drone_seeds(setup.seed, setup.n_drones),
+                               strict=True):  # (the target only to a drone told it)
+            drone.reset(dataclasses.replace(
+                setup, seed=seed, true_target=setup.true_target if drone.needs_true_target
+                else None))
+
+    def act(self, observations: Mapping[str, Any]) -> dict[str, int]:
+        return {drone_name(k): policy.act(observations[drone_name(k)])
+                for k, policy in enumerate(self.drones)}
