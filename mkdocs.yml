@@ -38,6 +38,7 @@ nav:
       - Beliefs: concepts/beliefs.md
       - Planners: concepts/planners.md
       - Safety: concepts/safety.md
+      - Fleets: concepts/fleets.md
       - Evaluation: concepts/evaluation.md
       - Architecture: concepts/architecture.md
   - How-tos:

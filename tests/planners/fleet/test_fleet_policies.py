@@ -12,7 +12,13 @@ from airsar_marl import make_scenario
 from evaluation.running.episode import run_episodes
 from evaluation.running.fleet_episode import run_fleet_episodes
 from planners import make_policy
-from planners.fleet import IndependentDrones, PartitionedSweep, candidate_partition, drone_seeds
+from planners.fleet import (
+    CoordinatedTours,
+    IndependentDrones,
+    PartitionedSweep,
+    candidate_partition,
+    drone_seeds,
+)
 
 
 @pytest.mark.parametrize(("scenario", "entry"), [("building", "watch"), ("small", "pomcp"),
@@ -64,3 +70,24 @@ def test_each_drone_has_its_own_stream_and_a_fleet_its_parts():
     with pytest.raises(ValueError, match="2 drone policies for a fleet of 3"):
         fleet = IndependentDrones(["sweep", "watch"])
         run_fleet_episodes(make_scenario("small"), fleet, ["goal_seeker"], 1, n_drones=3)
+
+
+def test_coordinated_tours_send_the_drones_to_different_candidates():
+    """From one start, the two drones head for different candidates (the second one's best
+    tour over what the first left), and the fleet plans on its shared belief alone."""
+    from airsar_marl import parallel_env
+    from planners.drone_policy import EpisodeSetup
+
+    sc = make_scenario("building")
+    fleet = CoordinatedTours()
+    fleet.reset(EpisodeSetup(sc, ("goal_seeker",), n_drones=2))
+    env = parallel_env(scenario=sc, n_drones=2)
+    obs, _ = env.reset(seed=0)
+    goals = []
+    for _ in range(6):
+        actions = fleet.act({name: obs[name] for name in ("drone_0", "drone_1")})
+        obs, *_ = env.step({**actions, "responder_0": 0})
+        goals.append(env.state()[:2].tolist())
+    assert goals[-1][0] != goals[-1][1]  # they parted
+    with pytest.raises(ValueError, match="share='all'"):
+        CoordinatedTours().reset(EpisodeSetup(sc, ("goal_seeker",), n_drones=2, share="none"))
