@@ -8,9 +8,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from planners.beliefs.base import DroneObservation
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.fleet.fleet_policy import IndependentDrones
+from planners.policies.baselines import Sweep
 
 #: the most medoid choices the exact partition enumerates (16 candidates into 4 parts: 1820)
 MAX_MEDOID_CHOICES = 20_000
@@ -35,19 +35,15 @@ def candidate_partition(candidate_dist: np.ndarray, n_parts: int) -> list[list[i
     return parts + [[] for _ in range(n_parts - k)]
 
 
-class SweepOf(DronePolicy):
+class SweepOf(Sweep):
     """One drone's part of the partitioned sweep: the nearest-first tour of its own
     candidates, then of the rest; to the survivor once confirmed."""
 
     name = "sweep-of"
-    uses_assumed_models = False
 
     def __init__(self, candidates: Sequence[int] = ()) -> None:
         super().__init__()
         self.candidates = [int(c) for c in candidates]
-
-    def _make_belief(self, setup: EpisodeSetup) -> None:
-        return None
 
     def _start(self, setup: EpisodeSetup) -> None:
         tb = setup.scenario.tables
@@ -60,17 +56,6 @@ class SweepOf(DronePolicy):
         order = tb.nearest_first_tour(here, tb.target_index[rest]) if rest else []
         self.tour = mine + [rest[i] for i in order]
         self._leg = 0
-
-    def _choose(self, obs: DroneObservation) -> int:
-        tb = self.setup.scenario.tables
-        if obs.target >= 0:
-            return self.step_toward(obs.drone, obs.target)
-        while self._leg < len(self.tour) and \
-                tb.target_index[self.tour[self._leg]] == obs.drone:
-            self._leg += 1
-        if self._leg == len(self.tour):
-            return 0
-        return self.step_toward(obs.drone, int(tb.target_index[self.tour[self._leg]]))
 
 
 class PartitionedSweep(IndependentDrones):
