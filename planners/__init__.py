@@ -24,6 +24,7 @@ from planners.beliefs import (
 )
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact import TourValue, tour_value
+from planners.fleet import CoordinatedTours, FleetPolicy, IndependentDrones, PartitionedSweep
 from planners.learned import LearnedDrone
 from planners.policies import (
     POLICIES,
@@ -79,14 +80,17 @@ __all__ = [
     "Belief",
     "BeliefState",
     "CompleteFilter",
+    "CoordinatedTours",
     "CostGoalRecognizer",
     "DroneObservation",
     "DronePolicy",
     "EpisodeSetup",
     "Escort",
     "FilterModel",
+    "FleetPolicy",
     "FollowResponder",
     "GreedyNearest",
+    "IndependentDrones",
     "Informed",
     "LearnedDrone",
     "Lookahead",
@@ -95,6 +99,7 @@ __all__ = [
     "POMCPConfig",
     "POMCPPlanner",
     "ParticleBelief",
+    "PartitionedSweep",
     "PolicyConfig",
     "Recommended",
     "Scout",

@@ -16,7 +16,7 @@ from shared_data import REPO
 PACKAGES = ("airsar_marl", "responders", "planners", "evaluation")
 #: the planners' rooms, lowest first (the package's face, planners/__init__.py, hands names on)
 PLANNER_ROOMS = ("model", "beliefs", "policy_config", "drone_policy", "exact", "pomcp", "learned",
-                 "policies")
+                 "policies", "fleet")
 
 
 def module_name(path: Path) -> str:
