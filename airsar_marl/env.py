@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, ClassVar
 
 import gymnasium
@@ -34,7 +35,7 @@ from airsar_marl.hazards import Hazards, parse_hazards
 from airsar_marl.presets import make_scenario
 from airsar_marl.render import Renderer
 from airsar_marl.scenario import Scenario
-from airsar_marl.sensor import Sensor
+from airsar_marl.sensor import Sensor, SensorViews
 
 DRONE = "drone_0"
 UNSEEN = -1
@@ -357,7 +358,7 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
 
     def _sense_hazards(self) -> None:
         """Each drone, in turn, marks the hazards its sensor finds from where it is."""
-        views = self.sensor.views(self.tables)
+        views = self._views
         for drone in self._positions[:self.n_drones].tolist():
             lo, hi = views.start[drone], views.start[drone + 1]
             for cell, chance in zip(views.nodes[lo:hi].tolist(), views.detect[lo:hi].tolist(),
@@ -391,9 +392,13 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
     def _sees(self, observer: int, seen: int, survivor: bool = False) -> bool:
         """Whether the agent at ``observer`` sees the one at ``seen`` this step (confirms the
         survivor there, with ``survivor``)."""
-        views = self.sensor.views(self.tables)
-        return self._draw(views.confirmation(observer, seen) if survivor else
-                          views.detection(observer, seen))
+        return self._draw(self._views.confirmation(observer, seen) if survivor else
+                          self._views.detection(observer, seen))
+
+    @cached_property
+    def _views(self) -> SensorViews:
+        """The sensor's views of this map (computed at the first sighting, then kept)."""
+        return self.sensor.views(self.tables)
 
     def _observe(self) -> tuple[dict, dict]:
         nodes, mask_table = self.tables.nodes, self.tables.action_mask

@@ -204,9 +204,8 @@ class FilterModel:
             return _pooled([self.confirmation_of_targets(d) for d in (drone, *fleet)])
         found = self._confirms.get(drone)
         if found is None:
-            views = self.sensor.views(self.tables)
-            found = np.array([views.confirmation(drone, int(t))
-                              for t in self.tables.target_index])
+            found = self.sensor.views(self.tables).detection_map(
+                drone, self.n_nodes, confirm=True)[self.tables.target_index]
             found.flags.writeable = False
             if len(self._confirms) < 100_000:
                 self._confirms[drone] = found
