@@ -24,7 +24,14 @@ from planners.beliefs import (
 )
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.exact import TourValue, tour_value
-from planners.fleet import CoordinatedTours, FleetPolicy, IndependentDrones, PartitionedSweep
+from planners.fleet import (
+    FLEETS,
+    CoordinatedDrones,
+    FleetPolicy,
+    IndependentDrones,
+    PartitionedSweep,
+    fleet_from_entry,
+)
 from planners.learned import LearnedDrone
 from planners.policies import (
     POLICIES,
@@ -75,12 +82,13 @@ alias_moved_modules(MOVED_MODULES)
 
 __all__ = [
     "BELIEFS",
+    "FLEETS",
     "MOVED_MODULES",
     "POLICIES",
     "Belief",
     "BeliefState",
     "CompleteFilter",
-    "CoordinatedTours",
+    "CoordinatedDrones",
     "CostGoalRecognizer",
     "DroneObservation",
     "DronePolicy",
@@ -110,6 +118,7 @@ __all__ = [
     "belief_parameters",
     "command_option",
     "efficiency_ratio",
+    "fleet_from_entry",
     "make_belief",
     "make_policy",
     "policy_from_entry",

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import copy
 from abc import ABC, abstractmethod
-from collections.abc import Hashable
+from collections.abc import Hashable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -176,7 +177,7 @@ class DronePolicy(ABC):
         reports = harm_reports_of(observation)
         if reports is not None and any(c >= 0 for c in reports):
             # a harmed responder reports where it is: the belief learns it as a sighting
-            observation = with_responders_at(observation, reports)
+            observation = with_responders_at(observation, reports, self.setup.n_drones)
         marks = marks_of(observation)
         if self.hazard_map is not None and marks is not None:
             obs = self.setup.parse(observation)
@@ -255,6 +256,17 @@ class DronePolicy(ABC):
             memo[id(self.belief)] = self.belief.copy()
         return copy.deepcopy(self, memo)
 
+    @contextmanager
+    def planning_on(self, belief: Belief) -> Iterator[None]:
+        """Decide on ``belief`` in place of the policy's own while the block runs: a fleet's
+        drone plans on the fleet's belief given the survivor in its part. The policy's own
+        belief is back, and updated as before, afterwards."""
+        kept, self.belief = self.belief, belief
+        try:
+            yield
+        finally:
+            self.belief = kept
+
     def _shared(self) -> tuple[Any, ...]:
         """What :meth:`fork` shares rather than copies, beyond the setup: large objects the
         policy reads and never changes during an episode."""
@@ -294,6 +306,11 @@ class DelegatingPolicy(DronePolicy):
 
     def _update_belief(self, observation: Any) -> None:
         self.chosen.observe(observation)  # the chosen policy updates its belief once
+
+    @contextmanager
+    def planning_on(self, belief: Belief) -> Iterator[None]:
+        with self.chosen.planning_on(belief), super().planning_on(belief):
+            yield
 
     def _choose(self, obs: DroneObservation) -> int:
         action = self.chosen.act(obs.vector())

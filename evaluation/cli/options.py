@@ -17,12 +17,21 @@ from typing import Any, TypeVar
 import click
 import pandas as pd
 
-from airsar_marl import CONNECTIVITIES, PRESETS, SENSOR_KINDS, Sensor, resolve_scenario
+from airsar_marl import (
+    CONNECTIVITIES,
+    PRESETS,
+    SENSOR_KINDS,
+    SHARE_MODES,
+    Sensor,
+    resolve_scenario,
+)
 from airsar_marl.hazards import NO_HAZARDS, parse_hazards
 from airsar_marl.sensor import parse_falloff
 from evaluation.running.runner import BACKENDS
-from evaluation.specification.experiment import ExperimentError
+from evaluation.specification.experiment import MAX_DRONES, ExperimentError
 from planners import POLICIES
+from planners.fleet import FLEETS
+from planners.fleet.registry import DEFAULT_DRONES, DEFAULT_FLEET, fleet_entry
 from planners.policies.registry import DEFAULT_POLICY
 from planners.policy_config import CommandParameter
 from responders import DEFAULT_MODEL
@@ -75,7 +84,7 @@ FLAGS_OF_FIELDS = {"responders": "--responder", "assumed": "--assumed",
                    "scenarios": "--scenario", "policies": "--policy",
                    "sensor_range": "--sensor-range", "detection_prob": "--detection-prob",
                    "sensor": "--sensor",
-                   "hazards": "--hazards",
+                   "hazards": "--hazards", "drones": "--drones", "share": "--share",
                    "trials": "--episodes", "seed": "--seed", "max_steps": "--max-steps"}
 
 
@@ -107,6 +116,52 @@ def seed_option(what: str = "Master seed: episode e has the seed of trial e of a
 def responders_count_option(what: str = "Team size.") -> Callable[[F], F]:
     return click.option("--responders", "n_responders", default=1, show_default=True,
                         type=click.IntRange(min=1), help=what)
+
+
+def fleet_options(command: F) -> F:
+    """A fleet's options: ``--drones`` (1: the lone drone), ``--share`` and ``--fleet``,
+    folded into one keyword, ``fleet``: the experiment fields they set (``drones``,
+    ``share``; empty for one drone and no ``--fleet``), and the fleet policy's name (None:
+    the drone policy alone, or the default fleet for several drones)."""
+    @functools.wraps(command)
+    def folded(*args: Any, n_drones: int, share: str, fleet_name: str | None,
+               **kwargs: Any) -> Any:
+        fields = {"drones": [n_drones], "share": share} \
+            if n_drones > 1 or fleet_name is not None or share != "all" else {}
+        name = fleet_name or (DEFAULT_FLEET if n_drones > 1 else None)
+        return command(*args, fleet={"fields": fields, "name": name}, **kwargs)
+
+    return apply(folded, [
+        click.option("--drones", "n_drones", default=1, show_default=True,
+                     type=click.IntRange(min=1, max=MAX_DRONES),
+                     help="How many drones fly (drone_0, drone_1, ...)."),
+        click.option("--share", type=click.Choice(SHARE_MODES), default=SHARE_MODES[0],
+                     show_default=True,
+                     help="What the drones share: all (every sighting, one belief) or none "
+                          "(each its own)."),
+        click.option("--fleet", "fleet_name", type=click.Choice(list(FLEETS)), default=None,
+                     help="How a fleet decides: coordinated (the default for several "
+                          "drones: the candidates split among them, each drone flying "
+                          "--policy on its part; watch where --policy is not given), "
+                          "independent (each flies --policy as if alone) or "
+                          "partitioned_sweep (each sweeps its part; no --policy)."),
+    ])
+
+
+def fleet_policy(fleet: dict[str, Any], policy: dict[str, Any]) -> dict[str, Any]:
+    """The policy entry a run flies: the drone policy's ``policy``, or the fleet policy
+    :func:`fleet_options` names flying it (its own default drone where ``--policy`` was not
+    given)."""
+    name = fleet["name"]
+    default = policy == {"name": DEFAULT_POLICY}
+    if name is None:
+        return policy
+    if name not in DEFAULT_DRONES:
+        if not default:
+            raise click.UsageError(f"--fleet {name} flies its own drones: give no --policy "
+                                   "with it")
+        return fleet_entry(name)
+    return fleet_entry(name, None if default else policy)
 
 
 def sensor_options(command: F) -> F:

@@ -20,6 +20,8 @@ from evaluation.cli.options import (
     backend_options,
     connectivity_option,
     echo_frame,
+    fleet_options,
+    fleet_policy,
     hazards_option,
     json_option,
     model_spec,
@@ -54,6 +56,7 @@ from evaluation.specification.scenarios import scenario_entry
 @click.option("--episodes", default=100, show_default=True, type=click.IntRange(min=1))
 @seed_option()
 @sensor_options
+@fleet_options
 @hazards_option()
 @connectivity_option()
 @backend_options(default=None)
@@ -62,8 +65,8 @@ from evaluation.specification.scenarios import scenario_entry
               help="The experiment name in --out (default: run).")
 @json_option("Print one JSON summary object.")
 def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: int, seed: int,
-            sensor_range: int, detection_prob: float, sensor: dict, hazards: str,
-            connectivity: str, backend: str | None,
+            sensor_range: int, detection_prob: float, sensor: dict, fleet: dict,
+            hazards: str, connectivity: str, backend: str | None,
             workers: int | None, address: str | None, out: str | None, out_name: str | None,
             as_json: bool, scenario: str, **planner) -> None:
     """Evaluate one drone policy against one responder model.
@@ -72,9 +75,10 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
     the documentation's recommended drone); POMCP options (--sims ... --time-budget-ms) ask
     for POMCP, with the paper's configuration where they are silent, and --lookahead-depth for
     the lookahead. Episodes run serially by default, on local processes (--workers) or on Ray
-    (--backend ray); with --out they are stored (and resumed) like a sweep's. Exits with
-    status 1 when an episode ended in error."""
-    policy = policy_entry(planner, scenario)
+    (--backend ray); with --out they are stored (and resumed) like a sweep's. With --drones
+    a fleet flies (coordinated by default: see --fleet). Exits with status 1 when an episode
+    ended in error."""
+    policy = fleet_policy(fleet, policy_entry(planner, scenario))
     try:
         true_spec = model_spec(responder)
         experiment = Experiment.from_dict({
@@ -84,7 +88,7 @@ def run_cmd(responder: str, assumed: str | None, n_responders: int, episodes: in
             "assumed": [True if assumed is None else model_spec(assumed)],
             "policies": [policy], "sensor_range": sensor_range,
             "detection_prob": detection_prob, **({"sensor": sensor} if sensor else {}),
-            **({} if hazards == NO_HAZARDS else {"hazards": hazards})},
+            **({} if hazards == NO_HAZARDS else {"hazards": hazards}), **fleet["fields"]},
             source="airsar run", base_dir=".")
         store = ResultsStore(out or ":memory:")
     except ExperimentError as exc:  # (what the options asked for: named by the options)
@@ -135,7 +139,8 @@ def _print_run_table(summary: dict) -> None:
            **{key: summary[key] for key in ("episodes", "errors", "success_rate",
                                             "success_ci95", "mean_steps", "steps_sem",
                                             "robs_total", "plan_ms_per_step")},
-           **{key: summary[key] for key in HARM_COLUMNS if key in summary}}
+           **{key: summary[key] for key in HARM_COLUMNS if key in summary},
+           **{key: summary[key] for key in ("drones", "share") if key in summary}}
     click.echo(printable(pd.DataFrame([row])).to_string(
         index=False, na_rep="-", float_format=lambda x: f"{x:.3f}"))
 

@@ -12,6 +12,7 @@ from typing import Any
 import pandas as pd
 
 from airsar_marl.plugins import PluginError
+from planners.fleet import is_fleet_entry
 from planners.policies.registry import policy_config
 from planners.policy_config import PolicyConfig
 
@@ -38,7 +39,8 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
     label across assumed models. The full configuration stays in the ``policy`` column."""
     specs = {label: json.loads(text)["policy"]
              for label, text in zip(frame["policy"], frame["config"], strict=True)}
-    parts = {label: _parts(spec) for label, spec in specs.items()}
+    fleets = {label: entry_label(spec) for label, spec in specs.items() if is_fleet_entry(spec)}
+    parts = {label: _parts(spec) for label, spec in specs.items() if label not in fleets}
     values: dict[type, list[dict[str, Any]]] = {}
     for _, _, config in parts.values():
         values.setdefault(type(config), []).append(dataclasses.asdict(config))
@@ -47,9 +49,10 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
                for cls, rows in values.items()}
     short = {label: config.label(name, given, varying[type(config)])
              for label, (name, given, config) in parts.items()}
+    short.update(fleets)
     seen: dict[str, int] = {}
     for label in sorted(short):  # two configurations never share a label ...
-        if parts[label][2].shares_label:
+        if label in parts and parts[label][2].shares_label:
             continue  # ... but those that share one (the drones an experiment trained)
         name = short[label]
         seen[name] = seen.get(name, 0) + 1
@@ -60,6 +63,10 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
 
 def entry_label(spec: Mapping[str, Any], varying: Sequence[str] = ()) -> str:
     """One policy entry's short label (``lookahead depth=2``, ``chES 1000``), with the
-    parameters named in ``varying`` where its policy labels by them."""
+    parameters named in ``varying`` where its policy labels by them. A fleet policy's is
+    its name and its drones' label (``coordinated watch``)."""
+    if is_fleet_entry(spec):
+        return " ".join([spec["name"], *([entry_label(spec["drone"])] if "drone" in spec
+                                         else [])])
     name, given, config = _parts(spec)
     return config.label(name, given, varying)

@@ -175,6 +175,8 @@ class ResultsStore:
         frame["assumed"] = ["+".join(model_label(m) for m in c["assumed"]) for c in configs]
         frame["n_responders"] = [len(c["responders"]) for c in configs]
         frame["hazards"] = [hazards_label(c.get("hazards")) for c in configs]
+        frame["drones"] = [int(c.get("drones", 1)) for c in configs]
+        frame["share"] = [c.get("share", "-") for c in configs]
         frame["id"] = [short_id(h) for h in frame["config_hash"]]
         for field in PLAY_FIELDS:
             frame[field] = [c.get("play", {}).get(field) for c in configs]

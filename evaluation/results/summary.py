@@ -29,6 +29,11 @@ HEADERS = {"success_rate": "success", "success_ci95": "success 95% CI", "mean_st
 HARM_COLUMNS = ["hazards", "harm_per_episode", "harm_sem", "harmed_share", "harmed_ci95"]
 
 
+def with_fleets(frame: pd.DataFrame) -> bool:
+    """Whether any of the frame's configurations is flown by a fleet."""
+    return "drones" in frame and bool((frame["share"] != "-").any())
+
+
 def with_hazards(frame: pd.DataFrame) -> bool:
     """Whether any of the frame's configurations has hazards."""
     return "hazards" in frame and bool((frame["hazards"] != "-").any())
@@ -51,8 +56,9 @@ def summarise(frame: pd.DataFrame) -> pd.DataFrame:
     if frame.empty:
         return pd.DataFrame(columns=COLUMNS)
     hazards = with_hazards(frame)
-    keys = [*KEYS, "hazards"] if hazards else KEYS
-    columns = [*COLUMNS, *HARM_COLUMNS] if hazards else COLUMNS
+    fleets = ["drones", "share"] if with_fleets(frame) else []
+    keys = [*KEYS, *fleets, *(["hazards"] if hazards else [])]
+    columns = [*KEYS, *fleets, *COLUMNS[len(KEYS):], *(HARM_COLUMNS if hazards else [])]
     rows = []
     for key, group in frame.groupby(keys, sort=True):
         finished = group[group["status"] == "ok"]
@@ -121,6 +127,8 @@ def run_summary(every: pd.DataFrame, config: Mapping[str, Any], seed: int) -> di
         float(frame["sims_per_s"].mean()),
         **({"hazards": frame["hazards"].iloc[0], **harm(frame)} if with_hazards(frame)
            else {}),
+        **({"drones": int(frame["drones"].iloc[0]), "share": frame["share"].iloc[0]}
+           if with_fleets(frame) else {}),
     }
 
 

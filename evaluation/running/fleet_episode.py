@@ -42,6 +42,8 @@ def run_fleet_episode(scenario: Scenario, fleet: FleetPolicy,
     step_ms: list[float] = []
     robs, reward, success = 0, 0.0, False
     while not core.done:
+        if fleet.needs_responder_cells:  # the informed control's privileged channel
+            fleet.tell(WorldState.decode(env.state(), n_drones).responders)
         start = time.perf_counter()
         actions = fleet.act({name: core.obs[name] for name in names})
         step_ms.append((time.perf_counter() - start) * 1000)

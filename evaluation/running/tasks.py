@@ -25,9 +25,11 @@ from evaluation.running.episode import (
     recorded_actions,
     run_episode,
 )
+from evaluation.running.fleet_episode import run_fleet_episode
 from evaluation.specification.experiment import EpisodeTask, config_hash, config_sensor
 from evaluation.specification.scenarios import load_scenario
 from planners.drone_policy import DronePolicy
+from planners.fleet import fleet_from_entry, is_fleet_entry
 from planners.policies.registry import policy_config, policy_from_entry
 
 
@@ -50,8 +52,27 @@ def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
 
 def simulation_count(entry: Mapping[str, Any]) -> int | None:
     """The simulations per step a policy entry runs, as its parameters say (its policy's
-    default where the entry is silent); None for a policy that runs none, or a clock."""
+    default where the entry is silent); None for a policy that runs none, or a clock, and
+    for a fleet."""
+    if is_fleet_entry(entry):
+        return None
     return policy_config(entry).simulations_per_step()
+
+
+def is_fleet_config(config: Mapping[str, Any]) -> bool:
+    """Whether a configuration is flown by a fleet (its episodes are
+    :func:`~evaluation.running.fleet_episode.run_fleet_episode`'s)."""
+    return "drones" in config
+
+
+def play_fleet(config: Mapping[str, Any], seed: int, **options: Any) -> EpisodeResult:
+    """Play the episode of a fleet configuration with ``seed``."""
+    if human_agents(config["responders"], config["policy"]):
+        raise ValueError("a person cannot play beside a fleet in a stored episode yet")
+    return run_fleet_episode(load_scenario(config["scenario"]),
+                             fleet_from_entry(config["policy"]), config["responders"],
+                             seed=seed, n_drones=config["drones"], share=config["share"],
+                             **{**episode_options(config), **options})
 
 
 def play_task(task: EpisodeTask,
@@ -61,6 +82,11 @@ def play_task(task: EpisodeTask,
     :func:`evaluation.running.episode.run_episode`). An episode a person played needs its stored
     trajectory (``recorded``): the person's moves are read off it."""
     config = task.config
+    if is_fleet_config(config):
+        if on_step is not None or task.replay:
+            raise ValueError(f"episode {task.experiment}:{task.config_hash}:{task.trial} was "
+                             "flown by a fleet: it cannot be replayed frame by frame yet")
+        return play_fleet(config, task.seed)
     scenario = load_scenario(config["scenario"])
     policy = config_policy(config)
     if policy is not None:
@@ -91,6 +117,10 @@ def warm_up(config: Mapping[str, Any]) -> float:
         return 0.0
     start = time.perf_counter()
     options = {**episode_options(config), "max_steps": WARM_UP_STEPS}
+    if is_fleet_config(config):
+        play_fleet(config, 0, max_steps=WARM_UP_STEPS)
+        _WARMED[key] = time.perf_counter() - start
+        return _WARMED[key]
     run_episode(load_scenario(config["scenario"]), config_policy(config),
                 config["responders"], seed=0, **options)
     _WARMED[key] = time.perf_counter() - start

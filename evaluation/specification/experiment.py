@@ -22,6 +22,7 @@ Example::
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import os
 import sys
@@ -31,14 +32,14 @@ from dataclasses import dataclass
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 from pydantic import ConfigDict, Field, ValidationError
 from pydantic.dataclasses import dataclass as pydantic_dataclass
 
 import responders
-from airsar_marl import DEFAULT_SENSOR, Scenario, ScenarioWarning, Sensor
+from airsar_marl import DEFAULT_SENSOR, SHARE_MODES, Scenario, ScenarioWarning, Sensor
 from airsar_marl.hazards import Hazards, parse_hazards
 from evaluation.specification.scenarios import (
     BenchmarkMapsMissing,
@@ -49,6 +50,7 @@ from evaluation.specification.scenarios import (
 from evaluation.specification.seeds import episode_seed
 from evaluation.specification.training_config import TrainConfig
 from planners.drone_policy import EpisodeSetup
+from planners.fleet import fleet_entry, fleet_from_entry, is_fleet_entry
 from planners.policies.registry import POLICIES, make_policy
 
 if sys.version_info >= (3, 11):
@@ -57,6 +59,8 @@ else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
 ModelSpec = str | dict[str, Any]
+#: the most drones a fleet of an experiment flies
+MAX_DRONES = 8
 
 
 class ExperimentError(ValueError):
@@ -105,6 +109,9 @@ class ExperimentFile:
         quick_train: what ``--quick`` changes in ``train`` (e.g. fewer timesteps).
         optimum: whether ``airsar reproduce``'s report grades each configuration against the
             certified optimum (on the worlds small enough to solve).
+        drones: fleet sizes: each configuration is flown by fleets of each size (a drone
+            policy by independent drones, a fleet policy as it decides).
+        share: what a fleet's drones share (``all``: every sighting, one belief; ``none``).
     """
 
     name: str = Field(min_length=1)
@@ -124,6 +131,8 @@ class ExperimentFile:
     train: dict[str, Any] = Field(default_factory=dict)
     quick_train: dict[str, Any] = Field(default_factory=dict)
     optimum: bool = False
+    drones: list[int] = Field(default_factory=lambda: [1], min_length=1)
+    share: Literal["all", "none"] = "all"
 
 
 _SHIPPED_DIR = resources.files("evaluation") / "experiments"
@@ -270,18 +279,25 @@ class Experiment:
                     for assumed in spec.assumed:
                         drone_models = list(true) if assumed is True else \
                             [responders.from_config(assumed).config()] * len(team)
-                        for policy in spec.policies:
+                        for policy, n_drones in itertools.product(spec.policies,
+                                                                  spec.drones):
                             name, params = _policy_parts(policy)
                             if is_trained_entry(policy):
                                 params = {**params, "path": str(self.trained_folder(
                                     scenario_spec, drone_models))}
+                            fleet = is_fleet_entry(policy)
                             config = {
                                 "scenario": scenario_spec, "responders": true,
-                                "assumed": drone_models, "policy": {"name": name, **params},
+                                "assumed": drone_models,
+                                "policy": fleet_entry(name, params.get("drone")) if fleet
+                                else {"name": name, **params},
                                 "max_steps": spec.max_steps,
                                 "sensor_range": spec.sensor_range,
                                 "detection_prob": spec.detection_prob,
                             }
+                            if fleet or n_drones > 1:  # (no keys for a lone drone: the
+                                config["drones"] = n_drones  # hashes of before)
+                                config["share"] = spec.share
                             if spec.sensor:  # (no key without: the hashes of before)
                                 config["sensor"] = dict(spec.sensor)
                             layer = self.hazards_of(scenario_spec)
@@ -397,6 +413,7 @@ class _MeaningCheck:
         self.data = data
         self.base_dir = base_dir
         self.found: list[str] = []
+        self.fleet_sizes: list[int] = [1]
 
     def _entries(self, key: str) -> list[tuple[int, Any]]:
         value = self.data.get(key)
@@ -405,6 +422,7 @@ class _MeaningCheck:
     def problems(self) -> list[str]:
         scenarios = self._scenarios()
         teams = self._models(scenarios)
+        self.fleet_sizes = self._fleet_sizes()
         self._policies(scenarios, teams)
         self._hazards(scenarios)
         self._sensor(scenarios)
@@ -535,6 +553,9 @@ class _MeaningCheck:
                 continue
             name, params = _policy_parts(entry)
             where = f"policies[{i}] = {entry!r}"
+            if is_fleet_entry(entry):
+                self._fleet(where, entry, scenarios, sizes)
+                continue
             if is_trained_entry(entry):  # trained before the episodes run
                 self._trained(where, params)
                 continue
@@ -556,7 +577,43 @@ class _MeaningCheck:
                 else:
                     continue
                 break
+            else:
+                if max(self.fleet_sizes) > 1:  # flown by independent drones too
+                    self._fleet(where, entry, scenarios, sizes)
 
+
+    def _fleet_sizes(self) -> list[int]:
+        """The fleet sizes the file names (those of the wrong type are the schema's)."""
+        raw = self.data.get("drones", [1])
+        sizes = [n for n in (raw if isinstance(raw, list) else [])
+                 if isinstance(n, int) and not isinstance(n, bool)]
+        for i, n in enumerate(sizes):
+            if not 1 <= n <= MAX_DRONES:
+                self.found.append(f"drones[{i}] = {n}: a fleet has 1 to {MAX_DRONES} drones")
+        return [n for n in sizes if 1 <= n <= MAX_DRONES] or [1]
+
+    def _fleet(self, where: str, entry: Any, scenarios: list[tuple[str, Scenario]],
+               teams: Mapping[int, list[Any]]) -> None:
+        """A fleet policy, reset on every scenario for the largest fleet and every team."""
+        sensor = self._given_sensor() or Sensor()
+        share = self.data.get("share", "all")
+        try:
+            fleet = fleet_from_entry(entry)
+        except (ValueError, TypeError) as exc:
+            self.found.append(f"{where}: {exc}")
+            return
+        for scenario_key, scenario in scenarios:
+            for team in teams.values():
+                setup = EpisodeSetup(scenario, tuple(team), sensor, seed=0,
+                                     true_target=scenario.targets[0],
+                                     n_drones=max(self.fleet_sizes),
+                                     share=share if share in SHARE_MODES else "all")
+                try:
+                    fleet.reset(setup)
+                except Exception as exc:
+                    self.found.append(f"{where} on {scenario_key} with {len(team)} "
+                                      f"responder(s): {_message(exc)}")
+                    return
 
     def _trained(self, where: str, params: Mapping[str, Any]) -> None:
         """A learned drone the experiment trains: its entry and the ``train`` settings."""

@@ -68,17 +68,19 @@ class DroneObservation:
                         dtype=np.int64)
 
 
-def with_responders_at(observation: Any, cells: Sequence[int]) -> Any:
-    """``observation`` (the environment's dict, or its vector) with each responder slot whose
-    ``cells`` entry is a node index (not -1) saying the responder is there, as if seen; the
-    dict's other entries (the action mask, the hazard marks) kept."""
+def with_responders_at(observation: Any, cells: Sequence[int], n_drones: int = 1) -> Any:
+    """``observation`` (the environment's dict, or its vector, of a drone in a fleet of
+    ``n_drones``) with each responder slot whose ``cells`` entry is a node index (not -1)
+    saying the responder is there, as if seen; the dict's other entries (the action mask,
+    the hazard marks) kept."""
     vector = np.array(observation["observation"] if isinstance(observation, dict)
                       else observation, dtype=np.int64)
     given = np.asarray(cells, dtype=np.int64)
-    if given.shape != (vector.shape[0] - 2,):
+    n_responders = vector.shape[0] - n_drones - 1
+    if given.shape != (n_responders,):
         raise ValueError(f"{len(given)} responder cells for an observation of "
-                         f"{vector.shape[0] - 2} responders")
-    vector[1:-1] = np.where(given >= 0, given, vector[1:-1])
+                         f"{n_responders} responders")
+    vector[n_drones:-1] = np.where(given >= 0, given, vector[n_drones:-1])
     return {**observation, "observation": vector} if isinstance(observation, dict) else vector
 
 

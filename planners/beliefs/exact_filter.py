@@ -324,6 +324,18 @@ class CompleteFilter(Belief):
                 return factor
         return factor
 
+    def given(self, targets: np.ndarray) -> CompleteFilter:
+        """The belief given the target among ``targets`` (a mask over the candidates): a
+        copy, its target weights zero elsewhere and renormalised (some must have weight)."""
+        w = np.where(targets, self.w, 0.0)
+        total = w.sum()
+        if not total > 0:
+            raise ValueError("the belief gives the candidates it is conditioned on no weight")
+        clone = self.copy()
+        clone.w = w / total
+        clone._entropy = {}
+        return clone
+
     # -- questions ---------------------------------------------------------------------------
     def target_weights(self) -> np.ndarray:
         return self.w.copy()

@@ -49,6 +49,18 @@ class FleetPolicy(ABC):
     def act(self, observations: Mapping[str, Any]) -> dict[str, int]:
         """Every drone's action, from every drone's observation."""
 
+    @property
+    def needs_responder_cells(self) -> bool:
+        """Whether a drone of the fleet is told the responders' cells (the informed
+        control): the episode then calls :meth:`tell` before every decision."""
+        return any(drone.needs_responder_cells for drone in self.drones)
+
+    def tell(self, responder_cells: tuple[int, ...]) -> None:
+        """The privileged channel, passed on to each drone that is told the cells."""
+        for drone in self.drones:
+            if drone.needs_responder_cells:
+                drone.tell(responder_cells)
+
 
 class IndependentDrones(FleetPolicy):
     """Every drone flies its own drone policy, planning as if alone. Under ``share=all`` its

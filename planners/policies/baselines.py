@@ -120,7 +120,8 @@ class Informed(Lookahead):
 
     def _update_belief(self, observation) -> None:
         if self._cells is not None:  # the sensor's view, with every responder seen
-            observation = with_responders_at(observation, self._cells)
+            observation = with_responders_at(observation, self._cells,
+                                             self.setup.n_drones)
         super()._update_belief(observation)
 
 

@@ -1,0 +1,69 @@
+"""Coordinated drones: the fleet keeps one belief and divides the search. Each step the
+candidates still possible are split among the drones, the split whose tours would find the
+survivor soonest (:mod:`planners.fleet.fleet_tours`), and each drone plans with its own
+planner (the watch planner, the lookahead, ...) on the fleet's belief given that the survivor
+is in its part: it watches the routes to its own candidates and tours them, so two drones do
+not go to watch the same fork or search the same rooms, and what either sees reaches both."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from airsar_marl import drone_name
+from planners.beliefs.exact_filter import CompleteFilter
+from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.fleet.fleet_policy import IndependentDrones
+from planners.fleet.fleet_tours import fleet_split
+
+#: candidates under this share of the most probable one's weight are left out of the split
+NEGLIGIBLE = 1e-6
+
+
+class CoordinatedDrones(IndependentDrones):
+    """Each step, from the fleet's belief (its drones' sightings pooled: ``share=all``), the
+    candidates still possible are split by :func:`~planners.fleet.fleet_tours.fleet_split`
+    into one part per drone, and each drone decides with its own policy on the belief given
+    the survivor in its part; a drone left without a part plans on the whole belief.
+    ``policies`` as for :class:`IndependentDrones` (default ``watch``): planners that read the
+    exact filter (``watch``, ``lookahead``, ``greedy``, ``recommended``, ...). After each
+    ``act``, :attr:`parts` holds each drone's candidates."""
+
+    name = "coordinated"
+
+    def __init__(self, policies: Sequence[DronePolicy | str | dict] | DronePolicy | str | dict
+                 = "watch") -> None:
+        super().__init__(policies)
+        self.parts: list[list[int]] = []
+
+    def _start(self, setup: EpisodeSetup) -> None:
+        if setup.share != "all":
+            raise ValueError("coordinated drones divide the fleet's belief: the drones must "
+                             "share their sightings (share='all')")
+        super()._start(setup)
+
+    def act(self, observations: Mapping[str, Any]) -> dict[str, int]:
+        names = [drone_name(k) for k in range(len(self.drones))]
+        for name, policy in zip(names, self.drones, strict=True):
+            policy.observe(observations[name])
+        belief = self.drones[0].belief
+        if not isinstance(belief, CompleteFilter):
+            raise TypeError(f"coordinated drones divide the exact filter's belief, not "
+                            f"{type(belief).__name__}: fly planners that keep cF or aF")
+        tb = self.setup.scenario.tables
+        w = belief.w
+        possible = np.where(w > NEGLIGIBLE * w.max(), w, 0.0)
+        nodes = [self.setup.parse(observations[name]).drone for name in names]
+        self.parts = fleet_split(tb.candidate_dist, tb.target_dist[:, nodes].T, possible)
+        actions = {}
+        for name, policy, part in zip(names, self.drones, self.parts, strict=True):
+            if part:
+                mask = np.zeros(len(w), dtype=bool)
+                mask[part] = True
+                with policy.planning_on(policy.belief.given(mask)):
+                    actions[name] = policy.act(observations[name])
+            else:
+                actions[name] = policy.act(observations[name])
+        return actions
