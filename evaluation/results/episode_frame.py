@@ -12,6 +12,7 @@ from typing import Any
 import pandas as pd
 
 from evaluation.results.policy_labels import entry_config, policy_labels
+from planners.fleet import is_fleet_entry
 from planners.policies.registry import POLICIES
 
 
@@ -25,9 +26,12 @@ def with_policy_columns(frame: pd.DataFrame) -> pd.DataFrame:
     for text in out["config"]:
         config = json.loads(text)
         policy = config["policy"]
-        row: dict[str, Any] = {"policy_name": policy["name"], **_policy_flags(policy["name"]),
+        fleet = is_fleet_entry(policy)
+        drone = policy.get("drone", {"name": policy["name"]}) if fleet else policy
+        row: dict[str, Any] = {"policy_name": policy["name"], **_policy_flags(drone["name"]),
                                "step_limit": _step_limit(config)}
-        row.update(entry_config(policy).report_columns())
+        if not fleet:
+            row.update(entry_config(policy).report_columns())
         rows.append(row)
     extra = pd.DataFrame(rows, index=out.index)
     for column in ("simulations", "exploration", "entropy", "rollout", "rollout_action",

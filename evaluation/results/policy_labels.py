@@ -9,6 +9,7 @@ import json
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from airsar_marl.plugins import PluginError
@@ -58,7 +59,12 @@ def policy_labels(frame: pd.DataFrame) -> pd.Series:
         seen[name] = seen.get(name, 0) + 1
         if seen[name] > 1:
             short[label] = f"{name} #{seen[name]}"
-    return frame["policy"].map(short)
+    labels = frame["policy"].map(short)
+    if "drones" in frame and "share" in frame:  # a fleet's: its size too
+        fleets = frame["share"] != "-"
+        labels = labels.where(~fleets, labels + " ×" + frame["drones"].astype(str) +
+                              np.where(frame["share"] == "none", " alone", ""))
+    return labels
 
 
 def entry_label(spec: Mapping[str, Any], varying: Sequence[str] = ()) -> str:

@@ -30,6 +30,7 @@ import pandas as pd
 from airsar_marl.hazards import DEFAULT_HARM_COST
 from evaluation.results.certified_bounds import GRADING_BUDGET_S, certified_bounds
 from evaluation.results.episode_frame import with_policy_columns
+from evaluation.results.fleet_report import fleet_scaling, plot_fleet_scaling
 from evaluation.results.safety_report import plot_safety_fronts, safety
 from evaluation.results.statistics import (
     bootstrap_interval,
@@ -37,7 +38,7 @@ from evaluation.results.statistics import (
     mean_bounds,
     wilson,
 )
-from evaluation.results.summary import with_hazards
+from evaluation.results.summary import with_fleets, with_hazards
 from evaluation.specification.experiment import config_sensor
 
 
@@ -542,6 +543,8 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
         tables["optimum_gap"] = optimum_gap(frame, optimum_budget_s)
     if with_hazards(frame):
         tables["safety"] = safety(frame)
+    if with_fleets(frame):
+        tables["fleet"] = fleet_scaling(frame)
     for name, table in tables.items():
         if not table.empty:
             table.to_csv(out / f"{name}.csv", index=False)
@@ -557,6 +560,7 @@ def write_report(frame: pd.DataFrame, out_dir: str | os.PathLike,
                 plot_robustness(rows, scenario, policy,
                                 out / f"robustness_{_file_name(scenario, policy)}.png")
         plot_safety_fronts(frame, out)
+        plot_fleet_scaling(frame, out)
     return tables
 
 
@@ -599,6 +603,11 @@ SECTIONS = {
                f"harm), and harm and steps over the survivor-only drone's (recommended) on "
                "the same episodes (paired bootstrap intervals)",
                "no episodes with hazards"),
+    "fleet": ("Fleets: success and steps per fleet policy and number of drones (95% Wilson "
+              "and t intervals), the mean steps over the lone recommended drone's and the "
+              "coordinated drones' gain in steps over as many independent recommended drones "
+              "(paired bootstrap intervals)",
+              "no fleet in the store"),
     "configurations": ("Configurations: each label, its id (replay ID:TRIAL) and its full "
                        "configuration; privileged ones are told what a real drone is not",
                        "no finished episodes"),
