@@ -30,7 +30,7 @@ from airsar_marl.sensor import parse_falloff
 from evaluation.running.runner import BACKENDS
 from evaluation.specification.experiment import MAX_DRONES, ExperimentError
 from planners import POLICIES
-from planners.fleet import FLEETS
+from planners.fleet import FLEETS, IndependentDrones
 from planners.fleet.registry import DEFAULT_DRONES, DEFAULT_FLEET, fleet_entry
 from planners.policies.registry import DEFAULT_POLICY
 from planners.policy_config import CommandParameter
@@ -128,7 +128,9 @@ def fleet_options(command: F) -> F:
                **kwargs: Any) -> Any:
         fields = {"drones": [n_drones], "share": share} \
             if n_drones > 1 or fleet_name is not None or share != "all" else {}
-        name = fleet_name or (DEFAULT_FLEET if n_drones > 1 else None)
+        lone = None if n_drones == 1 else DEFAULT_FLEET if share == "all" else \
+            IndependentDrones.name  # (drones that share nothing cannot divide a belief)
+        name = fleet_name or lone
         return command(*args, fleet={"fields": fields, "name": name}, **kwargs)
 
     return apply(folded, [
@@ -141,10 +143,11 @@ def fleet_options(command: F) -> F:
                           "(each its own)."),
         click.option("--fleet", "fleet_name", type=click.Choice(list(FLEETS)), default=None,
                      help="How a fleet decides: coordinated (the default for several "
-                          "drones: the candidates split among them, each drone flying "
-                          "--policy on its part; watch where --policy is not given), "
-                          "independent (each flies --policy as if alone) or "
-                          "partitioned_sweep (each sweeps its part; no --policy)."),
+                          "drones that share all: the candidates split among them, each "
+                          "drone flying --policy on its part; watch where --policy is not "
+                          "given), independent (each flies --policy as if alone; the "
+                          "default under --share none) or partitioned_sweep (each sweeps "
+                          "its part; no --policy)."),
     ])
 
 

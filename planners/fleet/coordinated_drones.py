@@ -26,7 +26,8 @@ class CoordinatedDrones(IndependentDrones):
     """Each step, from the fleet's belief (its drones' sightings pooled: ``share=all``), the
     candidates still possible are split by :func:`~planners.fleet.fleet_tours.fleet_split`
     into one part per drone, and each drone decides with its own policy on the belief given
-    the survivor in its part; a drone left without a part plans on the whole belief.
+    the survivor in its part; a drone left without a part, or given every candidate (a
+    fleet of one), plans on the whole belief.
     ``policies`` as for :class:`IndependentDrones` (default ``watch``): planners that read the
     exact filter (``watch``, ``lookahead``, ``greedy``, ``recommended``, ...). After each
     ``act``, :attr:`parts` holds each drone's candidates."""
@@ -57,9 +58,10 @@ class CoordinatedDrones(IndependentDrones):
         possible = np.where(w > NEGLIGIBLE * w.max(), w, 0.0)
         nodes = [self.setup.parse(observations[name]).drone for name in names]
         self.parts = fleet_split(tb.candidate_dist, tb.target_dist[:, nodes].T, possible)
+        everything = int(np.count_nonzero(possible))
         actions = {}
         for name, policy, part in zip(names, self.drones, self.parts, strict=True):
-            if part:
+            if 0 < len(part) < everything:
                 mask = np.zeros(len(w), dtype=bool)
                 mask[part] = True
                 with policy.planning_on(policy.belief.given(mask)):

@@ -259,6 +259,25 @@ def test_run_takes_the_sweep_backends():
     assert bad.exit_code == 2 and "'cloud' is not one of" in bad.output
 
 
+def test_run_flies_a_fleet():
+    two = json.loads(run("run", "--scenario", "building", "--drones", "2", "--episodes", "3",
+                         "--json").stdout)
+    assert (two["label"], two["drones"], two["share"]) == ("coordinated watch", 2, "all")
+    sweep = json.loads(run("run", "--scenario", "building", "--drones", "2", "--fleet",
+                           "partitioned_sweep", "--episodes", "3", "--json").stdout)
+    assert sweep["label"] == "partitioned_sweep" and sweep["success_rate"] == 1.0
+    alone = json.loads(run("run", "--drones", "2", "--share", "none", "--episodes", "2",
+                           "--json").stdout)
+    assert (alone["label"], alone["share"]) == ("independent recommended", "none")
+    for args, message in ((["--drones", "2", "--fleet", "partitioned_sweep", "--policy",
+                            "watch"], "--fleet partitioned_sweep flies its own drones"),
+                          (["--drones", "2", "--share", "none", "--fleet", "coordinated"],
+                           "coordinated drones divide the fleet's belief"),
+                          (["--drones", "9"], "9 is not in the range 1<=x<=8")):
+        bad = CliRunner().invoke(main, ["run", "--episodes", "1", *args])
+        assert bad.exit_code == 2 and message in bad.output, bad.output
+
+
 @pytest.mark.slow
 def test_bench_pomdp_py_plays_the_same_model():
     import pytest

@@ -62,6 +62,13 @@ def problems(**changes) -> list[str]:
     ({"sensor": {"falloff": "linear"}}, "a linear falloff needs falloff_scale"),
     ({"sensor": {"colour": "red"}}, "a sensor has no field 'colour'"),
     ({"sensor": {"confirm_range": -1}}, "confirm_range"),
+    ({"drones": [0]}, "drones[0] = 0: a fleet has 1 to 8 drones"),
+    ({"share": "some"}, "share = 'some': Input should be 'all' or 'none'"),
+    ({"policies": [{"name": "coordinated", "drones": 2}]},
+     "fleet policy 'coordinated' has no parameter 'drones'"),
+    ({"policies": ["coordinated"], "share": "none"},
+     "coordinated drones divide the fleet's belief: the drones must share"),
+    ({"policies": [{"name": "partitioned_sweep", "drone": "watch"}]}, "flies its own drones"),
 ])
 def test_documented_errors_name_key_value_and_rule(changes, fragment):
     found = problems(**changes)
@@ -181,6 +188,41 @@ def test_serial_and_two_processes_give_identical_rows(tmp_path):
     cols = ["config_hash", "trial", "seed", "success", "steps", "robs", "total_reward",
             "trajectory"]
     assert frames[0][cols].equals(frames[1][cols])
+
+
+FLEET_SWEEP = {**BASE, "trials": 3, "scenarios": ["small"], "drones": [1, 2],
+               "n_responders": [1, 2],
+               "policies": ["sweep", "coordinated", "partitioned_sweep",
+                            {"name": "independent", "drone": {"name": "pomcp",
+                                                              "simulations": 20,
+                                                              "rollout": "stRS"}}]}
+
+
+def test_fleets_expand_into_configurations_and_a_lone_drone_keeps_its_hash():
+    exp = Experiment.from_dict(FLEET_SWEEP)
+    assert len(exp.configs) == 2 * 4 * 2  # teams x policies x fleet sizes
+    lone = [c for c in exp.configs if "drones" not in c]
+    assert [c["policy"] for c in lone] == [{"name": "sweep"}] * 2  # the drone policy alone
+    assert {c["drones"] for c in exp.configs if c["policy"]["name"] == "coordinated"} == {1, 2}
+    assert all(c["share"] == "all" for c in exp.configs if "drones" in c)
+    coordinated = next(c for c in exp.configs if c["policy"]["name"] == "coordinated")
+    assert coordinated["policy"] == {"name": "coordinated", "drone": {"name": "watch"}}
+    before = Experiment.from_dict({**BASE, "trials": 3})
+    assert before.tasks()[0].config_hash in {t.config_hash for t in exp.tasks()}
+
+
+def test_fleets_give_the_same_rows_serially_and_on_two_processes(tmp_path):
+    exp = Experiment.from_dict(FLEET_SWEEP)
+    frames = []
+    for backend in ("serial", "local"):
+        with ResultsStore(tmp_path / f"{backend}.sqlite") as store:
+            counts = run_experiment(exp, store, backend=backend, workers=2)
+            assert counts == {"ok": len(exp.tasks()), "error": 0, "skipped": 0}
+            frames.append(store.frame())
+    cols = ["config_hash", "trial", "seed", "success", "steps", "robs", "trajectory",
+            "drones", "share"]
+    assert frames[0][cols].equals(frames[1][cols])
+    assert set(frames[0]["drones"]) == {1, 2}
 
 
 @pytest.mark.slow

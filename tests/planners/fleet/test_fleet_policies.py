@@ -13,21 +13,28 @@ from evaluation.running.episode import run_episodes
 from evaluation.running.fleet_episode import run_fleet_episodes
 from planners import make_policy
 from planners.fleet import (
-    CoordinatedTours,
+    CoordinatedDrones,
     IndependentDrones,
     PartitionedSweep,
     candidate_partition,
     drone_seeds,
+    fleet_entry,
+    fleet_from_entry,
+    fleet_split,
 )
 
 
-@pytest.mark.parametrize(("scenario", "entry"), [("building", "watch"), ("small", "pomcp"),
-                                                 ("building", "sweep"), ("small", "oracle")])
-def test_a_fleet_of_one_plays_the_lone_drone_s_episodes(scenario, entry):
+@pytest.mark.parametrize(("scenario", "entry", "fleet"),
+                         [("building", "watch", IndependentDrones),
+                          ("building", "watch", CoordinatedDrones),
+                          ("small", "pomcp", IndependentDrones),
+                          ("building", "sweep", IndependentDrones),
+                          ("small", "oracle", IndependentDrones)])
+def test_a_fleet_of_one_plays_the_lone_drone_s_episodes(scenario, entry, fleet):
     sc = make_scenario(scenario)
     params = {"simulations": 50} if entry == "pomcp" else {}
     alone = run_episodes(sc, make_policy(entry, **params), ["goal_seeker"], 5, seed=4)
-    fleet = run_fleet_episodes(sc, IndependentDrones({"name": entry, **params}),
+    fleet = run_fleet_episodes(sc, fleet({"name": entry, **params}),
                                ["goal_seeker"], 5, seed=4, n_drones=1)
     assert [(r.steps, r.success, r.trajectory) for r in fleet] == \
         [(r.steps, r.success, r.trajectory) for r in alone]
@@ -72,22 +79,102 @@ def test_each_drone_has_its_own_stream_and_a_fleet_its_parts():
         run_fleet_episodes(make_scenario("small"), fleet, ["goal_seeker"], 1, n_drones=3)
 
 
-def test_coordinated_tours_send_the_drones_to_different_candidates():
-    """From one start, the two drones head for different candidates (the second one's best
-    tour over what the first left), and the fleet plans on its shared belief alone."""
+def _brute_force_split(candidate_dist, drone_dist, w):
+    """The least expected cost over every assignment of the candidates to the drones and
+    every order each drone visits its own in."""
+    n, k = len(w), drone_dist.shape[0]
+    best = np.inf
+    for owner in itertools.product(range(k), repeat=n):
+        total = 0.0
+        for d in range(k):
+            mine = [c for c in range(n) if owner[c] == d]
+            total += min((_tour_cost(order, drone_dist[d], candidate_dist, w)
+                          for order in itertools.permutations(mine)), default=0.0)
+        best = min(best, total)
+    return best
+
+
+def _tour_cost(order, start_dist, candidate_dist, w):
+    t, cost, here = 0.0, 0.0, None
+    for c in order:
+        t += start_dist[c] if here is None else candidate_dist[here, c]
+        cost += w[c] * t
+        here = c
+    return cost
+
+
+def test_the_fleet_split_is_the_least_expected_cost_of_every_split_and_tour():
+    rng = np.random.default_rng(3)
+    for n, k in [(3, 2), (5, 2), (6, 3), (4, 4), (2, 3)]:
+        points = rng.integers(0, 12, size=(n + k, 2))
+        dist = np.abs(points[:, None, :] - points[None, :, :]).sum(axis=2)
+        candidate_dist, drone_dist = dist[:n, :n], dist[n:, :n]
+        w = rng.dirichlet(np.ones(n))
+        parts = fleet_split(candidate_dist, drone_dist, w)
+        assert len(parts) == k and sorted(itertools.chain(*parts)) == list(range(n))
+        cost = sum(min(_tour_cost(order, drone_dist[d], candidate_dist, w)
+                       for order in itertools.permutations(part)) if part else 0.0
+                   for d, part in enumerate(parts))
+        assert cost == pytest.approx(_brute_force_split(candidate_dist, drone_dist, w))
+    w = np.array([0.5, 0.0, 0.5])  # a candidate of no weight is in no part
+    parts = fleet_split(dist[:3, :3], dist[3:5, :3], w)
+    assert sorted(itertools.chain(*parts)) == [0, 2]
+
+
+def test_coordinated_drones_divide_the_candidates_and_read_one_belief():
+    """From one start, two coordinated drones take disjoint parts of the candidates and
+    part ways (a responder standing still at its start: both may first watch one fork)."""
     from airsar_marl import parallel_env
     from planners.drone_policy import EpisodeSetup
 
     sc = make_scenario("building")
-    fleet = CoordinatedTours()
+    fleet = CoordinatedDrones()
     fleet.reset(EpisodeSetup(sc, ("goal_seeker",), n_drones=2))
     env = parallel_env(scenario=sc, n_drones=2)
     obs, _ = env.reset(seed=0)
-    goals = []
-    for _ in range(6):
+    apart = []
+    for _ in range(20):
         actions = fleet.act({name: obs[name] for name in ("drone_0", "drone_1")})
+        assert all(fleet.parts) and not set(fleet.parts[0]) & set(fleet.parts[1])
         obs, *_ = env.step({**actions, "responder_0": 0})
-        goals.append(env.state()[:2].tolist())
-    assert goals[-1][0] != goals[-1][1]  # they parted
+        apart.append(env.state()[0] != env.state()[1])
+    assert sum(apart) >= 5  # they parted
     with pytest.raises(ValueError, match="share='all'"):
-        CoordinatedTours().reset(EpisodeSetup(sc, ("goal_seeker",), n_drones=2, share="none"))
+        CoordinatedDrones().reset(EpisodeSetup(sc, ("goal_seeker",), n_drones=2,
+                                               share="none"))
+
+
+def test_two_coordinated_drones_find_the_survivor_sooner_than_one():
+    """On ``building``, 30 paired episodes: two coordinated watch drones take fewer steps
+    than one watch drone, beyond three standard errors of the paired difference."""
+    sc = make_scenario("building")
+    one = run_episodes(sc, make_policy("watch"), ["goal_seeker"], 30, seed=5)
+    two = run_fleet_episodes(sc, CoordinatedDrones("watch"), ["goal_seeker"], 30, seed=5,
+                             n_drones=2)
+    gain = np.array([a.steps - b.steps for a, b in zip(one, two, strict=True)], dtype=float)
+    assert gain.mean() > 3 * gain.std(ddof=1) / np.sqrt(len(gain))
+    assert np.mean([r.success for r in two]) >= np.mean([r.success for r in one])
+
+
+def test_the_informed_control_in_a_fleet_is_told_the_cells():
+    """An informed fleet of one plays the lone informed control's episodes, and the cells it
+    is told reach its belief (its episodes differ from the lookahead's it plays)."""
+    sc = make_scenario("small")
+    alone = run_episodes(sc, make_policy("informed"), ["goal_seeker"], 6, seed=2)
+    fleet = run_fleet_episodes(sc, IndependentDrones("informed"), ["goal_seeker"], 6, seed=2,
+                               n_drones=1)
+    assert [r.trajectory for r in fleet] == [r.trajectory for r in alone]
+    two = run_fleet_episodes(sc, IndependentDrones("informed"), ["goal_seeker"], 6, seed=2,
+                             n_drones=2)
+    assert all(r.success for r in two)
+
+
+def test_fleet_policies_by_name():
+    assert isinstance(fleet_from_entry({"name": "coordinated"}), CoordinatedDrones)
+    assert fleet_entry("coordinated") == {"name": "coordinated", "drone": {"name": "watch"}}
+    assert fleet_entry("partitioned_sweep") == {"name": "partitioned_sweep"}
+    assert isinstance(fleet_from_entry({"name": "sweep"}), IndependentDrones)
+    with pytest.raises(ValueError, match="no parameter 'drones'"):
+        fleet_from_entry({"name": "coordinated", "drones": 2})
+    with pytest.raises(ValueError, match="flies its own drones"):
+        fleet_entry("partitioned_sweep", "watch")
