@@ -19,6 +19,7 @@ from evaluation.cli.options import (
     sensor_options,
     writable_folder,
 )
+from evaluation.specification.experiment import MAX_DRONES
 from evaluation.specification.training_config import TrainConfig
 from planners.beliefs.registry import EXACT_BELIEFS
 from planners.learned import FEATURE_SETS
@@ -98,6 +99,11 @@ def _policy_entry(ctx: click.Context, param: click.Parameter, value: str | None
               type=click.FloatRange(min=0, min_open=True, max=1), help="PPO's step size.")
 @click.option("--progress/--no-progress", default=True, show_default=True,
               help="A progress bar.")
+@click.option("--drones", default=_default("drones"), show_default=True,
+              type=click.IntRange(min=1, max=MAX_DRONES),
+              help="Train a fleet: one network flies every drone, each on its part of the "
+                   "fleet's belief (play it with airsar run --policy learned --model OUT "
+                   "--drones N).")
 @sensor_options
 def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ...],
               n_responders: int, seed: int, seeds: int, out: str, timesteps: int,
@@ -106,11 +112,12 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
               imitate: str | dict[str, Any] | None,
               imitation_episodes: int, learning_rate: float, progress: bool,
               sensor_range: int, detection_prob: float, sensor: dict, resume: bool,
-              force: bool) -> None:
+              force: bool, drones: int) -> None:
     """Train a learned drone (MaskablePPO on the features of its belief) and write into
     --out the model, its full configuration, checkpoints and learning curves (curves.csv,
     TensorBoard logs, curves.png against the sweep and the recommended drone on the same
-    evaluation episodes). Play it with airsar run --policy learned --model OUT."""
+    evaluation episodes). Play it with airsar run --policy learned --model OUT. With
+    --drones, a fleet's network (every drone's step counts in --timesteps)."""
     from evaluation.learning.training import train
 
     if resume and force:
@@ -127,7 +134,8 @@ def train_cmd(scenario: str, responders: tuple[str, ...], assumed: tuple[str, ..
             timesteps=timesteps, seed=seed, seeds=seeds, n_envs=n_envs, shaping=shaping,
             eval_every=eval_every, eval_episodes=eval_episodes,
             optimum_budget_s=optimum_budget_s, imitate=imitate,
-            imitation_episodes=imitation_episodes, learning_rate=learning_rate)
+            imitation_episodes=imitation_episodes, learning_rate=learning_rate,
+            drones=drones)
         curves = train(config, out, progress=progress, say=click.echo,
                        existing="resume" if resume else "replace" if force else "refuse")
     except (ValueError, ImportError) as exc:

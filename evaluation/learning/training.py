@@ -26,10 +26,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from evaluation.learning.fleet_vectors import fleet_vec_env
 from evaluation.results.statistics import Z95
 from evaluation.results.store import scenario_label
 from evaluation.running.episode import run_episodes
+from evaluation.running.fleet_episode import run_fleet_episodes
 from evaluation.specification.training_config import TrainConfig, teacher_label
+from planners.fleet import CoordinatedDrones, FleetPolicy
 from planners.learned import (
     CONFIG_FILE,
     LEARN_EXTRA,
@@ -260,9 +263,12 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
 
     def train_seed(seed: int, started: float) -> tuple[dict[str, Any], Any]:
         """One seed's run: its last evaluation and its model."""
-        vec_cls = SubprocVecEnv if config.n_envs > 1 else DummyVecEnv
-        envs = make_vec_env(config.make_env, n_envs=config.n_envs, seed=seed,
-                            vec_env_cls=vec_cls)
+        if config.drones > 1:
+            envs = fleet_vec_env(config)
+        else:
+            vec_cls = SubprocVecEnv if config.n_envs > 1 else DummyVecEnv
+            envs = make_vec_env(config.make_env, n_envs=config.n_envs, seed=seed,
+                                vec_env_cls=vec_cls)
         try:
             model = MaskablePPO(
                 "MlpPolicy", envs, learning_rate=config.learning_rate, n_steps=config.n_steps,
@@ -388,10 +394,16 @@ def optimum(config: TrainConfig, scenario: Any) -> float | None:
 
 
 def evaluate(config: TrainConfig, policy: Any, scenario: Any) -> dict[str, float]:
-    """Success rate and mean steps of ``policy`` on the training run's evaluation episodes."""
-    results = run_episodes(scenario, policy, config.team, config.eval_episodes,
-                           seed=EVAL_SEED + config.seed, assumed_models=config.assumed_team,
-                           sensor=config.drone_sensor)
+    """Success rate and mean steps of ``policy`` on the training run's evaluation episodes
+    (a drone policy trained for a fleet flies it, coordinated)."""
+    options = {"seed": EVAL_SEED + config.seed, "assumed_models": config.assumed_team,
+               "sensor": config.drone_sensor}
+    if isinstance(policy, FleetPolicy) or config.drones > 1:
+        fleet = policy if isinstance(policy, FleetPolicy) else CoordinatedDrones(policy)
+        results = run_fleet_episodes(scenario, fleet, config.team, config.eval_episodes,
+                                     n_drones=config.drones, **options)
+    else:
+        results = run_episodes(scenario, policy, config.team, config.eval_episodes, **options)
     steps = np.array([r.steps for r in results], dtype=np.float64)
     return {"success": round(float(np.mean([r.success for r in results])), 4),
             "steps": round(float(steps.mean()), 3),
@@ -401,8 +413,12 @@ def evaluate(config: TrainConfig, policy: Any, scenario: Any) -> dict[str, float
 
 def reference_steps(config: TrainConfig, scenario: Any) -> dict[str, dict[str, float]]:
     """The sweep's and the recommended drone's figures on the evaluation episodes."""
-    return {name: evaluate(config, make_policy(name), scenario)
-            for name in ("sweep", "recommended")}
+    out = {name: evaluate(dataclasses.replace(config, drones=1), make_policy(name), scenario)
+           for name in ("sweep", "recommended")}
+    if config.drones > 1:
+        out[f"coordinated watch ×{config.drones}"] = evaluate(config, CoordinatedDrones(),
+                                                               scenario)
+    return out
 
 
 def plot_curves(curves: pd.DataFrame, references: dict[str, dict[str, float]], path: Path,

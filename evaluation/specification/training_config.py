@@ -13,6 +13,7 @@ from airsar_marl import DEFAULT_SENSOR, Sensor
 from evaluation.specification.scenarios import load_scenario, resolve_scenario_entry
 from planners.beliefs.registry import EXACT_BELIEFS
 from planners.drone_policy import DronePolicy
+from planners.fleet.fleet_env import FleetFeatureEnv
 from planners.learned import (
     DEFAULT_GAMMA,
     DEFAULT_SHAPING,
@@ -76,6 +77,10 @@ class TrainConfig:
             copies first (behaviour cloning on ``imitation_episodes`` of its episodes,
             ``imitation_epochs`` passes; :mod:`evaluation.learning.imitation`), before PPO goes on
             from there; None: PPO from a random network.
+        drones: the fleet it learns to fly (1: alone). Above 1, one network flies every
+            drone (parameter sharing): each sees the fleet's belief divided as the
+            coordinated drones divide it (:class:`~planners.fleet.fleet_env.FleetFeatureEnv`),
+            and the trained drone flies in a coordinated fleet.
     """
 
     scenario: str | dict[str, Any] = "small"
@@ -106,6 +111,7 @@ class TrainConfig:
     imitate: str | Mapping[str, Any] | None = None
     imitation_episodes: int = 300
     imitation_epochs: int = 20
+    drones: int = 1
 
     def __post_init__(self) -> None:
         for name in ("responders", "assumed", "net_arch"):  # lists from JSON or YAML
@@ -125,7 +131,7 @@ class TrainConfig:
         self.drone_sensor  # noqa: B018 (a bad sensor is said here)
         positive = ("n_responders", "timesteps", "seeds", "n_envs", "n_steps", "batch_size",
                     "n_epochs", "eval_every", "eval_episodes", "imitation_episodes",
-                    "imitation_epochs")
+                    "imitation_epochs", "drones")
         for name in positive:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -150,6 +156,9 @@ class TrainConfig:
             raise ValueError(f"train net_arch={self.net_arch!r}: layer sizes >= 1")
         if self.imitate is not None:
             teacher(self.imitate)  # an unknown teacher is refused here
+        if self.drones > 1 and (self.imitate is not None or self.shaping):
+            raise ValueError("train drones: a fleet learns from PPO on the team's step cost "
+                             "alone (no imitate, no shaping)")
         for spec in (*self.responders, *(self.assumed or ())):
             from_config(spec)  # an unknown model is refused here, not in a worker
 
@@ -169,6 +178,14 @@ class TrainConfig:
     def drone_sensor(self) -> Sensor:
         return Sensor(range=self.sensor_range, detection_prob=self.detection_prob,
                       **self.sensor)
+
+    def make_fleet_env(self) -> FleetFeatureEnv:
+        """One training environment of the fleet (``drones`` above 1)."""
+        scenario = load_scenario(self.scenario) if isinstance(self.scenario, dict) \
+            else self.scenario
+        return FleetFeatureEnv(scenario, self.team, self.drones, self.assumed_team,
+                               self.features, self.belief, self.failure_penalty,
+                               sensor=self.drone_sensor)
 
     def make_env(self, **env_kwargs: Any) -> BeliefFeatureEnv:
         """One training environment."""

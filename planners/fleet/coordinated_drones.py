@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 
 from airsar_marl import drone_name
+from airsar_marl.tables import GraphTables
+from planners.beliefs.base import Belief
 from planners.beliefs.exact_filter import CompleteFilter
 from planners.drone_policy import DronePolicy, EpisodeSetup
 from planners.fleet.fleet_policy import IndependentDrones
@@ -49,23 +51,40 @@ class CoordinatedDrones(IndependentDrones):
         names = [drone_name(k) for k in range(len(self.drones))]
         for name, policy in zip(names, self.drones, strict=True):
             policy.observe(observations[name])
-        belief = self.drones[0].belief
+        self.parts, beliefs = divided_beliefs([policy.belief for policy in self.drones],
+                                              self.setup.scenario.tables)
+        actions = {}
+        for name, policy, belief in zip(names, self.drones, beliefs, strict=True):
+            if belief is None:
+                actions[name] = policy.act(observations[name])
+            else:
+                with policy.planning_on(belief):
+                    actions[name] = policy.act(observations[name])
+        return actions
+
+
+def divided_beliefs(beliefs: Sequence[Belief], tables: GraphTables
+                    ) -> tuple[list[list[int]], list[CompleteFilter | None]]:
+    """The fleet's belief divided among its drones (``beliefs``: the fleet's belief as each
+    drone keeps it, from its own node): each drone's part of the candidates still possible
+    (:func:`~planners.fleet.fleet_tours.fleet_split`), and the belief it plans on, its own
+    given the survivor in its part (None where that is its own belief: a drone without a
+    part, or with every candidate)."""
+    for belief in beliefs:
         if not isinstance(belief, CompleteFilter):
             raise TypeError(f"coordinated drones divide the exact filter's belief, not "
                             f"{type(belief).__name__}: fly planners that keep cF or aF")
-        tb = self.setup.scenario.tables
-        w = belief.w
-        possible = np.where(w > NEGLIGIBLE * w.max(), w, 0.0)
-        nodes = [self.setup.parse(observations[name]).drone for name in names]
-        self.parts = fleet_split(tb.candidate_dist, tb.target_dist[:, nodes].T, possible)
-        everything = int(np.count_nonzero(possible))
-        actions = {}
-        for name, policy, part in zip(names, self.drones, self.parts, strict=True):
-            if 0 < len(part) < everything:
-                mask = np.zeros(len(w), dtype=bool)
-                mask[part] = True
-                with policy.planning_on(policy.belief.given(mask)):
-                    actions[name] = policy.act(observations[name])
-            else:
-                actions[name] = policy.act(observations[name])
-        return actions
+    w = beliefs[0].w
+    possible = np.where(w > NEGLIGIBLE * w.max(), w, 0.0)
+    nodes = [belief.drone for belief in beliefs]
+    parts = fleet_split(tables.candidate_dist, tables.target_dist[:, nodes].T, possible)
+    everything = int(np.count_nonzero(possible))
+    divided: list[CompleteFilter | None] = []
+    for belief, part in zip(beliefs, parts, strict=True):
+        if 0 < len(part) < everything:
+            mask = np.zeros(len(w), dtype=bool)
+            mask[part] = True
+            divided.append(belief.given(mask))
+        else:
+            divided.append(None)
+    return parts, divided
