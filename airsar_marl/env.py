@@ -471,7 +471,7 @@ class SearchRescueEnv(ParallelEnv, EzPickle):
                              f"got {mode!r}")
         if self._renderer is None:
             self._renderer = Renderer(self.scenario)
-        drone = int(self._positions[0])
+        drone = [int(p) for p in self._positions[:self.n_drones]]
         responders = [int(p) for p in self._positions[self.n_drones:]]
         if mode == "rgb_array":
             return self._renderer.rgb(drone, responders, self._target, heatmap=heatmap)

@@ -48,13 +48,15 @@ class Renderer:
             self.points = np.round(6 + xy / span * (side - 13)).astype(np.int64)
 
     # -- text --------------------------------------------------------------------------------
-    def ansi(self, drone: int, responders: Sequence[int], target: int | None,
+    def ansi(self, drone: int | Sequence[int], responders: Sequence[int], target: int | None,
              step: int | None = None) -> str:
-        """``#`` wall, ``.`` free, ``o`` candidate, ``T`` target, ``D`` drone, digits
-        responders (``*`` for responder 10 and up); the drone hides what it stands on."""
+        """``#`` wall, ``.`` free, ``o`` candidate, ``T`` target, ``D`` a drone (``drone``:
+        one node index, or a fleet's), digits responders (``*`` for responder 10 and up); a
+        drone hides what it stands on."""
         nodes = self.tables.nodes
+        drones = _as_drones(drone)
         header = [] if step is None else [f"step {step}"]
-        legend = [f"drone_0 at {nodes[drone]!r}"] + [
+        legend = [f"drone_{k} at {nodes[d]!r}" for k, d in enumerate(drones)] + [
             f"responder_{k} at {nodes[p]!r}" for k, p in enumerate(responders)]
         if target is not None:
             legend.append(f"target at {nodes[target]!r}")
@@ -68,7 +70,7 @@ class Renderer:
         if target is not None:
             marks.append((target, "T"))
         marks += [(p, str(k) if k < 10 else "*") for k, p in reversed(list(enumerate(responders)))]
-        marks.append((drone, "D"))
+        marks += [(d, "D") for d in reversed(drones)]
         for i, ch in marks:
             r, c = self.cells[i]
             grid[r, c] = ch
@@ -76,7 +78,7 @@ class Renderer:
         return "\n".join([*header, *lines, "; ".join(legend)]) + "\n"
 
     # -- image -------------------------------------------------------------------------------
-    def rgb(self, drone: int, responders: Sequence[int], target: int | None,
+    def rgb(self, drone: int | Sequence[int], responders: Sequence[int], target: int | None,
             heatmap: Mapping | np.ndarray | None = None) -> np.ndarray:
         """An HxWx3 uint8 image; ``heatmap`` maps nodes (or node indices, as an array) to
         non-negative weights, drawn in red scaled to the largest."""
@@ -114,7 +116,7 @@ class Renderer:
             raise ValueError("heatmap values must be finite and non-negative")
         return heat
 
-    def _grid_image(self, colours: np.ndarray, frames: list, drone: int,
+    def _grid_image(self, colours: np.ndarray, frames: list, drone: int | Sequence[int],
                     responders: Sequence[int]) -> np.ndarray:
         rows, cols = self.shape
         cell = int(np.clip(self.max_pixels // max(rows, cols), 2, 24))
@@ -140,7 +142,8 @@ class Renderer:
             img[r + inset:r + cell - inset, left:left + width] = colour
         return img
 
-    def _markers(self, img: np.ndarray, cell: int, mark: int, frames: list, drone: int,
+    def _markers(self, img: np.ndarray, cell: int, mark: int, frames: list,
+                 drone: int | Sequence[int],
                  responders: Sequence[int]) -> np.ndarray:
         """Agents as squares ``mark`` pixels wide, outlined, centred on their cells, and
         candidates as rings around theirs: legible wherever the map puts them."""
@@ -166,7 +169,7 @@ class Renderer:
             _fill(img, r - size, r + size + 1, left, left + width, colour)
         return img
 
-    def _graph_image(self, colours: np.ndarray, frames: list, drone: int,
+    def _graph_image(self, colours: np.ndarray, frames: list, drone: int | Sequence[int],
                      responders: Sequence[int]) -> np.ndarray:
         side = self.side
         img = np.full((side, side, 3), 255, dtype=np.uint8)
@@ -200,10 +203,17 @@ def _fill(img: np.ndarray, r0: int, r1: int, c0: int, c1: int, colour: np.ndarra
     img[max(r0, 0):min(r1, rows), max(c0, 0):min(c1, cols)] = colour
 
 
-def _placed(drone: int, responders: Sequence[int]) -> list[tuple[int, np.ndarray, int, int]]:
+def _as_drones(drone: int | Sequence[int]) -> tuple[int, ...]:
+    """One drone's node index, or a fleet's, as the fleet's."""
+    return (int(drone),) if np.ndim(drone) == 0 else tuple(int(d) for d in drone)
+
+
+def _placed(drone: int | Sequence[int], responders: Sequence[int]
+            ) -> list[tuple[int, np.ndarray, int, int]]:
     """Every agent to draw as (node index, colour, its place among the agents on that node,
     how many share it): agents on one node are drawn side by side, none hidden."""
-    agents = [*((int(p), RESPONDER) for p in responders), (int(drone), DRONE)]
+    agents = [*((int(p), RESPONDER) for p in responders),
+              *((d, DRONE) for d in _as_drones(drone))]
     count: dict[int, int] = {}
     for node, _ in agents:
         count[node] = count.get(node, 0) + 1

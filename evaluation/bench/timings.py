@@ -352,6 +352,40 @@ def bench_drones(episodes: int = 3, max_decisions: int = 100) -> tuple[list[dict
     return rows, skipped
 
 
+#: The fleet cases of the planner benchmark: (fleet policy entry, scenario, drones,
+#: responders).
+FLEET_CASES = [({"name": "coordinated"}, name, drones, team)
+               for name in ("small", "large", "building", "random64")
+               for drones, team in ((2, 1), (4, 1), (2, 3))]
+
+
+def bench_fleets(episodes: int = 3, max_decisions: int = 100) -> list[dict[str, object]]:
+    """Median and 90th percentile ms per step of each fleet case (every drone's belief
+    update and decision), and the median per drone, after one untimed episode."""
+    from evaluation.running.fleet_episode import run_fleet_episode
+    from evaluation.specification.seeds import episode_seed
+    from planners.fleet import fleet_from_entry
+
+    rows = []
+    for entry, name, drones, team in FLEET_CASES:
+        scenario = make_scenario(name)
+        fleet = fleet_from_entry(entry)
+        limit = min(max_decisions, scenario.max_steps)
+        responders = ["goal_seeker"] * team
+        run_fleet_episode(scenario, fleet, responders, seed=1, n_drones=drones,
+                          max_steps=min(limit, 3))
+        times: list[float] = []
+        for e in range(episodes):
+            times += run_fleet_episode(scenario, fleet, responders, seed=episode_seed(0, e),
+                                       n_drones=drones, max_steps=limit).step_ms
+        median = statistics.median(times)
+        rows.append({"case": f"{entry['name']} x{drones} on {name}, {team} responder(s)",
+                     "nodes": scenario.tables.n_nodes, "median_ms": round(median, 2),
+                     "p90_ms": round(float(np.percentile(times, 90)), 2),
+                     "per_drone_ms": round(median / drones, 2), "steps": len(times)})
+    return rows
+
+
 def compile_times() -> dict[str, float]:
     """Seconds to the first POMCP decision in a fresh process: with an empty numba cache
     (cold) and with the cache that run leaves (warm)."""

@@ -122,8 +122,14 @@ def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, drone_ste
     and its decision, as run and sweeps store it; simulations/s end to end; and, on lines
     of their own, the first decision of a fresh process (compiling the kernels). Then the
     default drone's and the watch planner's time per step, on the presets and on two
-    benchmark maps of 5,000-10,000 cells (skipped where the maps are not found)."""
-    from evaluation.bench.timings import bench_drones, bench_planner, compile_times
+    benchmark maps of 5,000-10,000 cells (skipped where the maps are not found), and the
+    coordinated fleet's, whole and per drone, on the presets."""
+    from evaluation.bench.timings import (
+        bench_drones,
+        bench_fleets,
+        bench_planner,
+        compile_times,
+    )
 
     rows = bench_planner(episodes, decisions)
     if not no_compile:
@@ -132,10 +138,11 @@ def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, drone_ste
             rows.append({"case": f"first decision, {cache} numba cache",
                          "ms_per_decision": times[cache] * 1000, "decisions": 1})
     drones, skipped = bench_drones(min(episodes, 3), drone_steps)
+    fleets = bench_fleets(min(episodes, 3), drone_steps)
     for line in skipped:
         click.echo(f"skipped: {line}", err=True)
     if as_json:
-        emit(rows + drones, True, [])
+        emit(rows + drones + fleets, True, [])
         return
     emit(rows, False, ["case", "ms_per_decision", "sims_per_s", "ns_per_step",
                        "steps_per_sim", "decisions", "tree_mib"])
@@ -144,7 +151,10 @@ def bench_planner_cmd(episodes: int, decisions: int, no_compile: bool, drone_ste
                "simulated step, tree and rollout)\n")
     emit(drones, False, ["case", "nodes", "median_ms", "p90_ms", "steps"])
     click.echo("(drone policies: ms per step, belief update and decision, over up to "
-               f"{drone_steps} steps of {min(episodes, 3)} episodes each)")
+               f"{drone_steps} steps of {min(episodes, 3)} episodes each)\n")
+    emit(fleets, False, ["case", "nodes", "median_ms", "p90_ms", "per_drone_ms", "steps"])
+    click.echo("(fleets: ms per step of the whole fleet, every drone's belief update and "
+               "decision, and that over the drones)")
 
 
 @bench.command("pomdp-py")

@@ -290,6 +290,21 @@ def test_render_modes_and_heatmap():
         env.render("rgb_array", heatmap=np.ones(3))
 
 
+def test_a_fleet_is_drawn_drone_by_drone():
+    env = parallel_env(scenario="small", render_mode="ansi", n_drones=2)
+    env.reset(seed=0, options={"target": (0, 0), "responder_starts": [(1, 2)]})
+    env.step({"drone_0": 0, "drone_1": 1, "responder_0": 0})
+    lines = env.render().splitlines()
+    assert sum(line.count("D") for line in lines[1:6]) == 2
+    assert "drone_0 at (2, 2)" in lines[-1] and "drone_1 at " in lines[-1]
+    single = parallel_env(scenario="small", render_mode="rgb_array", n_drones=1)
+    double = parallel_env(scenario="small", render_mode="rgb_array", n_drones=2)
+    for e in (single, double):
+        e.reset(seed=0, options={"target": (0, 0), "responder_starts": [(1, 2)]})
+        e.step({**{f"drone_{k}": k for k in range(e.n_drones)}, "responder_0": 0})
+    assert not np.array_equal(single.render(), double.render())
+
+
 def test_render_of_a_general_graph():
     import networkx as nx
     topo = nx.Graph()

@@ -183,9 +183,12 @@ def test_bench_sweep_and_planner_on_tiny_budgets():
                           "--drone-steps", "2", "--no-compile", "--json").stdout)
     assert {"case", "sims_per_s", "ms_per_decision", "ns_per_step", "steps_per_sim"} <= \
         set(rows[0])
-    from evaluation.bench.timings import DRONE_CASES, PLANNER_CASES
-    drones = [r for r in rows if "median_ms" in r]
+    from evaluation.bench.timings import DRONE_CASES, FLEET_CASES, PLANNER_CASES
+    fleets = [r for r in rows if "per_drone_ms" in r]
+    drones = [r for r in rows if "median_ms" in r and "per_drone_ms" not in r]
     rows = [r for r in rows if "median_ms" not in r]
+    assert len(fleets) == len(FLEET_CASES)
+    assert all(0 < r["per_drone_ms"] < r["median_ms"] for r in fleets)
     assert [r["case"] for r in rows] == [case[0] for case in PLANNER_CASES]
     # the drone policies: every preset case, and the map cases where the maps are
     assert len(drones) >= sum(not spec.endswith(".map") for _, spec, _ in DRONE_CASES)
