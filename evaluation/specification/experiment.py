@@ -547,7 +547,6 @@ class _MeaningCheck:
         """Build every policy, and reset it on every scenario for every team size (its belief
         and planner parameters are checked there)."""
         sizes = {len(team): team for team in teams}
-        sensor = self._given_sensor() or Sensor()  # (a bad one is named where it is checked)
         for i, entry in self._entries("policies"):
             if not isinstance(entry, str | Mapping):
                 continue
@@ -564,23 +563,9 @@ class _MeaningCheck:
             except (ValueError, TypeError) as exc:
                 self.found.append(f"{where}: {exc}")
                 continue
-            for scenario_key, scenario in scenarios:
-                for team in sizes.values():
-                    setup = EpisodeSetup(scenario, tuple(team), sensor, seed=0,
-                                         true_target=scenario.targets[0])
-                    try:
-                        policy.reset(setup)
-                    except Exception as exc:
-                        self.found.append(f"{where} on {scenario_key} with {len(team)} "
-                                          f"responder(s): {_message(exc)}")
-                        break
-                else:
-                    continue
-                break
-            else:
-                if max(self.fleet_sizes) > 1:  # flown by independent drones too
-                    self._fleet(where, entry, scenarios, sizes)
-
+            if self._resets(where, policy, scenarios, sizes, n_drones=1) and \
+                    max(self.fleet_sizes) > 1:  # flown by independent drones too
+                self._fleet(where, entry, scenarios, sizes)
 
     def _fleet_sizes(self) -> list[int]:
         """The fleet sizes the file names (those of the wrong type are the schema's)."""
@@ -595,25 +580,31 @@ class _MeaningCheck:
     def _fleet(self, where: str, entry: Any, scenarios: list[tuple[str, Scenario]],
                teams: Mapping[int, list[Any]]) -> None:
         """A fleet policy, reset on every scenario for the largest fleet and every team."""
-        sensor = self._given_sensor() or Sensor()
-        share = self.data.get("share", "all")
         try:
             fleet = fleet_from_entry(entry)
         except (ValueError, TypeError) as exc:
             self.found.append(f"{where}: {exc}")
             return
+        self._resets(where, fleet, scenarios, teams, n_drones=max(self.fleet_sizes))
+
+    def _resets(self, where: str, policy: Any, scenarios: list[tuple[str, Scenario]],
+                teams: Mapping[int, list[Any]], n_drones: int) -> bool:
+        """Whether ``policy`` (a drone's or a fleet's) resets on every scenario with every
+        team in a fleet of ``n_drones``; the first failure is a problem."""
+        sensor = self._given_sensor() or Sensor()  # (a bad one is named where it is checked)
+        share = self.data.get("share", "all")
         for scenario_key, scenario in scenarios:
             for team in teams.values():
                 setup = EpisodeSetup(scenario, tuple(team), sensor, seed=0,
-                                     true_target=scenario.targets[0],
-                                     n_drones=max(self.fleet_sizes),
+                                     true_target=scenario.targets[0], n_drones=n_drones,
                                      share=share if share in SHARE_MODES else "all")
                 try:
-                    fleet.reset(setup)
+                    policy.reset(setup)
                 except Exception as exc:
                     self.found.append(f"{where} on {scenario_key} with {len(team)} "
                                       f"responder(s): {_message(exc)}")
-                    return
+                    return False
+        return True
 
     def _trained(self, where: str, params: Mapping[str, Any]) -> None:
         """A learned drone the experiment trains: its entry and the ``train`` settings."""

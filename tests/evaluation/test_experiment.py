@@ -177,14 +177,20 @@ SMALL_SWEEP = {**BASE, "trials": 4, "scenarios": ["small", "building"],
                                                  "max_depth": 20}]}
 
 
-def test_serial_and_two_processes_give_identical_rows(tmp_path):
-    exp = Experiment.from_dict(SMALL_SWEEP)
+def _frames_on(backends, exp, tmp_path):
+    """The store's frame after running ``exp`` on each backend (two workers), every episode
+    finished."""
     frames = []
-    for backend in ("serial", "local"):
+    for backend in backends:
         with ResultsStore(tmp_path / f"{backend}.sqlite") as store:
             counts = run_experiment(exp, store, backend=backend, workers=2)
             assert counts == {"ok": len(exp.tasks()), "error": 0, "skipped": 0}
             frames.append(store.frame())
+    return frames
+
+
+def test_serial_and_two_processes_give_identical_rows(tmp_path):
+    frames = _frames_on(("serial", "local"), Experiment.from_dict(SMALL_SWEEP), tmp_path)
     cols = ["config_hash", "trial", "seed", "success", "steps", "robs", "total_reward",
             "trajectory"]
     assert frames[0][cols].equals(frames[1][cols])
@@ -212,17 +218,20 @@ def test_fleets_expand_into_configurations_and_a_lone_drone_keeps_its_hash():
 
 
 def test_fleets_give_the_same_rows_serially_and_on_two_processes(tmp_path):
-    exp = Experiment.from_dict(FLEET_SWEEP)
-    frames = []
-    for backend in ("serial", "local"):
-        with ResultsStore(tmp_path / f"{backend}.sqlite") as store:
-            counts = run_experiment(exp, store, backend=backend, workers=2)
-            assert counts == {"ok": len(exp.tasks()), "error": 0, "skipped": 0}
-            frames.append(store.frame())
+    frames = _frames_on(("serial", "local"), Experiment.from_dict(FLEET_SWEEP), tmp_path)
     cols = ["config_hash", "trial", "seed", "success", "steps", "robs", "trajectory",
             "drones", "share"]
     assert frames[0][cols].equals(frames[1][cols])
     assert set(frames[0]["drones"]) == {1, 2}
+
+
+@pytest.mark.slow
+def test_ray_gives_a_fleet_s_rows_as_serial(tmp_path):
+    pytest.importorskip("ray", reason="Ray is not installed (pip install 'airsar-marl[ray]')")
+    exp = Experiment.from_dict({**FLEET_SWEEP, "trials": 1, "n_responders": [1]})
+    frames = _frames_on(("serial", "ray"), exp, tmp_path)
+    cols = ["config_hash", "trial", "seed", "success", "steps", "trajectory", "drones"]
+    assert frames[0][cols].equals(frames[1][cols])
 
 
 @pytest.mark.slow

@@ -17,10 +17,10 @@ from airsar_marl import make_scenario
 from evaluation.cli import main
 from evaluation.learning.fleet_vectors import fleet_vec_env
 from evaluation.learning.training import TrainConfig, evaluate, train
-from planners import DronePolicy
 from planners.fleet import IndependentDrones
 from planners.fleet.fleet_env import FleetFeatureEnv
 from planners.learned import LearnedDrone
+from random_moves import RandomMoves
 
 TINY = {"drones": 2, "timesteps": 4096, "n_steps": 512, "batch_size": 64, "eval_every": 4096,
         "eval_episodes": 20, "n_envs": 1, "optimum_budget_s": 0.0}
@@ -31,19 +31,6 @@ def trained(tmp_path_factory):
     out = tmp_path_factory.mktemp("fleet")
     curves = train(TrainConfig(**TINY), out, say=lambda _: None)
     return out, curves
-
-
-class RandomMoves(DronePolicy):
-    """Uniform over the moves that have an edge, from the episode's seed."""
-
-    name = "random_moves"
-
-    def _start(self, setup):
-        self.rng = np.random.default_rng(setup.seed)
-
-    def _choose(self, obs):
-        mask = self.setup.scenario.tables.action_mask[obs.drone]
-        return int(self.rng.choice(np.flatnonzero(mask)))
 
 
 def test_the_fleet_s_environment_is_a_parallel_environment_of_its_drones():

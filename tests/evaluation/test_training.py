@@ -16,9 +16,9 @@ from airsar_marl import make_scenario
 from evaluation.cli import main
 from evaluation.learning.training import TrainConfig, evaluate, train
 from evaluation.running.episode import run_episodes
-from planners import DronePolicy
 from planners.learned import LearnedDrone, ModelFolder
 from planners.policies.registry import make_policy
+from random_moves import RandomMoves
 
 TINY = {"timesteps": 6144, "n_steps": 512, "batch_size": 64, "eval_every": 6144,
         "eval_episodes": 40, "n_envs": 1, "optimum_budget_s": 0.0}
@@ -29,19 +29,6 @@ def trained(tmp_path_factory):
     out = tmp_path_factory.mktemp("learned")
     curves = train(TrainConfig(**TINY), out, say=lambda _: None)
     return out, curves
-
-
-class RandomMoves(DronePolicy):
-    """Uniform over the moves that have an edge, from the episode's seed."""
-
-    name = "random_moves"
-
-    def _start(self, setup):
-        self.rng = np.random.default_rng(setup.seed)
-
-    def _choose(self, obs):
-        mask = self.setup.scenario.tables.action_mask[obs.drone]
-        return int(self.rng.choice(np.flatnonzero(mask)))
 
 
 def test_a_tiny_training_run_beats_random_moves(trained):
