@@ -206,9 +206,9 @@ def train(config: TrainConfig, out: str | Path, progress: bool = False,
     status = prepare_run_folder(out, config, existing)
     signature = episode_signature(scenario, config.n_responders, config.drone_sensor,
                                   config.features)
-    update = config.n_steps * config.n_envs
+    update = config.n_steps * config.n_envs * config.drones  # (every drone's steps count)
     if config.timesteps % update:
-        say(f"PPO trains in whole updates of n_steps x envs = {update:,} steps: "
+        say(f"PPO trains in whole updates of n_steps x envs x drones = {update:,} steps: "
             f"{config.timesteps:,} timesteps per seed become "
             f"{-(-config.timesteps // update) * update:,}")
     references = reference_steps(config, scenario)

@@ -32,9 +32,11 @@ class FleetFeatureEnv(ParallelEnv):
         responders: one model spec per responder.
         n_drones: the fleet's size (2 at least is a fleet; 1 is the lone drone's view).
         assumed: the models the fleet's filter assumes (default: the true ones).
-        feature_set, belief, failure_penalty: as for
-            :class:`~planners.learned.wrapper.BeliefFeatureEnv`.
-        sensor, max_cycles: the environment's.
+        feature_set: as for :class:`~planners.learned.wrapper.BeliefFeatureEnv`.
+        belief: as for :class:`~planners.learned.wrapper.BeliefFeatureEnv`.
+        failure_penalty: as for :class:`~planners.learned.wrapper.BeliefFeatureEnv`.
+        sensor: the environment's sensor (None: its default).
+        max_cycles: the environment's step limit (None: the scenario's).
 
     Reward per step, to every drone: ``-1 / limit``; a failed search also gets
     ``-failure_penalty / limit``. ``infos[drone]["action_mask"]`` holds the moves that have
