@@ -31,7 +31,7 @@ from evaluation.cli.options import (
 from evaluation.people.fitting import CRITERIA, DEFAULT_MODELS
 from evaluation.people.protocol import DEFAULT_HOST, DEFAULT_PORT
 from evaluation.people.session import ROLES, PlaySettings
-from evaluation.specification.experiment import ExperimentError
+from evaluation.specification.experiment import MAX_DRONES, ExperimentError
 
 
 def _play(name: str):  # PlaySettings' default of ``name``
@@ -74,15 +74,21 @@ def _play(name: str):  # PlaySettings' default of ``name``
 @click.option("--max-steps", default=None, type=click.IntRange(min=1),
               help="The step limit (default: the scenario's).")
 @connectivity_option()
+@click.option("--drones", default=_play("drones"), show_default=True,
+              type=click.IntRange(min=1, max=MAX_DRONES),
+              help="The drones beside a person playing a responder: above 1, a coordinated "
+                   "fleet sharing every sighting, each drone flying --policy on its part.")
 @click.option("--no-browser", is_flag=True, help="Print the address but open no browser.")
 def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_responders: int,
              out: str, experiment: str, host: str, port: int, participant: str | None,
              condition: str | None, seed: int, step_time_limit: float, drone_intent: bool,
              sensor_range: int, detection_prob: float, sensor: dict, hazards: str,
-             max_steps: int | None, connectivity: str, no_browser: bool, **planner) -> None:
+             max_steps: int | None, connectivity: str, drones: int, no_browser: bool,
+             **planner) -> None:
     """Serve a study in the browser: a person plays a responder (or the drone) while the
-    drone plans live; every episode goes to --out, finished or abandoned. Several people
-    can play at once, each in their own tab. Needs pip install 'airsar-marl[play]'."""
+    drone plans live (or a fleet of drones, --drones); every episode goes to --out, finished
+    or abandoned. Several people can play at once, each in their own tab. Needs pip install
+    'airsar-marl[play]'."""
     named = given("policy_name", *option_owners())
     if role == "drone" and named:
         raise click.UsageError(f"{flags(named)}: the person flies the drone with --role drone")
@@ -99,7 +105,8 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
             n_responders=n_responders, participant=participant, condition=condition,
             seed=seed, experiment=experiment, step_time_limit_s=step_time_limit,
             drone_intent=drone_intent, sensor_range=sensor_range, hazards=hazards,
-            detection_prob=detection_prob, sensor=sensor, max_steps=max_steps)
+            detection_prob=detection_prob, sensor=sensor, max_steps=max_steps,
+            drones=drones)
         serve(settings, out, host=host, port=port, open_browser=not no_browser)
     except ExperimentError as exc:  # (what the options asked for: named by the options)
         raise as_flag_errors(exc) from None

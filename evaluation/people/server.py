@@ -132,7 +132,8 @@ class _Tab:
         await self.send({"type": "welcome", "role": settings.role,
                          "participant": settings.participant,
                          "participant_fixed": settings.participant is not None,
-                         "condition": settings.condition, "scenario": settings.scenario})
+                         "condition": settings.condition, "scenario": settings.scenario,
+                         "drones": settings.drones})
         while True:
             message = await self.ws.receive()
             if message["type"] == "websocket.disconnect":

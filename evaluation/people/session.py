@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 import airsar_marl
-from airsar_marl import DEFAULT_SENSOR, DRONE, WorldState, responder_name
+from airsar_marl import DEFAULT_SENSOR, DRONE, WorldState, drone_name, responder_name
 from airsar_marl.graphs import layout_positions
 from airsar_marl.hazards import NO_HAZARDS
 from evaluation.people.protocol import Move, Refused, check_id
@@ -28,6 +28,8 @@ from evaluation.specification.experiment import Experiment, config_hash
 from evaluation.specification.scenarios import load_scenario, scenario_entry
 from evaluation.specification.seeds import episode_seed
 from planners.beliefs.base import DroneObservation
+from planners.fleet import DEFAULT_FLEET, fleet_entry
+from planners.policies.registry import DEFAULT_POLICY
 from responders import DEFAULT_MODEL
 
 ROLES = ("responder", "drone")
@@ -59,6 +61,9 @@ class PlaySettings:
             (False hides them, e.g. as a study condition; the drone is shown either way).
         sensor_range, detection_prob, sensor, max_steps: as in experiments (max_steps None:
             the scenario's).
+        drones: the drones that fly beside a person playing a responder: one, or a
+            coordinated fleet sharing every sighting, each drone flying ``policy`` on its part
+            (the watch planner where ``policy`` is the default).
     """
 
     scenario: str = "small"
@@ -79,10 +84,17 @@ class PlaySettings:
     sensor: Mapping[str, Any] = field(default_factory=dict)
     max_steps: int | None = None
     hazards: str | None = None
+    drones: int = 1
 
     def __post_init__(self) -> None:
         if self.role not in ROLES:
             raise ValueError(f"role must be one of {', '.join(ROLES)}, got {self.role!r}")
+        if isinstance(self.drones, bool) or not isinstance(self.drones, int) or \
+                self.drones < 1:
+            raise ValueError(f"drones must be an integer >= 1, got {self.drones!r}")
+        if self.drones > 1 and self.role == "drone":
+            raise ValueError("a person flies one drone alone: play a responder beside a "
+                             "fleet (role responder)")
         if not self.step_time_limit_s > 0:
             raise ValueError(f"step_time_limit_s must be positive, got "
                              f"{self.step_time_limit_s!r}")
@@ -103,7 +115,8 @@ class PlaySettings:
             "responders": [[self.responder] * self.n_responders],
             "assumed": [True if self.assumed is None else self.assumed],
             # a drone the person flies has no policy; the placeholder only passes validation
-            "policies": [dict(self.policy) if self.role == "responder" else "sweep"],
+            "policies": [self._drones_entry() if self.role == "responder" else "sweep"],
+            **({"drones": [self.drones]} if self.drones > 1 else {}),
             "sensor_range": self.sensor_range, "detection_prob": self.detection_prob,
             **({"sensor": dict(self.sensor)} if self.sensor else {}),
             "max_steps": self.max_steps,
@@ -120,6 +133,13 @@ class PlaySettings:
                           "drone_intent": bool(self.drone_intent and self.role == "responder")}
         return config
 
+    def _drones_entry(self) -> dict[str, Any]:
+        """The policy entry of the drones beside the person: the drone's, or a coordinated
+        fleet flying it."""
+        if self.drones == 1:
+            return dict(self.policy)
+        default = dict(self.policy) == {"name": DEFAULT_POLICY}
+        return fleet_entry(DEFAULT_FLEET, None if default else dict(self.policy))
 
 
 def warm_up_drone(base_config: Mapping[str, Any]) -> float:
@@ -208,6 +228,7 @@ class PlayedEpisode:
             "candidates": [int(i) for i in tb.target_index],
             "actions": list(tb.action_names), "role": self.config["play"]["role"],
             "you": self.agent, "max_steps": int(self.episode.env.max_cycles),
+            "drones": len(self.episode.drones),
             "drone_intent": self.config["play"]["drone_intent"],
             "hazards": self.episode.env.hazards is not None,
             "view": self.episode.env.sensor.views(tb).hops > 0}
@@ -244,12 +265,13 @@ class PlayedEpisode:
                                    "moves": self.legal_moves(), "time_limit_s": self.limit_s,
                                    **self._picture()}
         if self.agent != DRONE:
-            action = self.episode.drone_action()  # decided now, shown or not
+            actions = self.episode.drone_actions()  # decided now, shown or not
             belief = self.episode.policy.belief
             if self.config["play"]["drone_intent"]:
-                drone = message["agents"][DRONE]
-                message["drone_next"] = None if action is None else \
-                    int(self.tables.action_next[drone, action])
+                message["drones_next"] = {
+                    drone: int(self.tables.action_next[message["agents"][drone], action])
+                    for drone, action in actions.items()}
+                message["drone_next"] = message["drones_next"].get(DRONE)
                 message["belief"] = None if belief is None else \
                     [round(float(w), 4) for w in belief.target_weights()]
         self._shown_at = time.monotonic()
@@ -270,27 +292,31 @@ class PlayedEpisode:
                                     for r, s in enumerate(self._last_seen) if s is not None}
             picture["target"] = seen.target if seen.target >= 0 else None
         else:
-            picture["agents"] = {DRONE: state.drone, **{responder_name(r): node
-                                                        for r, node in
-                                                        enumerate(state.responders)}}
+            picture["agents"] = {**{drone_name(k): node for k, node in enumerate(state.drones)},
+                                 **{responder_name(r): node
+                                    for r, node in enumerate(state.responders)}}
             picture["target"] = state.believed[self.config["play"]["slot"]]
         env = self.episode.env
         views = env.sensor.views(self.tables)
-        if views.hops > 0:  # what the drone's sensor covers from where it is
-            lo, hi = views.start[state.drone], views.start[state.drone + 1]
-            picture["view"] = views.nodes[lo:hi][views.detect[lo:hi] > 0].tolist()
+        if views.hops > 0:  # what the drones' sensors cover from where they are
+            covered: set[int] = set()
+            for node in state.drones:
+                lo, hi = views.start[node], views.start[node + 1]
+                covered.update(views.nodes[lo:hi][views.detect[lo:hi] > 0].tolist())
+            picture["view"] = sorted(covered)
         if env.hazards is not None:  # what the team's tablets show, and who was harmed
             picture["hazards"] = sorted(env.marked)
             picture["harm"] = {responder_name(r): c for r, c in enumerate(env.harm_counts)}
         return picture
 
     def _state(self) -> WorldState:
-        return WorldState.decode(self.episode.env.state())
+        return self.episode.state()
 
     def _drone_view(self) -> DroneObservation:
-        """What the drone sees now."""
+        """What the lead drone sees now (the fleet's, where it shares)."""
         return DroneObservation.parse(self.episode.obs[DRONE], len(self.config["responders"]),
-                                      self.tables.n_nodes)
+                                      self.tables.n_nodes, len(self.episode.drones),
+                                      self.config.get("share", "all") == "all")
 
     def over_message(self) -> dict[str, Any]:
         """The end, with where everybody ended up."""

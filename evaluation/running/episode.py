@@ -14,11 +14,13 @@ from airsar_marl import (
     SearchRescueEnv,
     Sensor,
     WorldState,
+    drone_name,
     responder_name,
 )
 from airsar_marl.hazards import Hazards
 from evaluation.specification.seeds import episode_seed
 from planners.drone_policy import DronePolicy, EpisodeSetup
+from planners.fleet import FleetPolicy
 from responders import ResponderModel, from_config
 from responders.team_episode import TeamEpisode
 
@@ -87,14 +89,21 @@ class Episode:
     Responders act by ``responder_models``; a slot given as :data:`HUMAN` is a person's, and
     ``policy=None`` makes the drone a person's. A person's action is passed to :meth:`step`;
     everyone else's is drawn here, in the same order and from the same streams whoever plays,
-    so a stored episode plays again from its seed and the person's recorded moves.
+    so a stored episode plays again from its seed and the person's recorded moves. A fleet
+    of ``n_drones`` drones (sharing ``share``) is flown by a fleet policy
+    (:class:`planners.fleet.FleetPolicy`); a fleet of one plays the lone drone's episode.
     """
 
-    def __init__(self, scenario: Scenario, policy: DronePolicy | None,
+    def __init__(self, scenario: Scenario, policy: DronePolicy | FleetPolicy | None,
                  responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
                  assumed_models: Sequence[ResponderModel | str | dict] | None = None,
                  sensor: Sensor = DEFAULT_SENSOR, max_steps: int | None = None,
-                 hazards: Hazards | None = None) -> None:
+                 hazards: Hazards | None = None, n_drones: int = 1, share: str = "all"
+                 ) -> None:
+        self.fleet = policy if isinstance(policy, FleetPolicy) else None
+        if n_drones > 1 and self.fleet is None:
+            raise ValueError(f"{n_drones} drones need a fleet policy (planners.fleet, e.g. "
+                             "fleet_from_entry), not a drone policy")
         self.humans = human_agents(responder_models, policy)
         models = [None if is_human(m) else from_config(m) for m in responder_models]
         if policy is not None:
@@ -106,22 +115,29 @@ class Episode:
                 raise ValueError("the drone needs an assumed model for a responder a person "
                                  "plays")
         self.scenario, self.policy, self.seed = scenario, policy, seed
+        self.drones = [drone_name(k) for k in range(n_drones)]
         self.core = TeamEpisode(scenario, models, sensor=sensor, max_cycles=max_steps,
-                                hazards=hazards)
+                                hazards=hazards, n_drones=n_drones, share=share)
         self.env = self.core.env
         self.core.reset(seed)
-        true_target = self.env.tables.nodes[WorldState.decode(self.env.state()).target]
-        if policy is not None:
+        true_target = self.env.tables.nodes[self.state().target]
+        if policy is not None:  # (a fleet passes the target on to the drones told it)
+            told = self.fleet is not None or policy.needs_true_target
             policy.reset(EpisodeSetup(scenario, assumed, sensor, self.core.drone_seed,
-                                      true_target if policy.needs_true_target else None,
+                                      true_target if told else None,
                                       max_steps=self.env.max_cycles,
-                                      hazards=self.env.hazards))
+                                      hazards=self.env.hazards, n_drones=n_drones,
+                                      share=share))
         self.trajectory = [tuple(int(x) for x in self.env.state())]
         self._tell_cells()
         self.robs, self.reward, self.success = 0, 0.0, False
         self.step_ms: list[float] = []
         self._update_ms = 0.0  # the belief update after the last step, timed with the next
-        self._drone_action: int | None = None
+        self._drone_actions: dict[str, int] | None = None
+
+    def state(self) -> WorldState:
+        """Where everybody is now."""
+        return WorldState.decode(self.env.state(), len(self.drones))
 
     @property
     def done(self) -> bool:
@@ -135,18 +151,25 @@ class Episode:
     def infos(self) -> dict:
         return self.core.infos
 
-    def drone_action(self) -> int | None:
-        """The drone policy's action for this step (decided once; None when a person flies
-        the drone). It depends only on what the drone has seen, so it may be decided before
-        the people move."""
+    def drone_actions(self) -> dict[str, int]:
+        """Every drone's action for this step, by drone name (decided once; empty when a
+        person flies the drone). They depend only on what the drones have seen, so they may
+        be decided before the people move."""
         if self.policy is None or self.done:
-            return None
-        if self._drone_action is None:
+            return {}
+        if self._drone_actions is None:
             start = time.perf_counter()
-            self._drone_action = self.policy.act(self.obs[DRONE])
+            if self.fleet is not None:
+                self._drone_actions = self.fleet.act({d: self.obs[d] for d in self.drones})
+            else:
+                self._drone_actions = {DRONE: self.policy.act(self.obs[DRONE])}
             self.step_ms.append(self._update_ms + (time.perf_counter() - start) * 1000)
             self._update_ms = 0.0
-        return self._drone_action
+        return self._drone_actions
+
+    def drone_action(self) -> int | None:
+        """The lead drone's action for this step (None when a person flies the drone)."""
+        return self.drone_actions().get(DRONE)
 
     def step(self, human_actions: Mapping[str, int] | None = None) -> None:
         """One step: the people's actions (by agent name) and everyone else's."""
@@ -154,53 +177,55 @@ class Episode:
         if sorted(human_actions) != sorted(self.humans):
             raise ValueError(f"step needs the actions of {self.humans}, got "
                              f"{sorted(human_actions)}")
-        actions = dict(human_actions)
-        if self.policy is not None:
-            actions[DRONE] = self.drone_action()
+        actions = {**human_actions, **self.drone_actions()}
         rewards, terms, _, _ = self.core.step(actions)
-        self._drone_action = None
+        self._drone_actions = None
         self.reward += rewards[DRONE]
         self.success = bool(terms[DRONE])
         self.trajectory.append(tuple(int(x) for x in self.env.state()))
         if self.policy is not None and not self.done:
             self._tell_cells()
-            start = time.perf_counter()  # the belief after this step, for pictures
-            self.policy.observe(self.obs[DRONE])
-            self._update_ms = (time.perf_counter() - start) * 1000
-        if not self.success and any(v is not None for k, v in
-                                    self.infos[DRONE]["sightings"].items() if k != "target"):
+            if self.fleet is None:
+                start = time.perf_counter()  # the belief after this step, for pictures
+                self.policy.observe(self.obs[DRONE])
+                self._update_ms = (time.perf_counter() - start) * 1000
+        if not self.success and any(v is not None for d in self.drones
+                                    for k, v in self.infos[d]["sightings"].items()
+                                    if k != "target" and not k.startswith("drone_")):
             self.robs += 1
 
     def _tell_cells(self) -> None:
         """The informed control's privileged channel: the responders' true cells, to the one
         kind of policy that is told them."""
         if self.policy is not None and self.policy.needs_responder_cells:
-            self.policy.tell(WorldState.decode(self.env.state()).responders)
+            self.policy.tell(self.state().responders)
 
     def result(self) -> EpisodeResult:
+        lone = self.fleet is None and self.policy is not None
         return EpisodeResult(self.seed, self.success, self.env.steps, self.robs, self.reward,
                              tuple(self.trajectory), tuple(self.step_ms),
-                             None if self.policy is None else self.policy.played,
-                             None if self.policy is None else self.policy.replay_record(),
+                             self.policy.played if lone else None,
+                             self.policy.replay_record() if lone else None,
                              len(self.env.harms), tuple(s for s, _, _ in self.env.harms))
 
 
-def run_episode(scenario: Scenario, policy: DronePolicy | None,
+def run_episode(scenario: Scenario, policy: DronePolicy | FleetPolicy | None,
                 responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
                 assumed_models: Sequence[ResponderModel | str | dict] | None = None,
                 sensor: Sensor = DEFAULT_SENSOR, max_steps: int | None = None,
                 hazards: Hazards | None = None,
                 on_step: Callable[[SearchRescueEnv, DronePolicy | None], None] | None = None,
-                human_actions: Sequence[Mapping[str, int]] | None = None) -> EpisodeResult:
+                human_actions: Sequence[Mapping[str, int]] | None = None, n_drones: int = 1,
+                share: str = "all") -> EpisodeResult:
     """Play one episode: responders act by ``responder_models``; the drone by ``policy``,
     which assumes ``assumed_models`` (default: the true ones). ``on_step(env, policy)`` is
     called after the reset and after every step (replays render frames there). Where people
     played (see :class:`Episode`), ``human_actions`` gives their actions step by step, and
     the episode stops where they run out. ``hazards``: the episode's hazard layer (None:
-    none)."""
+    none). ``n_drones`` drones sharing ``share`` are flown by a fleet policy."""
     episode = Episode(scenario, policy, responder_models, seed=seed,
                       assumed_models=assumed_models, sensor=sensor, max_steps=max_steps,
-                      hazards=hazards)
+                      hazards=hazards, n_drones=n_drones, share=share)
     if episode.humans and human_actions is None:
         raise ValueError(f"{', '.join(episode.humans)} played by a person: give their "
                          "recorded actions (human_actions)")
@@ -216,12 +241,12 @@ def run_episode(scenario: Scenario, policy: DronePolicy | None,
 
 
 def recorded_actions(scenario: Scenario, trajectory: Sequence[Sequence[int]],
-                     agents: Sequence[str]) -> list[dict[str, int]]:
+                     agents: Sequence[str], n_drones: int = 1) -> list[dict[str, int]]:
     """The actions of ``agents`` step by step, read off a stored trajectory of states
-    (``env.state()``): the action that takes each agent from its node to its next (stay
-    where it did not move)."""
+    (``env.state()`` of a world with ``n_drones`` drones): the action that takes each agent
+    from its node to its next (stay where it did not move)."""
     tb = scenario.tables
-    states = [WorldState.decode(s) for s in trajectory]
+    states = [WorldState.decode(s, n_drones) for s in trajectory]
     out = []
     for t, (before, after) in enumerate(itertools.pairwise(states)):
         actions = {}

@@ -25,29 +25,31 @@ from evaluation.running.episode import (
     recorded_actions,
     run_episode,
 )
-from evaluation.running.fleet_episode import run_fleet_episode
 from evaluation.specification.experiment import EpisodeTask, config_hash, config_sensor
 from evaluation.specification.scenarios import load_scenario
 from planners.drone_policy import DronePolicy
-from planners.fleet import fleet_from_entry, is_fleet_entry
+from planners.fleet import FleetPolicy, fleet_from_entry, is_fleet_entry
 from planners.policies.registry import policy_config, policy_from_entry
 
 
-def config_policy(config: Mapping[str, Any]) -> DronePolicy | None:
-    """The drone policy a configuration names (None where a person flies the drone)."""
+def config_policy(config: Mapping[str, Any]) -> DronePolicy | FleetPolicy | None:
+    """The drone policy a configuration names, or the fleet policy of a fleet's (None where
+    a person flies the drone)."""
     entry = config["policy"]
     if entry == HUMAN_POLICY:
         return None
-    return policy_from_entry(entry)
+    return fleet_from_entry(entry) if is_fleet_config(config) else policy_from_entry(entry)
 
 
 def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
     """A configuration's options of :class:`evaluation.running.episode.Episode` and
     :func:`evaluation.running.episode.run_episode`, besides the scenario, policy and responders."""
+    fleet = {"n_drones": config["drones"], "share": config["share"]} \
+        if is_fleet_config(config) else {}
     return {"assumed_models": config["assumed"],
             "sensor": config_sensor(config),
             "max_steps": config["max_steps"],
-            "hazards": parse_hazards(config.get("hazards"))}
+            "hazards": parse_hazards(config.get("hazards")), **fleet}
 
 
 def simulation_count(entry: Mapping[str, Any]) -> int | None:
@@ -60,19 +62,8 @@ def simulation_count(entry: Mapping[str, Any]) -> int | None:
 
 
 def is_fleet_config(config: Mapping[str, Any]) -> bool:
-    """Whether a configuration is flown by a fleet (its episodes are
-    :func:`~evaluation.running.fleet_episode.run_fleet_episode`'s)."""
+    """Whether a configuration is flown by a fleet (``drones`` and ``share`` say it)."""
     return "drones" in config
-
-
-def play_fleet(config: Mapping[str, Any], seed: int, **options: Any) -> EpisodeResult:
-    """Play the episode of a fleet configuration with ``seed``."""
-    if human_agents(config["responders"], config["policy"]):
-        raise ValueError("a person cannot play beside a fleet in a stored episode yet")
-    return run_fleet_episode(load_scenario(config["scenario"]),
-                             fleet_from_entry(config["policy"]), config["responders"],
-                             seed=seed, n_drones=config["drones"], share=config["share"],
-                             **{**episode_options(config), **options})
 
 
 def play_task(task: EpisodeTask,
@@ -82,14 +73,13 @@ def play_task(task: EpisodeTask,
     :func:`evaluation.running.episode.run_episode`). An episode a person played needs its stored
     trajectory (``recorded``): the person's moves are read off it."""
     config = task.config
-    if is_fleet_config(config):
-        if on_step is not None or task.replay:
-            raise ValueError(f"episode {task.experiment}:{task.config_hash}:{task.trial} was "
-                             "flown by a fleet: it cannot be replayed frame by frame yet")
-        return play_fleet(config, task.seed)
+    options = episode_options(config)
+    if is_fleet_config(config) and on_step is not None:
+        raise ValueError(f"episode {task.experiment}:{task.config_hash}:{task.trial} was "
+                         "flown by a fleet: it cannot be replayed frame by frame yet")
     scenario = load_scenario(config["scenario"])
     policy = config_policy(config)
-    if policy is not None:
+    if isinstance(policy, DronePolicy):
         policy.replay_with(task.replay)
     humans = human_agents(config["responders"], policy)
     human_actions = None
@@ -97,9 +87,10 @@ def play_task(task: EpisodeTask,
         if recorded is None:
             raise ValueError(f"episode {task.experiment}:{task.config_hash}:{task.trial} was "
                              "played by a person: give its stored trajectory")
-        human_actions = recorded_actions(scenario, recorded, humans)
+        human_actions = recorded_actions(scenario, recorded, humans,
+                                         options.get("n_drones", 1))
     return run_episode(scenario, policy, config["responders"], seed=task.seed,
-                       on_step=on_step, human_actions=human_actions, **episode_options(config))
+                       on_step=on_step, human_actions=human_actions, **options)
 
 
 #: steps of the discarded episode: the first decision compiles what the search needs, the
@@ -117,10 +108,6 @@ def warm_up(config: Mapping[str, Any]) -> float:
         return 0.0
     start = time.perf_counter()
     options = {**episode_options(config), "max_steps": WARM_UP_STEPS}
-    if is_fleet_config(config):
-        play_fleet(config, 0, max_steps=WARM_UP_STEPS)
-        _WARMED[key] = time.perf_counter() - start
-        return _WARMED[key]
     run_episode(load_scenario(config["scenario"]), config_policy(config),
                 config["responders"], seed=0, **options)
     _WARMED[key] = time.perf_counter() - start

@@ -50,6 +50,12 @@ class FleetPolicy(ABC):
         """Every drone's action, from every drone's observation."""
 
     @property
+    def belief(self) -> Any:
+        """The fleet's belief as its lead drone keeps it (None before a reset, or for a
+        fleet whose drones keep none)."""
+        return self.drones[0].belief if self.drones else None
+
+    @property
     def needs_responder_cells(self) -> bool:
         """Whether a drone of the fleet is told the responders' cells (the informed
         control): the episode then calls :meth:`tell` before every decision."""

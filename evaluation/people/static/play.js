@@ -61,7 +61,9 @@ function receive(msg) {
 function welcome(msg) {
   const who = msg.role === "drone"
     ? "You fly the drone: find the survivor. You see only what the drone sees."
-    : "You are a responder: walk to the target you believe in; the drone searches with you.";
+    : "You are a responder: walk to the target you believe in; " +
+      ((msg.drones || 1) > 1 ? `${msg.drones} drones search with you.`
+        : "the drone searches with you.");
   $("role-line").textContent = `${who} Scenario ${msg.scenario}` +
     (msg.condition ? `, condition ${msg.condition}.` : ".");
   const input = $("participant");
@@ -106,7 +108,9 @@ function newMap(msg) {
 }
 
 function legend() {
-  const you = page.map.role === "drone" ? "drone_0 (you)" : "drone_0";
+  const fleet = (page.map.drones || 1) > 1;
+  const you = page.map.role === "drone" ? "drone_0 (you)"
+    : fleet ? `drones 0-${page.map.drones - 1}` : "drone_0";
   const items = [
     [COLOURS.drone, you, true], [COLOURS.responder, page.map.role === "drone"
       ? "responders (where the drone sees them)" : "responders", true],
@@ -121,7 +125,8 @@ function legend() {
     if (page.map.drone_intent) {
       items.push([`rgba(${COLOURS.heat}, 0.6)`, "the drone's belief: where it thinks the " +
         "survivor is", true]);
-      items.push([COLOURS.drone, "the drone's next move (arrow)", false]);
+      items.push([COLOURS.drone, fleet ? "each drone's next move (arrows)"
+        : "the drone's next move (arrow)", false]);
     }
   }
   if (page.map.view) {
@@ -270,24 +275,35 @@ function draw() {
       }
     }
   }
-  if (st.drone_next !== undefined && st.drone_next !== null &&
-      st.drone_next !== st.agents.drone_0) {
-    arrow(g, centre(st.agents.drone_0), centre(st.drone_next), COLOURS.drone, size);
+  const isDrone = (agent) => agent.startsWith("drone_");
+  const next = st.drones_next || (st.drone_next === undefined ? {} : {drone_0: st.drone_next});
+  for (const [drone, node] of Object.entries(next)) {
+    if (node !== null && node !== st.agents[drone]) {
+      arrow(g, centre(st.agents[drone]), centre(node), COLOURS.drone, size);
+    }
   }
   for (const [agent, node] of Object.entries(st.agents)) {
-    if (node === null || agent === "drone_0") continue;
+    if (node === null || isDrone(agent)) continue;
     const you = agent === st.you;
     disc(g, centre(node), size * 0.36, COLOURS.responder, you ? COLOURS.you : null,
       you ? Math.max(2, size * 0.12) : 0);
     label(g, centre(node), agent.split("_")[1], size, "#fff");
   }
-  const drone = st.agents.drone_0;
-  const shared = Object.entries(st.agents).some(([a, n]) => a !== "drone_0" && n === drone);
-  let [x, y] = centre(drone);
-  if (shared) { x -= size * 0.25; y -= size * 0.25; }  // beside the responder it meets
-  disc(g, [x, y], size * (shared ? 0.2 : 0.3), COLOURS.drone,
-    st.you === "drone_0" ? COLOURS.you : "#ffffff",
-    st.you === "drone_0" ? Math.max(2, size * 0.12) : (shared ? 2 : 0));
+  const drones = Object.keys(st.agents).filter(isDrone);
+  for (const agent of drones) {  // each drone beside whoever it meets
+    const drone = st.agents[agent];
+    const shared = Object.entries(st.agents).some(([a, n]) => a !== agent && n === drone);
+    let [x, y] = centre(drone);
+    if (shared) {
+      const k = Number(agent.split("_")[1]);
+      x -= size * 0.25 * (k % 2 ? -1 : 1);
+      y -= size * 0.25;
+    }
+    disc(g, [x, y], size * (shared ? 0.2 : 0.3), COLOURS.drone,
+      st.you === agent ? COLOURS.you : "#ffffff",
+      st.you === agent ? Math.max(2, size * 0.12) : (shared ? 2 : 0));
+    if (drones.length > 1) label(g, [x, y], agent.split("_")[1], size * 0.7, "#fff");
+  }
 }
 
 function box(g, i, size, fill, stroke, width = 2) {

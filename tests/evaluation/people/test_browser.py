@@ -170,3 +170,26 @@ def test_a_person_flies_the_drone(tmp_path, browser):
     assert row["responder"] == "lazy"
     human = json.loads(row["human"])
     assert human["agent"] == "drone_0" and len(human["actions"]) == row["steps"]
+
+
+def test_a_person_plays_beside_a_two_drone_fleet(tmp_path, browser):
+    store = tmp_path / "study.sqlite"
+    with play_server(store, "--scenario", "building", "--drones", "2", "--participant",
+                     "P-fleet") as url:
+        _start(browser, url)
+        assert "2 drones search with you" in _text(browser, "role-line")
+        assert "drones 0-1" in _text(browser, "legend")
+        assert "each drone's next move" in _text(browser, "legend")
+        state = browser.execute_script("return window.airsarPage.state")
+        assert {"drone_0", "drone_1"} <= set(state["agents"])
+        assert set(state["drones_next"]) == {"drone_0", "drone_1"}
+        presses = 0
+        while not _over(browser) and presses < 12:
+            _press(browser, KEYS[presses % 4:] + KEYS[:presses % 4])
+            presses += 1
+        assert _shoot(browser, tmp_path, "play-fleet.png").stat().st_size > 10_000
+    with ResultsStore(store) as db:
+        frame = db.frame("play", statuses=("ok", "abandoned"))
+    row = frame.iloc[0]
+    assert (row["participant"], row["drones"], row["share"]) == ("P-fleet", 2, "all")
+    assert json.loads(row["human"])["agent"] == "responder_0"

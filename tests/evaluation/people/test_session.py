@@ -22,6 +22,7 @@ from evaluation.people.session import PlayedEpisode, PlaySettings
 from evaluation.results.store import ResultsStore
 from evaluation.running.episode import HUMAN, recorded_actions, run_episode
 from evaluation.running.replay import find_task, replay_frames
+from evaluation.running.tasks import play_task
 from evaluation.specification.experiment import Experiment, ExperimentError
 from evaluation.specification.scenarios import load_scenario
 from evaluation.specification.seeds import episode_seed
@@ -123,6 +124,34 @@ def test_a_played_episode_replays_exactly(tmp_path, role):
         assert task.config["policy"] == {"name": "human"}
 
 
+def test_a_person_plays_beside_a_two_drone_fleet_and_the_episode_replays(tmp_path):
+    settings = PlaySettings(scenario="building", n_responders=2, drones=2)
+    episode, store = _played(tmp_path, settings)
+    first = episode.view()
+    assert {"drone_0", "drone_1", "responder_0", "responder_1"} == set(first["agents"])
+    assert set(first["drones_next"]) == {"drone_0", "drone_1"}
+    assert first["drone_next"] == first["drones_next"]["drone_0"]
+    assert len(first["belief"]) == len(episode.tables.target_index)
+    rng = np.random.default_rng(1)
+    apart = 0
+    for _ in range(25):
+        if episode.done:
+            break
+        view = episode.view()
+        apart += view["agents"]["drone_0"] != view["agents"]["drone_1"]
+        moves = sorted(view["moves"])
+        episode.move(Move(view["step"], action=moves[int(rng.integers(len(moves)))]))
+    assert apart > 0  # the coordinated drones parted
+    episode.abandon("page closed")
+    task, stored = find_task(store, episode.episode_key)
+    assert task.config["drones"] == 2 and task.config["policy"] == {
+        "name": "coordinated", "drone": {"name": "watch"}}
+    again = play_task(task, recorded=stored)
+    assert [list(s) for s in again.trajectory] == [list(s) for s in stored]
+    with pytest.raises(ValueError, match="cannot be replayed frame by frame"):
+        replay_frames(task, stored)
+
+
 def test_the_drone_role_shows_only_what_the_drone_sees(tmp_path):
     settings = PlaySettings(scenario="building", role="drone", sensor_range=1)
     episode, _ = _played(tmp_path, settings)
@@ -151,6 +180,8 @@ def test_settings_refuse_what_cannot_run():
         PlaySettings(participant="../x")
     with pytest.raises(ValueError, match="step_time_limit_s"):
         PlaySettings(step_time_limit_s=0)
+    with pytest.raises(ValueError, match="a person flies one drone alone"):
+        PlaySettings(role="drone", drones=2)
     with pytest.raises(ExperimentError, match="unknown responder model"):
         PlaySettings(responder="nobody").base_config()
 
