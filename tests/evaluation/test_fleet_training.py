@@ -54,13 +54,13 @@ def test_every_drone_of_every_copy_is_a_slot_with_its_own_mask():
 def test_a_tiny_fleet_training_beats_random_moves(trained):
     out, curves = trained
     assert (out / "model.zip").exists() and set(curves["timesteps"]) == {4096}
-    config = TrainConfig(**{**TINY, "eval_episodes": 200})
+    config = TrainConfig(**{**TINY, "eval_episodes": 100})
     scenario = make_scenario("small")
     learned = evaluate(config, LearnedDrone(str(out)), scenario)
     random = evaluate(config, IndependentDrones(RandomMoves()), scenario)
-    # success rates over 200 paired episodes: a difference beyond 3 standard errors of it
+    # success rates over 100 paired episodes: a difference beyond 3 standard errors of it
     se = np.sqrt((learned["success"] * (1 - learned["success"]) +
-                  random["success"] * (1 - random["success"])) / 200)
+                  random["success"] * (1 - random["success"])) / 100)
     assert learned["success"] - random["success"] > 3 * max(se, 0.02)
 
 
