@@ -185,10 +185,12 @@ class Episode:
         self.trajectory.append(tuple(int(x) for x in self.env.state()))
         if self.policy is not None and not self.done:
             self._tell_cells()
-            if self.fleet is None:
-                start = time.perf_counter()  # the belief after this step, for pictures
+            start = time.perf_counter()  # the belief after this step, for pictures
+            if self.fleet is not None:
+                self.fleet.observe({d: self.obs[d] for d in self.drones})
+            else:
                 self.policy.observe(self.obs[DRONE])
-                self._update_ms = (time.perf_counter() - start) * 1000
+            self._update_ms = (time.perf_counter() - start) * 1000
         if not self.success and any(v is not None for d in self.drones
                                     for k, v in self.infos[d]["sightings"].items()
                                     if k != "target" and not k.startswith("drone_")):

@@ -24,13 +24,15 @@ from evaluation.running.tasks import play_task
 from evaluation.specification.experiment import EpisodeTask
 from evaluation.specification.scenarios import load_scenario
 from planners.drone_policy import DronePolicy
+from planners.fleet import FleetPolicy
 from responders import model_label
 
 
-def belief_heatmap(policy: DronePolicy | None, n_nodes: int) -> np.ndarray | None:
-    """Where the drone believes the responders and the target are: the responders' node
-    marginals plus the target marginal at the candidates (None without a belief, or when a
-    person flew the drone)."""
+def belief_heatmap(policy: DronePolicy | FleetPolicy | None, n_nodes: int
+                   ) -> np.ndarray | None:
+    """Where the drone (or the fleet) believes the responders and the target are: the
+    responders' node marginals plus the target marginal at the candidates (None without a
+    belief, or when a person flew the drone)."""
     belief = None if policy is None else policy.belief
     if belief is None:
         return None
@@ -106,7 +108,8 @@ class FrameDrawer:
         self.figure.legend(handles=legend, loc="lower center", ncol=5, fontsize=8,
                            frameon=False)
 
-    def draw(self, env: SearchRescueEnv, policy: DronePolicy | None) -> np.ndarray:
+    def draw(self, env: SearchRescueEnv, policy: DronePolicy | FleetPolicy | None
+             ) -> np.ndarray:
         picture = env.render("rgb_array", heatmap=belief_heatmap(policy, env.tables.n_nodes))
         if self.image is None:
             self.image = self.map_axes.imshow(picture, interpolation="nearest")
@@ -131,8 +134,8 @@ def _outcome(env: SearchRescueEnv) -> str:
     """How the episode ended, on its last frame (nothing before)."""
     if env.agents:
         return ""
-    state = WorldState.decode(env.state())
-    return ": the drone found the survivor" if state.drone == state.target else \
+    state = WorldState.decode(env.state(), env.n_drones)
+    return ": the drone found the survivor" if state.target in state.drones else \
         ": the survivor was not found within the step limit"
 
 
@@ -145,7 +148,8 @@ def episode_title(task: EpisodeTask) -> str:
     config = task.config
     true = "+".join(model_label(m) for m in config["responders"])
     assumed = "+".join(model_label(m) for m in config["assumed"])
-    policy = entry_label(config["policy"])
+    policy = entry_label(config["policy"]) + \
+        (f" ×{config['drones']}" if "drones" in config else "")
     play = config.get("play")
     who = f" | {play['role']} played by {play['participant']}" if play else ""
     return (f"{scenario_label(config['scenario'])} | {policy} (id {short_id(task.config_hash)})"

@@ -74,9 +74,6 @@ def play_task(task: EpisodeTask,
     trajectory (``recorded``): the person's moves are read off it."""
     config = task.config
     options = episode_options(config)
-    if is_fleet_config(config) and on_step is not None:
-        raise ValueError(f"episode {task.experiment}:{task.config_hash}:{task.trial} was "
-                         "flown by a fleet: it cannot be replayed frame by frame yet")
     scenario = load_scenario(config["scenario"])
     policy = config_policy(config)
     if isinstance(policy, DronePolicy):

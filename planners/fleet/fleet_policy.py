@@ -49,6 +49,13 @@ class FleetPolicy(ABC):
     def act(self, observations: Mapping[str, Any]) -> dict[str, int]:
         """Every drone's action, from every drone's observation."""
 
+    def observe(self, observations: Mapping[str, Any]) -> None:
+        """Bring every drone's belief up to date with its observation now, before the next
+        ``act`` (which then does not update again): replays draw the belief after every
+        step."""
+        for k, drone in enumerate(self.drones):
+            drone.observe(observations[drone_name(k)])
+
     @property
     def belief(self) -> Any:
         """The fleet's belief as its lead drone keeps it (None before a reset, or for a

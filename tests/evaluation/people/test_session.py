@@ -148,8 +148,8 @@ def test_a_person_plays_beside_a_two_drone_fleet_and_the_episode_replays(tmp_pat
         "name": "coordinated", "drone": {"name": "watch"}}
     again = play_task(task, recorded=stored)
     assert [list(s) for s in again.trajectory] == [list(s) for s in stored]
-    with pytest.raises(ValueError, match="cannot be replayed frame by frame"):
-        replay_frames(task, stored)
+    frames = replay_frames(task, stored)  # raises if the replay differs from the record
+    assert len(frames) == len(stored)
 
 
 def test_the_drone_role_shows_only_what_the_drone_sees(tmp_path):
