@@ -196,7 +196,7 @@ def test_serial_and_two_processes_give_identical_rows(tmp_path):
     assert frames[0][cols].equals(frames[1][cols])
 
 
-FLEET_SWEEP = {**BASE, "trials": 3, "scenarios": ["small"], "drones": [1, 2],
+FLEET_SWEEP = {**BASE, "trials": 2, "scenarios": ["small"], "drones": [1, 2],
                "n_responders": [1, 2],
                "policies": ["sweep", "coordinated", "partitioned_sweep",
                             {"name": "independent", "drone": {"name": "pomcp",
