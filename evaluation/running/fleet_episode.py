@@ -6,8 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from evaluation.running.episode import EpisodeResult, run_episode
-from evaluation.specification.seeds import episode_seed
+from evaluation.running.episode import EpisodeResult, run_episode, run_episodes
 from planners.fleet import FleetPolicy
 from responders import ResponderModel
 
@@ -30,5 +29,4 @@ def run_fleet_episodes(scenario, fleet: FleetPolicy,
     """Episodes ``0..episodes-1`` under master seed ``seed``, as
     :func:`evaluation.running.episode.run_episodes` plays a lone drone's;
     ``options`` are :func:`run_fleet_episode`'s."""
-    return [run_fleet_episode(scenario, fleet, responder_models, seed=episode_seed(seed, e),
-                              **options) for e in range(episodes)]
+    return run_episodes(scenario, fleet, responder_models, episodes, seed=seed, **options)
