@@ -92,7 +92,8 @@ class CompleteFilter(Belief):
         self.likelihood = np.ones(fm.n_targets)  # cumulative P(target observations | k)
         self.factors = [Segments.from_dicts(fm.initial_segments(r))
                         for r in range(fm.n_responders)]
-        self.drone_path: tuple[int, ...] = (self.drone,)
+        #: each step's nodes of the drones whose sightings this belief reads (its own first)
+        self.drone_path: tuple[tuple[int, ...], ...] = ((self.drone,),)
         self.sightings: list[tuple[tuple[int, int], ...]] = [() for _ in range(fm.n_responders)]
         self.snapshots: list[tuple[np.ndarray, np.ndarray] | None] = \
             [None] * fm.n_responders  # (w, likelihood) at each responder's last sighting
@@ -227,7 +228,7 @@ class CompleteFilter(Belief):
         new_w = self.w * target_lik * np.prod(z, axis=0)
         if moved:
             self.drone = obs.drone
-            self.drone_path = (*self.drone_path, obs.drone)
+            self.drone_path = (*self.drone_path, (obs.drone, *obs.fleet))
             self.steps += 1
         total = new_w.sum()
         if total > 0 and np.isfinite(total):
@@ -314,8 +315,8 @@ class CompleteFilter(Belief):
         for use_evidence in (True, False):
             factor = start
             z = np.ones(fm.n_targets)
-            for drone in self.drone_path[since + 1:]:
-                detect = fm.detection_at(drone) if use_evidence else np.zeros(fm.n_nodes)
+            for drone, *fleet in self.drone_path[since + 1:]:
+                detect = fm.detection_at(drone, fleet) if use_evidence else np.zeros(fm.n_nodes)
                 off, codes, probs, z = kernels.predict_observe(
                     factor.offsets, factor.codes, factor.probs, possible, fm.model.steps, r, -1,
                     detect, fm.scratch[r])

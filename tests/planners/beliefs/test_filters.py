@@ -333,6 +333,31 @@ def test_af_reconstruction_case_i_regenerates_from_the_prior():
         assert seg_rebuilt[c] == pytest.approx(p)
 
 
+def test_a_fleet_s_rebuild_re_simulates_with_every_drone_s_sightings():
+    """Case I in a fleet: the responder re-simulated since its last sighting is the exact
+    team filter's, given the target: what the other drone saw empty counts too."""
+    sc = make_scenario("small")
+    tb = sc.tables
+    belief = make_belief("aF", sc, ["goal_seeker"], n_states=1, n_drones=2, share="all")
+    reference = make_belief("cF", sc, ["goal_seeker"], n_drones=2, share="all")
+    drone_0 = ((1, (1, 2)), (4, (1, 1)), (1, (0, 1)), (4, (0, 0)))  # to the kept target
+    drone_1 = ((2, 3), (1, 3), (1, 4), (0, 4))  # over the responder's way to (0, 4)
+    for (action, node), other in zip(drone_0, drone_1, strict=True):
+        obs = np.array([tb.index[node], tb.index[other], -1, -1])
+        belief.update(action, obs)
+        reference.update(action, obs)
+    assert belief.rebuilds == 1
+    resim = belief._resimulate(0, belief._previous_positions(0), np.array([0, 1, 1, 1], bool))
+    possible = np.flatnonzero(reference.target_weights() > 0)
+    assert len(possible) == 2
+    for g in possible:
+        exact = dict(zip(*reference.factors[0].segment(g), strict=True))
+        rebuilt = dict(zip(*resim.segment(g), strict=True))
+        assert rebuilt.keys() == exact.keys()
+        for c, p in exact.items():
+            assert rebuilt[c] == pytest.approx(p)
+
+
 @pytest.mark.parametrize("name", ["cF", "aF", "particles"])
 @pytest.mark.parametrize("true_model", ["random_walk", "sweeper"])
 def test_beliefs_survive_a_model_that_calls_observations_impossible(name, true_model):
