@@ -181,7 +181,7 @@ class DronePolicy(ABC):
         marks = marks_of(observation)
         if self.hazard_map is not None and marks is not None:
             obs = self.setup.parse(observation)
-            self.hazard_map.observe(obs.drone, marks, obs.responders)
+            self.hazard_map.observe((obs.drone, *obs.fleet), marks, obs.responders)
         if self.belief is None:
             return
         if self._last_action is None:

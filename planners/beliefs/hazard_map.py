@@ -7,7 +7,8 @@ of one probability per cell, updated exactly:
 - a marked cell holds a hazard (the drone sensed it, or a responder was harmed there);
 - a cell in the sensor's reach that is not marked was missed: with detection probability ``d``
   its probability ``p`` becomes ``p (1 - d) / (p (1 - d) + 1 - p)`` (0 when ``d`` is 1), each
-  step anew, as the environment draws each step anew;
+  step anew, as the environment draws each step anew, and once per drone whose reach it is
+  in (in a fleet that shares its sightings, every drone's);
 - a cell a responder is seen standing on, unmarked, holds none (a hazard there would have
   harmed it and been marked).
 
@@ -59,19 +60,20 @@ class HazardMap:
         view.flags.writeable = False
         return view
 
-    def observe(self, drone: int, marked: Iterable[int],
+    def observe(self, drones: Iterable[int], marked: Iterable[int],
                 responders_seen: Iterable[int] = ()) -> HazardMap:
-        """Absorb one step: the drone at node index ``drone`` (its sensor's reach missed what
-        is not marked there), the ``marked`` cells, and the cells responders were seen on
-        (-1 entries ignored)."""
+        """Absorb one step: the drones at node indices ``drones`` (each sensor's reach missed
+        what is not marked there: each drone looks for itself), the ``marked`` cells, and the
+        cells responders were seen on (-1 entries ignored)."""
         marked = frozenset(marked)
         views = self.sensor.views(self.tables)
-        lo, hi = views.start[drone], views.start[drone + 1]
-        for cell, d in zip(views.nodes[lo:hi].tolist(), views.detect[lo:hi].tolist(),
-                           strict=True):
-            if cell not in marked and d > 0.0:
-                p = self._p[cell]
-                self._p[cell] = 0.0 if d >= 1.0 else p * (1 - d) / (p * (1 - d) + 1 - p)
+        for drone in drones:
+            lo, hi = views.start[drone], views.start[drone + 1]
+            for cell, d in zip(views.nodes[lo:hi].tolist(), views.detect[lo:hi].tolist(),
+                               strict=True):
+                if cell not in marked and d > 0.0:
+                    p = self._p[cell]
+                    self._p[cell] = 0.0 if d >= 1.0 else p * (1 - d) / (p * (1 - d) + 1 - p)
         for cell in responders_seen:
             if cell >= 0 and cell not in marked:
                 self._p[cell] = 0.0

@@ -39,18 +39,20 @@ def histories(draw):
     rng = np.random.default_rng(draw(st.integers(0, 10**6)))
     marked: set[int] = set()
     steps = []
+    n_drones = draw(st.integers(1, 3))  # a fleet that shares its sightings
     for _ in range(draw(st.integers(1, 6))):
-        drone = int(rng.integers(n))
-        for cell in sensor.reach(sc.tables, drone):  # the environment's own sensing
-            if truth[cell] and cell not in marked and rng.random() < detection:
-                marked.add(cell)
+        drones = [int(d) for d in rng.integers(n, size=n_drones)]
+        for drone in drones:  # the environment's own sensing, drone by drone
+            for cell in sensor.reach(sc.tables, drone):
+                if truth[cell] and cell not in marked and rng.random() < detection:
+                    marked.add(cell)
         if rng.random() < 0.3:  # a responder harmed by a hazard marks it
             hazards = [i for i in range(n) if truth[i]]
             if hazards:
                 marked.add(int(rng.choice(hazards)))
         safe = [i for i in range(n) if not truth[i]]
         seen = [int(rng.choice(safe))] if safe and rng.random() < 0.5 else [-1]
-        steps.append((drone, frozenset(marked), seen))
+        steps.append((drones, frozenset(marked), seen))
     return sc, layer, sensor, steps
 
 
@@ -63,10 +65,10 @@ def enumerated(sc, layer, sensor, steps):
     norm = 0.0
     for layout in itertools.product([0, 1], repeat=n):
         weight = float(np.prod([prior[i] if h else 1 - prior[i] for i, h in enumerate(layout)]))
-        for drone, marked, seen in steps:
+        for drones, marked, seen in steps:
             if any(not layout[c] for c in marked):
                 weight = 0.0
-            for cell in sensor.reach(sc.tables, drone):
+            for cell in (c for drone in drones for c in sensor.reach(sc.tables, drone)):
                 if cell not in marked and layout[cell]:
                     weight *= 1 - d
             for cell in seen:
@@ -82,8 +84,8 @@ def enumerated(sc, layer, sensor, steps):
 def test_the_hazard_map_equals_enumeration_of_every_layout(history):
     sc, layer, sensor, steps = history
     belief = HazardMap(layer, sc, sensor)
-    for drone, marked, seen in steps:
-        belief.observe(drone, marked, seen)
+    for drones, marked, seen in steps:
+        belief.observe(drones, marked, seen)
     np.testing.assert_allclose(belief.probabilities, enumerated(sc, layer, sensor, steps),
                                atol=1e-12)
 

@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
-from airsar_marl import make_scenario
+from airsar_marl import Sensor, make_scenario
 from evaluation.running.episode import run_episodes
 from evaluation.running.fleet_episode import run_fleet_episodes
 from planners import make_policy
@@ -178,3 +178,40 @@ def test_fleet_policies_by_name():
         fleet_from_entry({"name": "coordinated", "drones": 2})
     with pytest.raises(ValueError, match="flies its own drones"):
         fleet_entry("partitioned_sweep", "watch")
+
+
+def test_a_fleet_s_drones_keep_one_hazard_map_read_from_every_drone_s_reach():
+    """Coordinated scouts sharing their sightings: after each step every drone's hazard map
+    is the map fed every drone's node (each reach that missed a hazard lowers it), and the
+    scouts fly apart."""
+    from airsar_marl.hazards import default_hazards
+    from evaluation.running.episode import Episode
+    from planners.beliefs.hazard_map import HazardMap
+
+    sc = make_scenario("building")
+    hazards = default_hazards(sc.name)
+    sensor = Sensor(range=1, detection_prob=0.7)
+    fleet = CoordinatedDrones("scout")
+    episode = Episode(sc, fleet, ["goal_seeker"], seed=3, hazards=hazards, sensor=sensor,
+                      n_drones=2)
+    reference = HazardMap(hazards, sc, sensor)
+    drone_0_alone = HazardMap(hazards, sc, sensor)
+    def absorb():
+        state = episode.state()
+        seen = fleet.drones[0].setup.parse(episode.obs["drone_0"]).responders
+        reference.observe(state.drones, episode.env.marked, seen)
+        drone_0_alone.observe(state.drones[:1], episode.env.marked, seen)
+        return state.drones[0] != state.drones[1]
+
+    absorb()
+    apart = 0
+    while True:
+        episode.step()  # the drones decide, move, and absorb what they see
+        if episode.done:
+            break
+        apart += absorb()
+        for drone in fleet.drones:
+            np.testing.assert_allclose(drone.hazard_map.probabilities, reference.probabilities,
+                                       atol=1e-12)
+    assert apart >= 5
+    assert (reference.probabilities < drone_0_alone.probabilities - 1e-9).any()

@@ -114,7 +114,7 @@ def test_the_threat_counts_only_unmarked_hazard_probability():
     hazard_map = HazardMap(layer, sc, Sensor())
     threat = threatened_harm(belief, hazard_map, 8)
     assert threat[..., tb.index["H"]].sum() > 0 and threat[..., tb.index["c"]].sum() == 0
-    hazard_map.observe(tb.index["D"], {tb.index["H"]})
+    hazard_map.observe([tb.index["D"]], {tb.index["H"]})
     belief.adopt_marks(frozenset({tb.index["H"]}))
     after = threatened_harm(belief, hazard_map, 8)
     assert after[..., tb.index["H"]].sum() == 0.0
