@@ -40,7 +40,8 @@ class EpisodeResult:
         played: the policy entry that decided the moves when the policy delegated them
             (``recommended``: the configuration it chose); None otherwise.
         replay: what a replay needs beyond the seed (POMCP with a time budget: each
-            decision's simulation count); None when the seed replays the episode.
+            decision's simulation count; a fleet's, each such drone's by name); None when
+            the seed replays the episode.
         harms: how often a responder stepped into a hazard (each responder counted once per
             hazard; 0 without hazards).
         harm_steps: the step of each harm, in order.
@@ -207,7 +208,7 @@ class Episode:
         return EpisodeResult(self.seed, self.success, self.env.steps, self.robs, self.reward,
                              tuple(self.trajectory), tuple(self.step_ms),
                              self.policy.played if lone else None,
-                             self.policy.replay_record() if lone else None,
+                             None if self.policy is None else self.policy.replay_record(),
                              len(self.env.harms), tuple(s for s, _, _ in self.env.harms))
 
 

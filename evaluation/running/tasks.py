@@ -76,7 +76,7 @@ def play_task(task: EpisodeTask,
     options = episode_options(config)
     scenario = load_scenario(config["scenario"])
     policy = config_policy(config)
-    if isinstance(policy, DronePolicy):
+    if policy is not None:
         policy.replay_with(task.replay)
     humans = human_agents(config["responders"], policy)
     human_actions = None

@@ -34,6 +34,7 @@ class FleetPolicy(ABC):
     def __init__(self) -> None:
         self.drones = []
         self.setup: EpisodeSetup | None = None
+        self._replay: dict[str, Any] | None = None
 
     def reset(self, setup: EpisodeSetup) -> None:
         """Start an episode: ``setup`` holds the true target for the drones told it (the
@@ -61,6 +62,23 @@ class FleetPolicy(ABC):
         """The fleet's belief as its lead drone keeps it (None before a reset, or for a
         fleet whose drones keep none)."""
         return self.drones[0].belief if self.drones else None
+
+    def replay_record(self) -> dict[str, Any] | None:
+        """What a replay of this episode needs beyond its seed: each drone's own record
+        (:meth:`DronePolicy.replay_record`), by drone name, for the drones that keep one
+        (POMCP with a time budget); None when the seed alone replays the episode."""
+        records = {drone_name(k): drone.replay_record() for k, drone in enumerate(self.drones)}
+        kept = {name: record for name, record in records.items() if record is not None}
+        return kept or None
+
+    def replay_with(self, record: dict[str, Any] | None) -> None:
+        """Decide the next episode as the one ``record`` (a :meth:`replay_record`) came from;
+        call before ``reset``."""
+        if record is not None and (not isinstance(record, dict) or not all(
+                isinstance(name, str) and name.startswith("drone_") for name in record)):
+            raise ValueError(f"a fleet replays from {{drone name: that drone's record}}, got "
+                             f"{record!r}")
+        self._replay = record
 
     @property
     def needs_responder_cells(self) -> bool:
@@ -104,9 +122,15 @@ class IndependentDrones(FleetPolicy):
 
     def _start(self, setup: EpisodeSetup) -> None:
         self.drones = self._policies(setup)
-        for drone, seed in zip(self.drones, drone_seeds(setup.seed, setup.n_drones),
-                               strict=True):  # (the target only to a drone told it)
-            drone.reset(dataclasses.replace(
+        names = [drone_name(k) for k in range(setup.n_drones)]
+        record, self._replay = self._replay or {}, None  # (for this episode alone)
+        if set(record) - set(names):
+            raise ValueError(f"the replay record names drones {sorted(set(record) - set(names))}"
+                             f" outside a fleet of {setup.n_drones}")
+        for name, drone, seed in zip(names, self.drones,
+                                     drone_seeds(setup.seed, setup.n_drones), strict=True):
+            drone.replay_with(record.get(name))
+            drone.reset(dataclasses.replace(  # (the target only to a drone told it)
                 setup, seed=seed, true_target=setup.true_target if drone.needs_true_target
                 else None))
 

@@ -42,6 +42,27 @@ def test_a_time_budget_decides_by_the_clock_and_the_record_replays_it():
     assert make_policy("pomcp", simulations=50).replay_record() is None  # a count replays
 
 
+def test_a_fleet_of_time_budgeted_drones_keeps_each_drone_s_record_and_replays_it():
+    from planners.fleet import IndependentDrones
+
+    sc = make_scenario("small")
+    first = IndependentDrones(BUDGETED)
+    played = run_episode(sc, first, ["goal_seeker"], seed=8, n_drones=2)
+    assert sorted(played.replay) == ["drone_0", "drone_1"]
+    assert all(len(r["simulations"]) == played.steps for r in played.replay.values())
+    again = IndependentDrones(BUDGETED)
+    again.replay_with(played.replay)
+    assert run_episode(sc, again, ["goal_seeker"], seed=8, n_drones=2).trajectory == \
+        played.trajectory
+    assert run_episode(sc, IndependentDrones("watch"), ["goal_seeker"], seed=8,
+                       n_drones=2).replay is None
+    with pytest.raises(ValueError, match="outside a fleet of 2"):
+        again.replay_with({"drone_5": played.replay["drone_0"]})
+        run_episode(sc, again, ["goal_seeker"], seed=8, n_drones=2)
+    with pytest.raises(ValueError, match="drone name"):
+        again.replay_with({"simulations": [1]})
+
+
 def test_every_stored_episode_is_found_by_its_short_id_and_each_configuration_replays(
         budgeted_store):
     """Each policy on each map replays its first trial (the others replay alike: the
