@@ -67,8 +67,9 @@ def _play(name: str):  # PlaySettings' default of ``name``
               help="Seconds a person has for a step; then they stay (recorded as a time-out).")
 @click.option("--drone-intent/--no-drone-intent", default=_play("drone_intent"),
               show_default=True,
-              help="Show a person playing a responder the drone's belief and its next move "
-                   "(a study condition; the drone itself is always shown).")
+              help="Show the person the drones' belief and their next moves, playing a "
+                   "responder or flying one drone of a fleet (a study condition; the drones "
+                   "themselves are always shown).")
 @sensor_options
 @hazards_option()
 @click.option("--max-steps", default=None, type=click.IntRange(min=1),
@@ -76,8 +77,9 @@ def _play(name: str):  # PlaySettings' default of ``name``
 @connectivity_option()
 @click.option("--drones", default=_play("drones"), show_default=True,
               type=click.IntRange(min=1, max=MAX_DRONES),
-              help="The drones beside a person playing a responder: above 1, a coordinated "
-                   "fleet sharing every sighting, each drone flying --policy on its part.")
+              help="The drones: above 1, a coordinated fleet sharing every sighting, each "
+                   "drone flying --policy on its part; with --role drone the person flies "
+                   "drone_0 and the fleet the others.")
 @click.option("--no-browser", is_flag=True, help="Print the address but open no browser.")
 def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_responders: int,
              out: str, experiment: str, host: str, port: int, participant: str | None,
@@ -90,8 +92,9 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
     or abandoned. Several people can play at once, each in their own tab. Needs pip install
     'airsar-marl[play]'."""
     named = given("policy_name", *option_owners())
-    if role == "drone" and named:
-        raise click.UsageError(f"{flags(named)}: the person flies the drone with --role drone")
+    if role == "drone" and named and drones == 1:
+        raise click.UsageError(f"{flags(named)}: the person flies the drone with --role drone "
+                               "(with --drones 2 or more, the other drones fly the policy)")
     try:
         from evaluation.people.server import serve
     except ImportError as exc:
@@ -99,7 +102,8 @@ def play_cmd(scenario: str, role: str, responder: str, assumed: str | None, n_re
     try:
         settings = PlaySettings(
             scenario=scenario, connectivity=int(connectivity), role=role,
-            policy=policy_entry(planner, scenario) if role == "responder" else {"name": "human"},
+            policy=policy_entry(planner, scenario) if role == "responder" or drones > 1
+            else {"name": "human"},
             responder=model_spec(responder),
             assumed=None if assumed is None else model_spec(assumed),
             n_responders=n_responders, participant=participant, condition=condition,

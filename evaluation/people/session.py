@@ -57,13 +57,15 @@ class PlaySettings:
         step_time_limit_s: how long a person may take over a step; then they stay.
         hazards: the hazard layer (``--hazards``); a person playing a responder sees the
             hazards marked so far, and is told when it steps into one.
-        drone_intent: show a person playing a responder the drone's belief and its next move
-            (False hides them, e.g. as a study condition; the drone is shown either way).
+        drone_intent: show the person the drones' belief and their next moves, beside a
+            person playing a responder or flying one drone of a fleet (False hides them,
+            e.g. as a study condition; the drones are shown either way).
         sensor_range, detection_prob, sensor, max_steps: as in experiments (max_steps None:
             the scenario's).
-        drones: the drones that fly beside a person playing a responder: one, or a
-            coordinated fleet sharing every sighting, each drone flying ``policy`` on its part
-            (the watch planner where ``policy`` is the default).
+        drones: the drones: one, or a fleet sharing every sighting. Beside a person playing
+            a responder, a coordinated fleet flies them all, each drone flying ``policy`` on
+            its part (the watch planner where ``policy`` is the default); a person playing
+            the drone flies drone_0, and the coordinated fleet the others.
     """
 
     scenario: str = "small"
@@ -92,9 +94,6 @@ class PlaySettings:
         if isinstance(self.drones, bool) or not isinstance(self.drones, int) or \
                 self.drones < 1:
             raise ValueError(f"drones must be an integer >= 1, got {self.drones!r}")
-        if self.drones > 1 and self.role == "drone":
-            raise ValueError("a person flies one drone alone: play a responder beside a "
-                             "fleet (role responder)")
         if not self.step_time_limit_s > 0:
             raise ValueError(f"step_time_limit_s must be positive, got "
                              f"{self.step_time_limit_s!r}")
@@ -114,8 +113,10 @@ class PlaySettings:
             "scenarios": [scenario_entry(self.scenario, connectivity=self.connectivity)],
             "responders": [[self.responder] * self.n_responders],
             "assumed": [True if self.assumed is None else self.assumed],
-            # a drone the person flies has no policy; the placeholder only passes validation
-            "policies": [self._drones_entry() if self.role == "responder" else "sweep"],
+            # a lone drone the person flies has no policy; the placeholder only passes
+            # validation
+            "policies": [self._drones_entry() if self.role == "responder" or self.drones > 1
+                         else "sweep"],
             **({"drones": [self.drones]} if self.drones > 1 else {}),
             "sensor_range": self.sensor_range, "detection_prob": self.detection_prob,
             **({"sensor": dict(self.sensor)} if self.sensor else {}),
@@ -125,12 +126,13 @@ class PlaySettings:
         config = experiment.configs[0]
         if self.role == "responder":
             config["responders"] = [dict(HUMAN), *config["responders"][1:]]
-        else:
+        elif self.drones == 1:
             config["policy"] = dict(HUMAN_POLICY)
         config["play"] = {"role": self.role, "slot": 0 if self.role == "responder" else None,
                           "condition": self.condition,
                           "step_time_limit_s": float(self.step_time_limit_s),
-                          "drone_intent": bool(self.drone_intent and self.role == "responder")}
+                          "drone_intent": bool(self.drone_intent and (
+                              self.role == "responder" or self.drones > 1))}
         return config
 
     def _drones_entry(self) -> dict[str, Any]:
@@ -144,11 +146,13 @@ class PlaySettings:
 
 def warm_up_drone(base_config: Mapping[str, Any]) -> float:
     """Play a study's live drone (its :meth:`PlaySettings.base_config`) for a couple of
-    untimed steps, a simulated responder in the person's place, so that nobody waits for the
-    kernels to compile and no stored step time holds them; returns the seconds it took (0
-    when a person flies the drone)."""
+    untimed steps, a simulated responder in the person's place (or a fleet's drone in the
+    person's drone's), so that nobody waits for the kernels to compile and no stored step
+    time holds them; returns the seconds it took (0 when a person flies the lone drone)."""
     if base_config["play"]["role"] != "responder":
-        return 0.0
+        if "drones" not in base_config:
+            return 0.0
+        return warm_up({key: value for key, value in base_config.items() if key != "play"})
     slot = base_config["play"]["slot"]
     responders = list(base_config["responders"])
     responders[slot] = base_config["assumed"][slot]
@@ -264,7 +268,7 @@ class PlayedEpisode:
         message: dict[str, Any] = {"type": "state", "step": self.step, "trial": self.trial,
                                    "moves": self.legal_moves(), "time_limit_s": self.limit_s,
                                    **self._picture()}
-        if self.agent != DRONE:
+        if self.episode.policy is not None:  # drones beside the person
             actions = self.episode.drone_actions()  # decided now, shown or not
             belief = self.episode.policy.belief
             if self.config["play"]["drone_intent"]:
@@ -285,7 +289,8 @@ class PlayedEpisode:
                                    "belief": None}
         if self.agent == DRONE:
             seen = self._drone_view()
-            picture["agents"] = {DRONE: state.drone, **{
+            picture["agents"] = {DRONE: state.drone, **{  # (the fleet's drones, where shared)
+                drone_name(k + 1): node for k, node in enumerate(seen.fleet)}, **{
                 responder_name(r): (node if node >= 0 else None)
                 for r, node in enumerate(seen.responders)}}
             picture["last_seen"] = {responder_name(r): {"node": s[0], "step": s[1]}

@@ -76,11 +76,12 @@ def is_human(spec: object) -> bool:
     return isinstance(spec, dict) and spec.get("model") == HUMAN["model"] and len(spec) == 1
 
 
-def human_agents(responder_models: Sequence[object], policy: object | None) -> list[str]:
-    """The agents people play: responder slots marked :data:`HUMAN`, and the drone when it
-    has no policy."""
+def human_agents(responder_models: Sequence[object], policy: object | None,
+                 person_drone: bool = False) -> list[str]:
+    """The agents people play: responder slots marked :data:`HUMAN`, and the lead drone when
+    it has no policy or a person flies it beside a fleet (``person_drone``)."""
     return [responder_name(r) for r, m in enumerate(responder_models) if is_human(m)] + \
-        ([DRONE] if policy is None else [])
+        ([DRONE] if policy is None or person_drone else [])
 
 
 class Episode:
@@ -88,7 +89,8 @@ class Episode:
     person's session (``airsar play``) steps it as the person moves.
 
     Responders act by ``responder_models``; a slot given as :data:`HUMAN` is a person's, and
-    ``policy=None`` makes the drone a person's. A person's action is passed to :meth:`step`;
+    ``policy=None`` makes the drone a person's (``person_drone``: drone_0 a person's, beside
+    the fleet policy's drones). A person's action is passed to :meth:`step`;
     everyone else's is drawn here, in the same order and from the same streams whoever plays,
     so a stored episode plays again from its seed and the person's recorded moves. A fleet
     of ``n_drones`` drones (sharing ``share``) is flown by a fleet policy
@@ -99,13 +101,16 @@ class Episode:
                  responder_models: Sequence[ResponderModel | str | dict], *, seed: int,
                  assumed_models: Sequence[ResponderModel | str | dict] | None = None,
                  sensor: Sensor = DEFAULT_SENSOR, max_steps: int | None = None,
-                 hazards: Hazards | None = None, n_drones: int = 1, share: str = "all"
-                 ) -> None:
+                 hazards: Hazards | None = None, n_drones: int = 1, share: str = "all",
+                 person_drone: bool = False) -> None:
         self.fleet = policy if isinstance(policy, FleetPolicy) else None
         if n_drones > 1 and self.fleet is None:
             raise ValueError(f"{n_drones} drones need a fleet policy (planners.fleet, e.g. "
                              "fleet_from_entry), not a drone policy")
-        self.humans = human_agents(responder_models, policy)
+        if person_drone and (self.fleet is None or n_drones < 2):
+            raise ValueError("person_drone: a person flies drone_0 beside a fleet policy's "
+                             "drones (n_drones >= 2); alone, give policy=None")
+        self.humans = human_agents(responder_models, policy, person_drone)
         models = [None if is_human(m) else from_config(m) for m in responder_models]
         if policy is not None:
             assumed = tuple(models if assumed_models is None else
@@ -124,11 +129,13 @@ class Episode:
         true_target = self.env.tables.nodes[self.state().target]
         if policy is not None:  # (a fleet passes the target on to the drones told it)
             told = self.fleet is not None or policy.needs_true_target
-            policy.reset(EpisodeSetup(scenario, assumed, sensor, self.core.drone_seed,
-                                      true_target if told else None,
-                                      max_steps=self.env.max_cycles,
-                                      hazards=self.env.hazards, n_drones=n_drones,
-                                      share=share))
+            setup = EpisodeSetup(scenario, assumed, sensor, self.core.drone_seed,
+                                 true_target if told else None, max_steps=self.env.max_cycles,
+                                 hazards=self.env.hazards, n_drones=n_drones, share=share)
+            if self.fleet is not None:
+                self.fleet.reset(setup, flown=self.drones[1:] if person_drone else None)
+            else:
+                policy.reset(setup)
         self.trajectory = [tuple(int(x) for x in self.env.state())]
         self._tell_cells()
         self.robs, self.reward, self.success = 0, 0.0, False
@@ -219,16 +226,18 @@ def run_episode(scenario: Scenario, policy: DronePolicy | FleetPolicy | None,
                 hazards: Hazards | None = None,
                 on_step: Callable[[SearchRescueEnv, DronePolicy | None], None] | None = None,
                 human_actions: Sequence[Mapping[str, int]] | None = None, n_drones: int = 1,
-                share: str = "all") -> EpisodeResult:
+                share: str = "all", person_drone: bool = False) -> EpisodeResult:
     """Play one episode: responders act by ``responder_models``; the drone by ``policy``,
     which assumes ``assumed_models`` (default: the true ones). ``on_step(env, policy)`` is
     called after the reset and after every step (replays render frames there). Where people
     played (see :class:`Episode`), ``human_actions`` gives their actions step by step, and
     the episode stops where they run out. ``hazards``: the episode's hazard layer (None:
-    none). ``n_drones`` drones sharing ``share`` are flown by a fleet policy."""
+    none). ``n_drones`` drones sharing ``share`` are flown by a fleet policy (all but
+    drone_0 with ``person_drone``)."""
     episode = Episode(scenario, policy, responder_models, seed=seed,
                       assumed_models=assumed_models, sensor=sensor, max_steps=max_steps,
-                      hazards=hazards, n_drones=n_drones, share=share)
+                      hazards=hazards, n_drones=n_drones, share=share,
+                      person_drone=person_drone)
     if episode.humans and human_actions is None:
         raise ValueError(f"{', '.join(episode.humans)} played by a person: give their "
                          "recorded actions (human_actions)")

@@ -46,6 +46,8 @@ def episode_options(config: Mapping[str, Any]) -> dict[str, Any]:
     :func:`evaluation.running.episode.run_episode`, besides the scenario, policy and responders."""
     fleet = {"n_drones": config["drones"], "share": config["share"]} \
         if is_fleet_config(config) else {}
+    if fleet and config.get("play", {}).get("role") == "drone":
+        fleet["person_drone"] = True  # a person flew drone_0 beside the fleet
     return {"assumed_models": config["assumed"],
             "sensor": config_sensor(config),
             "max_steps": config["max_steps"],
@@ -78,7 +80,7 @@ def play_task(task: EpisodeTask,
     policy = config_policy(config)
     if policy is not None:
         policy.replay_with(task.replay)
-    humans = human_agents(config["responders"], policy)
+    humans = human_agents(config["responders"], policy, options.get("person_drone", False))
     human_actions = None
     if humans:
         if recorded is None:

@@ -12,7 +12,6 @@ from typing import Any
 
 import numpy as np
 
-from airsar_marl import drone_name
 from airsar_marl.tables import GraphTables
 from planners.beliefs.base import Belief
 from planners.beliefs.exact_filter import CompleteFilter
@@ -32,7 +31,8 @@ class CoordinatedDrones(IndependentDrones):
     fleet of one), plans on the whole belief.
     ``policies`` as for :class:`IndependentDrones` (default ``watch``): planners that read the
     exact filter (``watch``, ``lookahead``, ``greedy``, ``recommended``, ...). After each
-    ``act``, :attr:`parts` holds each drone's candidates."""
+    ``act``, :attr:`parts` holds each drone's candidates. A drone a person flies takes no
+    part: the fleet's own drones split the candidates, reading what the person's sees."""
 
     name = "coordinated"
 
@@ -48,13 +48,12 @@ class CoordinatedDrones(IndependentDrones):
         super()._start(setup)
 
     def act(self, observations: Mapping[str, Any]) -> dict[str, int]:
-        names = [drone_name(k) for k in range(len(self.drones))]
-        for name, policy in zip(names, self.drones, strict=True):
+        for name, policy in zip(self.names, self.drones, strict=True):
             policy.observe(observations[name])
         self.parts, beliefs = divided_beliefs([policy.belief for policy in self.drones],
                                               self.setup.scenario.tables)
         actions = {}
-        for name, policy, belief in zip(names, self.drones, beliefs, strict=True):
+        for name, policy, belief in zip(self.names, self.drones, beliefs, strict=True):
             if belief is None:
                 actions[name] = policy.act(observations[name])
             else:

@@ -24,7 +24,9 @@ def drone_seeds(seed: int, n_drones: int) -> list[int]:
 
 class FleetPolicy(ABC):
     """Base class: ``reset(setup)`` (its ``n_drones`` and ``share`` say the fleet), then
-    ``act(observations) -> actions`` every step, both keyed by drone name."""
+    ``act(observations) -> actions`` every step, both keyed by drone name. ``reset(setup,
+    flown=["drone_1"])`` flies some of the drones, a person flying the others: the fleet's
+    beliefs still read every drone's sightings (under ``share=all``)."""
 
     name: str = "fleet"
     #: the drone policies the fleet flies, ``drone_0``'s first (empty for a fleet that
@@ -33,12 +35,21 @@ class FleetPolicy(ABC):
 
     def __init__(self) -> None:
         self.drones = []
+        #: the names of the drones the fleet flies, in the order of :attr:`drones`
+        self.names: list[str] = []
         self.setup: EpisodeSetup | None = None
         self._replay: dict[str, Any] | None = None
 
-    def reset(self, setup: EpisodeSetup) -> None:
+    def reset(self, setup: EpisodeSetup, flown: Sequence[str] | None = None) -> None:
         """Start an episode: ``setup`` holds the true target for the drones told it (the
-        fleet passes it on to those alone)."""
+        fleet passes it on to those alone); ``flown`` names the drones this fleet flies
+        (default: every drone of the setup's fleet)."""
+        every = [drone_name(k) for k in range(setup.n_drones)]
+        names = every if flown is None else list(flown)
+        if not names or len(set(names)) < len(names) or set(names) - set(every):
+            raise ValueError(f"a fleet of {setup.n_drones} flies some of {every}, each once; "
+                             f"got {names!r}")
+        self.names = sorted(names, key=every.index)
         self.setup = setup
         self._start(setup)
 
@@ -54,8 +65,8 @@ class FleetPolicy(ABC):
         """Bring every drone's belief up to date with its observation now, before the next
         ``act`` (which then does not update again): replays draw the belief after every
         step."""
-        for k, drone in enumerate(self.drones):
-            drone.observe(observations[drone_name(k)])
+        for name, drone in zip(self.names, self.drones, strict=True):
+            drone.observe(observations[name])
 
     @property
     def belief(self) -> Any:
@@ -67,7 +78,8 @@ class FleetPolicy(ABC):
         """What a replay of this episode needs beyond its seed: each drone's own record
         (:meth:`DronePolicy.replay_record`), by drone name, for the drones that keep one
         (POMCP with a time budget); None when the seed alone replays the episode."""
-        records = {drone_name(k): drone.replay_record() for k, drone in enumerate(self.drones)}
+        records = {name: drone.replay_record()
+                   for name, drone in zip(self.names, self.drones, strict=True)}
         kept = {name: record for name, record in records.items() if record is not None}
         return kept or None
 
@@ -112,28 +124,29 @@ class IndependentDrones(FleetPolicy):
         """One fresh drone policy per drone."""
         from planners.policies.registry import policy_from_entry
 
-        n = setup.n_drones
+        n = len(self.names)
         if len(self._entries) not in (1, n):
-            raise ValueError(f"{len(self._entries)} drone policies for a fleet of {n}: give "
-                             f"one for every drone, or one per drone")
+            raise ValueError(f"{len(self._entries)} drone policies for the {n} drones the "
+                             f"fleet flies: give one for every drone, or one per drone")
         entries = self._entries * n if len(self._entries) == 1 else self._entries
         return [copy.deepcopy(entry) if isinstance(entry, DronePolicy) else policy_from_entry(
             {"name": entry} if isinstance(entry, str) else dict(entry)) for entry in entries]
 
     def _start(self, setup: EpisodeSetup) -> None:
         self.drones = self._policies(setup)
-        names = [drone_name(k) for k in range(setup.n_drones)]
         record, self._replay = self._replay or {}, None  # (for this episode alone)
-        if set(record) - set(names):
-            raise ValueError(f"the replay record names drones {sorted(set(record) - set(names))}"
-                             f" outside a fleet of {setup.n_drones}")
-        for name, drone, seed in zip(names, self.drones,
-                                     drone_seeds(setup.seed, setup.n_drones), strict=True):
+        if set(record) - set(self.names):
+            raise ValueError(f"the replay record names drones "
+                             f"{sorted(set(record) - set(self.names))} outside the fleet's "
+                             f"{self.names}")
+        seeds = dict(zip((drone_name(k) for k in range(setup.n_drones)),
+                         drone_seeds(setup.seed, setup.n_drones), strict=True))
+        for name, drone in zip(self.names, self.drones, strict=True):
             drone.replay_with(record.get(name))
             drone.reset(dataclasses.replace(  # (the target only to a drone told it)
-                setup, seed=seed, true_target=setup.true_target if drone.needs_true_target
+                setup, seed=seeds[name], true_target=setup.true_target if drone.needs_true_target
                 else None))
 
     def act(self, observations: Mapping[str, Any]) -> dict[str, int]:
-        return {drone_name(k): policy.act(observations[drone_name(k)])
-                for k, policy in enumerate(self.drones)}
+        return {name: policy.act(observations[name])
+                for name, policy in zip(self.names, self.drones, strict=True)}

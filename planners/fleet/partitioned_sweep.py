@@ -70,7 +70,7 @@ class PartitionedSweep(IndependentDrones):
 
     def _policies(self, setup: EpisodeSetup) -> list[DronePolicy]:
         tb = setup.scenario.tables
-        parts = candidate_partition(tb.candidate_dist, setup.n_drones)
+        parts = candidate_partition(tb.candidate_dist, len(self.names))
         start = tb.index[setup.scenario.drone_start]
         near = [min((int(tb.target_dist[k, start]) for k in part), default=10 ** 9)
                 for part in parts]

@@ -56,7 +56,7 @@ def test_a_fleet_of_time_budgeted_drones_keeps_each_drone_s_record_and_replays_i
         played.trajectory
     assert run_episode(sc, IndependentDrones("watch"), ["goal_seeker"], seed=8,
                        n_drones=2).replay is None
-    with pytest.raises(ValueError, match="outside a fleet of 2"):
+    with pytest.raises(ValueError, match="outside the fleet's"):
         again.replay_with({"drone_5": played.replay["drone_0"]})
         run_episode(sc, again, ["goal_seeker"], seed=8, n_drones=2)
     with pytest.raises(ValueError, match="drone name"):

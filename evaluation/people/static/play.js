@@ -59,8 +59,13 @@ function receive(msg) {
 }
 
 function welcome(msg) {
+  const others = (msg.drones || 1) - 1;
   const who = msg.role === "drone"
-    ? "You fly the drone: find the survivor. You see only what the drone sees."
+    ? (others > 0
+      ? `You fly drone 0: find the survivor. ${others} more ` +
+        `${others > 1 ? "drones search" : "drone searches"} with you; you see what the ` +
+        "drones see."
+      : "You fly the drone: find the survivor. You see only what the drone sees.")
     : "You are a responder: walk to the target you believe in; " +
       ((msg.drones || 1) > 1 ? `${msg.drones} drones search with you.`
         : "the drone searches with you.");
@@ -109,11 +114,14 @@ function newMap(msg) {
 
 function legend() {
   const fleet = (page.map.drones || 1) > 1;
-  const you = page.map.role === "drone" ? "drone_0 (you)"
+  const you = page.map.role === "drone"
+    ? (fleet ? "drone 0 (you) and " + (page.map.drones > 2
+      ? `drones 1-${page.map.drones - 1}` : "drone 1") : "drone_0 (you)")
     : fleet ? `drones 0-${page.map.drones - 1}` : "drone_0";
   const items = [
     [COLOURS.drone, you, true], [COLOURS.responder, page.map.role === "drone"
-      ? "responders (where the drone sees them)" : "responders", true],
+      ? `responders (where the ${fleet ? "drones see" : "drone sees"} them)` : "responders",
+      true],
     [COLOURS.candidate, "candidate targets", false],
   ];
   if (page.map.role === "drone") {
@@ -122,12 +130,13 @@ function legend() {
   } else {
     items.push([COLOURS.you, "you (responder_0)", false]);
     items.push([COLOURS.target, "the target you believe in", false]);
-    if (page.map.drone_intent) {
-      items.push([`rgba(${COLOURS.heat}, 0.6)`, "the drone's belief: where it thinks the " +
-        "survivor is", true]);
-      items.push([COLOURS.drone, fleet ? "each drone's next move (arrows)"
-        : "the drone's next move (arrow)", false]);
-    }
+  }
+  if (page.map.drone_intent) {
+    items.push([`rgba(${COLOURS.heat}, 0.6)`, fleet
+      ? "the drones' belief: where they think the survivor is"
+      : "the drone's belief: where it thinks the survivor is", true]);
+    items.push([COLOURS.drone, fleet ? "each drone's next move (arrows)"
+      : "the drone's next move (arrow)", false]);
   }
   if (page.map.view) {
     items.push([COLOURS.view, "what the drone's sensor covers now", true]);

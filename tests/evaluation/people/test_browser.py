@@ -172,17 +172,24 @@ def test_a_person_flies_the_drone(tmp_path, browser):
     assert human["agent"] == "drone_0" and len(human["actions"]) == row["steps"]
 
 
-def test_a_person_plays_beside_a_two_drone_fleet(tmp_path, browser):
+@pytest.mark.parametrize("role", ["responder", "drone"])
+def test_a_person_plays_beside_a_two_drone_fleet(tmp_path, browser, role):
+    """Playing a responder beside two coordinated drones, or flying drone_0 beside one."""
     store = tmp_path / "study.sqlite"
-    with play_server(store, "--scenario", "building", "--drones", "2", "--participant",
-                     "P-fleet") as url:
+    with play_server(store, "--scenario", "building", "--drones", "2", "--role", role,
+                     "--participant", "P-fleet") as url:
         _start(browser, url)
-        assert "2 drones search with you" in _text(browser, "role-line")
-        assert "drones 0-1" in _text(browser, "legend")
-        assert "each drone's next move" in _text(browser, "legend")
+        line, legend = _text(browser, "role-line"), _text(browser, "legend")
         state = browser.execute_script("return window.airsarPage.state")
         assert {"drone_0", "drone_1"} <= set(state["agents"])
-        assert set(state["drones_next"]) == {"drone_0", "drone_1"}
+        assert "each drone's next move" in legend
+        if role == "responder":
+            assert "2 drones search with you" in line and "drones 0-1" in legend
+            assert set(state["drones_next"]) == {"drone_0", "drone_1"}
+        else:
+            assert "You fly drone 0" in line and "1 more drone searches" in line
+            assert "drone 0 (you) and drone 1" in legend
+            assert set(state["drones_next"]) == {"drone_1"} and state["you"] == "drone_0"
         presses = 0
         while not _over(browser) and presses < 12:
             _press(browser, KEYS[presses % 4:] + KEYS[:presses % 4])
@@ -192,4 +199,5 @@ def test_a_person_plays_beside_a_two_drone_fleet(tmp_path, browser):
         frame = db.frame("play", statuses=("ok", "abandoned"))
     row = frame.iloc[0]
     assert (row["participant"], row["drones"], row["share"]) == ("P-fleet", 2, "all")
-    assert json.loads(row["human"])["agent"] == "responder_0"
+    assert json.loads(row["human"])["agent"] == ("responder_0" if role == "responder"
+                                                 else "drone_0")

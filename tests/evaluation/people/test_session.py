@@ -152,6 +152,37 @@ def test_a_person_plays_beside_a_two_drone_fleet_and_the_episode_replays(tmp_pat
     assert len(frames) == len(stored)
 
 
+def test_a_person_flies_one_drone_of_a_fleet_and_the_episode_replays(tmp_path):
+    """The person flies drone_0, a coordinated drone flies drone_1 reading what both see;
+    the page shows both drones, drone_1's next move and the fleet's belief, and the stored
+    episode plays again from its seed and the person's moves."""
+    settings = PlaySettings(scenario="building", role="drone", drones=2, sensor_range=1)
+    episode, store = _played(tmp_path, settings)
+    first = episode.view()
+    assert first["you"] == "drone_0" and {"drone_0", "drone_1"} <= set(first["agents"])
+    assert set(first["drones_next"]) == {"drone_1"}
+    assert sum(first["belief"]) == pytest.approx(1.0, abs=1e-3)
+    tb = episode.tables
+    for _ in range(20):  # the person stays at the start: the fleet's drone searches
+        if episode.done:
+            break
+        view = episode.view()
+        assert view["agents"]["drone_1"] == episode.episode.state().drones[1]
+        for r, node in enumerate(episode._drone_view().responders):  # the fleet's sightings
+            assert view["agents"][f"responder_{r}"] == (node if node >= 0 else None)
+        episode.move(Move(view["step"], action="stay"))
+    state = episode.episode.state()
+    assert state.drones[0] == tb.index[episode.scenario.drone_start]
+    assert state.drones[1] != state.drones[0]  # drone_1 flew on its own
+    episode.abandon("page closed")
+    task, stored = find_task(store, episode.episode_key)
+    assert task.config["drones"] == 2 and task.config["play"]["role"] == "drone"
+    assert task.config["policy"] == {"name": "coordinated", "drone": {"name": "watch"}}
+    again = play_task(task, recorded=stored)
+    assert [list(s) for s in again.trajectory] == [list(s) for s in stored]
+    assert len(replay_frames(task, stored)) == len(stored)
+
+
 def test_the_drone_role_shows_only_what_the_drone_sees(tmp_path):
     settings = PlaySettings(scenario="building", role="drone", sensor_range=1)
     episode, _ = _played(tmp_path, settings)
@@ -180,8 +211,6 @@ def test_settings_refuse_what_cannot_run():
         PlaySettings(participant="../x")
     with pytest.raises(ValueError, match="step_time_limit_s"):
         PlaySettings(step_time_limit_s=0)
-    with pytest.raises(ValueError, match="a person flies one drone alone"):
-        PlaySettings(role="drone", drones=2)
     with pytest.raises(ExperimentError, match="unknown responder model"):
         PlaySettings(responder="nobody").base_config()
 

@@ -74,9 +74,36 @@ def test_each_drone_has_its_own_stream_and_a_fleet_its_parts():
     assert drone_seeds(7, 1) == [7]
     seeds = drone_seeds(7, 3)
     assert seeds[0] == 7 and len(set(seeds)) == 3 and drone_seeds(7, 3) == seeds
-    with pytest.raises(ValueError, match="2 drone policies for a fleet of 3"):
+    with pytest.raises(ValueError, match="2 drone policies for the 3 drones the fleet flies"):
         fleet = IndependentDrones(["sweep", "watch"])
         run_fleet_episodes(make_scenario("small"), fleet, ["goal_seeker"], 1, n_drones=3)
+
+
+def test_a_fleet_flies_the_drones_it_is_given_and_a_person_the_lead():
+    """``flown`` leaves drone_0 to a person: the fleet decides for the others alone, its
+    belief reading the person's drone's sightings, and drone_1 keeps its own stream."""
+    from evaluation.running.episode import Episode
+    from planners.drone_policy import EpisodeSetup
+
+    sc = make_scenario("building")
+    setup = EpisodeSetup(sc, ("goal_seeker",), n_drones=3)
+    fleet = CoordinatedDrones()
+    for flown in (["drone_3"], ["drone_1", "drone_1"], []):
+        with pytest.raises(ValueError, match="flies some of"):
+            fleet.reset(setup, flown=flown)
+    fleet.reset(setup, flown=["drone_2", "drone_1"])
+    assert fleet.names == ["drone_1", "drone_2"] and len(fleet.drones) == 2
+    episode = Episode(sc, CoordinatedDrones(), ["goal_seeker"], seed=2, n_drones=2,
+                      person_drone=True)
+    assert episode.humans == ["drone_0"]
+    for _ in range(6):
+        assert set(episode.drone_actions()) == {"drone_1"}
+        episode.step({"drone_0": 0})
+    alone = Episode(sc, CoordinatedDrones(), ["goal_seeker"], seed=2, n_drones=2)
+    assert episode.fleet.drones[0].setup.seed == alone.fleet.drones[1].setup.seed
+    assert episode.fleet.drones[0].setup.n_drones == 2  # (its belief reads both drones)
+    with pytest.raises(ValueError, match="person_drone"):
+        Episode(sc, make_policy("watch"), ["goal_seeker"], seed=2, person_drone=True)
 
 
 def _brute_force_split(candidate_dist, drone_dist, w):
