@@ -8,12 +8,11 @@ from hypothesis import settings
 
 from shared_data import MAPS_DIR, MISSING
 
-# CI draws the same hypothesis cases on every run (a failure there is one anyone can re-run);
-# HYPOTHESIS_PROFILE=explore draws new ones each run, as the default does
-settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+# every run draws the same hypothesis cases (a failure is one anyone can re-run, and a run
+# takes the time CI measured); HYPOTHESIS_PROFILE=explore draws new ones each run
+settings.register_profile("fixed", derandomize=True, deadline=None, print_blob=True)
 settings.register_profile("explore", deadline=None)
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI")
-                                     else "default"))
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "fixed"))
 
 
 @pytest.fixture
