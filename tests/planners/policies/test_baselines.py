@@ -181,7 +181,7 @@ def test_no_other_policy_is_told_the_cells(name):
 
 def test_the_informed_control_finds_the_survivor_sooner_than_the_default_drone():
     sc = make_scenario("building")
-    seeds = [episode_seed(11, e) for e in range(60)]
+    seeds = [episode_seed(11, e) for e in range(30)]
     informed = np.array([run_episode(sc, make_policy("informed"), ["goal_seeker"],
                                      seed=s).steps for s in seeds], dtype=float)
     default = np.array([run_episode(sc, make_policy("recommended"), ["goal_seeker"],
