@@ -48,8 +48,7 @@ class CoordinatedDrones(IndependentDrones):
         super()._start(setup)
 
     def act(self, observations: Mapping[str, Any]) -> dict[str, int]:
-        for name, policy in zip(self.names, self.drones, strict=True):
-            policy.observe(observations[name])
+        self.observe(observations)
         self.parts, beliefs = divided_beliefs([policy.belief for policy in self.drones],
                                               self.setup.scenario.tables)
         actions = {}

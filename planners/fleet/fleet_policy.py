@@ -29,8 +29,8 @@ class FleetPolicy(ABC):
     beliefs still read every drone's sightings (under ``share=all``)."""
 
     name: str = "fleet"
-    #: the drone policies the fleet flies, ``drone_0``'s first (empty for a fleet that
-    #: decides jointly)
+    #: the drone policies the fleet flies, in drone order (:attr:`names`; empty for a fleet
+    #: that decides jointly)
     drones: list[DronePolicy]
 
     def __init__(self) -> None:
